@@ -1,0 +1,27 @@
+# `make demo` and `make test` create the virtual environment when it is missing.
+VENV ?= .venv
+PYTHON ?= python3
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+
+.PHONY: venv test demo check clean
+
+$(STAMP): pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -e '.[test]'
+	touch $(STAMP)
+
+venv: $(STAMP)
+
+test: $(STAMP)
+	$(PY) -m pytest -q
+
+demo: $(STAMP)
+	$(VENV)/bin/dmpc-codegen simulate configs/scenarios/nominal.yaml --out runs/demo
+
+check: $(STAMP)
+	$(VENV)/bin/dmpc-codegen check configs/paper.yaml
+
+clean:
+	rm -rf runs build generated/*_N*

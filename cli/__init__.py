@@ -1,0 +1,19 @@
+"""The ``dmpc-codegen`` command line (installed as ``dmpc_codegen.cli``)."""
+
+from __future__ import annotations
+
+import click
+
+from .bench import bench
+from .check import check
+from .common import DmpcGroup
+
+
+@click.group(cls=DmpcGroup)
+@click.version_option(package_name="dmpc-codegen")
+def main() -> None:
+    """Distributed MPC for landing a UAV on a USV, with generated embedded solvers."""
+
+
+main.add_command(check)
+main.add_command(bench)

@@ -1,0 +1,66 @@
+"""What every solver backend returns: the project's own status enum and a result record."""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+import numpy as np
+
+
+class SolveStatus(enum.Enum):
+    """Outcome of one QP solve. Only SOLVED and SOLVED_INACCURATE carry a solution."""
+
+    SOLVED = "solved"
+    SOLVED_INACCURATE = "solved_inaccurate"
+    PRIMAL_INFEASIBLE = "primal_infeasible"
+    DUAL_INFEASIBLE = "dual_infeasible"
+    MAX_ITER = "max_iter"
+    TIME_LIMIT = "time_limit"
+    FAILED = "failed"
+
+    @property
+    def usable(self) -> bool:
+        return self in (SolveStatus.SOLVED, SolveStatus.SOLVED_INACCURATE)
+
+
+# OSQP's integer status values (osqp.SolverStatus, identical in the generated C) ──► ours.
+_OSQP_STATUS = {
+    1: SolveStatus.SOLVED,
+    2: SolveStatus.SOLVED_INACCURATE,
+    3: SolveStatus.PRIMAL_INFEASIBLE,
+    4: SolveStatus.PRIMAL_INFEASIBLE,
+    5: SolveStatus.DUAL_INFEASIBLE,
+    6: SolveStatus.DUAL_INFEASIBLE,
+    7: SolveStatus.MAX_ITER,
+    8: SolveStatus.TIME_LIMIT,
+}
+
+
+def status_from_osqp(value: int) -> SolveStatus:
+    """Map an OSQP status value; anything unknown (non-convex, interrupted, unsolved) fails."""
+    return _OSQP_STATUS.get(int(value), SolveStatus.FAILED)
+
+
+@dataclass
+class SolveResult:
+    """One solve: ``z`` is the primal solution, or None when the status is not usable."""
+
+    z: np.ndarray | None
+    status: SolveStatus
+    iterations: int
+    solve_time_s: float
+    """Wall time of the whole call: θ ──► QP data update and the OSQP solve."""
+
+    @property
+    def ok(self) -> bool:
+        return self.z is not None
+
+
+def make_result(x: np.ndarray, status_value: int, iterations: int, seconds: float) -> SolveResult:
+    """A SolveResult that withholds the iterate of every unusable or non-finite solve."""
+    status = status_from_osqp(status_value)
+    if status.usable and not np.all(np.isfinite(x)):
+        status = SolveStatus.FAILED
+    z = np.array(x, dtype=float, copy=True) if status.usable else None
+    return SolveResult(z, status, int(iterations), seconds)

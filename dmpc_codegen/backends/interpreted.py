@@ -1,0 +1,39 @@
+"""The ``python`` backend: OSQP through its Python interface, set up once per problem."""
+
+from __future__ import annotations
+
+import time
+
+import osqp
+
+from ..config import SolverParams
+from ..qp import ParametricQP
+from .base import SolveResult, make_result
+
+
+class InterpretedSolver:
+    """Solves a ParametricQP at θ, warm-started from the previous solution."""
+
+    backend = "python"
+
+    def __init__(self, qp: ParametricQP, settings: SolverParams | None = None):
+        self.qp = qp
+        self.settings = settings or SolverParams()
+        data = qp.evaluate(qp.nominal_theta())
+        self._osqp = osqp.OSQP()
+        self._osqp.setup(qp.P, data.q.copy(), qp.A, data.l.copy(), data.u.copy(),
+                         verbose=False, **self.settings.osqp_settings())
+        self._px = qp.P.data.copy()
+
+    def solve(self, theta) -> SolveResult:
+        start = time.perf_counter()
+        data = self.qp.evaluate(theta)
+        update = {"q": data.q, "l": data.l, "u": data.u}
+        # A new P refactorizes the KKT matrix: skip it when b̄ (hence P) did not change.
+        if data.Px is not None and not (data.Px == self._px).all():
+            self._px[:] = data.Px
+            update["Px"] = data.Px
+        self._osqp.update(**update)
+        result = self._osqp.solve(raise_error=False)
+        info = result.info
+        return make_result(result.x, info.status_val, info.iter, time.perf_counter() - start)

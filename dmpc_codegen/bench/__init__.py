@@ -1,0 +1,1 @@
+"""Benchmarks (tables printed by ``dmpc-codegen bench ...``)."""

@@ -1,0 +1,28 @@
+"""Exception types of dmpc-codegen.
+
+Every error a user can cause derives from :class:`DmpcError`; the CLI turns it into a
+one-line message and exit status 2.
+"""
+
+
+class DmpcError(Exception):
+    """Base class of all errors raised by dmpc-codegen on bad input or failed work."""
+
+
+class ConfigError(DmpcError):
+    """A configuration file is missing, malformed or violates the schema.
+
+    The message starts with the key path (``safety.d_s: ...``) or the file name.
+    """
+
+
+class ProblemError(DmpcError):
+    """A problem was requested with invalid arguments (unknown name, horizon < 2, ...)."""
+
+
+class ThetaError(DmpcError):
+    """A parameter vector θ (or one of its named fields) has the wrong size or values."""
+
+
+class SolverError(DmpcError):
+    """A solver backend could not be set up or was used incorrectly."""

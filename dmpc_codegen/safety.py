@@ -1,0 +1,39 @@
+"""The safety region of Fig. 2, shared by problem (2) and the simulator's violation check.
+
+With h the height above the deck and d the horizontal distance between the vehicles:
+d ≥ d_s ⇒ h ≥ h_s;  d_l ≤ d < d_s ⇒ h ≥ h_s (d − d_l)/(d_s − d_l);  d < d_l ⇒ h ≥ 0.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from .config import SafetyParams
+
+
+def _is_symbolic(d) -> bool:
+    return isinstance(d, (ca.SX, ca.MX, ca.DM))
+
+
+def min_height(d, safety: SafetyParams):
+    """Lowest safe height h_min(d) = h_s·clip((d − d_l)/(d_s − d_l), 0, 1).
+
+    Works on numbers, numpy arrays and CasADi expressions alike.
+    """
+    ramp = (d - safety.d_l) / (safety.d_s - safety.d_l)
+    if _is_symbolic(d):
+        return safety.h_s * ca.fmin(ca.fmax(ramp, 0.0), 1.0)
+    return safety.h_s * np.clip(ramp, 0.0, 1.0)
+
+
+def safety_margin(h, d, safety: SafetyParams):
+    """h − h_min(d): negative where the UAV is inside the dangerous region."""
+    return h - min_height(d, safety)
+
+
+def landing_allowed(d, safety: SafetyParams):
+    """b = 1 iff d < d_s: the vertical cost (2) pulls the UAV down only there."""
+    if _is_symbolic(d):
+        return ca.if_else(d < safety.d_s, 1.0, 0.0)
+    return (np.asarray(d) < safety.d_s).astype(float)
