@@ -26,3 +26,20 @@ class ThetaError(DmpcError):
 
 class SolverError(DmpcError):
     """A solver backend could not be set up or was used incorrectly."""
+
+
+class CodegenError(DmpcError):
+    """Generating or compiling an embedded solver failed.
+
+    The message names the failed step and quotes the compiler's error lines; ``output`` holds
+    the full text the tool printed (also saved in the build log named in the message).
+    """
+
+    def __init__(self, message: str, output: str = ""):
+        super().__init__(message)
+        self.output = output
+
+
+class ManifestMismatchError(DmpcError):
+    """A generated solver folder is missing, incomplete or was generated for another problem,
+    horizon, config or solver settings than the one requested."""
