@@ -4,6 +4,7 @@
 sample_time: 0.05          # T_s (s), 20 Hz
 algorithm: distributed     # centralized | distributed | cascade
 horizon: 100               # N (field tests: 100; the cascade's outer horizon: 170)
+outer_horizon: 170         # N of the cascade's outer problems (null: horizon)
 inner_horizon: 60          # N_in of the cascade's inner problems
 outer_period: 5            # c: outer problems solved every c steps
 duration_s: 40.0           # longest simulated time (s)

@@ -299,6 +299,8 @@ class Config:
     """Which algorithm runs: 1 centralized, 2 distributed, 3 cascade distributed."""
     horizon: int = 100
     """N: prediction horizon of problems (1)–(3) (the outer horizon in the cascade)."""
+    outer_horizon: Optional[int] = 170
+    """N of the cascade's outer problems (3) and (2); null means ``horizon``."""
     inner_horizon: int = 60
     """N_in: horizon of the inner tracking problems (4) of the cascade."""
     outer_period: int = 5
@@ -329,9 +331,14 @@ class Config:
     def _validate(self, path: str) -> None:
         _require_positive(self, path, "sample_time", "outer_period", "duration_s",
                           "landing_tolerance_m")
-        for name in ("horizon", "inner_horizon"):
-            if getattr(self, name) < 2:
-                _fail(name, f"must be at least 2, got {getattr(self, name)}")
+        for name in ("horizon", "inner_horizon", "outer_horizon"):
+            value = getattr(self, name)
+            if value is not None and value < 2:
+                _fail(name, f"must be at least 2, got {value}")
+        if self.inner_horizon < self.outer_period:
+            # The outer problem starts from the inner plan's state c steps ahead.
+            _fail("inner_horizon", f"must be at least outer_period ({self.outer_period}), "
+                  f"got {self.inner_horizon}")
 
     def to_dict(self) -> dict[str, Any]:
         """The resolved configuration as plain data (what ``check`` prints)."""

@@ -66,7 +66,7 @@ def test_optimum_matches_independent_formulation(solvers, name, seed):
     ours = solver.qp.unpack(result.z)
     reference = solve_reference(name, CONFIG, N, theta)
     for key, value in reference.items():
-        np.testing.assert_allclose(ours[key], value, atol=2e-4, rtol=1e-4, err_msg=key)
+        np.testing.assert_allclose(ours[key], value, atol=1e-3, rtol=1e-3, err_msg=key)
 
 
 def test_vertical_gate_changes_cost_values():

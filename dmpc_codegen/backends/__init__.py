@@ -22,3 +22,21 @@ def make_solver(backend: str, qp: ParametricQP, settings: SolverParams | None = 
 
 
 __all__ = ["BACKENDS", "InterpretedSolver", "SolveResult", "SolveStatus", "make_solver"]
+
+
+def solver_factory(backend: str, config, solver_dir=None):
+    """(problem name, N) ──► a new solver of ``backend``: what the agents are given.
+
+    ``solver_dir`` is where the compiled backend finds ``<problem>_N<N>/`` folders.
+    """
+    from ..problems import build_problem  # noqa: PLC0415 (problems import the backends' users)
+
+    if backend not in BACKENDS:
+        raise SolverError(f"backend: unknown name {backend!r}; valid names are: "
+                          f"{', '.join(BACKENDS)}")
+    options = {} if backend == "python" else {"generated_dir": solver_dir or "generated"}
+
+    def make(name: str, horizon: int):
+        return make_solver(backend, build_problem(name, config, horizon), config.solver, **options)
+
+    return make

@@ -1,0 +1,41 @@
+"""The agent interface: pure step functions, no I/O, no clock, no transport, no plant."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Protocol
+
+import numpy as np
+
+SolverFactory = Callable[[str, int], object]
+"""(problem name, horizon) ──► a solver with ``.qp`` and ``.solve(theta)``."""
+
+
+@dataclass
+class UAVMeasurement:
+    """Measured UAV state: x_h = [p_x, p_y, u, v], x_v = [h, w]."""
+
+    x_h: np.ndarray
+    x_v: np.ndarray
+
+
+@dataclass
+class StepOutput:
+    """What one agent iteration returns.
+
+    ``command``: UAV [a_x, a_y, w_cmd] or USV [a_x, a_y]; ``attitude``: (φ_cmd, θ_cmd) for the
+    UAV; ``outbox``: messages to send; ``info``: per-iteration diagnostics.
+    """
+
+    command: np.ndarray
+    outbox: list
+    attitude: tuple[float, float] | None = None
+    info: dict = field(default_factory=dict)
+
+
+class Agent(Protocol):
+    def step(self, step: int, measured, inbox: list) -> StepOutput: ...
+
+    def counters(self) -> dict: ...
+
+    def close(self) -> None: ...

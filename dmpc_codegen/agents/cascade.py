@@ -1,0 +1,117 @@
+"""Algorithm 3: outer problems (3) and (2) every c steps, inner tracking problems (4) each step."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..config import Config
+from .base import SolverFactory, StepOutput, UAVMeasurement
+from .commands import attitude_commands, horizontal_distances
+from .distributed import (desired_velocity, initial_uav_state, initial_usv_state,
+                          vertical_theta)
+from .messages import OtherPlan, TrajectoryMessage, shift_trajectory
+from .outer_loop import OuterLoop
+from .planner import Plan, Planner
+
+
+def outer_horizon(config: Config) -> int:
+    return config.outer_horizon or config.horizon
+
+
+def track(planner: Planner, step: int, x0: np.ndarray, reference: Plan, N_in: int) -> Plan:
+    """Solve (4): follow the reference from the current step for N_in steps."""
+    n = step - reference.start_step
+    return planner.solve(step, x0=x0, x_ref=shift_trajectory(reference.x, n, N_in + 1),
+                         u_ref=shift_trajectory(reference.u, n, N_in))
+
+
+class CascadeUAV:
+    def __init__(self, config: Config, solvers: SolverFactory, realtime: bool = False):
+        self.config = config
+        self.c, self.N, self.N_in = config.outer_period, outer_horizon(config), config.inner_horizon
+        self.outer_h = Planner(solvers("distributed_uav", self.N))
+        self.outer_v = Planner(solvers("vertical", self.N))
+        self.inner_h = Planner(solvers("inner_h", self.N_in))
+        self.inner_v = Planner(solvers("inner_v", self.N_in))
+        self.usv_plan = OtherPlan(initial_usv_state(config))
+        self.outer = OuterLoop(self._solve_outer, self.c, config.sample_time, realtime)
+        self.ref_h: Plan | None = None
+        self.ref_v: Plan | None = None
+
+    def _solve_outer(self, start: int, x_h0, x_v0, x_b, x_h_ref=None):
+        plan_h = self.outer_h.solve(start, x0=x_h0, x_other=x_b)
+        # d̄ from the current reference (line 9), or from the new plan when there is none yet.
+        theta_v = vertical_theta(self.config, x_v0, plan_h.x if x_h_ref is None else x_h_ref, x_b)
+        return plan_h, self.outer_v.solve(start, **theta_v)
+
+    def step(self, step: int, measured: UAVMeasurement, inbox: list) -> StepOutput:
+        self.usv_plan.update(inbox)
+        outbox = []
+        if step % self.c == 0:
+            if self.ref_h is None:
+                x_b = self.usv_plan.predict(step, self.N + 1)
+                self.ref_h, self.ref_v = self._solve_outer(step, measured.x_h, measured.x_v, x_b)
+            else:
+                result = self.outer.collect(step)
+                if result is not None:
+                    self.ref_h, self.ref_v = result
+            outbox.append(TrajectoryMessage("uav", self.ref_h.start_step, self.ref_h.x.copy()))
+        inner_h = track(self.inner_h, step, measured.x_h, self.ref_h, self.N_in)
+        inner_v = track(self.inner_v, step, measured.x_v, self.ref_v, self.N_in)
+        if step % self.c == 0:
+            start = step + self.c
+            self.outer.submit(start, start, inner_h.x[self.c], inner_v.x[self.c],
+                              self.usv_plan.predict(start, self.N + 1),
+                              shift_trajectory(self.ref_h.x, start - self.ref_h.start_step,
+                                               self.N + 1))
+        a, w_cmd = inner_h.u[0], inner_v.u[0, 0]
+        attitude = attitude_commands(a, w_cmd, measured.x_v[1], self.config.uav.vertical)
+        d = horizontal_distances(shift_trajectory(self.ref_h.x, step - self.ref_h.start_step),
+                                 self.usv_plan.predict(step, self.N + 1))
+        return StepOutput(np.array([a[0], a[1], w_cmd]), outbox, attitude, {"d": d})
+
+    def counters(self) -> dict:
+        planners = (self.outer_h, self.outer_v, self.inner_h, self.inner_v)
+        return {"qp_failures": sum(p.failures for p in planners),
+                "outer_budget_misses": self.outer.budget_misses,
+                "outer_compute_s": list(self.outer.compute_s)}
+
+    def close(self) -> None:
+        self.outer.close()
+
+
+class CascadeUSV:
+    def __init__(self, config: Config, solvers: SolverFactory, realtime: bool = False):
+        self.c, self.N, self.N_in = config.outer_period, outer_horizon(config), config.inner_horizon
+        self.outer_b = Planner(solvers("distributed_usv", self.N))
+        self.inner_b = Planner(solvers("inner_b", self.N_in))
+        self.uav_plan = OtherPlan(initial_uav_state(config))
+        self.v_des = desired_velocity(config)
+        self.outer = OuterLoop(self._solve_outer, self.c, config.sample_time, realtime)
+        self.ref: Plan | None = None
+
+    def _solve_outer(self, start: int, x0, x_h):
+        return self.outer_b.solve(start, x0=x0, x_other=x_h, v_des=self.v_des)
+
+    def step(self, step: int, measured: np.ndarray, inbox: list) -> StepOutput:
+        self.uav_plan.update(inbox)
+        outbox = []
+        if step % self.c == 0:
+            if self.ref is None:
+                self.ref = self._solve_outer(step, measured, self.uav_plan.predict(step, self.N + 1))
+            else:
+                self.ref = self.outer.collect(step) or self.ref
+            outbox.append(TrajectoryMessage("usv", self.ref.start_step, self.ref.x.copy()))
+        inner = track(self.inner_b, step, measured, self.ref, self.N_in)
+        if step % self.c == 0:
+            start = step + self.c
+            self.outer.submit(start, start, inner.x[self.c], self.uav_plan.predict(start, self.N + 1))
+        return StepOutput(inner.u[0].copy(), outbox)
+
+    def counters(self) -> dict:
+        return {"qp_failures": self.outer_b.failures + self.inner_b.failures,
+                "outer_budget_misses": self.outer.budget_misses,
+                "outer_compute_s": list(self.outer.compute_s)}
+
+    def close(self) -> None:
+        self.outer.close()

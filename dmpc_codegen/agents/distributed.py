@@ -1,0 +1,79 @@
+"""Algorithm 2: each vehicle solves (3) against the other's latest plan, the UAV also (2)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..config import Config
+from ..safety import landing_allowed
+from .base import SolverFactory, StepOutput, UAVMeasurement
+from .commands import attitude_commands, horizontal_distances
+from .messages import OtherPlan, TrajectoryMessage
+from .planner import Planner
+
+
+def initial_usv_state(config: Config) -> np.ndarray:
+    return np.array(config.initial.usv.position + config.initial.usv.velocity, dtype=float)
+
+
+def initial_uav_state(config: Config) -> np.ndarray:
+    init = config.initial.uav
+    return np.array(init.position[:2] + init.velocity[:2], dtype=float)
+
+
+def desired_velocity(config: Config) -> np.ndarray:
+    v_des = config.usv.desired_velocity
+    return np.zeros(2) if v_des is None else np.array(v_des, dtype=float)
+
+
+def vertical_theta(config: Config, x_v: np.ndarray, x_h: np.ndarray, x_b: np.ndarray) -> dict:
+    """θ of problem (2): d̄ and b̄ from the UAV plan x̄_h and the USV prediction x̂_b."""
+    d = horizontal_distances(x_h, x_b)
+    return {"x0": x_v, "d": d, "b": landing_allowed(d, config.safety)}
+
+
+class DistributedUAV:
+    def __init__(self, config: Config, solvers: SolverFactory):
+        self.config = config
+        self.N = config.horizon
+        self.horizontal = Planner(solvers("distributed_uav", self.N))
+        self.vertical = Planner(solvers("vertical", self.N))
+        self.usv_plan = OtherPlan(initial_usv_state(config))
+
+    def step(self, step: int, measured: UAVMeasurement, inbox: list) -> StepOutput:
+        self.usv_plan.update(inbox)
+        x_b = self.usv_plan.predict(step, self.N + 1)
+        plan = self.horizontal.solve(step, x0=measured.x_h, x_other=x_b)
+        theta_v = vertical_theta(self.config, measured.x_v, plan.x, x_b)
+        vertical = self.vertical.solve(step, **theta_v)
+        a, w_cmd = plan.u[0], vertical.u[0, 0]
+        attitude = attitude_commands(a, w_cmd, measured.x_v[1], self.config.uav.vertical)
+        outbox = [TrajectoryMessage("uav", step, plan.x.copy())]
+        return StepOutput(np.array([a[0], a[1], w_cmd]), outbox, attitude,
+                          {"d": theta_v["d"], "b": theta_v["b"]})
+
+    def counters(self) -> dict:
+        return {"qp_failures": self.horizontal.failures + self.vertical.failures}
+
+    def close(self) -> None:
+        pass
+
+
+class DistributedUSV:
+    def __init__(self, config: Config, solvers: SolverFactory):
+        self.N = config.horizon
+        self.horizontal = Planner(solvers("distributed_usv", self.N))
+        self.uav_plan = OtherPlan(initial_uav_state(config))
+        self.v_des = desired_velocity(config)
+
+    def step(self, step: int, measured: np.ndarray, inbox: list) -> StepOutput:
+        self.uav_plan.update(inbox)
+        x_h = self.uav_plan.predict(step, self.N + 1)
+        plan = self.horizontal.solve(step, x0=measured, x_other=x_h, v_des=self.v_des)
+        return StepOutput(plan.u[0].copy(), [TrajectoryMessage("usv", step, plan.x.copy())])
+
+    def counters(self) -> dict:
+        return {"qp_failures": self.horizontal.failures}
+
+    def close(self) -> None:
+        pass

@@ -1,0 +1,71 @@
+"""What the agents exchange, independent of how it travels (simulated link or network)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class TrajectoryMessage:
+    """A predicted state trajectory x̄ (Algorithms 2 and 3); row 0 is the state at start_step."""
+
+    sender: str
+    start_step: int
+    trajectory: np.ndarray
+
+
+@dataclass(frozen=True)
+class StateMessage:
+    """Algorithm 1, USV ──► UAV: the USV's measured state x_b at ``step``."""
+
+    sender: str
+    step: int
+    state: np.ndarray
+
+
+@dataclass(frozen=True)
+class InputMessage:
+    """Algorithm 1, UAV ──► USV: u_b*[0] computed at ``step``."""
+
+    sender: str
+    step: int
+    input: np.ndarray
+
+
+Message = TrajectoryMessage | StateMessage | InputMessage
+
+
+def shift_trajectory(x: np.ndarray, n: int, length: int | None = None) -> np.ndarray:
+    """The paper's n-step shift: x_new[k] = x_old[k+n] for k ≤ N−n, x_old[N] after.
+
+    ``length`` rows are returned (default: as many as ``x`` has), padding with the last row.
+    """
+    if n < 0:
+        raise ValueError(f"shift must be non-negative, got {n}")
+    length = len(x) if length is None else length
+    return x[np.minimum(np.arange(length) + n, len(x) - 1)]
+
+
+class OtherPlan:
+    """The most recent predicted trajectory x̂_other of the other vehicle.
+
+    Until a plan arrives, the other vehicle is assumed to hold its initial state.
+    """
+
+    def __init__(self, initial_state: np.ndarray):
+        self.trajectory = np.asarray(initial_state, dtype=float)[None, :]
+        self.start_step = 0
+        self.received = 0
+
+    def update(self, inbox: list) -> None:
+        for message in inbox:
+            if isinstance(message, TrajectoryMessage) and message.start_step >= self.start_step:
+                self.trajectory = message.trajectory
+                self.start_step = message.start_step
+                self.received += 1
+
+    def predict(self, step: int, length: int) -> np.ndarray:
+        """x̂_other[0..length−1] starting at ``step``, shifted by the iterations elapsed."""
+        return shift_trajectory(self.trajectory, max(step - self.start_step, 0), length)

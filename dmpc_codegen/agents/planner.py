@@ -1,0 +1,63 @@
+"""One QP with its solver and the agent's previous plan to fall back on."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .messages import shift_trajectory
+
+
+@dataclass
+class Plan:
+    """An optimal (or fallback) solution: x (N+1 rows), u (N rows), first row at start_step."""
+
+    x: np.ndarray
+    u: np.ndarray
+    start_step: int
+    extra: dict
+
+    def shifted_to(self, step: int) -> "Plan":
+        n = step - self.start_step
+        return Plan(shift_trajectory(self.x, n), shift_trajectory(self.u, n), step,
+                    {k: shift_trajectory(v, n) for k, v in self.extra.items()})
+
+
+class Planner:
+    """Solves one ParametricQP; on a failed solve returns the previous plan, shifted.
+
+    A failed QP never becomes a command: the fallback is the last good plan moved to the
+    current step (the paper's shift), and ``failures`` counts how often it was used.
+    """
+
+    def __init__(self, solver, state_key: str = "x", input_key: str = "u"):
+        self.solver = solver
+        self.qp = solver.qp
+        self.state_key, self.input_key = state_key, input_key
+        self.previous: Plan | None = None
+        self.failures = 0
+        self.last_result = None
+
+    def solve(self, step: int, **theta) -> Plan:
+        result = self.solver.solve(self.qp.pack_theta(**theta))
+        self.last_result = result
+        if result.ok:
+            parts = self.qp.unpack(result.z)
+            x, u = parts.pop(self.state_key), parts.pop(self.input_key)
+            self.previous = Plan(x, u, step, parts)
+            return self.previous
+        self.failures += 1
+        if self.previous is None:
+            self.previous = self._hold(step, theta)
+        return self.previous.shifted_to(step)
+
+    def _hold(self, step: int, theta: dict) -> Plan:
+        """No plan yet: every vehicle stays at its measured state (x0…) with zero input."""
+        parts = self.qp.unpack(np.zeros(self.qp.n))
+        for key in parts:
+            if key.startswith("x"):
+                x0 = theta.get("x0" + key[1:], theta.get("x0"))
+                parts[key] = np.tile(np.ravel(x0), (self.qp.horizon + 1, 1))
+        x, u = parts.pop(self.state_key), parts.pop(self.input_key)
+        return Plan(x, u, step, parts)

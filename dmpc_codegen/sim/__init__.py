@@ -1,0 +1,1 @@
+"""Closed-loop simulation: plant, simulated link, fixed-step loop, run directory."""

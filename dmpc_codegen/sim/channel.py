@@ -1,0 +1,52 @@
+"""The simulated link, one per direction: dropout windows, Bernoulli loss, fixed delay."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..config import CommsParams
+
+
+@dataclass
+class LinkCounters:
+    sent: int = 0
+    lost: int = 0
+    delivered: int = 0
+
+
+class Link:
+    """Messages sent at step k arrive at step k + 1 + delay_steps, unless lost.
+
+    A message sent inside a dropout window is lost (nothing goes either way), otherwise it is
+    lost with probability ``loss_probability``. One random draw per message keeps runs with
+    the same seed identical whatever the probability.
+    """
+
+    def __init__(self, comms: CommsParams, sample_time: float, rng: np.random.Generator):
+        self.comms = comms
+        self.sample_time = sample_time
+        self.rng = rng
+        self.queue: list[tuple[int, int, object]] = []
+        self.counters = LinkCounters()
+
+    def in_dropout(self, step: int) -> bool:
+        t = step * self.sample_time
+        return any(d.start_s <= t + 1e-9 < d.start_s + d.duration_s for d in self.comms.dropouts)
+
+    def send(self, message, step: int) -> bool:
+        self.counters.sent += 1
+        draw = self.rng.random()
+        if self.in_dropout(step) or draw < self.comms.loss_probability:
+            self.counters.lost += 1
+            return False
+        self.queue.append((step + 1 + self.comms.delay_steps, self.counters.sent, message))
+        return True
+
+    def receive(self, step: int) -> list:
+        """Every message due by ``step``, oldest first."""
+        due = sorted((m for m in self.queue if m[0] <= step), key=lambda m: (m[0], m[1]))
+        self.queue = [m for m in self.queue if m[0] > step]
+        self.counters.delivered += len(due)
+        return [m[2] for m in due]
