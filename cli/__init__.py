@@ -7,6 +7,8 @@ import click
 from .bench import bench
 from .check import check
 from .common import DmpcGroup
+from .generate import generate
+from .simulate import plot, simulate
 
 
 @click.group(cls=DmpcGroup)
@@ -17,3 +19,6 @@ def main() -> None:
 
 main.add_command(check)
 main.add_command(bench)
+main.add_command(simulate)
+main.add_command(plot)
+main.add_command(generate)

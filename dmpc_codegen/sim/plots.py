@@ -1,0 +1,95 @@
+"""Plots of a landing, after the paper's Figs. 6–7, plus a top view and altitude over time."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ..config import Config  # noqa: E402
+from ..safety import min_height  # noqa: E402
+
+PLOTS = ("altitude_vs_distance.png", "top_view.png", "altitude_time.png")
+
+
+def _series(rows: list[dict], key: str) -> np.ndarray:
+    return np.array([float(r[key]) for r in rows])
+
+
+def _title(summary: dict) -> str:
+    landed = "landed" if summary.get("landed") else "did not land"
+    return (f"{summary.get('algorithm')} (N={summary.get('horizon')}, "
+            f"{summary.get('backend')}): {landed}, "
+            f"{summary.get('safety_violation_steps')} violation steps")
+
+
+def _dropout_mask(rows: list[dict]) -> np.ndarray:
+    return _series(rows, "link_down").astype(bool) if "link_down" in rows[0] else np.zeros(len(rows), bool)
+
+
+def altitude_vs_distance(ax, config: Config, rows: list[dict]) -> None:
+    d, h = _series(rows, "d"), _series(rows, "uav_h")
+    grid = np.linspace(0, max(d.max(), config.safety.d_s) * 1.1, 400)
+    boundary = min_height(grid, config.safety)
+    ax.fill_between(grid, 0, boundary, hatch="//", facecolor="none", edgecolor="tab:red",
+                    linewidth=0, label="danger region")
+    ax.plot(grid, boundary, color="tab:red", linewidth=1)
+    down = _dropout_mask(rows)
+    ax.plot(np.where(down, np.nan, d), np.where(down, np.nan, h), color="tab:blue",
+            label="UAV, link up")
+    if down.any():
+        edges = down | np.roll(down, -1) | np.roll(down, 1)
+        ax.plot(np.where(edges, d, np.nan), np.where(edges, h, np.nan), "-.",
+                color="tab:orange", label="UAV, communication break")
+    ax.set_xlabel("horizontal distance d_hor (m)")
+    ax.set_ylabel("altitude h_UAV (m)")
+    ax.set_xlim(left=0)
+    ax.set_ylim(bottom=0)
+    ax.legend(loc="lower right")
+
+
+def top_view(ax, rows: list[dict]) -> None:
+    for prefix, label, color in (("uav", "UAV", "tab:blue"), ("usv", "USV", "tab:green")):
+        x, y = _series(rows, f"{prefix}_x"), _series(rows, f"{prefix}_y")
+        ax.plot(x, y, color=color, label=label)
+        ax.plot(x[0], y[0], "o", color=color)
+        ax.plot(x[-1], y[-1], "x", color=color, markersize=9)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(title="o start, x end")
+
+
+def altitude_time(ax, config: Config, rows: list[dict]) -> None:
+    t = _series(rows, "t")
+    ax.plot(t, _series(rows, "uav_h"), label="h_UAV")
+    ax.plot(t, _series(rows, "h_min"), "--", color="tab:red", label="safety bound h_min(d)")
+    ax.plot(t, _series(rows, "d"), ":", color="tab:green", label="distance d")
+    for dropout in config.comms.dropouts:
+        ax.axvspan(dropout.start_s, dropout.start_s + dropout.duration_s, color="tab:orange",
+                   alpha=0.2, label="communication break")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("m")
+    ax.set_ylim(bottom=0)
+    ax.legend()
+
+
+def plot_run(run_dir: str | Path, config: Config, rows: list[dict], summary: dict) -> list[Path]:
+    """Write the three PNGs into ``run_dir``; returns their paths."""
+    run_dir = Path(run_dir)
+    paths = []
+    for name, draw in zip(PLOTS, (lambda ax: altitude_vs_distance(ax, config, rows),
+                                  lambda ax: top_view(ax, rows),
+                                  lambda ax: altitude_time(ax, config, rows))):
+        fig, ax = plt.subplots(figsize=(7, 4.5), dpi=110)
+        draw(ax)
+        ax.set_title(_title(summary), fontsize=9)
+        fig.tight_layout()
+        fig.savefig(run_dir / name, metadata={"Software": None})
+        plt.close(fig)
+        paths.append(run_dir / name)
+    return paths
