@@ -1,0 +1,85 @@
+"""``dmpc-codegen generate``: embedded C solvers for the problems of a config."""
+
+from __future__ import annotations
+
+import os
+import time
+
+import click
+
+from dmpc_codegen.codegen import default_out_dir, generate_solvers
+from dmpc_codegen.config import load_config
+from dmpc_codegen.errors import ProblemError
+from dmpc_codegen.problems import INNER_PROBLEMS, PROBLEM_NAMES
+
+from .common import config_option
+
+
+def _problem_names(values: tuple[str, ...]) -> list[str]:
+    names: list[str] = []
+    for value in values or ("all",):
+        for name in (v.strip() for v in value.split(",")):
+            if not name:
+                continue
+            if name == "all":
+                names.extend(PROBLEM_NAMES)
+            elif name in PROBLEM_NAMES:
+                names.append(name)
+            else:
+                raise ProblemError(f"--problem: unknown name {name!r}; valid names are: all, "
+                                   f"{', '.join(PROBLEM_NAMES)}")
+    return list(dict.fromkeys(names))
+
+
+@click.command()
+@config_option
+@click.option("--problem", "problems", multiple=True, metavar="NAME|all",
+              help="Problem to generate (repeatable, or comma-separated); default: all. "
+                   f"Names: {', '.join(PROBLEM_NAMES)}.")
+@click.option("--horizon", type=int, default=None,
+              help="Horizon N of problems (1)-(3) [default: the config's horizon].")
+@click.option("--inner-horizon", type=int, default=None,
+              help="Horizon of the cascade's inner problems inner_h/b/v "
+                   "[default: the config's inner_horizon].")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
+              help="Output folder [default: generated/].")
+@click.option("--float", "use_float", is_flag=True, help="Single precision (float) solvers.")
+@click.option("--jobs", "-j", type=click.IntRange(min=1), default=os.cpu_count() or 1,
+              show_default="number of CPUs", help="Parallel compile jobs.")
+@click.option("--force", is_flag=True,
+              help="Regenerate and rebuild even when a folder's manifest is unchanged.")
+@click.option("--parameters", type=click.Choice(["auto", "vectors", "matrices"]),
+              default="auto", show_default=True,
+              help="OSQP embedded mode; auto = matrices when P depends on theta or adaptive "
+                   "rho is on (vectors compiles adaptive rho out), else vectors.")
+@click.option("--c-test/--no-c-test", default=True, show_default=True,
+              help="Link all solvers of the output folder into one C program and run it.")
+def generate(config_path: str, problems: tuple[str, ...], horizon: int | None,
+             inner_horizon: int | None, out_dir: str | None, use_float: bool, jobs: int,
+             force: bool, parameters: str, c_test: bool) -> None:
+    """Generate, compile and record embedded solvers in OUT/<problem>_N<N>/.
+
+    Each folder holds OSQP's generated workspace and solver, CasADi's C for the map
+    theta -> (q, l, u [, P]), a C API (<prefix>_solve), a CMake build (static library, C test
+    program, Python extension) and manifest.json.  Builds are offline and deterministic.
+    """
+    config = load_config(config_path)
+    names = _problem_names(problems)
+    outer_n = config.horizon if horizon is None else horizon
+    inner_n = config.inner_horizon if inner_horizon is None else inner_horizon
+    requests = [(name, inner_n if name in INNER_PROBLEMS else outer_n) for name in names]
+    out = default_out_dir() if out_dir is None else out_dir
+    start = time.perf_counter()
+    results = generate_solvers(config, requests, out, use_float=use_float,
+                               parameters=parameters, force=force, jobs=jobs, c_test=c_test,
+                               report=lambda line: click.echo(line, err=True))
+    wall = time.perf_counter() - start
+    click.echo(f"{'folder':<24} {'status':<10} {'files':>6} {'kB':>8} {'generate s':>11} "
+               f"{'compile s':>10}")
+    for r in results:
+        status = "skipped" if r.skipped else "built"
+        click.echo(f"{r.folder.name:<24} {status:<10} {r.source_files:>6} "
+                   f"{r.source_bytes / 1e3:>8.0f} {r.generate_s:>11.2f} {r.build_s:>10.1f}")
+    total_kb = sum(r.source_bytes for r in results) / 1e3
+    click.echo(f"{len(results)} solvers in {out}: {total_kb:.0f} kB of sources, "
+               f"wall time {wall:.1f} s")

@@ -1,0 +1,109 @@
+"""The ``compiled`` backend: a generated embedded C solver, loaded from its folder.
+
+``dmpc-codegen generate`` writes ``generated/<problem>_N<N>/`` with a Python extension around
+the C API; this backend checks the folder's ``manifest.json`` against the requested problem,
+horizon, QP (config) and solver settings, refuses a mismatch, and then offers exactly the
+interpreted backend's interface: ``solve(theta) -> SolveResult``.
+
+The C solver keeps its state in static memory, so one process has one workspace per folder.
+Several CompiledSolver objects on the same folder share it safely: each keeps its own last
+primal/dual solution and restores it as the warm start when it takes over the workspace.
+"""
+
+from __future__ import annotations
+
+import importlib.machinery
+import importlib.util
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..codegen.build import extension_path
+from ..codegen.folder import default_out_dir, folder_name
+from ..codegen.manifest import FORMAT, check_loadable, qp_fingerprint, read_manifest, solver_settings
+from ..config import SolverParams
+from ..errors import ManifestMismatchError
+from ..qp import ParametricQP, check_theta
+from .base import SolveResult, make_result
+
+
+class _Workspace:
+    """One loaded extension module (= one static C workspace) and who used it last."""
+
+    def __init__(self, module):
+        self.module = module
+        self.lock = threading.Lock()
+        self.owner: object | None = None
+
+
+_LOADED: dict[Path, _Workspace] = {}
+_LOADED_LOCK = threading.Lock()
+
+
+def load_extension(path: Path, module_name: str) -> _Workspace:
+    """Import the extension at ``path`` once per process (by resolved path)."""
+    path = Path(path).resolve()
+    with _LOADED_LOCK:
+        if path not in _LOADED:
+            loader = importlib.machinery.ExtensionFileLoader(module_name, str(path))
+            spec = importlib.util.spec_from_file_location(module_name, str(path), loader=loader)
+            module = importlib.util.module_from_spec(spec)
+            loader.exec_module(module)
+            _LOADED[path] = _Workspace(module)
+        return _LOADED[path]
+
+
+class CompiledSolver:
+    """Solves a ParametricQP at θ with its generated C solver, warm-started like OSQP."""
+
+    backend = "compiled"
+
+    def __init__(self, qp: ParametricQP, settings: SolverParams | None = None, *,
+                 folder: str | Path | None = None, generated_dir: str | Path | None = None,
+                 precision: str | None = None):
+        self.qp = qp
+        self.settings = settings or SolverParams()
+        if folder is None:
+            folder = Path(generated_dir or default_out_dir()) / folder_name(qp.name, qp.horizon)
+        self.folder = Path(folder)
+        manifest = read_manifest(self.folder)
+        wanted = {"format": FORMAT, "problem": qp.name, "horizon": int(qp.horizon),
+                  "precision": precision or (manifest or {}).get("precision", "double"),
+                  "qp_fingerprint": qp_fingerprint(qp),
+                  "solver_settings": solver_settings(self.settings)}
+        check_loadable(self.folder, manifest, wanted)
+        self.manifest = manifest
+        path = extension_path(self.folder, manifest["python_module"])
+        if not path.is_file():
+            raise ManifestMismatchError(f"{self.folder}: the Python extension {path.name} is "
+                                        "missing; rerun `dmpc-codegen generate --force` for it")
+        self._workspace = load_extension(path, manifest["python_module"])
+        ext = self._workspace.module
+        dtype = np.float32 if manifest["precision"] == "float" else np.float64
+        if ext.real_size != np.dtype(dtype).itemsize or ext.n_z != qp.n or ext.n_con != qp.m \
+                or ext.n_theta != qp.theta_layout.size:
+            raise ManifestMismatchError(f"{path}: the built extension does not match "
+                                        f"{self.folder / 'manifest.json'}; rerun generate --force")
+        self._theta = np.zeros(qp.theta_layout.size, dtype)
+        self._z = np.zeros(qp.n, dtype)
+        self._y = np.zeros(qp.m, dtype)
+        self._solved_once = False
+
+    def solve(self, theta) -> SolveResult:
+        start = time.perf_counter()
+        self._theta[:] = check_theta(theta, self.qp.theta_layout.size)
+        workspace = self._workspace
+        with workspace.lock:
+            if workspace.owner is not self:
+                # Another solver object used this workspace: restore our own warm start.
+                if self._solved_once:
+                    workspace.module.warm_start(self._z, self._y)
+                else:
+                    workspace.module.cold_start()
+                workspace.owner = self
+            flag, status, iterations, *_ = workspace.module.solve(self._theta, self._z, self._y)
+        self._solved_once = True
+        return make_result(self._z, status if flag == 0 else 0, iterations,
+                           time.perf_counter() - start)

@@ -1,0 +1,96 @@
+"""Stage 7: compile a generated folder with CMake; exit status and compiler errors surface.
+
+Nothing is downloaded: the CMake project needs only a C compiler and the Python headers of
+the running interpreter (for the extension module).  Ninja is used when installed.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+import sysconfig
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..errors import CodegenError
+from .folder import BUILD_DIR
+
+LOG_NAME = "dmpc_build.log"
+_ERROR_LINE = re.compile(r"(error|Error|ERROR|undefined reference|No such file|not found)")
+
+
+@dataclass(frozen=True)
+class BuildResult:
+    folder: Path
+    build_dir: Path
+    seconds: float
+
+
+def cmake_executable() -> str:
+    exe = shutil.which("cmake")
+    if exe is None:
+        raise CodegenError("cmake: not found on PATH; install CMake (>= 3.18) and a C compiler "
+                           "to build generated solvers")
+    return exe
+
+
+def extension_path(folder: Path, module: str) -> Path:
+    """Where the CMake build of ``folder`` puts its Python extension module."""
+    suffix = sysconfig.get_config_var("EXT_SUFFIX") or ".so"
+    build = Path(folder) / BUILD_DIR
+    for candidate in (build / f"{module}{suffix}", build / "Release" / f"{module}{suffix}"):
+        if candidate.is_file():
+            return candidate
+    return build / f"{module}{suffix}"
+
+
+def cmake_build(source_dir: Path, build_dir: Path | None = None, *, jobs: int = 1,
+                python: bool = True, targets: list[str] | None = None,
+                env: dict | None = None) -> BuildResult:
+    """Configure (first time) and build ``source_dir`` in ``build_dir``; raise CodegenError."""
+    source_dir = Path(source_dir).resolve()
+    build_dir = Path(build_dir).resolve() if build_dir else source_dir / BUILD_DIR
+    build_dir.mkdir(parents=True, exist_ok=True)
+    cmake = cmake_executable()
+    log = build_dir / LOG_NAME
+    start = time.perf_counter()
+    outputs: list[str] = []
+    if not (build_dir / "CMakeCache.txt").is_file():
+        configure = [cmake, "-S", str(source_dir), "-B", str(build_dir),
+                     "-DCMAKE_BUILD_TYPE=Release", f"-DPython_EXECUTABLE={sys.executable}",
+                     f"-DDMPC_BUILD_PYTHON={'ON' if python else 'OFF'}"]
+        if shutil.which("ninja"):
+            configure += ["-G", "Ninja"]
+        _run(configure, "configure", source_dir, log, outputs, env)
+    command = [cmake, "--build", str(build_dir), "--parallel", str(max(1, int(jobs)))]
+    for target in targets or []:
+        command += ["--target", target]
+    _run(command, "build", source_dir, log, outputs, env)
+    return BuildResult(source_dir, build_dir, time.perf_counter() - start)
+
+
+def _run(command: list[str], step: str, source_dir: Path, log: Path, outputs: list[str],
+         env: dict | None) -> None:
+    try:
+        proc = subprocess.run(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                              text=True, env={**os.environ, **(env or {})})
+    except OSError as exc:
+        raise CodegenError(f"{source_dir.name}: cannot run {command[0]}: {exc}") from None
+    text = f"$ {' '.join(command)}\n{proc.stdout}"
+    outputs.append(text)
+    log.write_text("".join(outputs))
+    if proc.returncode != 0:
+        raise CodegenError(
+            f"{source_dir.name}: CMake {step} failed (exit status {proc.returncode}); "
+            f"full log: {log}\n{_error_excerpt(proc.stdout)}", output=proc.stdout)
+
+
+def _error_excerpt(output: str, limit: int = 25) -> str:
+    lines = [line for line in output.splitlines() if _ERROR_LINE.search(line)]
+    if not lines:
+        lines = output.splitlines()[-limit:]
+    return "\n".join(lines[:limit])

@@ -1,0 +1,269 @@
+"""The code generation pipeline, one stage per module:
+
+    build problem ─► set up folder ─► generate OSQP ─► generate CasADi data map
+                  ─► write wrapper from templates ─► write CMake ─► compile ─► manifest
+
+:func:`generate_solver` runs it for one ParametricQP; :func:`generate_solvers` runs it for
+several (problem, horizon) pairs of a config, compiling up to ``jobs`` at a time while the next
+folder's sources are generated, and finally links all solvers of the output folder into one
+C test program.  A folder whose manifest equals what would be written now is skipped.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import tempfile
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Iterable
+
+import casadi as ca
+import scipy.sparse as sp
+
+from ..config import Config, config_hash
+from ..errors import CodegenError
+from ..problems import build_problem
+from . import build as build_stage
+from .casadi_sources import generate_data_map
+from .cmake import write_multi_solver_cmake, write_solver_cmake
+from .folder import (BUILD_DIR, MANIFEST, clean_dir, default_out_dir, extension_module_name,
+                     folder_name, remove_file, source_size, symbol_prefix, sync_tree)
+from .manifest import is_current, make_manifest, read_manifest, write_manifest
+from .osqp_sources import choose_parameters, generate_osqp, osqp_version
+from .wrapper import solver_context, templates_hash, write_wrapper
+
+Report = Callable[[str], None]
+
+
+@dataclass
+class GeneratedSolver:
+    """One generated folder and what it took."""
+
+    problem: str
+    horizon: int
+    folder: Path
+    manifest: dict
+    skipped: bool
+    generate_s: float = 0.0
+    build_s: float = 0.0
+    changed_files: int = 0
+
+    @property
+    def source_files(self) -> int:
+        return source_size(self.folder)[0]
+
+    @property
+    def source_bytes(self) -> int:
+        return source_size(self.folder)[1]
+
+
+# ── one solver ──────────────────────────────────────────────────────────────────────────
+
+def wanted_manifest(qp, settings, *, use_float: bool = False, parameters: str = "auto",
+                    config_hash_: str | None = None) -> dict:
+    prefix = symbol_prefix(qp.name, qp.horizon)
+    return make_manifest(
+        qp, settings, prefix=prefix, module=extension_module_name(prefix),
+        precision="float" if use_float else "double",
+        parameters=choose_parameters(qp.p_depends_on_theta, settings.osqp_settings(), parameters),
+        config_hash=config_hash_, osqp_version=osqp_version(), templates_hash=templates_hash())
+
+
+def is_up_to_date(folder: Path, wanted: dict) -> bool:
+    found = read_manifest(folder)
+    return is_current(found, wanted) and build_stage.extension_path(
+        folder, wanted["python_module"]).is_file()
+
+
+def write_sources(qp, settings, folder: Path, *, use_float: bool = False,
+                  parameters: str = "auto") -> int:
+    """Stages 2–6: every source of ``folder`` (staged, then synced). Returns #files changed."""
+    folder = Path(folder)
+    prefix = symbol_prefix(qp.name, qp.horizon)
+    settings_kwargs = settings.osqp_settings()
+    with tempfile.TemporaryDirectory(prefix="dmpc_codegen_") as tmp:
+        staging = Path(tmp) / folder.name
+        # Generate OSQP: workspace set up at the nominal θ (as the interpreted backend is).
+        data = qp.evaluate(qp.nominal_theta())
+        P = qp.P.copy()
+        if data.Px is not None:
+            P = sp.csc_matrix((data.Px.copy(), qp.P.indices, qp.P.indptr), shape=qp.P.shape)
+        generate_osqp(staging, P, data.q.copy(), qp.A, data.l.copy(), data.u.copy(),
+                      settings_kwargs, prefix,
+                      choose_parameters(qp.p_depends_on_theta, settings_kwargs, parameters),
+                      use_float)
+        # Generate the CasADi data map θ ↦ (q, l, u [, Px]).
+        casadi_sources = generate_data_map(staging, qp.data_function, prefix,
+                                           qp.p_depends_on_theta, use_float)
+        # Wrapper (C API, C test, Python extension) and CMake, from templates.
+        context = solver_context(qp, prefix, extension_module_name(prefix), casadi_sources,
+                                 osqp_version(), ca.__version__, use_float)
+        write_wrapper(staging, context)
+        write_solver_cmake(staging, context)
+        return len(sync_tree(staging, folder))
+
+
+def compile_solver(folder: Path, *, jobs: int = 1) -> float:
+    """Stage 7: CMake configure + build of the static library, C test and extension."""
+    return build_stage.cmake_build(folder, jobs=jobs, python=True).seconds
+
+
+def generate_solver(qp, settings, out_dir: Path | None = None, *, use_float: bool = False,
+                    parameters: str = "auto", force: bool = False, jobs: int = 1,
+                    config_hash_: str | None = None,
+                    report: Report = lambda line: None) -> GeneratedSolver:
+    """Generate, compile and record one solver in ``out_dir/<problem>_N<N>/``."""
+    job = _prepare(qp, settings, Path(out_dir or default_out_dir()), use_float, parameters,
+                   force, config_hash_)
+    if not job.skipped:
+        _finish(job, jobs)
+    report(_describe(job))
+    return job
+
+
+def _prepare(qp, settings, out_dir: Path, use_float: bool, parameters: str, force: bool,
+             config_hash_: str | None) -> GeneratedSolver:
+    # Set up the folder; skip it when its manifest is what we would write now.
+    folder = out_dir / folder_name(qp.name, qp.horizon)
+    wanted = wanted_manifest(qp, settings, use_float=use_float, parameters=parameters,
+                             config_hash_=config_hash_)
+    job = GeneratedSolver(qp.name, int(qp.horizon), folder, wanted, skipped=False)
+    if not force and is_up_to_date(folder, wanted):
+        job.skipped = True
+        return job
+    # No manifest while the folder is being rewritten: an interrupted or failed run leaves
+    # a folder that the compiled backend refuses.
+    remove_file(folder / MANIFEST)
+    start = time.perf_counter()
+    job.changed_files = write_sources(qp, settings, folder, use_float=use_float,
+                                      parameters=wanted["osqp_parameters"])
+    job.generate_s = time.perf_counter() - start
+    return job
+
+
+def _finish(job: GeneratedSolver, jobs: int) -> None:
+    job.build_s = compile_solver(job.folder, jobs=jobs)
+    write_manifest(job.folder, job.manifest)
+
+
+def _describe(job: GeneratedSolver) -> str:
+    name = job.folder.name
+    if job.skipped:
+        return f"{name}: up to date (manifest unchanged), skipped; use --force to regenerate"
+    return (f"{name}: generated {job.source_files} files, {job.source_bytes / 1e3:.0f} kB "
+            f"in {job.generate_s:.2f} s, compiled in {job.build_s:.1f} s")
+
+
+# ── several solvers ─────────────────────────────────────────────────────────────────────
+
+def generate_solvers(config: Config, requests: Iterable[tuple[str, int]],
+                     out_dir: Path | None = None, *, use_float: bool = False,
+                     parameters: str = "auto", force: bool = False, jobs: int = 1,
+                     c_test: bool = True,
+                     report: Report = lambda line: None) -> list[GeneratedSolver]:
+    """Run the pipeline for each (problem, horizon); compile up to ``jobs`` in parallel.
+
+    ``report`` receives one progress line per event.  With ``c_test`` and at least two
+    solvers in ``out_dir``, they are linked into one C program, which is built and run.
+    """
+    out_dir = Path(out_dir or default_out_dir())
+    out_dir.mkdir(parents=True, exist_ok=True)
+    requests = list(dict.fromkeys((name, int(horizon)) for name, horizon in requests))
+    total = len(requests)
+    concurrency = max(1, min(int(jobs), total))
+    per_build = max(1, int(jobs) // concurrency)
+    chash = config_hash(config)
+    lock = threading.Lock()
+    done = [0]
+    results: list[GeneratedSolver] = []
+
+    def finished(job: GeneratedSolver) -> None:
+        with lock:
+            done[0] += 1
+            report(f"[{done[0]}/{total}] {_describe(job)}")
+
+    def compile_job(job: GeneratedSolver) -> GeneratedSolver:
+        _finish(job, per_build)
+        finished(job)
+        return job
+
+    futures = []
+    with ThreadPoolExecutor(max_workers=concurrency) as pool:
+        try:
+            for name, horizon in requests:
+                qp = build_problem(name, config, horizon)                   # build problem
+                job = _prepare(qp, config.solver, out_dir, use_float, parameters, force, chash)
+                results.append(job)
+                if job.skipped:
+                    finished(job)
+                    continue
+                with lock:
+                    report(f"      {job.folder.name}: sources ready ({job.generate_s:.2f} s), "
+                           "compiling...")
+                futures.append(pool.submit(compile_job, job))
+        finally:
+            errors = []
+            for future in futures:
+                exc = future.exception()
+                if exc is not None:
+                    errors.append(exc)
+    if errors:
+        if len(errors) == 1 or not all(isinstance(e, CodegenError) for e in errors):
+            raise errors[0]
+        raise CodegenError(f"{len(errors)} solver builds failed:\n"
+                           + "\n".join(str(e) for e in errors),
+                           output="\n".join(getattr(e, "output", "") for e in errors))
+    if c_test:
+        multi_solver_test(out_dir, jobs=jobs, report=report)
+    return results
+
+
+def complete_folders(out_dir: Path) -> list[dict]:
+    """The solver folders of ``out_dir`` that have a manifest (i.e. built successfully)."""
+    solvers = []
+    for folder in sorted(Path(out_dir).iterdir()):
+        manifest = read_manifest(folder) if folder.is_dir() else None
+        if manifest and folder.name == folder_name(manifest["problem"], manifest["horizon"]):
+            solvers.append({"folder": folder.name, "prefix": manifest["symbol_prefix"]})
+    return solvers
+
+
+def multi_solver_test(out_dir: Path, *, jobs: int = 1, run: bool = True,
+                      report: Report = lambda line: None) -> Path | None:
+    """Link every complete solver of ``out_dir`` into one C program (-Wall -Werror) and run it.
+
+    Returns the program's path, or None when ``out_dir`` holds fewer than two solvers.
+    """
+    out_dir = Path(out_dir)
+    solvers = complete_folders(out_dir)
+    if len(solvers) < 2:
+        return None
+    write_multi_solver_cmake(out_dir, solvers)
+    build_dir = out_dir / BUILD_DIR
+    if (build_dir / "CMakeCache.txt").is_file() and not _same_source(build_dir, out_dir):
+        clean_dir(build_dir)
+    result = build_stage.cmake_build(out_dir, build_dir, jobs=jobs, python=False,
+                                     targets=["dmpc_multi_solver_test"])
+    program = build_dir / "dmpc_multi_solver_test"
+    if not run:
+        return program
+    proc = subprocess.run([str(program)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                          text=True)
+    if proc.returncode != 0:
+        raise CodegenError(f"{program}: exit status {proc.returncode}; a solver did not solve "
+                           f"its nominal theta:\n{proc.stdout}", output=proc.stdout)
+    last = proc.stdout.strip().splitlines()[-1] if proc.stdout.strip() else ""
+    report(f"multi-solver C test ({len(solvers)} solvers in one binary, built in "
+           f"{result.seconds:.1f} s): {last}")
+    return program
+
+
+def _same_source(build_dir: Path, source_dir: Path) -> bool:
+    cache = (build_dir / "CMakeCache.txt").read_text(errors="replace")
+    for line in cache.splitlines():
+        if line.startswith("CMAKE_HOME_DIRECTORY:"):
+            return Path(line.split("=", 1)[1]).resolve() == source_dir.resolve()
+    return False
