@@ -1,0 +1,122 @@
+"""Closed-loop landings on the paper's scenarios, checked against the safety region."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from dmpc_codegen.config import load_config
+from dmpc_codegen.sim.simulator import simulate
+
+NOMINAL = "configs/scenarios/nominal.yaml"
+COMM_LOSS = "configs/scenarios/comm_loss.yaml"
+REQUIRED_KEYS = {"algorithm", "backend", "horizon", "landed", "landing_time_s",
+                 "touchdown_distance_m", "touchdown_vertical_speed_mps",
+                 "safety_violation_steps", "min_safety_margin_m", "iteration_ms",
+                 "deadline_misses", "messages_sent", "messages_lost"}
+
+
+@pytest.fixture(scope="module")
+def runs():
+    cache = {}
+
+    def run(scenario, algorithm):
+        if (scenario, algorithm) not in cache:
+            cache[scenario, algorithm] = simulate(load_config(scenario), algorithm)
+        return cache[scenario, algorithm]
+    return run
+
+
+def true_margins(result):
+    """Recompute the safety margin from the logged true states, independently of the run."""
+    s = result.config.safety
+    d = np.array([np.hypot(r["uav_x"] - r["usv_x"], r["uav_y"] - r["usv_y"]) for r in result.rows])
+    h = np.array([r["uav_h"] for r in result.rows])
+    bound = np.where(d >= s.d_s, s.h_s, np.where(d >= s.d_l, s.h_s * (d - s.d_l) / (s.d_s - s.d_l), 0))
+    return h - bound
+
+
+@pytest.mark.parametrize("algorithm", ["centralized", "distributed", "cascade"])
+def test_nominal_landing_is_safe(runs, algorithm):
+    result = runs(NOMINAL, algorithm)
+    summary = result.summary
+    assert REQUIRED_KEYS <= set(summary)
+    assert summary["landed"], summary
+    assert summary["touchdown_distance_m"] < result.config.safety.d_l
+    assert 0 <= summary["touchdown_vertical_speed_mps"] <= 0.3 + 0.05
+    assert summary["safety_violation_steps"] == 0
+    assert true_margins(result).min() >= -1e-6
+    assert summary["messages_lost"] == 0 and summary["messages_sent"] > 0
+    assert summary["qp_failures"] == {"uav": 0, "usv": 0}
+
+
+@pytest.mark.parametrize("algorithm", ["distributed", "cascade"])
+def test_distributed_algorithms_stay_safe_through_the_break(runs, algorithm):
+    result = runs(COMM_LOSS, algorithm)
+    assert result.summary["messages_lost"] > 0
+    down = [r["t"] for r in result.rows if r["link_down"]]
+    assert down[0] == pytest.approx(4.0) and down[-1] == pytest.approx(6.45)
+    assert result.summary["safety_violation_steps"] == 0
+    assert true_margins(result).min() >= -1e-6
+    assert result.summary["landed"]
+
+
+def test_centralized_under_the_break_is_reported(runs):
+    """The paper saw Algorithm 1 violate the region; we report what it does, not force it."""
+    summary = runs(COMM_LOSS, "centralized").summary
+    assert summary["messages_lost"] == 100  # 50 steps × both directions
+    assert summary["min_safety_margin_m"] == pytest.approx(true_margins(runs(COMM_LOSS, "centralized")).min())
+
+
+def test_centralized_usv_applies_nothing_without_commands(runs):
+    rows = runs(COMM_LOSS, "centralized").rows
+    # Inputs sent at 3.95 s still arrive at 4.0 s; from then on until the break ends, none.
+    during = [r for r in rows if 4.05 <= r["t"] <= 6.45]
+    assert during and all(r["usv_a_x"] == 0 and r["usv_a_y"] == 0 for r in during)
+    assert any(r["usv_a_x"] != 0 for r in rows if r["t"] < 4.0)
+
+
+def test_runs_are_deterministic():
+    config = load_config(COMM_LOSS)
+    config.comms.loss_probability = 0.2
+    config.duration_s = 3.0
+    a, b = (simulate(config, "distributed").rows for _ in range(2))
+    strip = lambda rows: [{k: v for k, v in r.items() if not k.endswith("_ms")} for r in rows]  # noqa: E731
+    assert strip(a) == strip(b)
+
+
+def cli(*args):
+    return subprocess.run([sys.executable, "-m", "dmpc_codegen.cli", *args], capture_output=True,
+                          text=True)
+
+
+def test_cli_simulate_and_plot(tmp_path):
+    scenario = tmp_path / "short.yaml"
+    scenario.write_text(f"extends: {__import__('os').path.abspath(NOMINAL)}\nhorizon: 30\n"
+                        "outer_horizon: 40\ninner_horizon: 20\n")
+    out = tmp_path / "run"
+    result = cli("simulate", str(scenario), "--algorithm", "cascade", "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert REQUIRED_KEYS <= set(summary) and summary["algorithm"] == "cascade"
+    assert summary["horizon"] == 40 and summary["landed"]
+    header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
+    assert {"t", "uav_h", "d", "margin", "w_cmd", "roll", "pitch"} <= set(header)
+    pngs = sorted(p.name for p in out.glob("*.png"))
+    assert pngs == ["altitude_time.png", "altitude_vs_distance.png", "top_view.png"]
+    for png in out.glob("*.png"):
+        png.unlink()
+    assert cli("plot", str(out)).returncode == 0
+    assert len(list(out.glob("*.png"))) == 3
+
+
+def test_cli_simulate_bad_input(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("safety: {d_s: 0.5}\n")
+    result = cli("simulate", str(bad))
+    assert result.returncode == 2 and "safety.d_s: must be greater than" in result.stderr
+    assert "Traceback" not in result.stderr
+    result = cli("plot", str(tmp_path))
+    assert result.returncode == 2 and "not a run directory" in result.stderr
