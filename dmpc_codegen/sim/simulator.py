@@ -17,7 +17,6 @@ from .plant import Plant, PlantState
 from .summary import summarize
 
 
-
 @dataclass
 class RunResult:
     config: Config
@@ -39,10 +38,17 @@ def _row(step: int, config: Config, s: PlantState, link_down: bool) -> dict:
 
 
 def simulate(config: Config, algorithm: str | None = None, backend: str = "python",
-             solver_dir=None, progress: Callable[[int, int], None] | None = None) -> RunResult:
-    """Run one landing; stops at touchdown (height ≤ landing tolerance) or after duration_s."""
+             solver_dir=None, progress: Callable[[int, int], None] | None = None,
+             solvers=None, stop: Callable[[dict], bool] | None = None) -> RunResult:
+    """Run one landing; stops at touchdown (height ≤ landing tolerance) or after duration_s.
+
+    ``solvers`` replaces the backend's solver factory (e.g. a benchmark baseline), and
+    ``stop(row)``, called after each step with its time-series row (``uav_ms``, ``usv_ms``…),
+    ends the run early when it returns True.
+    """
     algorithm = algorithm or config.algorithm
-    uav, usv = make_agents(config, solver_factory(backend, config, solver_dir), algorithm)
+    solvers = solvers or solver_factory(backend, config, solver_dir)
+    uav, usv = make_agents(config, solvers, algorithm)
     plant = Plant(config)
     rng = np.random.default_rng(config.seed)
     up, down = (Link(config.comms, config.sample_time, r) for r in rng.spawn(2))
@@ -70,7 +76,7 @@ def simulate(config: Config, algorithm: str | None = None, backend: str = "pytho
             s = plant.step(out_uav.command, out_usv.command)
             if progress:
                 progress(k + 1, steps)
-            if s.x_v[0] <= config.landing_tolerance_m:
+            if s.x_v[0] <= config.landing_tolerance_m or (stop and stop(row)):
                 break
         rows.append(_row(len(rows), config, plant.state, up.in_dropout(len(rows))))
     finally:
