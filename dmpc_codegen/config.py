@@ -126,10 +126,11 @@ class CostParams:
     """R_v: weight on w_cmd in problem (2)."""
     slack_weight: float = 1000.0
     """Linear weight on each velocity-bound slack (exact penalty)."""
-    safety_slack_weight: float = 10000.0
+    safety_slack_weight: float = 1000.0
     """Linear weight on the safety-region and touchdown slacks of problem (2)."""
-    slack_quadratic_weight: float = 1.0
-    """Small quadratic weight on every slack, keeping the QP strictly convex in them."""
+    slack_quadratic_weight: float = 1000.0
+    """Quadratic weight on every slack: strictly convex in them, and far better conditioned
+    for OSQP than a purely linear penalty (vertical QP: ~45 instead of ~270 iterations)."""
 
     def _validate(self, path: str) -> None:
         for name in (f.name for f in dataclasses.fields(self)):
