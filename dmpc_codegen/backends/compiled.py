@@ -6,8 +6,9 @@ horizon, QP (config) and solver settings, refuses a mismatch, and then offers ex
 interpreted backend's interface: ``solve(theta) -> SolveResult``.
 
 The C solver keeps its state in static memory, so one process has one workspace per folder.
-Several CompiledSolver objects on the same folder share it safely: each keeps its own last
-primal/dual solution and restores it as the warm start when it takes over the workspace.
+Several CompiledSolver objects on the same folder share it safely: each keeps its own solver
+state (last primal/dual solution and the adapted step size ρ) and restores it when it takes
+over the workspace, so each behaves exactly like its own interpreted OSQP object.
 """
 
 from __future__ import annotations
@@ -90,20 +91,25 @@ class CompiledSolver:
         self._z = np.zeros(qp.n, dtype)
         self._y = np.zeros(qp.m, dtype)
         self._solved_once = False
+        self._rho = float(self.settings.rho)
 
     def solve(self, theta) -> SolveResult:
         start = time.perf_counter()
         self._theta[:] = check_theta(theta, self.qp.theta_layout.size)
         workspace = self._workspace
         with workspace.lock:
+            ext = workspace.module
             if workspace.owner is not self:
-                # Another solver object used this workspace: restore our own warm start.
+                # Another solver object used this workspace: restore our own state.
+                if workspace.owner is not None and ext.rho() != self._rho:
+                    ext.set_rho(self._rho)
                 if self._solved_once:
-                    workspace.module.warm_start(self._z, self._y)
+                    ext.warm_start(self._z, self._y)
                 else:
-                    workspace.module.cold_start()
+                    ext.cold_start()
                 workspace.owner = self
-            flag, status, iterations, *_ = workspace.module.solve(self._theta, self._z, self._y)
+            flag, status, iterations, *_ = ext.solve(self._theta, self._z, self._y)
+            self._rho = ext.rho()
         self._solved_once = True
         return make_result(self._z, status if flag == 0 else 0, iterations,
                            time.perf_counter() - start)

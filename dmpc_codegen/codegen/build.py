@@ -20,7 +20,7 @@ from ..errors import CodegenError
 from .folder import BUILD_DIR
 
 LOG_NAME = "dmpc_build.log"
-_ERROR_LINE = re.compile(r"(error|Error|ERROR|undefined reference|No such file|not found)")
+_ERROR_LINE = re.compile(r"(\berror\b|undefined reference|no such file|not found|FAILED:)", re.I)
 
 
 @dataclass(frozen=True)
@@ -62,7 +62,8 @@ def cmake_build(source_dir: Path, build_dir: Path | None = None, *, jobs: int = 
     if not (build_dir / "CMakeCache.txt").is_file():
         configure = [cmake, "-S", str(source_dir), "-B", str(build_dir),
                      "-DCMAKE_BUILD_TYPE=Release", f"-DPython_EXECUTABLE={sys.executable}",
-                     f"-DDMPC_BUILD_PYTHON={'ON' if python else 'OFF'}"]
+                     f"-DDMPC_BUILD_PYTHON={'ON' if python else 'OFF'}",
+                     "-DCMAKE_EXPORT_COMPILE_COMMANDS=ON"]
         if shutil.which("ninja"):
             configure += ["-G", "Ninja"]
         _run(configure, "configure", source_dir, log, outputs, env)

@@ -84,6 +84,7 @@ def write_sources(qp, settings, folder: Path, *, use_float: bool = False,
     folder = Path(folder)
     prefix = symbol_prefix(qp.name, qp.horizon)
     settings_kwargs = settings.osqp_settings()
+    parameters = choose_parameters(qp.p_depends_on_theta, settings_kwargs, parameters)
     with tempfile.TemporaryDirectory(prefix="dmpc_codegen_") as tmp:
         staging = Path(tmp) / folder.name
         # Generate OSQP: workspace set up at the nominal θ (as the interpreted backend is).
@@ -92,15 +93,13 @@ def write_sources(qp, settings, folder: Path, *, use_float: bool = False,
         if data.Px is not None:
             P = sp.csc_matrix((data.Px.copy(), qp.P.indices, qp.P.indptr), shape=qp.P.shape)
         generate_osqp(staging, P, data.q.copy(), qp.A, data.l.copy(), data.u.copy(),
-                      settings_kwargs, prefix,
-                      choose_parameters(qp.p_depends_on_theta, settings_kwargs, parameters),
-                      use_float)
+                      settings_kwargs, prefix, parameters, use_float)
         # Generate the CasADi data map θ ↦ (q, l, u [, Px]).
         casadi_sources = generate_data_map(staging, qp.data_function, prefix,
                                            qp.p_depends_on_theta, use_float)
         # Wrapper (C API, C test, Python extension) and CMake, from templates.
         context = solver_context(qp, prefix, extension_module_name(prefix), casadi_sources,
-                                 osqp_version(), ca.__version__, use_float)
+                                 osqp_version(), ca.__version__, use_float, parameters)
         write_wrapper(staging, context)
         write_solver_cmake(staging, context)
         return len(sync_tree(staging, folder))

@@ -57,7 +57,7 @@ def c_identifier(name: str) -> str:
 
 
 def solver_context(qp, prefix: str, module: str, casadi_sources, osqp_version: str,
-                   casadi_version: str, use_float: bool) -> dict:
+                   casadi_version: str, use_float: bool, parameters: str) -> dict:
     """Everything the templates need to know about one solver."""
     fields = [{"cname": c_identifier(f.name), "name": f.name, "offset": f.offset, "size": f.size}
               for f in qp.theta_layout.fields]
@@ -75,6 +75,7 @@ def solver_context(qp, prefix: str, module: str, casadi_sources, osqp_version: s
         "theta_fields": fields,
         "nominal_theta": [c_literal(v) for v in np.asarray(qp.nominal_theta(), float)],
         "real": "float" if use_float else "double",
+        "parameters": parameters,
         "sz_arg": casadi_sources.sz_arg,
         "sz_res": casadi_sources.sz_res,
         "sz_iw": casadi_sources.sz_iw,

@@ -1,0 +1,262 @@
+"""Generated embedded solvers: build offline, link together, agree with the interpreted backend.
+
+One module-scoped generation compiles every problem at a small horizon (≈15 s on 2 cores);
+the other tests reuse it, or copy a folder when they need to break it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from dmpc_codegen.backends import SolveStatus, make_solver
+from dmpc_codegen.backends.compiled import CompiledSolver
+from dmpc_codegen.codegen import generate_solvers, wanted_manifest
+from dmpc_codegen.codegen.build import BUILD_DIR
+from dmpc_codegen.codegen.pipeline import compile_solver, is_up_to_date
+from dmpc_codegen.config import SolverParams, config_from_dict, config_hash, load_config
+from dmpc_codegen.errors import CodegenError, ManifestMismatchError
+from dmpc_codegen.problems import PROBLEM_NAMES, build_problem
+from dmpc_codegen.safety import landing_allowed
+
+N = 8
+REPO = Path(__file__).resolve().parents[1]
+CONFIG = load_config(REPO / "configs" / "paper.yaml")
+
+pytestmark = pytest.mark.skipif(shutil.which("cmake") is None, reason="needs CMake")
+
+
+def source_hashes(out_dir: Path) -> dict[str, tuple[str, int]]:
+    """sha256 and mtime of every generated file (build trees excluded)."""
+    hashes = {}
+    for path in sorted(out_dir.rglob("*")):
+        rel = path.relative_to(out_dir)
+        if path.is_file() and BUILD_DIR not in rel.parts:
+            hashes[rel.as_posix()] = (hashlib.sha256(path.read_bytes()).hexdigest(),
+                                      path.stat().st_mtime_ns)
+    return hashes
+
+
+@pytest.fixture(scope="module")
+def generated(tmp_path_factory):
+    out = tmp_path_factory.mktemp("generated")
+    lines: list[str] = []
+    results = generate_solvers(CONFIG, [(name, N) for name in PROBLEM_NAMES], out, jobs=2,
+                               report=lines.append)
+    return out, results, lines
+
+
+def theta_sequence(qp, count: int, seed: int) -> list[np.ndarray]:
+    """A walk of θ near the nominal one, then wide random draws (constraints active)."""
+    rng = np.random.default_rng(seed)
+    layout = qp.theta_layout
+    thetas = []
+    nominal = qp.nominal_theta()
+    for k in range(count):
+        if qp.name == "vertical":
+            d = np.abs(np.linspace(rng.uniform(0, 5), rng.uniform(0, 3), N + 1))
+            x0 = [rng.uniform(0.2, 6), rng.uniform(-1.0, 0.5)]
+            thetas.append(qp.pack_theta(x0=np.array(x0), d=d,
+                                        b=landing_allowed(d, CONFIG.safety).astype(float)))
+        elif k < count // 2:
+            thetas.append(nominal + rng.normal(0, 0.05 * (k + 1), nominal.size))
+        else:
+            thetas.append(rng.normal(0, 3, layout.size))
+    return thetas
+
+
+def test_generate_reports_progress_and_links_all_solvers(generated):
+    out, results, lines = generated
+    assert [r.folder.name for r in results] == [f"{name}_N{N}" for name in PROBLEM_NAMES]
+    assert not any(r.skipped for r in results)
+    done = [line for line in lines if line.startswith("[")]
+    assert len(done) == len(PROBLEM_NAMES) and done[-1].startswith(f"[{len(PROBLEM_NAMES)}/")
+    assert "7 of 7 solvers solved" in lines[-1]
+    # The multi-solver program links all seven prefixed solvers into one binary.
+    program = out / BUILD_DIR / "dmpc_multi_solver_test"
+    run = subprocess.run([str(program)], capture_output=True, text=True, check=True)
+    assert run.stdout.count("status 1") == len(PROBLEM_NAMES)
+    manifest = json.loads((out / f"vertical_N{N}" / "manifest.json").read_text())
+    assert manifest["problem"] == "vertical" and manifest["horizon"] == N
+    assert manifest["p_depends_on_theta"] and manifest["osqp_parameters"] == "matrices"
+    assert manifest["config_hash"] == config_hash(CONFIG)
+    assert manifest["theta_layout"][1] == {"name": "d", "offset": 2, "shape": [N + 1]}
+    assert manifest["solver_settings"]["eps_abs"] == CONFIG.solver.eps_abs
+    assert set(manifest["versions"]) == {"casadi", "osqp", "templates"}
+    assert manifest["dimensions"]["n"] == build_problem("vertical", CONFIG, N).n
+
+
+@pytest.mark.parametrize("name", PROBLEM_NAMES)
+def test_compiled_agrees_with_interpreted(generated, name):
+    out, _, _ = generated
+    qp = build_problem(name, CONFIG, N)
+    interpreted = make_solver("python", qp, CONFIG.solver)
+    compiled = make_solver("compiled", qp, CONFIG.solver, generated_dir=out)
+    assert compiled.backend == "compiled"
+    tol = 10 * max(CONFIG.solver.eps_abs, CONFIG.solver.eps_rel)
+    for theta in theta_sequence(qp, 12, seed=PROBLEM_NAMES.index(name)):
+        a, b = interpreted.solve(theta), compiled.solve(theta)
+        assert b.status == a.status
+        assert b.solve_time_s > 0 and b.iterations > 0
+        if a.ok:
+            scale = 1 + np.abs(a.z).max()
+            assert np.abs(a.z - b.z).max() <= tol * scale
+        else:
+            assert b.z is None
+
+
+def test_c_test_programs_build_with_wall_werror_and_run(generated):
+    out, _, _ = generated
+    for name in PROBLEM_NAMES:
+        folder = out / f"{name}_N{N}"
+        prefix = json.loads((folder / "manifest.json").read_text())["symbol_prefix"]
+        commands = json.loads((folder / BUILD_DIR / "compile_commands.json").read_text())
+        assert len(commands) > 10
+        for entry in commands:
+            assert "-Wall" in entry["command"] and "-Werror" in entry["command"], entry["file"]
+        test_c = [e for e in commands if e["file"].endswith(f"{prefix}test.c")][0]["command"]
+        assert "-Wextra" in test_c
+        run = subprocess.run([str(folder / BUILD_DIR / f"{prefix}test")], capture_output=True,
+                             text=True)
+        assert run.returncode == 0, run.stdout
+        assert f"{name} N={N}: flag 0 status 1" in run.stdout
+
+
+@pytest.mark.skipif(shutil.which("nm") is None, reason="needs nm")
+def test_every_symbol_is_prefixed_and_nothing_allocates(generated):
+    out, _, _ = generated
+    for name in PROBLEM_NAMES:
+        folder = out / f"{name}_N{N}"
+        prefix = json.loads((folder / "manifest.json").read_text())["symbol_prefix"]
+        library = folder / BUILD_DIR / f"lib{prefix}solver.a"
+        defined = subprocess.run(["nm", "-g", "--defined-only", str(library)], check=True,
+                                 capture_output=True, text=True).stdout
+        globals_ = [line.split()[-1] for line in defined.splitlines() if len(line.split()) == 3]
+        assert globals_ and all(s.startswith(prefix) for s in globals_), \
+            [s for s in globals_ if not s.startswith(prefix)]
+        undefined = subprocess.run(["nm", "-u", str(library)], check=True, capture_output=True,
+                                   text=True).stdout.split()
+        assert not {"malloc", "calloc", "realloc", "free"} & set(undefined)
+
+
+def test_regeneration_is_skipped_and_byte_identical(generated):
+    out, _, _ = generated
+    before = source_hashes(out)
+    assert any(key.endswith("_osqp_workspace.c") for key in before)
+    lines: list[str] = []
+    again = generate_solvers(CONFIG, [(name, N) for name in PROBLEM_NAMES], out, jobs=2,
+                             report=lines.append)
+    assert all(r.skipped for r in again)
+    assert sum("up to date" in line for line in lines) == len(PROBLEM_NAMES)
+    assert source_hashes(out) == before  # not even rewritten
+    forced = generate_solvers(CONFIG, [("vertical", N), ("inner_v", N)], out, force=True)
+    assert not any(r.skipped for r in forced)
+    after = source_hashes(out)
+    assert {k: v[0] for k, v in after.items()} == {k: v[0] for k, v in before.items()}
+    for text in (out / f"vertical_N{N}").glob("*.[ch]"):
+        assert str(out) not in text.read_text()  # no absolute paths
+        assert " 2026" not in text.read_text() and "autogenerated by OSQP on" not in text.read_text()
+
+
+def test_changed_config_is_detected(generated):
+    out, _, _ = generated
+    changed = config_from_dict({"cost": {"input_weight": 0.2}})
+    qp = build_problem("distributed_uav", changed, N)
+    folder = out / f"distributed_uav_N{N}"
+    assert not is_up_to_date(folder, wanted_manifest(qp, changed.solver,
+                                                     config_hash_=config_hash(changed)))
+    qp_same = build_problem("distributed_uav", CONFIG, N)
+    assert is_up_to_date(folder, wanted_manifest(qp_same, CONFIG.solver,
+                                                 config_hash_=config_hash(CONFIG)))
+    with pytest.raises(ManifestMismatchError, match="the QP differs .*config changed"):
+        CompiledSolver(qp, changed.solver, generated_dir=out)
+
+
+def test_mismatched_manifest_is_refused(generated, tmp_path):
+    out, _, _ = generated
+    qp = build_problem("vertical", CONFIG, N)
+    with pytest.raises(ManifestMismatchError, match=r"horizon is 8, wanted 9"):
+        CompiledSolver(build_problem("vertical", CONFIG, N + 1), CONFIG.solver,
+                       folder=out / f"vertical_N{N}")
+    with pytest.raises(ManifestMismatchError, match=r"problem is 'vertical', wanted 'inner_v'"):
+        CompiledSolver(build_problem("inner_v", CONFIG, N), CONFIG.solver,
+                       folder=out / f"vertical_N{N}")
+    with pytest.raises(ManifestMismatchError, match=r"solver settings differ: eps_abs=0.001 "
+                                                    r"\(wanted 1e-05\)"):
+        CompiledSolver(qp, SolverParams(eps_abs=1e-5), generated_dir=out)
+    with pytest.raises(ManifestMismatchError, match="no manifest.json .*dmpc-codegen generate "
+                                                    "--problem vertical --horizon 8"):
+        CompiledSolver(qp, CONFIG.solver, generated_dir=tmp_path)
+
+
+def test_solvers_sharing_a_workspace_keep_their_own_warm_start(generated):
+    out, _, _ = generated
+    qp = build_problem("distributed_usv", CONFIG, N)
+    compiled = [CompiledSolver(qp, CONFIG.solver, generated_dir=out) for _ in range(2)]
+    interpreted = [make_solver("python", qp, CONFIG.solver) for _ in range(2)]
+    thetas = theta_sequence(qp, 6, seed=7)
+    tol = 10 * max(CONFIG.solver.eps_abs, CONFIG.solver.eps_rel)
+    for k, theta in enumerate(thetas):
+        for i in range(2):  # interleaved: each object takes the workspace over every solve
+            th = theta if i == 0 else thetas[-1 - k]
+            a, b = interpreted[i].solve(th), compiled[i].solve(th)
+            assert a.status == b.status == SolveStatus.SOLVED
+            assert np.abs(a.z - b.z).max() <= tol * (1 + np.abs(a.z).max())
+
+
+def test_compiler_failure_surfaces_the_error(generated, tmp_path):
+    out, _, _ = generated
+    folder = tmp_path / f"inner_v_N{N}"
+    shutil.copytree(out / f"inner_v_N{N}", folder, ignore=shutil.ignore_patterns(BUILD_DIR))
+    source = folder / f"inner_v_n{N}_solver.c"
+    source.write_text(source.read_text() + "\n#error deliberately broken\n")
+    with pytest.raises(CodegenError, match="CMake build failed \\(exit status [1-9]") as info:
+        compile_solver(folder)
+    assert "deliberately broken" in str(info.value)
+    assert "deliberately broken" in info.value.output
+    assert (folder / BUILD_DIR / "dmpc_build.log").is_file()
+
+
+def test_float_solver(tmp_path):
+    qp = build_problem("inner_v", CONFIG, N)
+    results = generate_solvers(CONFIG, [("inner_v", N)], tmp_path, use_float=True)
+    assert results[0].manifest["precision"] == "float"
+    assert "typedef float inner_v_n8_real;" in (tmp_path / f"inner_v_N{N}" /
+                                                f"inner_v_n{N}_solver.h").read_text()
+    compiled = CompiledSolver(qp, CONFIG.solver, generated_dir=tmp_path)
+    interpreted = make_solver("python", qp, CONFIG.solver)
+    for theta in theta_sequence(qp, 6, seed=3):
+        a, b = interpreted.solve(theta), compiled.solve(theta)
+        assert b.status == SolveStatus.SOLVED and b.z.dtype == np.float64
+        assert np.abs(a.z - b.z).max() <= 1e-2 * (1 + np.abs(a.z).max())
+    with pytest.raises(ManifestMismatchError, match="precision is 'float', wanted 'double'"):
+        CompiledSolver(qp, CONFIG.solver, generated_dir=tmp_path, precision="double")
+
+
+def test_cli_generate(generated):
+    out, _, _ = generated
+    from dmpc_codegen.cli import main
+
+    runner = CliRunner()
+    config = str(REPO / "configs" / "paper.yaml")
+    result = runner.invoke(main, ["generate", "--config", config, "--problem", "all",
+                                  "--horizon", str(N), "--inner-horizon", str(N),
+                                  "--out", str(out), "--jobs", "2"])
+    assert result.exit_code == 0, result.output
+    assert result.output.count("skipped") >= len(PROBLEM_NAMES)
+    assert f"inner_b_N{N}" in result.output
+    bad = runner.invoke(main, ["generate", "--config", config, "--problem", "lateral",
+                               "--out", str(out)])
+    assert bad.exit_code == 2
+    assert "Error: --problem: unknown name 'lateral'; valid names are: all, centralized" \
+        in bad.output
+    short = runner.invoke(main, ["generate", "--config", config, "--problem", "vertical",
+                                 "--horizon", "1", "--out", str(out)])
+    assert short.exit_code == 2 and "horizon: must be an integer of at least 2" in short.output
