@@ -21,8 +21,16 @@ def check(config_file: str, no_sizes: bool) -> None:
         return
     click.echo(f"{'problem':<16} {'N':>6} {'variables':>10} {'constraints':>12} "
                f"{'nnz(P)+nnz(A)':>14} {'theta':>7}")
-    for name in PROBLEM_NAMES:
-        horizon = default_horizon(name, config)
+    for name, horizon in configured_problems(config):
         dims = build_problem(name, config, horizon).dimensions()
         click.echo(f"{name:<16} {horizon:>6} {dims['n']:>10} {dims['m']:>12} "
                    f"{dims['nnz_P'] + dims['nnz_A']:>14} {dims['n_theta']:>7}")
+
+
+def configured_problems(config) -> list[tuple[str, int]]:
+    """Every (problem, N) the config's algorithms use, the cascade's outer horizon included."""
+    pairs = [(name, default_horizon(name, config)) for name in PROBLEM_NAMES]
+    outer = config.outer_horizon
+    if outer and outer != config.horizon:
+        pairs += [(name, outer) for name in ("distributed_uav", "distributed_usv", "vertical")]
+    return pairs
