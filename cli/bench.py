@@ -32,3 +32,70 @@ def bench_qp(config_path: str, problems: str, horizons: list[int], backend: str)
     with click.progressbar(length=total, label="solving", file=click.get_text_stream("stderr")) as bar:
         rows = scaling_table(names, horizons, config, backend, progress=lambda row: bar.update(1))
     click.echo(format_markdown(rows))
+
+
+@bench.command("horizon")
+@click.option("--config", "config_path", default="configs/scenarios/nominal.yaml",
+              show_default=True, help="Scenario YAML of the timed landings.")
+@click.option("--algorithms", default="centralized,distributed,cascade", show_default=True,
+              help="Comma-separated algorithms.")
+@click.option("--backend", type=click.Choice(["python", "compiled"]), default="python",
+              show_default=True, help="Backend of the sparse formulation.")
+@click.option("--rate", type=click.FloatRange(min=0, min_open=True), default=20.0,
+              show_default=True, help="Update rate (Hz): the deadline is 1/rate.")
+@click.option("--iterations", type=click.IntRange(min=1), default=100, show_default=True,
+              help="Consecutive iterations timed after the warm-up.")
+@click.option("--warmup", type=click.IntRange(min=0), default=10, show_default=True)
+@click.option("--baseline", type=click.Choice(["condensed", "none"]), default="condensed",
+              show_default=True, help="The paper's condensed formulation, run side by side.")
+@click.option("--max-n", type=click.IntRange(min=2), default=20000, show_default=True,
+              help="Largest horizon tried (sparse).")
+@click.option("--baseline-max-n", type=click.IntRange(min=2), default=3000, show_default=True)
+@click.option("--baseline-budget", "baseline_budget_s", type=click.FloatRange(min=0),
+              default=900.0, show_default=True,
+              help="Seconds per target after which the condensed sweep stops bisecting.")
+@click.option("--tolerance", type=click.FloatRange(min=0), default=0.02, show_default=True,
+              help="Bisection stops at this relative bracket width.")
+@click.option("--solver-dir", default=None, help="Where --backend compiled generates solvers "
+              "[default: OUT/generated].")
+@click.option("--out", "out_dir", default="runs/bench-horizon", show_default=True,
+              type=click.Path(file_okay=False))
+@click.option("--quick", is_flag=True, help="Tiny horizons, few iterations (smoke test).")
+def bench_horizon(config_path, algorithms, backend, rate, iterations, warmup, baseline, max_n,
+                  baseline_max_n, baseline_budget_s, tolerance, solver_dir, out_dir, quick):
+    """Largest N meeting the paper's 20 Hz criterion, per algorithm, vs the condensed form."""
+    import shlex  # noqa: PLC0415
+    import sys  # noqa: PLC0415
+    from pathlib import Path  # noqa: PLC0415
+
+    from dmpc_codegen.bench.horizon import (HorizonSettings, quick_settings, run_benchmark,  # noqa: PLC0415
+                                            write_outputs)
+    from dmpc_codegen.config import ALGORITHMS  # noqa: PLC0415
+
+    config = load_config(config_path)
+    names = [a.strip() for a in algorithms.split(",") if a.strip()]
+    unknown = [a for a in names if a not in ALGORITHMS]
+    if unknown or not names:
+        raise click.BadParameter(f"unknown {unknown}; choose from {', '.join(ALGORITHMS)}",
+                                 param_hint="--algorithms")
+    if quick:
+        settings = quick_settings(rate)
+    else:
+        settings = HorizonSettings(rate=rate, iterations=iterations, warmup=warmup, max_n=max_n,
+                                   baseline_max_n=baseline_max_n, tolerance=tolerance,
+                                   baseline_budget_s=baseline_budget_s)
+    solver_dir = solver_dir or str(Path(out_dir) / "generated")
+    with click.progressbar(length=1, label="bench horizon (sweeps)", file=sys.stderr,
+                           show_pos=True) as bar:
+        def report(line: str) -> None:
+            click.echo(f"  {line}", err=True)
+
+        def advance(done: int, total: int) -> None:
+            bar.length = total
+            bar.update(done - bar.pos)
+        data = run_benchmark(config, names, backend, None if baseline == "none" else baseline,
+                             settings, quick, solver_dir, report, advance)
+    command = "dmpc-codegen " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+    paths = write_outputs(data, out_dir, command)
+    click.echo(Path(paths["table"]).read_text())
+    click.echo(f"wrote {', '.join(paths.values())}", err=True)

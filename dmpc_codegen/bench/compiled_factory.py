@@ -1,0 +1,27 @@
+"""A solver factory for the horizon sweep on the ``compiled`` backend: generate, then load.
+
+A sweep visits horizons nobody generated beforehand, so each (problem, N) is generated and
+compiled on first use into ``solver_dir`` (skipped when its manifest is current), then
+loaded by the compiled backend exactly as ``solver_factory('compiled', ...)`` would.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..config import Config
+
+
+def generating_factory(config: Config, solver_dir=None):
+    from ..backends.compiled import CompiledSolver  # noqa: PLC0415 (needs the codegen stack)
+    from ..codegen.pipeline import generate_solver  # noqa: PLC0415
+    from ..problems import build_problem  # noqa: PLC0415
+
+    out_dir = Path(solver_dir or "generated")
+
+    def make(name: str, horizon: int):
+        qp = build_problem(name, config, horizon)
+        generate_solver(qp, config.solver, out_dir)
+        return CompiledSolver(qp, config.solver, generated_dir=out_dir)
+
+    return make

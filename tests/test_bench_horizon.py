@@ -1,0 +1,117 @@
+"""bench horizon: the search logic, the condensed baseline's optimum, the quick CLI run."""
+
+import json
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from dmpc_codegen.backends import InterpretedSolver, SolveStatus
+from dmpc_codegen.bench.condensed import CondensedSolver, prediction_matrices
+from dmpc_codegen.bench.search import find_max_horizon
+from dmpc_codegen.cli import main
+from dmpc_codegen.problems import PROBLEM_NAMES, build_problem
+
+from .reference import solve_reference
+from .test_problems import CONFIG, PRECISE, random_theta
+
+
+class FakeClock:
+    def __init__(self):
+        self.now = 0.0
+
+    def __call__(self):
+        return self.now
+
+
+@pytest.mark.parametrize("true_max", [2, 3, 49, 50, 51, 777, 1234, 99_999])
+def test_search_finds_the_threshold_of_a_monotone_cost(true_max):
+    calls = []
+
+    def meets(n):
+        calls.append(n)
+        return 1e-3 * n <= 1e-3 * true_max  # fake iteration time, linear in N
+
+    result = find_max_horizon(meets, start=50, floor=2, cap=100_000, tolerance=0.0)
+    assert result.max_n == true_max
+    assert len(calls) == len(set(calls))  # nothing evaluated twice
+    assert len(calls) < 2 * np.log2(100_000) + 2
+    lo, hi = result.bracket
+    assert lo == true_max and (hi is None or hi == true_max + 1)
+
+
+def test_search_tolerance_cap_floor_and_budget():
+    result = find_max_horizon(lambda n: n <= 1000, start=50, tolerance=0.05)
+    assert 1000 / 1.05 <= result.max_n <= 1000
+    assert result.bracket[1] - result.bracket[0] <= 0.05 * result.max_n
+    capped = find_max_horizon(lambda n: True, start=50, cap=300)
+    assert capped.max_n == 300 and capped.capped
+    assert [n for n, _ in capped.evaluations] == [50, 100, 200, 300]
+    none = find_max_horizon(lambda n: False, start=50, floor=5)
+    assert none.max_n is None and none.evaluations[-1] == (5, False)
+    clock = FakeClock()
+
+    def slow(n):
+        clock.now += 10.0
+        return n <= 5000
+
+    budget = find_max_horizon(slow, start=50, budget_s=35, clock=clock)
+    assert budget.budget_exhausted and budget.max_n == 400 and len(budget.evaluations) == 4
+
+
+def test_search_noise_is_tolerated():
+    # Non-monotone outcomes (timing noise) still give an N that met the criterion.
+    outcomes = {n: (n <= 700 and n != 400) for n in range(1, 5000)}
+    result = find_max_horizon(outcomes.__getitem__, start=50, cap=4999, tolerance=0.0)
+    assert outcomes[result.max_n]
+
+
+def test_prediction_matrices():
+    A, B = np.array([[1.0, 0.1], [0.0, 0.9]]), np.array([[0.0], [0.1]])
+    Phi, Lam = prediction_matrices(A, B, 4)
+    rng = np.random.default_rng(0)
+    x0, u = rng.normal(size=2), rng.normal(size=5)
+    x = [x0]
+    for k in range(4):
+        x.append(A @ x[-1] + B @ u[k:k + 1])
+    np.testing.assert_allclose(Phi @ x0 + Lam @ u, np.concatenate(x), atol=1e-14)
+
+
+@pytest.mark.parametrize("name", PROBLEM_NAMES)
+def test_condensed_optimum_equals_sparse_and_reference(name):
+    N = 12
+    qp = build_problem(name, CONFIG, N)
+    sparse, condensed = InterpretedSolver(qp, PRECISE), CondensedSolver(qp, PRECISE)
+    for seed in range(2):
+        theta = random_theta(name, np.random.default_rng(100 + seed))
+        packed = qp.pack_theta(**theta)
+        a, b = sparse.solve(packed), condensed.solve(packed)
+        assert a.status == b.status == SolveStatus.SOLVED
+        np.testing.assert_allclose(b.z, a.z, atol=1e-5)
+        ours = qp.unpack(b.z)
+        for key, value in solve_reference(name, CONFIG, N, theta).items():
+            np.testing.assert_allclose(ours[key], value, atol=1e-3, rtol=1e-3, err_msg=key)
+
+
+def test_quick_mode_end_to_end(tmp_path):
+    out = tmp_path / "bench"
+    result = CliRunner().invoke(main, ["bench", "horizon", "--quick", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    data = json.loads((out / "horizon.json").read_text())
+    keys = {(r["key"], r["formulation"]) for r in data["results"]}
+    assert keys == {(k, f) for k in ("centralized", "distributed", "cascade_inner", "cascade_outer")
+                    for f in ("sparse", "condensed")}
+    for r in data["results"]:
+        assert r["evaluations"] and r["paper_n"] > 0
+        assert r["max_n"] is None or r["max_n"] >= 2
+    assert set(data["fig5"]) == {"sparse", "condensed"}
+    table = (out / "horizon.md").read_text()
+    assert "| centralized | condensed |" in table and "× condensed" in table
+    for png in ("horizon_scaling.png", "fig5_histogram.png"):
+        assert (out / png).read_bytes()[:4] == b"\x89PNG"
+
+
+def test_bad_algorithm_is_a_one_line_error(tmp_path):
+    result = CliRunner().invoke(main, ["bench", "horizon", "--quick", "--algorithms", "fast",
+                                       "--out", str(tmp_path)])
+    assert result.exit_code == 2 and "--algorithms" in result.output
