@@ -8,11 +8,22 @@ import time
 import click
 
 from dmpc_codegen.codegen import default_out_dir, generate_solvers
-from dmpc_codegen.config import load_config
+from dmpc_codegen.config import ALGORITHMS, Config, load_config
 from dmpc_codegen.errors import ProblemError
 from dmpc_codegen.problems import INNER_PROBLEMS, PROBLEM_NAMES
 
 from .common import config_option
+
+
+def algorithm_solvers(algorithm: str, config: Config) -> list[tuple[str, int]]:
+    """The (problem, N) pairs the agents of an algorithm ask for (see dmpc_codegen/agents/)."""
+    N, outer = config.horizon, config.outer_horizon or config.horizon
+    return {
+        "centralized": [("centralized", N), ("vertical", N)],
+        "distributed": [("distributed_uav", N), ("distributed_usv", N), ("vertical", N)],
+        "cascade": [("distributed_uav", outer), ("distributed_usv", outer), ("vertical", outer)]
+        + [(name, config.inner_horizon) for name in INNER_PROBLEMS],
+    }[algorithm]
 
 
 def _problem_names(values: tuple[str, ...]) -> list[str]:
@@ -36,6 +47,11 @@ def _problem_names(values: tuple[str, ...]) -> list[str]:
 @click.option("--problem", "problems", multiple=True, metavar="NAME|all",
               help="Problem to generate (repeatable, or comma-separated); default: all. "
                    f"Names: {', '.join(PROBLEM_NAMES)}.")
+@click.option("--algorithm", "algorithms", multiple=True,
+              type=click.Choice([*ALGORITHMS, "all"]),
+              help="Instead of --problem: the solvers an algorithm's agents use, at the config's "
+                   "horizon / outer_horizon / inner_horizon (repeatable; all = the field-test "
+                   "set).")
 @click.option("--horizon", type=int, default=None,
               help="Horizon N of problems (1)-(3) [default: the config's horizon].")
 @click.option("--inner-horizon", type=int, default=None,
@@ -54,7 +70,8 @@ def _problem_names(values: tuple[str, ...]) -> list[str]:
                    "rho is on (vectors compiles adaptive rho out), else vectors.")
 @click.option("--c-test/--no-c-test", default=True, show_default=True,
               help="Link all solvers of the output folder into one C program and run it.")
-def generate(config_path: str, problems: tuple[str, ...], horizon: int | None,
+def generate(config_path: str, problems: tuple[str, ...], algorithms: tuple[str, ...],
+             horizon: int | None,
              inner_horizon: int | None, out_dir: str | None, use_float: bool, jobs: int,
              force: bool, parameters: str, c_test: bool) -> None:
     """Generate, compile and record embedded solvers in OUT/<problem>_N<N>/.
@@ -64,10 +81,14 @@ def generate(config_path: str, problems: tuple[str, ...], horizon: int | None,
     program, Python extension) and manifest.json.  Builds are offline and deterministic.
     """
     config = load_config(config_path)
-    names = _problem_names(problems)
     outer_n = config.horizon if horizon is None else horizon
     inner_n = config.inner_horizon if inner_horizon is None else inner_horizon
-    requests = [(name, inner_n if name in INNER_PROBLEMS else outer_n) for name in names]
+    requests = [(name, inner_n if name in INNER_PROBLEMS else outer_n)
+                for name in _problem_names(problems)] if problems or not algorithms else []
+    for algorithm in algorithms:
+        for name in (ALGORITHMS if algorithm == "all" else (algorithm,)):
+            requests += algorithm_solvers(name, config)
+    requests = list(dict.fromkeys(requests))
     out = default_out_dir() if out_dir is None else out_dir
     start = time.perf_counter()
     results = generate_solvers(config, requests, out, use_float=use_float,

@@ -192,7 +192,7 @@ def test_mismatched_manifest_is_refused(generated, tmp_path):
                                                     r"\(wanted 1e-05\)"):
         CompiledSolver(qp, SolverParams(eps_abs=1e-5), generated_dir=out)
     with pytest.raises(ManifestMismatchError, match="no manifest.json .*dmpc-codegen generate "
-                                                    "--problem vertical --horizon 8"):
+                                                    "--config .* --problem vertical --horizon 8"):
         CompiledSolver(qp, CONFIG.solver, generated_dir=tmp_path)
 
 

@@ -50,7 +50,7 @@ def extension_path(folder: Path, module: str) -> Path:
 
 def cmake_build(source_dir: Path, build_dir: Path | None = None, *, jobs: int = 1,
                 python: bool = True, targets: list[str] | None = None,
-                env: dict | None = None) -> BuildResult:
+                env: dict | None = None, defines: dict | None = None) -> BuildResult:
     """Configure (first time) and build ``source_dir`` in ``build_dir``; raise CodegenError."""
     source_dir = Path(source_dir).resolve()
     build_dir = Path(build_dir).resolve() if build_dir else source_dir / BUILD_DIR
@@ -64,6 +64,7 @@ def cmake_build(source_dir: Path, build_dir: Path | None = None, *, jobs: int = 
                      "-DCMAKE_BUILD_TYPE=Release", f"-DPython_EXECUTABLE={sys.executable}",
                      f"-DDMPC_BUILD_PYTHON={'ON' if python else 'OFF'}",
                      "-DCMAKE_EXPORT_COMPILE_COMMANDS=ON"]
+        configure += [f"-D{key}={value}" for key, value in sorted((defines or {}).items())]
         if shutil.which("ninja"):
             configure += ["-G", "Ninja"]
         _run(configure, "configure", source_dir, log, outputs, env)

@@ -120,16 +120,22 @@ def is_current(found: dict | None, wanted: dict) -> bool:
     return found is not None and dumps(found) == dumps(wanted)
 
 
+def generate_command(folder: Path, wanted: dict) -> str:
+    """The command line that (re)generates the requested solver into ``folder``'s parent."""
+    inner = str(wanted["problem"]).startswith("inner_")
+    return (f"`dmpc-codegen generate --config <the run's config> --problem {wanted['problem']} "
+            f"--{'inner-horizon' if inner else 'horizon'} {wanted['horizon']} "
+            f"--out {Path(folder).parent}`")
+
+
 def check_loadable(folder: Path, found: dict | None, wanted: dict) -> None:
     """Raise ManifestMismatchError unless ``found`` describes the requested solver."""
     if found is None:
         raise ManifestMismatchError(
             f"{folder}: no {MANIFEST} (not generated, or its build failed); run "
-            f"`dmpc-codegen generate --problem {wanted['problem']} --horizon {wanted['horizon']}`")
+            + generate_command(folder, wanted))
     problems = differences(found, wanted)
     if problems:
         raise ManifestMismatchError(
             f"{Path(folder) / MANIFEST} does not match the requested solver: "
-            + "; ".join(problems)
-            + f". Regenerate with `dmpc-codegen generate --problem {wanted['problem']} "
-              f"--horizon {wanted['horizon']}`")
+            + "; ".join(problems) + ". Regenerate with " + generate_command(folder, wanted))

@@ -244,8 +244,10 @@ def multi_solver_test(out_dir: Path, *, jobs: int = 1, run: bool = True,
     build_dir = out_dir / BUILD_DIR
     if (build_dir / "CMakeCache.txt").is_file() and not _same_source(build_dir, out_dir):
         clean_dir(build_dir)
+    # Link the libraries the per-folder builds made (compiling them again doubles the time).
     result = build_stage.cmake_build(out_dir, build_dir, jobs=jobs, python=False,
-                                     targets=["dmpc_multi_solver_test"])
+                                     targets=["dmpc_multi_solver_test"],
+                                     defines={"DMPC_USE_BUILT_SOLVERS": "ON"})
     program = build_dir / "dmpc_multi_solver_test"
     if not run:
         return program
