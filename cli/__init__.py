@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import click
 
+from .agent import agent
 from .bench import bench
 from .check import check
 from .common import DmpcGroup
@@ -22,3 +23,4 @@ main.add_command(bench)
 main.add_command(simulate)
 main.add_command(plot)
 main.add_command(generate)
+main.add_command(agent)

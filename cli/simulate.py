@@ -61,9 +61,22 @@ def simulate(scenario: str, algorithm: str | None, backend: str, solver_dir: str
 
 
 @click.command()
-@click.argument("run_dir")
-def plot(run_dir: str) -> None:
-    """Redraw the plots of RUN_DIR from its time series."""
+@click.argument("run_dir", required=False)
+@click.option("--merge", nargs=2, default=None, metavar="UAV_LOG USV_LOG",
+              help="First merge two `dmpc-codegen agent` logs into a run directory (--out).")
+@click.option("--out", "out_dir", default=None, help="Run directory written by --merge.")
+def plot(run_dir: str | None, merge: tuple[str, str] | None, out_dir: str | None) -> None:
+    """Redraw the plots of RUN_DIR from its time series (or of merged agent logs)."""
+    if merge:
+        from dmpc_codegen.deploy.merge import merge_logs  # noqa: PLC0415
+
+        config, rows, summary = merge_logs(*merge)
+        run_dir = str(write_run(out_dir or run_dir or "runs/deployed", config, rows, summary,
+                                plots=False))
+        click.echo(f"run directory: {run_dir}")
+        echo_summary(summary)
+    elif run_dir is None:
+        raise click.UsageError("give RUN_DIR, or --merge UAV_LOG USV_LOG [--out RUN_DIR]")
     config, rows, summary = read_run(run_dir)
     for path in plot_run(run_dir, config, rows, summary):
         click.echo(str(path))

@@ -1,0 +1,83 @@
+"""``dmpc-codegen agent uav|usv``: one deployed agent in real time over Zenoh."""
+
+from __future__ import annotations
+
+import signal
+
+import click
+
+from dmpc_codegen.config import ALGORITHMS
+
+
+def _options(f):
+    for option in reversed([
+        click.option("--config", "config_path", required=True,
+                     help="Scenario YAML; both agents must use the same one."),
+        click.option("--algorithm", type=click.Choice(ALGORITHMS), default=None,
+                     help="Override the scenario's algorithm."),
+        click.option("--backend", type=click.Choice(["compiled", "python"]), default="compiled",
+                     show_default=True, help="QP solvers: generated C, or interpreted OSQP."),
+        click.option("--solvers", "solver_dir", default="generated", show_default=True,
+                     help="Folder of generated solvers (compiled backend)."),
+        click.option("--listen", multiple=True, metavar="ENDPOINT",
+                     help="Zenoh endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeatable)."),
+        click.option("--peer", multiple=True, metavar="ENDPOINT",
+                     help="Zenoh endpoint of the other agent, e.g. tcp/10.0.0.2:7447 (repeatable)."),
+        click.option("--log", "log_path", default=None,
+                     help="JSON-lines log [default: runs/agent_<role>.jsonl]."),
+        click.option("--drop-window", "drop_windows", multiple=True, metavar="START:DURATION",
+                     help="Send nothing in [START, START+DURATION) s after the start (repeatable)."),
+        click.option("--loss", "loss_probability", type=float, default=0.0, show_default=True,
+                     help="Probability that a sent message is dropped."),
+        click.option("--seed", type=int, default=None, help="Seed of --loss [default: config seed]."),
+        click.option("--start-timeout", "start_timeout_s", type=float, default=30.0,
+                     show_default=True, help="Seconds to wait for the other agent."),
+        click.option("--silence-timeout", "silence_timeout_s", type=float, default=None,
+                     help="USV: stop after this many silent seconds [default: 5 + longest "
+                          "drop window]."),
+        click.option("--guard-after", "guard_after_steps", type=int, default=None,
+                     help="UAV: hold the safe height once the USV's plan is this many steps "
+                          "old [default: the plan length N]."),
+        click.option("--no-guard", is_flag=True, help="UAV: disable the stale-plan guard."),
+        click.option("--prefix", default="dmpc", show_default=True,
+                     help="Zenoh key prefix (separates several vehicle pairs)."),
+    ]):
+        f = option(f)
+    return f
+
+
+def _run(role: str, **kwargs) -> None:
+    from dmpc_codegen.deploy.app import AgentSpec, build_runner  # noqa: PLC0415
+
+    kwargs["listen"], kwargs["peers"] = list(kwargs["listen"]), list(kwargs.pop("peer"))
+    kwargs["drop_windows"] = list(kwargs["drop_windows"])
+    runner = build_runner(AgentSpec(role=role, **kwargs))
+    # SIGTERM stops like Ctrl-C: the log gets its footer and the peer a BYE.
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    click.echo(f"{role}: waiting for the {'USV' if role == 'uav' else 'UAV'} agent "
+               f"(listen {kwargs['listen']}, peer {kwargs['peers']})", err=True)
+    footer = runner.run()
+    lat = footer["latency_ms"]
+    click.echo(f"{role}: stopped ({footer['stop_reason']}); log {runner.log.path}; "
+               f"overruns {footer['overruns']}; received {footer['decoder'].get('accepted', 0)}, "
+               f"rejected {sum(v for k, v in footer['decoder'].items() if k != 'accepted')}; "
+               f"latency median {lat['median'] if lat['median'] is None else round(lat['median'], 3)} ms")
+
+
+@click.group()
+def agent() -> None:
+    """Run the UAV or the USV agent as its own process (real time, Zenoh transport)."""
+
+
+@agent.command("uav")
+@_options
+def agent_uav(**kwargs) -> None:
+    """The UAV agent: solves its problems at 1/T_s and flies its (simulated) vehicle."""
+    _run("uav", **kwargs)
+
+
+@agent.command("usv")
+@_options
+def agent_usv(**kwargs) -> None:
+    """The USV agent: solves its problem at 1/T_s and steers its (simulated) boat."""
+    _run("usv", **kwargs)

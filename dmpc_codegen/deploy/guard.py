@@ -1,0 +1,51 @@
+"""The UAV's stale-plan guard: when the USV's last plan has run out, do not descend.
+
+The agents shift the last received USV plan (the paper's n-step shift), which pads it with
+its final row: past its end the boat is predicted to stand still at its last planned
+position. A dead or silent USV then becomes a phantom the UAV would happily land on. Once
+no message has arrived for longer than the plan length, the guard replaces the vertical
+command by the solution of problem (2) with d̄ ≥ d_s everywhere (hence b̄ = 0 and h ≥ h_s at
+every step): the UAV climbs to, or holds above, the safe height h_s until the USV is heard
+again. The horizontal command is kept (the UAV follows the last known plan of the boat).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..agents import StepOutput, UAVMeasurement
+from ..agents.commands import attitude_commands
+from ..agents.planner import Planner
+from ..config import Config
+
+
+def plan_length(config: Config, algorithm: str) -> int:
+    """Steps covered by the USV information the UAV receives (its plan's horizon)."""
+    return (config.outer_horizon or config.horizon) if algorithm == "cascade" else config.horizon
+
+
+class StaleGuard:
+    def __init__(self, config: Config, solvers, algorithm: str, after_steps: int | None = None):
+        self.config = config
+        self.horizon = plan_length(config, algorithm)
+        self.after_steps = self.horizon if after_steps is None else int(after_steps)
+        self.vertical = Planner(solvers("vertical", self.horizon))
+        far = config.safety.d_s + 1.0
+        self.d = np.full(self.horizon + 1, far)
+        self.b = np.zeros(self.horizon + 1)
+        self.active_steps = 0
+
+    def stale(self, step: int, last_contact_step: int) -> bool:
+        return step - last_contact_step > self.after_steps
+
+    def __call__(self, step: int, measured: UAVMeasurement, out: StepOutput,
+                 last_contact_step: int) -> tuple[StepOutput, bool]:
+        if not self.stale(step, last_contact_step):
+            return out, False
+        self.active_steps += 1
+        plan = self.vertical.solve(step, x0=measured.x_v, d=self.d, b=self.b)
+        command = np.array(out.command, dtype=float)
+        command[2] = plan.u[0, 0]
+        attitude = attitude_commands(command[:2], command[2], measured.x_v[1],
+                                     self.config.uav.vertical)
+        return StepOutput(command, out.outbox, attitude, {**out.info, "guard": True}), True

@@ -1,0 +1,204 @@
+"""The two-process deployment: UAV and USV agents as separate OS processes over Zenoh (loopback).
+
+Small horizon (N = 20) and the interpreted backend, unless compiled solvers for this config
+exist in $DMPC_TEST_GENERATED (then one extra landing uses them). Each landing runs in real
+time (~11 s); every process is killed in a finally block.
+"""
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dmpc_codegen.deploy.merge import merge_logs
+
+ROOT = Path(__file__).resolve().parents[1]
+CLI = [sys.executable, "-m", "dmpc_codegen.cli"]
+SCENARIO = """\
+extends: {root}/configs/scenarios/nominal.yaml
+horizon: 20
+outer_horizon: 20
+inner_horizon: 10
+duration_s: {duration}
+"""
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def scenario(tmp_path, duration=20.0) -> str:
+    path = tmp_path / "deploy_n20.yaml"
+    path.write_text(SCENARIO.format(root=ROOT, duration=duration))
+    return str(path)
+
+
+class Pair:
+    """Both agents as child processes; the UAV listens, the USV connects."""
+
+    def __init__(self, tmp_path, config, backend="python", extra=(), solvers=None):
+        port = free_port()
+        self.logs = {role: tmp_path / f"{role}.jsonl" for role in ("uav", "usv")}
+        self.procs = {}
+        for role, endpoint in (("uav", ["--listen", f"tcp/127.0.0.1:{port}"]),
+                               ("usv", ["--peer", f"tcp/127.0.0.1:{port}"])):
+            cmd = [*CLI, "agent", role, "--config", config, "--backend", backend,
+                   "--log", str(self.logs[role]), "--start-timeout", "30", *endpoint, *extra]
+            if solvers:
+                cmd += ["--solvers", solvers]
+            self.procs[role] = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE,
+                                                stderr=subprocess.STDOUT, text=True)
+
+    def wait(self, timeout=60.0) -> dict:
+        outputs = {}
+        for role, proc in self.procs.items():
+            out, _ = proc.communicate(timeout=timeout)
+            outputs[role] = (proc.returncode, out)
+        return outputs
+
+    def rows(self, role) -> list[dict]:
+        if not self.logs[role].exists():
+            return []
+        rows = []
+        for line in self.logs[role].read_text().splitlines():
+            try:
+                record = json.loads(line)
+            except json.JSONDecodeError:
+                continue
+            if record.get("type") == "step":
+                rows.append(record)
+        return rows
+
+    def close(self) -> None:
+        for proc in self.procs.values():
+            if proc.poll() is None:
+                proc.kill()
+            proc.communicate()
+
+
+@pytest.fixture
+def pairs():
+    started = []
+
+    def start(*args, **kwargs):
+        pair = Pair(*args, **kwargs)
+        started.append(pair)
+        return pair
+    yield start
+    for pair in started:
+        pair.close()
+
+
+def true_margins(rows, safety):
+    d = np.array([np.hypot(r["uav_x"] - r["usv_x"], r["uav_y"] - r["usv_y"]) for r in rows])
+    h = np.array([r["uav_h"] for r in rows])
+    bound = np.where(d >= safety.d_s, safety.h_s,
+                     np.where(d >= safety.d_l, safety.h_s * (d - safety.d_l) / (safety.d_s - safety.d_l), 0))
+    return h - bound
+
+
+def check_exit(outputs):
+    for role, (code, out) in outputs.items():
+        assert code == 0, f"{role} exited {code}:\n{out}"
+
+
+def land(pairs, tmp_path, **kwargs):
+    pair = pairs(tmp_path, scenario(tmp_path), **kwargs)
+    check_exit(pair.wait())
+    config, rows, summary = merge_logs(pair.logs["uav"], pair.logs["usv"])
+    return pair, config, rows, summary
+
+
+def test_nominal_landing_over_zenoh(pairs, tmp_path):
+    pair, config, rows, summary = land(pairs, tmp_path)
+    assert summary["landed"], summary
+    assert summary["safety_violation_steps"] == 0
+    assert true_margins(rows, config.safety).min() >= -1e-6
+    assert summary["touchdown_distance_m"] < config.safety.d_l
+    assert summary["messages_sent"] > 300 and summary["messages_lost"] == 0
+    deployment = summary["deployment"]
+    assert deployment["uav_stop_reason"] == "landed"
+    assert deployment["usv_stop_reason"] == "uav_landed"
+    assert deployment["usv_extrapolated_steps"] == 0 and deployment["guard_steps"] == 0
+    assert deployment["uav_decoder"].get("accepted", 0) > 150
+    assert deployment["uav_message_bytes"]["trajectory"] == 30 + 21 * 4 * 8
+    # The merged run directory is the simulator's: summary.json, timeseries.csv, plots.
+    out = tmp_path / "run"
+    result = subprocess.run([*CLI, "plot", "--merge", str(pair.logs["uav"]), str(pair.logs["usv"]),
+                             "--out", str(out)], cwd=ROOT, capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    assert {"summary.json", "timeseries.csv", "altitude_vs_distance.png"} <= {p.name for p in out.iterdir()}
+    assert json.loads((out / "summary.json").read_text())["landed"] is True
+
+
+def test_distributed_stays_safe_through_a_drop_window(pairs, tmp_path):
+    _, config, rows, summary = land(pairs, tmp_path, extra=["--drop-window", "4:2.5"])
+    assert summary["safety_violation_steps"] == 0, summary
+    assert true_margins(rows, config.safety).min() >= -1e-6
+    assert summary["landed"]
+    links = summary["deployment"]["links"]
+    # 2.5 s at 20 Hz: 50 messages dropped each way, none lost otherwise.
+    assert links["uav_to_usv"]["injected"] == 50 and links["usv_to_uav"]["injected"] == 50
+    down = [r["t"] for r in rows if r["link_down"]]
+    assert down[0] == pytest.approx(4.0) and down[-1] == pytest.approx(6.45)
+    # N = 20 (1 s) is shorter than the break: the guard held the UAV up meanwhile.
+    assert summary["deployment"]["guard_steps"] > 0
+
+
+def test_uav_stays_out_of_the_danger_region_when_the_usv_dies(pairs, tmp_path):
+    pair = pairs(tmp_path, scenario(tmp_path, duration=9.0))
+    deadline = time.monotonic() + 40
+    while not any(r["t"] >= 3.0 for r in pair.rows("uav")):  # mid-approach
+        assert time.monotonic() < deadline, "the agents did not start"
+        assert pair.procs["uav"].poll() is None, pair.procs["uav"].communicate()
+        time.sleep(0.05)
+    pair.procs["usv"].send_signal(signal.SIGKILL)
+    killed_at = pair.rows("usv")[-1]["step"]
+    outputs = pair.wait()
+    assert outputs["uav"][0] == 0, outputs["uav"][1]
+    config, rows, summary = merge_logs(pair.logs["uav"], pair.logs["usv"])
+    uav_rows = pair.rows("uav")
+    assert summary["deployment"]["usv_stop_reason"].startswith("killed")
+    assert summary["deployment"]["uav_stop_reason"] == "duration"
+    # The UAV never entered the danger region around the (coasting) boat ...
+    assert summary["safety_violation_steps"] == 0, summary
+    assert true_margins(rows, config.safety).min() >= -1e-6
+    assert not summary["landed"] and summary["deployment"]["usv_extrapolated_steps"] > 50
+    # ... and, once the last plan ran out (N = 20 steps), it climbed back to the safe height.
+    guarded = [r for r in uav_rows if r.get("guard")]
+    assert guarded and guarded[0]["step"] <= killed_at + 20 + 3
+    assert uav_rows[-1]["uav_h"] >= config.safety.h_s - 0.05
+    assert min(r["uav_h"] for r in uav_rows if r["step"] > guarded[0]["step"] + 40) >= config.safety.h_s - 0.05
+
+
+def test_cli_errors_are_one_line(tmp_path):
+    config = scenario(tmp_path)
+    bad = subprocess.run([*CLI, "agent", "uav", "--config", config, "--backend", "python",
+                          "--peer", "tcp/localhost"], cwd=ROOT, capture_output=True, text=True)
+    assert bad.returncode == 2 and "--peer" in bad.stderr and "Traceback" not in bad.stderr
+    alone = subprocess.run([*CLI, "agent", "usv", "--config", config, "--backend", "python",
+                            "--listen", f"tcp/127.0.0.1:{free_port()}", "--start-timeout", "0.5",
+                            "--log", str(tmp_path / "alone.jsonl")],
+                           cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert alone.returncode == 2 and "no UAV agent heard" in alone.stderr
+    assert "Traceback" not in alone.stderr
+
+
+GENERATED = os.environ.get("DMPC_TEST_GENERATED")
+
+
+@pytest.mark.skipif(not GENERATED, reason="set DMPC_TEST_GENERATED to a `dmpc-codegen generate` "
+                    "folder for N = 20 (distributed_uav, distributed_usv, vertical)")
+def test_nominal_landing_with_compiled_solvers(pairs, tmp_path):
+    _, config, rows, summary = land(pairs, tmp_path, backend="compiled", solvers=GENERATED)
+    assert summary["backend"] == "compiled" and summary["landed"]
+    assert summary["safety_violation_steps"] == 0
