@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import time
 
@@ -85,9 +86,10 @@ def generate(config_path: str, problems: tuple[str, ...], algorithms: tuple[str,
     inner_n = config.inner_horizon if inner_horizon is None else inner_horizon
     requests = [(name, inner_n if name in INNER_PROBLEMS else outer_n)
                 for name in _problem_names(problems)] if problems or not algorithms else []
+    resolved = dataclasses.replace(config, horizon=outer_n, inner_horizon=inner_n)
     for algorithm in algorithms:
         for name in (ALGORITHMS if algorithm == "all" else (algorithm,)):
-            requests += algorithm_solvers(name, config)
+            requests += algorithm_solvers(name, resolved)
     requests = list(dict.fromkeys(requests))
     out = default_out_dir() if out_dir is None else out_dir
     start = time.perf_counter()

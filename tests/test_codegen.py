@@ -252,6 +252,12 @@ def test_cli_generate(generated):
     assert result.exit_code == 0, result.output
     assert result.output.count("skipped") >= len(PROBLEM_NAMES)
     assert f"inner_b_N{N}" in result.output
+    cascade = runner.invoke(main, ["generate", "--config", config, "--algorithm", "distributed",
+                                   "--horizon", str(N), "--out", str(out), "--no-c-test"])
+    assert cascade.exit_code == 0, cascade.output
+    assert [line.split()[0] for line in cascade.output.splitlines() if "skipped" in line
+            and not line.startswith("[")] == [f"distributed_uav_N{N}", f"distributed_usv_N{N}",
+                                              f"vertical_N{N}"]
     bad = runner.invoke(main, ["generate", "--config", config, "--problem", "lateral",
                                "--out", str(out)])
     assert bad.exit_code == 2
