@@ -24,4 +24,4 @@ check: $(STAMP)
 	$(VENV)/bin/dmpc-codegen check configs/paper.yaml
 
 clean:
-	rm -rf runs build generated/*_N*
+	rm -rf runs build generated/*_N* generated/build generated/CMakeLists.txt generated/multi_solver_test.c
