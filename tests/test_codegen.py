@@ -191,6 +191,13 @@ def test_mismatched_manifest_is_refused(generated, tmp_path):
     with pytest.raises(ManifestMismatchError, match=r"solver settings differ: eps_abs=0.001 "
                                                     r"\(wanted 1e-05\)"):
         CompiledSolver(qp, SolverParams(eps_abs=1e-5), generated_dir=out)
+    stale = tmp_path / "stale" / f"vertical_N{N}"
+    stale.mkdir(parents=True)
+    manifest = json.loads((out / f"vertical_N{N}" / "manifest.json").read_text())
+    manifest["versions"]["templates"] = "0" * 64
+    (stale / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(ManifestMismatchError, match="other dmpc-codegen templates"):
+        CompiledSolver(qp, CONFIG.solver, folder=stale)
     with pytest.raises(ManifestMismatchError, match="no manifest.json .*dmpc-codegen generate "
                                                     "--config .* --problem vertical --horizon 8"):
         CompiledSolver(qp, CONFIG.solver, generated_dir=tmp_path)

@@ -24,6 +24,7 @@ import numpy as np
 from ..codegen.build import extension_path
 from ..codegen.folder import default_out_dir, folder_name
 from ..codegen.manifest import FORMAT, check_loadable, qp_fingerprint, read_manifest, solver_settings
+from ..codegen.wrapper import templates_hash
 from ..config import SolverParams
 from ..errors import ManifestMismatchError
 from ..qp import ParametricQP, check_theta
@@ -73,7 +74,8 @@ class CompiledSolver:
         wanted = {"format": FORMAT, "problem": qp.name, "horizon": int(qp.horizon),
                   "precision": precision or (manifest or {}).get("precision", "double"),
                   "qp_fingerprint": qp_fingerprint(qp),
-                  "solver_settings": solver_settings(self.settings)}
+                  "solver_settings": solver_settings(self.settings),
+                  "versions": {"templates": templates_hash()}}
         check_loadable(self.folder, manifest, wanted)
         self.manifest = manifest
         path = extension_path(self.folder, manifest["python_module"])

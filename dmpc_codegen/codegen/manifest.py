@@ -21,7 +21,8 @@ from .folder import MANIFEST
 FORMAT = 1
 
 # Keys that must agree for a folder to be reused (generate) or loaded (compiled backend).
-_MATCH_KEYS = ("format", "problem", "horizon", "precision", "qp_fingerprint", "solver_settings")
+_MATCH_KEYS = ("format", "problem", "horizon", "precision", "qp_fingerprint", "solver_settings",
+               "templates")
 
 
 def qp_fingerprint(qp) -> str:
@@ -99,10 +100,17 @@ def differences(found: dict, wanted: dict, keys=_MATCH_KEYS) -> list[str]:
     """Human-readable list of the keys on which two manifests disagree."""
     problems = []
     for key in keys:
-        have, want = found.get(key), wanted.get(key)
+        if key == "templates":
+            have = found.get("versions", {}).get("templates")
+            want = wanted.get("versions", {}).get("templates")
+        else:
+            have, want = found.get(key), wanted.get(key)
         if have == want:
             continue
-        if key == "qp_fingerprint":
+        if key == "templates":
+            problems.append("it was generated from other dmpc-codegen templates (another "
+                            "version of this package)")
+        elif key == "qp_fingerprint":
             problems.append("the QP differs (qp_fingerprint "
                             f"{str(have)[:12]} != {str(want)[:12]}: the config changed since generation)")
         elif key == "solver_settings" and isinstance(have, dict) and isinstance(want, dict):
