@@ -6,6 +6,7 @@ the other tests reuse it, or copy a folder when they need to break it.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import shutil
@@ -216,6 +217,23 @@ def test_solvers_sharing_a_workspace_keep_their_own_warm_start(generated):
             a, b = interpreted[i].solve(th), compiled[i].solve(th)
             assert a.status == b.status == SolveStatus.SOLVED
             assert np.abs(a.z - b.z).max() <= tol * (1 + np.abs(a.z).max())
+
+
+@pytest.mark.parametrize("algorithm", ["centralized", "distributed", "cascade"])
+def test_closed_loop_is_the_same_on_both_backends(generated, algorithm):
+    """The agents run the same landing whether their QPs are solved by OSQP or by the C."""
+    from dmpc_codegen.sim.simulator import simulate
+
+    out, _, _ = generated
+    config = dataclasses.replace(CONFIG, horizon=N, outer_horizon=N, inner_horizon=N,
+                                 outer_period=2, duration_s=1.5)
+    runs = {b: simulate(config, algorithm, b, solver_dir=out) for b in ("python", "compiled")}
+    keys = ("uav_x", "uav_y", "uav_h", "usv_x", "usv_y")
+    python, compiled = runs["python"].rows, runs["compiled"].rows
+    assert len(python) == len(compiled) > 20
+    for a, b in zip(python, compiled):
+        for key in keys:
+            assert abs(a[key] - b[key]) <= 1e-6, (a["step"], key)
 
 
 def test_compiler_failure_surfaces_the_error(generated, tmp_path):
