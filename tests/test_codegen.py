@@ -219,6 +219,23 @@ def test_solvers_sharing_a_workspace_keep_their_own_warm_start(generated):
             assert np.abs(a.z - b.z).max() <= tol * (1 + np.abs(a.z).max())
 
 
+@pytest.mark.parametrize("name", ["distributed_uav", "vertical"])
+def test_shifted_warm_start_matches_interpreted(generated, name):
+    pytest.importorskip("dmpc_codegen.backends.warm_start")
+    out, _, _ = generated
+    qp = build_problem(name, CONFIG, N)
+    interpreted = make_solver("python", qp, CONFIG.solver)
+    compiled = make_solver("compiled", qp, CONFIG.solver, generated_dir=out)
+    tol = 10 * max(CONFIG.solver.eps_abs, CONFIG.solver.eps_rel)
+    for theta in theta_sequence(qp, 6, seed=11):
+        for solver in (interpreted, compiled):
+            solver.shift_warm_start(1)
+        a, b = interpreted.solve(theta), compiled.solve(theta)
+        assert a.status == b.status and abs(a.iterations - b.iterations) <= 5
+        if a.ok:
+            assert np.abs(a.z - b.z).max() <= tol * (1 + np.abs(a.z).max())
+
+
 @pytest.mark.parametrize("algorithm", ["centralized", "distributed", "cascade"])
 def test_closed_loop_is_the_same_on_both_backends(generated, algorithm):
     """The agents run the same landing whether their QPs are solved by OSQP or by the C."""

@@ -115,3 +115,22 @@ class CompiledSolver:
         self._solved_once = True
         return make_result(self._z, status if flag == 0 else 0, iterations,
                            time.perf_counter() - start)
+
+    def shift_warm_start(self, steps: int) -> None:
+        """Warm-start the next solve from the last iterate moved ``steps`` stages ahead
+        (what InterpretedSolver.shift_warm_start does; see backends/warm_start.py)."""
+        if not self._solved_once or not self.settings.warm_start:
+            return
+        from .warm_start import shift_iterate  # noqa: PLC0415
+
+        x, y = shift_iterate(self.qp, self._z, self._y, steps)
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
+            return
+        self._z[:] = x
+        self._y[:] = y
+        with self._workspace.lock:
+            self._workspace.module.warm_start(self._z, self._y)
+            if self._workspace.owner is not self and self._workspace.owner is not None \
+                    and self._workspace.module.rho() != self._rho:
+                self._workspace.module.set_rho(self._rho)
+            self._workspace.owner = self
