@@ -56,13 +56,18 @@ def bench_qp(config_path: str, problems: str, horizons: list[int], backend: str)
               help="Seconds per target after which the condensed sweep stops bisecting.")
 @click.option("--tolerance", type=click.FloatRange(min=0), default=0.02, show_default=True,
               help="Bisection stops at this relative bracket width.")
+@click.option("--warm-start", "warm_start", type=click.Choice(["previous", "shifted", "both"]),
+              default="both", show_default=True,
+              help="Sparse warm start: the previous iterate as is (what the agents run), "
+              "shifted along the horizon, or both side by side.")
 @click.option("--solver-dir", default=None, help="Where --backend compiled generates solvers "
               "[default: OUT/generated].")
 @click.option("--out", "out_dir", default="runs/bench-horizon", show_default=True,
               type=click.Path(file_okay=False))
 @click.option("--quick", is_flag=True, help="Tiny horizons, few iterations (smoke test).")
 def bench_horizon(config_path, algorithms, backend, rate, iterations, warmup, baseline, max_n,
-                  baseline_max_n, baseline_budget_s, tolerance, solver_dir, out_dir, quick):
+                  baseline_max_n, baseline_budget_s, tolerance, warm_start, solver_dir, out_dir,
+                  quick):
     """Largest N meeting the paper's 20 Hz criterion, per algorithm, vs the condensed form."""
     import shlex  # noqa: PLC0415
     import sys  # noqa: PLC0415
@@ -94,7 +99,9 @@ def bench_horizon(config_path, algorithms, backend, rate, iterations, warmup, ba
             bar.length = total
             bar.update(done - bar.pos)
         data = run_benchmark(config, names, backend, None if baseline == "none" else baseline,
-                             settings, quick, solver_dir, report, advance)
+                             settings, quick, solver_dir,
+                             ("previous", "shifted") if warm_start == "both" else (warm_start,),
+                             report, advance)
     command = "dmpc-codegen " + " ".join(shlex.quote(a) for a in sys.argv[1:])
     paths = write_outputs(data, out_dir, command)
     click.echo(Path(paths["table"]).read_text())

@@ -10,6 +10,7 @@ from dmpc_codegen.backends import InterpretedSolver, SolveStatus
 from dmpc_codegen.bench.condensed import CondensedSolver, prediction_matrices
 from dmpc_codegen.bench.search import find_max_horizon
 from dmpc_codegen.cli import main
+from dmpc_codegen.config import SolverParams
 from dmpc_codegen.problems import PROBLEM_NAMES, build_problem
 
 from .reference import solve_reference
@@ -100,7 +101,7 @@ def test_quick_mode_end_to_end(tmp_path):
     data = json.loads((out / "horizon.json").read_text())
     keys = {(r["key"], r["formulation"]) for r in data["results"]}
     assert keys == {(k, f) for k in ("centralized", "distributed", "cascade_inner", "cascade_outer")
-                    for f in ("sparse", "condensed")}
+                    for f in ("sparse", "sparse+shift", "condensed")}
     for r in data["results"]:
         assert r["evaluations"] and r["paper_n"] > 0
         assert r["max_n"] is None or r["max_n"] >= 2
@@ -115,3 +116,28 @@ def test_bad_algorithm_is_a_one_line_error(tmp_path):
     result = CliRunner().invoke(main, ["bench", "horizon", "--quick", "--algorithms", "fast",
                                        "--out", str(tmp_path)])
     assert result.exit_code == 2 and "--algorithms" in result.output
+
+
+def test_shifted_warm_start_keeps_the_optimum_and_saves_iterations():
+    from dmpc_codegen.agents.planner import Planner
+    from dmpc_codegen.backends.warm_start import ShiftedWarmStart, shift_iterate
+
+    N = 40
+    qp = build_problem("vertical", CONFIG, N)
+    tight = SolverParams(eps_abs=1e-6, eps_rel=1e-6, max_iter=100000)
+    plain, shifted = InterpretedSolver(qp, tight), InterpretedSolver(qp, tight)
+    planners = Planner(plain), Planner(ShiftedWarmStart(shifted))
+    iterations = np.zeros(2)
+    for step in range(15):  # a descent over the deck: the horizon recedes one step each time
+        theta = {"x0": np.array([3.0 - 0.1 * step, -0.5]), "d": np.full(N + 1, 0.2),
+                 "b": np.ones(N + 1)}
+        plans = [p.solve(step, **theta) for p in planners]
+        np.testing.assert_allclose(plans[0].u, plans[1].u, atol=5e-3)
+        iterations += [p.last_result.iterations for p in planners]
+    assert iterations[1] < iterations[0]
+    z, y = np.arange(qp.n, dtype=float), np.arange(qp.m, dtype=float)
+    z1, y1 = shift_iterate(qp, z, y, 1)
+    nw = qp.spec.nw
+    np.testing.assert_array_equal(z1[:-nw], z[nw:])
+    np.testing.assert_array_equal(z1[-nw:], z[-nw:])
+    assert y1.shape == y.shape

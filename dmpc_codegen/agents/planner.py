@@ -38,8 +38,14 @@ class Planner:
         self.previous: Plan | None = None
         self.failures = 0
         self.last_result = None
+        self.last_step: int | None = None
 
     def solve(self, step: int, **theta) -> Plan:
+        # Solvers that shift their warm start along the horizon learn the steps elapsed.
+        advance = getattr(self.solver, "advance", None)
+        if advance is not None and self.last_step is not None:
+            advance(step - self.last_step)
+        self.last_step = step
         result = self.solver.solve(self.qp.pack_theta(**theta))
         self.last_result = result
         if result.ok:

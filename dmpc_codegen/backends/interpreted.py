@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import time
 
+import numpy as np
 import osqp
 
 from ..config import SolverParams
 from ..qp import ParametricQP
 from .base import SolveResult, make_result
+from .warm_start import shift_iterate
 
 
 class InterpretedSolver:
@@ -24,6 +26,7 @@ class InterpretedSolver:
         self._osqp.setup(qp.P, data.q.copy(), qp.A, data.l.copy(), data.u.copy(),
                          verbose=False, **self.settings.osqp_settings())
         self._px = qp.P.data.copy()
+        self._iterate = None
 
     def solve(self, theta) -> SolveResult:
         start = time.perf_counter()
@@ -36,4 +39,13 @@ class InterpretedSolver:
         self._osqp.update(**update)
         result = self._osqp.solve(raise_error=False)
         info = result.info
+        self._iterate = (result.x, result.y)
         return make_result(result.x, info.status_val, info.iter, time.perf_counter() - start)
+
+    def shift_warm_start(self, steps: int) -> None:
+        """Warm-start the next solve from the last iterate moved ``steps`` stages ahead."""
+        if self._iterate is None or not self.settings.warm_start:
+            return
+        x, y = shift_iterate(self.qp, *self._iterate, steps)
+        if np.all(np.isfinite(x)) and np.all(np.isfinite(y)):
+            self._osqp.warm_start(x=x, y=y)

@@ -381,7 +381,7 @@ def format_table(results: list[dict], backend: str) -> str:
             label += " (" + ", ".join(f"{k}={v}" for k, v in r["fixed"].items()) + ")"
         ratio_b = "—" if r.get("ratio_to_baseline") is None else f"{r['ratio_to_baseline']:.1f}×"
         ratio_p = "—" if r.get("ratio_to_paper") is None else f"{r['ratio_to_paper']:.2f}×"
-        lines.append(f"| {label} | {r['formulation']} | {backend if r['formulation'] == 'sparse' else 'python'} | "
+        lines.append(f"| {label} | {r['formulation']} | {'python' if r['formulation'] == 'condensed' else backend} | "
                      f"{max_n} | {ratio_b} | {ratio_p} ({r['paper_n']}) | "
                      f"{_pair(stats)} | {_pair(usv)} |")
     return "\n".join(lines)
@@ -395,9 +395,16 @@ def _pair(stats: dict) -> str:
 
 # ── the whole benchmark ─────────────────────────────────────────────────────────────────
 
-def formulation_factories(backend: str, baseline: str | None, solver_dir=None) -> dict:
+FORMULATIONS = ("sparse", "sparse+shift", "condensed")
+"""sparse: the agents' QPs as they run; sparse+shift: the same with shifted warm starts
+(:mod:`dmpc_codegen.backends.warm_start`); condensed: the paper's formulation (baseline)."""
+
+
+def formulation_factories(backend: str, baseline: str | None, solver_dir=None,
+                          warm_starts: tuple[str, ...] = ("previous",)) -> dict:
     """formulation name ──► (config ──► solver factory): sparse on ``backend``, the baseline."""
     from ..backends import solver_factory  # noqa: PLC0415
+    from ..backends.warm_start import shifted_factory  # noqa: PLC0415
     from .condensed import condensed_factory  # noqa: PLC0415
 
     if backend == "compiled":
@@ -405,7 +412,11 @@ def formulation_factories(backend: str, baseline: str | None, solver_dir=None) -
         sparse = lambda cfg: generating_factory(cfg, solver_dir)  # noqa: E731
     else:
         sparse = lambda cfg: solver_factory(backend, cfg, solver_dir)  # noqa: E731
-    factories = {"sparse": sparse}
+    factories = {}
+    if "previous" in warm_starts:
+        factories["sparse"] = sparse
+    if "shifted" in warm_starts:
+        factories["sparse+shift"] = lambda cfg: shifted_factory(sparse(cfg))
     if baseline == "condensed":
         factories["condensed"] = condensed_factory
     return factories
@@ -413,7 +424,7 @@ def formulation_factories(backend: str, baseline: str | None, solver_dir=None) -
 
 def run_benchmark(config: Config, algorithms: list[str], backend: str = "python",
                   baseline: str | None = "condensed", settings: HorizonSettings | None = None,
-                  quick: bool = False, solver_dir=None,
+                  quick: bool = False, solver_dir=None, warm_starts: tuple[str, ...] = ("previous",),
                   report: Callable[[str], None] = lambda line: None,
                   advance: Callable[[int, int], None] = lambda done, total: None) -> dict:
     """Every target for every formulation, then the Fig. 5 runs: the horizon.json content.
@@ -421,10 +432,13 @@ def run_benchmark(config: Config, algorithms: list[str], backend: str = "python"
     ``report`` gets one line per evaluation; ``advance(done, total)`` counts the sweeps.
     """
     settings = settings or HorizonSettings()
-    factories = formulation_factories(backend, baseline, solver_dir)
+    factories = formulation_factories(backend, baseline, solver_dir, warm_starts)
     began = time.perf_counter()
     targets = targets_for(algorithms)
     fig5_algorithms = [a for a in ("centralized", "distributed") if a in algorithms]
+    # Fig. 5 compares the formulations: one sparse variant (the agents' default if run).
+    sparse_key = "sparse" if "sparse" in factories else "sparse+shift"
+    fig5_factories = {k: v for k, v in factories.items() if k in (sparse_key, "condensed")}
     total = len(targets) * len(factories) + (1 if fig5_algorithms else 0)
     results = []
     for target in targets:
@@ -432,9 +446,10 @@ def run_benchmark(config: Config, algorithms: list[str], backend: str = "python"
             results.append(sweep(config, target, formulation, factory_for, settings, quick, report))
             advance(len(results), total)
     add_ratios(results)
-    fig5 = fig5_runs(config, factories, settings, fig5_algorithms, report) if fig5_algorithms else {}
+    fig5 = fig5_runs(config, fig5_factories, settings, fig5_algorithms, report) if fig5_algorithms else {}
     advance(total, total)
     return {"backend": backend, "baseline": baseline, "quick": quick,
+            "warm_starts": list(warm_starts),
             "rate_hz": settings.rate, "deadline_ms": settings.sample_time * 1e3,
             "outer_period": config.outer_period,
             "outer_budget_ms": config.outer_period * settings.sample_time * 1e3,

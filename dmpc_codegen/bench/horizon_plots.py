@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 COLORS = {"centralized": "tab:blue", "distributed": "tab:orange", "cascade_inner": "tab:green",
           "cascade_outer": "tab:red"}
-STYLES = {"sparse": "-", "condensed": "--"}
+STYLES = {"sparse": "-", "sparse+shift": "-.", "condensed": "--"}
 
 
 def plot_scaling(data: dict, path: Path) -> None:

@@ -1,0 +1,53 @@
+"""Shifted warm starts: start each solve from the previous iterate moved along the horizon.
+
+A receding-horizon QP solved n steps after the previous one asks for (nearly) the previous
+trajectory from stage n on. Starting OSQP there, rather than from the previous iterate as it
+is, cuts the ADMM iterations (the vertical QP's ~50–70 to ~10 in a nominal landing). The
+optimum and its tolerance are unchanged; the iterate it ends on differs within tolerance, so
+this is opt-in: wrap a solver in :class:`ShiftedWarmStart` and the Planner calls
+``advance(n)`` before each solve with the steps elapsed since the previous one.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..qp import ParametricQP
+
+
+def _shift_blocks(v: np.ndarray, count: int, n: int) -> np.ndarray:
+    """``count`` equal blocks of v, block k ← block k+n (the last one repeated)."""
+    blocks = v.reshape(count, -1)
+    return blocks[np.minimum(np.arange(count) + n, count - 1)].ravel()
+
+
+def shift_iterate(qp: ParametricQP, z: np.ndarray, y: np.ndarray, n: int):
+    """(z, y) of the stage-major sparse QP moved n stages ahead (see qp.py's row layout)."""
+    N, nx = qp.horizon, qp.spec.nx
+    z = _shift_blocks(np.asarray(z, dtype=float), N + 1, n)
+    y = np.asarray(y, dtype=float)
+    dynamics = y[nx:(N + 1) * nx].reshape(N, nx)
+    initial = dynamics[min(n, N) - 1]  # the row that fixed x_n now fixes x_0
+    stage = _shift_blocks(y[(N + 1) * nx:], N + 1, n)
+    return z, np.concatenate([initial, _shift_blocks(dynamics.ravel(), N, n), stage])
+
+
+class ShiftedWarmStart:
+    """A solver whose next warm start is its last iterate shifted by ``advance(n)``."""
+
+    def __init__(self, solver):
+        self.solver = solver
+        self.qp = solver.qp
+        self.backend = getattr(solver, "backend", None)
+
+    def advance(self, steps: int) -> None:
+        if steps > 0:
+            self.solver.shift_warm_start(steps)
+
+    def solve(self, theta):
+        return self.solver.solve(theta)
+
+
+def shifted_factory(factory):
+    """A solver factory whose solvers are wrapped in :class:`ShiftedWarmStart`."""
+    return lambda name, horizon: ShiftedWarmStart(factory(name, horizon))
