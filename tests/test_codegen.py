@@ -178,6 +178,14 @@ def test_changed_config_is_detected(generated):
                                                  config_hash_=config_hash(CONFIG)))
     with pytest.raises(ManifestMismatchError, match="the QP differs .*config changed"):
         CompiledSolver(qp, changed.solver, generated_dir=out)
+    # A change that leaves this QP alone (the inner problems' weights) is no reason to rebuild.
+    other = config_from_dict({**CONFIG.to_dict(),
+                              "inner": {**CONFIG.to_dict()["inner"],
+                                        "v": {"state_weights": [5.0, 1.0], "input_weights": [0.1]}}})
+    assert config_hash(other) != config_hash(CONFIG)
+    qp_other = build_problem("distributed_uav", other, N)
+    assert is_up_to_date(folder, wanted_manifest(qp_other, other.solver,
+                                                 config_hash_=config_hash(other)))
 
 
 def test_mismatched_manifest_is_refused(generated, tmp_path):

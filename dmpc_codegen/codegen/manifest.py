@@ -123,9 +123,12 @@ def differences(found: dict, wanted: dict, keys=_MATCH_KEYS) -> list[str]:
     return problems
 
 
-def is_current(found: dict | None, wanted: dict) -> bool:
-    """True when a folder's manifest equals what generating now would write."""
-    return found is not None and dumps(found) == dumps(wanted)
+def is_current(found: dict | None, wanted: dict, ignore: tuple[str, ...] = ()) -> bool:
+    """True when a folder's manifest equals what generating now would write (but ``ignore``)."""
+    if found is None:
+        return False
+    return dumps({k: v for k, v in found.items() if k not in ignore}) == \
+        dumps({k: v for k, v in wanted.items() if k not in ignore})
 
 
 def generate_command(folder: Path, wanted: dict) -> str:

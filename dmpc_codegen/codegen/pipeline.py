@@ -73,8 +73,9 @@ def wanted_manifest(qp, settings, *, use_float: bool = False, parameters: str = 
 
 
 def is_up_to_date(folder: Path, wanted: dict) -> bool:
+    """The folder holds this very solver, built (its config hash may differ: see _prepare)."""
     found = read_manifest(folder)
-    return is_current(found, wanted) and build_stage.extension_path(
+    return is_current(found, wanted, ignore=("config_hash",)) and build_stage.extension_path(
         folder, wanted["python_module"]).is_file()
 
 
@@ -131,6 +132,13 @@ def _prepare(qp, settings, out_dir: Path, use_float: bool, parameters: str, forc
                              config_hash_=config_hash_)
     job = GeneratedSolver(qp.name, int(qp.horizon), folder, wanted, skipped=False)
     if not force and is_up_to_date(folder, wanted):
+        # Same QP, settings and templates. A config change elsewhere (another problem's
+        # weights, say) only changes the recorded config hash: update it, skip the rest.
+        found = read_manifest(folder)
+        if config_hash_ is not None and found.get("config_hash") != config_hash_:
+            write_manifest(folder, wanted)
+        else:
+            job.manifest = found
         job.skipped = True
         return job
     # No manifest while the folder is being rewritten: an interrupted or failed run leaves
