@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import signal
+import sys
 
 import click
 
@@ -52,6 +53,9 @@ def _run(role: str, **kwargs) -> None:
     kwargs["listen"], kwargs["peers"] = list(kwargs["listen"]), list(kwargs.pop("peer"))
     kwargs["drop_windows"] = list(kwargs["drop_windows"])
     runner = build_runner(AgentSpec(role=role, **kwargs))
+    # Hand the GIL over within 0.5 ms (default 5 ms), so that Zenoh's receive callback is not
+    # held up by the cascade's outer-problem thread.
+    sys.setswitchinterval(0.0005)
     # SIGTERM stops like Ctrl-C: the log gets its footer and the peer a BYE.
     signal.signal(signal.SIGTERM, signal.default_int_handler)
     click.echo(f"{role}: waiting for the {'USV' if role == 'uav' else 'UAV'} agent "

@@ -1,8 +1,8 @@
 """The two-process deployment: UAV and USV agents as separate OS processes over Zenoh (loopback).
 
-Small horizon (N = 20) and the interpreted backend, unless compiled solvers for this config
-exist in $DMPC_TEST_GENERATED (then one extra landing uses them). Each landing runs in real
-time (~11 s); every process is killed in a finally block.
+Small horizon (N = 20) and the interpreted backend; one more landing uses compiled solvers,
+generated for the test (or taken from $DMPC_TEST_GENERATED). Each landing runs in real time
+(~11 s); every process still running at the end of a test is killed.
 """
 
 import json
@@ -193,12 +193,23 @@ def test_cli_errors_are_one_line(tmp_path):
     assert "Traceback" not in alone.stderr
 
 
-GENERATED = os.environ.get("DMPC_TEST_GENERATED")
+@pytest.fixture(scope="module")
+def generated(tmp_path_factory):
+    """Compiled N = 20 solvers of the distributed algorithm ($DMPC_TEST_GENERATED, or built now)."""
+    if os.environ.get("DMPC_TEST_GENERATED"):
+        return os.environ["DMPC_TEST_GENERATED"]
+    tmp = tmp_path_factory.mktemp("deploy_generated")
+    out = tmp / "generated"
+    result = subprocess.run([*CLI, "generate", "--config", scenario(tmp), "--algorithm", "distributed",
+                             "--out", str(out), "--no-c-test"], cwd=ROOT, capture_output=True,
+                            text=True, timeout=300)
+    if result.returncode != 0:
+        pytest.skip(f"compiled solvers could not be generated here: {result.stderr[-300:]}")
+    return str(out)
 
 
-@pytest.mark.skipif(not GENERATED, reason="set DMPC_TEST_GENERATED to a `dmpc-codegen generate` "
-                    "folder for N = 20 (distributed_uav, distributed_usv, vertical)")
-def test_nominal_landing_with_compiled_solvers(pairs, tmp_path):
-    _, config, rows, summary = land(pairs, tmp_path, backend="compiled", solvers=GENERATED)
+def test_nominal_landing_with_compiled_solvers(pairs, tmp_path, generated):
+    _, config, rows, summary = land(pairs, tmp_path, backend="compiled", solvers=generated)
     assert summary["backend"] == "compiled" and summary["landed"]
     assert summary["safety_violation_steps"] == 0
+    assert true_margins(rows, config.safety).min() >= -1e-6

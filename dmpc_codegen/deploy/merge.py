@@ -53,11 +53,15 @@ def read_log(path: str | Path) -> dict:
 
 
 def _link(sender: list[dict], receiver: list[dict]) -> dict:
+    """Counts of one direction. A message sent at step k is due at k + 1: one due after the
+    receiver's last step found nobody listening, and is not counted as lost by the link."""
+    last = max(r["step"] for r in receiver)
     tx = sum(r.get("tx", 0) for r in sender)
+    tx_due = sum(r.get("tx", 0) for r in sender if r["step"] < last)
     dropped = sum(r.get("dropped", 0) for r in sender)
     rx = sum(r.get("rx", 0) for r in receiver)
-    return {"sent": tx + dropped, "lost": dropped + max(tx - rx, 0), "injected": dropped,
-            "delivered": rx}
+    return {"sent": tx + dropped, "lost": dropped + max(tx_due - rx, 0), "injected": dropped,
+            "delivered": rx, "after_receiver_stopped": tx - tx_due}
 
 
 def merge_logs(uav_log: str | Path, usv_log: str | Path):

@@ -131,6 +131,7 @@ class AgentRunner:
         self.stop_reason = None
         self.peer_bye = None
         self.started = None
+        self.tick_latency_ms = None
 
     # ------------------------------------------------------------------ handshake
     def handshake(self) -> float:
@@ -176,6 +177,7 @@ class AgentRunner:
     # ------------------------------------------------------------------ the loop
     def _receive(self, step: int, tick_wall: float) -> tuple[list, int]:
         inbox, rejected = [], 0
+        self.tick_latency_ms = None
         for arrival, data in self.transport.receive():
             packet = self.decoder.accept(data, step)
             if packet is None:
@@ -186,7 +188,9 @@ class AgentRunner:
                 self.peer_bye = packet.message.reason
             if not packet.is_data:
                 continue
-            self.latency_ms.append((arrival - packet.send_time) * 1e3)
+            latency = (arrival - packet.send_time) * 1e3
+            self.latency_ms.append(latency)
+            self.tick_latency_ms = max(latency, self.tick_latency_ms or latency)
             self.age_ms.append((tick_wall - packet.send_time) * 1e3)
             self.sizes[packet.kind.name.lower()] = packet.size
             self.last_contact_step = max(self.last_contact_step, packet.iteration)
@@ -265,7 +269,7 @@ class AgentRunner:
             row.update({f"{self.role}_ms": compute_ms, "late_ms": (tick - target) * 1e3,
                         "overrun": int(overrun),
                         "link_down": int(bool(faults and faults.in_window(k))),
-                        "tx": tx, "dropped": dropped,
+                        "tx": tx, "dropped": dropped, "latency_ms": self.tick_latency_ms,
                         "plan_age": k - self.last_contact_step})
             if self.role == "uav":
                 row["guard"] = int(guarded)
