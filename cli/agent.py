@@ -27,9 +27,11 @@ def _options(f):
         click.option("--log", "log_path", default=None,
                      help="JSON-lines log [default: runs/agent_<role>.jsonl]."),
         click.option("--drop-window", "drop_windows", multiple=True, metavar="START:DURATION",
-                     help="Send nothing in [START, START+DURATION) s after the start (repeatable)."),
-        click.option("--loss", "loss_probability", type=float, default=0.0, show_default=True,
-                     help="Probability that a sent message is dropped."),
+                     help="Send nothing in [START, START+DURATION) s after the start "
+                          "(repeatable) [default: the scenario's comms.dropouts]."),
+        click.option("--loss", "loss_probability", type=float, default=None,
+                     help="Probability that a sent message is dropped [default: the "
+                          "scenario's comms.loss_probability]."),
         click.option("--seed", type=int, default=None, help="Seed of --loss [default: config seed]."),
         click.option("--start-timeout", "start_timeout_s", type=float, default=30.0,
                      show_default=True, help="Seconds to wait for the other agent."),

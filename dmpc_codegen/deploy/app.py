@@ -32,7 +32,7 @@ class AgentSpec:
     peers: list[str] = field(default_factory=list)
     log_path: str | None = None
     drop_windows: list[str] = field(default_factory=list)
-    loss_probability: float = 0.0
+    loss_probability: float | None = None
     seed: int | None = None
     start_timeout_s: float = 30.0
     silence_timeout_s: float | None = None
@@ -44,11 +44,13 @@ class AgentSpec:
 def build_runner(spec: AgentSpec) -> AgentRunner:
     config = load_config(spec.config_path)
     algorithm = spec.algorithm or config.algorithm
-    windows = [parse_drop_window(w) for w in spec.drop_windows]
+    # The scenario's comms section is the default fault injection; the options override it.
+    windows = [parse_drop_window(w) for w in spec.drop_windows] if spec.drop_windows else \
+        [(d.start_s, d.duration_s) for d in config.comms.dropouts]
+    loss = config.comms.loss_probability if spec.loss_probability is None else spec.loss_probability
     seed = config.seed if spec.seed is None else spec.seed
     # Different streams per role, so the two agents' losses are independent.
-    faults = FaultInjector(config.sample_time, windows, spec.loss_probability,
-                           seed * 2 + (spec.role == "usv"))
+    faults = FaultInjector(config.sample_time, windows, loss, seed * 2 + (spec.role == "usv"))
     solvers = solver_factory(spec.backend, config, spec.solver_dir)
     agent = make_agent(spec.role, config, solvers, algorithm)
     guard = None
@@ -61,7 +63,7 @@ def build_runner(spec: AgentSpec) -> AgentRunner:
     log_path = spec.log_path or str(Path("runs") / f"agent_{spec.role}.jsonl")
     transport = ZenohTransport(spec.role, spec.listen, spec.peers, faults, spec.prefix)
     meta = {"config_path": spec.config_path, "listen": spec.listen, "peers": spec.peers,
-            "drop_windows": windows, "loss_probability": spec.loss_probability,
+            "drop_windows": windows, "loss_probability": loss,
             "guard_after_steps": guard.after_steps if guard else None}
     try:
         return AgentRunner(spec.role, config, algorithm, spec.backend, agent,
