@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import click
 
+from dmpc_codegen.bench import landings
 from dmpc_codegen.bench.qp_scaling import format_markdown, scaling_table
 from dmpc_codegen.config import load_config
 from dmpc_codegen.problems import PROBLEM_NAMES
@@ -32,6 +33,24 @@ def bench_qp(config_path: str, problems: str, horizons: list[int], backend: str)
     with click.progressbar(length=total, label="solving", file=click.get_text_stream("stderr")) as bar:
         rows = scaling_table(names, horizons, config, backend, progress=lambda row: bar.update(1))
     click.echo(format_markdown(rows))
+
+
+@bench.command("landings")
+@click.option("--scenarios", default="configs/scenarios/nominal.yaml,configs/scenarios/comm_loss.yaml",
+              show_default=True, help="Comma-separated scenario files.")
+@click.option("--algorithms", default="centralized,distributed,cascade", show_default=True)
+@click.option("--backend", type=click.Choice(["python", "compiled"]), default="python",
+              show_default=True)
+@click.option("--solvers", "solver_dir", default="generated", show_default=True,
+              help="Folder of generated solvers (compiled backend).")
+def bench_landings(scenarios: str, algorithms: str, backend: str, solver_dir: str) -> None:
+    """Simulate every algorithm on every scenario; one table row per landing."""
+    files = [s.strip() for s in scenarios.split(",") if s.strip()]
+    names = [a.strip() for a in algorithms.split(",") if a.strip()]
+    with click.progressbar(length=len(files) * len(names), label="landings",
+                           file=click.get_text_stream("stderr")) as bar:
+        rows = landings.landing_rows(files, names, backend, solver_dir, lambda: bar.update(1))
+    click.echo(landings.format_markdown(rows))
 
 
 @bench.command("horizon")
