@@ -120,3 +120,15 @@ def test_cli_simulate_bad_input(tmp_path):
     assert "Traceback" not in result.stderr
     result = cli("plot", str(tmp_path))
     assert result.returncode == 2 and "not a run directory" in result.stderr
+
+
+def test_cli_bench_landings_table(tmp_path):
+    scenario = tmp_path / "short.yaml"
+    scenario.write_text(f"extends: {__import__('os').path.abspath(NOMINAL)}\nhorizon: 30\n")
+    result = cli("bench", "landings", "--scenarios", str(scenario), "--algorithms",
+                 "distributed,centralized")
+    assert result.returncode == 0, result.stderr
+    rows = [line for line in result.stdout.splitlines() if line.startswith("| short.yaml")]
+    assert [row.split("|")[2].strip() for row in rows] == ["distributed", "centralized"]
+    assert all(row.split("|")[3].strip() == "yes" and row.split("|")[7].strip() == "0"
+               for row in rows)
