@@ -39,8 +39,8 @@ def _options(f):
                      help="USV: stop after this many silent seconds [default: 5 + longest "
                           "drop window]."),
         click.option("--guard-after", "guard_after_steps", type=int, default=None,
-                     help="UAV: hold the safe height once the USV's plan is this many steps "
-                          "old [default: the plan length N]."),
+                     help="UAV: hold the safe height once the newest USV message is this "
+                          "many steps old [default: N or 1 s, whichever is shorter]."),
         click.option("--no-guard", is_flag=True, help="UAV: disable the stale-plan guard."),
         click.option("--prefix", default="dmpc", show_default=True,
                      help="Zenoh key prefix (separates several vehicle pairs)."),

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from dmpc_codegen.deploy.merge import merge_logs
+from dmpc_codegen.sim.simulator import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 CLI = [sys.executable, "-m", "dmpc_codegen.cli"]
@@ -131,6 +132,9 @@ def test_nominal_landing_over_zenoh(pairs, tmp_path):
     assert deployment["usv_extrapolated_steps"] == 0 and deployment["guard_steps"] == 0
     assert deployment["uav_decoder"].get("accepted", 0) > 150
     assert deployment["uav_message_bytes"]["trajectory"] == 30 + 21 * 4 * 8
+    # The same agents as in simulation, so (to within timing jitter) the same landing.
+    simulated = simulate(config).summary
+    assert summary["landing_time_s"] == pytest.approx(simulated["landing_time_s"], abs=0.25)
     # The merged run directory is the simulator's: summary.json, timeseries.csv, plots.
     out = tmp_path / "run"
     result = subprocess.run([*CLI, "plot", "--merge", str(pair.logs["uav"]), str(pair.logs["usv"]),

@@ -3,10 +3,17 @@
 The agents shift the last received USV plan (the paper's n-step shift), which pads it with
 its final row: past its end the boat is predicted to stand still at its last planned
 position. A dead or silent USV then becomes a phantom the UAV would happily land on. Once
-no message has arrived for longer than the plan length, the guard replaces the vertical
-command by the solution of problem (2) with d̄ ≥ d_s everywhere (hence b̄ = 0 and h ≥ h_s at
-every step): the UAV climbs to, or holds above, the safe height h_s until the USV is heard
-again. The horizontal command is kept (the UAV follows the last known plan of the boat).
+the newest USV message is ``after_steps`` old, the guard replaces the vertical command by
+the solution of problem (2) with d̄ ≥ d_s everywhere (hence b̄ = 0 and h ≥ h_s at every
+step): the UAV climbs to, or holds above, the safe height h_s until the USV is heard again.
+The horizontal command is kept (the UAV follows the last known plan of the boat).
+
+Default: the plan length N or 1 s, whichever is shorter. Waiting for the whole plan is not
+enough at long horizons: a boat whose computer died coasts (zero input), and by the end of
+a 5 s plan (N = 100) it is ~3 m behind it, while the UAV descends towards the plan (measured:
+USV killed 3 s into the landing, 119 violation steps with N, none with 1 s). The price is
+that a UAV whose link breaks for longer than 1 s climbs instead of continuing to land on the
+old plan, as the paper's distributed algorithm does; ``--guard-after`` sets the trade-off.
 """
 
 from __future__ import annotations
@@ -18,6 +25,9 @@ from ..agents.commands import attitude_commands
 from ..agents.planner import Planner
 from ..config import Config
 
+GUARD_AFTER_S = 1.0
+"""Default silence (s) after which the guard holds the UAV at the safe height."""
+
 
 def plan_length(config: Config, algorithm: str) -> int:
     """Steps covered by the USV information the UAV receives (its plan's horizon)."""
@@ -28,7 +38,9 @@ class StaleGuard:
     def __init__(self, config: Config, solvers, algorithm: str, after_steps: int | None = None):
         self.config = config
         self.horizon = plan_length(config, algorithm)
-        self.after_steps = self.horizon if after_steps is None else int(after_steps)
+        if after_steps is None:
+            after_steps = min(self.horizon, int(round(GUARD_AFTER_S / config.sample_time)))
+        self.after_steps = int(after_steps)
         self.vertical = Planner(solvers("vertical", self.horizon))
         far = config.safety.d_s + 1.0
         self.d = np.full(self.horizon + 1, far)

@@ -1,0 +1,94 @@
+"""Deployment parts without processes: vehicle interface, stale-plan guard, faults, log reading."""
+
+import json
+
+import numpy as np
+import pytest
+
+from dmpc_codegen.agents import StepOutput, UAVMeasurement
+from dmpc_codegen.backends import solver_factory
+from dmpc_codegen.config import config_from_dict
+from dmpc_codegen.deploy.guard import StaleGuard
+from dmpc_codegen.deploy.merge import read_log
+from dmpc_codegen.deploy.runner import LOG_FORMAT, config_digest
+from dmpc_codegen.deploy.transport import FaultInjector, check_endpoint, parse_drop_window
+from dmpc_codegen.deploy.vehicle import SimulatedUAV, SimulatedUSV
+from dmpc_codegen.errors import DmpcError
+from dmpc_codegen.sim.plant import Plant
+
+CONFIG = config_from_dict({"horizon": 20, "outer_horizon": 20, "inner_horizon": 10})
+
+
+def test_simulated_vehicles_follow_the_plant_and_hold_commands_through_skipped_steps():
+    uav, usv, plant = SimulatedUAV(CONFIG), SimulatedUSV(CONFIG), Plant(CONFIG)
+    commands = [(np.array([1.0, -0.5, -0.3]), np.array([0.5, 0.2])),
+                (np.array([0.0, 0.5, 0.3]), np.array([-0.5, 0.0]))]
+    for k, (c_uav, c_usv) in enumerate(commands):
+        uav.read_state(k), usv.read_state(k)
+        uav.apply(k, c_uav)
+        usv.apply(k, c_usv)
+        plant.step(c_uav, c_usv)
+    # Step 2 is skipped by the loop: the vehicle holds the last command through it.
+    plant.step(*commands[-1])
+    m = uav.read_state(4 - 1)
+    assert np.allclose(m.x_h, plant.state.x_h) and np.allclose(m.x_v, plant.state.x_v)
+    assert np.allclose(usv.read_state(3), plant.state.x_b)
+    with pytest.raises(ValueError):
+        usv.read_state(1)
+
+
+def test_guard_climbs_to_the_safe_height_only_when_the_plan_is_stale():
+    guard = StaleGuard(CONFIG, solver_factory("python", CONFIG), "distributed")
+    assert guard.after_steps == 20
+    low = UAVMeasurement(np.zeros(4), np.array([2.0, -0.5]))
+    descend = StepOutput(np.array([0.1, 0.2, -1.0]), [], (0.0, 0.0), {})
+    out, active = guard(30, low, descend, last_contact_step=15)
+    assert not active and out is descend
+    out, active = guard(30, low, descend, last_contact_step=5)
+    assert active and out.command[2] > 0.5  # climbs, as fast as allowed
+    assert np.array_equal(out.command[:2], descend.command[:2])
+    high = UAVMeasurement(np.zeros(4), np.array([6.0, 0.0]))
+    out, _ = guard(30, high, descend, last_contact_step=5)
+    assert abs(out.command[2]) < 0.05  # above h_s: holds
+    long = config_from_dict({"horizon": 100})
+    assert StaleGuard(long, solver_factory("python", long), "distributed").after_steps == 20
+
+
+def test_fault_injection_windows_and_loss():
+    faults = FaultInjector(0.05, [(1.0, 0.5)], 0.0)
+    assert [faults.verdict(k) for k in (19, 20, 29, 30)] == [None, "window", "window", None]
+    lossy = FaultInjector(0.05, [], 0.3, seed=1)
+    lost = sum(lossy.verdict(k) == "loss" for k in range(2000))
+    assert 500 < lost < 700
+    assert parse_drop_window("4:2.5") == (4.0, 2.5)
+    for bad in ("4", "a:b", "-1:2"):
+        with pytest.raises(DmpcError, match="--drop-window"):
+            parse_drop_window(bad)
+    with pytest.raises(DmpcError, match="--loss"):
+        FaultInjector(0.05, [], 1.5)
+    assert check_endpoint("tcp/127.0.0.1:7447", "--peer")
+    for bad in ("tcp/127.0.0.1", "127.0.0.1:7447", "tcp/host:99999", "http/h:1"):
+        with pytest.raises(DmpcError, match="--peer"):
+            check_endpoint(bad, "--peer")
+
+
+def test_config_digest_ignores_comms_but_not_the_problem():
+    other_comms = config_from_dict({"horizon": 20, "outer_horizon": 20, "inner_horizon": 10,
+                                    "comms": {"loss_probability": 0.5}})
+    assert config_digest(CONFIG, "distributed") == config_digest(other_comms, "distributed")
+    assert config_digest(CONFIG, "distributed") != config_digest(CONFIG, "cascade")
+    longer = config_from_dict({"horizon": 30, "outer_horizon": 20, "inner_horizon": 10})
+    assert config_digest(CONFIG, "distributed") != config_digest(longer, "distributed")
+
+
+def test_a_log_cut_mid_line_is_still_readable(tmp_path):
+    path = tmp_path / "usv.jsonl"
+    header = {"type": "header", "format": LOG_FORMAT, "role": "usv"}
+    rows = [{"type": "step", "step": k} for k in range(3)]
+    text = "\n".join(json.dumps(r) for r in [header, *rows]) + '\n{"type": "step", "st'
+    path.write_text(text)
+    log = read_log(path)
+    assert [r["step"] for r in log["rows"]] == [0, 1, 2] and log["footer"] is None
+    (tmp_path / "empty.jsonl").write_text("")
+    with pytest.raises(DmpcError, match="not an agent log"):
+        read_log(tmp_path / "empty.jsonl")
