@@ -47,6 +47,7 @@ safety:                    # Fig. 2 (field values)
   h_s: 4.0
   d_s: 2.0
   d_l: 1.0
+  stale_guard_s: null      # UAV holds at h_s after this long without USV messages (null: off)
 
 solver:                    # OSQP
   eps_abs: 0.001

@@ -185,10 +185,16 @@ class SafetyParams:
     """d_s (m): distance below which descent is allowed and b = 1."""
     d_l: float = 1.0
     """d_l (m): distance below which the UAV may go down to the deck (h ≥ 0)."""
+    stale_guard_s: Optional[float] = None
+    """After this long (s) without a message from the USV, the UAV solves (2) with d̄ ≥ d_s
+    (b̄ = 0) and so climbs to or holds at h_s; null: no guard in simulation (the paper's
+    algorithms), 1 s or N steps, whichever is shorter, in deployed agents."""
 
     def _validate(self, path: str) -> None:
         _require_positive(self, path, "h_s")
         _require_nonnegative(self, path, "d_l")
+        if self.stale_guard_s is not None:
+            _require_positive(self, path, "stale_guard_s")
         if self.d_s <= self.d_l:
             _fail(f"{path}d_s", f"must be greater than {path}d_l ({self.d_l}), got {self.d_s}")
 

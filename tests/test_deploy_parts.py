@@ -8,7 +8,7 @@ import pytest
 from dmpc_codegen.agents import StepOutput, UAVMeasurement
 from dmpc_codegen.backends import solver_factory
 from dmpc_codegen.config import config_from_dict
-from dmpc_codegen.deploy.guard import StaleGuard
+from dmpc_codegen.agents.guard import StaleGuard
 from dmpc_codegen.deploy.merge import read_log
 from dmpc_codegen.deploy.runner import LOG_FORMAT, config_digest
 from dmpc_codegen.deploy.transport import FaultInjector, check_endpoint, parse_drop_window

@@ -132,3 +132,18 @@ def test_cli_bench_landings_table(tmp_path):
     assert [row.split("|")[2].strip() for row in rows] == ["distributed", "centralized"]
     assert all(row.split("|")[3].strip() == "yes" and row.split("|")[7].strip() == "0"
                for row in rows)
+
+
+def test_stale_plan_guard_in_simulation():
+    """At N = 20 (1 s plans) the 2.5 s break outlives the USV plan; the guard keeps it safe."""
+    config = load_config(COMM_LOSS)
+    config.horizon = 20
+    unguarded = simulate(config, "distributed")
+    config.safety.stale_guard_s = 1.0
+    guarded = simulate(config, "distributed")
+    assert unguarded.summary["guard_steps"] == 0
+    assert unguarded.summary["safety_violation_steps"] > 0  # the phantom boat of a padded plan
+    assert guarded.summary["guard_steps"] > 0 and guarded.summary["landed"]
+    assert guarded.summary["safety_violation_steps"] == 0 and true_margins(guarded).min() >= -1e-6
+    held = [r["uav_h"] for r in guarded.rows if r.get("guard") == 1]
+    assert min(held) > 2.0  # it held up high while blind

@@ -8,7 +8,9 @@ the solution of problem (2) with d̄ ≥ d_s everywhere (hence b̄ = 0 and h ≥
 step): the UAV climbs to, or holds above, the safe height h_s until the USV is heard again.
 The horizontal command is kept (the UAV follows the last known plan of the boat).
 
-Default: the plan length N or 1 s, whichever is shorter. Waiting for the whole plan is not
+Default: ``safety.stale_guard_s`` when the config sets it, otherwise (deployment) the plan
+length N or 1 s, whichever is shorter. The simulator uses the guard only when the config
+sets ``safety.stale_guard_s`` (the paper's algorithms have none). Waiting for the whole plan is not
 enough at long horizons: a boat whose computer died coasts (zero input), and by the end of
 a 5 s plan (N = 100) it is ~3 m behind it, while the UAV descends towards the plan (measured:
 USV killed 3 s into the landing, 119 violation steps with N, none with 1 s). The price is
@@ -20,10 +22,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..agents import StepOutput, UAVMeasurement
-from ..agents.commands import attitude_commands
-from ..agents.planner import Planner
 from ..config import Config
+from .base import StepOutput, UAVMeasurement
+from .commands import attitude_commands
+from .planner import Planner
 
 GUARD_AFTER_S = 1.0
 """Default silence (s) after which the guard holds the UAV at the safe height."""
@@ -38,6 +40,8 @@ class StaleGuard:
     def __init__(self, config: Config, solvers, algorithm: str, after_steps: int | None = None):
         self.config = config
         self.horizon = plan_length(config, algorithm)
+        if after_steps is None and config.safety.stale_guard_s is not None:
+            after_steps = int(round(config.safety.stale_guard_s / config.sample_time))
         if after_steps is None:
             after_steps = min(self.horizon, int(round(GUARD_AFTER_S / config.sample_time)))
         self.after_steps = int(after_steps)

@@ -37,6 +37,11 @@ class InputMessage:
 Message = TrajectoryMessage | StateMessage | InputMessage
 
 
+def message_step(message: Message) -> int:
+    """The iteration a message describes: its plan's first step, or the state/input's step."""
+    return message.start_step if isinstance(message, TrajectoryMessage) else message.step
+
+
 def shift_trajectory(x: np.ndarray, n: int, length: int | None = None) -> np.ndarray:
     """The paper's n-step shift: x_new[k] = x_old[k+n] for k ≤ N−n, x_old[N] after.
 

@@ -5,21 +5,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..agents.cascade import CascadeUAV, CascadeUSV
-from ..agents.centralized import CentralizedUAV, CentralizedUSV
-from ..agents.distributed import DistributedUAV, DistributedUSV
+from ..agents import make_agent
+from ..agents.guard import StaleGuard
 from ..backends import solver_factory
 from ..config import load_config
-from ..errors import ConfigError
-from .guard import StaleGuard
 from .runner import AgentRunner, RunOptions
 from .transport import FaultInjector, ZenohTransport, parse_drop_window
 from .vehicle import simulated_vehicle
-
-AGENTS = {"centralized": (CentralizedUAV, CentralizedUSV),
-          "distributed": (DistributedUAV, DistributedUSV),
-          "cascade": (CascadeUAV, CascadeUSV)}
-
 
 @dataclass
 class AgentSpec:
@@ -52,7 +44,7 @@ def build_runner(spec: AgentSpec) -> AgentRunner:
     # Different streams per role, so the two agents' losses are independent.
     faults = FaultInjector(config.sample_time, windows, loss, seed * 2 + (spec.role == "usv"))
     solvers = solver_factory(spec.backend, config, spec.solver_dir)
-    agent = make_agent(spec.role, config, solvers, algorithm)
+    agent = make_agent(spec.role, config, solvers, algorithm, realtime=True)
     guard = None
     if spec.role == "uav" and not spec.no_guard:
         guard = StaleGuard(config, solvers, algorithm, spec.guard_after_steps)
@@ -73,12 +65,3 @@ def build_runner(spec: AgentSpec) -> AgentRunner:
         transport.close()
         raise
 
-
-def make_agent(role: str, config, solvers, algorithm: str):
-    """The one agent of ``role``: only its own solvers are built (and, compiled, required)."""
-    if algorithm not in AGENTS:
-        raise ConfigError(f"algorithm: must be one of {', '.join(AGENTS)}, got {algorithm!r}")
-    cls = AGENTS[algorithm][role == "usv"]
-    if algorithm == "cascade":
-        return cls(config, solvers, realtime=True)
-    return cls() if cls is CentralizedUSV else cls(config, solvers)

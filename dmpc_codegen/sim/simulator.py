@@ -9,6 +9,8 @@ from typing import Callable
 import numpy as np
 
 from ..agents import UAVMeasurement, make_agents
+from ..agents.guard import StaleGuard
+from ..agents.messages import message_step
 from ..backends import solver_factory
 from ..config import Config
 from ..safety import min_height
@@ -49,6 +51,9 @@ def simulate(config: Config, algorithm: str | None = None, backend: str = "pytho
     algorithm = algorithm or config.algorithm
     solvers = solvers or solver_factory(backend, config, solver_dir)
     uav, usv = make_agents(config, solvers, algorithm)
+    guard = (StaleGuard(config, solvers, algorithm)
+             if config.safety.stale_guard_s is not None else None)
+    last_contact = 0
     plant = Plant(config)
     rng = np.random.default_rng(config.seed)
     up, down = (Link(config.comms, config.sample_time, r) for r in rng.spawn(2))
@@ -60,7 +65,13 @@ def simulate(config: Config, algorithm: str | None = None, backend: str = "pytho
             s = plant.state
             row = _row(k, config, s, up.in_dropout(k))
             start = time.perf_counter()
-            out_uav = uav.step(k, UAVMeasurement(s.x_h.copy(), s.x_v.copy()), down.receive(k))
+            inbox = down.receive(k)
+            last_contact = max([last_contact] + [message_step(m) for m in inbox])
+            measured = UAVMeasurement(s.x_h.copy(), s.x_v.copy())
+            out_uav = uav.step(k, measured, inbox)
+            if guard is not None:
+                out_uav, guarded = guard(k, measured, out_uav, last_contact)
+                row["guard"] = int(guarded)
             row["uav_ms"] = (time.perf_counter() - start) * 1e3
             start = time.perf_counter()
             out_usv = usv.step(k, s.x_b.copy(), up.receive(k))
@@ -83,7 +94,8 @@ def simulate(config: Config, algorithm: str | None = None, backend: str = "pytho
         uav.close()
         usv.close()
     wall = time.perf_counter() - wall
-    counters = {"uav": uav.counters(), "usv": usv.counters(),
+    counters = {"uav": uav.counters() | {"guard_steps": guard.active_steps if guard else 0},
+                "usv": usv.counters(),
                 "uav_to_usv": vars(up.counters), "usv_to_uav": vars(down.counters)}
     summary = summarize(config, algorithm, backend, rows, counters, wall)
     return RunResult(config, algorithm, backend, rows, summary, counters)

@@ -47,6 +47,7 @@ def summarize(config: Config, algorithm: str, backend: str, rows: list[dict], co
         "deadline_misses": int(sum(v > deadline_ms for v in uav_ms if v == v)),
         "outer_budget_misses": int(uav.get("outer_budget_misses", 0))
         + int(usv.get("outer_budget_misses", 0)),
+        "guard_steps": int(uav.get("guard_steps", 0)),
         "qp_failures": {"uav": int(uav.get("qp_failures", 0)), "usv": int(usv.get("qp_failures", 0))},
         "messages_sent": int(sum(link.get("sent", 0) for link in links)),
         "messages_lost": int(sum(link.get("lost", 0) for link in links)),
