@@ -38,7 +38,7 @@ def _options(f):
         click.option("--silence-timeout", "silence_timeout_s", type=float, default=None,
                      help="USV: stop after this many silent seconds [default: 5 + longest "
                           "drop window]."),
-        click.option("--guard-after", "guard_after_steps", type=int, default=None,
+        click.option("--guard-after", "guard_after_steps", type=click.IntRange(min=1), default=None,
                      help="UAV: hold the safe height once the newest USV message is this "
                           "many steps old [default: N or 1 s, whichever is shorter]."),
         click.option("--no-guard", is_flag=True, help="UAV: disable the stale-plan guard."),

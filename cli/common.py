@@ -10,13 +10,17 @@ from dmpc_codegen.errors import DmpcError
 
 
 class DmpcGroup(click.Group):
-    """A click group that turns every DmpcError into one line on stderr and exit status 2."""
+    """A click group that turns every DmpcError or OSError into one line on stderr, exit 2."""
 
     def invoke(self, ctx: click.Context):
         try:
             return super().invoke(ctx)
         except DmpcError as exc:
             click.echo(f"Error: {exc}", err=True)
+            sys.exit(2)
+        except OSError as exc:  # unwritable --out, a directory given as a file, ...
+            where = f"{exc.filename}: " if exc.filename else ""
+            click.echo(f"Error: {where}{exc.strerror or exc}", err=True)
             sys.exit(2)
 
 

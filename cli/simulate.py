@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import click
 
 from dmpc_codegen.config import ALGORITHMS, load_config
@@ -42,6 +44,10 @@ def simulate(scenario: str, algorithm: str | None, backend: str, solver_dir: str
     """Simulate a landing on SCENARIO (YAML) and write a run directory."""
     config = load_config(scenario)
     algorithm = algorithm or config.algorithm
+    if out_dir is None:
+        stem = scenario.replace("\\", "/").rsplit("/", 1)[-1].rsplit(".", 1)[0]
+        out_dir = f"runs/{stem}_{algorithm}"
+    Path(out_dir).mkdir(parents=True, exist_ok=True)  # fail before the run, not after it
     steps = int(round(config.duration_s / config.sample_time))
     with click.progressbar(length=steps, label=f"{algorithm}", file=click.get_text_stream("stderr")) as bar:
         state = {"done": 0}
@@ -52,9 +58,6 @@ def simulate(scenario: str, algorithm: str | None, backend: str, solver_dir: str
 
         result = run_simulation(config, algorithm, backend, solver_dir, progress)
         bar.update(steps - state["done"])
-    if out_dir is None:
-        stem = scenario.replace("\\", "/").rsplit("/", 1)[-1].rsplit(".", 1)[0]
-        out_dir = f"runs/{stem}_{algorithm}"
     run_dir = write_run(out_dir, config, result.rows, result.summary, plots=not no_plots)
     click.echo(f"run directory: {run_dir}")
     echo_summary(result.summary)

@@ -385,20 +385,22 @@ def config_from_dict(data: dict[str, Any]) -> Config:
 
 
 def _read_yaml(path: Path) -> dict[str, Any]:
+    if not path.exists():
+        raise ConfigError("no such file")
     if not path.is_file():
-        raise ConfigError(f"{path}: no such file")
+        raise ConfigError("not a file")
     try:
         data = yaml.safe_load(path.read_text())
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark
-        raise ConfigError(f"{path}: YAML syntax error at line {mark.line + 1}, column "
+        raise ConfigError(f"YAML syntax error at line {mark.line + 1}, column "
                           f"{mark.column + 1}: {exc.problem}") from None
     except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: YAML error: {exc}") from None
+        raise ConfigError(f"YAML error: {exc}") from None
     if data is None:
         return {}
     if not isinstance(data, dict):
-        raise ConfigError(f"{path}: the top level must be a mapping, got {type(data).__name__}")
+        raise ConfigError(f"the top level must be a mapping, got {type(data).__name__}")
     return data
 
 
@@ -413,7 +415,11 @@ def _load_merged(path: Path, chain: tuple[Path, ...]) -> dict[str, Any]:
     if not isinstance(base, str):
         raise ConfigError(f"extends: must be a file path, got {base!r}")
     base_path = Path(base) if Path(base).is_absolute() else path.parent / base
-    return _merge(_load_merged(base_path, chain + (resolved,)), data)
+    try:
+        base_data = _load_merged(base_path, chain + (resolved,))
+    except ConfigError as exc:
+        raise ConfigError(f"extends: {base_path}: {exc}") from None
+    return _merge(base_data, data)
 
 
 def _merge(base: dict[str, Any], override: dict[str, Any]) -> dict[str, Any]:

@@ -12,7 +12,6 @@ import scipy.sparse as sp
 
 from dmpc_codegen.config import Config
 from dmpc_codegen.models import model_for
-from dmpc_codegen.safety import min_height
 
 
 class DenseQP:
@@ -64,6 +63,15 @@ class DenseQP:
         solution = clarabel.DefaultSolver(P, q, A.tocsc(), b, cones, settings).solve()
         assert str(solution.status) == "Solved", solution.status
         return np.array(solution.x)
+
+
+def _safe_height(d: float, s) -> float:
+    """Fig. 2, case by case."""
+    if d >= s.d_s:
+        return s.h_s
+    if d >= s.d_l:
+        return s.h_s * (d - s.d_l) / (s.d_s - s.d_l)
+    return 0.0
 
 
 def _dynamics(qp, X, U, A, B, x0):
@@ -152,7 +160,7 @@ def vertical(config: Config, N: int, theta: dict) -> dict:
         _box(qp, w_cmd, lo, hi)
         qp.at_most({w: 1.0, S[k, 0]: -1.0}, hi)
         qp.at_least({w: 1.0, S[k, 0]: 1.0}, lo)
-        qp.at_least({h: 1.0, S[k, 1]: 1.0}, float(min_height(theta["d"][k], config.safety)))
+        qp.at_least({h: 1.0, S[k, 1]: 1.0}, _safe_height(theta["d"][k], config.safety))
         qp.at_most({w: -1.0, h: -v.k_l, S[k, 2]: -1.0}, -v.w_min_land)  # −w ≤ k_l h − w_min_land
         for j, weight in enumerate([c.slack_weight, c.safety_slack_weight, c.safety_slack_weight]):
             qp.at_least({S[k, j]: 1.0}, 0.0)

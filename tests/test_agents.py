@@ -95,3 +95,92 @@ def test_cascade_uses_outer_result_exactly_c_steps_after_start():
     assert starts == [(k // 5) * 5 for k in range(16)]
     assert sent == [(0, 0), (5, 5), (10, 10), (15, 15)]  # the reference goes out every c steps
     assert len(uav.counters()["outer_compute_s"]) == 3
+
+
+def test_outer_loop_in_real_time_drops_a_late_result_once():
+    import threading
+
+    from dmpc_codegen.agents.outer_loop import OuterLoop
+
+    release = threading.Event()
+    loop = OuterLoop(lambda x: (release.wait(5), x)[1], period=5, sample_time=0.01, realtime=True)
+    try:
+        loop.submit(5, "slow")
+        assert loop.collect(4) is None and loop.budget_misses == 0  # not due yet
+        assert loop.collect(5) is None and loop.budget_misses == 1  # due, not done: dropped
+        loop.submit(10, "blocked")  # the abandoned job still runs: nothing new starts
+        assert loop.pending is None
+        release.set()
+        loop.running.result(5)
+        loop.submit(15, "fast")
+        loop.running.result(5)
+        assert loop.collect(15) == "fast" and loop.budget_misses == 1
+    finally:
+        release.set()
+        loop.close()
+
+
+def test_outer_loop_in_simulation_always_uses_the_result_and_counts_overruns():
+    import time as _time
+
+    from dmpc_codegen.agents.outer_loop import OuterLoop
+
+    loop = OuterLoop(lambda x: (_time.sleep(0.08), x)[1], period=5, sample_time=0.01,
+                     realtime=False)
+    try:
+        loop.submit(5, "late")
+        assert loop.collect(5) == "late" and loop.budget_misses == 1  # 80 ms > 5 · 10 ms
+    finally:
+        loop.close()
+
+
+class Recording:
+    """Wraps a solver and keeps every θ it was asked to solve."""
+
+    def __init__(self, solver):
+        self.solver, self.qp, self.thetas = solver, solver.qp, []
+
+    def solve(self, theta):
+        self.thetas.append(self.qp.theta_layout.unpack(theta.copy()))
+        return self.solver.solve(theta)
+
+
+def test_distributed_uav_shifts_the_usv_plan_by_the_transport_delay():
+    config = load_config("configs/scenarios/nominal.yaml")
+    config.horizon = 10
+    base = solver_factory("python", config)
+    recorders = {}
+    uav = DistributedUAV(config, lambda name, n: recorders.setdefault(name, Recording(base(name, n))))
+    plan = np.column_stack([np.linspace(-6, 0, 11), np.full(11, 6.0), np.ones(11), np.zeros(11)])
+    measured = UAVMeasurement(np.zeros(4), np.array([7.0, 0.0]))
+    uav.step(7, measured, [TrajectoryMessage("usv", 6, plan)])  # sent at 6, used at 7
+    x_other = recorders["distributed_uav"].thetas[-1]["x_other"]
+    np.testing.assert_array_equal(x_other, shift_trajectory(plan, 1))
+    d = recorders["vertical"].thetas[-1]["d"]
+    x_h = uav.horizontal.previous.x
+    np.testing.assert_allclose(d, np.hypot(*(x_h[:, :2] - x_other[:, :2]).T))
+
+
+def test_centralized_uav_predicts_the_usv_with_the_inputs_it_sent():
+    from dmpc_codegen.agents.centralized import CentralizedUAV, CentralizedUSV
+    from dmpc_codegen.agents.messages import StateMessage
+    from dmpc_codegen.models import usv
+
+    config = load_config("configs/scenarios/nominal.yaml")
+    config.horizon = 10
+    base = solver_factory("python", config)
+    recorders = {}
+    uav = CentralizedUAV(config, lambda name, n: recorders.setdefault(name, Recording(base(name, n))))
+    boat = CentralizedUSV()
+    x_b = np.array([-6.0, 6.0, 1.0, 0.0])
+    measured = UAVMeasurement(np.zeros(4), np.array([7.0, 0.0]))
+    out = uav.step(5, measured, [StateMessage("usv", 4, x_b)])
+    sent = out.outbox[0]
+    assert sent.step == 6  # the input is for the step at which the USV applies it
+    # The USV applies it at step 6 only; the state of step 4 is moved on twice.
+    assert np.array_equal(boat.step(5, x_b, [sent]).command, np.zeros(2))
+    np.testing.assert_array_equal(boat.step(6, x_b, [sent]).command, sent.input)
+    uav.step(7, measured, [])
+    model = usv(config)
+    expected = model.step(model.step(model.step(x_b, np.zeros(2)), np.zeros(2)), sent.input)
+    np.testing.assert_allclose(recorders["centralized"].thetas[-1]["x0_b"], expected)

@@ -6,7 +6,7 @@ import numpy as np
 
 from ..config import Config
 from .base import SolverFactory, StepOutput, UAVMeasurement
-from .commands import attitude_commands, horizontal_distances
+from .commands import attitude_commands
 from .distributed import (desired_velocity, initial_uav_state, initial_usv_state,
                           vertical_theta)
 from .messages import OtherPlan, TrajectoryMessage, shift_trajectory
@@ -66,9 +66,7 @@ class CascadeUAV:
                                                self.N + 1))
         a, w_cmd = inner_h.u[0], inner_v.u[0, 0]
         attitude = attitude_commands(a, w_cmd, measured.x_v[1], self.config.uav.vertical)
-        d = horizontal_distances(shift_trajectory(self.ref_h.x, step - self.ref_h.start_step),
-                                 self.usv_plan.predict(step, self.N + 1))
-        return StepOutput(np.array([a[0], a[1], w_cmd]), outbox, attitude, {"d": d})
+        return StepOutput(np.array([a[0], a[1], w_cmd]), outbox, attitude)
 
     def counters(self) -> dict:
         planners = (self.outer_h, self.outer_v, self.inner_h, self.inner_v)

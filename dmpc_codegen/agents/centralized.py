@@ -1,13 +1,23 @@
-"""Algorithm 1: the UAV solves (1) and (2) for both vehicles; the USV applies what it gets."""
+"""Algorithm 1: the UAV solves (1) and (2) for both vehicles; the USV applies what it gets.
+
+Messages take one step (sent at k, used at k + 1), so the UAV compensates as Algorithm 2
+does with its one-step shift: it predicts the USV's state from the last one received with
+the inputs it has sent since (assuming they were applied), and sends the plan's input for
+the step at which the USV will apply it, u_b*[1]. When messages stop, the UAV keeps
+predicting from its last USV state with its own commands, which the USV no longer gets:
+"the UAV will continue moving, expecting the USV to move along with it" (Sect. 4).
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
 from ..config import Config
+from ..models import usv
 from ..safety import landing_allowed
 from .base import SolverFactory, StepOutput, UAVMeasurement
 from .commands import attitude_commands, horizontal_distances
+from .distributed import desired_velocity, initial_usv_state
 from .messages import InputMessage, StateMessage
 from .planner import Planner
 
@@ -18,26 +28,38 @@ class CentralizedUAV:
         N = config.horizon
         self.horizontal = Planner(solvers("centralized", N), "x_h", "u_h")
         self.vertical = Planner(solvers("vertical", N))
-        init = config.initial.usv
-        self.usv_state = np.array(init.position + init.velocity, dtype=float)
-        v_des = config.usv.desired_velocity
-        self.v_des = np.zeros(2) if v_des is None else np.array(v_des, dtype=float)
+        self.usv_model = usv(config)
+        self.usv_state, self.usv_state_step = initial_usv_state(config), 0
+        self.inputs_sent: dict[int, np.ndarray] = {}
+        """u_b sent for each step at which the USV applies it."""
+        self.v_des = desired_velocity(config)
+
+    def predicted_usv_state(self, step: int) -> np.ndarray:
+        """x̂_b[step]: the last received state moved on with the inputs sent since."""
+        x = self.usv_state
+        for i in range(self.usv_state_step, step):
+            x = self.usv_model.step(x, self.inputs_sent.get(i, np.zeros(2)))
+        return x
 
     def step(self, step: int, measured: UAVMeasurement, inbox: list) -> StepOutput:
-        # With no new USV state the UAV keeps its last one (line 2 of Algorithm 1).
+        # With no new USV state the UAV keeps (and predicts from) its last one.
         states = [m for m in inbox if isinstance(m, StateMessage)]
         if states:
-            self.usv_state = max(states, key=lambda m: m.step).state
-        plan = self.horizontal.solve(step, x0_h=measured.x_h, x0_b=self.usv_state,
-                                     v_des=self.v_des)
+            newest = max(states, key=lambda m: m.step)
+            if newest.step >= self.usv_state_step:
+                self.usv_state, self.usv_state_step = newest.state, newest.step
+                self.inputs_sent = {k: u for k, u in self.inputs_sent.items() if k >= newest.step}
+        plan = self.horizontal.solve(step, x0_h=measured.x_h,
+                                     x0_b=self.predicted_usv_state(step), v_des=self.v_des)
         d = horizontal_distances(plan.x, plan.extra["x_b"])
-        vertical = self.vertical.solve(step, x0=measured.x_v, d=d,
-                                       b=landing_allowed(d, self.config.safety))
+        b = landing_allowed(d, self.config.safety)
+        vertical = self.vertical.solve(step, x0=measured.x_v, d=d, b=b)
         a, w_cmd = plan.u[0], vertical.u[0, 0]
-        command = np.array([a[0], a[1], w_cmd])
         attitude = attitude_commands(a, w_cmd, measured.x_v[1], self.config.uav.vertical)
-        outbox = [InputMessage("uav", step, plan.extra["u_b"][0].copy())]
-        return StepOutput(command, outbox, attitude, {"d": d, "b": landing_allowed(d, self.config.safety)})
+        u_b = plan.extra["u_b"][1]
+        self.inputs_sent[step + 1] = u_b
+        return StepOutput(np.array([a[0], a[1], w_cmd]), [InputMessage("uav", step + 1, u_b)],
+                          attitude, {"d": d, "b": b})
 
     def counters(self) -> dict:
         return {"qp_failures": self.horizontal.failures + self.vertical.failures}
@@ -50,7 +72,7 @@ class CentralizedUSV:
     """Sends its measured state each step; applies the newest input, or none at all."""
 
     def step(self, step: int, measured: np.ndarray, inbox: list) -> StepOutput:
-        inputs = [m for m in inbox if isinstance(m, InputMessage)]
+        inputs = [m for m in inbox if isinstance(m, InputMessage) and m.step <= step]
         command = max(inputs, key=lambda m: m.step).input if inputs else np.zeros(2)
         return StepOutput(np.array(command, dtype=float),
                           [StateMessage("usv", step, np.array(measured, dtype=float))])

@@ -23,6 +23,8 @@ class OuterLoop:
         self.realtime = realtime
         self.executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="outer")
         self.pending: tuple[Future, int] | None = None
+        self.running: Future | None = None
+        """The last job started; in real time it may outlive its due step (abandoned)."""
         self.budget_misses = 0
         self.compute_s: list[float] = []
 
@@ -33,18 +35,19 @@ class OuterLoop:
 
     def submit(self, due_step: int, *args) -> None:
         """Start the outer job; skipped while the previous one is still running."""
-        if self.pending is None:
-            self.pending = (self.executor.submit(self._timed, *args), due_step)
+        if self.pending is None and (self.running is None or self.running.done()):
+            self.running = self.executor.submit(self._timed, *args)
+            self.pending = (self.running, due_step)
 
     def collect(self, step: int):
         """The result due at ``step``, or None (nothing due, or missed in real time)."""
         if self.pending is None or step < self.pending[1]:
             return None
         future, _ = self.pending
-        if self.realtime and not future.done():
-            self.budget_misses += 1
-            return None
         self.pending = None
+        if self.realtime and not future.done():
+            self.budget_misses += 1  # abandoned: its result will never be used
+            return None
         result, elapsed = future.result()
         self.compute_s.append(elapsed)
         if elapsed > self.budget_s:

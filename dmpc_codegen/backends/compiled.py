@@ -93,6 +93,7 @@ class CompiledSolver:
         self._z = np.zeros(qp.n, dtype)
         self._y = np.zeros(qp.m, dtype)
         self._solved_once = False
+        self._good: tuple[np.ndarray, np.ndarray] | None = None
         self._rho = float(self.settings.rho)
 
     def solve(self, theta) -> SolveResult:
@@ -112,9 +113,16 @@ class CompiledSolver:
                 workspace.owner = self
             flag, status, iterations, *_ = ext.solve(self._theta, self._z, self._y)
             self._rho = ext.rho()
+            result = make_result(self._z, status if flag == 0 else 0, iterations,
+                                 time.perf_counter() - start)
+            if result.ok:
+                self._good = (self._z.copy(), self._y.copy())
+            elif self._good is not None:
+                # A failed iterate is no warm start: the next solve begins at the last good one.
+                self._z[:], self._y[:] = self._good
+                ext.warm_start(self._z, self._y)
         self._solved_once = True
-        return make_result(self._z, status if flag == 0 else 0, iterations,
-                           time.perf_counter() - start)
+        return result
 
     def shift_warm_start(self, steps: int) -> None:
         """Warm-start the next solve from the last iterate moved ``steps`` stages ahead

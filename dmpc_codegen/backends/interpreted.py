@@ -39,8 +39,13 @@ class InterpretedSolver:
         self._osqp.update(**update)
         result = self._osqp.solve(raise_error=False)
         info = result.info
-        self._iterate = (result.x, result.y)
-        return make_result(result.x, info.status_val, info.iter, time.perf_counter() - start)
+        solved = make_result(result.x, info.status_val, info.iter, time.perf_counter() - start)
+        if solved.ok:
+            self._iterate = (result.x, result.y)
+        elif self._iterate is not None and self.settings.warm_start:
+            # A failed iterate is no warm start: the next solve begins at the last good one.
+            self._osqp.warm_start(x=self._iterate[0], y=self._iterate[1])
+        return solved
 
     def shift_warm_start(self, steps: int) -> None:
         """Warm-start the next solve from the last iterate moved ``steps`` stages ahead."""
