@@ -147,3 +147,24 @@ def test_stale_plan_guard_in_simulation():
     assert guarded.summary["safety_violation_steps"] == 0 and true_margins(guarded).min() >= -1e-6
     held = [r["uav_h"] for r in guarded.rows if r.get("guard") == 1]
     assert min(held) > 2.0  # it held up high while blind
+
+
+def test_guard_shorter_than_the_message_period_is_refused(tmp_path):
+    from dmpc_codegen.errors import ConfigError
+
+    config = load_config(NOMINAL)
+    config.safety.stale_guard_s = 0.2  # 4 steps: less than the cascade's c + 1
+    with pytest.raises(ConfigError, match="safety.stale_guard_s: must cover at least 6 steps"):
+        simulate(config, "cascade")
+    bad = tmp_path / "g.yaml"
+    bad.write_text(f"extends: {__import__('os').path.abspath(NOMINAL)}\nsafety: {{stale_guard_s: 0.05}}\n")
+    result = cli("simulate", str(bad), "--out", str(tmp_path / "r"))
+    assert result.returncode == 2 and "must cover at least 2 steps" in result.stderr
+
+
+def test_unwritable_output_is_a_one_line_error(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    result = cli("simulate", NOMINAL, "--out", str(blocker / "run"))
+    assert result.returncode == 2 and result.stderr.startswith("Error: ")
+    assert result.stderr.count("\n") == 1 and "Traceback" not in result.stderr
