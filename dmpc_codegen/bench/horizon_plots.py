@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -58,9 +59,12 @@ def plot_fig5(data: dict, path: Path) -> None:
                              squeeze=False)
     for ax, formulation in zip(axes[0], panels):
         horizon = None
+        top = max((max(e["uav_samples_ms"], default=0) for e in fig5[formulation].values()),
+                  default=0)
+        bins = np.linspace(0, max(top, 1e-3) * 1.05, 30)  # shared: the two are comparable
         for algorithm, e in fig5[formulation].items():
             horizon = e["N"]
-            ax.hist(e["uav_samples_ms"], bins=25, alpha=0.6, color=COLORS.get(algorithm),
+            ax.hist(e["uav_samples_ms"], bins=bins, alpha=0.6, color=COLORS.get(algorithm),
                     label=f"{algorithm} (median {e['uav_ms']['median']:.1f} ms)")
         ax.axvline(data["deadline_ms"], color="k", ls=":", lw=1, label="T_s")
         ax.set_title(f"{formulation}, N = {horizon}")
