@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal, Optional, Union
 
+import numpy as np
 import yaml
 
 from .errors import ConfigError
@@ -265,6 +266,18 @@ class InitialParams:
     usv: USVInitial = field(default_factory=USVInitial)
     """USV initial position and velocity."""
 
+    def x_h(self) -> np.ndarray:
+        """x_h[0] = [p_x, p_y, u, v] of the UAV."""
+        return np.array(self.uav.position[:2] + self.uav.velocity[:2], dtype=float)
+
+    def x_v(self) -> np.ndarray:
+        """x_v[0] = [h, w] of the UAV."""
+        return np.array([self.uav.position[2], self.uav.velocity[2]], dtype=float)
+
+    def x_b(self) -> np.ndarray:
+        """x_b[0] = [p_x, p_y, v_x, v_y] of the USV."""
+        return np.array(self.usv.position + self.usv.velocity, dtype=float)
+
 
 @dataclass
 class Dropout:
@@ -346,6 +359,12 @@ class Config:
             # The outer problem starts from the inner plan's state c steps ahead.
             _fail("inner_horizon", f"must be at least outer_period ({self.outer_period}), "
                   f"got {self.inner_horizon}")
+
+    def plan_horizon(self, algorithm: str | None = None) -> int:
+        """N of the plans ``algorithm`` exchanges: the outer horizon in the cascade."""
+        if (algorithm or self.algorithm) == "cascade":
+            return self.outer_horizon or self.horizon
+        return self.horizon
 
     def to_dict(self) -> dict[str, Any]:
         """The resolved configuration as plain data (what ``check`` prints)."""

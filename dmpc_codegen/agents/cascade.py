@@ -7,15 +7,10 @@ import numpy as np
 from ..config import Config
 from .base import SolverFactory, StepOutput, UAVMeasurement
 from .commands import attitude_commands
-from .distributed import (desired_velocity, initial_uav_state, initial_usv_state,
-                          vertical_theta)
+from .distributed import desired_velocity, vertical_theta
 from .messages import OtherPlan, TrajectoryMessage, shift_trajectory
 from .outer_loop import OuterLoop
 from .planner import Plan, Planner
-
-
-def outer_horizon(config: Config) -> int:
-    return config.outer_horizon or config.horizon
 
 
 def track(planner: Planner, step: int, x0: np.ndarray, reference: Plan, N_in: int) -> Plan:
@@ -28,12 +23,12 @@ def track(planner: Planner, step: int, x0: np.ndarray, reference: Plan, N_in: in
 class CascadeUAV:
     def __init__(self, config: Config, solvers: SolverFactory, realtime: bool = False):
         self.config = config
-        self.c, self.N, self.N_in = config.outer_period, outer_horizon(config), config.inner_horizon
+        self.c, self.N, self.N_in = config.outer_period, config.plan_horizon("cascade"), config.inner_horizon
         self.outer_h = Planner(solvers("distributed_uav", self.N))
         self.outer_v = Planner(solvers("vertical", self.N))
         self.inner_h = Planner(solvers("inner_h", self.N_in))
         self.inner_v = Planner(solvers("inner_v", self.N_in))
-        self.usv_plan = OtherPlan(initial_usv_state(config))
+        self.usv_plan = OtherPlan(config.initial.x_b())
         self.outer = OuterLoop(self._solve_outer, self.c, config.sample_time, realtime)
         self.ref_h: Plan | None = None
         self.ref_v: Plan | None = None
@@ -80,10 +75,10 @@ class CascadeUAV:
 
 class CascadeUSV:
     def __init__(self, config: Config, solvers: SolverFactory, realtime: bool = False):
-        self.c, self.N, self.N_in = config.outer_period, outer_horizon(config), config.inner_horizon
+        self.c, self.N, self.N_in = config.outer_period, config.plan_horizon("cascade"), config.inner_horizon
         self.outer_b = Planner(solvers("distributed_usv", self.N))
         self.inner_b = Planner(solvers("inner_b", self.N_in))
-        self.uav_plan = OtherPlan(initial_uav_state(config))
+        self.uav_plan = OtherPlan(config.initial.x_h())
         self.v_des = desired_velocity(config)
         self.outer = OuterLoop(self._solve_outer, self.c, config.sample_time, realtime)
         self.ref: Plan | None = None

@@ -17,7 +17,7 @@ from ..models import usv
 from ..safety import landing_allowed
 from .base import SolverFactory, StepOutput, UAVMeasurement
 from .commands import attitude_commands, horizontal_distances
-from .distributed import desired_velocity, initial_usv_state
+from .distributed import desired_velocity
 from .messages import InputMessage, StateMessage
 from .planner import Planner
 
@@ -29,7 +29,7 @@ class CentralizedUAV:
         self.horizontal = Planner(solvers("centralized", N), "x_h", "u_h")
         self.vertical = Planner(solvers("vertical", N))
         self.usv_model = usv(config)
-        self.usv_state, self.usv_state_step = initial_usv_state(config), 0
+        self.usv_state, self.usv_state_step = config.initial.x_b(), 0
         self.inputs_sent: dict[int, np.ndarray] = {}
         """u_b sent for each step at which the USV applies it."""
         self.v_des = desired_velocity(config)

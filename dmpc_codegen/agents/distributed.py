@@ -12,15 +12,6 @@ from .messages import OtherPlan, TrajectoryMessage
 from .planner import Planner
 
 
-def initial_usv_state(config: Config) -> np.ndarray:
-    return np.array(config.initial.usv.position + config.initial.usv.velocity, dtype=float)
-
-
-def initial_uav_state(config: Config) -> np.ndarray:
-    init = config.initial.uav
-    return np.array(init.position[:2] + init.velocity[:2], dtype=float)
-
-
 def desired_velocity(config: Config) -> np.ndarray:
     v_des = config.usv.desired_velocity
     return np.zeros(2) if v_des is None else np.array(v_des, dtype=float)
@@ -38,7 +29,7 @@ class DistributedUAV:
         self.N = config.horizon
         self.horizontal = Planner(solvers("distributed_uav", self.N))
         self.vertical = Planner(solvers("vertical", self.N))
-        self.usv_plan = OtherPlan(initial_usv_state(config))
+        self.usv_plan = OtherPlan(config.initial.x_b())
 
     def step(self, step: int, measured: UAVMeasurement, inbox: list) -> StepOutput:
         self.usv_plan.update(inbox)
@@ -63,7 +54,7 @@ class DistributedUSV:
     def __init__(self, config: Config, solvers: SolverFactory):
         self.N = config.horizon
         self.horizontal = Planner(solvers("distributed_usv", self.N))
-        self.uav_plan = OtherPlan(initial_uav_state(config))
+        self.uav_plan = OtherPlan(config.initial.x_h())
         self.v_des = desired_velocity(config)
 
     def step(self, step: int, measured: np.ndarray, inbox: list) -> StepOutput:

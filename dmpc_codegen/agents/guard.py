@@ -32,15 +32,10 @@ GUARD_AFTER_S = 1.0
 """Default silence (s) after which the guard holds the UAV at the safe height."""
 
 
-def plan_length(config: Config, algorithm: str) -> int:
-    """Steps covered by the USV information the UAV receives (its plan's horizon)."""
-    return (config.outer_horizon or config.horizon) if algorithm == "cascade" else config.horizon
-
-
 class StaleGuard:
     def __init__(self, config: Config, solvers, algorithm: str, after_steps: int | None = None):
         self.config = config
-        self.horizon = plan_length(config, algorithm)
+        self.horizon = config.plan_horizon(algorithm)
         if after_steps is None and config.safety.stale_guard_s is not None:
             after_steps = int(round(config.safety.stale_guard_s / config.sample_time))
         if after_steps is None:

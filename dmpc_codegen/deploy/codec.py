@@ -355,6 +355,6 @@ def expectation_for(role: str, config, algorithm: str) -> Expectation:
         kind, dim = (Kind.STATE, 4) if role == "uav" else (Kind.INPUT, 2)
         # A state or input older than a few sample periods is no longer a measurement.
         return Expectation(peer, {kind: (0, dim)}, {kind: 5})
-    N = (config.outer_horizon or config.horizon) if algorithm == "cascade" else config.horizon
+    N = config.plan_horizon(algorithm)
     # The other vehicle's plan ran out N steps after its start: drop it after that.
     return Expectation(peer, {Kind.TRAJECTORY: (N, 4)}, {Kind.TRAJECTORY: N})

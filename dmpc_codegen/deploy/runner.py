@@ -323,6 +323,6 @@ def expected_message_bytes(config: Config, algorithm: str) -> dict:
     """Bytes per data message of each direction under ``algorithm`` (float64 payload)."""
     if algorithm == "centralized":
         return {"usv_to_uav": message_size(Kind.STATE, 0, 4), "uav_to_usv": message_size(Kind.INPUT, 0, 2)}
-    N = (config.outer_horizon or config.horizon) if algorithm == "cascade" else config.horizon
+    N = config.plan_horizon(algorithm)
     size = message_size(Kind.TRAJECTORY, N, 4)
     return {"usv_to_uav": size, "uav_to_usv": size}

@@ -55,9 +55,7 @@ class SimulatedUAV(_Simulated):
     def __init__(self, config: Config):
         super().__init__(3)
         self.h, self.v = uav_horizontal(config), uav_vertical(config)
-        init = config.initial.uav
-        self.x_h = np.array(init.position[:2] + init.velocity[:2], dtype=float)
-        self.x_v = np.array([init.position[2], init.velocity[2]], dtype=float)
+        self.x_h, self.x_v = config.initial.x_h(), config.initial.x_v()
 
     def _model_step(self, command: np.ndarray) -> None:
         self.x_h = self.h.step(self.x_h, command[:2])
@@ -74,8 +72,7 @@ class SimulatedUSV(_Simulated):
     def __init__(self, config: Config):
         super().__init__(2)
         self.b = usv(config)
-        init = config.initial.usv
-        self.x_b = np.array(init.position + init.velocity, dtype=float)
+        self.x_b = config.initial.x_b()
 
     def _model_step(self, command: np.ndarray) -> None:
         self.x_b = self.b.step(self.x_b, command)

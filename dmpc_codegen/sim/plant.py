@@ -28,11 +28,8 @@ class PlantState:
 class Plant:
     def __init__(self, config: Config):
         self.h, self.v, self.b = uav_horizontal(config), uav_vertical(config), usv(config)
-        uav, boat = config.initial.uav, config.initial.usv
-        self.state = PlantState(
-            np.array(uav.position[:2] + uav.velocity[:2], dtype=float),
-            np.array([uav.position[2], uav.velocity[2]], dtype=float),
-            np.array(boat.position + boat.velocity, dtype=float))
+        init = config.initial
+        self.state = PlantState(init.x_h(), init.x_v(), init.x_b())
 
     def step(self, uav_command: np.ndarray, usv_command: np.ndarray) -> PlantState:
         s = self.state

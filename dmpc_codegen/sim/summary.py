@@ -32,7 +32,7 @@ def summarize(config: Config, algorithm: str, backend: str, rows: list[dict], co
     return {
         "algorithm": algorithm,
         "backend": backend,
-        "horizon": config.outer_horizon if algorithm == "cascade" else config.horizon,
+        "horizon": config.plan_horizon(algorithm),
         "inner_horizon": config.inner_horizon if algorithm == "cascade" else None,
         "outer_period": config.outer_period if algorithm == "cascade" else None,
         "landed": landed,
