@@ -58,6 +58,7 @@ solver:                    # OSQP
   polish: false
   warm_start: true
   check_termination: 5
+  shift_warm_start: true   # warm start from the previous plan moved by the steps elapsed
 
 initial:                   # reference start
   uav: {position: [0.0, 0.0, 7.0], velocity: [0.0, 0.0, 0.0]}

@@ -220,6 +220,10 @@ class SolverParams:
     """Start each solve from the previous solution."""
     check_termination: int = 5
     """Check the termination criterion every this many iterations."""
+    shift_warm_start: bool = True
+    """Warm-start each solve from the previous iterate moved along the horizon by the steps
+    elapsed (same optimum; problem (2) needs ~10 instead of ~50–70 ADMM iterations and the
+    horizon benchmark's max N grows 1.2–1.8×); false: OSQP's plain warm start."""
 
     def _validate(self, path: str) -> None:
         _require_positive(self, path, "eps_abs", "eps_rel", "max_iter", "rho",
@@ -228,6 +232,7 @@ class SolverParams:
     def osqp_settings(self) -> dict[str, Any]:
         """The settings as keyword arguments of ``osqp.OSQP.setup`` (OSQP 1.x names)."""
         settings = dataclasses.asdict(self)
+        del settings["shift_warm_start"]  # ours, not OSQP's (see backends/warm_start.py)
         settings["polishing"] = settings.pop("polish")
         settings["warm_starting"] = settings.pop("warm_start")
         return settings

@@ -7,6 +7,7 @@ from ..errors import SolverError
 from ..qp import ParametricQP
 from .base import SolveResult, SolveStatus
 from .interpreted import InterpretedSolver
+from .warm_start import ShiftedWarmStart
 
 BACKENDS = ("python", "compiled")
 
@@ -37,6 +38,10 @@ def solver_factory(backend: str, config, solver_dir=None):
     options = {} if backend == "python" else {"generated_dir": solver_dir or "generated"}
 
     def make(name: str, horizon: int):
-        return make_solver(backend, build_problem(name, config, horizon), config.solver, **options)
+        solver = make_solver(backend, build_problem(name, config, horizon), config.solver,
+                             **options)
+        if config.solver.shift_warm_start and config.solver.warm_start:
+            solver = ShiftedWarmStart(solver)
+        return solver
 
     return make

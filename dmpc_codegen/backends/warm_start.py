@@ -3,9 +3,10 @@
 A receding-horizon QP solved n steps after the previous one asks for (nearly) the previous
 trajectory from stage n on. Starting OSQP there, rather than from the previous iterate as it
 is, cuts the ADMM iterations (the vertical QP's ~50–70 to ~10 in a nominal landing). The
-optimum and its tolerance are unchanged; the iterate it ends on differs within tolerance, so
-this is opt-in: wrap a solver in :class:`ShiftedWarmStart` and the Planner calls
-``advance(n)`` before each solve with the steps elapsed since the previous one.
+optimum and its tolerance are unchanged (the iterate it ends on differs within tolerance).
+``solver_factory`` wraps every agent solver in :class:`ShiftedWarmStart` unless
+``solver.shift_warm_start`` is false; the Planner calls ``advance(n)`` before each solve
+with the steps elapsed since the previous one.
 """
 
 from __future__ import annotations

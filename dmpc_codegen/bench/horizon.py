@@ -24,6 +24,8 @@ thread has the wall time it has on a vehicle; the other algorithms run back to b
 
 from __future__ import annotations
 
+import dataclasses
+
 import copy
 import math
 import platform
@@ -400,6 +402,11 @@ FORMULATIONS = ("sparse", "sparse+shift", "condensed")
 (:mod:`dmpc_codegen.backends.warm_start`); condensed: the paper's formulation (baseline)."""
 
 
+def _plain_warm_start(config: Config) -> Config:
+    return dataclasses.replace(config, solver=dataclasses.replace(config.solver,
+                                                                  shift_warm_start=False))
+
+
 def formulation_factories(backend: str, baseline: str | None, solver_dir=None,
                           warm_starts: tuple[str, ...] = ("previous",)) -> dict:
     """formulation name ──► (config ──► solver factory): sparse on ``backend``, the baseline."""
@@ -411,7 +418,8 @@ def formulation_factories(backend: str, baseline: str | None, solver_dir=None,
         from .compiled_factory import generating_factory  # noqa: PLC0415
         sparse = lambda cfg: generating_factory(cfg, solver_dir)  # noqa: E731
     else:
-        sparse = lambda cfg: solver_factory(backend, cfg, solver_dir)  # noqa: E731
+        # Plain warm starts here: "sparse+shift" adds the shift explicitly.
+        sparse = lambda cfg: solver_factory(backend, _plain_warm_start(cfg), solver_dir)  # noqa: E731
     factories = {}
     if "previous" in warm_starts:
         factories["sparse"] = sparse
