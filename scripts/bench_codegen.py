@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Compiled (generated C) vs interpreted OSQP: median solve time side by side.
 
-    .venv/bin/python scripts/bench_codegen.py --horizons 100,1000 --out /tmp/bench_generated
+    .venv/bin/python scripts/bench_codegen.py --horizons 100,1000 --out runs/bench_generated
 
 Generates (or reuses, when up to date) every requested solver in --out, then solves the same
 sequence of θ (perturbed around the nominal one, warm-started) with both backends and prints
