@@ -145,12 +145,22 @@ class Recording:
         return self.solver.solve(theta)
 
 
+def recording_solvers(config):
+    """A solver factory whose solvers record their θ, and the dict of them by problem."""
+    base = solver_factory("python", config)
+    recorders = {}
+
+    def make(name, n):
+        recorders[name] = Recording(base(name, n))
+        return recorders[name]
+    return make, recorders
+
+
 def test_distributed_uav_shifts_the_usv_plan_by_the_transport_delay():
     config = load_config("configs/scenarios/nominal.yaml")
     config.horizon = 10
-    base = solver_factory("python", config)
-    recorders = {}
-    uav = DistributedUAV(config, lambda name, n: recorders.setdefault(name, Recording(base(name, n))))
+    solvers, recorders = recording_solvers(config)
+    uav = DistributedUAV(config, solvers)
     plan = np.column_stack([np.linspace(-6, 0, 11), np.full(11, 6.0), np.ones(11), np.zeros(11)])
     measured = UAVMeasurement(np.zeros(4), np.array([7.0, 0.0]))
     uav.step(7, measured, [TrajectoryMessage("usv", 6, plan)])  # sent at 6, used at 7
@@ -168,9 +178,8 @@ def test_centralized_uav_predicts_the_usv_with_the_inputs_it_sent():
 
     config = load_config("configs/scenarios/nominal.yaml")
     config.horizon = 10
-    base = solver_factory("python", config)
-    recorders = {}
-    uav = CentralizedUAV(config, lambda name, n: recorders.setdefault(name, Recording(base(name, n))))
+    solvers, recorders = recording_solvers(config)
+    uav = CentralizedUAV(config, solvers)
     boat = CentralizedUSV()
     x_b = np.array([-6.0, 6.0, 1.0, 0.0])
     measured = UAVMeasurement(np.zeros(4), np.array([7.0, 0.0]))
