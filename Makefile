@@ -4,7 +4,7 @@ PYTHON ?= python3
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: venv test demo check clean
+.PHONY: venv test test-fast demo check clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -16,6 +16,10 @@ venv: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest -q
+
+# The inner loop: no solver compilation, no real-time agent processes.
+test-fast: $(STAMP)
+	$(PY) -m pytest -q -m "not slow and not realtime"
 
 demo: $(STAMP)
 	$(VENV)/bin/dmpc-codegen simulate configs/scenarios/nominal.yaml --out runs/demo
