@@ -51,6 +51,8 @@ class SolveResult:
     iterations: int
     solve_time_s: float
     """Wall time of the whole call: θ ──► QP data update and the OSQP solve."""
+    detail: str = ""
+    """Why a solve failed before the solver ran (e.g. rejected QP data), else empty."""
 
     @property
     def ok(self) -> bool:
@@ -64,3 +66,8 @@ def make_result(x: np.ndarray, status_value: int, iterations: int, seconds: floa
         status = SolveStatus.FAILED
     z = np.array(x, dtype=float, copy=True) if status.usable else None
     return SolveResult(z, status, int(iterations), seconds)
+
+
+def failed_result(detail: str, seconds: float) -> SolveResult:
+    """The result of a solve refused before the solver ran (invalid QP data, ...)."""
+    return SolveResult(None, SolveStatus.FAILED, 0, seconds, detail)

@@ -40,6 +40,9 @@ class _Workspace:
         self.owner: object | None = None
 
 
+INVALID_DATA_FLAG = -2
+"""What ``<prefix>solve`` returns for QP data that fail backends/validation.py's rules."""
+
 _LOADED: dict[Path, _Workspace] = {}
 _LOADED_LOCK = threading.Lock()
 
@@ -115,6 +118,8 @@ class CompiledSolver:
             self._rho = ext.rho()
             result = make_result(self._z, status if flag == 0 else 0, iterations,
                                  time.perf_counter() - start)
+            if flag == INVALID_DATA_FLAG:
+                result.detail = f"{self.qp.name}: invalid QP data (see backends/validation.py)"
             if result.ok:
                 self._good = (self._z.copy(), self._y.copy())
             elif self._good is not None:

@@ -8,8 +8,10 @@ import numpy as np
 import osqp
 
 from ..config import SolverParams
-from ..qp import ParametricQP
-from .base import SolveResult, make_result
+from ..errors import SolverError
+from ..qp import ParametricQP, QPData
+from .base import SolveResult, failed_result, make_result
+from .validation import invalid_data
 from .warm_start import shift_iterate
 
 
@@ -25,18 +27,34 @@ class InterpretedSolver:
         self._osqp = osqp.OSQP()
         self._osqp.setup(qp.P, data.q.copy(), qp.A, data.l.copy(), data.u.copy(),
                          verbose=False, **self.settings.osqp_settings())
+        # osqp.OSQP.update drops the update's exit flag (a rejected update only prints an
+        # error, then the old data are solved): the binding below returns it.
+        self._native = getattr(self._osqp, "_solver", None)
+        if not hasattr(self._native, "update_data_vec"):
+            raise SolverError(f"osqp {osqp.__version__}: no update_data_vec to check updates")
         self._px = qp.P.data.copy()
         self._iterate = None
 
-    def solve(self, theta) -> SolveResult:
-        start = time.perf_counter()
-        data = self.qp.evaluate(theta)
-        update = {"q": data.q, "l": data.l, "u": data.u}
+    def _load(self, data: QPData) -> str | None:
+        """Load the data at one θ into OSQP; why they were refused, or None."""
+        reason = invalid_data(data)
+        if reason is not None:
+            return reason
+        if self._native.update_data_vec(q=data.q, l=data.l, u=data.u) != 0:
+            return "OSQP rejected the update of q, l, u"
         # A new P refactorizes the KKT matrix: skip it when b̄ (hence P) did not change.
         if data.Px is not None and not (data.Px == self._px).all():
+            self._px[:] = np.nan  # until the update succeeds, no P is known to be loaded
+            if self._native.update_data_mat(P_x=data.Px, P_i=None, A_x=None, A_i=None) != 0:
+                return "OSQP rejected the update of P (not convex?)"
             self._px[:] = data.Px
-            update["Px"] = data.Px
-        self._osqp.update(**update)
+        return None
+
+    def solve(self, theta) -> SolveResult:
+        start = time.perf_counter()
+        reason = self._load(self.qp.evaluate(theta))
+        if reason is not None:
+            return failed_result(f"{self.qp.name}: {reason}", time.perf_counter() - start)
         result = self._osqp.solve(raise_error=False)
         info = result.info
         solved = make_result(result.x, info.status_val, info.iter, time.perf_counter() - start)
