@@ -43,3 +43,15 @@ class CodegenError(DmpcError):
 class ManifestMismatchError(DmpcError):
     """A generated solver folder is missing, incomplete or was generated for another problem,
     horizon, config or solver settings than the one requested."""
+
+
+class ArtifactError(ManifestMismatchError):
+    """A built file of a generated solver folder (its Python extension, static library or C
+    test program) is missing or differs from the size and SHA-256 its manifest records:
+    truncated, overwritten (e.g. by another solver's build) or rebuilt outside ``generate``.
+    The message names the folder and the ``generate --force`` command that repairs it."""
+
+
+class OutputFolderError(CodegenError):
+    """``generate`` may not write into a folder: it does not own it (no marker file), another
+    ``generate`` holds its lock, or the folder is otherwise unusable."""

@@ -10,7 +10,10 @@ import dataclasses
 import hashlib
 import json
 import shutil
+import signal
 import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -20,10 +23,11 @@ from click.testing import CliRunner
 from dmpc_codegen.backends import SolveStatus, make_solver
 from dmpc_codegen.backends.compiled import CompiledSolver
 from dmpc_codegen.codegen import generate_solvers, wanted_manifest
-from dmpc_codegen.codegen.build import BUILD_DIR
+from dmpc_codegen.codegen.build import BUILD_DIR, extension_path
+from dmpc_codegen.codegen.ownership import claim_output_dir
 from dmpc_codegen.codegen.pipeline import compile_solver, is_up_to_date
 from dmpc_codegen.config import SolverParams, config_from_dict, config_hash, load_config
-from dmpc_codegen.errors import CodegenError, ManifestMismatchError
+from dmpc_codegen.errors import ArtifactError, CodegenError, ManifestMismatchError
 from dmpc_codegen.problems import PROBLEM_NAMES, build_problem
 from dmpc_codegen.safety import landing_allowed
 
@@ -31,7 +35,8 @@ N = 8
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = load_config(REPO / "configs" / "paper.yaml")
 
-pytestmark = pytest.mark.skipif(shutil.which("cmake") is None, reason="needs CMake")
+pytestmark = [pytest.mark.skipif(shutil.which("cmake") is None, reason="needs CMake"),
+              pytest.mark.slow]
 
 
 def source_hashes(out_dir: Path) -> dict[str, tuple[str, int]]:
@@ -229,7 +234,6 @@ def test_solvers_sharing_a_workspace_keep_their_own_warm_start(generated):
 
 @pytest.mark.parametrize("name", ["distributed_uav", "vertical"])
 def test_shifted_warm_start_matches_interpreted(generated, name):
-    pytest.importorskip("dmpc_codegen.backends.warm_start")
     out, _, _ = generated
     qp = build_problem(name, CONFIG, N)
     interpreted = make_solver("python", qp, CONFIG.solver)
@@ -316,3 +320,165 @@ def test_cli_generate(generated):
     short = runner.invoke(main, ["generate", "--config", config, "--problem", "vertical",
                                  "--horizon", "1", "--out", str(out)])
     assert short.exit_code == 2 and "horizon: must be an integer of at least 2" in short.output
+
+
+# ── issue 9 regressions: damaged builds (H2), Ctrl-C (L4), unreadable manifests (L5) ──────
+
+def copy_solvers(generated, tmp_path, names) -> Path:
+    """An owned output folder holding copies of the fixture's built solver folders."""
+    out, _, _ = generated
+    copy = tmp_path / "out"
+    claim_output_dir(copy)
+    for name in names:
+        shutil.copytree(out / f"{name}_N{N}", copy / f"{name}_N{N}")
+    return copy
+
+
+def extension_of(folder: Path) -> Path:
+    manifest = json.loads((folder / "manifest.json").read_text())
+    return extension_path(folder, manifest["python_module"])
+
+
+LOAD_SCRIPT = """
+import sys
+from dmpc_codegen.backends.compiled import CompiledSolver
+from dmpc_codegen.config import load_config
+from dmpc_codegen.problems import build_problem
+config = load_config(sys.argv[1])
+try:
+    CompiledSolver(build_problem(sys.argv[2], config, int(sys.argv[3])), config.solver,
+                   generated_dir=sys.argv[4])
+except Exception as exc:
+    print(type(exc).__name__, exc)
+else:
+    print("loaded")
+"""
+
+
+def load_in_subprocess(name: str, out: Path) -> subprocess.CompletedProcess:
+    """Load a compiled solver in a fresh process (a damaged extension may kill it)."""
+    return subprocess.run([sys.executable, "-c", LOAD_SCRIPT, str(REPO / "configs" / "paper.yaml"),
+                           name, str(N), str(out)], capture_output=True, text=True, timeout=120)
+
+
+def test_H2_truncated_extension_is_refused_then_rebuilt(generated, tmp_path):
+    out = copy_solvers(generated, tmp_path, ["inner_v"])
+    folder = out / f"inner_v_N{N}"
+    extension = extension_of(folder)
+    intact = extension.read_bytes()
+    extension.write_bytes(intact[: len(intact) // 3])  # an interrupted copy
+    run = load_in_subprocess("inner_v", out)
+    assert run.returncode == 0, (run.returncode, run.stderr[-500:])  # no SIGBUS
+    assert run.stdout.startswith("ArtifactError "), run.stdout
+    assert str(folder) in run.stdout and "truncated" in run.stdout
+    assert f"dmpc-codegen generate --force --config <the run's config> --problem inner_v " \
+           f"--inner-horizon {N} --out {out}" in run.stdout
+    # generate does not skip it as up to date; it rebuilds it from clean (CMake alone would
+    # keep the truncated file, which is newer than its sources).
+    (folder / BUILD_DIR / "stale-marker").write_text("")
+    lines: list[str] = []
+    again = generate_solvers(CONFIG, [("inner_v", N)], out, c_test=False, report=lines.append)
+    assert not again[0].skipped and again[0].build_s > 0
+    assert not (folder / BUILD_DIR / "stale-marker").exists()
+    assert extension.read_bytes() == intact
+    assert load_in_subprocess("inner_v", out).stdout.strip() == "loaded"
+
+
+def test_H2_other_solvers_extension_is_refused(generated, tmp_path):
+    out = copy_solvers(generated, tmp_path, ["inner_v", "inner_b"])
+    target = extension_of(out / f"inner_v_N{N}")
+    target.write_bytes(extension_of(out / f"inner_b_N{N}").read_bytes())
+    qp = build_problem("inner_v", CONFIG, N)
+    with pytest.raises(ArtifactError, match=rf"{out / f'inner_v_N{N}'}: damaged build, not "
+                                            r"loaded: build/inner_v_n8_ext.* generate --force"):
+        CompiledSolver(qp, CONFIG.solver, generated_dir=out)
+    assert not is_up_to_date(out / f"inner_v_N{N}",
+                             wanted_manifest(qp, CONFIG.solver, config_hash_=config_hash(CONFIG)))
+    # Same size, other bytes (e.g. rebuilt by hand from edited sources): the SHA-256 tells.
+    data = bytearray(extension_of(out / f"inner_b_N{N}").read_bytes())
+    original = extension_of(out / f"inner_b_N{N}")
+    data[len(data) // 2] ^= 0xFF
+    original.write_bytes(bytes(data))
+    with pytest.raises(ArtifactError, match="other contents than the manifest records"):
+        CompiledSolver(build_problem("inner_b", CONFIG, N), CONFIG.solver, generated_dir=out)
+
+
+def test_H2_simulate_with_damaged_solver_is_a_one_line_error(generated, tmp_path):
+    out = copy_solvers(generated, tmp_path, ["distributed_uav", "distributed_usv", "vertical"])
+    extension = extension_of(out / f"vertical_N{N}")
+    extension.write_bytes(extension.read_bytes()[:4096])
+    scenario = tmp_path / "scenario.yaml"
+    scenario.write_text(f"extends: {REPO / 'configs' / 'paper.yaml'}\nalgorithm: distributed\n"
+                        f"horizon: {N}\nduration_s: 0.5\n")
+    run = subprocess.run([sys.executable, "-m", "dmpc_codegen.cli", "simulate", str(scenario),
+                          "--backend", "compiled", "--solvers", str(out), "--out",
+                          str(tmp_path / "run"), "--no-plots"], capture_output=True, text=True,
+                         timeout=300)
+    assert run.returncode == 2, (run.returncode, run.stderr[-800:])
+    assert "Traceback" not in run.stderr
+    assert f"Error: {out / f'vertical_N{N}'}: damaged build" in run.stderr
+    assert "generate --force" in run.stderr
+
+
+def test_H2_force_rebuilds_from_clean(generated, tmp_path):
+    out = copy_solvers(generated, tmp_path, ["inner_h"])
+    folder = out / f"inner_h_N{N}"
+    before = json.loads((folder / "manifest.json").read_text())["artifacts"]
+    (folder / BUILD_DIR / "stale-marker").write_text("")
+    forced = generate_solvers(CONFIG, [("inner_h", N)], out, force=True, c_test=False)
+    assert not forced[0].skipped
+    assert not (folder / BUILD_DIR / "stale-marker").exists()
+    # A clean rebuild of the same sources gives the same files (and the same manifest).
+    assert json.loads((folder / "manifest.json").read_text())["artifacts"] == before
+
+
+def test_L5_unreadable_manifest_suggests_force(generated, tmp_path):
+    out = copy_solvers(generated, tmp_path, ["inner_b"])
+    manifest = out / f"inner_b_N{N}" / "manifest.json"
+    qp = build_problem("inner_b", CONFIG, N)
+    for damaged in ("[]", manifest.read_text()[:200]):
+        manifest.write_text(damaged)
+        with pytest.raises(ManifestMismatchError, match=r"unreadable manifest .* generate --force "
+                                                        rf".* --problem inner_b --inner-horizon {N}"):
+            CompiledSolver(qp, CONFIG.solver, generated_dir=out)
+        with pytest.raises(ManifestMismatchError, match="generate --force"):
+            generate_solvers(CONFIG, [("inner_b", N)], out, c_test=False)
+    repaired = generate_solvers(CONFIG, [("inner_b", N)], out, force=True, c_test=False)
+    assert not repaired[0].skipped
+    assert CompiledSolver(qp, CONFIG.solver, generated_dir=out).solve(qp.nominal_theta()).ok
+
+
+def _processes_mentioning(text: str) -> list[str]:
+    found = []
+    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            args = cmdline.read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:
+            continue
+        if text in args:
+            found.append(args)
+    return found
+
+
+def test_L4_ctrl_c_stops_queued_builds(tmp_path):
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "dmpc_codegen.cli", "generate", "--config",
+         str(REPO / "configs" / "paper.yaml"), "--problem", "inner_v,inner_b,inner_h",
+         "--inner-horizon", "9", "--out", str(out), "--jobs", "1"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    for line in proc.stderr:
+        if "compiling..." in line:
+            break
+    time.sleep(0.5)  # the first build is running, the others are queued
+    start = time.perf_counter()
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    assert time.perf_counter() - start < 10
+    assert "interrupted" in stderr and "Traceback" not in stderr
+    # No queued build ran and none completed: no folder has a manifest, no build is left.
+    assert not list(out.glob("*/manifest.json"))
+    assert not list(out.glob("*/build/*.so"))
+    time.sleep(0.5)
+    assert _processes_mentioning(str(out)) == []

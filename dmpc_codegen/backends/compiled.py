@@ -23,10 +23,12 @@ import numpy as np
 
 from ..codegen.build import extension_path
 from ..codegen.folder import default_out_dir, folder_name
-from ..codegen.manifest import FORMAT, check_loadable, qp_fingerprint, read_manifest, solver_settings
+from ..codegen.artifacts import check_artifact
+from ..codegen.manifest import (FORMAT, check_loadable, generate_command, qp_fingerprint,
+                               read_manifest, solver_settings)
 from ..codegen.wrapper import templates_hash
 from ..config import SolverParams
-from ..errors import ManifestMismatchError
+from ..errors import ArtifactError, ManifestMismatchError
 from ..qp import ParametricQP, check_theta
 from .base import SolveResult, make_result
 
@@ -47,15 +49,20 @@ _LOADED: dict[Path, _Workspace] = {}
 _LOADED_LOCK = threading.Lock()
 
 
-def load_extension(path: Path, module_name: str) -> _Workspace:
+def load_extension(path: Path, module_name: str, repair: str = "`dmpc-codegen generate --force`"
+                   ) -> _Workspace:
     """Import the extension at ``path`` once per process (by resolved path)."""
     path = Path(path).resolve()
     with _LOADED_LOCK:
         if path not in _LOADED:
             loader = importlib.machinery.ExtensionFileLoader(module_name, str(path))
             spec = importlib.util.spec_from_file_location(module_name, str(path), loader=loader)
-            module = importlib.util.module_from_spec(spec)
-            loader.exec_module(module)
+            try:
+                module = importlib.util.module_from_spec(spec)
+                loader.exec_module(module)
+            except ImportError as exc:
+                raise ArtifactError(f"{path.parent.parent}: cannot import {path.name} ({exc}); "
+                                    f"rebuild it from clean with {repair}") from None
             _LOADED[path] = _Workspace(module)
         return _LOADED[path]
 
@@ -82,10 +89,10 @@ class CompiledSolver:
         check_loadable(self.folder, manifest, wanted)
         self.manifest = manifest
         path = extension_path(self.folder, manifest["python_module"])
-        if not path.is_file():
-            raise ManifestMismatchError(f"{self.folder}: the Python extension {path.name} is "
-                                        "missing; rerun `dmpc-codegen generate --force` for it")
-        self._workspace = load_extension(path, manifest["python_module"])
+        # Size and SHA-256 as recorded at build time: never import a truncated or foreign file.
+        repair = generate_command(self.folder, wanted, force=True)
+        check_artifact(self.folder, manifest, path, repair)
+        self._workspace = load_extension(path, manifest["python_module"], repair)
         ext = self._workspace.module
         dtype = np.float32 if manifest["precision"] == "float" else np.float64
         if ext.real_size != np.dtype(dtype).itemsize or ext.n_z != qp.n or ext.n_con != qp.m \

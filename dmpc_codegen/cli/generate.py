@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import sys
 import time
 
 import click
@@ -29,6 +30,9 @@ def algorithm_solvers(algorithm: str, config: Config) -> list[tuple[str, int]]:
 
 def _problem_names(values: tuple[str, ...]) -> list[str]:
     names: list[str] = []
+    if values and not any(v.strip() for value in values for v in value.split(",")):
+        raise ProblemError(f"--problem: no problem names in {','.join(values)!r}; give names "
+                           f"(all, {', '.join(PROBLEM_NAMES)}) or leave --problem out")
     for value in values or ("all",):
         for name in (v.strip() for v in value.split(",")):
             if not name:
@@ -59,12 +63,16 @@ def _problem_names(values: tuple[str, ...]) -> list[str]:
               help="Horizon of the cascade's inner problems inner_h/b/v "
                    "[default: the config's inner_horizon].")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
-              help="Output folder [default: generated/].")
-@click.option("--float", "use_float", is_flag=True, help="Single precision (float) solvers.")
+              help="Output folder [default: generated/, or $DMPC_GENERATED_DIR]. Must be new, "
+                   "empty or made by generate (it holds the .dmpc-codegen-output marker); "
+                   "locked while generate runs.")
+@click.option("--float", "use_float", is_flag=True,
+              help="Single precision (float) solvers (C real type float, CasADi float).")
 @click.option("--jobs", "-j", type=click.IntRange(min=1), default=os.cpu_count() or 1,
               show_default="number of CPUs", help="Parallel compile jobs.")
 @click.option("--force", is_flag=True,
-              help="Regenerate and rebuild even when a folder's manifest is unchanged.")
+              help="Regenerate and rebuild from clean (the build folder is deleted) even when a "
+                   "folder's manifest and built files are unchanged.")
 @click.option("--parameters", type=click.Choice(["auto", "vectors", "matrices"]),
               default="auto", show_default=True,
               help="OSQP embedded mode; auto = matrices when P depends on theta or adaptive "
@@ -78,7 +86,7 @@ def generate(config_path: str, problems: tuple[str, ...], algorithms: tuple[str,
     """Generate, compile and record embedded solvers in OUT/<problem>_N<N>/.
 
     Each folder holds OSQP's generated workspace and solver, CasADi's C for the map
-    theta -> (q, l, u [, P]), a C API (<prefix>_solve), a CMake build (static library, C test
+    theta -> (q, l, u [, P]), a C API (<prefix>solve, e.g. vertical_n100_solve), a CMake build (static library, C test
     program, Python extension) and manifest.json.  Builds are offline and deterministic.
     """
     config = load_config(config_path)
@@ -93,9 +101,16 @@ def generate(config_path: str, problems: tuple[str, ...], algorithms: tuple[str,
     requests = list(dict.fromkeys(requests))
     out = default_out_dir() if out_dir is None else out_dir
     start = time.perf_counter()
-    results = generate_solvers(config, requests, out, use_float=use_float,
-                               parameters=parameters, force=force, jobs=jobs, c_test=c_test,
-                               report=lambda line: click.echo(line, err=True))
+    try:
+        results = generate_solvers(config, requests, out, use_float=use_float,
+                                   parameters=parameters, force=force, jobs=jobs,
+                                   c_test=c_test, report=lambda line: click.echo(line, err=True))
+    except KeyboardInterrupt:
+        # Running builds were stopped and queued ones dropped; their folders have no
+        # manifest, so the next generate rebuilds them (and the compiled backend refuses them).
+        click.echo(f"generate: interrupted; unfinished solver folders in {out} have no "
+                   "manifest and are rebuilt by the next generate", err=True)
+        sys.exit(130)
     wall = time.perf_counter() - start
     click.echo(f"{'folder':<24} {'status':<10} {'files':>6} {'kB':>8} {'generate s':>11} "
                f"{'compile s':>10}")

@@ -6,12 +6,15 @@ the running interpreter (for the extension module).  Ninja is used when installe
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import sysconfig
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,6 +31,41 @@ class BuildResult:
     folder: Path
     build_dir: Path
     seconds: float
+
+
+class BuildCancel:
+    """Stops the builds that share it: running CMake processes (with their compilers) are
+    terminated and new ones refused — what Ctrl-C in ``generate`` does to queued builds."""
+
+    def __init__(self) -> None:
+        self._cancelled = False
+        self._running: set[subprocess.Popen] = set()
+        self._lock = threading.Lock()
+
+    def cancel(self) -> None:
+        with self._lock:
+            self._cancelled = True
+            running = list(self._running)
+        for proc in running:
+            # Each build runs in its own process group: stop cmake, ninja and the compilers.
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGTERM)
+
+    def run(self, command: list[str], env: dict) -> tuple[int, str]:
+        with self._lock:
+            if self._cancelled:
+                raise CodegenError("build cancelled (interrupted)")
+            proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                    text=True, env=env, start_new_session=True)
+            self._running.add(proc)
+        try:
+            output, _ = proc.communicate()
+        finally:
+            with self._lock:
+                self._running.discard(proc)
+        if self._cancelled:
+            raise CodegenError("build cancelled (interrupted)", output=output)
+        return proc.returncode, output
 
 
 def cmake_executable() -> str:
@@ -50,8 +88,13 @@ def extension_path(folder: Path, module: str) -> Path:
 
 def cmake_build(source_dir: Path, build_dir: Path | None = None, *, jobs: int = 1,
                 python: bool = True, targets: list[str] | None = None,
-                env: dict | None = None, defines: dict | None = None) -> BuildResult:
-    """Configure (first time) and build ``source_dir`` in ``build_dir``; raise CodegenError."""
+                env: dict | None = None, defines: dict | None = None,
+                cancel: BuildCancel | None = None) -> BuildResult:
+    """Configure (first time) and build ``source_dir`` in ``build_dir``; raise CodegenError.
+
+    ``cancel``: stops this build when cancelled (from another thread).
+    """
+    cancel = cancel or BuildCancel()
     source_dir = Path(source_dir).resolve()
     build_dir = Path(build_dir).resolve() if build_dir else source_dir / BUILD_DIR
     build_dir.mkdir(parents=True, exist_ok=True)
@@ -67,28 +110,27 @@ def cmake_build(source_dir: Path, build_dir: Path | None = None, *, jobs: int = 
         configure += [f"-D{key}={value}" for key, value in sorted((defines or {}).items())]
         if shutil.which("ninja"):
             configure += ["-G", "Ninja"]
-        _run(configure, "configure", source_dir, log, outputs, env)
+        _run(configure, "configure", source_dir, log, outputs, env, cancel)
     command = [cmake, "--build", str(build_dir), "--parallel", str(max(1, int(jobs)))]
     for target in targets or []:
         command += ["--target", target]
-    _run(command, "build", source_dir, log, outputs, env)
+    _run(command, "build", source_dir, log, outputs, env, cancel)
     return BuildResult(source_dir, build_dir, time.perf_counter() - start)
 
 
 def _run(command: list[str], step: str, source_dir: Path, log: Path, outputs: list[str],
-         env: dict | None) -> None:
+         env: dict | None, cancel: BuildCancel) -> None:
     try:
-        proc = subprocess.run(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                              text=True, env={**os.environ, **(env or {})})
+        returncode, output = cancel.run(command, {**os.environ, **(env or {})})
     except OSError as exc:
         raise CodegenError(f"{source_dir.name}: cannot run {command[0]}: {exc}") from None
-    text = f"$ {' '.join(command)}\n{proc.stdout}"
+    text = f"$ {' '.join(command)}\n{output}"
     outputs.append(text)
     log.write_text("".join(outputs))
-    if proc.returncode != 0:
+    if returncode != 0:
         raise CodegenError(
-            f"{source_dir.name}: CMake {step} failed (exit status {proc.returncode}); "
-            f"full log: {log}\n{_error_excerpt(proc.stdout)}", output=proc.stdout)
+            f"{source_dir.name}: CMake {step} failed (exit status {returncode}); "
+            f"full log: {log}\n{_error_excerpt(output)}", output=output)
 
 
 def _error_excerpt(output: str, limit: int = 25) -> str:

@@ -3,13 +3,16 @@
 No dates and no absolute paths: the manifest is byte-identical when nothing changed.  The
 ``qp_fingerprint`` hashes the QP itself (P and A patterns and values, θ layout, the serialized
 CasADi data map), so a folder is recognised as stale whenever a config change alters the QP;
-``config_hash`` (the QP-defining config sections) is recorded as well.
+``config_hash`` (the QP-defining config sections) is recorded as well.  After the build,
+``artifacts`` records the size and SHA-256 of every built file (see :mod:`.artifacts`).
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import os
+import re
 from pathlib import Path
 
 import casadi as ca
@@ -18,7 +21,7 @@ import numpy as np
 from ..errors import ManifestMismatchError
 from .folder import MANIFEST
 
-FORMAT = 1
+FORMAT = 2  # 2: built files recorded under "artifacts"
 
 # Keys that must agree for a folder to be reused (generate) or loaded (compiled backend).
 _MATCH_KEYS = ("format", "problem", "horizon", "precision", "qp_fingerprint", "solver_settings",
@@ -80,20 +83,35 @@ def dumps(manifest: dict) -> str:
 
 
 def write_manifest(folder: Path, manifest: dict) -> None:
+    """Write ``manifest.json`` atomically (a reader sees the old file or the new one)."""
     path = Path(folder) / MANIFEST
     text = dumps(manifest)
-    if not path.is_file() or path.read_text() != text:
-        path.write_text(text)
+    if path.is_file() and path.read_text(errors="replace") == text:
+        return
+    partial = path.with_name(f".{MANIFEST}.partial")
+    partial.write_text(text)
+    os.replace(partial, path)
 
 
 def read_manifest(folder: Path) -> dict | None:
+    """The folder's manifest, None when it has none; ManifestMismatchError when unreadable."""
     path = Path(folder) / MANIFEST
     try:
-        return json.loads(path.read_text())
+        data = json.loads(path.read_text())
     except FileNotFoundError:
         return None
     except (OSError, ValueError) as exc:
-        raise ManifestMismatchError(f"{path}: unreadable manifest ({exc})") from None
+        reason = str(exc)
+    else:
+        if isinstance(data, dict) and isinstance(data.get("problem"), str) \
+                and isinstance(data.get("horizon"), int):
+            return data
+        reason = f"a JSON {type(data).__name__} without problem and horizon, not a manifest"
+    named = re.fullmatch(r"(\w+)_N(\d+)", Path(folder).name)
+    command = (generate_command(folder, {"problem": named[1], "horizon": int(named[2])}, True)
+               if named else f"`dmpc-codegen generate --force ... --out {Path(folder).parent}`")
+    raise ManifestMismatchError(f"{path}: unreadable manifest ({reason}); regenerate the "
+                                f"folder with {command}") from None
 
 
 def differences(found: dict, wanted: dict, keys=_MATCH_KEYS) -> list[str]:
@@ -131,10 +149,11 @@ def is_current(found: dict | None, wanted: dict, ignore: tuple[str, ...] = ()) -
         dumps({k: v for k, v in wanted.items() if k not in ignore})
 
 
-def generate_command(folder: Path, wanted: dict) -> str:
+def generate_command(folder: Path, wanted: dict, force: bool = False) -> str:
     """The command line that (re)generates the requested solver into ``folder``'s parent."""
     inner = str(wanted["problem"]).startswith("inner_")
-    return (f"`dmpc-codegen generate --config <the run's config> --problem {wanted['problem']} "
+    return (f"`dmpc-codegen generate{' --force' if force else ''} --config <the run's config> "
+            f"--problem {wanted['problem']} "
             f"--{'inner-horizon' if inner else 'horizon'} {wanted['horizon']} "
             f"--out {Path(folder).parent}`")
 

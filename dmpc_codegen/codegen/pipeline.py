@@ -15,7 +15,7 @@ import subprocess
 import tempfile
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Iterable
@@ -24,18 +24,23 @@ import casadi as ca
 import scipy.sparse as sp
 
 from ..config import Config, config_hash
-from ..errors import CodegenError
+from ..errors import CodegenError, ProblemError
 from ..problems import build_problem
 from . import build as build_stage
+from .artifacts import artifact_problems, host_artifacts, record_artifacts
+from .build import BuildCancel
 from .casadi_sources import generate_data_map
 from .cmake import write_multi_solver_cmake, write_solver_cmake
 from .folder import (BUILD_DIR, MANIFEST, clean_dir, default_out_dir, extension_module_name,
                      folder_name, remove_file, source_size, symbol_prefix, sync_tree)
 from .manifest import is_current, make_manifest, read_manifest, write_manifest
 from .osqp_sources import choose_parameters, generate_osqp, osqp_version
+from .ownership import owned_output_dir
 from .wrapper import solver_context, templates_hash, write_wrapper
 
 Report = Callable[[str], None]
+# Not compared when deciding whether a folder is current (config_hash: see _prepare).
+_NOT_COMPARED = ("config_hash", "artifacts")
 
 
 @dataclass
@@ -73,10 +78,15 @@ def wanted_manifest(qp, settings, *, use_float: bool = False, parameters: str = 
 
 
 def is_up_to_date(folder: Path, wanted: dict) -> bool:
-    """The folder holds this very solver, built (its config hash may differ: see _prepare)."""
+    """The folder holds this very solver, built, every built file as its manifest records
+    (its config hash may differ: see _prepare)."""
     found = read_manifest(folder)
-    return is_current(found, wanted, ignore=("config_hash",)) and build_stage.extension_path(
-        folder, wanted["python_module"]).is_file()
+    return is_current(found, wanted, ignore=_NOT_COMPARED) and _build_intact(folder, found)
+
+
+def _build_intact(folder: Path, found: dict | None) -> bool:
+    """The manifest records the built files and each has that size and SHA-256."""
+    return found is not None and not artifact_problems(folder, found.get("artifacts"))
 
 
 def write_sources(qp, settings, folder: Path, *, use_float: bool = False,
@@ -106,9 +116,9 @@ def write_sources(qp, settings, folder: Path, *, use_float: bool = False,
         return len(sync_tree(staging, folder))
 
 
-def compile_solver(folder: Path, *, jobs: int = 1) -> float:
+def compile_solver(folder: Path, *, jobs: int = 1, cancel: BuildCancel | None = None) -> float:
     """Stage 7: CMake configure + build of the static library, C test and extension."""
-    return build_stage.cmake_build(folder, jobs=jobs, python=True).seconds
+    return build_stage.cmake_build(folder, jobs=jobs, python=True, cancel=cancel).seconds
 
 
 def generate_solver(qp, settings, out_dir: Path | None = None, *, use_float: bool = False,
@@ -116,10 +126,10 @@ def generate_solver(qp, settings, out_dir: Path | None = None, *, use_float: boo
                     config_hash_: str | None = None,
                     report: Report = lambda line: None) -> GeneratedSolver:
     """Generate, compile and record one solver in ``out_dir/<problem>_N<N>/``."""
-    job = _prepare(qp, settings, Path(out_dir or default_out_dir()), use_float, parameters,
-                   force, config_hash_)
-    if not job.skipped:
-        _finish(job, jobs)
+    with owned_output_dir(Path(out_dir or default_out_dir())) as out:
+        job = _prepare(qp, settings, out, use_float, parameters, force, config_hash_)
+        if not job.skipped:
+            _finish(job, jobs)
     report(_describe(job))
     return job
 
@@ -131,19 +141,23 @@ def _prepare(qp, settings, out_dir: Path, use_float: bool, parameters: str, forc
     wanted = wanted_manifest(qp, settings, use_float=use_float, parameters=parameters,
                              config_hash_=config_hash_)
     job = GeneratedSolver(qp.name, int(qp.horizon), folder, wanted, skipped=False)
-    if not force and is_up_to_date(folder, wanted):
+    found = None if force else read_manifest(folder)
+    intact = _build_intact(folder, found)
+    if intact and is_current(found, wanted, ignore=_NOT_COMPARED):
         # Same QP, settings and templates. A config change elsewhere (another problem's
         # weights, say) only changes the recorded config hash: update it, skip the rest.
-        found = read_manifest(folder)
-        if config_hash_ is not None and found.get("config_hash") != config_hash_:
-            write_manifest(folder, wanted)
-        else:
-            job.manifest = found
+        job.manifest = {**wanted, "artifacts": found["artifacts"]}
+        if job.manifest != found:
+            write_manifest(folder, job.manifest)
         job.skipped = True
         return job
     # No manifest while the folder is being rewritten: an interrupted or failed run leaves
     # a folder that the compiled backend refuses.
     remove_file(folder / MANIFEST)
+    if not intact:
+        # --force, or built files that are damaged or unaccounted for: CMake would see a
+        # truncated file as newer than its sources and keep it, so rebuild from clean.
+        clean_dir(folder / BUILD_DIR)
     start = time.perf_counter()
     job.changed_files = write_sources(qp, settings, folder, use_float=use_float,
                                       parameters=wanted["osqp_parameters"])
@@ -151,8 +165,11 @@ def _prepare(qp, settings, out_dir: Path, use_float: bool, parameters: str, forc
     return job
 
 
-def _finish(job: GeneratedSolver, jobs: int) -> None:
-    job.build_s = compile_solver(job.folder, jobs=jobs)
+def _finish(job: GeneratedSolver, jobs: int, cancel: BuildCancel | None = None) -> None:
+    job.build_s = compile_solver(job.folder, jobs=jobs, cancel=cancel)
+    extension = build_stage.extension_path(job.folder, job.manifest["python_module"])
+    built = host_artifacts(job.folder, job.manifest, extension)
+    job.manifest = {**job.manifest, "artifacts": record_artifacts(job.folder, built)}
     write_manifest(job.folder, job.manifest)
 
 
@@ -175,16 +192,29 @@ def generate_solvers(config: Config, requests: Iterable[tuple[str, int]],
 
     ``report`` receives one progress line per event.  With ``c_test`` and at least two
     solvers in ``out_dir``, they are linked into one C program, which is built and run.
+    ``out_dir`` must be owned by generate and is locked meanwhile (see :mod:`.ownership`).
+    On KeyboardInterrupt the running builds are stopped and the queued ones dropped.
     """
-    out_dir = Path(out_dir or default_out_dir())
-    out_dir.mkdir(parents=True, exist_ok=True)
     requests = list(dict.fromkeys((name, int(horizon)) for name, horizon in requests))
+    if not requests:
+        raise ProblemError("generate: no solvers requested (empty problem list)")
+    with owned_output_dir(Path(out_dir or default_out_dir())) as out:
+        options = dict(use_float=use_float, parameters=parameters, force=force)
+        results = _generate_all(config, requests, out, options, int(jobs), report)
+        if c_test:
+            multi_solver_test(out, jobs=jobs, report=report)
+    return results
+
+
+def _generate_all(config: Config, requests: list[tuple[str, int]], out_dir: Path,
+                  options: dict, jobs: int, report: Report) -> list[GeneratedSolver]:
     total = len(requests)
-    concurrency = max(1, min(int(jobs), total))
-    per_build = max(1, int(jobs) // concurrency)
+    concurrency = max(1, min(jobs, total))
+    per_build = max(1, jobs // concurrency)
     chash = config_hash(config)
     lock = threading.Lock()
     done = [0]
+    cancel = BuildCancel()
     results: list[GeneratedSolver] = []
 
     def finished(job: GeneratedSolver) -> None:
@@ -193,16 +223,17 @@ def generate_solvers(config: Config, requests: Iterable[tuple[str, int]],
             report(f"[{done[0]}/{total}] {_describe(job)}")
 
     def compile_job(job: GeneratedSolver) -> GeneratedSolver:
-        _finish(job, per_build)
+        _finish(job, per_build, cancel)
         finished(job)
         return job
 
-    futures = []
+    futures: list[Future] = []
     with ThreadPoolExecutor(max_workers=concurrency) as pool:
         try:
             for name, horizon in requests:
                 qp = build_problem(name, config, horizon)                   # build problem
-                job = _prepare(qp, config.solver, out_dir, use_float, parameters, force, chash)
+                job = _prepare(qp, config.solver, out_dir, options["use_float"],
+                               options["parameters"], options["force"], chash)
                 results.append(job)
                 if job.skipped:
                     finished(job)
@@ -211,21 +242,25 @@ def generate_solvers(config: Config, requests: Iterable[tuple[str, int]],
                     report(f"      {job.folder.name}: sources ready ({job.generate_s:.2f} s), "
                            "compiling...")
                 futures.append(pool.submit(compile_job, job))
-        finally:
-            errors = []
+            wait(futures)
+        except BaseException:
+            # Ctrl-C (or a failed problem): queued builds never start, running ones stop.
             for future in futures:
-                exc = future.exception()
-                if exc is not None:
-                    errors.append(exc)
-    if errors:
-        if len(errors) == 1 or not all(isinstance(e, CodegenError) for e in errors):
-            raise errors[0]
-        raise CodegenError(f"{len(errors)} solver builds failed:\n"
-                           + "\n".join(str(e) for e in errors),
-                           output="\n".join(getattr(e, "output", "") for e in errors))
-    if c_test:
-        multi_solver_test(out_dir, jobs=jobs, report=report)
+                future.cancel()
+            cancel.cancel()
+            raise
+    _raise_build_errors([f.exception() for f in futures if f.exception() is not None])
     return results
+
+
+def _raise_build_errors(errors: list[BaseException]) -> None:
+    if not errors:
+        return
+    if len(errors) == 1 or not all(isinstance(e, CodegenError) for e in errors):
+        raise errors[0]
+    raise CodegenError(f"{len(errors)} solver builds failed:\n"
+                       + "\n".join(str(e) for e in errors),
+                       output="\n".join(getattr(e, "output", "") for e in errors))
 
 
 def complete_folders(out_dir: Path) -> list[dict]:

@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# Cross compilers and user-mode emulation for the ARM builds of the generated solvers
+# (`dmpc-codegen generate --target aarch64-linux-gnu|arm-linux-gnueabihf`, tests/test_cross_arm.py).
+# Debian/Ubuntu packages only; a no-op when they are installed. Needs root (or sudo) for apt-get.
+set -euo pipefail
+packages=(gcc-aarch64-linux-gnu gcc-arm-linux-gnueabihf qemu-user)
+missing=()
+for package in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$package" 2>/dev/null | grep -q "install ok installed" \
+    || missing+=("$package")
+done
+if [ ${#missing[@]} -eq 0 ]; then
+  exit 0
+fi
+if ! command -v apt-get >/dev/null; then
+  echo "install_cross_toolchain: apt-get not found; install ${missing[*]} by hand" >&2
+  exit 1
+fi
+sudo=()
+if [ "$(id -u)" -ne 0 ]; then
+  sudo=(sudo)
+fi
+export DEBIAN_FRONTEND=noninteractive
+"${sudo[@]}" apt-get update -q
+"${sudo[@]}" apt-get install -y -q --no-install-recommends "${missing[@]}"
