@@ -13,7 +13,10 @@ import casadi as ca
 import numpy as np
 import scipy.linalg
 
-from .config import Config
+from .config import Config, VerticalParams
+
+GRAVITY = 9.81
+"""g (m/s²)."""
 
 
 @dataclass(frozen=True)
@@ -94,3 +97,13 @@ def uav_vertical(config: Config) -> LinearModel:
 def model_for(name: str, config: Config) -> LinearModel:
     """The model of subsystem σ ∈ {'h', 'b', 'v'}."""
     return {"h": uav_horizontal, "b": usv, "v": uav_vertical}[name](config)
+
+
+def attitude_commands(a: np.ndarray, w_cmd: float, w: float, vertical: VerticalParams):
+    """(φ_cmd, θ_cmd): θ = atan(a_x / (g + (k_w w_cmd − w)/τ_w)), φ = atan(−a_y / (…)).
+
+    The paper's map (Sect. 2.1) from the horizontal accelerations a* and the vertical speed
+    command to the attitude set-points of the vehicle's loops.
+    """
+    thrust = GRAVITY + (vertical.k_w * w_cmd - w) / vertical.tau_w
+    return float(np.arctan(-a[1] / thrust)), float(np.arctan(a[0] / thrust))

@@ -1,0 +1,126 @@
+"""What an agent can know: noisy, delayed fixes and a Kalman filter on the controller's model.
+
+A fix of a state vector is the true value plus Gaussian noise of per-component σ, taken every
+``period`` sample periods and delivered ``latency`` periods later. The estimate an agent gets
+at step k is either the latest delivered fix (``none``) or a linear Kalman filter on the
+MPC's own discretized model (``kalman``): predicted every step with the applied command,
+corrected by each fix at the step it was taken, then re-propagated through the commands
+applied since (exact handling of the delay).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..models import LinearModel
+from .params import SensorParams
+
+
+def whole_steps(value_s: float, sample_time: float, key: str) -> int:
+    """``value_s`` as a whole number of sample periods (one-line error otherwise)."""
+    steps = round(value_s / sample_time)
+    if abs(steps * sample_time - value_s) > 1e-9:
+        raise ConfigError(f"world.sensors.{key}: must be a whole number of sample periods "
+                          f"({sample_time} s), got {value_s} s")
+    return int(steps)
+
+
+class FixSensor:
+    """Fixes of one state vector: σ per component, every ``period`` steps, ``latency`` late."""
+
+    def __init__(self, sigma, period: int, latency: int, rng: np.random.Generator):
+        if period < 1:
+            raise ConfigError(f"world.sensors.rate_hz: the fix period must be at least one "
+                              f"sample period, got {period}")
+        self.sigma = np.asarray(sigma, dtype=float)
+        self.period, self.latency, self.rng = period, latency, rng
+        self._pending: deque = deque()
+
+    def observe(self, step: int, truth: np.ndarray) -> list[tuple[int, np.ndarray]]:
+        """Take this step's fix (if due) and return the fixes delivered now: (taken, value)."""
+        if step % self.period == 0:
+            noise = self.sigma * self.rng.standard_normal(self.sigma.size)
+            self._pending.append((step, np.asarray(truth, dtype=float) + noise))
+        delivered = []
+        while self._pending and self._pending[0][0] + self.latency <= step:
+            delivered.append(self._pending.popleft())
+        return delivered
+
+
+def white_acceleration_noise(model: LinearModel, axes, sigma: float) -> np.ndarray:
+    """Q for white acceleration noise σ per axis; ``axes`` are (position, velocity) indices."""
+    t = model.sample_time
+    q = np.zeros((model.nx, model.nx))
+    g = np.array([t * t / 2, t])
+    for pos, vel in axes:
+        idx = np.array([pos, vel])
+        q[np.ix_(idx, idx)] += sigma**2 * np.outer(g, g)
+    return q
+
+
+class LatestFix:
+    """``estimator: none``: the latest delivered fix, held until the next one."""
+
+    def __init__(self, initial: np.ndarray):
+        self.x = np.asarray(initial, dtype=float).copy()
+        self.P = None
+
+    def estimate(self, step: int, fixes) -> np.ndarray:
+        for _, value in fixes:
+            self.x = value
+        return self.x.copy()
+
+    def applied(self, step: int, command: np.ndarray) -> None:
+        pass
+
+
+class KalmanFilter:
+    """x⁺ = A x + B u + w, w ~ N(0, Q); z = x + v, v ~ N(0, R); delayed fixes re-propagated."""
+
+    def __init__(self, model: LinearModel, q: np.ndarray, r_sigma, initial, initial_cov,
+                 max_delay_steps: int = 0):
+        self.A, self.B, self.Q = model.A, model.B, q
+        self.R = np.diag(np.asarray(r_sigma, dtype=float) ** 2)
+        self.x = np.asarray(initial, dtype=float).copy()
+        self.P = np.asarray(initial_cov, dtype=float).copy()
+        self.step, self._keep = 0, max_delay_steps + 1
+        self._history = {0: (self.x.copy(), self.P.copy())}
+        """step ──► (estimate, covariance) before that step's command."""
+        self._commands: dict[int, np.ndarray] = {}
+
+    def _correct(self, x, p, z):
+        gain = np.linalg.solve(p + self.R, p).T  # P (P + R)^{-1}; H = I, P, R symmetric
+        x = x + gain @ (z - x)
+        p = (np.eye(len(x)) - gain) @ p
+        return x, (p + p.T) / 2
+
+    def _predict(self, x, p, u):
+        return self.A @ x + self.B @ u, self.A @ p @ self.A.T + self.Q
+
+    def estimate(self, step: int, fixes) -> np.ndarray:
+        """x̂[step] given the fixes delivered up to now (the state before step's command)."""
+        if step != self.step:
+            raise ValueError(f"estimate for step {step}, but commands were applied up to "
+                             f"step {self.step - 1}")
+        for taken, z in fixes:
+            x, p = self._correct(*self._history[taken], z)
+            self._history[taken] = (x, p)
+            for j in range(taken, step):
+                x, p = self._predict(x, p, self._commands[j])
+                self._history[j + 1] = (x, p)
+            self.x, self.P = x, p
+        for old in [j for j in self._history if j < step - self._keep]:
+            del self._history[old]
+            self._commands.pop(old, None)
+        return self.x.copy()
+
+    def applied(self, step: int, command: np.ndarray) -> None:
+        """Report the command applied over step ``step`` (predicts x̂[step + 1])."""
+        self._commands[step] = np.asarray(command, dtype=float).copy()
+        x, p = self._history[step]
+        self.x, self.P = self._predict(x, p, self._commands[step])
+        self.step = step + 1
+        self._history[self.step] = (self.x, self.P)
