@@ -283,3 +283,70 @@ def test_touchdown_classification(touchdown, outcome):
 def test_world_params_errors_name_the_key(data, message):
     with pytest.raises(ConfigError, match=message.replace(".", r"\.")):
         world_from_dict(data)
+
+
+def test_default_world_is_the_controllers_model_bit_for_bit():
+    from dmpc_codegen.world.params import WorldParams
+    from dmpc_codegen.world.vehicles import UAVWorld, USVWorld
+    init = CONFIG.initial
+    uav = UAVWorld(CONFIG, WorldParams(), init.x_h(), init.x_v())
+    boat = USVWorld(CONFIG, WorldParams(), init.x_b())
+    h, v, b = uav_horizontal(CONFIG), uav_vertical(CONFIG), usv(CONFIG)
+    x_h, x_v, x_b = init.x_h(), init.x_v(), init.x_b()
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        command, boat_command = rng.uniform(-1, 1, 3), rng.uniform(-1, 1, 2)
+        uav.step(command)
+        boat.step(boat_command)
+        x_h, x_v, x_b = h.step(x_h, command[:2]), v.step(x_v, command[2:]), b.step(x_b, boat_command)
+        for got, want in ((uav.truth.x_h, x_h), (uav.truth.x_v, x_v), (uav.estimate()[0], x_h),
+                          (uav.estimate()[1], x_v), (boat.truth.x_b, x_b), (boat.estimate(), x_b)):
+            np.testing.assert_array_equal(got, want)
+        np.testing.assert_array_equal(boat.truth.pad_xy, x_b[:2])
+
+
+WAVY = {"sea": {"significant_wave_height_m": 0.9, "peak_period_s": 4.0,
+                "pad_lever_arm_m": [0.5, 0.3, 0.2]},
+        "wind": {"mean_mps": [4.0, 0.0], "turbulence": "auto"}}
+
+
+def test_uav_height_is_above_the_moving_pad():
+    from dmpc_codegen.world.vehicles import UAVWorld, USVWorld
+    world = world_from_dict(WAVY)
+    init = CONFIG.initial
+    uav = UAVWorld(CONFIG, world, init.x_h(), init.x_v())
+    boat = USVWorld(CONFIG, world, init.x_b())
+    assert uav.truth.x_v[0] == pytest.approx(init.x_v()[0])  # the config's height is above the pad
+    for _ in range(40):
+        uav.step(np.zeros(3))
+        boat.step(np.zeros(2))
+        deck = boat.truth.deck
+        assert uav.truth.x_v[0] == pytest.approx(uav.truth.altitude - deck.pad_height)
+        assert uav.truth.x_v[1] == pytest.approx(uav.truth.vertical_speed
+                                                 - deck.pad_vertical_speed)
+
+
+def test_changing_the_wind_leaves_the_sea_alone():
+    from dmpc_codegen.world.vehicles import USVWorld
+    calm_air = world_from_dict({"sea": WAVY["sea"]})
+    a, b = (USVWorld(CONFIG, w, CONFIG.initial.x_b()) for w in (calm_air, world_from_dict(WAVY)))
+    np.testing.assert_array_equal(a.sea.deck(np.arange(0, 20, 0.05)).pad_height,
+                                  b.sea.deck(np.arange(0, 20, 0.05)).pad_height)
+
+
+def test_kalman_filter_bridges_fix_latency_on_a_moving_uav():
+    """A 10 Hz fix 0.1 s late lags a UAV blown at ~4 m/s by ~0.5 m; the filter, predicting
+    with the commands, stays near the fix noise (reported value, asserted loosely)."""
+    from dmpc_codegen.world.vehicles import UAVWorld
+    errors = {}
+    for estimator in ("none", "kalman"):
+        world = world_from_dict({**WAVY, "sensors": {
+            "position_sigma_m": [0.02, 0.03], "velocity_sigma_mps": 0.05, "rate_hz": 10.0,
+            "latency_s": 0.1, "estimator": estimator}})
+        uav = UAVWorld(CONFIG, world, CONFIG.initial.x_h(), CONFIG.initial.x_v())
+        err = []
+        for _ in range(200):
+            uav.step(np.zeros(3))
+            err.append(uav.estimate()[0][:2] - uav.truth.x_h[:2])
+        errors[estimator] = np.sqrt(np.mean(np.square(err)))
+    assert errors["kalman"] < 0.05 < errors["none"]

@@ -122,7 +122,7 @@ class SensorParams(_Strict):
     estimator: Literal["none", "kalman"] = "none"
     """`none`: the agents get the latest fix as it is; `kalman`: a linear Kalman filter per
     vehicle on the controller's own model fills in between fixes."""
-    process_sigma_mps2: float = Field(0.5, gt=0.0)
+    process_sigma_mps2: float = Field(2.0, gt=0.0)
     """σ (m/s²) of the white acceleration the Kalman filter assumes (its process noise)."""
 
     @model_validator(mode="after")

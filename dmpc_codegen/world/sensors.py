@@ -42,8 +42,10 @@ class FixSensor:
     def observe(self, step: int, truth: np.ndarray) -> list[tuple[int, np.ndarray]]:
         """Take this step's fix (if due) and return the fixes delivered now: (taken, value)."""
         if step % self.period == 0:
-            noise = self.sigma * self.rng.standard_normal(self.sigma.size)
-            self._pending.append((step, np.asarray(truth, dtype=float) + noise))
+            value = np.array(truth, dtype=float)
+            if self.sigma.any():  # noise-free fixes are the truth itself, bit for bit
+                value += self.sigma * self.rng.standard_normal(self.sigma.size)
+            self._pending.append((step, value))
         delivered = []
         while self._pending and self._pending[0][0] + self.latency <= step:
             delivered.append(self._pending.popleft())
