@@ -12,27 +12,28 @@ from dmpc_codegen.agents.guard import StaleGuard
 from dmpc_codegen.deploy.merge import read_log
 from dmpc_codegen.deploy.runner import LOG_FORMAT, config_digest
 from dmpc_codegen.deploy.transport import FaultInjector, check_endpoint, parse_drop_window
-from dmpc_codegen.deploy.vehicle import SimulatedUAV, SimulatedUSV
+from dmpc_codegen.deploy.vehicle import simulated_uav, simulated_usv
 from dmpc_codegen.errors import DmpcError
-from dmpc_codegen.sim.plant import Plant
+from dmpc_codegen.plants import UAVPlant, USVPlant
 
 CONFIG = config_from_dict({"horizon": 20, "outer_horizon": 20, "inner_horizon": 10})
 
 
 def test_simulated_vehicles_follow_the_plant_and_hold_commands_through_skipped_steps():
-    uav, usv, plant = SimulatedUAV(CONFIG), SimulatedUSV(CONFIG), Plant(CONFIG)
+    uav, usv = simulated_uav(CONFIG), simulated_usv(CONFIG)
+    uav_plant, usv_plant = UAVPlant(CONFIG), USVPlant(CONFIG)
     commands = [(np.array([1.0, -0.5, -0.3]), np.array([0.5, 0.2])),
                 (np.array([0.0, 0.5, 0.3]), np.array([-0.5, 0.0]))]
     for k, (c_uav, c_usv) in enumerate(commands):
         uav.read_state(k), usv.read_state(k)
         uav.apply(k, c_uav)
         usv.apply(k, c_usv)
-        plant.step(c_uav, c_usv)
+        uav_plant.step(c_uav), usv_plant.step(c_usv)
     # Step 2 is skipped by the loop: the vehicle holds the last command through it.
-    plant.step(*commands[-1])
+    uav_plant.step(commands[-1][0]), usv_plant.step(commands[-1][1])
     m = uav.read_state(4 - 1)
-    assert np.allclose(m.x_h, plant.state.x_h) and np.allclose(m.x_v, plant.state.x_v)
-    assert np.allclose(usv.read_state(3), plant.state.x_b)
+    assert np.allclose(m.x_h, uav_plant.state.x_h) and np.allclose(m.x_v, uav_plant.state.x_v)
+    assert np.allclose(usv.read_state(3), usv_plant.state.x_b)
     with pytest.raises(ValueError):
         usv.read_state(1)
 

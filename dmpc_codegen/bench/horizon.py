@@ -37,7 +37,7 @@ import numpy as np
 
 from ..config import Config
 from ..sim.simulator import simulate
-from ..sim.summary import timing_stats
+from ..record.stats import timing_stats
 from .search import find_max_horizon
 
 PAPER_MAX_N = {"centralized": 193, "distributed": 244, "cascade_outer": 340, "cascade_inner": 211}

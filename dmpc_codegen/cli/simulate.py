@@ -2,54 +2,114 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import click
 
+from dmpc_codegen.backends import BACKENDS
 from dmpc_codegen.config import ALGORITHMS, load_config
-from dmpc_codegen.sim.output import read_run, write_run
+from dmpc_codegen.record.summary import RunSummary
+from dmpc_codegen.sim.output import check_run_dir, read_run, write_run
 from dmpc_codegen.sim.plots import plot_run
 from dmpc_codegen.sim.simulator import simulate as run_simulation
+
+from .common import interruptible
 
 SUMMARY_LINES = ("algorithm", "backend", "horizon", "landed", "landing_time_s",
                  "touchdown_distance_m", "touchdown_vertical_speed_mps",
                  "safety_violation_steps", "min_safety_margin_m", "deadline_misses",
-                 "messages_sent", "messages_lost", "realtime_factor")
+                 "guard_steps", "messages_sent", "messages_lost", "realtime_factor")
+EXIT_STRICT = 1
+"""--strict: the run did not land, violated the safety region or applied fallbacks."""
 
 
-def echo_summary(summary: dict) -> None:
+def echo_summary(summary: RunSummary) -> None:
     for key in SUMMARY_LINES:
-        value = summary.get(key)
+        value = summary[key]
         click.echo(f"  {key:<30} {value:.3f}" if isinstance(value, float)
                    else f"  {key:<30} {value}")
-    timing = summary["iteration_ms"]
+    failures = summary.qp_failures
+    click.echo(f"  {'qp_failures (uav / usv)':<30} {failures['uav']} / {failures['usv']}")
+    fallbacks = summary.fallbacks_applied
+    click.echo(f"  {'fallbacks_applied':<30} {sum(fallbacks.values())} ("
+               + ", ".join(f"{k} {v}" for k, v in fallbacks.items()) + ")")
+    if summary.nan_margin_steps:
+        click.echo(f"  {'nan_margin_steps':<30} {summary.nan_margin_steps}")
+    timing = summary.iteration_ms
     if timing["median"] is not None:
         click.echo(f"  {'iteration_ms (median/p95/max)':<30} {timing['median']:.2f} / "
                    f"{timing['p95']:.2f} / {timing['max']:.2f}")
 
 
+def strict_failures(summary: RunSummary) -> list[str]:
+    """Why ``--strict`` fails this run (empty: it passes)."""
+    reasons = []
+    if not summary.landed:
+        reasons.append("did not land")
+    if summary.safety_violation_steps:
+        reasons.append(f"{summary.safety_violation_steps} safety violation steps")
+    applied = sum(summary.fallbacks_applied.values())
+    if applied:
+        reasons.append(f"{applied} fallbacks applied")
+    return reasons
+
+
+def exit_if_strict(strict: bool, summary: RunSummary) -> None:
+    reasons = strict_failures(summary) if strict else []
+    if reasons:
+        click.echo(f"strict: {'; '.join(reasons)}", err=True)
+        sys.exit(EXIT_STRICT)
+
+
+def config_file(positional: str | None, option: str | None, what: str = "SCENARIO") -> str:
+    """The config named by ``--config FILE`` or by the positional alias (not both)."""
+    if positional and option and positional != option:
+        raise click.UsageError(f"give the config once: {what} {positional!r} or --config "
+                               f"{option!r}")
+    path = option or positional
+    if not path:
+        raise click.UsageError(f"give the config: --config FILE (or {what})")
+    return path
+
+
+def _default_run_dir(scenario: str, algorithm: str) -> str:
+    stem = scenario.replace("\\", "/").rsplit("/", 1)[-1].rsplit(".", 1)[0]
+    return f"runs/{stem}_{algorithm}"
+
+
 @click.command()
-@click.argument("scenario")
+@click.argument("scenario", required=False)
+@click.option("--config", "config_path", default=None, metavar="FILE",
+              help="Scenario YAML (the positional SCENARIO is an alias).")
 @click.option("--algorithm", type=click.Choice(ALGORITHMS), default=None,
               help="Override the scenario's algorithm.")
-@click.option("--backend", type=click.Choice(["python", "compiled"]), default="python",
+@click.option("--backend", type=click.Choice(BACKENDS), default="python",
               show_default=True, help="QP solver backend.")
-@click.option("--solvers", "solver_dir", default="generated", show_default=True,
-              help="Folder of generated solvers (compiled backend).")
+@click.option("--solver-dir", "--solvers", "solver_dir", default="generated", show_default=True,
+              help="Folder of generated solvers (compiled backend); --solvers is an alias.")
 @click.option("--out", "out_dir", default=None,
-              help="Run directory [default: runs/<scenario>_<algorithm>].")
+              help="Run directory, replaced atomically [default: runs/<scenario>_<algorithm>].")
 @click.option("--no-plots", is_flag=True, help="Skip the PNG plots.")
-def simulate(scenario: str, algorithm: str | None, backend: str, solver_dir: str,
-             out_dir: str | None, no_plots: bool) -> None:
-    """Simulate a landing on SCENARIO (YAML) and write a run directory."""
+@click.option("--strict", is_flag=True,
+              help="Exit 1 when the run did not land, violated the safety region or applied "
+              "fallbacks (for scripts and CI).")
+@interruptible
+def simulate(scenario: str | None, config_path: str | None, algorithm: str | None,
+             backend: str, solver_dir: str, out_dir: str | None, no_plots: bool,
+             strict: bool) -> None:
+    """Simulate a landing on a scenario (YAML) and write a run directory.
+
+    Ctrl-C stops the run and exits 130 without writing the run directory.
+    """
+    scenario = config_file(scenario, config_path)
     config = load_config(scenario)
     algorithm = algorithm or config.algorithm
-    if out_dir is None:
-        stem = scenario.replace("\\", "/").rsplit("/", 1)[-1].rsplit(".", 1)[0]
-        out_dir = f"runs/{stem}_{algorithm}"
-    Path(out_dir).mkdir(parents=True, exist_ok=True)  # fail before the run, not after it
+    out_dir = out_dir or _default_run_dir(scenario, algorithm)
+    check_run_dir(out_dir)  # fail before the run, not after it
     steps = int(round(config.duration_s / config.sample_time))
-    with click.progressbar(length=steps, label=f"{algorithm}", file=click.get_text_stream("stderr")) as bar:
+    with click.progressbar(length=steps, label=f"{algorithm}",
+                           file=click.get_text_stream("stderr")) as bar:
         state = {"done": 0}
 
         def progress(done: int, total: int) -> None:
@@ -61,15 +121,23 @@ def simulate(scenario: str, algorithm: str | None, backend: str, solver_dir: str
     run_dir = write_run(out_dir, config, result.rows, result.summary, plots=not no_plots)
     click.echo(f"run directory: {run_dir}")
     echo_summary(result.summary)
+    exit_if_strict(strict, result.summary)
 
 
 @click.command()
 @click.argument("run_dir", required=False)
 @click.option("--merge", nargs=2, default=None, metavar="UAV_LOG USV_LOG",
               help="First merge two `dmpc-codegen agent` logs into a run directory (--out).")
-@click.option("--out", "out_dir", default=None, help="Run directory written by --merge.")
-def plot(run_dir: str | None, merge: tuple[str, str] | None, out_dir: str | None) -> None:
+@click.option("--out", "out_dir", default=None,
+              help="Run directory written by --merge [default: RUN_DIR or runs/deployed].")
+@click.option("--strict", is_flag=True,
+              help="With --merge: exit 1 when the run did not land, violated the safety "
+              "region or applied fallbacks.")
+@interruptible
+def plot(run_dir: str | None, merge: tuple[str, str] | None, out_dir: str | None,
+         strict: bool) -> None:
     """Redraw the plots of RUN_DIR from its time series (or of merged agent logs)."""
+    summary = None
     if merge:
         from dmpc_codegen.deploy.merge import merge_logs  # noqa: PLC0415
 
@@ -83,3 +151,4 @@ def plot(run_dir: str | None, merge: tuple[str, str] | None, out_dir: str | None
     config, rows, summary = read_run(run_dir)
     for path in plot_run(run_dir, config, rows, summary):
         click.echo(str(path))
+    exit_if_strict(strict and bool(merge), summary)

@@ -3,53 +3,162 @@
 Rows are aligned on the shared iteration index (both agents start together, step k is the
 same instant on both). Each merged row has the UAV's fields and the USV's true state at that
 step, from which d, h_min and the safety margin are recomputed. Where the USV log has no row
-for a step (a tick its loop skipped) its state is propagated with the boat model holding the
+for a step (a tick its loop skipped) its state is propagated with the USV plant holding the
 last command; after the USV log ends (the process was killed) the boat is assumed to coast
 with zero input, and those rows are marked ``usv_extrapolated``.
+
+The two logs must be of one run: same roles, algorithm and configuration digest, the same
+session id where the handshake recorded one, and start instants within
+:data:`START_SKEW_S` of each other.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
-import numpy as np
-
 from ..config import config_from_dict
 from ..errors import DmpcError
-from ..models import usv as usv_model
-from ..safety import min_height
-from ..sim.summary import summarize
-from .runner import LOG_FORMAT
+from ..plants import USVPlant, USVState
+from ..record.columns import (UAV_COMMAND_NAMES, UAV_STATE_NAMES, USV_COMMAND_NAMES,
+                              USV_STATE_NAMES, safety_fields, time_fields, usv_command_of,
+                              usv_state_fields, usv_state_of)
+from ..record.summary import RunSummary, summarize
+from .runner import LOG_FORMAT, config_digest
 
-UAV_KEYS = ("uav_x", "uav_y", "uav_h", "uav_vx", "uav_vy", "uav_w", "a_x", "a_y", "w_cmd",
-            "roll", "pitch", "uav_ms", "guard")
-USV_KEYS = ("usv_x", "usv_y", "usv_vx", "usv_vy", "usv_a_x", "usv_a_y", "usv_ms")
+UAV_KEYS = UAV_STATE_NAMES + UAV_COMMAND_NAMES + ("uav_ms", "guard")
+USV_KEYS = USV_STATE_NAMES + USV_COMMAND_NAMES + ("usv_ms",)
+REQUIRED = {"uav": ("step",) + UAV_STATE_NAMES, "usv": ("step",) + USV_STATE_NAMES}
+"""Keys every step row of a role's log must carry."""
+HEADER_KEYS = ("role", "algorithm", "backend", "config")
+START_SKEW_S = 2.0
+"""Largest difference of the two logs' start instants (t0_unix) for one run; the handshake
+starts both within a network latency of each other."""
 
 
-def read_log(path: str | Path) -> dict:
-    """{'header', 'rows', 'footer'} of an agent log; a truncated last line is ignored."""
-    path = Path(path)
-    if not path.is_file():
-        raise DmpcError(f"{path}: no such agent log")
-    header, footer, rows = None, None, []
-    for number, line in enumerate(path.read_text().splitlines(), 1):
+class MergeError(DmpcError):
+    """Two agent logs cannot be merged (damaged, or not of the same run)."""
+
+
+def _records(path: Path) -> list[tuple[int, dict]]:
+    """(line number, record) of every JSON line; only the last line may be cut off."""
+    try:
+        lines = path.read_text().splitlines()
+    except UnicodeDecodeError:
+        raise MergeError(f"{path}: not an agent log (not a text file)") from None
+    records = []
+    for number, line in enumerate(lines, 1):
         try:
             record = json.loads(line)
         except json.JSONDecodeError:
-            continue  # the process died while writing this line
-        kind = record.get("type") if isinstance(record, dict) else None
+            if number == len(lines):
+                continue  # the process died while writing this line
+            raise MergeError(f"{path}:{number}: not a JSON line") from None
+        if not isinstance(record, dict):
+            raise MergeError(f"{path}:{number}: expected a JSON object")
+        records.append((number, record))
+    return records
+
+
+def read_log(path: str | Path) -> dict:
+    """{'header', 'rows', 'footer', 'path'} of an agent log; a truncated last line is ignored."""
+    path = Path(path)
+    if not path.is_file():
+        raise MergeError(f"{path}: no such agent log")
+    header, footer, rows = None, None, []
+    for number, record in _records(path):
+        kind = record.get("type")
         if kind == "header":
             header = record
         elif kind == "step":
+            if not isinstance(record.get("step"), int):
+                raise MergeError(f"{path}:{number}: step row without an integer 'step'")
             rows.append(record)
         elif kind == "footer":
             footer = record
     if header is None or header.get("format") != LOG_FORMAT:
-        raise DmpcError(f"{path}: not an agent log (no {LOG_FORMAT} header; did the agent start?)")
+        raise MergeError(f"{path}: not an agent log (no {LOG_FORMAT} header; did the agent start?)")
     if not rows:
-        raise DmpcError(f"{path}: the agent log has no steps")
+        raise MergeError(f"{path}: the agent log has no steps")
     return {"header": header, "rows": rows, "footer": footer, "path": str(path)}
+
+
+def _check_log(log: dict, role: str) -> None:
+    """The header names ``role`` and every step row has that role's state keys."""
+    header = log["header"]
+    missing = [k for k in HEADER_KEYS if k not in header]
+    if missing:
+        raise MergeError(f"{log['path']}: header has no {missing[0]!r}")
+    if header["role"] != role:
+        raise MergeError(f"--merge: expected the UAV log then the USV log, got "
+                         f"{log['path']} of the {header['role']} for the {role}")
+    for row in log["rows"]:
+        absent = [k for k in REQUIRED[role] if k not in row]
+        if absent:
+            raise MergeError(f"{log['path']}: step {row['step']} has no {absent[0]!r}")
+
+
+def _check_same_run(uav: dict, usv: dict):
+    """The config of the run, after checking both logs belong to it."""
+    a, b = uav["header"], usv["header"]
+    if a["algorithm"] != b["algorithm"]:
+        raise MergeError(f"--merge: the logs are of different algorithms ({a['algorithm']}, "
+                         f"{b['algorithm']})")
+    try:
+        configs = [config_from_dict(h["config"]) for h in (a, b)]
+    except DmpcError as exc:
+        raise MergeError(f"--merge: a log header holds an invalid config: {exc}") from None
+    if config_digest(configs[0], a["algorithm"]) != config_digest(configs[1], b["algorithm"]):
+        raise MergeError("--merge: the logs are of different runs (config digests differ)")
+    if "session_id" in a and "session_id" in b and a["session_id"] != b["session_id"]:
+        raise MergeError(f"--merge: the logs are of different runs (session {a['session_id']} "
+                         f"and {b['session_id']})")
+    t0 = [h.get("t0_unix") for h in (a, b)]
+    if all(isinstance(t, (int, float)) for t in t0) and abs(t0[0] - t0[1]) > START_SKEW_S:
+        raise MergeError(f"--merge: the logs are of different runs (started "
+                         f"{abs(t0[0] - t0[1]):.1f} s apart)")
+    return configs[0]
+
+
+def _usv_track(uav_rows: list[dict], usv: dict, config) -> list[tuple[dict, int]]:
+    """Per UAV row: (the USV's row fields at that step, 1 if extrapolated else 0)."""
+    by_step = {r["step"]: r for r in usv["rows"]}
+    last_usv_step = max(by_step)
+    plant, command, previous = None, None, None
+    track = []
+    for r in uav_rows:
+        k = r["step"]
+        b = by_step.get(k)
+        if b is not None:
+            plant = USVPlant(config, USVState(usv_state_of(b)), steps=k)
+            command = usv_command_of(b)
+            track.append(({key: b[key] for key in USV_KEYS if key in b}, 0))
+        elif plant is None:
+            raise MergeError(f"{usv['path']}: no USV row at or before step {k}")
+        else:
+            held = command if k <= last_usv_step else usv_command_of({})
+            for _ in range(k - previous):
+                plant.step(held)
+            track.append((usv_state_fields(plant.measure()), 1))
+        previous = k
+    return track
+
+
+def merged_rows(uav: dict, usv: dict, config) -> list[dict]:
+    """The run's time series: UAV rows joined with the USV's state, margins recomputed."""
+    by_step = {r["step"]: r for r in usv["rows"]}
+    rows = []
+    for r, (boat, extrapolated) in zip(uav["rows"], _usv_track(uav["rows"], usv, config)):
+        row = time_fields(r["step"], config.sample_time)
+        row.update({key: r[key] for key in UAV_KEYS if key in r})
+        row.update(boat)
+        row["usv_extrapolated"] = extrapolated
+        row.update(safety_fields(row, config.safety))
+        usv_down = by_step.get(r["step"], {}).get("link_down", 0)
+        row["link_down"] = int(bool(r.get("link_down", 0) or usv_down))
+        rows.append(row)
+    return rows
 
 
 def _link(sender: list[dict], receiver: list[dict]) -> dict:
@@ -64,67 +173,42 @@ def _link(sender: list[dict], receiver: list[dict]) -> dict:
             "delivered": rx, "after_receiver_stopped": tx - tx_due}
 
 
-def merge_logs(uav_log: str | Path, usv_log: str | Path):
-    """(config, rows, summary) of a deployed run from its two agent logs."""
-    uav, usv = read_log(uav_log), read_log(usv_log)
-    if uav["header"]["role"] != "uav" or usv["header"]["role"] != "usv":
-        raise DmpcError(f"--merge: expected the UAV log then the USV log, got "
-                        f"{uav['header']['role']} and {usv['header']['role']}")
-    config = config_from_dict(uav["header"]["config"])
-    algorithm = uav["header"]["algorithm"]
-    if usv["header"]["algorithm"] != algorithm:
-        raise DmpcError(f"--merge: the logs are of different algorithms ({algorithm}, "
-                        f"{usv['header']['algorithm']})")
-    boat = usv_model(config)
-    by_step = {r["step"]: r for r in usv["rows"]}
-    last_usv_step = max(by_step)
-    x_b = u_b = None
-    rows, extrapolated = [], 0
-    for r in uav["rows"]:
-        k = r["step"]
-        row = {"t": k * config.sample_time, "step": k}
-        row.update({key: r[key] for key in UAV_KEYS if key in r})
-        b = by_step.get(k)
-        if b is not None:
-            x_b = np.array([b["usv_x"], b["usv_y"], b["usv_vx"], b["usv_vy"]], dtype=float)
-            u_b = np.array([b.get("usv_a_x", 0.0), b.get("usv_a_y", 0.0)], dtype=float)
-            row.update({key: b[key] for key in USV_KEYS if key in b})
-            row["usv_extrapolated"] = 0
-        else:
-            if x_b is None:
-                raise DmpcError(f"{usv['path']}: no USV row at or before step {k}")
-            missing = k - prev_step
-            held = u_b if k <= last_usv_step else np.zeros(2)
-            for _ in range(missing):
-                x_b = boat.step(x_b, held)
-            row.update(dict(zip(("usv_x", "usv_y", "usv_vx", "usv_vy"), x_b)))
-            row["usv_extrapolated"] = 1
-            extrapolated += 1
-        prev_step = k
-        d = float(np.hypot(row["uav_x"] - row["usv_x"], row["uav_y"] - row["usv_y"]))
-        h_min = float(min_height(d, config.safety))
-        row.update({"d": d, "h_min": h_min, "margin": row["uav_h"] - h_min,
-                    "link_down": int(bool(r.get("link_down", 0) or (b or {}).get("link_down", 0)))})
-        rows.append(row)
-    counters = {"uav": (uav["footer"] or {}).get("agent", {}),
-                "usv": (usv["footer"] or {}).get("agent", {}),
-                "uav_to_usv": _link(uav["rows"], usv["rows"]),
-                "usv_to_uav": _link(usv["rows"], uav["rows"])}
-    wall_s = (uav["footer"] or {}).get("wall_s")
-    summary = summarize(config, algorithm, uav["header"]["backend"], rows, counters, wall_s)
-    # Deadline: the whole step (wake-up lateness + work) must end within T_s of its start.
-    summary["deadline_misses"] = int(sum(r.get("overrun", 0) for r in uav["rows"]))
-    summary["deployment"] = {
+def _deployment(uav: dict, usv: dict, rows: list[dict], links: dict) -> dict:
+    footers = {"uav": uav["footer"] or {}, "usv": usv["footer"] or {}}
+    return {
         "usv_deadline_misses": int(sum(r.get("overrun", 0) for r in usv["rows"])),
-        "usv_extrapolated_steps": extrapolated,
-        "usv_stop_reason": (usv["footer"] or {}).get("stop_reason", "killed (no footer)"),
-        "uav_stop_reason": (uav["footer"] or {}).get("stop_reason", "killed (no footer)"),
-        "guard_steps": int(sum(r.get("guard", 0) for r in uav["rows"])),
-        "links": {"uav_to_usv": counters["uav_to_usv"], "usv_to_uav": counters["usv_to_uav"]},
-        **{f"{role}_{key}": (log["footer"] or {}).get(key)
-           for role, log in (("uav", uav), ("usv", usv))
+        "usv_extrapolated_steps": int(sum(r["usv_extrapolated"] for r in rows)),
+        "usv_stop_reason": footers["usv"].get("stop_reason", "killed (no footer)"),
+        "uav_stop_reason": footers["uav"].get("stop_reason", "killed (no footer)"),
+        "guard_steps": _guard_steps(uav),
+        "links": links,
+        **{f"{role}_{key}": footers[role].get(key) for role in ("uav", "usv")
            for key in ("latency_ms", "age_at_use_ms", "decoder", "skipped_steps",
                        "message_bytes")},
         "logs": [uav["path"], usv["path"]],
     }
+
+
+def _guard_steps(uav: dict) -> int:
+    """Steps the UAV's guard held it, counted from its rows (a killed agent has no footer)."""
+    return int(sum(r.get("guard", 0) for r in uav["rows"]))
+
+
+def merge_logs(uav_log: str | Path, usv_log: str | Path):
+    """(config, rows, summary) of a deployed run from its two agent logs."""
+    uav, usv = read_log(uav_log), read_log(usv_log)
+    _check_log(uav, "uav")
+    _check_log(usv, "usv")
+    config = _check_same_run(uav, usv)
+    rows = merged_rows(uav, usv, config)
+    links = {"uav_to_usv": _link(uav["rows"], usv["rows"]),
+             "usv_to_uav": _link(usv["rows"], uav["rows"])}
+    counters = {"uav": {**(uav["footer"] or {}).get("agent", {}), "guard_steps": _guard_steps(uav)},
+                "usv": (usv["footer"] or {}).get("agent", {}), **links}
+    summary = summarize(config, uav["header"]["algorithm"], uav["header"]["backend"], rows,
+                        counters, (uav["footer"] or {}).get("wall_s"))
+    # Deadline: the whole step (wake-up lateness + work) must end within T_s of its start.
+    summary = dataclasses.replace(
+        summary, deadline_misses=int(sum(r.get("overrun", 0) for r in uav["rows"])),
+        deployment=_deployment(uav, usv, rows, links))
     return config, rows, summary

@@ -26,6 +26,9 @@ import numpy as np
 
 from ..config import Config
 from ..errors import DmpcError
+from ..record.columns import (uav_command_fields, uav_state_fields, usv_command_fields,
+                              usv_state_fields)
+from ..record.stats import sample_stats
 from .codec import Bye, Decoder, Encoder, Hello, Kind, Start, expectation_for, message_size
 
 LOG_FORMAT = "dmpc-agent-log/1"
@@ -55,11 +58,7 @@ def config_digest(config: Config, algorithm: str) -> bytes:
 
 
 def _percentiles(values) -> dict:
-    v = np.asarray(values, dtype=float)
-    if v.size == 0:
-        return {"count": 0, "median": None, "p99": None, "max": None, "mean": None}
-    return {"count": int(v.size), "median": float(np.median(v)), "p99": float(np.percentile(v, 99)),
-            "max": float(v.max()), "mean": float(v.mean())}
+    return sample_stats(values, ("count", "median", "p99", "max", "mean"))
 
 
 def _jsonable(value):
@@ -90,19 +89,14 @@ class JsonLinesLog:
 
 def _state_fields(role: str, measured) -> dict:
     if role == "uav":
-        x_h, x_v = measured.x_h, measured.x_v
-        return {"uav_x": x_h[0], "uav_y": x_h[1], "uav_h": x_v[0], "uav_vx": x_h[2],
-                "uav_vy": x_h[3], "uav_w": x_v[1]}
-    return {"usv_x": measured[0], "usv_y": measured[1], "usv_vx": measured[2],
-            "usv_vy": measured[3]}
+        return uav_state_fields(measured.x_h, measured.x_v)
+    return usv_state_fields(measured)
 
 
 def _command_fields(role: str, out) -> dict:
     if role == "uav":
-        a_x, a_y, w_cmd = out.command
-        roll, pitch = out.attitude
-        return {"a_x": a_x, "a_y": a_y, "w_cmd": w_cmd, "roll": roll, "pitch": pitch}
-    return {"usv_a_x": out.command[0], "usv_a_y": out.command[1]}
+        return uav_command_fields(out.command, out.attitude)
+    return usv_command_fields(out.command)
 
 
 class AgentRunner:

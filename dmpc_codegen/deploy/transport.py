@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..dropouts import in_window
 from ..errors import DmpcError
 
 ROLES = ("uav", "usv")
@@ -65,8 +66,7 @@ class FaultInjector:
         self.rng = np.random.default_rng(self.seed)
 
     def in_window(self, step: int) -> bool:
-        t = step * self.sample_time
-        return any(start <= t + 1e-9 < start + duration for start, duration in self.windows)
+        return in_window(step, self.sample_time, self.windows)
 
     def verdict(self, step: int) -> str | None:
         """None to send, else why the message is dropped ('window' or 'loss')."""

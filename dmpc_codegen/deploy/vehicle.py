@@ -2,9 +2,9 @@
 
 A real autopilot bridge (MAVLink, ROS, ...) implements :class:`Vehicle`: ``read_state(step)``
 returns the latest estimate at the start of step ``step`` and ``apply(step, command)`` hands
-the command over, to be held until the next one. The simulated vehicles below wrap the
-discretized plant model of their one vehicle, as the paper's HIL tests simulated the boat:
-the model advances one sample period per step of the agent's clock, holding the last
+the command over, to be held until the next one. The simulated vehicles below wrap the plant
+of their one vehicle (:mod:`dmpc_codegen.plants`), as the paper's HIL tests simulated the
+boat: the plant advances one sample period per step of the agent's clock, holding the last
 command through any step the loop missed, so it runs in lock-step with the wall clock.
 """
 
@@ -14,9 +14,8 @@ from typing import Protocol
 
 import numpy as np
 
-from ..agents import UAVMeasurement
 from ..config import Config
-from ..models import uav_horizontal, uav_vertical, usv
+from ..plants import Plant, UAVPlant, USVPlant
 
 
 class Vehicle(Protocol):
@@ -27,10 +26,11 @@ class Vehicle(Protocol):
     def close(self) -> None: ...
 
 
-class _Simulated:
-    """Advances ``self.x`` by the model at every step up to the requested one (ZOH command)."""
+class SimulatedVehicle:
+    """A :class:`Vehicle` over a plant: steps it up to the requested step (ZOH command)."""
 
-    def __init__(self, nu: int):
+    def __init__(self, plant: Plant, nu: int):
+        self.plant = plant
         self.step = 0
         self.command = np.zeros(nu)
 
@@ -38,8 +38,17 @@ class _Simulated:
         if step < self.step:
             raise ValueError(f"time runs forward: step {step} after {self.step}")
         while self.step < step:
-            self._model_step(self.command)
+            self.plant.step(self.command)
             self.step += 1
+
+    def read_state(self, step: int):
+        """What the plant's sensors read at the start of ``step``."""
+        self._advance_to(step)
+        return self.plant.measure()
+
+    def true_state(self):
+        """The plant's true state (for logs beside the measurement)."""
+        return self.plant.state
 
     def apply(self, step: int, command: np.ndarray) -> None:
         self._advance_to(step)
@@ -49,38 +58,15 @@ class _Simulated:
         pass
 
 
-class SimulatedUAV(_Simulated):
-    """The UAV's horizontal and vertical models; command [a_x, a_y, w_cmd]."""
-
-    def __init__(self, config: Config):
-        super().__init__(3)
-        self.h, self.v = uav_horizontal(config), uav_vertical(config)
-        self.x_h, self.x_v = config.initial.x_h(), config.initial.x_v()
-
-    def _model_step(self, command: np.ndarray) -> None:
-        self.x_h = self.h.step(self.x_h, command[:2])
-        self.x_v = self.v.step(self.x_v, command[2:3])
-
-    def read_state(self, step: int) -> UAVMeasurement:
-        self._advance_to(step)
-        return UAVMeasurement(self.x_h.copy(), self.x_v.copy())
+def simulated_uav(config: Config) -> SimulatedVehicle:
+    """The UAV plant; command [a_x, a_y, w_cmd], reads a UAVMeasurement."""
+    return SimulatedVehicle(UAVPlant(config), UAVPlant.NU)
 
 
-class SimulatedUSV(_Simulated):
-    """The USV's model; command [a_x, a_y]."""
-
-    def __init__(self, config: Config):
-        super().__init__(2)
-        self.b = usv(config)
-        self.x_b = config.initial.x_b()
-
-    def _model_step(self, command: np.ndarray) -> None:
-        self.x_b = self.b.step(self.x_b, command)
-
-    def read_state(self, step: int) -> np.ndarray:
-        self._advance_to(step)
-        return self.x_b.copy()
+def simulated_usv(config: Config) -> SimulatedVehicle:
+    """The USV plant; command [a_x, a_y], reads x_b."""
+    return SimulatedVehicle(USVPlant(config), USVPlant.NU)
 
 
-def simulated_vehicle(role: str, config: Config):
-    return SimulatedUAV(config) if role == "uav" else SimulatedUSV(config)
+def simulated_vehicle(role: str, config: Config) -> SimulatedVehicle:
+    return simulated_uav(config) if role == "uav" else simulated_usv(config)

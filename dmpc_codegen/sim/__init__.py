@@ -1,1 +1,1 @@
-"""Closed-loop simulation: plant, simulated link, fixed-step loop, run directory."""
+"""Closed-loop simulation: simulated link, fixed-step loop over the plants, run directory."""

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import CommsParams
+from ..dropouts import config_windows, in_window
 
 
 @dataclass
@@ -14,6 +15,8 @@ class LinkCounters:
     sent: int = 0
     lost: int = 0
     delivered: int = 0
+    in_flight_at_end: int = 0
+    """Of ``lost``: sent before the last step but still queued when the run ended."""
 
 
 class Link:
@@ -28,12 +31,13 @@ class Link:
         self.comms = comms
         self.sample_time = sample_time
         self.rng = rng
-        self.queue: list[tuple[int, int, object]] = []
+        self.queue: list[tuple[int, int, int, object]] = []
+        """(due step, sequence number, sent step, message)"""
         self.counters = LinkCounters()
+        self.windows = config_windows(comms.dropouts)
 
     def in_dropout(self, step: int) -> bool:
-        t = step * self.sample_time
-        return any(d.start_s <= t + 1e-9 < d.start_s + d.duration_s for d in self.comms.dropouts)
+        return in_window(step, self.sample_time, self.windows)
 
     def send(self, message, step: int) -> bool:
         self.counters.sent += 1
@@ -41,7 +45,7 @@ class Link:
         if self.in_dropout(step) or draw < self.comms.loss_probability:
             self.counters.lost += 1
             return False
-        self.queue.append((step + 1 + self.comms.delay_steps, self.counters.sent, message))
+        self.queue.append((step + 1 + self.comms.delay_steps, self.counters.sent, step, message))
         return True
 
     def receive(self, step: int) -> list:
@@ -49,4 +53,13 @@ class Link:
         due = sorted((m for m in self.queue if m[0] <= step), key=lambda m: (m[0], m[1]))
         self.queue = [m for m in self.queue if m[0] > step]
         self.counters.delivered += len(due)
-        return [m[2] for m in due]
+        return [m[3] for m in due]
+
+    def close(self, last_step: int) -> None:
+        """End of the run after step ``last_step``: a message still in flight was never
+        delivered, so it is lost, unless it was sent in that last step (no step followed for
+        it to arrive in, whatever the delay)."""
+        undelivered = sum(1 for m in self.queue if m[2] < last_step)
+        self.counters.lost += undelivered
+        self.counters.in_flight_at_end += undelivered
+        self.queue = []

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import matplotlib
@@ -11,6 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..config import Config  # noqa: E402
+from ..record.summary import RunSummary  # noqa: E402
 from ..safety import min_height  # noqa: E402
 
 PLOTS = ("altitude_vs_distance.png", "top_view.png", "altitude_time.png")
@@ -20,11 +22,10 @@ def _series(rows: list[dict], key: str) -> np.ndarray:
     return np.array([float(r[key]) for r in rows])
 
 
-def _title(summary: dict) -> str:
-    landed = "landed" if summary.get("landed") else "did not land"
-    return (f"{summary.get('algorithm')} (N={summary.get('horizon')}, "
-            f"{summary.get('backend')}): {landed}, "
-            f"{summary.get('safety_violation_steps')} violation steps")
+def _title(summary: RunSummary) -> str:
+    landed = "landed" if summary.landed else "did not land"
+    return (f"{summary.algorithm} (N={summary.horizon}, {summary.backend}): {landed}, "
+            f"{summary.safety_violation_steps} violation steps")
 
 
 def _dropout_mask(rows: list[dict]) -> np.ndarray:
@@ -78,8 +79,9 @@ def altitude_time(ax, config: Config, rows: list[dict]) -> None:
     ax.legend()
 
 
-def plot_run(run_dir: str | Path, config: Config, rows: list[dict], summary: dict) -> list[Path]:
-    """Write the three PNGs into ``run_dir``; returns their paths."""
+def plot_run(run_dir: str | Path, config: Config, rows: list[dict],
+             summary: RunSummary) -> list[Path]:
+    """Write the three PNGs into ``run_dir`` (each atomically); returns their paths."""
     run_dir = Path(run_dir)
     paths = []
     for name, draw in zip(PLOTS, (lambda ax: altitude_vs_distance(ax, config, rows),
@@ -89,7 +91,12 @@ def plot_run(run_dir: str | Path, config: Config, rows: list[dict], summary: dic
         draw(ax)
         ax.set_title(_title(summary), fontsize=9)
         fig.tight_layout()
-        fig.savefig(run_dir / name, metadata={"Software": None})
-        plt.close(fig)
+        partial = run_dir / f".{name}.partial"
+        try:
+            fig.savefig(partial, format="png", metadata={"Software": None})
+            os.replace(partial, run_dir / name)
+        finally:
+            plt.close(fig)
+            partial.unlink(missing_ok=True)
         paths.append(run_dir / name)
     return paths

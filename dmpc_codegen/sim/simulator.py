@@ -1,4 +1,8 @@
-"""The fixed-step closed loop: agents ──► links ──► plant, with the safety check each step."""
+"""The fixed-step closed loop: agents ──► links ──► plants, with the safety check each step.
+
+Safe to call from worker threads: no signal handlers, no global state. A caller that wants
+to stop a run early (Ctrl-C in the CLI, a campaign's deadline) passes ``stop``.
+"""
 
 from __future__ import annotations
 
@@ -8,15 +12,16 @@ from typing import Callable
 
 import numpy as np
 
-from ..agents import UAVMeasurement, make_agents
+from ..agents import make_agents
 from ..agents.guard import StaleGuard
 from ..agents.messages import message_step
 from ..backends import solver_factory
 from ..config import Config
-from ..safety import min_height
+from ..plants import UAVPlant, USVPlant
+from ..record.columns import (safety_fields, time_fields, uav_command_fields, uav_state_fields,
+                              usv_command_fields, usv_state_fields)
+from ..record.summary import RunSummary, summarize
 from .channel import Link
-from .plant import Plant, PlantState
-from .summary import summarize
 
 
 @dataclass
@@ -25,18 +30,73 @@ class RunResult:
     algorithm: str
     backend: str
     rows: list[dict]
-    summary: dict
+    summary: RunSummary
     counters: dict = field(default_factory=dict)
 
 
-def _row(step: int, config: Config, s: PlantState, link_down: bool) -> dict:
-    d = s.distance
-    h_min = float(min_height(d, config.safety))
-    return {"t": step * config.sample_time, "step": step,
-            "uav_x": s.x_h[0], "uav_y": s.x_h[1], "uav_h": s.x_v[0],
-            "uav_vx": s.x_h[2], "uav_vy": s.x_h[3], "uav_w": s.x_v[1],
-            "usv_x": s.x_b[0], "usv_y": s.x_b[1], "usv_vx": s.x_b[2], "usv_vy": s.x_b[3],
-            "d": d, "h_min": h_min, "margin": s.x_v[0] - h_min, "link_down": int(link_down)}
+def state_row(step: int, config: Config, uav: UAVPlant, usv: USVPlant, link_down: bool) -> dict:
+    """The row of step ``step`` before any command: true states, safety margin, link."""
+    s, b = uav.state, usv.state
+    row = {**time_fields(step, config.sample_time), **uav_state_fields(s.x_h, s.x_v),
+           **usv_state_fields(b.x_b)}
+    row.update(safety_fields(row, config.safety))
+    row["link_down"] = int(link_down)
+    return row
+
+
+class ClosedLoop:
+    """Both agents, the stale-plan guard, both plants and both links of one run."""
+
+    def __init__(self, config: Config, algorithm: str, solvers):
+        self.config = config
+        self.uav_agent, self.usv_agent = make_agents(config, solvers, algorithm)
+        self.guard = (StaleGuard(config, solvers, algorithm)
+                      if config.safety.stale_guard_s is not None else None)
+        self.last_contact = 0
+        self.uav, self.usv = UAVPlant(config), USVPlant(config)
+        rng = np.random.default_rng(config.seed)
+        self.up, self.down = (Link(config.comms, config.sample_time, r) for r in rng.spawn(2))
+
+    def row(self, k: int) -> dict:
+        return state_row(k, self.config, self.uav, self.usv, self.up.in_dropout(k))
+
+    def step(self, k: int) -> dict:
+        """One iteration: measure, run both agents, exchange messages, advance the plants."""
+        row = self.row(k)
+        start = time.perf_counter()
+        inbox = self.down.receive(k)
+        self.last_contact = max([self.last_contact] + [message_step(m) for m in inbox])
+        measured = self.uav.measure()
+        out_uav = self.uav_agent.step(k, measured, inbox)
+        if self.guard is not None:
+            out_uav, guarded = self.guard(k, measured, out_uav, self.last_contact)
+            row["guard"] = int(guarded)
+        row["uav_ms"] = (time.perf_counter() - start) * 1e3
+        start = time.perf_counter()
+        out_usv = self.usv_agent.step(k, self.usv.measure(), self.up.receive(k))
+        row["usv_ms"] = (time.perf_counter() - start) * 1e3
+        row.update(uav_command_fields(out_uav.command, out_uav.attitude))
+        row.update(usv_command_fields(out_usv.command))
+        for message in out_uav.outbox:
+            self.up.send(message, k)
+        for message in out_usv.outbox:
+            self.down.send(message, k)
+        self.uav.step(out_uav.command)
+        self.usv.step(out_usv.command)
+        return row
+
+    def close(self, last_step: int) -> dict:
+        """Release the agents; the run's counters."""
+        try:
+            self.uav_agent.close()
+        finally:
+            self.usv_agent.close()
+        self.up.close(last_step)
+        self.down.close(last_step)
+        guard_steps = self.guard.active_steps if self.guard else 0
+        return {"uav": self.uav_agent.counters() | {"guard_steps": guard_steps},
+                "usv": self.usv_agent.counters(),
+                "uav_to_usv": vars(self.up.counters), "usv_to_uav": vars(self.down.counters)}
 
 
 def simulate(config: Config, algorithm: str | None = None, backend: str = "python",
@@ -49,53 +109,21 @@ def simulate(config: Config, algorithm: str | None = None, backend: str = "pytho
     ends the run early when it returns True.
     """
     algorithm = algorithm or config.algorithm
-    solvers = solvers or solver_factory(backend, config, solver_dir)
-    uav, usv = make_agents(config, solvers, algorithm)
-    guard = (StaleGuard(config, solvers, algorithm)
-             if config.safety.stale_guard_s is not None else None)
-    last_contact = 0
-    plant = Plant(config)
-    rng = np.random.default_rng(config.seed)
-    up, down = (Link(config.comms, config.sample_time, r) for r in rng.spawn(2))
+    loop = ClosedLoop(config, algorithm, solvers or solver_factory(backend, config, solver_dir))
     steps = int(round(config.duration_s / config.sample_time))
     rows: list[dict] = []
     wall = time.perf_counter()
     try:
         for k in range(steps):
-            s = plant.state
-            row = _row(k, config, s, up.in_dropout(k))
-            start = time.perf_counter()
-            inbox = down.receive(k)
-            last_contact = max([last_contact] + [message_step(m) for m in inbox])
-            measured = UAVMeasurement(s.x_h.copy(), s.x_v.copy())
-            out_uav = uav.step(k, measured, inbox)
-            if guard is not None:
-                out_uav, guarded = guard(k, measured, out_uav, last_contact)
-                row["guard"] = int(guarded)
-            row["uav_ms"] = (time.perf_counter() - start) * 1e3
-            start = time.perf_counter()
-            out_usv = usv.step(k, s.x_b.copy(), up.receive(k))
-            row["usv_ms"] = (time.perf_counter() - start) * 1e3
-            row.update(zip(("a_x", "a_y", "w_cmd"), out_uav.command))
-            row.update(zip(("roll", "pitch"), out_uav.attitude))
-            row.update(zip(("usv_a_x", "usv_a_y"), out_usv.command))
-            rows.append(row)
-            for message in out_uav.outbox:
-                up.send(message, k)
-            for message in out_usv.outbox:
-                down.send(message, k)
-            s = plant.step(out_uav.command, out_usv.command)
+            rows.append(loop.step(k))
             if progress:
                 progress(k + 1, steps)
-            if s.x_v[0] <= config.landing_tolerance_m or (stop and stop(row)):
+            if loop.uav.state.x_v[0] <= config.landing_tolerance_m or (stop and stop(rows[-1])):
                 break
-        rows.append(_row(len(rows), config, plant.state, up.in_dropout(len(rows))))
+        final = loop.row(len(rows))
     finally:
-        uav.close()
-        usv.close()
+        counters = loop.close(last_step=len(rows) - 1)
+    rows.append(final)
     wall = time.perf_counter() - wall
-    counters = {"uav": uav.counters() | {"guard_steps": guard.active_steps if guard else 0},
-                "usv": usv.counters(),
-                "uav_to_usv": vars(up.counters), "usv_to_uav": vars(down.counters)}
     summary = summarize(config, algorithm, backend, rows, counters, wall)
     return RunResult(config, algorithm, backend, rows, summary, counters)
