@@ -10,6 +10,7 @@ from .check import check
 from .common import DmpcGroup
 from .generate import generate
 from .simulate import plot, simulate
+from .vehicle_sim import vehicle_sim
 
 
 @click.group(cls=DmpcGroup)
@@ -24,3 +25,4 @@ main.add_command(simulate)
 main.add_command(plot)
 main.add_command(generate)
 main.add_command(agent)
+main.add_command(vehicle_sim)

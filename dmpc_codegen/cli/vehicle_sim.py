@@ -1,0 +1,43 @@
+"""``dmpc-codegen vehicle-sim``: a MAVLink-speaking simulated autopilot (not PX4)."""
+
+from __future__ import annotations
+
+import sys
+
+import click
+
+from dmpc_codegen.config import load_config
+
+
+@click.command("vehicle-sim")
+@click.argument("role", type=click.Choice(["uav", "usv"]))
+@click.option("--mavlink", "connection", required=True,
+              help="pymavlink connection string, e.g. udpout:127.0.0.1:14540 (the agent "
+                   "listens with --vehicle mavlink:udpin:0.0.0.0:14540).")
+@click.option("--config", "config_path", default="configs/scenarios/nominal.yaml",
+              show_default=True, help="Scenario YAML: the plant, initial state and T_s.")
+@click.option("--duration", "duration_s", type=click.FloatRange(min=0, min_open=True),
+              default=None, help="Seconds to run  [default: the config's duration_s + 30].")
+@click.option("--offboard-loss", "offboard_loss_s", type=click.FloatRange(min=0, min_open=True),
+              default=1.0, show_default=True,
+              help="OFFBOARD with no set-point for this long: failsafe to AUTO.LOITER "
+                   "(PX4's COM_OF_LOSS_T).")
+@click.option("--stats", "stats_path", default=None,
+              help="Write set-point counts, latency and events as JSON here at exit.")
+def vehicle_sim(role: str, connection: str, config_path: str, duration_s: float | None,
+                offboard_loss_s: float, stats_path: str | None) -> None:
+    """Run ROLE's plant behind a MAVLink connection, speaking PX4's offboard subset."""
+    from dmpc_codegen.mavlink.autopilot_sim import SimAutopilot  # noqa: PLC0415
+
+    config = load_config(config_path)
+    sim = SimAutopilot(role, config, connection, offboard_loss_s)
+    try:
+        sim.run(duration_s or config.duration_s + 30.0)
+    except KeyboardInterrupt:
+        sys.exit(130)
+    finally:
+        if stats_path:
+            sim.write_stats(stats_path)
+        sim.close()
+        for t, text in sim.stats.events:
+            click.echo(f"  {t:7.3f} s  {text}", err=True)

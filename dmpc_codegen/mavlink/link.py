@@ -1,0 +1,148 @@
+"""One MAVLink connection to an autopilot: heartbeats, message intervals, modes, commands.
+
+No threads: the owner calls :meth:`MavlinkLink.poll` once per control step, which drains what
+arrived and sends this side's 1 Hz HEARTBEAT when it is due.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+from pymavlink import mavutil
+
+from ..errors import DmpcError
+
+mavlink = mavutil.mavlink
+
+ONBOARD_COMPUTER = mavlink.MAV_COMP_ID_ONBOARD_COMPUTER
+HEARTBEAT_PERIOD_S = 1.0
+
+
+class MavlinkError(DmpcError):
+    """The autopilot could not be reached, or refused what the agent needs."""
+
+
+# Hold / land / offboard per autopilot, as DO_SET_MODE (base mode flag, custom mode numbers).
+PX4_MAIN = {"POSCTL": 3, "AUTO": 4, "OFFBOARD": 6}
+PX4_SUB = {"LOITER": 3, "LAND": 6}
+ARDUCOPTER = {"GUIDED": 4, "LOITER": 5, "LAND": 9, "BRAKE": 17}
+ARDUROVER = {"HOLD": 4, "GUIDED": 15}
+
+
+def px4_custom_mode(main: str, sub: str | None = None) -> int:
+    """PX4's custom_mode: main mode in bits 16–23, sub mode in bits 24–31."""
+    return (PX4_MAIN[main] << 16) | ((PX4_SUB[sub] if sub else 0) << 24)
+
+
+def px4_mode_name(custom_mode: int) -> str:
+    main, sub = (custom_mode >> 16) & 0xFF, (custom_mode >> 24) & 0xFF
+    names = {v: k for k, v in PX4_MAIN.items()}
+    subs = {v: k for k, v in PX4_SUB.items()}
+    name = names.get(main, f"MAIN{main}")
+    return f"{name}.{subs.get(sub, sub)}" if main == PX4_MAIN["AUTO"] else name
+
+
+@dataclass
+class LinkState:
+    """What the autopilot last said about itself."""
+
+    autopilot: int | None = None
+    """HEARTBEAT.autopilot: MAV_AUTOPILOT_PX4 (12) or MAV_AUTOPILOT_ARDUPILOTMEGA (3)."""
+    custom_mode: int = 0
+    last_heartbeat: float | None = None
+    acks: dict[int, int] = field(default_factory=dict)
+    """command id ──► last COMMAND_ACK result."""
+
+
+class MavlinkLink:
+    """A pymavlink connection (``udpin:0.0.0.0:14540``, ``/dev/ttyUSB0`` with ``baud``...)."""
+
+    def __init__(self, connection: str, baud: int = 921600, source_system: int = 245,
+                 clock: Callable[[], float] = time.monotonic):
+        try:
+            self.master = mavutil.mavlink_connection(connection, baud=baud,
+                                                     source_system=source_system,
+                                                     source_component=ONBOARD_COMPUTER)
+        except (OSError, ValueError) as exc:
+            raise MavlinkError(f"--vehicle mavlink:{connection}: cannot open ({exc})") from None
+        self.connection, self.clock = connection, clock
+        self.state = LinkState()
+        self._next_heartbeat = 0.0
+
+    @property
+    def mav(self):
+        return self.master.mav
+
+    def wait_heartbeat(self, timeout_s: float) -> None:
+        """Block until the autopilot's HEARTBEAT arrives (answering with ours meanwhile)."""
+        deadline = self.clock() + timeout_s
+        while self.state.last_heartbeat is None:
+            if self.clock() > deadline:
+                raise MavlinkError(f"mavlink:{self.connection}: no autopilot HEARTBEAT within "
+                                   f"{timeout_s:g} s")
+            self.poll()
+            time.sleep(0.01)
+
+    def poll(self) -> list:
+        """Every message that arrived since the last call; sends our heartbeat when due."""
+        now = self.clock()
+        if now >= self._next_heartbeat:
+            self.mav.heartbeat_send(mavlink.MAV_TYPE_ONBOARD_CONTROLLER,
+                                    mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE)
+            self._next_heartbeat = now + HEARTBEAT_PERIOD_S
+        messages = []
+        while (msg := self.master.recv_match(blocking=False)) is not None:
+            self._note(msg, now)
+            messages.append(msg)
+        return messages
+
+    def _note(self, msg, now: float) -> None:
+        kind = msg.get_type()
+        if kind == "HEARTBEAT" and msg.get_srcComponent() != ONBOARD_COMPUTER \
+                and msg.type != mavlink.MAV_TYPE_GCS:
+            self.state.autopilot, self.state.custom_mode = msg.autopilot, msg.custom_mode
+            self.state.last_heartbeat = now
+            self.master.target_system = msg.get_srcSystem()
+            self.master.target_component = msg.get_srcComponent()
+        elif kind == "COMMAND_ACK":
+            self.state.acks[msg.command] = msg.result
+
+    def heartbeat_age(self) -> float:
+        last = self.state.last_heartbeat
+        return float("inf") if last is None else self.clock() - last
+
+    def command(self, command: int, *params: float) -> None:
+        p = list(params) + [0.0] * (7 - len(params))
+        self.mav.command_long_send(self.master.target_system, self.master.target_component,
+                                   command, 0, *p)
+
+    def request_interval(self, message_id: int, rate_hz: float) -> None:
+        """MAV_CMD_SET_MESSAGE_INTERVAL: ``message_id`` streamed at ``rate_hz``."""
+        self.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, message_id, 1e6 / rate_hz)
+
+    @property
+    def is_px4(self) -> bool:
+        return self.state.autopilot == mavlink.MAV_AUTOPILOT_PX4
+
+    def set_mode(self, px4: tuple[str, str | None], ardupilot: int) -> None:
+        """DO_SET_MODE with PX4's (main, sub) mode or ArduPilot's mode number."""
+        flag = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+        if self.is_px4:
+            main, sub = px4
+            self.command(mavlink.MAV_CMD_DO_SET_MODE, flag, PX4_MAIN[main],
+                         PX4_SUB[sub] if sub else 0)
+        else:
+            self.command(mavlink.MAV_CMD_DO_SET_MODE, flag, ardupilot)
+
+    def send_setpoint(self, setpoint, time_boot_ms: int) -> None:
+        vx, vy, vz = setpoint.velocity
+        ax, ay, az = setpoint.acceleration
+        self.mav.set_position_target_local_ned_send(
+            time_boot_ms & 0xFFFFFFFF, self.master.target_system, self.master.target_component,
+            mavlink.MAV_FRAME_LOCAL_NED, setpoint.type_mask, 0, 0, 0, vx, vy, vz, ax, ay, az,
+            0, 0)
+
+    def close(self) -> None:
+        self.master.close()

@@ -1,0 +1,206 @@
+"""The deployed agents' :class:`Vehicle` on a MAVLink autopilot (PX4 or ArduPilot).
+
+Per control step: ``read_state`` drains the link and returns the latest LOCAL_POSITION_NED in
+the project's ENU frame; ``apply`` streams one SET_POSITION_TARGET_LOCAL_NED. The agent takes
+over in flight: after set-points have streamed for ``engage_after_s`` (PX4 needs > 2 Hz for
+≥ 1 s) it requests OFFBOARD (PX4) or GUIDED (ArduPilot), again every second until the
+autopilot reports it. ``close`` ends the agent's flight: the UAV commands LAND, the USV a
+hold, and the set-points stop.
+
+Fail-safe: stale position data, a lost autopilot heartbeat or ``hold(reason)`` (a failed
+solve with no plan left) stop the MPC set-points for good and command the autopilot's hold
+(PX4 AUTO.LOITER; ArduCopter BRAKE; ArduPilot Rover HOLD) — logged in ``events`` and counted.
+
+Height above the pad: a downward DISTANCE_SENSOR when one reports (fresh within
+``stale_s``), else the UAV's altitude over the shared local origin minus ``deck_height_m``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..agents import UAVMeasurement
+from ..config import Config
+from ..models import usv as usv_model
+from .frames import swap_enu_ned
+from .link import ARDUCOPTER, ARDUROVER, MavlinkError, MavlinkLink, mavlink, px4_custom_mode
+from .setpoints import uav_setpoint, usv_setpoint
+
+DOWNWARD = mavlink.MAV_SENSOR_ROTATION_PITCH_270
+
+
+@dataclass
+class MavlinkOptions:
+    heartbeat_timeout_s: float = 3.0
+    """Autopilot heartbeat older than this: fail safe."""
+    stale_s: float = 0.5
+    """LOCAL_POSITION_NED older than this: fail safe (and rangefinder readings ignored)."""
+    start_timeout_s: float = 30.0
+    """Give up when no HEARTBEAT and position arrive within this long."""
+    engage_after_s: float = 1.0
+    """Stream set-points this long before requesting OFFBOARD / GUIDED."""
+    deck_height_m: float = 0.0
+    """Height of the landing pad over the shared local origin (when no rangefinder)."""
+
+
+@dataclass
+class Telemetry:
+    position: np.ndarray | None = None
+    """NED position and velocity [x, y, z, vx, vy, vz] of the last LOCAL_POSITION_NED."""
+    position_time: float | None = None
+    range_m: float | None = None
+    range_time: float | None = None
+
+
+@dataclass
+class BridgeCounters:
+    setpoints: int = 0
+    offboard_requests: int = 0
+    failsafes: int = 0
+    events: list = field(default_factory=list)
+
+
+class MavlinkVehicle:
+    """``uav`` or ``usv`` on an autopilot; command UAV [a_x, a_y, w_cmd], USV [a_x, a_y]."""
+
+    def __init__(self, role: str, config: Config, link: MavlinkLink,
+                 options: MavlinkOptions | None = None):
+        self.role, self.config, self.link = role, config, link
+        self.options = options or MavlinkOptions()
+        self.telemetry = Telemetry()
+        self.counters = BridgeCounters()
+        self.failed_safe: str | None = None
+        self.streaming_since: float | None = None
+        self.engaged = False
+        self._next_request = 0.0
+        self._usv_model = usv_model(config) if role == "usv" else None
+
+    # ── start ──────────────────────────────────────────────────────────────────────────────
+
+    def start(self) -> None:
+        """Wait for the autopilot, ask for position and attitude at ≥ 1/T_s, wait for a fix."""
+        self.link.wait_heartbeat(self.options.start_timeout_s)
+        rate = 1.0 / self.config.sample_time
+        self.link.request_interval(mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, rate)
+        self.link.request_interval(mavlink.MAVLINK_MSG_ID_ATTITUDE, rate)
+        deadline = self.link.clock() + self.options.start_timeout_s
+        while self.telemetry.position is None:
+            if self.link.clock() > deadline:
+                raise MavlinkError(f"mavlink:{self.link.connection}: no LOCAL_POSITION_NED "
+                                   f"within {self.options.start_timeout_s:g} s")
+            self._drain()
+        self._take_over()
+
+    def _take_over(self) -> None:
+        """Stream neutral set-points (a* = 0, w_cmd = 0) until the autopilot is in OFFBOARD."""
+        deadline = self.link.clock() + self.options.start_timeout_s
+        neutral = np.zeros(3 if self.role == "uav" else 2)
+        while not self._in_offboard():
+            if self.link.clock() > deadline:
+                raise MavlinkError(f"mavlink:{self.link.connection}: the autopilot did not "
+                                   f"enter OFFBOARD/GUIDED within {self.options.start_timeout_s:g} s")
+            self._drain()
+            self.apply(-1, neutral)
+            time.sleep(self.config.sample_time)
+        self.engaged = True
+
+    def _drain(self) -> None:
+        for msg in self.link.poll():
+            kind, now = msg.get_type(), self.link.clock()
+            if kind == "LOCAL_POSITION_NED":
+                self.telemetry.position = np.array([msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz])
+                self.telemetry.position_time = now
+            elif kind == "DISTANCE_SENSOR" and msg.orientation == DOWNWARD:
+                self.telemetry.range_m, self.telemetry.range_time = msg.current_distance / 100, now
+
+    # ── Vehicle ───────────────────────────────────────────────────────────────────────────
+
+    def read_state(self, step: int):
+        """The latest state in ENU: UAVMeasurement (x_h, [h, w]) or the USV's x_b."""
+        self._drain()
+        self._check_health()
+        p, v = self._enu()
+        if self.role == "usv":
+            return np.array([p[0], p[1], v[0], v[1]])
+        return UAVMeasurement(np.array([p[0], p[1], v[0], v[1]]),
+                              np.array([self._height(p[2]), v[2]]))
+
+    def _height(self, altitude: float) -> float:
+        t = self.telemetry
+        if t.range_time is not None and self.link.clock() - t.range_time <= self.options.stale_s:
+            return float(t.range_m)
+        return float(altitude - self.options.deck_height_m)
+
+    def _check_health(self) -> None:
+        if self.failed_safe:
+            return
+        age = self.link.clock() - (self.telemetry.position_time or -np.inf)
+        if self.link.heartbeat_age() > self.options.heartbeat_timeout_s:
+            self.hold(f"autopilot heartbeat lost for {self.link.heartbeat_age():.1f} s")
+        elif age > self.options.stale_s:
+            self.hold(f"position data stale for {age:.2f} s")
+
+    def apply(self, step: int, command: np.ndarray) -> None:
+        if self.failed_safe:
+            return
+        now = self.link.clock()
+        self.link.send_setpoint(self._setpoint(command), int(now * 1000))
+        self.counters.setpoints += 1
+        self.streaming_since = self.streaming_since if self.streaming_since is not None else now
+        self._engage(now)
+
+    def _setpoint(self, command: np.ndarray):
+        if self.role == "uav":
+            v = self.config.uav.vertical
+            climb = -self.telemetry.position[5]
+            return uav_setpoint(command, climb, v.tau_w, v.k_w)
+        p, v = self._enu()
+        x_b = np.array([p[0], p[1], v[0], v[1]])
+        return usv_setpoint(self._usv_model.step(x_b, np.asarray(command, float))[2:4])
+
+    def _enu(self) -> tuple[np.ndarray, np.ndarray]:
+        """Position and velocity of the last LOCAL_POSITION_NED, in ENU."""
+        ned = self.telemetry.position
+        return swap_enu_ned(ned[:3]), swap_enu_ned(ned[3:])
+
+    def _engage(self, now: float) -> None:
+        """Request OFFBOARD / GUIDED once set-points have streamed long enough, until granted."""
+        if self._in_offboard() or now - self.streaming_since < self.options.engage_after_s:
+            self.engaged = self._in_offboard()
+            return
+        if now >= self._next_request:
+            guided = ARDUCOPTER["GUIDED"] if self.role == "uav" else ARDUROVER["GUIDED"]
+            self.link.set_mode(("OFFBOARD", None), guided)
+            self.counters.offboard_requests += 1
+            self._next_request = now + 1.0
+
+    def _in_offboard(self) -> bool:
+        mode = self.link.state.custom_mode
+        if self.link.is_px4:
+            return (mode & 0x00FF0000) == px4_custom_mode("OFFBOARD")
+        guided = ARDUCOPTER["GUIDED"] if self.role == "uav" else ARDUROVER["GUIDED"]
+        return mode == guided
+
+    def hold(self, reason: str) -> None:
+        """Stop the MPC set-points for good and command the autopilot's hold; log it."""
+        if self.failed_safe:
+            return
+        self.failed_safe = reason
+        self.counters.failsafes += 1
+        self.counters.events.append(f"failsafe: {reason}")
+        hold = ARDUCOPTER["BRAKE"] if self.role == "uav" else ARDUROVER["HOLD"]
+        self.link.set_mode(("AUTO", "LOITER"), hold)
+
+    def close(self) -> None:
+        """The agent is done: the UAV lands (LAND), the USV holds; no more set-points."""
+        if self.role == "uav" and not self.failed_safe:
+            self.link.command(mavlink.MAV_CMD_NAV_LAND)
+            self.counters.events.append("LAND commanded")
+        elif not self.failed_safe:
+            self.link.set_mode(("AUTO", "LOITER"), ARDUROVER["HOLD"])
+        self.failed_safe = self.failed_safe or "closed"
+        self.link.poll()
+        self.link.close()

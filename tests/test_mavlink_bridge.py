@@ -1,0 +1,146 @@
+"""The MAVLink bridge against the simulated autopilot over UDP loopback (real pymavlink)."""
+
+from __future__ import annotations
+
+import socket
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from dmpc_codegen.config import load_config
+from dmpc_codegen.mavlink.autopilot_sim import SimAutopilot
+from dmpc_codegen.mavlink.frames import swap_enu_ned
+from dmpc_codegen.mavlink.link import MavlinkLink, mavlink, px4_custom_mode
+from dmpc_codegen.mavlink.setpoints import (UAV_ACCELERATION_MASK, USV_VELOCITY_MASK,
+                                            uav_command, uav_setpoint, usv_setpoint)
+from dmpc_codegen.mavlink.vehicle import MavlinkOptions, MavlinkVehicle
+
+CONFIG = load_config("configs/scenarios/nominal.yaml")
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Autopilot:
+    """A SimAutopilot running in a thread for the duration of a test."""
+
+    def __init__(self, role: str, port: int, **options):
+        self.sim = SimAutopilot(role, CONFIG, f"udpout:127.0.0.1:{port}", **options)
+        self.done = threading.Event()
+        self.thread = threading.Thread(target=self.sim.run, args=(60.0, self.done.is_set),
+                                       daemon=True)
+
+    def __enter__(self) -> SimAutopilot:
+        self.thread.start()
+        return self.sim
+
+    def __exit__(self, *exc) -> None:
+        self.done.set()
+        self.thread.join(5)
+        self.sim.close()
+
+
+def wait_for(predicate, timeout_s: float = 10.0) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.02)
+    return True
+
+
+# ── frames and set-points on known cases ──────────────────────────────────────────────────
+
+def test_frame_conversion_on_known_cases():
+    # 1 m east, 2 m north, 3 m up is 2 m north, 1 m east, 3 m *down* negated: (2, 1, -3).
+    assert swap_enu_ned([1.0, 2.0, 3.0]).tolist() == [2.0, 1.0, -3.0]
+    # A climb of 0.5 m/s (ENU +z) is v_z = -0.5 in NED; a velocity due east is NED y.
+    assert swap_enu_ned([4.0, 0.0, 0.5]).tolist() == [0.0, 4.0, -0.5]
+    assert swap_enu_ned([[1.0, 2.0], [3.0, 4.0]]).tolist() == [[2.0, 1.0], [4.0, 3.0]]
+    v = np.array([0.3, -1.2, 7.0])
+    assert np.array_equal(swap_enu_ned(swap_enu_ned(v)), v)
+    with pytest.raises(ValueError):
+        swap_enu_ned([1.0, 2.0, 3.0, 4.0])
+
+
+def test_uav_setpoint_is_the_papers_vertical_speed_loop_in_ned():
+    tau_w, k_w = 0.4, 1.0
+    sp = uav_setpoint([1.0, -2.0, -0.3], climb_rate=-0.1, tau_w=tau_w, k_w=k_w)
+    assert sp.type_mask == UAV_ACCELERATION_MASK == 3135
+    # afx = north = a_y, afy = east = a_x; afz = −(k_w w_cmd − w)/τ_w = −(−0.3 + 0.1)/0.4 = 0.5.
+    assert sp.acceleration == pytest.approx((-2.0, 1.0, 0.5))
+    assert uav_command(sp, -0.1, tau_w, k_w) == pytest.approx([1.0, -2.0, -0.3])
+    usv = usv_setpoint([1.5, 0.25])
+    assert usv.type_mask == USV_VELOCITY_MASK == 3559 and usv.velocity == (0.25, 1.5, 0.0)
+
+
+# ── the autopilot's offboard rules ───────────────────────────────────────────────────────
+
+def test_offboard_is_refused_without_prior_setpoints():
+    port = free_port()
+    with Autopilot("uav", port) as sim:
+        link = MavlinkLink(f"udpin:127.0.0.1:{port}")
+        link.wait_heartbeat(10)
+        link.set_mode(("OFFBOARD", None), 0)
+        assert wait_for(lambda: link.poll() is not None
+                        and mavlink.MAV_CMD_DO_SET_MODE in link.state.acks)
+        assert link.state.acks[mavlink.MAV_CMD_DO_SET_MODE] == \
+            mavlink.MAV_RESULT_TEMPORARILY_REJECTED
+        assert sim.mode == px4_custom_mode("POSCTL")
+        assert any("OFFBOARD refused" in text for _, text in sim.stats.events)
+        link.close()
+
+
+def test_agent_takes_over_in_flight_and_a_silent_agent_triggers_the_setpoint_failsafe():
+    port = free_port()
+    with Autopilot("uav", port, offboard_loss_s=0.5) as sim:
+        vehicle = MavlinkVehicle("uav", CONFIG, MavlinkLink(f"udpin:127.0.0.1:{port}"))
+        vehicle.start()  # streams neutral set-points until OFFBOARD is granted
+        assert sim.mode == px4_custom_mode("OFFBOARD") and vehicle.engaged
+        for k in range(10):
+            vehicle.read_state(k)
+            vehicle.apply(k, np.array([0.0, 0.0, -0.5]))
+            time.sleep(CONFIG.sample_time)
+        # The agent dies: no close(), no more set-points.
+        assert wait_for(lambda: sim.mode == px4_custom_mode("AUTO", "LOITER"), 5)
+        assert any("failsafe: no set-point" in text for _, text in sim.stats.events)
+        vehicle.link.close()
+
+
+def test_lost_autopilot_heartbeat_stops_the_agent_commanding():
+    port = free_port()
+    with Autopilot("uav", port) as sim:
+        vehicle = MavlinkVehicle("uav", CONFIG, MavlinkLink(f"udpin:127.0.0.1:{port}"),
+                                 MavlinkOptions(heartbeat_timeout_s=1.5))
+        vehicle.start()
+        sim.send_heartbeats = False
+        sent_at_loss = None
+        for k in range(80):
+            vehicle.read_state(k)
+            vehicle.apply(k, np.zeros(3))
+            if vehicle.failed_safe and sent_at_loss is None:
+                sent_at_loss = vehicle.counters.setpoints
+            time.sleep(CONFIG.sample_time)
+        assert vehicle.failed_safe and "heartbeat lost" in vehicle.failed_safe
+        assert vehicle.counters.setpoints == sent_at_loss  # nothing sent after the loss
+        assert vehicle.counters.failsafes == 1
+        # The hold request reached the autopilot (PX4: AUTO.LOITER).
+        assert wait_for(lambda: sim.mode == px4_custom_mode("AUTO", "LOITER"), 3)
+        vehicle.link.close()
+
+
+def test_close_commands_land_and_the_simulated_uav_descends():
+    port = free_port()
+    with Autopilot("uav", port) as sim:
+        vehicle = MavlinkVehicle("uav", CONFIG, MavlinkLink(f"udpin:127.0.0.1:{port}"))
+        vehicle.start()
+        h0 = vehicle.read_state(0).x_v[0]
+        vehicle.close()
+        assert wait_for(lambda: sim.mode == px4_custom_mode("AUTO", "LAND"), 3)
+        time.sleep(1.0)
+        assert sim.vehicle.read_state(sim.vehicle.step).x_v[0] < h0 - 0.2
