@@ -21,7 +21,7 @@ from typing import Callable
 import numpy as np
 from pymavlink import mavutil
 
-from ..agents.commands import attitude_commands
+from ..models import attitude_commands
 from ..config import Config
 from ..deploy.vehicle import simulated_vehicle
 from .frames import swap_enu_ned
