@@ -144,3 +144,20 @@ def test_close_commands_land_and_the_simulated_uav_descends():
         assert wait_for(lambda: sim.mode == px4_custom_mode("AUTO", "LAND"), 3)
         time.sleep(1.0)
         assert sim.vehicle.read_state(sim.vehicle.step).x_v[0] < h0 - 0.2
+
+
+def test_usv_follows_its_velocity_setpoints():
+    port = free_port()
+    with Autopilot("usv", port) as sim:
+        vehicle = MavlinkVehicle("usv", CONFIG, MavlinkLink(f"udpin:127.0.0.1:{port}"))
+        vehicle.start()
+        for k in range(40):
+            vehicle.read_state(k)
+            vehicle.apply(k, np.array([1.0, 0.0]))  # accelerate east at 1 m/s²
+            time.sleep(CONFIG.sample_time)
+        time.sleep(3 * CONFIG.sample_time)  # the last set-point has been applied
+        target = swap_enu_ned(sim.setpoint.velocity[:2])  # NED ──► ENU
+        true = sim.vehicle.true_state().x_b
+        # The autopilot reaches each velocity set-point in one plant step (model inverse).
+        assert true[2:4] == pytest.approx(target, abs=1e-3)
+        assert target[0] > 0.5 and abs(target[1]) < 1e-6

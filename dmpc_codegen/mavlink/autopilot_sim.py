@@ -21,7 +21,7 @@ from typing import Callable
 import numpy as np
 from pymavlink import mavutil
 
-from ..models import attitude_commands
+from ..models import attitude_commands, usv
 from ..config import Config
 from ..deploy.vehicle import simulated_vehicle
 from .frames import swap_enu_ned
@@ -58,6 +58,8 @@ class SimAutopilot:
                  offboard_loss_s: float = 1.0, clock: Callable[[], float] = time.monotonic):
         self.role, self.config, self.clock = role, config, clock
         self.vehicle = simulated_vehicle(role, config)
+        self.usv_model = usv(config)
+        """The boat's discretized model, inverted to follow velocity set-points."""
         self.master = mavutil.mavlink_connection(connection, source_system=1 if role == "uav" else 2,
                                                  source_component=1)
         self.offboard_loss_s = offboard_loss_s
@@ -205,7 +207,7 @@ class SimAutopilot:
         if self.mode == px4_custom_mode("OFFBOARD") and self.setpoint is not None:
             # Velocity set-point ──► the acceleration that reaches it in one step (model inverse).
             target = swap_enu_ned(self.setpoint.velocity[:2])
-            b = self.vehicle.b
+            b = self.usv_model
             a_vv, b_vv = np.diag(b.A)[2:4], np.diag(b.B[2:4, :])
             return np.clip((target - a_vv * x_b[2:4]) / b_vv, -limit, limit)
         return np.clip(-HOLD_GAIN * x_b[2:4], -limit, limit)
