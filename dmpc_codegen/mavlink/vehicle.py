@@ -44,6 +44,8 @@ class MavlinkOptions:
     """Stream set-points this long before requesting OFFBOARD / GUIDED."""
     deck_height_m: float = 0.0
     """Height of the landing pad over the shared local origin (when no rangefinder)."""
+    origin: tuple[float, float, float] | None = None
+    """(lat °, lon °, alt m): sent as SET_GPS_GLOBAL_ORIGIN so both autopilots share it."""
 
 
 @dataclass
@@ -83,7 +85,13 @@ class MavlinkVehicle:
     def start(self) -> None:
         """Wait for the autopilot, ask for position and attitude at ≥ 1/T_s, wait for a fix."""
         self.link.wait_heartbeat(self.options.start_timeout_s)
-        rate = 1.0 / self.config.sample_time
+        if self.options.origin is not None:
+            lat, lon, alt = self.options.origin
+            self.link.mav.set_gps_global_origin_send(self.link.master.target_system,
+                                                     int(lat * 1e7), int(lon * 1e7),
+                                                     int(alt * 1000))
+        # Twice per step: a position at most half a step old when the agent reads it.
+        rate = 2.0 / self.config.sample_time
         self.link.request_interval(mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, rate)
         self.link.request_interval(mavlink.MAVLINK_MSG_ID_ATTITUDE, rate)
         deadline = self.link.clock() + self.options.start_timeout_s
