@@ -30,7 +30,7 @@ def test_other_plan_shifts_by_elapsed_iterations_and_ignores_old():
 
 
 def test_link_dropout_loss_and_delay():
-    comms = CommsParams(dropouts=[Dropout(1.0, 0.5)], loss_probability=0.0, delay_steps=2)
+    comms = CommsParams(dropouts=[Dropout(start_s=1.0, duration_s=0.5)], loss_probability=0.0, delay_steps=2)
     link = Link(comms, 0.05, np.random.default_rng(0))
     link.send("a", 0)
     assert link.receive(2) == [] and link.receive(3) == ["a"]
@@ -63,8 +63,7 @@ class FailingAfter:
 
 
 def test_failed_qp_falls_back_to_shifted_plan():
-    config = load_config("configs/scenarios/nominal.yaml")
-    config.horizon = 20
+    config = load_config("configs/scenarios/nominal.yaml").with_overrides({"horizon": 20})
     base = solver_factory("python", config)
     uav = DistributedUAV(config, lambda name, n: FailingAfter(base(name, n), 1))
     measured = UAVMeasurement(np.zeros(4), np.array([7.0, 0.0]))
@@ -80,8 +79,8 @@ def test_failed_qp_falls_back_to_shifted_plan():
 def test_cascade_uses_outer_result_exactly_c_steps_after_start():
     from dmpc_codegen.agents.cascade import CascadeUAV
 
-    config = load_config("configs/scenarios/nominal.yaml")
-    config.outer_horizon, config.inner_horizon, config.outer_period = 30, 10, 5
+    config = load_config("configs/scenarios/nominal.yaml").with_overrides(
+        {"outer_horizon": 30, "inner_horizon": 10, "outer_period": 5})
     uav = CascadeUAV(config, solver_factory("python", config))
     measured = UAVMeasurement(np.array([0.0, 0.0, 0.5, 0.0]), np.array([7.0, 0.0]))
     starts, sent = [], []
@@ -157,8 +156,7 @@ def recording_solvers(config):
 
 
 def test_distributed_uav_shifts_the_usv_plan_by_the_transport_delay():
-    config = load_config("configs/scenarios/nominal.yaml")
-    config.horizon = 10
+    config = load_config("configs/scenarios/nominal.yaml").with_overrides({"horizon": 10})
     solvers, recorders = recording_solvers(config)
     uav = DistributedUAV(config, solvers)
     plan = np.column_stack([np.linspace(-6, 0, 11), np.full(11, 6.0), np.ones(11), np.zeros(11)])
@@ -176,8 +174,7 @@ def test_centralized_uav_predicts_the_usv_with_the_inputs_it_sent():
     from dmpc_codegen.agents.messages import StateMessage
     from dmpc_codegen.models import usv
 
-    config = load_config("configs/scenarios/nominal.yaml")
-    config.horizon = 10
+    config = load_config("configs/scenarios/nominal.yaml").with_overrides({"horizon": 10})
     solvers, recorders = recording_solvers(config)
     uav = CentralizedUAV(config, solvers)
     boat = CentralizedUSV()

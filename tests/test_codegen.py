@@ -6,7 +6,6 @@ the other tests reuse it, or copy a folder when they need to break it.
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
 import shutil
@@ -184,9 +183,7 @@ def test_changed_config_is_detected(generated):
     with pytest.raises(ManifestMismatchError, match="the QP differs .*config changed"):
         CompiledSolver(qp, changed.solver, generated_dir=out)
     # A change that leaves this QP alone (the inner problems' weights) is no reason to rebuild.
-    other = config_from_dict({**CONFIG.to_dict(),
-                              "inner": {**CONFIG.to_dict()["inner"],
-                                        "v": {"state_weights": [5.0, 1.0], "input_weights": [0.1]}}})
+    other = CONFIG.with_overrides({"inner.v.state_weights": [5.0, 1.0]})
     assert config_hash(other) != config_hash(CONFIG)
     qp_other = build_problem("distributed_uav", other, N)
     assert is_up_to_date(folder, wanted_manifest(qp_other, other.solver,
@@ -254,8 +251,8 @@ def test_closed_loop_is_the_same_on_both_backends(generated, algorithm):
     from dmpc_codegen.sim.simulator import simulate
 
     out, _, _ = generated
-    config = dataclasses.replace(CONFIG, horizon=N, outer_horizon=N, inner_horizon=N,
-                                 outer_period=2, duration_s=1.5)
+    config = CONFIG.with_overrides({"horizon": N, "outer_horizon": N, "inner_horizon": N,
+                                    "outer_period": 2, "duration_s": 1.5})
     runs = {b: simulate(config, algorithm, b, solver_dir=out) for b in ("python", "compiled")}
     keys = ("uav_x", "uav_y", "uav_h", "usv_x", "usv_y")
     python, compiled = runs["python"].rows, runs["compiled"].rows

@@ -23,7 +23,7 @@ def test_paper_values():
     assert c.sample_time == 0.05
     assert (c.safety.h_s, c.safety.d_s, c.safety.d_l) == (4.0, 2.0, 1.0)
     assert c.uav.vertical.tau_w == 0.4 and c.uav.vertical.w_min_land == -0.3
-    assert c.usv.drag == [0.5, 0.5] and c.usv.max_speed == 3.0
+    assert c.usv.drag == (0.5, 0.5) and c.usv.max_speed == 3.0
 
 
 def test_extends_overrides_key_by_key(tmp_path):
@@ -48,7 +48,7 @@ def test_extends_overrides_key_by_key(tmp_path):
      "uav.vertical.speed_bounds: lower bound 1.0 is greater than upper bound -1.0"),
     ("uav: {drag: [0.1]}", "uav.drag: must have 2 entries, got 1"),
     ("algorithm: greedy", "algorithm: must be one of centralized, distributed, cascade, got 'greedy'"),
-    ("safety: {h_z: 1}", "safety.h_z: unknown key; valid keys are: h_s, d_s, d_l, stale_guard_s"),
+    ("safety: {h_z: 1}", "safety.h_z: unknown key; valid keys are: h_s, d_s, d_l, stale_guard_s, backoff_m"),
     ("comms: {loss_probability: 1.5}", "comms.loss_probability: must be in [0, 1], got 1.5"),
     ("comms: {dropouts: [{start_s: 4.0}]}", "comms.dropouts[0].duration_s: required key is missing"),
     ("safety: [1, 2]", "safety: must be a mapping, got [1, 2]"),
@@ -108,3 +108,106 @@ def test_cli_check_bad_input_one_line_exit_2(tmp_path, text, fragment):
 def test_cli_check_missing_file():
     result = run_cli("check", "does/not/exist.yaml")
     assert result.returncode == 2 and "no such file" in result.stderr
+
+
+# ── the pydantic schema: immutability, with_overrides, JSON Schema (issue 10, item 3) ──────
+
+def test_lone_dependent_key_is_checked_against_the_default(tmp_path):
+    """Cross-field rules run on defaults too: a lone d_l above the default d_s must fail."""
+    with pytest.raises(ConfigError, match=r"safety\.d_s: must be greater than safety\.d_l "
+                                          r"\(3\.0\), got 2\.0$"):
+        load_config(write(tmp_path, "safety: {d_l: 3.0}\n"))
+    with pytest.raises(ConfigError, match=r"^safety\.d_s: must be greater than safety\.d_l"):
+        Config().with_overrides({"safety.d_l": 3.0})
+
+
+def test_config_is_immutable():
+    from pydantic import ValidationError
+
+    config = load_config("configs/paper.yaml")
+    with pytest.raises(ValidationError, match="frozen"):
+        config.horizon = 5
+    with pytest.raises(ValidationError, match="frozen"):
+        config.safety.d_s = 5.0
+    assert isinstance(config.uav.drag, tuple) and isinstance(config.comms.dropouts, tuple)
+    with pytest.raises(AttributeError):
+        config.initial.uav.position.append(1.0)
+    assert hash(config) == hash(load_config("configs/paper.yaml"))
+
+
+def test_with_overrides_sets_keys_and_revalidates():
+    base = load_config("configs/scenarios/comm_loss.yaml")
+    assert base.comms.dropouts  # the scenario has a break to move
+    changed = base.with_overrides({"horizon": 42, "safety.backoff_m": 0.1,
+                                   "comms.dropouts[0].start_s": 3.0,
+                                   "initial.usv.position": [1.0, 2.0]})
+    assert (changed.horizon, changed.safety.backoff_m) == (42, 0.1)
+    assert changed.comms.dropouts[0].start_s == 3.0
+    assert changed.comms.dropouts[0].duration_s == base.comms.dropouts[0].duration_s
+    assert changed.initial.usv.position == (1.0, 2.0)
+    assert base.horizon != 42 and base.comms.dropouts[0].start_s != 3.0  # the original stays
+    assert changed.with_overrides({}) == changed
+
+
+@pytest.mark.parametrize("overrides,message", [
+    ({"horizon": 1}, "horizon: must be at least 2, got 1"),
+    ({"solver.max_iter": 10.5}, "solver.max_iter: must be an integer, got 10.5"),
+    ({"comms.dropouts": [{"start_s": 1.0}]}, "comms.dropouts[0].duration_s: required key is missing"),
+    ({"safety.h_z": 1.0}, "safety.h_z: unknown key; valid keys are: h_s, d_s, d_l, "
+                          "stale_guard_s, backoff_m"),
+    ({"solvers.rho": 1.0}, "solvers: unknown key; valid keys are: sample_time, algorithm"),
+    ({"horizon.n": 1}, "horizon.n: horizon is not a mapping"),
+    ({"comms.dropouts[0].start_s": 1.0},
+     "comms.dropouts[0].start_s: index [0] out of range (the list has 0 entries)"),
+    ({"uav.drag[2]": 1.0}, "uav.drag[2]: index [2] out of range (the list has 2 entries)"),
+    ({"uav..drag": 1.0}, "uav..drag: not a key path"),
+])
+def test_with_overrides_names_the_key(overrides, message):
+    with pytest.raises(ConfigError) as info:
+        Config().with_overrides(overrides)
+    assert str(info.value).startswith(message)
+
+
+def test_with_overrides_list_element_by_index():
+    config = Config().with_overrides({"uav.drag[1]": 0.3, "initial.uav.position[2]": 9.0})
+    assert config.uav.drag == (0.1, 0.3) and config.initial.uav.position == (0.0, 0.0, 9.0)
+    with pytest.raises(ConfigError, match=r"^uav\.drag\[1\]: must be non-negative, got -0\.3$"):
+        Config().with_overrides({"uav.drag[1]": -0.3})
+
+
+def test_new_fields_for_backoff_and_relaxation(tmp_path):
+    assert (Config().safety.backoff_m, Config().plan_relaxation) == (0.0, 1.0)
+    assert load_config(write(tmp_path, "plan_relaxation: 0.5\n")).plan_relaxation == 0.5
+    for text, message in [("plan_relaxation: 0\n", "plan_relaxation: must be positive, got 0.0"),
+                          ("plan_relaxation: 1.5\n", "plan_relaxation: must be in (0, 1], got 1.5"),
+                          ("safety: {backoff_m: -0.1}\n",
+                           "safety.backoff_m: must be non-negative, got -0.1")]:
+        path = write(tmp_path, text)
+        with pytest.raises(ConfigError) as info:
+            load_config(path)
+        assert str(info.value) == f"{path}: {message}"
+
+
+def _schema_fields(schema: dict):
+    for name, model in schema["$defs"].items():
+        for key, spec in model["properties"].items():
+            yield f"{name}.{key}", spec
+    yield from ((f"Config.{key}", spec) for key, spec in schema["properties"].items())
+
+
+def test_cli_schema_prints_the_json_schema():
+    import json
+
+    result = run_cli("schema")
+    assert result.returncode == 0, result.stderr
+    schema = json.loads(result.stdout)
+    assert schema["additionalProperties"] is False and "extends" in schema["properties"]
+    assert set(schema["properties"]) == {"extends", *Config.model_fields}
+    undocumented = [name for name, spec in _schema_fields(schema) if not spec.get("description")]
+    assert undocumented == []
+    safety = schema["$defs"]["SafetyParams"]["properties"]
+    assert safety["d_s"]["default"] == 2.0 and safety["backoff_m"]["minimum"] == 0
+    relaxation = schema["properties"]["plan_relaxation"]
+    assert (relaxation["exclusiveMinimum"], relaxation["maximum"]) == (0, 1.0)
+    drag = schema["$defs"]["UAVParams"]["properties"]["drag"]
+    assert (drag["type"], drag["minItems"], drag["maxItems"]) == ("array", 2, 2)

@@ -79,9 +79,8 @@ def test_centralized_usv_applies_nothing_without_commands(runs):
 
 
 def test_runs_are_deterministic():
-    config = load_config(COMM_LOSS)
-    config.comms.loss_probability = 0.2
-    config.duration_s = 3.0
+    config = load_config(COMM_LOSS).with_overrides(
+        {"comms.loss_probability": 0.2, "duration_s": 3.0})
     a, b = (simulate(config, "distributed").rows for _ in range(2))
     strip = lambda rows: [{k: v for k, v in r.items() if not k.endswith("_ms")} for r in rows]  # noqa: E731
     assert strip(a) == strip(b)
@@ -136,10 +135,9 @@ def test_cli_bench_landings_table(tmp_path):
 
 def test_stale_plan_guard_in_simulation():
     """At N = 20 (1 s plans) the 2.5 s break outlives the USV plan; the guard keeps it safe."""
-    config = load_config(COMM_LOSS)
-    config.horizon = 20
+    config = load_config(COMM_LOSS).with_overrides({"horizon": 20})
     unguarded = simulate(config, "distributed")
-    config.safety.stale_guard_s = 1.0
+    config = config.with_overrides({"safety.stale_guard_s": 1.0})
     guarded = simulate(config, "distributed")
     assert unguarded.summary["guard_steps"] == 0
     assert unguarded.summary["safety_violation_steps"] > 0  # the phantom boat of a padded plan
@@ -152,8 +150,8 @@ def test_stale_plan_guard_in_simulation():
 def test_guard_shorter_than_the_message_period_is_refused(tmp_path):
     from dmpc_codegen.errors import ConfigError
 
-    config = load_config(NOMINAL)
-    config.safety.stale_guard_s = 0.2  # 4 steps: less than the cascade's c + 1
+    # 4 steps: enough for the config's algorithm, less than the cascade's c + 1
+    config = load_config(NOMINAL).with_overrides({"safety.stale_guard_s": 0.2})
     with pytest.raises(ConfigError, match="safety.stale_guard_s: must cover at least 6 steps"):
         simulate(config, "cascade")
     bad = tmp_path / "g.yaml"

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..config import Config
+from ..config import Config, guard_message, minimum_guard_steps
 from ..errors import ConfigError
 from .base import StepOutput, UAVMeasurement
 from .commands import attitude_commands
@@ -41,14 +41,11 @@ class StaleGuard:
         if after_steps is None:
             after_steps = min(self.horizon, int(round(GUARD_AFTER_S / config.sample_time)))
         self.after_steps = int(after_steps)
-        # Messages arrive 1 + delay steps after they are sent (every c steps in the cascade):
-        # a shorter threshold would fire with a perfect link.
-        period = config.outer_period if algorithm == "cascade" else 1
-        minimum = period + 1 + config.comms.delay_steps
-        if self.after_steps < minimum:
-            raise ConfigError(f"safety.stale_guard_s: must cover at least {minimum} steps "
-                              f"({minimum * config.sample_time:g} s: message period + delivery) "
-                              f"for {algorithm}, got {self.after_steps} steps")
+        # A shorter threshold would fire with a perfect link (the config checks its own
+        # algorithm; simulate and --guard-after may choose another or another threshold).
+        if self.after_steps < minimum_guard_steps(config, algorithm):
+            raise ConfigError("safety.stale_guard_s: "
+                              + guard_message(config, algorithm, self.after_steps))
         self.vertical = Planner(solvers("vertical", self.horizon))
         far = config.safety.d_s + 1.0
         self.d = np.full(self.horizon + 1, far)

@@ -24,9 +24,6 @@ thread has the wall time it has on a vehicle; the other algorithms run back to b
 
 from __future__ import annotations
 
-import dataclasses
-
-import copy
 import math
 import platform
 import time
@@ -117,21 +114,27 @@ def _outer_warmup(period: int, settings: HorizonSettings) -> int:
 
 def configure(config: Config, target: Target, horizon: int, settings: HorizonSettings,
               fixed: dict | None = None) -> Config:
-    """The landing run's config: the rate, the horizon under test, the start altitude."""
-    c = copy.deepcopy(config)
-    c.algorithm = target.algorithm
-    c.sample_time = settings.sample_time
-    for key, value in (fixed or {}).items():
-        setattr(c, key, value)
-    setattr(c, {"horizon": "horizon", "inner": "inner_horizon", "outer": "outer_horizon"}
-            [target.quantity], int(horizon))
+    """The landing run's config: the rate, the horizon under test, the start altitude.
+
+    The config requires outer N ≥ N_in: an inner sweep past the fixed outer horizon raises
+    it to N_in, an outer sweep below the fixed N_in lowers N_in to N (both in the report)."""
+    key = {"horizon": "horizon", "inner": "inner_horizon", "outer": "outer_horizon"}[
+        target.quantity]
+    overrides = {"algorithm": target.algorithm, "sample_time": settings.sample_time,
+                 **(fixed or {}), key: int(horizon)}
+    if target.quantity == "inner":
+        outer = overrides.get("outer_horizon") or config.plan_horizon("cascade")
+        overrides["outer_horizon"] = max(outer, int(horizon))
+    elif target.quantity == "outer":
+        overrides["inner_horizon"] = min(overrides.get("inner_horizon", config.inner_horizon),
+                                         int(horizon))
+    c = config.with_overrides(overrides)
     steps = steps_needed(target, c, settings)
     max_descent = abs(min(c.uav.vertical.speed_bounds))
     position = list(c.initial.uav.position)
     position[2] = max(position[2], max_descent * steps * c.sample_time)
-    c.initial.uav.position = position
-    c.duration_s = max(c.duration_s, 2.0 * steps * c.sample_time)
-    return c
+    return c.with_overrides({"initial.uav.position": position,
+                             "duration_s": max(c.duration_s, 2.0 * steps * c.sample_time)})
 
 
 class _RecordingFactory:
@@ -301,7 +304,8 @@ def sweep(config: Config, target: Target, formulation: str, factory_for, setting
     baseline = formulation == "condensed"
     fixed = fixed_horizons(target, config, settings, quick)
     evaluations: list[Evaluation] = []
-    floor = max(2, config.outer_period) if target.quantity == "inner" else 2
+    # Cascade horizons hold N ≥ N_in ≥ c (config rules): neither search goes below c.
+    floor = max(2, config.outer_period) if target.algorithm == "cascade" else 2
 
     def meets(n: int) -> bool:
         e = evaluate(config, target, n, factory_for, settings, fixed)
@@ -403,8 +407,7 @@ FORMULATIONS = ("sparse", "sparse+shift", "condensed")
 
 
 def _plain_warm_start(config: Config) -> Config:
-    return dataclasses.replace(config, solver=dataclasses.replace(config.solver,
-                                                                  shift_warm_start=False))
+    return config.with_overrides({"solver.shift_warm_start": False})
 
 
 def formulation_factories(backend: str, baseline: str | None, solver_dir=None,

@@ -9,6 +9,7 @@ from .bench import bench
 from .check import check
 from .common import DmpcGroup
 from .generate import generate
+from .schema import schema
 from .simulate import plot, simulate
 from .vehicle_sim import vehicle_sim
 
@@ -20,6 +21,7 @@ def main() -> None:
 
 
 main.add_command(check)
+main.add_command(schema)
 main.add_command(bench)
 main.add_command(simulate)
 main.add_command(plot)

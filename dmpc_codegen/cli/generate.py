@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import sys
 import time
@@ -94,7 +93,9 @@ def generate(config_path: str, problems: tuple[str, ...], algorithms: tuple[str,
     inner_n = config.inner_horizon if inner_horizon is None else inner_horizon
     requests = [(name, inner_n if name in INNER_PROBLEMS else outer_n)
                 for name in _problem_names(problems)] if problems or not algorithms else []
-    resolved = dataclasses.replace(config, horizon=outer_n, inner_horizon=inner_n)
+    # Only the algorithms' solver lists need the overridden config (--problem alone does not).
+    resolved = (config.with_overrides({"horizon": outer_n, "inner_horizon": inner_n})
+                if algorithms else config)
     for algorithm in algorithms:
         for name in (ALGORITHMS if algorithm == "all" else (algorithm,)):
             requests += algorithm_solvers(name, resolved)

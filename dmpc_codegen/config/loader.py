@@ -1,0 +1,126 @@
+"""Loading: file bytes ──► YAML (1.2 floats, no duplicate keys) ──► merged dict (``extends:``)
+──► validated :class:`~.root.Config`."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Any
+
+import yaml
+from pydantic import ValidationError
+
+from ..errors import ConfigError
+from .messages import config_error
+from .root import Config
+
+
+class ConfigLoader(yaml.SafeLoader):
+    """PyYAML's safe loader with YAML 1.2 floats (``1e7``) and duplicate keys refused."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
+        seen: dict[Any, int] = {}
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            line = key_node.start_mark.line + 1
+            if key in seen:
+                raise ConfigError(f"line {line}: duplicate key {key!r} (first at line "
+                                  f"{seen[key]})")
+            seen[key] = line
+        return super().construct_mapping(node, deep=deep)
+
+
+# YAML 1.1 (PyYAML) needs a dot and a signed exponent; 1.2 reads 1e7 and 1.0e7 as floats too.
+ConfigLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."))
+
+
+def load_config(path: str | Path | None = None) -> Config:
+    """Load, merge (``extends:``) and validate a YAML config; ``None`` gives the defaults."""
+    if path is None:
+        return config_from_dict({})
+    path = Path(path)
+    try:
+        return config_from_dict(_load_merged(path, ()))
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
+
+
+def config_from_dict(data: Any) -> Config:
+    """Build and validate a :class:`Config` from already-parsed data."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"config: must be a mapping, got {data!r}")
+    try:
+        return Config.model_validate(data)
+    except ValidationError as exc:
+        raise config_error(exc, Config) from None
+
+
+def read_yaml(path: Path) -> dict[str, Any]:
+    """The top-level mapping of the YAML file ``path`` (one-line ConfigError otherwise)."""
+    text = _read_text(path)
+    try:
+        data = yaml.load(text, Loader=ConfigLoader)  # noqa: S506  (a SafeLoader subclass)
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark
+        problem = " ".join(str(exc.problem).split())
+        raise ConfigError(f"YAML syntax error at line {mark.line + 1}, column "
+                          f"{mark.column + 1}: {problem}") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"YAML error: {' '.join(str(exc).split())}") from None
+    if data is None:
+        # An empty file is more likely a truncated one than a request for the defaults.
+        raise ConfigError("the file is empty; write {} (or extends: paper.yaml) to run with "
+                          "the paper's defaults")
+    if not isinstance(data, dict):
+        raise ConfigError(f"the top level must be a mapping, got {type(data).__name__}")
+    return data
+
+
+def _read_text(path: Path) -> str:
+    if not path.exists():
+        raise ConfigError("no such file")
+    if not path.is_file():
+        raise ConfigError("not a file")
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise ConfigError(f"cannot read: {exc.strerror}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"not a YAML text file (byte {exc.start} is not UTF-8)") from None
+    if "\x00" in text:
+        raise ConfigError(f"not a YAML text file (NUL byte at offset {text.index(chr(0))})")
+    return text
+
+
+def _load_merged(path: Path, chain: tuple[Path, ...]) -> dict[str, Any]:
+    resolved = path.resolve()
+    if resolved in chain:
+        raise ConfigError(f"extends: cycle through {path}")
+    data = read_yaml(path)
+    base = data.pop("extends", None)
+    if base is None:
+        return data
+    if not isinstance(base, str):
+        raise ConfigError(f"extends: must be a file path, got {base!r}")
+    base_path = Path(base) if Path(base).is_absolute() else path.parent / base
+    try:
+        base_data = _load_merged(base_path, chain + (resolved,))
+    except ConfigError as exc:
+        raise ConfigError(f"extends: {base_path}: {exc}") from None
+    return merge(base_data, data)
+
+
+def merge(base: dict[str, Any], override: dict[str, Any]) -> dict[str, Any]:
+    """Key-by-key override: nested mappings merge, everything else replaces."""
+    merged = dict(base)
+    for key, value in override.items():
+        if isinstance(value, dict) and isinstance(merged.get(key), dict):
+            merged[key] = merge(merged[key], value)
+        else:
+            merged[key] = value
+    return merged

@@ -1,0 +1,70 @@
+"""``Config.with_overrides``: dotted key paths set on a copy of the data, then revalidated."""
+
+from __future__ import annotations
+
+import re
+from typing import Any
+
+from pydantic import BaseModel
+
+from ..errors import ConfigError
+
+_PATH = re.compile(r"[A-Za-z_]\w*(\.[A-Za-z_]\w*|\[\d+\])*")
+_PART = re.compile(r"([A-Za-z_]\w*)|\[(\d+)\]")
+
+
+def apply_overrides(config: BaseModel, overrides: dict[str, Any]) -> Any:
+    """``config`` with every ``"a.b[0].c": value`` of ``overrides`` set, validated again."""
+    from .loader import config_from_dict  # noqa: PLC0415  (the loader imports the root model)
+
+    data = config.to_dict()
+    for path, value in overrides.items():
+        _set(data, path, _plain(value))
+    return config_from_dict(data)
+
+
+def parse_path(path: str) -> list[str | int]:
+    """``"comms.dropouts[0].start_s"`` ──► ``["comms", "dropouts", 0, "start_s"]``."""
+    if not _PATH.fullmatch(path):
+        raise ConfigError(f"{path}: not a key path (write e.g. comms.dropouts[0].start_s)")
+    return [key if key else int(index) for key, index in _PART.findall(path)]
+
+
+def _set(data: dict[str, Any], path: str, value: Any) -> None:
+    parts = parse_path(path)
+    node: Any = data
+    for depth, part in enumerate(parts[:-1]):
+        node = _child(node, part, path, parts[:depth + 1])
+    last = parts[-1]
+    if isinstance(last, int):
+        _check_index(node, last, path)
+    elif not isinstance(node, dict):
+        raise ConfigError(f"{path}: {_shown(parts[:-1])} is not a mapping")
+    node[last] = value  # an unknown key is reported by validation, with the valid keys
+
+
+def _child(node: Any, part: str | int, path: str, walked: list) -> Any:
+    if isinstance(part, int):
+        _check_index(node, part, path)
+        return node[part]
+    if not isinstance(node, dict):
+        raise ConfigError(f"{path}: {_shown(walked[:-1])} is not a mapping")
+    # An unknown key is kept so that validation names it, with the valid keys.
+    return node.setdefault(part, {})
+
+
+def _check_index(node: Any, index: int, path: str) -> None:
+    if not isinstance(node, list):
+        raise ConfigError(f"{path}: not a list, cannot take element [{index}]")
+    if index >= len(node):
+        raise ConfigError(f"{path}: index [{index}] out of range (the list has {len(node)} "
+                          "entries)")
+
+
+def _shown(parts: list) -> str:
+    return "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in parts).lstrip(".")
+
+
+def _plain(value: Any) -> Any:
+    """Models as their data; tuples stay tuples (the schema accepts both)."""
+    return value.model_dump() if isinstance(value, BaseModel) else value
