@@ -6,6 +6,7 @@ import click
 
 from .agent import agent
 from .bench import bench
+from .campaign import campaign
 from .check import check
 from .common import DmpcGroup
 from .generate import generate
@@ -28,3 +29,4 @@ main.add_command(plot)
 main.add_command(generate)
 main.add_command(agent)
 main.add_command(vehicle_sim)
+main.add_command(campaign)

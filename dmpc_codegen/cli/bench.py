@@ -125,3 +125,17 @@ def bench_horizon(config_path, algorithms, backend, rate, iterations, warmup, ba
     paths = write_outputs(data, out_dir, command)
     click.echo(Path(paths["table"]).read_text())
     click.echo(f"wrote {', '.join(paths.values())}", err=True)
+
+
+@bench.command("campaign")
+@click.option("--spec", "spec_path", default="configs/campaigns/paper-comms.yaml",
+              show_default=True, help="Campaign spec whose first runs are timed.")
+@click.option("--runs", type=click.IntRange(min=1), default=24, show_default=True,
+              help="Landings per executor (the same ones each time).")
+def bench_campaign(spec_path: str, runs: int) -> None:
+    """Landings per minute: serial, process pool (1, 2 workers), 2-worker LocalCluster."""
+    from dmpc_codegen.bench.campaign_throughput import format_markdown as table  # noqa: PLC0415
+    from dmpc_codegen.bench.campaign_throughput import throughput_rows  # noqa: PLC0415
+    with click.progressbar(length=4, label="executors", file=click.get_text_stream("stderr")) as bar:
+        rows = throughput_rows(spec_path, runs, progress=lambda: bar.update(1))
+    click.echo(table(rows))

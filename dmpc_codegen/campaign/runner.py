@@ -1,0 +1,166 @@
+"""``campaign run``: every pending run of a spec on a ``concurrent.futures`` executor.
+
+Locally a ``ProcessPoolExecutor`` (spawned workers, one BLAS thread each); on a cluster a
+``dask.distributed`` client's executor. Each finished run is made durable before the next is
+counted, so a killed campaign resumes with ``resume=True`` and loses only the runs in flight.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Iterator
+
+from .. import __version__
+from ..config import Config, config_from_dict, load_config
+from .draws import RunTask, make_draws, make_tasks, validate_draws
+from .spec import CampaignSpec, SpecError, load_spec, parse_spec
+from .store import compact, finished_runs, write_record
+from .threads import pin_threads
+from .worker import run_one
+
+CAMPAIGN = "campaign.json"
+
+
+@dataclass
+class Campaign:
+    """A prepared campaign folder: its spec, resolved base config and every task."""
+
+    out_dir: Path
+    spec: CampaignSpec
+    base: Config
+    tasks: list[RunTask]
+
+
+@dataclass
+class Outcome:
+    """What ``run`` did: runs finished now, skipped (already done), and runs that raised."""
+
+    finished: int
+    skipped: int
+    errors: int
+    landed: int
+    unsafe: int
+
+
+def prepare(spec_path: str | Path, out_dir: str | Path, resume: bool = False,
+            limit: int | None = None) -> Campaign:
+    """Validate the spec and every draw, then record the campaign in ``out_dir``."""
+    spec, base_path = load_spec(spec_path)
+    base = load_config(base_path)
+    tasks = make_tasks(spec, make_draws(spec))
+    if limit is not None:
+        tasks = tasks[:limit]
+    validate_draws(base, tasks)
+    out_dir = Path(out_dir)
+    _record_campaign(out_dir, spec, base, resume)
+    return Campaign(out_dir, spec, base, tasks)
+
+
+def _record_campaign(out_dir: Path, spec: CampaignSpec, base: Config, resume: bool) -> None:
+    meta = {"spec": spec.model_dump(mode="json"), "base_config": base.to_dict(),
+            "version": __version__}
+    path = out_dir / CAMPAIGN
+    if path.exists():
+        if not resume:
+            raise SpecError(f"{out_dir}: holds a campaign already; pass --resume to finish it "
+                            "or choose another --out")
+        if json.loads(path.read_text())["spec"] != meta["spec"]:
+            raise SpecError(f"{out_dir}: was started from a different spec; --resume needs the "
+                            "same one")
+        return
+    out_dir.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(meta, indent=1, sort_keys=True) + "\n")
+    os.replace(tmp, path)
+
+
+def open_campaign(out_dir: str | Path) -> Campaign:
+    """A campaign folder written by :func:`prepare` (for report and replay)."""
+    out_dir = Path(out_dir)
+    path = out_dir / CAMPAIGN
+    if not path.is_file():
+        raise SpecError(f"{out_dir}: not a campaign folder (no {CAMPAIGN})")
+    try:
+        meta = json.loads(path.read_text())
+        spec = parse_spec(meta["spec"], str(path))
+        base = config_from_dict(meta["base_config"])
+    except (ValueError, KeyError, TypeError) as exc:
+        raise SpecError(f"{path}: damaged ({exc})") from None
+    return Campaign(out_dir, spec, base, make_tasks(spec, make_draws(spec)))
+
+
+def run(campaign: Campaign, executor: Executor | None, backend: str = "python",
+        solver_dir: str | None = None,
+        on_done: Callable[[dict], None] = lambda record: None) -> Outcome:
+    """Run every unfinished task (``executor`` None: serially, in this process)."""
+    done = finished_runs(campaign.out_dir)
+    pending = [t for t in campaign.tasks if t.run_id not in done]
+    outcome = Outcome(0, len(campaign.tasks) - len(pending), 0, 0, 0)
+    try:
+        for record in _results(campaign.base, pending, executor, backend, solver_dir):
+            write_record(campaign.out_dir, record)
+            _count(outcome, record)
+            on_done(record)
+    finally:
+        compact(campaign.out_dir, campaign.spec)
+    return outcome
+
+
+def _results(base: Config, tasks: list[RunTask], executor: Executor | None, backend: str,
+             solver_dir: str | None) -> Iterator[dict]:
+    if executor is None:
+        for task in tasks:
+            yield run_one(base, task, backend, solver_dir)
+        return
+    futures: list[Future] = [executor.submit(run_one, base, t, backend, solver_dir)
+                             for t in tasks]
+    try:
+        for future in as_completed(futures):
+            yield future.result()
+    finally:
+        for future in futures:
+            future.cancel()  # Ctrl-C or an error: queued runs do not start
+
+
+def _count(outcome: Outcome, record: dict) -> None:
+    outcome.finished += 1
+    outcome.errors += record["error"] is not None
+    outcome.landed += bool(record.get("landed"))
+    outcome.unsafe += (record.get("safety_violation_steps") or 0) > 0
+
+
+@contextmanager
+def local_pool(workers: int) -> Iterator[Executor | None]:
+    """``workers`` spawned processes with one BLAS thread each; 0 runs serially here."""
+    if workers == 0:
+        yield None
+        return
+    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+                               initializer=pin_threads)
+    try:
+        yield pool
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+@contextmanager
+def dask_executor(address: str) -> Iterator[Executor]:
+    """The executor of an existing Dask scheduler (``tcp://host:8786``)."""
+    try:
+        from distributed import Client  # noqa: PLC0415 — optional extra
+    except ImportError:
+        raise SpecError("--scheduler needs dask.distributed: pip install -e '.[cluster]'") from None
+    try:
+        client = Client(address, timeout=10)
+    except (OSError, TimeoutError) as exc:
+        raise SpecError(f"--scheduler: cannot reach {address} ({exc})") from None
+    try:
+        yield client.get_executor(pure=False)
+    finally:
+        client.close()

@@ -1,0 +1,174 @@
+"""The campaign spec: which scenario, which algorithms, how many draws of which config keys.
+
+A spec is YAML validated like a config (one-line ``key: message`` errors, :class:`SpecError`)::
+
+    base: ../scenarios/comm_loss.yaml      # relative to the spec file
+    algorithms: [centralized, distributed, cascade]
+    runs: 300                              # draws per algorithm (per grid cell)
+    seed: 1
+    vary:
+      initial.usv.position: {uniform: [[-20, -20], [20, 20]]}
+      comms.dropouts[0].start_s: {uniform: [0.5, 8.0]}
+      comms.delay_steps: {choice: [0, 1, 2]}
+      comms.loss_probability: {grid: [0.0, 0.1, 0.3]}
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any, Literal, Union
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from ..errors import DmpcError
+
+
+class SpecError(DmpcError):
+    """A campaign spec is missing, malformed, or one of its draws makes an invalid config."""
+
+
+Scalar = Union[float, int]
+Vector = list[float]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+
+
+class Uniform(_Strict):
+    """``uniform: [low, high]`` for a scalar, ``[[lows…], [highs…]]`` for a vector."""
+
+    uniform: list[Union[float, Vector]] = Field(min_length=2, max_length=2)
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "Uniform":
+        low, high = self.uniform
+        lows, highs = (low if isinstance(low, list) else [low]), (high if isinstance(high, list) else [high])
+        if len(lows) != len(highs) or not lows or isinstance(low, list) != isinstance(high, list):
+            raise ValueError(f"lows and highs must have one common length, got {low} and {high}")
+        if any(not (math.isfinite(a) and math.isfinite(b) and a <= b) for a, b in zip(lows, highs)):
+            raise ValueError(f"need finite low <= high, got {low} and {high}")
+        return self
+
+
+class NormalParams(_Strict):
+    mean: float
+    """Mean of the untruncated normal."""
+    std: float = Field(gt=0)
+    """Standard deviation of the untruncated normal."""
+    low: float = -math.inf
+    """Draws below are redrawn (truncation)."""
+    high: float = math.inf
+    """Draws above are redrawn (truncation)."""
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "NormalParams":
+        if not self.low < self.high:
+            raise ValueError(f"need low < high, got {self.low} and {self.high}")
+        return self
+
+
+class Normal(_Strict):
+    """``normal: {mean, std, low, high}``: a normal truncated to [low, high]."""
+
+    normal: NormalParams
+
+
+class Choice(_Strict):
+    """``choice: [values…]``: one of the values, equally likely."""
+
+    choice: list[Any] = Field(min_length=1)
+
+
+class Grid(_Strict):
+    """``grid: [values…]``: every value; the grid keys form a full factorial."""
+
+    grid: list[Any] = Field(min_length=1)
+
+
+Distribution = Union[Uniform, Normal, Choice, Grid]
+_KINDS = {"uniform": Uniform, "normal": Normal, "choice": Choice, "grid": Grid}
+
+
+class CampaignSpec(_Strict):
+    """One campaign: every algorithm flies the same draws, so comparisons are paired."""
+
+    base: str
+    """The scenario every run starts from (a path relative to the spec file)."""
+    algorithms: list[Literal["centralized", "distributed", "cascade"]] = Field(min_length=1)
+    """Algorithms compared; each flies every draw."""
+    runs: int = Field(ge=1, le=1_000_000)
+    """Draws per algorithm (per grid cell when there are grid keys)."""
+    seed: int = Field(default=0, ge=0, lt=2**63)
+    """Campaign seed: draw i's values and run seed derive from it (numpy SeedSequence)."""
+    vary: dict[str, Distribution] = Field(default_factory=dict)
+    """Config key path (list elements by index: ``comms.dropouts[0].start_s``) ──► distribution."""
+
+    @model_validator(mode="before")
+    @classmethod
+    def _pick_kinds(cls, data: Any) -> Any:
+        vary = data.get("vary") if isinstance(data, dict) else None
+        if isinstance(vary, dict):
+            data = dict(data, vary={key: _distribution(key, value) for key, value in vary.items()})
+        return data
+
+    @model_validator(mode="after")
+    def _distinct_algorithms(self) -> "CampaignSpec":
+        if len(set(self.algorithms)) != len(self.algorithms):
+            raise ValueError(f"algorithms: listed twice in {self.algorithms}")
+        return self
+
+    @property
+    def grid_keys(self) -> list[str]:
+        return [key for key, dist in self.vary.items() if isinstance(dist, Grid)]
+
+    @property
+    def cells(self) -> int:
+        return math.prod(len(self.vary[key].grid) for key in self.grid_keys)
+
+
+def _distribution(key: str, value: Any) -> Any:
+    if not (isinstance(value, dict) and len(value) == 1 and next(iter(value)) in _KINDS):
+        raise SpecError(f"vary.{key}: expected one of {{{', '.join(_KINDS)}}}: …, got {value!r}")
+    kind = next(iter(value))
+    try:
+        return _KINDS[kind].model_validate(value)
+    except ValidationError as exc:
+        raise SpecError(f"vary.{key}{_first_error(exc, lead='.')}") from None
+
+
+def _first_error(exc: ValidationError, lead: str = "") -> str:
+    """``where: message`` of pydantic's first error (``lead`` joins it to an outer path)."""
+    err = exc.errors()[0]
+    where = ".".join(str(part) for part in err["loc"])
+    message = err["msg"].removeprefix("Value error, ")
+    return f"{lead}{where}: {message}" if where else f": {message}" if lead else message
+
+
+def load_spec(path: str | Path) -> tuple[CampaignSpec, Path]:
+    """(spec, resolved base scenario path) of a spec file; :class:`SpecError` on bad input."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise SpecError(f"{path}: cannot read ({exc.strerror})") from None
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        raise SpecError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    spec = parse_spec(data, str(path))
+    base = (path.parent / spec.base).resolve()
+    if not base.is_file():
+        raise SpecError(f"{path}: base: no such file {base}")
+    return spec, base
+
+
+def parse_spec(data: Any, source: str = "spec") -> CampaignSpec:
+    if not isinstance(data, dict):
+        raise SpecError(f"{source}: expected a mapping of spec keys, got {type(data).__name__}")
+    try:
+        return CampaignSpec.model_validate(data)
+    except SpecError as exc:
+        raise SpecError(f"{source}: {exc}") from None
+    except ValidationError as exc:
+        raise SpecError(f"{source}: {_first_error(exc)}") from None

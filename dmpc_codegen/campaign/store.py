@@ -1,0 +1,170 @@
+"""Campaign results: one fsync'd JSON file per finished run, compacted into one Parquet table.
+
+The JSON files are the journal (a SIGKILL loses at most the runs in flight); ``results.parquet``
+is rewritten atomically from them, with the schema :func:`table_schema` declares.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any, Iterable
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from .draws import RunTask
+from .spec import CampaignSpec, Choice, Grid, Uniform
+
+RUNS_DIR, RESULTS = "runs", "results.parquet"
+
+FIXED = [("run_id", pa.string()), ("algorithm", pa.string()), ("draw", pa.int64()),
+         ("seed", pa.uint64()), ("config_hash", pa.string()), ("version", pa.string()),
+         ("wall_time_s", pa.float64()), ("error", pa.string())]
+"""Columns every campaign has, before the drawn values and the summary metrics."""
+
+METRICS = {"backend": pa.string(), "horizon": pa.int64(), "inner_horizon": pa.int64(),
+           "outer_period": pa.int64(), "landed": pa.bool_(), "touched_down": pa.bool_(),
+           "safety_violation_steps": pa.int64(), "deadline_misses": pa.int64(),
+           "outer_budget_misses": pa.int64(), "guard_steps": pa.int64(),
+           "qp_failures.uav": pa.int64(), "qp_failures.usv": pa.int64(),
+           "messages_sent": pa.int64(), "messages_lost": pa.int64(), "steps": pa.int64()}
+"""summary.json metrics that are not floats; every other metric is a float64 column."""
+
+TIMING = ("wall_time_s", "wall_s", "realtime_factor", "deadline_misses", "outer_budget_misses")
+"""Columns (and prefixes: ``iteration_ms.*``) that depend on the machine, not the landing."""
+TIMING_PREFIXES = ("iteration_ms.", "usv_iteration_ms.")
+
+
+def is_timing(column: str) -> bool:
+    return column in TIMING or column.startswith(TIMING_PREFIXES)
+
+
+def flatten(summary: dict, prefix: str = "") -> dict[str, Any]:
+    """Nested summary dicts become dotted columns (``iteration_ms.median``)."""
+    flat: dict[str, Any] = {}
+    for key, value in summary.items():
+        if isinstance(value, dict):
+            flat.update(flatten(value, f"{prefix}{key}."))
+        else:
+            flat[f"{prefix}{key}"] = value
+    return flat
+
+
+def drawn_columns(task: RunTask) -> dict[str, Any]:
+    """The draw's values as columns: vectors one column per component, other lists as JSON."""
+    columns: dict[str, Any] = {}
+    for key, value in task.draw.values.items():
+        if isinstance(value, list) and all(isinstance(v, (int, float)) for v in value):
+            columns.update({f"{key}[{i}]": float(v) for i, v in enumerate(value)})
+        elif isinstance(value, (list, dict)):
+            columns[key] = json.dumps(value, sort_keys=True)
+        else:
+            columns[key] = value
+    return columns
+
+
+def drawn_schema(spec: CampaignSpec) -> list[tuple[str, pa.DataType]]:
+    fields = []
+    for key, dist in spec.vary.items():
+        if isinstance(dist, Uniform) and isinstance(dist.uniform[0], list):
+            fields += [(f"{key}[{i}]", pa.float64()) for i in range(len(dist.uniform[0]))]
+        elif isinstance(dist, (Choice, Grid)):
+            fields += _choice_fields(key, dist.choice if isinstance(dist, Choice) else dist.grid)
+        else:
+            fields.append((key, pa.float64()))
+    return fields
+
+
+def continuous_columns(spec: CampaignSpec) -> set[str]:
+    """Columns drawn from continuous distributions (binned by quantiles in the report)."""
+    discrete = {name for key, dist in spec.vary.items() if isinstance(dist, (Choice, Grid))
+                for name, _ in drawn_schema(spec) if name == key or name.startswith(f"{key}[")}
+    return {name for name, _ in drawn_schema(spec)} - discrete
+
+
+def _choice_fields(key: str, values: list) -> list[tuple[str, pa.DataType]]:
+    if all(isinstance(v, bool) for v in values):
+        return [(key, pa.bool_())]
+    if all(isinstance(v, int) and not isinstance(v, bool) for v in values):
+        return [(key, pa.int64())]
+    if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+        return [(key, pa.float64())]
+    lengths = {len(v) if isinstance(v, list) else None for v in values}
+    if len(lengths) == 1 and None not in lengths and all(
+            isinstance(x, (int, float)) for v in values for x in v):
+        return [(f"{key}[{i}]", pa.float64()) for i in range(lengths.pop())]
+    return [(key, pa.string())]  # mixed, nested or null choices: JSON text
+
+
+def table_schema(spec: CampaignSpec, metric_names: Iterable[str]) -> pa.Schema:
+    """The one schema of a campaign's table: fixed, drawn, then metric columns (sorted)."""
+    taken = {name for name, _ in FIXED} | {name for name, _ in drawn_schema(spec)}
+    metrics = [(m, METRICS.get(m, pa.float64())) for m in sorted(set(metric_names) - taken)
+               if m != "algorithm"]
+    return pa.schema(FIXED + drawn_schema(spec) + metrics)
+
+
+def record_path(out_dir: Path, run: str) -> Path:
+    return out_dir / RUNS_DIR / f"{run}.json"
+
+
+def write_record(out_dir: Path, record: dict) -> None:
+    """Make one finished run durable: temporary file, fsync, rename, fsync the folder."""
+    path = record_path(out_dir, record["run_id"])
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".json.tmp")
+    with tmp.open("w") as f:
+        json.dump(record, f, sort_keys=True, allow_nan=True)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+    _fsync_dir(path.parent)
+
+
+def _fsync_dir(folder: Path) -> None:
+    fd = os.open(folder, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def finished_runs(out_dir: Path) -> set[str]:
+    """Run ids with a complete record (a half-written ``.tmp`` does not count)."""
+    folder = out_dir / RUNS_DIR
+    return {p.stem for p in folder.glob("*.json")} if folder.is_dir() else set()
+
+
+def read_records(out_dir: Path) -> list[dict]:
+    records = [json.loads(p.read_text()) for p in sorted((out_dir / RUNS_DIR).glob("*.json"))]
+    return sorted(records, key=lambda r: (r["draw"], r["run_id"]))
+
+
+def compact(out_dir: Path, spec: CampaignSpec) -> pa.Table:
+    """Rewrite ``results.parquet`` from every run record (atomically); returns the table."""
+    records = read_records(out_dir)
+    metrics = {key for r in records for key in r} - {name for name, _ in FIXED}
+    schema = table_schema(spec, metrics)
+    columns = {f.name: [_cell(r.get(f.name), f.type) for r in records] for f in schema}
+    table = pa.Table.from_pydict(columns, schema=schema)
+    tmp = out_dir / (RESULTS + ".tmp")
+    pq.write_table(table, tmp)
+    os.replace(tmp, out_dir / RESULTS)
+    return table
+
+
+def _cell(value: Any, kind: pa.DataType) -> Any:
+    if value is None or (isinstance(value, float) and math.isnan(value) and kind != pa.float64()):
+        return None
+    if kind == pa.string() and not isinstance(value, str):
+        return json.dumps(value, sort_keys=True)
+    if kind == pa.float64() and isinstance(value, bool):
+        return float(value)
+    return value
+
+
+def read_table(out_dir: Path) -> pa.Table:
+    return pq.read_table(out_dir / RESULTS)

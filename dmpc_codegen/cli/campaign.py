@@ -1,0 +1,106 @@
+"""``dmpc-codegen campaign run | report | replay``."""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import click
+
+from dmpc_codegen.backends import BACKENDS
+from dmpc_codegen.campaign import report as reporting
+from dmpc_codegen.campaign import runner
+from dmpc_codegen.campaign.replay import replay as replay_run
+
+
+@click.group()
+def campaign() -> None:
+    """Thousands of randomized landings from one spec, locally or on a Dask cluster."""
+
+
+@campaign.command("run")
+@click.argument("spec_path", metavar="SPEC.yaml")
+@click.option("--out", "out_dir", required=True, help="Campaign folder (results, report).")
+@click.option("--workers", type=click.IntRange(min=0), default=None,
+              help="Local worker processes; 0 runs serially here  [default: CPU cores].")
+@click.option("--scheduler", default=None,
+              help="Address of an existing Dask scheduler (tcp://host:8786) instead of "
+                   "local processes; needs the cluster extra.")
+@click.option("--backend", type=click.Choice(BACKENDS), default="python", show_default=True,
+              help="QP solver backend of every run.")
+@click.option("--solver-dir", "--solvers", "solver_dir", default=None,
+              help="Folder of generated solvers (compiled backend).")
+@click.option("--resume", is_flag=True, help="Finish a campaign folder: skip finished runs.")
+@click.option("--limit", type=click.IntRange(min=1), default=None,
+              help="Only the first K runs (a try-out).")
+def run_command(spec_path: str, out_dir: str, workers: int | None, scheduler: str | None,
+                backend: str, solver_dir: str | None, resume: bool, limit: int | None) -> None:
+    """Run every landing of SPEC.yaml; each finished run is durable at once."""
+    prepared = runner.prepare(spec_path, out_dir, resume=resume, limit=limit)
+    executor = (runner.dask_executor(scheduler) if scheduler
+                else runner.local_pool((os.cpu_count() or 1) if workers is None else workers))
+    try:
+        with executor as pool, _progress(len(prepared.tasks)) as bar:
+            outcome = runner.run(prepared, pool, backend, solver_dir, on_done=bar.record)
+    except KeyboardInterrupt:
+        click.echo(f"\nInterrupted: finished runs are kept in {out_dir}; continue with --resume.",
+                   err=True)
+        sys.exit(130)
+    click.echo(f"{outcome.finished} runs finished, {outcome.skipped} already done, "
+               f"{outcome.errors} raised; results in {out_dir}/results.parquet")
+    if outcome.errors:
+        sys.exit(1)
+
+
+class _Bar:
+    """tqdm bar with the running landed / unsafe / error counts."""
+
+    def __init__(self, total: int):
+        from tqdm import tqdm  # noqa: PLC0415
+        self.bar = tqdm(total=total, unit="run", file=sys.stderr, dynamic_ncols=True)
+        self.counts = {"landed": 0, "unsafe": 0, "errors": 0}
+
+    def record(self, record: dict) -> None:
+        self.counts["landed"] += bool(record.get("landed"))
+        self.counts["unsafe"] += (record.get("safety_violation_steps") or 0) > 0
+        self.counts["errors"] += record["error"] is not None
+        self.bar.set_postfix(self.counts, refresh=False)
+        self.bar.update()
+
+    def __enter__(self) -> "_Bar":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.bar.close()
+
+
+def _progress(total: int) -> _Bar:
+    return _Bar(total)
+
+
+@campaign.command("report")
+@click.argument("out_dir", metavar="DIR")
+def report_command(out_dir: str) -> None:
+    """Write DIR/report.md and DIR/plots/ from a campaign's results."""
+    path = reporting.write_report(runner.open_campaign(out_dir))
+    click.echo(f"wrote {path}")
+
+
+@campaign.command("replay")
+@click.argument("out_dir", metavar="DIR")
+@click.argument("run_id")
+@click.option("--out", "run_dir", default=None,
+              help="Run directory to write  [default: DIR/replays/RUN_ID].")
+@click.option("--backend", type=click.Choice(BACKENDS), default="python", show_default=True,
+              help="QP solver backend.")
+@click.option("--solver-dir", "--solvers", "solver_dir", default=None,
+              help="Folder of generated solvers (compiled backend).")
+@click.option("--no-plots", is_flag=True, help="Skip the PNG plots.")
+def replay_command(out_dir: str, run_id: str, run_dir: str | None, backend: str,
+                   solver_dir: str | None, no_plots: bool) -> None:
+    """Fly run RUN_ID of campaign DIR again, exactly, and write a normal run directory."""
+    result, path = replay_run(runner.open_campaign(out_dir), run_id, backend, solver_dir,
+                              run_dir, plots=not no_plots)
+    s = result.summary
+    click.echo(f"{run_id}: landed={s['landed']} min_safety_margin_m={s['min_safety_margin_m']:.4f}"
+               f" ──► {path}")

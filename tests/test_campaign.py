@@ -1,0 +1,212 @@
+"""Campaigns: spec validation, paired draws, durable results, resume, executors, report."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+from click.testing import CliRunner
+from scipy.stats import binomtest
+
+from dmpc_codegen.campaign import runner
+from dmpc_codegen.campaign.draws import make_draws, make_tasks
+from dmpc_codegen.campaign.replay import replay
+from dmpc_codegen.campaign.report import write_report
+from dmpc_codegen.campaign.spec import SpecError, parse_spec
+from dmpc_codegen.campaign.stats import mcnemar_exact, wilson
+from dmpc_codegen.campaign.store import RESULTS, is_timing
+from dmpc_codegen.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIO = ROOT / "configs" / "scenarios" / "comm_loss.yaml"
+
+# Small, fast landings: short horizons, a 5 s cut-off (most runs do not land; that is fine
+# for determinism and bookkeeping tests).
+SMALL_BASE = f"""extends: {SCENARIO}
+horizon: 20
+outer_horizon: 24
+inner_horizon: 12
+duration_s: 4.0
+"""
+
+
+def write_spec(tmp_path: Path, runs: int = 2, algorithms=("distributed", "cascade"),
+               vary: str | None = None) -> Path:
+    (tmp_path / "base.yaml").write_text(SMALL_BASE)
+    vary = vary or """
+  initial.usv.position: {uniform: [[-3.0, -3.0], [3.0, 3.0]]}
+  comms.dropouts[0].start_s: {uniform: [0.2, 2.0]}
+  comms.delay_steps: {choice: [0, 1]}"""
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(f"base: base.yaml\nalgorithms: [{', '.join(algorithms)}]\nruns: {runs}\n"
+                    f"seed: 7\nvary:{vary}\n")
+    return spec
+
+
+def landing_columns(table) -> dict:
+    return {name: table.column(name).to_pylist() for name in table.column_names
+            if not is_timing(name)}
+
+
+# ── statistics against their formulas ─────────────────────────────────────────────────────
+
+@pytest.mark.parametrize("k,n", [(0, 10), (3, 10), (10, 10), (47, 300), (1, 1)])
+def test_wilson_interval_matches_scipy(k, n):
+    mine = wilson(k, n)
+    ref = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
+    assert mine.low == pytest.approx(ref.low, abs=1e-9)
+    assert mine.high == pytest.approx(ref.high, abs=1e-9)
+
+
+def test_mcnemar_exact_is_the_binomial_tail_of_the_discordant_pairs():
+    a = [True] * 9 + [False] * 2 + [True] * 5 + [False] * 4
+    b = [False] * 9 + [True] * 2 + [True] * 5 + [False] * 4
+    test = mcnemar_exact(a, b)
+    assert (test.only_a, test.only_b, test.both, test.neither) == (9, 2, 5, 4)
+    tail = sum(math.comb(11, i) for i in range(0, 3)) / 2 ** 11
+    assert test.p_value == pytest.approx(min(1.0, 2 * tail))
+
+
+# ── spec and draws ────────────────────────────────────────────────────────────────────────
+
+def test_draws_are_paired_reproducible_and_inside_their_distributions():
+    spec = parse_spec({"base": "x", "algorithms": ["distributed", "cascade"], "runs": 50,
+                       "seed": 3, "vary": {
+                           "a": {"uniform": [[-1.0, 0.0], [1.0, 2.0]]},
+                           "b": {"normal": {"mean": 0.0, "std": 1.0, "low": -0.5, "high": 2.0}},
+                           "c": {"choice": [0, 1, 2]}, "g": {"grid": [10, 20, 30]}}})
+    draws = make_draws(spec)
+    assert len(draws) == 150 and [d.index for d in draws] == list(range(150))
+    assert make_draws(spec) == draws  # same campaign seed, same landings
+    a = np.array([d.values["a"] for d in draws])
+    assert (a[:, 0] >= -1).all() and (a[:, 0] <= 1).all() and (a[:, 1] >= 0).all()
+    b = np.array([d.values["b"] for d in draws])
+    assert b.min() >= -0.5 and b.max() <= 2.0
+    assert {d.values["c"] for d in draws} == {0, 1, 2}
+    assert [sum(d.values["g"] == g for d in draws) for g in (10, 20, 30)] == [50, 50, 50]
+    assert len({d.seed for d in draws}) == 150
+    tasks = make_tasks(spec, draws)
+    assert [t.draw for t in tasks[:2]] == [draws[0], draws[0]]  # both algorithms, one draw
+
+
+@pytest.mark.parametrize("vary,fragment", [
+    ("\n  comms.no_such_key: {uniform: [0.0, 1.0]}", "comms.no_such_key"),
+    ("\n  comms.loss_probability: {beta: [1, 2]}", "vary.comms.loss_probability: expected one of"),
+    ("\n  comms.loss_probability: {uniform: [0.5, 0.1]}", "vary.comms.loss_probability"),
+    ("\n  comms.loss_probability: {uniform: [1.2, 1.5]}", "draw 0 (comms.loss_probability=1."),
+    ("\n  comms.dropouts[3].start_s: {uniform: [0.5, 1.5]}", "comms.dropouts[3]"),
+])
+def test_bad_spec_exits_2_with_one_line(tmp_path, vary, fragment):
+    spec = write_spec(tmp_path, vary=vary)
+    result = CliRunner().invoke(main, ["campaign", "run", str(spec), "--out",
+                                       str(tmp_path / "out"), "--workers", "0"])
+    assert result.exit_code == 2, result.output
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and fragment in lines[0], result.output
+    assert not (tmp_path / "out" / RESULTS).exists()
+
+
+# ── running ───────────────────────────────────────────────────────────────────────────────
+
+@pytest.mark.slow
+def test_serial_process_pool_and_local_cluster_give_the_same_table(tmp_path):
+    distributed = pytest.importorskip("distributed")  # the test extra installs it
+    spec = write_spec(tmp_path)
+    tables = {}
+    for name in ("serial", "pool", "cluster"):
+        campaign = runner.prepare(spec, tmp_path / name)
+        if name == "serial":
+            runner.run(campaign, None)
+        elif name == "pool":
+            with runner.local_pool(2) as pool:
+                runner.run(campaign, pool)
+        else:
+            with distributed.LocalCluster(n_workers=2, threads_per_worker=1,
+                                          processes=True, dashboard_address=None) as cluster:
+                with runner.dask_executor(cluster.scheduler_address) as executor:
+                    runner.run(campaign, executor)
+        tables[name] = landing_columns(pq.read_table(tmp_path / name / RESULTS))
+    assert len(tables["serial"]["run_id"]) == 4
+    assert tables["pool"] == tables["serial"]
+    assert tables["cluster"] == tables["serial"]
+
+
+def test_a_run_that_raises_is_recorded_and_the_others_go_on(tmp_path, monkeypatch):
+    import dmpc_codegen.campaign.worker as worker
+    real = worker.simulate
+
+    def flaky(config, algorithm, *args, **kwargs):
+        if algorithm == "cascade" and config.comms.delay_steps == 0:
+            raise RuntimeError("injected failure")
+        return real(config, algorithm, *args, **kwargs)
+
+    monkeypatch.setattr(worker, "simulate", flaky)
+    spec = write_spec(tmp_path, runs=3, vary="\n  comms.delay_steps: {grid: [0, 1]}")
+    out = tmp_path / "out"
+    result = CliRunner().invoke(main, ["campaign", "run", str(spec), "--out", str(out),
+                                       "--workers", "0"])
+    assert result.exit_code == 1, result.output
+    rows = pq.read_table(out / RESULTS).to_pylist()
+    assert len(rows) == 12
+    failed = [r for r in rows if r["error"] is not None]
+    assert {r["run_id"] for r in failed} == {f"cascade-{i:06d}" for i in range(3)}
+    assert all(r["error"] == "RuntimeError: injected failure" for r in failed)
+    assert all(r["min_safety_margin_m"] is not None for r in rows if r["error"] is None)
+
+
+@pytest.mark.slow
+def test_resume_after_sigkill_runs_every_landing_exactly_once(tmp_path):
+    spec = write_spec(tmp_path, runs=5)
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "dmpc_codegen.cli", "campaign", "run", str(spec), "--out",
+           str(out), "--workers", "1"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    deadline = time.monotonic() + 120
+    while len(list((out / "runs").glob("*.json"))) < 3 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)  # the campaign and its worker, mid-run
+    proc.wait()
+    before = {p.name: p.read_bytes() for p in (out / "runs").glob("*.json")}
+    assert 3 <= len(before) < 10
+    subprocess.run(cmd + ["--resume"], check=True, capture_output=True, timeout=300)
+    rows = pq.read_table(out / RESULTS).to_pylist()
+    ids = [r["run_id"] for r in rows]
+    assert len(ids) == 10 and len(set(ids)) == 10
+    assert all((out / "runs" / name).read_bytes() == data for name, data in before.items())
+
+
+def test_rerun_without_resume_is_refused(tmp_path):
+    spec = write_spec(tmp_path, runs=1, algorithms=("distributed",))
+    args = ["campaign", "run", str(spec), "--out", str(tmp_path / "out"), "--workers", "0"]
+    assert CliRunner().invoke(main, args).exit_code == 0
+    again = CliRunner().invoke(main, args)
+    assert again.exit_code == 2 and "--resume" in again.output
+    resumed = CliRunner().invoke(main, args + ["--resume"])
+    assert resumed.exit_code == 0 and "0 runs finished, 1 already done" in resumed.output
+
+
+def test_replay_reproduces_the_recorded_summary_and_report_lists_it(tmp_path):
+    spec = write_spec(tmp_path, runs=2)
+    campaign = runner.prepare(spec, tmp_path / "out")
+    runner.run(campaign, None)
+    recorded = {r["run_id"]: r for r in pq.read_table(tmp_path / "out" / RESULTS).to_pylist()}
+    result, run_dir = replay(runner.open_campaign(tmp_path / "out"), "cascade-000001",
+                             plots=False)
+    summary = json.loads((run_dir / "summary.json").read_text())
+    row = recorded["cascade-000001"]
+    for key in ("landed", "safety_violation_steps", "min_safety_margin_m", "steps",
+                "messages_lost", "touchdown_distance_m"):
+        assert summary[key] == row[key], key
+    report = write_report(runner.open_campaign(tmp_path / "out")).read_text()
+    assert "campaign replay" in report and "## Paired comparison" in report
+    assert (tmp_path / "out" / "plots" / "distributions.png").stat().st_size > 0
