@@ -181,7 +181,10 @@ def _distributions(rows: list[dict], algorithms: list[str], plots: Path) -> str:
                 p5, p50, p95 = np.percentile(values, [5, 50, 95])
                 lines.append(f"| {metric} | {a} | {p5:.3g} | {p50:.3g} | {p95:.3g} | {worst:.3g} |")
         ax.set(title=metric, ylabel="runs")
-    axes[0].legend(fontsize=8)
+    for ax in axes:  # the first panel with data carries the legend (no touchdown: no speed)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8)
+            break
     fig.tight_layout()
     _save(fig, plots / "distributions.png")
     return "\n".join(lines + ["", f"![distributions]({PLOTS}/distributions.png)"])
