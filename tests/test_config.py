@@ -211,3 +211,149 @@ def test_cli_schema_prints_the_json_schema():
     assert (relaxation["exclusiveMinimum"], relaxation["maximum"]) == (0, 1.0)
     drag = schema["$defs"]["UAVParams"]["properties"]["drag"]
     assert (drag["type"], drag["minItems"], drag["maxItems"]) == ("array", 2, 2)
+
+
+# ── issue 9: bad input that used to pass `check` ──────────────────────────────────────────
+
+def assert_refused(tmp_path, text: str, message: str) -> None:
+    path = write(tmp_path, text)
+    with pytest.raises(ConfigError) as info:
+        load_config(path)
+    assert str(info.value) == f"{path}: {message}"
+
+
+@pytest.mark.parametrize("text,message", [
+    ("initial: {usv: {position: [1.0e+31, 0.0]}}",
+     "initial.usv.position[0]: must be in [-10000, 10000], got 1e+31"),
+    ("initial: {uav: {position: [0.0, -2.0e+4, 7.0]}}",
+     "initial.uav.position[1]: must be in [-10000, 10000], got -20000.0"),
+    ("initial: {uav: {position: [0.0, 0.0, 2.0e+4]}}",
+     "initial.uav.position[2]: must be in [-10000, 10000], got 20000.0"),
+    ("initial: {uav: {velocity: [0.0, 0.0, -101]}}",
+     "initial.uav.velocity[2]: must be in [-100, 100], got -101.0"),
+    ("initial: {usv: {velocity: [1.0e+3, 0.0]}}",
+     "initial.usv.velocity[0]: must be in [-100, 100], got 1000.0"),
+    ("usv: {desired_velocity: [0.0, 500]}",
+     "usv.desired_velocity[1]: must be in [-100, 100], got 500.0"),
+])
+def test_H1_positions_and_velocities_are_bounded(tmp_path, text, message):
+    assert_refused(tmp_path, text + "\n", message)
+
+
+@pytest.mark.parametrize("text,message", [
+    ("duration_s: 1.0e+308", "duration_s: must be in (0, 86400], got 1e+308"),
+    ("sample_time: 1.0e+300", "sample_time: must be in [0.0001, 10], got 1e+300"),
+    ("sample_time: 1.0e-300", "sample_time: must be at least 0.0001, got 1e-300"),
+    ("seed: -1", "seed: must be non-negative, got -1"),
+    (f"seed: {2**64}", f"seed: must be in [0, {2**64}), got {2**64}"),
+    ("horizon: 10000000", "horizon: must be in [2, 50000], got 10000000"),
+    ("inner_horizon: 60000", "inner_horizon: must be in [2, 50000], got 60000"),
+    ("duration_s: 86400", "duration_s: must be at most 200000 sample periods (10000 s at "
+                          "sample_time 0.05), got 1728000 steps"),
+    ("solver: {max_iter: 100000000}", "solver.max_iter: must be in (0, 10000000], got 100000000"),
+    ("cost: {slack_weight: 1.0e+300}", "cost.slack_weight: must be in [0, 1000000000], got 1e+300"),
+])
+def test_M3_numbers_are_bounded_to_what_the_code_can_honour(tmp_path, text, message):
+    assert_refused(tmp_path, text + "\n", message)
+
+
+def test_M3_large_seeds_and_horizons_at_the_limits_are_accepted(tmp_path):
+    from dmpc_codegen.config import MAX_HORIZON
+
+    config = load_config(write(tmp_path, f"seed: {2**64 - 1}\nhorizon: 20000\n"))
+    assert config.seed == 2**64 - 1 and MAX_HORIZON >= 20000  # bench horizon --max-n
+    assert config.with_overrides({"duration_s": 10000.0}).steps() == 200000
+
+
+def test_M3_check_refuses_a_huge_horizon_at_once(tmp_path):
+    result = run_cli("check", str(write(tmp_path, "horizon: 10000000\n")))
+    assert result.returncode == 2 and result.stderr.count("\n") == 1
+    assert "horizon: must be in [2, 50000], got 10000000" in result.stderr
+
+
+def test_L3_landing_tolerance_is_bounded(tmp_path):
+    assert_refused(tmp_path, "landing_tolerance_m: 100\n",
+                   "landing_tolerance_m: must be in (0, 0.5], got 100.0")
+    assert load_config(write(tmp_path, "landing_tolerance_m: 0.5\n")).landing_tolerance_m == 0.5
+
+
+def test_L6_yaml_1_2_floats_are_numbers(tmp_path):
+    config = load_config(write(tmp_path, "duration_s: 1e1\nsample_time: 5E-2\n"
+                                         "landing_tolerance_m: 1.0e-1\n"))
+    assert (config.duration_s, config.sample_time, config.landing_tolerance_m) == (10.0, 0.05, 0.1)
+    # 1.0e7 is read as the number it is: refused for its value, not as a string.
+    assert_refused(tmp_path, "duration_s: 1.0e7\n", "duration_s: must be in (0, 86400], "
+                                                     "got 10000000.0")
+    assert load_config(write(tmp_path, "seed: 7\nhorizon: 12\n")).horizon == 12  # ints stay ints
+
+
+@pytest.mark.parametrize("text,message", [
+    ("duration_s: '1e7'", "duration_s: must be a number: '1e7' is a string; write 1.0e+7"),
+    ("uav: {max_speed: \"2.5\"}", "uav.max_speed: must be a number: '2.5' is a string; "
+                                  "write 2.5e+0"),
+    ("horizon: '100'", "horizon: must be an integer: '100' is a string; write 100"),
+    ("uav: {max_speed: fast}", "uav.max_speed: must be a number, got 'fast'"),
+])
+def test_L6_numeric_looking_strings_say_how_to_write_the_number(tmp_path, text, message):
+    assert_refused(tmp_path, text + "\n", message)
+
+
+def test_L7_duplicate_keys_are_refused_naming_key_and_line(tmp_path):
+    assert_refused(tmp_path, "horizon: 10\nseed: 1\nhorizon: 20\n",
+                   "line 3: duplicate key 'horizon' (first at line 1)")
+    assert_refused(tmp_path, "safety:\n  h_s: 3.0\n  d_s: 2.5\n  h_s: 4.0\n",
+                   "line 4: duplicate key 'h_s' (first at line 2)")
+
+
+def test_L8_binary_config_file_is_a_one_line_error(tmp_path):
+    png = tmp_path / "c.yaml"
+    png.write_bytes(b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR")
+    with pytest.raises(ConfigError, match=r"c\.yaml: not a YAML text file \(byte 0 is not UTF-8\)$"):
+        load_config(png)
+    nul = tmp_path / "nul.yaml"
+    nul.write_bytes(b"horizon: 10\n\x00\x01\x02")
+    with pytest.raises(ConfigError, match=r"not a YAML text file \(NUL byte at offset 12\)$"):
+        load_config(nul)
+    result = run_cli("check", str(png))
+    assert result.returncode == 2 and result.stderr.count("\n") == 1
+    assert "Traceback" not in result.stderr and "not a YAML text file" in result.stderr
+
+
+def test_L9_delay_steps_are_bounded(tmp_path):
+    assert_refused(tmp_path, "comms: {delay_steps: 1000000000000}\n",
+                   "comms.delay_steps: must be in [0, 1000], got 1000000000000")
+
+
+def test_L14_too_small_stale_guard_is_refused_by_check(tmp_path):
+    assert_refused(tmp_path, "safety: {stale_guard_s: 0.05}\n",
+                   "safety.stale_guard_s: must cover at least 2 steps (0.1 s: message period + "
+                   "delivery) for distributed, got 1 steps")
+    assert_refused(tmp_path, "algorithm: cascade\nsafety: {stale_guard_s: 0.2}\n",
+                   "safety.stale_guard_s: must cover at least 6 steps (0.3 s: message period + "
+                   "delivery) for cascade, got 4 steps")
+    assert_refused(tmp_path, "comms: {delay_steps: 3}\nsafety: {stale_guard_s: 0.2}\n",
+                   "safety.stale_guard_s: must cover at least 5 steps (0.25 s: message period + "
+                   "delivery) for distributed, got 4 steps")
+    result = run_cli("check", str(write(tmp_path, "safety: {stale_guard_s: 0.05}\n")))
+    assert result.returncode == 2 and "safety.stale_guard_s: must cover at least 2" in result.stderr
+
+
+@pytest.mark.parametrize("text", ["", "\n\n", "# only a comment\n", "---\n"])
+def test_L19_empty_config_file_is_refused(tmp_path, text):
+    assert_refused(tmp_path, text, "the file is empty; write {} (or extends: paper.yaml) to run "
+                                   "with the paper's defaults")
+
+
+def test_L19_explicit_empty_mapping_is_the_paper_defaults(tmp_path):
+    assert load_config(write(tmp_path, "{}\n")) == load_config("configs/paper.yaml") == Config()
+
+
+@pytest.mark.parametrize("text,message", [
+    ("outer_horizon: 30\ninner_horizon: 60\n",
+     "outer_horizon: must be at least inner_horizon (60), got 30"),
+    ("horizon: 40\nouter_horizon: null\n",
+     "horizon: must be at least inner_horizon (60) (outer_horizon is null), got 40"),
+    ("inner_horizon: 4\n", "inner_horizon: must be at least outer_period (5), got 4"),
+])
+def test_outer_horizon_below_inner_horizon_is_refused(tmp_path, text, message):
+    assert_refused(tmp_path, text, message)

@@ -26,8 +26,8 @@ MAX_HORIZON = 50_000
 """Upper bound on every horizon N: above ``bench horizon --max-n`` (20000), below the size at
 which building the QPs exhausts memory (10⁷ ran 75 s into std::bad_alloc)."""
 MAX_STEPS = 200_000
-"""Upper bound on duration_s / sample_time, the steps of one run (the simulator keeps one
-log row per step: about 0.3 GB at this bound)."""
+"""Upper bound on duration_s / sample_time, the steps of one run: 2.8 h at 20 Hz. The
+simulator keeps one log row per step (~1 kB measured: ~0.2 GB at this bound)."""
 
 
 class RuleError(ValueError):

@@ -22,8 +22,8 @@ Algorithm = Literal["centralized", "distributed", "cascade"]
 class Config(ConfigModel):
     """Everything a run needs: vehicles, costs, safety region, solver and scenario."""
 
-    sample_time: Annotated[float, Range(gt=0, le=10.0)] = 0.05
-    """T_s (s): sample period of the controllers and the ZOH discretization (at most 10 s)."""
+    sample_time: Annotated[float, Range(gt=0), Range(ge=1e-4, le=10.0)] = 0.05
+    """T_s (s): sample period of the controllers and the ZOH discretization, 0.1 ms … 10 s."""
     algorithm: Algorithm = "distributed"
     """Which algorithm runs: 1 centralized, 2 distributed, 3 cascade distributed."""
     horizon: Horizon = 100
