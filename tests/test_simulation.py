@@ -166,3 +166,17 @@ def test_unwritable_output_is_a_one_line_error(tmp_path):
     result = cli("simulate", NOMINAL, "--out", str(blocker / "run"))
     assert result.returncode == 2 and result.stderr.startswith("Error: ")
     assert result.stderr.count("\n") == 1 and "Traceback" not in result.stderr
+
+
+def test_L9_undelivered_messages_count_as_lost():
+    """A delay longer than the run delivers nothing: every message but those of the last
+    step (which had no later step to arrive in) is lost."""
+    config = load_config(NOMINAL).with_overrides({"duration_s": 2.0, "comms.delay_steps": 1000})
+    result = simulate(config, "distributed")
+    links = (result.counters["uav_to_usv"], result.counters["usv_to_uav"])
+    assert all(link["delivered"] == 0 for link in links)
+    steps = result.summary["steps"]
+    assert result.summary["messages_sent"] == 2 * steps  # one plan per agent per step
+    assert result.summary["messages_lost"] == 2 * (steps - 1)
+    delayed = simulate(config.with_overrides({"comms.delay_steps": 2}), "distributed").summary
+    assert delayed["messages_lost"] == 2 * 2  # the plans of the two steps before the last

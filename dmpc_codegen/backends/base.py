@@ -59,8 +59,17 @@ class SolveResult:
         return self.z is not None
 
 
+OSQP_SIGINT = 10
+"""osqp.SolverStatus.OSQP_SIGINT: OSQP's own SIGINT handler caught a Ctrl-C during the solve."""
+
+
 def make_result(x: np.ndarray, status_value: int, iterations: int, seconds: float) -> SolveResult:
-    """A SolveResult that withholds the iterate of every unusable or non-finite solve."""
+    """A SolveResult that withholds the iterate of every unusable or non-finite solve.
+
+    A Ctrl-C that OSQP caught is not a failed solve: it is handed back as KeyboardInterrupt.
+    """
+    if int(status_value) == OSQP_SIGINT:
+        raise KeyboardInterrupt("Ctrl-C during an OSQP solve")
     status = status_from_osqp(status_value)
     if status.usable and not np.all(np.isfinite(x)):
         status = SolveStatus.FAILED

@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import sys
+
 import click
 
+from dmpc_codegen.backends import BACKENDS
 from dmpc_codegen.bench import landings
 from dmpc_codegen.bench.qp_scaling import format_markdown, scaling_table
 from dmpc_codegen.config import load_config
 from dmpc_codegen.problems import PROBLEM_NAMES
 
-from .common import config_option, int_list
+from .common import algorithm_list, config_option, int_list
 
 
 @click.group()
@@ -36,19 +39,23 @@ def bench_qp(config_path: str, problems: str, horizons: list[int], backend: str)
 
 
 @bench.command("landings")
+@click.option("--config", "config_paths", multiple=True, metavar="FILE",
+              help="Scenario YAML; repeat for several (replaces --scenarios).")
 @click.option("--scenarios", default="configs/scenarios/nominal.yaml,configs/scenarios/comm_loss.yaml",
               show_default=True, help="Comma-separated scenario files.")
-@click.option("--algorithms", default="centralized,distributed,cascade", show_default=True)
-@click.option("--backend", type=click.Choice(["python", "compiled"]), default="python",
-              show_default=True)
-@click.option("--solvers", "solver_dir", default="generated", show_default=True,
-              help="Folder of generated solvers (compiled backend).")
-def bench_landings(scenarios: str, algorithms: str, backend: str, solver_dir: str) -> None:
+@click.option("--algorithms", default="centralized,distributed,cascade", show_default=True,
+              callback=algorithm_list, help="Comma-separated algorithms, each run on every scenario.")
+@click.option("--backend", type=click.Choice(BACKENDS), default="python",
+              show_default=True, help="QP solver backend.")
+@click.option("--solver-dir", "--solvers", "solver_dir", default="generated", show_default=True,
+              help="Folder of generated solvers (compiled backend); --solvers is an alias.")
+def bench_landings(config_paths: tuple[str, ...], scenarios: str, algorithms: list[str],
+                   backend: str, solver_dir: str) -> None:
     """Simulate every algorithm on every scenario; one table row per landing."""
-    files = [s.strip() for s in scenarios.split(",") if s.strip()]
-    names = [a.strip() for a in algorithms.split(",") if a.strip()]
+    files = list(config_paths) or [s.strip() for s in scenarios.split(",") if s.strip()]
+    names = algorithms
     with click.progressbar(length=len(files) * len(names), label="landings",
-                           file=click.get_text_stream("stderr")) as bar:
+                           file=sys.stderr) as bar:
         rows = landings.landing_rows(files, names, backend, solver_dir, lambda: bar.update(1))
     click.echo(landings.format_markdown(rows))
 

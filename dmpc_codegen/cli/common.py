@@ -2,12 +2,7 @@
 
 from __future__ import annotations
 
-import _thread
-import functools
-import signal
 import sys
-import threading
-from contextlib import contextmanager
 
 import click
 
@@ -19,7 +14,13 @@ EXIT_INTERRUPTED = 130
 
 class DmpcGroup(click.Group):
     """A click group that turns every DmpcError or OSError into one line on stderr, exit 2,
-    and Ctrl-C into "interrupted", exit 130."""
+    and Ctrl-C into "Interrupted.", exit 130.
+
+    A Ctrl-C that arrives during an OSQP solve is caught by OSQP's own SIGINT handler; the
+    backends hand it back as KeyboardInterrupt (backends/base.make_result), so it lands here
+    too instead of counting as a failed solve. No signal handler is installed anywhere, so
+    the library stays callable from worker threads.
+    """
 
     def invoke(self, ctx: click.Context):
         try:
@@ -52,47 +53,13 @@ def int_list(ctx: click.Context, param: click.Parameter, value: str) -> list[int
     return values
 
 
-@contextmanager
-def sigint_outside_native_code():
-    """Deliver Ctrl-C as KeyboardInterrupt even while a solver's C code is running.
+def algorithm_list(ctx: click.Context, param: click.Parameter, value: str) -> list[str]:
+    """Parse 'distributed,cascade' into known algorithm names (a click callback)."""
+    from dmpc_codegen.config import ALGORITHMS  # noqa: PLC0415
 
-    OSQP installs its own SIGINT handler during every solve: a Ctrl-C arriving then only ends
-    that solve ("Solver interrupted", a failed QP) and the run goes on. Here SIGINT is blocked
-    in this (main) thread and in the threads it starts, and a watcher thread takes it with
-    sigwait and raises KeyboardInterrupt in the main thread, which Python delivers as soon as
-    the C call returns (a solve takes milliseconds). Only for commands that run solvers in
-    this process and start no subprocesses (a blocked signal mask is inherited on exec).
-    Outside the main thread (or without pthread_sigmask) it does nothing.
-    """
-    if threading.current_thread() is not threading.main_thread() \
-            or not hasattr(signal, "pthread_sigmask"):
-        yield
-        return
-    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-    finished = threading.Event()
+    names = [a.strip() for a in value.split(",") if a.strip()]
+    unknown = [a for a in names if a not in ALGORITHMS]
+    if unknown or not names:
+        raise click.BadParameter(f"unknown {unknown}; choose from {', '.join(ALGORITHMS)}")
+    return names
 
-    def watch() -> None:
-        while True:
-            signal.sigwait({signal.SIGINT})
-            if finished.is_set():
-                return
-            _thread.interrupt_main(signal.SIGINT)
-
-    watcher = threading.Thread(target=watch, name="sigint-watcher", daemon=True)
-    watcher.start()
-    try:
-        yield
-    finally:
-        finished.set()
-        signal.pthread_kill(watcher.ident, signal.SIGINT)
-        watcher.join()
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
-
-
-def interruptible(command):
-    """Decorator: run a click command body under :func:`sigint_outside_native_code`."""
-    @functools.wraps(command)
-    def wrapper(*args, **kwargs):
-        with sigint_outside_native_code():
-            return command(*args, **kwargs)
-    return wrapper

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 import click
 
@@ -13,8 +12,6 @@ from dmpc_codegen.record.summary import RunSummary
 from dmpc_codegen.sim.output import check_run_dir, read_run, write_run
 from dmpc_codegen.sim.plots import plot_run
 from dmpc_codegen.sim.simulator import simulate as run_simulation
-
-from .common import interruptible
 
 SUMMARY_LINES = ("algorithm", "backend", "horizon", "landed", "landing_time_s",
                  "touchdown_distance_m", "touchdown_vertical_speed_mps",
@@ -94,7 +91,6 @@ def _default_run_dir(scenario: str, algorithm: str) -> str:
 @click.option("--strict", is_flag=True,
               help="Exit 1 when the run did not land, violated the safety region or applied "
               "fallbacks (for scripts and CI).")
-@interruptible
 def simulate(scenario: str | None, config_path: str | None, algorithm: str | None,
              backend: str, solver_dir: str, out_dir: str | None, no_plots: bool,
              strict: bool) -> None:
@@ -109,7 +105,7 @@ def simulate(scenario: str | None, config_path: str | None, algorithm: str | Non
     check_run_dir(out_dir)  # fail before the run, not after it
     steps = int(round(config.duration_s / config.sample_time))
     with click.progressbar(length=steps, label=f"{algorithm}",
-                           file=click.get_text_stream("stderr")) as bar:
+                           file=sys.stderr) as bar:
         state = {"done": 0}
 
         def progress(done: int, total: int) -> None:
@@ -133,7 +129,6 @@ def simulate(scenario: str | None, config_path: str | None, algorithm: str | Non
 @click.option("--strict", is_flag=True,
               help="With --merge: exit 1 when the run did not land, violated the safety "
               "region or applied fallbacks.")
-@interruptible
 def plot(run_dir: str | None, merge: tuple[str, str] | None, out_dir: str | None,
          strict: bool) -> None:
     """Redraw the plots of RUN_DIR from its time series (or of merged agent logs)."""

@@ -24,7 +24,7 @@ from ..plants import USVPlant, USVState
 from ..record.columns import (UAV_COMMAND_NAMES, UAV_STATE_NAMES, USV_COMMAND_NAMES,
                               USV_STATE_NAMES, safety_fields, time_fields, usv_command_of,
                               usv_state_fields, usv_state_of)
-from ..record.summary import RunSummary, summarize
+from ..record.summary import summarize
 from .runner import LOG_FORMAT, config_digest
 
 UAV_KEYS = UAV_STATE_NAMES + UAV_COMMAND_NAMES + ("uav_ms", "guard")
