@@ -1,10 +1,12 @@
+import json
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from pydantic import ValidationError
 
-from dmpc_codegen.config import Config, config_hash, load_config
+from dmpc_codegen.config import MAX_HORIZON, Config, config_hash, load_config
 from dmpc_codegen.errors import ConfigError
 
 
@@ -122,8 +124,6 @@ def test_lone_dependent_key_is_checked_against_the_default(tmp_path):
 
 
 def test_config_is_immutable():
-    from pydantic import ValidationError
-
     config = load_config("configs/paper.yaml")
     with pytest.raises(ValidationError, match="frozen"):
         config.horizon = 5
@@ -152,7 +152,8 @@ def test_with_overrides_sets_keys_and_revalidates():
 @pytest.mark.parametrize("overrides,message", [
     ({"horizon": 1}, "horizon: must be at least 2, got 1"),
     ({"solver.max_iter": 10.5}, "solver.max_iter: must be an integer, got 10.5"),
-    ({"comms.dropouts": [{"start_s": 1.0}]}, "comms.dropouts[0].duration_s: required key is missing"),
+    ({"comms.dropouts": [{"start_s": 1.0}]},
+     "comms.dropouts[0].duration_s: required key is missing"),
     ({"safety.h_z": 1.0}, "safety.h_z: unknown key; valid keys are: h_s, d_s, d_l, "
                           "stale_guard_s, backoff_m"),
     ({"solvers.rho": 1.0}, "solvers: unknown key; valid keys are: sample_time, algorithm"),
@@ -196,8 +197,6 @@ def _schema_fields(schema: dict):
 
 
 def test_cli_schema_prints_the_json_schema():
-    import json
-
     result = run_cli("schema")
     assert result.returncode == 0, result.stderr
     schema = json.loads(result.stdout)
@@ -258,8 +257,6 @@ def test_M3_numbers_are_bounded_to_what_the_code_can_honour(tmp_path, text, mess
 
 
 def test_M3_large_seeds_and_horizons_at_the_limits_are_accepted(tmp_path):
-    from dmpc_codegen.config import MAX_HORIZON
-
     config = load_config(write(tmp_path, f"seed: {2**64 - 1}\nhorizon: 20000\n"))
     assert config.seed == 2**64 - 1 and MAX_HORIZON >= 20000  # bench horizon --max-n
     assert config.with_overrides({"duration_s": 10000.0}).steps() == 200000
@@ -308,7 +305,8 @@ def test_L7_duplicate_keys_are_refused_naming_key_and_line(tmp_path):
 def test_L8_binary_config_file_is_a_one_line_error(tmp_path):
     png = tmp_path / "c.yaml"
     png.write_bytes(b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR")
-    with pytest.raises(ConfigError, match=r"c\.yaml: not a YAML text file \(byte 0 is not UTF-8\)$"):
+    with pytest.raises(ConfigError, match=r"c\.yaml: not a YAML text file \(byte 0 is not "
+                                          r"UTF-8\)$"):
         load_config(png)
     nul = tmp_path / "nul.yaml"
     nul.write_bytes(b"horizon: 10\n\x00\x01\x02")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import re
 import typing
 from typing import Any
@@ -40,20 +41,19 @@ def key_path(loc: tuple) -> str:
 def _message(error: dict[str, Any], root: type[BaseModel], loc: tuple) -> str:
     kind, value = error["type"], error["input"]
     if kind == "extra_forbidden":
-        keys = model_at(root, loc[:-1]).model_fields
-        return f"unknown key; valid keys are: {', '.join(keys)}"
-    if kind == "missing":
-        return "required key is missing"
-    if kind == "value_error":
-        return str(error["ctx"]["error"])
-    if kind == "literal_error":
+        message = f"unknown key; valid keys are: {', '.join(model_at(root, loc[:-1]).model_fields)}"
+    elif kind == "value_error":  # our Range/Length/ordering checks: already in our words
+        message = str(error["ctx"]["error"])
+    elif kind == "literal_error":
         allowed = re.findall(r"'([^']*)'", error["ctx"]["expected"])
-        return f"must be one of {', '.join(allowed)}, got {value!r}"
-    if kind == "finite_number":
-        return f"must be finite, got {value}"
-    if kind in _TYPE_NAMES:
-        return f"must be {_TYPE_NAMES[kind]}{_string_hint(kind, value) or f', got {value!r}'}"
-    return f"{error['msg']}, got {value!r}"
+        message = f"must be one of {', '.join(allowed)}, got {value!r}"
+    elif kind in _TYPE_NAMES:
+        message = f"must be {_TYPE_NAMES[kind]}{_string_hint(kind, value) or f', got {value!r}'}"
+    else:
+        message = {"missing": "required key is missing",
+                   "finite_number": f"must be finite, got {value}"}.get(
+            kind, f"{error['msg']}, got {value!r}")
+    return message
 
 
 def _string_hint(kind: str, value: Any) -> str:
@@ -64,7 +64,7 @@ def _string_hint(kind: str, value: Any) -> str:
         number = float(value.strip().replace("_", ""))
     except ValueError:
         return ""
-    if number != number or number in (float("inf"), float("-inf")):
+    if not math.isfinite(number):
         return ""
     if kind == "int_type" and number.is_integer():
         return f": {value!r} is a string; write {int(number)}"

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Optional
+from typing import Annotated, Any
 
 from pydantic import model_validator
 
@@ -71,7 +71,7 @@ class SafetyParams(ConfigModel):
     """d_s (m): distance below which descent is allowed and b = 1."""
     d_l: Distance = 1.0
     """d_l (m): distance below which the UAV may go down to the deck (h ≥ 0)."""
-    stale_guard_s: Optional[Annotated[float, Range(gt=0, le=3600.0)]] = None
+    stale_guard_s: Annotated[float, Range(gt=0, le=3600.0)] | None = None
     """After this long (s) without a message from the USV, the UAV solves (2) with d̄ ≥ d_s
     (b̄ = 0) and so climbs to or holds at h_s; null: no guard in simulation (the paper's
     algorithms), 1 s or N steps, whichever is shorter, in deployed agents."""

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from typing import Annotated, Any, Literal, Optional
+from typing import Annotated, Any, Literal
 
 from pydantic import Field, model_validator
 
@@ -28,7 +28,7 @@ class Config(ConfigModel):
     """Which algorithm runs: 1 centralized, 2 distributed, 3 cascade distributed."""
     horizon: Horizon = 100
     """N: prediction horizon of problems (1)–(3) (the outer horizon in the cascade)."""
-    outer_horizon: Optional[Horizon] = 170
+    outer_horizon: Horizon | None = 170
     """N of the cascade's outer problems (3) and (2), at least inner_horizon; null means
     ``horizon``."""
     inner_horizon: Horizon = 60

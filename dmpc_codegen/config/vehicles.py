@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Optional
+from typing import Annotated
 
 from pydantic import AfterValidator, Field
 
@@ -58,7 +58,7 @@ class USVParams(ConfigModel):
     """|a| bound (m/s²) on each component of the boat's acceleration (hard)."""
     max_speed: Speed = 3.0
     """|v| bound (m/s) on each boat velocity component (soft, slack-penalized)."""
-    desired_velocity: Optional[vector(2, Velocity)] = None
+    desired_velocity: vector(2, Velocity) | None = None
     """[vx, vy] (m/s) tracked by the secondary objective m_b, or null to disable m_b."""
     desired_velocity_weight: Weight = 1000.0
     """Weight of m_b on (v − v_des) per component; unused when desired_velocity is null."""
