@@ -3,6 +3,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from pydantic import ValidationError
 
@@ -174,6 +175,13 @@ def test_with_overrides_list_element_by_index():
     assert config.uav.drag == (0.1, 0.3) and config.initial.uav.position == (0.0, 0.0, 9.0)
     with pytest.raises(ConfigError, match=r"^uav\.drag\[1\]: must be non-negative, got -0\.3$"):
         Config().with_overrides({"uav.drag[1]": -0.3})
+
+
+def test_with_overrides_takes_numpy_values():
+    config = Config().with_overrides({"seed": np.uint64(2**63), "horizon": np.int64(30),
+                                      "initial.usv.position": np.array([1.0, -2.0])})
+    assert (config.seed, config.horizon, config.initial.usv.position) == (2**63, 30, (1.0, -2.0))
+    assert type(config.seed) is int and type(config.initial.usv.position[0]) is float
 
 
 def test_new_fields_for_backoff_and_relaxation(tmp_path):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import re
 from typing import Any
 
+import numpy as np
 from pydantic import BaseModel
 
 from ..errors import ConfigError
@@ -66,5 +67,10 @@ def _shown(parts: list) -> str:
 
 
 def _plain(value: Any) -> Any:
-    """Models as their data; tuples stay tuples (the schema accepts both)."""
-    return value.model_dump() if isinstance(value, BaseModel) else value
+    """Models as their data, NumPy scalars and arrays as Python numbers and lists (strict
+    types refuse np.int64); tuples stay tuples (the schema accepts both)."""
+    if isinstance(value, BaseModel):
+        return value.model_dump()
+    if isinstance(value, (np.generic, np.ndarray)):
+        return value.tolist()
+    return value
