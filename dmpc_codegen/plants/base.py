@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 
+@runtime_checkable
 class Plant(Protocol):
     """One vehicle's world: true state, a step of T_s under a held command, sensor readings."""
 
