@@ -479,3 +479,89 @@ def test_L4_ctrl_c_stops_queued_builds(tmp_path):
     assert not list(out.glob("*/build/*.so"))
     time.sleep(0.5)
     assert _processes_mentioning(str(out)) == []
+
+
+# ── issue 10: the C side's contracts ────────────────────────────────────────────────────
+
+def test_status_codes_come_from_osqp(generated):
+    import osqp
+
+    out, _, _ = generated
+    header = (out / f"vertical_N{N}" / f"vertical_n{N}_solver.h").read_text()
+    defines = dict(line.split()[1:3] for line in header.splitlines()
+                   if line.startswith(f"#define VERTICAL_N{N}_") and len(line.split()) == 3)
+    for name, member in osqp.SolverStatus.__members__.items():
+        assert defines[f"VERTICAL_N{N}_{name.removeprefix('OSQP_')}"] == str(int(member.value))
+    source = (out / f"vertical_N{N}" / f"vertical_n{N}_solver.c").read_text()
+    assert f"_Static_assert(VERTICAL_N{N}_SOLVED == OSQP_SOLVED," in source
+
+
+@pytest.mark.parametrize("edit, message", [
+    (("#define INNER_V_N8_SOLVED 1", "#define INNER_V_N8_SOLVED 2"),
+     "INNER_V_N8_SOLVED is not OSQP's OSQP_SOLVED"),
+    (("typedef double inner_v_n8_real;", "typedef float inner_v_n8_real;"),
+     "inner_v_n8_real is not OSQPFloat"),
+])
+def test_static_asserts_catch_a_header_that_disagrees_with_osqp(generated, tmp_path, edit,
+                                                                 message):
+    out, _, _ = generated
+    folder = tmp_path / f"inner_v_N{N}"
+    shutil.copytree(out / f"inner_v_N{N}", folder, ignore=shutil.ignore_patterns(BUILD_DIR))
+    header = folder / f"inner_v_n{N}_solver.h"
+    assert edit[0] in header.read_text()
+    header.write_text(header.read_text().replace(*edit))
+    with pytest.raises(CodegenError, match="CMake build failed") as info:
+        compile_solver(folder)
+    assert message in info.value.output
+
+
+def test_extension_checks_the_buffer_format(generated):
+    out, _, _ = generated
+    qp = build_problem("inner_h", CONFIG, N)
+    ext = CompiledSolver(qp, CONFIG.solver, generated_dir=out)._workspace.module
+    z = np.zeros(qp.n)
+    for wrong in (np.zeros(qp.theta_layout.size, np.int64),
+                  np.zeros(qp.theta_layout.size, np.float32),
+                  np.zeros(qp.theta_layout.size + 1)):
+        with pytest.raises(ValueError, match=r"theta must be a contiguous array of \d+ float64 "
+                                             r"values \(format 'd'\), got \d+ bytes of format"):
+            ext.solve(wrong, z)
+    flag, status, *_ = ext.solve(qp.nominal_theta().astype(np.float64), z)
+    assert flag == 0 and status == 1
+
+
+def test_c_test_program_prints_the_full_solution(generated):
+    out, _, _ = generated
+    qp = build_problem("distributed_uav", CONFIG, N)
+    folder = out / f"distributed_uav_N{N}"
+    run = subprocess.run([str(folder / BUILD_DIR / f"distributed_uav_n{N}_test")],
+                         capture_output=True, text=True, check=True)
+    lines = run.stdout.splitlines()
+    z = np.array([float(line.split()[2]) for line in lines[1:]])
+    assert [int(line.split()[1]) for line in lines[1:]] == list(range(qp.n))
+    reference = make_solver("python", qp, CONFIG.solver).solve(qp.nominal_theta())
+    tol = 10 * max(CONFIG.solver.eps_abs, CONFIG.solver.eps_rel)
+    assert np.abs(z - reference.z).max() <= tol * (1 + np.abs(reference.z).max())
+
+
+def test_cli_bench_codegen_compares_backends(generated):
+    out, _, _ = generated
+    from dmpc_codegen.cli import main
+
+    result = CliRunner().invoke(main, ["bench", "codegen", "--config",
+                                       str(REPO / "configs" / "paper.yaml"), "--problems",
+                                       "inner_v,vertical", "--horizons", str(N), "--solves", "8",
+                                       "--solver-dir", str(out)])
+    assert result.exit_code == 0, result.output
+    rows = [line.split("|")[1:-1] for line in result.output.splitlines()
+            if line.startswith(("| inner_v ", "| vertical "))]
+    assert [(r[0].strip(), int(r[1])) for r in rows] == [("inner_v", N), ("vertical", N)]
+    tol = 10 * max(CONFIG.solver.eps_abs, CONFIG.solver.eps_rel)
+    for row in rows:
+        python_ms, compiled_ms, ratio = (float(v) for v in row[2:5])
+        assert python_ms > 0 and compiled_ms > 0
+        assert ratio == pytest.approx(compiled_ms / python_ms, abs=0.01)
+        assert float(row[6]) <= tol
+    bad = CliRunner().invoke(main, ["bench", "codegen", "--problems", ",", "--solver-dir",
+                                    str(out)])
+    assert bad.exit_code == 2 and "--problem: no problem names" in bad.output

@@ -146,3 +146,38 @@ def bench_campaign(spec_path: str, runs: int) -> None:
     with click.progressbar(length=4, label="executors", file=click.get_text_stream("stderr")) as bar:
         rows = throughput_rows(spec_path, runs, progress=lambda: bar.update(1))
     click.echo(table(rows))
+
+
+@bench.command("codegen")
+@config_option
+@click.option("--problems", default="all", show_default=True, metavar="NAMES",
+              help="Comma-separated problem names, or all.")
+@click.option("--horizons", default="100,1000", show_default=True, callback=int_list,
+              help="Comma-separated horizons N (the inner problems' too).")
+@click.option("--solves", type=click.IntRange(min=6), default=100, show_default=True,
+              help="θ draws solved by both backends per row (the first 5 are not timed).")
+@click.option("--solver-dir", "--solvers", "solver_dir", default="runs/bench-codegen/generated",
+              show_default=True, type=click.Path(file_okay=False),
+              help="Folder the solvers are generated into (reused when up to date).")
+@click.option("--jobs", "-j", type=click.IntRange(min=1), default=2, show_default=True,
+              help="Parallel compile jobs.")
+def bench_codegen(config_path: str, problems: str, horizons: list[int], solves: int,
+                  solver_dir: str, jobs: int) -> None:
+    """Compiled (generated C) vs interpreted OSQP: median solve time side by side."""
+    import time  # noqa: PLC0415
+
+    from dmpc_codegen.bench import codegen as codegen_bench  # noqa: PLC0415
+    from dmpc_codegen.codegen import generate_solvers  # noqa: PLC0415
+
+    from .generate import _problem_names  # noqa: PLC0415
+
+    config = load_config(config_path)
+    names = _problem_names((problems,))
+    start = time.perf_counter()
+    generate_solvers(config, [(n, h) for h in horizons for n in names], solver_dir, jobs=jobs,
+                     c_test=False, report=lambda line: click.echo(line, err=True))
+    click.echo(f"generate + compile: {time.perf_counter() - start:.1f} s", err=True)
+    rows = codegen_bench.comparison_rows(names, horizons, config, solver_dir, solves,
+                                         lambda row: click.echo(f"  {row['problem']} N={row['N']}"
+                                                                " done", err=True))
+    click.echo(codegen_bench.format_markdown(rows))

@@ -13,7 +13,7 @@ from dmpc_codegen.config import ALGORITHMS, Config, load_config
 from dmpc_codegen.errors import ProblemError
 from dmpc_codegen.problems import INNER_PROBLEMS, PROBLEM_NAMES
 
-from .common import config_option
+from .common import EXIT_INTERRUPTED, config_option
 
 
 def algorithm_solvers(algorithm: str, config: Config) -> list[tuple[str, int]]:
@@ -61,7 +61,7 @@ def _problem_names(values: tuple[str, ...]) -> list[str]:
 @click.option("--inner-horizon", type=int, default=None,
               help="Horizon of the cascade's inner problems inner_h/b/v "
                    "[default: the config's inner_horizon].")
-@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
+@click.option("--out", "--solver-dir", "out_dir", type=click.Path(file_okay=False), default=None,
               help="Output folder [default: generated/, or $DMPC_GENERATED_DIR]. Must be new, "
                    "empty or made by generate (it holds the .dmpc-codegen-output marker); "
                    "locked while generate runs.")
@@ -85,8 +85,9 @@ def generate(config_path: str, problems: tuple[str, ...], algorithms: tuple[str,
     """Generate, compile and record embedded solvers in OUT/<problem>_N<N>/.
 
     Each folder holds OSQP's generated workspace and solver, CasADi's C for the map
-    theta -> (q, l, u [, P]), a C API (<prefix>solve, e.g. vertical_n100_solve), a CMake build (static library, C test
-    program, Python extension) and manifest.json.  Builds are offline and deterministic.
+    theta -> (q, l, u [, P]), a C API (<prefix>solve, e.g. vertical_n100_solve), a CMake
+    build (static library, C test program, Python extension) and manifest.json (with the
+    size and SHA-256 of each built file).  Builds are offline and deterministic.
     """
     config = load_config(config_path)
     outer_n = config.horizon if horizon is None else horizon
@@ -111,7 +112,7 @@ def generate(config_path: str, problems: tuple[str, ...], algorithms: tuple[str,
         # manifest, so the next generate rebuilds them (and the compiled backend refuses them).
         click.echo(f"generate: interrupted; unfinished solver folders in {out} have no "
                    "manifest and are rebuilt by the next generate", err=True)
-        sys.exit(130)
+        sys.exit(EXIT_INTERRUPTED)
     wall = time.perf_counter() - start
     click.echo(f"{'folder':<24} {'status':<10} {'files':>6} {'kB':>8} {'generate s':>11} "
                f"{'compile s':>10}")

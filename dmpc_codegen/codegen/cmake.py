@@ -22,7 +22,7 @@ def write_multi_solver_cmake(out_dir: Path, solvers: list[dict]) -> None:
     ``solvers``: dicts with ``folder`` (name inside ``out_dir``) and ``prefix``, sorted.
     """
     out_dir = Path(out_dir)
-    entries = [{"folder": s["folder"], "prefix": s["prefix"], "PU": s["prefix"].upper()}
+    entries = [{"folder": s["folder"], "prefix": s["prefix"], "PREFIX": s["prefix"].upper()}
                for s in sorted(solvers, key=lambda s: s["folder"])]
     write_if_changed(out_dir / "CMakeLists.txt", render("top_CMakeLists.txt.j2", solvers=entries))
     write_if_changed(out_dir / "multi_solver_test.c",

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import jinja2
 import numpy as np
+import osqp
 
 TEMPLATE_PACKAGE = "dmpc_codegen.codegen"
 
@@ -56,14 +57,23 @@ def c_identifier(name: str) -> str:
     return re.sub(r"\W", "_", name).upper()
 
 
+def osqp_statuses() -> list[dict]:
+    """OSQP's status values from the osqp package (``osqp.SolverStatus``, OSQP's own enum):
+    the one source of solver.h's ``<PREFIX>SOLVED``..., checked against the C enum at build
+    time by solver.c's static assertions."""
+    return [{"name": name.removeprefix("OSQP_"), "osqp": name, "value": int(member.value)}
+            for name, member in osqp.SolverStatus.__members__.items()]
+
+
 def solver_context(qp, prefix: str, module: str, casadi_sources, osqp_version: str,
                    casadi_version: str, use_float: bool, parameters: str) -> dict:
     """Everything the templates need to know about one solver."""
     fields = [{"cname": c_identifier(f.name), "name": f.name, "offset": f.offset, "size": f.size}
               for f in qp.theta_layout.fields]
     return {
-        "P": prefix,
-        "PU": prefix.upper(),
+        "prefix": prefix,               # every C symbol starts with it: vertical_n100_solve
+        "PREFIX": prefix.upper(),       # every macro: VERTICAL_N100_N_THETA
+        "statuses": osqp_statuses(),
         "module": module,
         "problem": qp.name,
         "horizon": int(qp.horizon),
@@ -87,7 +97,7 @@ def solver_context(qp, prefix: str, module: str, casadi_sources, osqp_version: s
 
 def write_wrapper(folder: Path, context: dict) -> list[str]:
     """Write the C API (header + source), the C test program and the Python extension."""
-    prefix = context["P"]
+    prefix = context["prefix"]
     files = {
         f"{prefix}solver.h": "solver.h.j2",
         f"{prefix}solver.c": "solver.c.j2",
