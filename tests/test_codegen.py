@@ -560,7 +560,7 @@ def test_cli_bench_codegen_compares_backends(generated):
     for row in rows:
         python_ms, compiled_ms, ratio = (float(v) for v in row[2:5])
         assert python_ms > 0 and compiled_ms > 0
-        assert ratio == pytest.approx(compiled_ms / python_ms, abs=0.01)
+        assert ratio == pytest.approx(compiled_ms / python_ms, rel=0.05, abs=0.01)  # rounded
         assert float(row[6]) <= tol
     bad = CliRunner().invoke(main, ["bench", "codegen", "--problems", ",", "--solver-dir",
                                     str(out)])
