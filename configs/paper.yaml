@@ -47,6 +47,7 @@ safety:                    # Fig. 2 (field values)
   h_s: 4.0
   d_s: 2.0
   d_l: 1.0
+  backoff_m: 0.1           # planned margin inside the region d ≥ d_l (not in the paper)
   stale_guard_s: null      # UAV holds at h_s after this long without USV messages (null: off)
 
 solver:                    # OSQP

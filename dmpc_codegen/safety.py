@@ -27,6 +27,17 @@ def min_height(d, safety: SafetyParams):
     return safety.h_s * np.clip(ramp, 0.0, 1.0)
 
 
+def planned_min_height(d, safety: SafetyParams):
+    """The height problems (2) and (4) plan for: h_min(d) + backoff_m where d ≥ d_l, else 0.
+
+    The back-off keeps solver tolerance and tracking error outside the dangerous region; it
+    stops at the landing disc (d < d_l), where the deck h = 0 must stay reachable.
+    """
+    if _is_symbolic(d):
+        return min_height(d, safety) + ca.if_else(d >= safety.d_l, safety.backoff_m, 0.0)
+    return min_height(d, safety) + np.where(np.asarray(d) >= safety.d_l, safety.backoff_m, 0.0)
+
+
 def safety_margin(h, d, safety: SafetyParams):
     """h − h_min(d): negative where the UAV is inside the dangerous region."""
     return h - min_height(d, safety)

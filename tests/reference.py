@@ -66,11 +66,11 @@ class DenseQP:
 
 
 def _safe_height(d: float, s) -> float:
-    """Fig. 2, case by case."""
+    """Fig. 2, case by case, raised by the back-off outside the landing disc."""
     if d >= s.d_s:
-        return s.h_s
+        return s.h_s + s.backoff_m
     if d >= s.d_l:
-        return s.h_s * (d - s.d_l) / (s.d_s - s.d_l)
+        return s.h_s * (d - s.d_l) / (s.d_s - s.d_l) + s.backoff_m
     return 0.0
 
 
@@ -181,12 +181,18 @@ def inner(config: Config, sigma: str, N: int, theta: dict) -> dict:
     else:
         hi = (config.uav if sigma == "h" else config.usv).max_acceleration
         lo = -hi
+    S = qp.var(N + 1, 1) if sigma == "v" else None
     for k in range(N + 1):
         for i in range(model.nx):
             qp.square(X[k, i], weights.state_weights[i], theta["x_ref"][k, i])
         for j in range(model.nu):
             qp.square(U[k, j], weights.input_weights[j], theta["u_ref"][min(k, N - 1), j])
             _box(qp, U[k, j], lo, hi)
+        if S is not None:  # the safety region, soft, as in the vertical problem
+            qp.at_least({X[k, 0]: 1.0, S[k, 0]: 1.0}, _safe_height(theta["d"][k], config.safety))
+            qp.at_least({S[k, 0]: 1.0}, 0.0)
+            qp.linear(S[k, 0], config.cost.safety_slack_weight)
+            qp.square(S[k, 0], config.cost.slack_quadratic_weight)
     z = qp.solve()
     return {"x": z[X], "u": z[U[:N]]}
 

@@ -16,7 +16,7 @@ from .reference import solve_reference
 N = 12
 # eps 1e-6 + polishing: every one of 300 vertical draws solves (1e-9 hit max_iter on ~2 %).
 PRECISE = SolverParams(eps_abs=1e-6, eps_rel=1e-6, max_iter=20000, polish=True)
-CONFIG = config_from_dict({"usv": {"desired_velocity": [0.5, -0.3]}})
+CONFIG = config_from_dict({"usv": {"desired_velocity": [0.5, -0.3]}, "safety": {"backoff_m": 0.05}})
 
 
 def random_theta(name: str, rng: np.random.Generator) -> dict:
@@ -45,9 +45,14 @@ def random_theta(name: str, rng: np.random.Generator) -> dict:
             d = rng.uniform(0, 1, N + 1)
             x0 = [rng.uniform(0.05, 1.5), rng.uniform(-1.0, -0.3)]
         return {"x0": np.array(x0), "d": d, "b": landing_allowed(d, CONFIG.safety)}
-    nx, nu = (2, 1) if name == "inner_v" else (4, 2)
-    return {"x0": rng.normal(0, 2, nx), "x_ref": rng.normal(0, 3, (N + 1, nx)),
-            "u_ref": rng.normal(0, 2, (N, nu))}
+    if name == "inner_v":  # a reference through the safety region: its rows bind
+        h_ref = np.linspace(rng.uniform(2, 6), rng.uniform(0, 3), N + 1)
+        return {"x0": np.array([h_ref[0], rng.uniform(-1, 0)]),
+                "x_ref": np.column_stack([h_ref, rng.normal(-0.5, 0.3, N + 1)]),
+                "u_ref": rng.normal(-0.5, 0.3, (N, 1)),
+                "d": np.abs(np.linspace(rng.uniform(1, 5), rng.uniform(0, 3), N + 1))}
+    return {"x0": rng.normal(0, 2, 4), "x_ref": rng.normal(0, 3, (N + 1, 4)),
+            "u_ref": rng.normal(0, 2, (N, 2))}
 
 
 @pytest.fixture(scope="module")

@@ -6,18 +6,19 @@ import numpy as np
 
 from ..config import Config
 from .base import SolverFactory, StepOutput, UAVMeasurement
-from .commands import attitude_commands
+from .commands import attitude_commands, horizontal_distances
 from .distributed import desired_velocity, vertical_theta
 from .messages import OtherPlan, TrajectoryMessage, shift_trajectory
 from .outer_loop import OuterLoop
 from .planner import Plan, Planner
 
 
-def track(planner: Planner, step: int, x0: np.ndarray, reference: Plan, N_in: int) -> Plan:
+def track(planner: Planner, step: int, x0: np.ndarray, reference: Plan, N_in: int,
+          **theta) -> Plan:
     """Solve (4): follow the reference from the current step for N_in steps."""
     n = step - reference.start_step
     return planner.solve(step, x0=x0, x_ref=shift_trajectory(reference.x, n, N_in + 1),
-                         u_ref=shift_trajectory(reference.u, n, N_in))
+                         u_ref=shift_trajectory(reference.u, n, N_in), **theta)
 
 
 class CascadeUAV:
@@ -52,7 +53,10 @@ class CascadeUAV:
                     self.ref_h, self.ref_v = result
             outbox.append(TrajectoryMessage("uav", self.ref_h.start_step, self.ref_h.x.copy()))
         inner_h = track(self.inner_h, step, measured.x_h, self.ref_h, self.N_in)
-        inner_v = track(self.inner_v, step, measured.x_v, self.ref_v, self.N_in)
+        # d̄ of the inner vertical problem: the inner horizontal plan against the newest USV
+        # plan, so the safety region holds even where the outer reference is out of date.
+        d_in = horizontal_distances(inner_h.x, self.usv_plan.predict(step, self.N_in + 1))
+        inner_v = track(self.inner_v, step, measured.x_v, self.ref_v, self.N_in, d=d_in)
         if step % self.c == 0:
             start = step + self.c
             self.outer.submit(start, start, inner_h.x[self.c], inner_v.x[self.c],

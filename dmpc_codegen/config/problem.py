@@ -75,9 +75,11 @@ class SafetyParams(ConfigModel):
     """After this long (s) without a message from the USV, the UAV solves (2) with d̄ ≥ d_s
     (b̄ = 0) and so climbs to or holds at h_s; null: no guard in simulation (the paper's
     algorithms), 1 s or N steps, whichever is shorter, in deployed agents."""
-    backoff_m: Annotated[float, Range(ge=0, le=1000.0)] = 0.0
-    """Margin (m) the vertical QP keeps inside the safety region where d ≥ d_l (none inside
-    the landing disc, where h ≥ 0 must stay reachable); 0: the paper's constraint."""
+    backoff_m: Annotated[float, Range(ge=0, le=1000.0)] = 0.1
+    """Margin (m) problems (2) and the cascade's inner vertical problem keep inside the safety
+    region where d ≥ d_l, h ≥ h_min(d) + backoff_m (none inside the landing disc, where h ≥ 0
+    must stay reachable); 0: the paper's constraint. 0.1 m: 30× the solver's grazing, and
+    the prediction error of early plans after a break (README: Safety margin)."""
 
     @model_validator(mode="after")
     def _landing_disc_inside_descent_disc(self) -> SafetyParams:

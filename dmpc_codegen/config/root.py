@@ -36,7 +36,9 @@ class Config(ConfigModel):
     outer_period: Annotated[int, Range(gt=0, le=1000)] = 5
     """c: the cascade's outer problems are solved every c sample periods (c ≤ inner_horizon)."""
     plan_relaxation: Annotated[float, Range(gt=0, le=1.0)] = 1.0
-    """α of the cascade's exchanged-plan relaxation x̂ ← αx̂_new + (1−α)x̂_prev; 1 = the paper."""
+    """α ∈ (0, 1] of the exchanged-plan relaxation x̂ ← αx̂_new + (1−α)x̂_prev (Algorithms 2–3,
+    both vehicles); 1 = the paper (each plan replaces the last). Below 1 it damps the cascade's
+    plan-swap limit cycle without m_b (agents/relaxation.py)."""
     duration_s: Annotated[float, Range(gt=0, le=86_400.0)] = 40.0
     """Longest simulated time (s); the run ends earlier when the UAV lands. At most
     200000 steps (duration_s / sample_time)."""

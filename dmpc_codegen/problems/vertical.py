@@ -14,7 +14,7 @@ import numpy as np
 from ..config import Config
 from ..models import uav_vertical
 from ..qp import StageSpec
-from ..safety import min_height
+from ..safety import planned_min_height
 from . import rows as R
 
 
@@ -34,7 +34,7 @@ def vertical(config: Config) -> StageSpec:
         return R.combine(
             ([w_cmd], [w_min], [w_max]),
             R.soft_box(speed, s[0], w_min, w_max),
-            R.soft_lower(h, s[1], min_height(p[0], config.safety)),
+            R.soft_lower(h, s[1], planned_min_height(p[0], config.safety)),
             R.soft_lower(speed + v.k_l * h, s[2], v.w_min_land),
             R.nonnegative(s))
 
