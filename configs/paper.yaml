@@ -10,6 +10,7 @@ outer_period: 5            # c: outer problems solved every c steps
 duration_s: 40.0           # longest simulated time (s)
 landing_tolerance_m: 0.05  # landed: height above deck ≤ this while d < d_l
 seed: 0
+plan_relaxation: 1.0       # α: x̂ ← α·x̂_new + (1 − α)·x̂_prev; 1 = the paper (replace)
 
 uav:
   drag: [0.1, 0.1]         # k_dx, k_dy (1/s)

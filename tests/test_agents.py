@@ -190,3 +190,44 @@ def test_centralized_uav_predicts_the_usv_with_the_inputs_it_sent():
     model = usv(config)
     expected = model.step(model.step(model.step(x_b, np.zeros(2)), np.zeros(2)), sent.input)
     np.testing.assert_allclose(recorders["centralized"].thetas[-1]["x0_b"], expected)
+
+
+def test_plan_relaxation_blends_each_new_plan_with_the_shifted_previous_one():
+    from dmpc_codegen.agents.relaxation import RelaxedOtherPlan
+
+    plan = RelaxedOtherPlan(np.zeros(4), alpha=0.25)
+    first = np.arange(20.0).reshape(5, 4)
+    plan.update([TrajectoryMessage("usv", 3, first)])
+    np.testing.assert_array_equal(plan.predict(3, 5), first)  # nothing to relax against yet
+    second = np.full((5, 4), 100.0)
+    plan.update([TrajectoryMessage("usv", 5, second)])
+    shifted = first[[2, 3, 4, 4, 4]]  # the previous plan moved to step 5
+    np.testing.assert_allclose(plan.predict(5, 5), 0.25 * second + 0.75 * shifted)
+    plan.update([TrajectoryMessage("usv", 4, first)])  # older than the current: ignored
+    np.testing.assert_allclose(plan.predict(5, 5), 0.25 * second + 0.75 * shifted)
+    exact = RelaxedOtherPlan(np.zeros(4), alpha=1.0)
+    exact.update([TrajectoryMessage("usv", 3, first), TrajectoryMessage("usv", 5, second)])
+    np.testing.assert_array_equal(exact.predict(5, 5), second)  # α = 1: the paper
+
+
+def test_plan_relaxation_must_be_in_the_unit_interval():
+    from dmpc_codegen.config import config_from_dict
+    from dmpc_codegen.errors import ConfigError
+
+    for bad in (0.0, 1.5, -0.2):
+        with pytest.raises(ConfigError, match=r"^plan_relaxation: "):
+            config_from_dict({"plan_relaxation": bad})
+
+
+@pytest.mark.slow
+def test_cascade_without_m_b_lands_with_plan_relaxation():
+    """configs/paper.yaml (m_b off): the paper's cascade hovers in a plan-swap limit cycle
+    (d ≈ 0.3 m, h ≈ 3.96 m) and does not land in 40 s; relaxed plans (α = 0.5) land."""
+    from dmpc_codegen.sim.simulator import simulate
+
+    config = load_config("configs/paper.yaml").with_overrides({"duration_s": 20.0})
+    paper = simulate(config, "cascade").summary
+    assert not paper["landed"] and paper["min_safety_margin_m"] > 1.5  # hovering, not landing
+    relaxed = simulate(config.with_overrides({"plan_relaxation": 0.5}), "cascade").summary
+    assert relaxed["landed"] and relaxed["safety_violation_steps"] == 0, relaxed
+    assert relaxed["landing_time_s"] < 12.0

@@ -141,3 +141,28 @@ def test_shifted_warm_start_keeps_the_optimum_and_saves_iterations():
     np.testing.assert_array_equal(z1[:-nw], z[nw:])
     np.testing.assert_array_equal(z1[-nw:], z[-nw:])
     assert y1.shape == y.shape
+
+
+def test_cascade_sweeps_say_what_they_sweep():
+    """A cascade needs N ≥ N_in: the inner sweep raises the outer N with it, the outer sweep
+    lowers N_in below it, and the table's label says so."""
+    from dmpc_codegen.bench.horizon import (HorizonSettings, Target, configure, fixed_horizons,
+                                            format_table, sweep_description)
+    from dmpc_codegen.config import load_config
+
+    config, settings = load_config("configs/scenarios/nominal.yaml"), HorizonSettings()
+    inner, outer = Target("cascade", "inner"), Target("cascade", "outer")
+    held = fixed_horizons(inner, config, settings, quick=False)
+    assert held == {"outer_horizon": 170}
+    assert configure(config, inner, 120, settings, held).outer_horizon == 170
+    wide = configure(config, inner, 400, settings, held)
+    assert (wide.inner_horizon, wide.outer_horizon) == (400, 400)
+    assert sweep_description(inner, held) == "N_in, outer N = max(170, N_in)"
+    held = fixed_horizons(outer, config, settings, quick=False)
+    short = configure(config, outer, 40, settings, held)
+    assert (short.inner_horizon, short.outer_horizon) == (40, 40)
+    assert sweep_description(outer, held) == "outer N, N_in = min(60, N)"
+    row = {"algorithm": "cascade", "label": "cascade (outer)", "fixed": held, "sweeps": sweep_description(outer, held),
+           "formulation": "sparse", "quantity": "outer", "max_n": 900, "capped": False,
+           "budget_exhausted": False, "paper_n": 340, "at_max": None}
+    assert "| cascade (outer) (outer N, N_in = min(60, N)) | sparse |" in format_table([row], "python")

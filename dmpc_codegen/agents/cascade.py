@@ -8,9 +8,10 @@ from ..config import Config
 from .base import SolverFactory, StepOutput, UAVMeasurement
 from .commands import attitude_commands, horizontal_distances
 from .distributed import desired_velocity, vertical_theta
-from .messages import OtherPlan, TrajectoryMessage, shift_trajectory
+from .messages import TrajectoryMessage, shift_trajectory
 from .outer_loop import OuterLoop
 from .planner import Plan, Planner
+from .relaxation import RelaxedOtherPlan
 
 
 def track(planner: Planner, step: int, x0: np.ndarray, reference: Plan, N_in: int,
@@ -29,7 +30,7 @@ class CascadeUAV:
         self.outer_v = Planner(solvers("vertical", self.N))
         self.inner_h = Planner(solvers("inner_h", self.N_in))
         self.inner_v = Planner(solvers("inner_v", self.N_in))
-        self.usv_plan = OtherPlan(config.initial.x_b())
+        self.usv_plan = RelaxedOtherPlan(config.initial.x_b(), config.plan_relaxation)
         self.outer = OuterLoop(self._solve_outer, self.c, config.sample_time, realtime)
         self.ref_h: Plan | None = None
         self.ref_v: Plan | None = None
@@ -82,7 +83,7 @@ class CascadeUSV:
         self.c, self.N, self.N_in = config.outer_period, config.plan_horizon("cascade"), config.inner_horizon
         self.outer_b = Planner(solvers("distributed_usv", self.N))
         self.inner_b = Planner(solvers("inner_b", self.N_in))
-        self.uav_plan = OtherPlan(config.initial.x_h())
+        self.uav_plan = RelaxedOtherPlan(config.initial.x_h(), config.plan_relaxation)
         self.v_des = desired_velocity(config)
         self.outer = OuterLoop(self._solve_outer, self.c, config.sample_time, realtime)
         self.ref: Plan | None = None

@@ -8,8 +8,9 @@ from ..config import Config
 from ..safety import landing_allowed
 from .base import SolverFactory, StepOutput, UAVMeasurement
 from .commands import attitude_commands, horizontal_distances
-from .messages import OtherPlan, TrajectoryMessage
+from .messages import TrajectoryMessage
 from .planner import Planner
+from .relaxation import RelaxedOtherPlan
 
 
 def desired_velocity(config: Config) -> np.ndarray:
@@ -29,7 +30,7 @@ class DistributedUAV:
         self.N = config.horizon
         self.horizontal = Planner(solvers("distributed_uav", self.N))
         self.vertical = Planner(solvers("vertical", self.N))
-        self.usv_plan = OtherPlan(config.initial.x_b())
+        self.usv_plan = RelaxedOtherPlan(config.initial.x_b(), config.plan_relaxation)
 
     def step(self, step: int, measured: UAVMeasurement, inbox: list) -> StepOutput:
         self.usv_plan.update(inbox)
@@ -54,7 +55,7 @@ class DistributedUSV:
     def __init__(self, config: Config, solvers: SolverFactory):
         self.N = config.horizon
         self.horizontal = Planner(solvers("distributed_usv", self.N))
-        self.uav_plan = OtherPlan(config.initial.x_h())
+        self.uav_plan = RelaxedOtherPlan(config.initial.x_h(), config.plan_relaxation)
         self.v_des = desired_velocity(config)
 
     def step(self, step: int, measured: np.ndarray, inbox: list) -> StepOutput:

@@ -5,12 +5,15 @@ One *evaluation* runs the nominal landing (the algorithm's agents, the plant and
 UAV side (``agent.step``: all QP updates and solves, d̄/b̄, commands) and the USV side
 separately. After ``warmup`` iterations it takes ``iterations`` consecutive ones; the horizon
 meets the criterion when their mean and median are both below T_s = 1/rate. For the cascade
-two horizons are searched, each with the other one fixed at its configured value:
+two horizons are searched, each with the other one held at its configured value; a cascade
+needs N ≥ N_in (the inner problems track the outer plan), so:
 
-- ``inner``: N_in, criterion on the UAV's per-step (inner) iteration time;
-- ``outer``: the outer N, criterion on the outer compute time (problems (3) + (2) on the
-  UAV, from ``counters()['outer_compute_s']``) within c·T_s over ``iterations`` consecutive
-  outer solves, and on the per-step time as well (the whole loop must keep its rate).
+- ``inner``: N_in, with the outer N = max(configured N, N_in); criterion on the UAV's
+  per-step (inner) iteration time, which includes waiting for an outer result that is late;
+- ``outer``: the outer N, with N_in = min(configured N_in, N); criterion on the outer compute time
+  (problems (3) + (2) on the UAV, from ``counters()['outer_compute_s']``) within c·T_s over
+  ``iterations`` consecutive outer solves, and on the per-step time as well (the whole loop
+  must keep its rate).
 
 Landings end at touchdown. From the nominal 7 m the run lasts ~200 steps, which holds the
 warm-up plus 100 iterations; when more are needed (the cascade's outer criterion needs
@@ -288,7 +291,8 @@ def evaluate(config: Config, target: Target, horizon: int, factory_for: Callable
 # ── the sweep ───────────────────────────────────────────────────────────────────────────
 
 def fixed_horizons(target: Target, config: Config, settings: HorizonSettings, quick: bool) -> dict:
-    """The other cascade horizon, held at its configured value while one is searched."""
+    """The other cascade horizon, held at its configured value while one is searched (moved
+    where the config's N ≥ N_in requires it: see :func:`configure`, :func:`sweep_description`)."""
     if target.algorithm != "cascade":
         return {}
     if target.quantity == "inner":
@@ -323,11 +327,21 @@ def sweep(config: Config, target: Target, formulation: str, factory_for, setting
     at_max = next((e for e in evaluations if e.N == result.max_n), None)
     return {"algorithm": target.algorithm, "quantity": target.quantity, "key": target.key,
             "label": target.label, "formulation": formulation, "fixed": fixed,
+            "sweeps": sweep_description(target, fixed),
             "max_n": result.max_n, "capped": result.capped,
             "budget_exhausted": result.budget_exhausted, "bracket": list(result.bracket),
             "paper_n": PAPER_MAX_N[target.key],
             "at_max": at_max.to_json() if at_max else None,
             "evaluations": [e.to_json() for e in evaluations]}
+
+
+def sweep_description(target: Target, fixed: dict) -> str:
+    """What one sweep varies and what it holds, as the table labels it."""
+    if target.quantity == "inner":
+        return f"N_in, outer N = max({fixed['outer_horizon']}, N_in)"
+    if target.quantity == "outer":
+        return f"outer N, N_in = min({fixed['inner_horizon']}, N)"
+    return "N"
 
 
 def _fmt(value) -> str:
@@ -384,7 +398,8 @@ def format_table(results: list[dict], backend: str) -> str:
             max_n = f"{max_n} (budget)"
         label = r["label"]
         if r["fixed"]:
-            label += " (" + ", ".join(f"{k}={v}" for k, v in r["fixed"].items()) + ")"
+            target = Target(r["algorithm"], r["quantity"])
+            label += f" ({r.get('sweeps') or sweep_description(target, r['fixed'])})"
         ratio_b = "—" if r.get("ratio_to_baseline") is None else f"{r['ratio_to_baseline']:.1f}×"
         ratio_p = "—" if r.get("ratio_to_paper") is None else f"{r['ratio_to_paper']:.2f}×"
         lines.append(f"| {label} | {r['formulation']} | {'python' if r['formulation'] == 'condensed' else backend} | "
@@ -402,8 +417,9 @@ def _pair(stats: dict) -> str:
 # ── the whole benchmark ─────────────────────────────────────────────────────────────────
 
 FORMULATIONS = ("sparse", "sparse+shift", "condensed")
-"""sparse: the agents' QPs as they run; sparse+shift: the same with shifted warm starts
-(:mod:`dmpc_codegen.backends.warm_start`); condensed: the paper's formulation (baseline)."""
+"""sparse: the agents' QPs with OSQP's plain warm start; sparse+shift: the same with shifted
+warm starts (:mod:`dmpc_codegen.backends.warm_start`, what the agents run by default);
+condensed: the paper's formulation (baseline)."""
 
 
 def _plain_warm_start(config: Config) -> Config:

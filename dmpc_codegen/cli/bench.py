@@ -84,8 +84,9 @@ def bench_landings(config_paths: tuple[str, ...], scenarios: str, algorithms: li
               help="Bisection stops at this relative bracket width.")
 @click.option("--warm-start", "warm_start", type=click.Choice(["previous", "shifted", "both"]),
               default="both", show_default=True,
-              help="Sparse warm start: the previous iterate as is (what the agents run), "
-              "shifted along the horizon, or both side by side.")
+              help="Sparse warm start: OSQP's plain one (the previous iterate as is), "
+              "shifted along the horizon (what the agents run: solver.shift_warm_start), "
+              "or both side by side.")
 @click.option("--solver-dir", default=None, help="Where --backend compiled generates solvers "
               "[default: OUT/generated].")
 @click.option("--out", "out_dir", default="runs/bench-horizon", show_default=True,
