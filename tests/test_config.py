@@ -185,7 +185,7 @@ def test_with_overrides_takes_numpy_values():
 
 
 def test_new_fields_for_backoff_and_relaxation(tmp_path):
-    assert (Config().safety.backoff_m, Config().plan_relaxation) == (0.0, 1.0)
+    assert (Config().safety.backoff_m, Config().plan_relaxation) == (0.1, 1.0)  # agents: defaults
     assert load_config(write(tmp_path, "plan_relaxation: 0.5\n")).plan_relaxation == 0.5
     for text, message in [("plan_relaxation: 0\n", "plan_relaxation: must be positive, got 0.0"),
                           ("plan_relaxation: 1.5\n", "plan_relaxation: must be in (0, 1], got 1.5"),
