@@ -3,7 +3,10 @@
 # (`dmpc-codegen generate --target aarch64-linux-gnu|arm-linux-gnueabihf`, tests/test_cross_arm.py).
 # Debian/Ubuntu packages only; a no-op when they are installed. Needs root (or sudo) for apt-get.
 set -euo pipefail
-packages=(gcc-aarch64-linux-gnu gcc-arm-linux-gnueabihf qemu-user)
+# The libc6-dev-*-cross packages (the targets' C library, also what qemu -L /usr/<triplet> runs
+# against) are only recommended by the compilers, so they are named here.
+packages=(gcc-aarch64-linux-gnu libc6-dev-arm64-cross gcc-arm-linux-gnueabihf libc6-dev-armhf-cross
+          qemu-user)
 missing=()
 for package in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$package" 2>/dev/null | grep -q "install ok installed" \

@@ -9,6 +9,7 @@ import time
 import click
 
 from dmpc_codegen.codegen import default_out_dir, generate_solvers
+from dmpc_codegen.codegen.cross import TARGETS
 from dmpc_codegen.config import ALGORITHMS, Config, load_config
 from dmpc_codegen.errors import ProblemError
 from dmpc_codegen.problems import INNER_PROBLEMS, PROBLEM_NAMES
@@ -76,12 +77,17 @@ def _problem_names(values: tuple[str, ...]) -> list[str]:
               default="auto", show_default=True,
               help="OSQP embedded mode; auto = matrices when P depends on theta or adaptive "
                    "rho is on (vectors compiles adaptive rho out), else vectors.")
+@click.option("--target", "targets", multiple=True, type=click.Choice(list(TARGETS)),
+              help="Also cross-compile each solver's static library and C test program (not "
+                   "the Python extension) for this ARM Linux target into "
+                   "<folder>/build-<target>/, with a CMake toolchain file written there "
+                   "(repeatable; needs the Debian cross compiler gcc-<target>).")
 @click.option("--c-test/--no-c-test", default=True, show_default=True,
               help="Link all solvers of the output folder into one C program and run it.")
 def generate(config_path: str, problems: tuple[str, ...], algorithms: tuple[str, ...],
              horizon: int | None,
              inner_horizon: int | None, out_dir: str | None, use_float: bool, jobs: int,
-             force: bool, parameters: str, c_test: bool) -> None:
+             force: bool, parameters: str, targets: tuple[str, ...], c_test: bool) -> None:
     """Generate, compile and record embedded solvers in OUT/<problem>_N<N>/.
 
     Each folder holds OSQP's generated workspace and solver, CasADi's C for the map
@@ -106,7 +112,8 @@ def generate(config_path: str, problems: tuple[str, ...], algorithms: tuple[str,
     try:
         results = generate_solvers(config, requests, out, use_float=use_float,
                                    parameters=parameters, force=force, jobs=jobs,
-                                   c_test=c_test, report=lambda line: click.echo(line, err=True))
+                                   c_test=c_test, targets=targets,
+                                   report=lambda line: click.echo(line, err=True))
     except KeyboardInterrupt:
         # Running builds were stopped and queued ones dropped; their folders have no
         # manifest, so the next generate rebuilds them (and the compiled backend refuses them).
@@ -123,3 +130,7 @@ def generate(config_path: str, problems: tuple[str, ...], algorithms: tuple[str,
     total_kb = sum(r.source_bytes for r in results) / 1e3
     click.echo(f"{len(results)} solvers in {out}: {total_kb:.0f} kB of sources, "
                f"wall time {wall:.1f} s")
+    for triplet in targets:
+        click.echo(f"{triplet}: static libraries and C test programs in "
+                   f"{out}/<problem>_N<N>/build-{triplet}/ (run a test program here with "
+                   f"`{TARGETS[triplet].qemu} -L /usr/{triplet} PROGRAM`)")

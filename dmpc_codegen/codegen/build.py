@@ -60,6 +60,12 @@ class BuildCancel:
             self._running.add(proc)
         try:
             output, _ = proc.communicate()
+        except BaseException:
+            # Ctrl-C in this thread: the build's own session does not see the terminal's SIGINT.
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGTERM)
+            proc.wait()
+            raise
         finally:
             with self._lock:
                 self._running.discard(proc)

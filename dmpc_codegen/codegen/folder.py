@@ -35,8 +35,20 @@ def extension_module_name(prefix: str) -> str:
     return f"{prefix}ext"
 
 
-def sync_tree(staging: Path, target: Path, keep: tuple[str, ...] = (BUILD_DIR, MANIFEST)) -> list[str]:
-    """Make ``target`` hold exactly the files of ``staging`` (plus ``keep`` entries).
+def is_build_dir(name: str) -> bool:
+    """``build`` (host) or ``build-<triplet>`` (a cross build, see cross.py)."""
+    return name == BUILD_DIR or name.startswith(BUILD_DIR + "-")
+
+
+def clean_builds(folder: Path) -> None:
+    """Delete every build folder of a solver folder (host and cross builds)."""
+    for path in Path(folder).glob(f"{BUILD_DIR}*"):
+        if path.is_dir() and is_build_dir(path.name):
+            clean_dir(path)
+
+
+def sync_tree(staging: Path, target: Path, keep: tuple[str, ...] = (MANIFEST,)) -> list[str]:
+    """Make ``target`` hold exactly the files of ``staging`` (plus build folders and ``keep``).
 
     Returns the sorted relative paths whose content changed (new, modified or removed).
     """
@@ -54,7 +66,7 @@ def sync_tree(staging: Path, target: Path, keep: tuple[str, ...] = (BUILD_DIR, M
         changed.append(rel)
     for path in sorted(target.rglob("*"), reverse=True):
         rel = path.relative_to(target)
-        if rel.parts[0] in keep:
+        if rel.parts[0] in keep or is_build_dir(rel.parts[0]):
             continue
         if path.is_file() and rel.as_posix() not in wanted:
             path.unlink()
@@ -65,9 +77,10 @@ def sync_tree(staging: Path, target: Path, keep: tuple[str, ...] = (BUILD_DIR, M
 
 
 def source_size(folder: Path) -> tuple[int, int]:
-    """(number of files, total bytes) of the generated sources (``build/`` excluded)."""
+    """(number of files, total bytes) of the generated sources (build folders excluded)."""
     folder = Path(folder)
-    files = [p for p in folder.rglob("*") if p.is_file() and p.relative_to(folder).parts[0] != BUILD_DIR]
+    files = [p for p in folder.rglob("*")
+             if p.is_file() and not is_build_dir(p.relative_to(folder).parts[0])]
     return len(files), sum(p.stat().st_size for p in files)
 
 

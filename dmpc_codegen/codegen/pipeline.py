@@ -16,7 +16,7 @@ import tempfile
 import threading
 import time
 from concurrent.futures import Future, ThreadPoolExecutor, wait
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterable
 
@@ -31,7 +31,9 @@ from .artifacts import artifact_problems, host_artifacts, record_artifacts
 from .build import BuildCancel
 from .casadi_sources import generate_data_map
 from .cmake import write_multi_solver_cmake, write_solver_cmake
-from .folder import (BUILD_DIR, MANIFEST, clean_dir, default_out_dir, extension_module_name,
+from . import cross
+from .folder import (BUILD_DIR, MANIFEST, clean_builds, clean_dir, default_out_dir,
+                     extension_module_name,
                      folder_name, remove_file, source_size, symbol_prefix, sync_tree)
 from .manifest import is_current, make_manifest, read_manifest, write_manifest
 from .osqp_sources import choose_parameters, generate_osqp, osqp_version
@@ -40,7 +42,7 @@ from .wrapper import solver_context, templates_hash, write_wrapper
 
 Report = Callable[[str], None]
 # Not compared when deciding whether a folder is current (config_hash: see _prepare).
-_NOT_COMPARED = ("config_hash", "artifacts")
+_NOT_COMPARED = ("config_hash", "artifacts", "targets")
 
 
 @dataclass
@@ -55,6 +57,7 @@ class GeneratedSolver:
     generate_s: float = 0.0
     build_s: float = 0.0
     changed_files: int = 0
+    cross_s: dict[str, float | None] = field(default_factory=dict)  # None: up to date
 
     @property
     def source_files(self) -> int:
@@ -146,7 +149,8 @@ def _prepare(qp, settings, out_dir: Path, use_float: bool, parameters: str, forc
     if intact and is_current(found, wanted, ignore=_NOT_COMPARED):
         # Same QP, settings and templates. A config change elsewhere (another problem's
         # weights, say) only changes the recorded config hash: update it, skip the rest.
-        job.manifest = {**wanted, "artifacts": found["artifacts"]}
+        job.manifest = {**wanted, "artifacts": found["artifacts"],
+                        **({"targets": found["targets"]} if "targets" in found else {})}
         if job.manifest != found:
             write_manifest(folder, job.manifest)
         job.skipped = True
@@ -157,7 +161,7 @@ def _prepare(qp, settings, out_dir: Path, use_float: bool, parameters: str, forc
     if not intact:
         # --force, or built files that are damaged or unaccounted for: CMake would see a
         # truncated file as newer than its sources and keep it, so rebuild from clean.
-        clean_dir(folder / BUILD_DIR)
+        clean_builds(folder)
     start = time.perf_counter()
     job.changed_files = write_sources(qp, settings, folder, use_float=use_float,
                                       parameters=wanted["osqp_parameters"])
@@ -176,9 +180,37 @@ def _finish(job: GeneratedSolver, jobs: int, cancel: BuildCancel | None = None) 
 def _describe(job: GeneratedSolver) -> str:
     name = job.folder.name
     if job.skipped:
-        return f"{name}: up to date (manifest unchanged), skipped; use --force to regenerate"
-    return (f"{name}: generated {job.source_files} files, {job.source_bytes / 1e3:.0f} kB "
-            f"in {job.generate_s:.2f} s, compiled in {job.build_s:.1f} s")
+        text = f"{name}: up to date (manifest unchanged), skipped; use --force to regenerate"
+    else:
+        text = (f"{name}: generated {job.source_files} files, {job.source_bytes / 1e3:.0f} kB "
+                f"in {job.generate_s:.2f} s, compiled in {job.build_s:.1f} s")
+    for triplet, seconds in job.cross_s.items():
+        text += (f"; {triplet}: up to date" if seconds is None
+                 else f"; {triplet}: cross-compiled in {seconds:.1f} s")
+    return text
+
+
+def _cross_build(job: GeneratedSolver, triplet: str, jobs: int,
+                 cancel: BuildCancel | None = None) -> None:
+    """Stage 7b: static library + C test program for ``triplet`` in ``build-<triplet>/``,
+    recorded under the manifest's ``targets``; kept when the sources and it are unchanged."""
+    recorded = (job.manifest.get("targets") or {}).get(triplet) or {}
+    if job.skipped and not artifact_problems(job.folder, recorded.get("artifacts")):
+        job.cross_s[triplet] = None
+        return
+    directory = cross.build_dir(job.folder, triplet)
+    clean_dir(directory)  # always from clean: the toolchain or the sources changed
+    toolchain = cross.write_toolchain(directory, triplet)
+    result = build_stage.cmake_build(job.folder, directory, jobs=jobs, python=False,
+                                     defines={"CMAKE_TOOLCHAIN_FILE": str(toolchain)},
+                                     cancel=cancel)
+    api = job.manifest["c_api"]
+    built = [directory / f"lib{api['library']}.a", directory / api["test_program"]]
+    targets = {**(job.manifest.get("targets") or {}),
+               triplet: {"artifacts": record_artifacts(job.folder, built)}}
+    job.manifest = {**job.manifest, "targets": dict(sorted(targets.items()))}
+    job.cross_s[triplet] = result.seconds
+    write_manifest(job.folder, job.manifest)
 
 
 # ── several solvers ─────────────────────────────────────────────────────────────────────
@@ -186,9 +218,12 @@ def _describe(job: GeneratedSolver) -> str:
 def generate_solvers(config: Config, requests: Iterable[tuple[str, int]],
                      out_dir: Path | None = None, *, use_float: bool = False,
                      parameters: str = "auto", force: bool = False, jobs: int = 1,
-                     c_test: bool = True,
+                     c_test: bool = True, targets: Iterable[str] = (),
                      report: Report = lambda line: None) -> list[GeneratedSolver]:
     """Run the pipeline for each (problem, horizon); compile up to ``jobs`` in parallel.
+
+    ``targets``: GNU triplets (see :mod:`.cross`) to cross-compile each folder's static
+    library and C test program for, besides the host build.
 
     ``report`` receives one progress line per event.  With ``c_test`` and at least two
     solvers in ``out_dir``, they are linked into one C program, which is built and run.
@@ -198,8 +233,12 @@ def generate_solvers(config: Config, requests: Iterable[tuple[str, int]],
     requests = list(dict.fromkeys((name, int(horizon)) for name, horizon in requests))
     if not requests:
         raise ProblemError("generate: no solvers requested (empty problem list)")
+    targets = tuple(dict.fromkeys(targets))
+    for triplet in targets:
+        cross.cross_compiler(triplet)  # a missing cross compiler fails before any work
     with owned_output_dir(Path(out_dir or default_out_dir())) as out:
-        options = dict(use_float=use_float, parameters=parameters, force=force)
+        options = dict(use_float=use_float, parameters=parameters, force=force,
+                       targets=targets)
         results = _generate_all(config, requests, out, options, int(jobs), report)
         if c_test:
             multi_solver_test(out, jobs=jobs, report=report)
@@ -223,7 +262,10 @@ def _generate_all(config: Config, requests: list[tuple[str, int]], out_dir: Path
             report(f"[{done[0]}/{total}] {_describe(job)}")
 
     def compile_job(job: GeneratedSolver) -> GeneratedSolver:
-        _finish(job, per_build, cancel)
+        if not job.skipped:
+            _finish(job, per_build, cancel)
+        for triplet in options["targets"]:
+            _cross_build(job, triplet, per_build, cancel)
         finished(job)
         return job
 
@@ -235,12 +277,13 @@ def _generate_all(config: Config, requests: list[tuple[str, int]], out_dir: Path
                 job = _prepare(qp, config.solver, out_dir, options["use_float"],
                                options["parameters"], options["force"], chash)
                 results.append(job)
-                if job.skipped:
+                if job.skipped and not options["targets"]:
                     finished(job)
                     continue
-                with lock:
-                    report(f"      {job.folder.name}: sources ready ({job.generate_s:.2f} s), "
-                           "compiling...")
+                if not job.skipped:
+                    with lock:
+                        report(f"      {job.folder.name}: sources ready "
+                               f"({job.generate_s:.2f} s), compiling...")
                 futures.append(pool.submit(compile_job, job))
             wait(futures)
         except BaseException:
