@@ -9,6 +9,7 @@ from .bench import bench
 from .campaign import campaign
 from .check import check
 from .common import DmpcGroup
+from .export import export
 from .generate import generate
 from .schema import schema
 from .simulate import plot, simulate
@@ -30,3 +31,4 @@ main.add_command(generate)
 main.add_command(agent)
 main.add_command(vehicle_sim)
 main.add_command(campaign)
+main.add_command(export)

@@ -1,0 +1,114 @@
+"""Each agent's predicted plan at every step: recorded during a run, stored in ``plans.npz``.
+
+A plan is the agent's own predicted trajectory as points [x, y, h] (m: world x, y and the
+height above the pad); h is NaN where the agent plans only horizontally (the exchanged plans
+x̄_h, x̄_b carry no height).
+An agent emits a new plan at some steps (every step in Algorithm 2, every c steps in
+Algorithm 3's outer loop); the plan in force at step k is the newest one emitted at or
+before k. The file stores only emitted plans:
+
+    {role}_step   (K,)    step at which the plan was emitted
+    {role}_start  (K,)    step of the plan's first point (x̄[0])
+    {role}_offset (K+1,)  plan i is xyz[offset[i]:offset[i+1]]
+    {role}_xyz    (M, 3)  float32 points
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..agents.messages import TrajectoryMessage
+from ..errors import DmpcError
+
+PLANS = "plans.npz"
+ROLES = ("uav", "usv")
+
+
+def own_plan(outbox: list, info: dict | None = None) -> tuple[int, np.ndarray] | None:
+    """(start step, points (n, 3)) of the plan an agent's step put out, or None.
+
+    ``info["plan_xyz"]`` (with ``info["plan_start"]``) wins when an agent provides it (it can
+    carry heights); otherwise the trajectory message the agent sends is its plan.
+    """
+    info = info or {}
+    if "plan_xyz" in info:
+        return int(info["plan_start"]), np.asarray(info["plan_xyz"], dtype=float)
+    for message in outbox:
+        if isinstance(message, TrajectoryMessage):
+            xy = np.asarray(message.trajectory, dtype=float)[:, :2]
+            return message.start_step, np.column_stack([xy, np.full(len(xy), np.nan)])
+    return None
+
+
+@dataclass
+class PlanSeries:
+    """The plans one agent emitted during a run (see the module docstring)."""
+
+    step: list[int] = field(default_factory=list)
+    start: list[int] = field(default_factory=list)
+    points: list[np.ndarray] = field(default_factory=list)
+
+    def add(self, step: int, start: int, points: np.ndarray) -> None:
+        self.step.append(int(step))
+        self.start.append(int(start))
+        self.points.append(np.asarray(points, dtype=np.float32).reshape(-1, 3))
+
+    def in_force(self, step: int) -> tuple[int, np.ndarray] | None:
+        """(start step, points) of the newest plan emitted at or before ``step``."""
+        i = int(np.searchsorted(self.step, step, side="right")) - 1
+        return None if i < 0 else (self.start[i], self.points[i])
+
+
+class PlanRecorder:
+    """Collects both agents' plans step by step (the simulator's hook)."""
+
+    def __init__(self):
+        self.series = {role: PlanSeries() for role in ROLES}
+
+    def record(self, role: str, step: int, outbox: list, info: dict | None = None) -> None:
+        plan = own_plan(outbox, info)
+        if plan is not None:
+            self.series[role].add(step, *plan)
+
+
+def write_plans(run_dir: str | Path, series: dict[str, PlanSeries]) -> Path:
+    """Write ``plans.npz`` atomically (a temporary file renamed into place)."""
+    path = Path(run_dir) / PLANS
+    arrays = {}
+    for role, s in series.items():
+        sizes = [len(p) for p in s.points]
+        arrays[f"{role}_step"] = np.asarray(s.step, dtype=np.int64)
+        arrays[f"{role}_start"] = np.asarray(s.start, dtype=np.int64)
+        arrays[f"{role}_offset"] = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+        arrays[f"{role}_xyz"] = (np.concatenate(s.points) if s.points
+                                 else np.zeros((0, 3))).astype(np.float32)
+    tmp = path.with_name(f".{PLANS}.{os.getpid()}.tmp")
+    try:
+        with tmp.open("wb") as f:
+            np.savez_compressed(f, **arrays)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
+
+
+def read_plans(run_dir: str | Path) -> dict[str, PlanSeries] | None:
+    """The plans of a run directory, or None when it has no ``plans.npz``."""
+    path = Path(run_dir) / PLANS
+    if not path.is_file():
+        return None
+    try:
+        with np.load(path) as data:
+            return {role: _series(data, role) for role in ROLES if f"{role}_step" in data}
+    except (ValueError, KeyError, OSError) as exc:
+        raise DmpcError(f"{path}: not a plans file ({exc})") from None
+
+
+def _series(data, role: str) -> PlanSeries:
+    offset, xyz = data[f"{role}_offset"], data[f"{role}_xyz"]
+    points = [xyz[a:b] for a, b in zip(offset[:-1], offset[1:])]
+    return PlanSeries(data[f"{role}_step"].tolist(), data[f"{role}_start"].tolist(), points)

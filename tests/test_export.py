@@ -1,0 +1,266 @@
+"""MCAP export for Foxglove: read back with the mcap reader and checked against the CSV."""
+
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
+
+from dmpc_codegen.agents.messages import TrajectoryMessage
+from dmpc_codegen.config import load_config
+from dmpc_codegen.deploy.runner import LOG_FORMAT
+from dmpc_codegen.export import channels, layout
+from dmpc_codegen.export.mcap_file import export_mcap, load_run
+from dmpc_codegen.export.plans import PlanRecorder, read_plans, write_plans
+from dmpc_codegen.safety import min_height
+from dmpc_codegen.sim.output import read_run, write_run
+from dmpc_codegen.sim.simulator import simulate
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIO = """\
+extends: {root}/configs/scenarios/nominal.yaml
+horizon: 20
+duration_s: 3.0
+comms: {{dropouts: [{{start_s: 0.5, duration_s: 1.5}}]}}
+safety: {{stale_guard_s: 0.5}}
+"""
+STATE_TOPICS = ("/tf", "/landing", "/uav/state", "/usv/state", "/status")
+"""Per-row channels: steps + 1 messages (the final row holds the final state)."""
+STEP_TOPICS = ("/uav/command", "/usv/command", "/timing", "/plan/uav", "/plan/usv")
+"""Per-iteration channels: one message per step."""
+
+
+def cli(*args):
+    return subprocess.run([sys.executable, "-m", "dmpc_codegen.cli", *args], capture_output=True,
+                          text=True, cwd=ROOT)
+
+
+def future_plans(rows, length=6):
+    """Plans made of the vehicles' own future positions (what a perfect plan would be)."""
+    recorder = PlanRecorder()
+    for k in range(len(rows) - 1):
+        ahead = rows[k:k + length]
+        for role in ("uav", "usv"):
+            x = np.array([[r[f"{role}_x"], r[f"{role}_y"], 0.0, 0.0] for r in ahead])
+            recorder.record(role, k, [TrajectoryMessage(role, k, x)])
+    return recorder.series
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("export")
+    (tmp / "s.yaml").write_text(SCENARIO.format(root=ROOT))
+    result = simulate(load_config(str(tmp / "s.yaml")))
+    out = write_run(tmp / "run", result.config, result.rows, result.summary, plots=False)
+    _, rows, _ = read_run(out)
+    write_plans(out, future_plans(rows))
+    return out
+
+
+@pytest.fixture(scope="module")
+def mcap_path(run_dir):
+    return export_mcap(load_run(run_dir), run_dir / "recording.mcap")
+
+
+def read_mcap(path):
+    """(summary, [(topic, log time, decoded protobuf)], [(topic, log time, raw bytes)])."""
+    factory, decoders = DecoderFactory(), {}
+    messages, raw = [], []
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        for schema, channel, message in reader.iter_messages(log_time_order=False):
+            raw.append((channel.topic, message.log_time, message.data))
+            if channel.message_encoding == "protobuf":
+                decode = decoders.setdefault(channel.id, factory.decoder_for("protobuf", schema))
+                messages.append((channel.topic, message.log_time, decode(message.data)))
+    return summary, messages, raw
+
+
+def by_topic(raw, topic):
+    return [(t, data) for name, t, data in raw if name == topic]
+
+
+def test_channels_and_schemas_are_present(mcap_path):
+    summary, _, _ = read_mcap(mcap_path)
+    found = {c.topic: summary.schemas[c.schema_id] for c in summary.channels.values()}
+    assert set(found) == set(channels.topics(plans=True))
+    assert found["/tf"].name == "foxglove.FrameTransforms"
+    for topic in ("/scene", "/plan/uav", "/plan/usv"):
+        assert found[topic].name == "foxglove.SceneUpdate" and found[topic].encoding == "protobuf"
+    for topic, (name, mapping) in channels.NUMERIC.items():
+        assert found[topic].name == name and found[topic].encoding == "jsonschema"
+        assert set(json.loads(found[topic].data)["properties"]) == set(mapping)
+
+
+def test_per_step_channels_hold_one_message_per_step(run_dir, mcap_path):
+    _, rows, run_summary = read_run(run_dir)
+    steps = run_summary["steps"]
+    assert len(rows) == steps + 1
+    counts = {c.topic: n for c, n in (
+        (c, read_mcap(mcap_path)[0].statistics.channel_message_counts[c.id])
+        for c in read_mcap(mcap_path)[0].channels.values())}
+    assert {t: counts[t] for t in STATE_TOPICS} == dict.fromkeys(STATE_TOPICS, steps + 1)
+    assert {t: counts[t] for t in STEP_TOPICS} == dict.fromkeys(STEP_TOPICS, steps)
+    assert counts["/scene"] == 1
+
+
+def test_timestamps_are_simulation_time_and_monotonic(run_dir, mcap_path):
+    config, rows, _ = read_run(run_dir)
+    _, _, raw = read_mcap(mcap_path)
+    times = [t for _, t, _ in raw]
+    assert times == sorted(times) and times[0] == 0
+    ns = [round(k * config.sample_time * 1e9) for k in range(len(rows))]
+    for topic in STATE_TOPICS:
+        assert [t for t, _ in by_topic(raw, topic)] == ns
+    for topic in STEP_TOPICS:
+        assert [t for t, _ in by_topic(raw, topic)] == ns[:-1]
+
+
+def test_numbers_equal_the_csv(run_dir, mcap_path):
+    _, rows, _ = read_run(run_dir)
+    _, _, raw = read_mcap(mcap_path)
+    for topic, (_, mapping) in channels.NUMERIC.items():
+        messages = [json.loads(data) for _, data in by_topic(raw, topic)]
+        for message, row in zip(messages, rows):
+            expected = {f: row[c] for f, c in mapping.items()
+                        if c in row and not (isinstance(row[c], float) and math.isnan(row[c]))}
+            assert message == expected, topic
+    guard = [json.loads(d).get("guard") for _, d in by_topic(raw, "/status")]
+    link = [json.loads(d)["link_down"] for _, d in by_topic(raw, "/status")]
+    assert 1 in guard and 0 in guard and 1 in link and 0 in link  # the fixture exercises both
+
+
+def test_transforms_place_the_vehicles_where_the_csv_says(run_dir, mcap_path):
+    _, rows, _ = read_run(run_dir)
+    _, messages, _ = read_mcap(mcap_path)
+    tfs = [m for topic, _, m in messages if topic == "/tf"]
+    for tf, row in zip(tfs, rows):
+        frames = {t.child_frame_id: t for t in tf.transforms}
+        assert {t.parent_frame_id for t in tf.transforms} == {"world", "usv"}
+        uav, usv = frames["uav"].translation, frames["usv"].translation
+        assert (uav.x, uav.y, uav.z) == (row["uav_x"], row["uav_y"], row["uav_h"])
+        assert (usv.x, usv.y, usv.z) == (row["usv_x"], row["usv_y"], 0.0)
+        q = frames["usv"].rotation  # the hull points along the boat's velocity
+        heading = math.atan2(2 * q.w * q.z, 1 - 2 * q.z ** 2)
+        if math.hypot(row["usv_vx"], row["usv_vy"]) > 0.1:
+            assert heading == pytest.approx(math.atan2(row["usv_vy"], row["usv_vx"]), abs=1e-9)
+
+
+def test_plans_are_lines_of_the_recorded_plans(run_dir, mcap_path):
+    _, rows, _ = read_run(run_dir)
+    plans = read_plans(run_dir)
+    _, messages, _ = read_mcap(mcap_path)
+    for role in ("uav", "usv"):
+        lines = [m for topic, _, m in messages if topic == f"/plan/{role}"]
+        for k, update in enumerate(lines):
+            (entity,) = update.entities
+            points = np.array([[p.x, p.y, p.z] for p in entity.lines[0].points])
+            recorded = plans[role].points[k]
+            np.testing.assert_array_equal(points[:, :2], recorded[:, :2].astype(float))
+            # The exchanged plans carry no heights: the UAV's is drawn at its height now.
+            assert set(points[:, 2]) == {rows[k]["uav_h"] if role == "uav" else 0.0}
+
+
+def test_danger_region_is_drawn_on_the_safety_boundary(run_dir, mcap_path):
+    config, _, _ = read_run(run_dir)
+    _, messages, _ = read_mcap(mcap_path)
+    (scene,) = [m for topic, _, m in messages if topic == "/scene"]
+    entities = {e.id: e for e in scene.entities}
+    assert set(entities) == {"uav", "usv", "pad", "danger_region"}
+    region = entities["danger_region"]
+    assert region.frame_id == "pad"
+    points = np.array([[p.x, p.y, p.z] for p in region.triangles[0].points])
+    r = np.hypot(points[:, 0], points[:, 1])
+    np.testing.assert_allclose(points[:, 2], min_height(r, config.safety), atol=1e-9)
+    assert r.min() == pytest.approx(config.safety.d_l) and r.max() > config.safety.d_s
+    pad = entities["pad"].cylinders[0]
+    assert pad.size.x == pytest.approx(2 * config.safety.d_l)
+
+
+def test_two_exports_of_one_run_are_byte_identical(run_dir, mcap_path, tmp_path):
+    again = tmp_path / "again.mcap"
+    result = cli("export", "mcap", str(run_dir), "--out", str(again))
+    assert result.returncode == 0, result.stderr
+    assert again.read_bytes() == Path(mcap_path).read_bytes()
+
+
+def test_a_run_without_plans_exports_without_them(run_dir, tmp_path):
+    bare = tmp_path / "bare"
+    bare.mkdir()
+    for name in ("summary.json", "timeseries.csv", "config.yaml"):
+        (bare / name).write_bytes((run_dir / name).read_bytes())
+    result = cli("export", "mcap", str(bare))
+    assert result.returncode == 0 and "no plans recorded" in result.stdout
+    summary, _, _ = read_mcap(bare / "recording.mcap")
+    assert {c.topic for c in summary.channels.values()} == set(channels.topics(plans=False))
+
+
+def test_shipped_layout_is_current_and_its_topics_exist(mcap_path):
+    for name in layout.LAYOUTS:
+        assert layout.shipped_layout(name).read_text() == layout.layout_text(name), (
+            "run python -m dmpc_codegen.export.layout")
+    summary, _, _ = read_mcap(mcap_path)
+    topics = {c.topic for c in summary.channels.values()}
+    shipped = json.loads(layout.shipped_layout("landing").read_text())
+    assert layout.referenced_topics(shipped) <= topics
+    assert "/landing" in layout.referenced_topics(shipped)
+
+
+def agent_logs(run_dir, tmp_path):
+    """Two agent logs of the run, as `dmpc-codegen agent` writes them, with plan records."""
+    config, rows, _ = read_run(run_dir)
+    plans = read_plans(run_dir)
+    keys = {"uav": ("uav_x", "uav_y", "uav_h", "uav_vx", "uav_vy", "uav_w", "a_x", "a_y",
+                    "w_cmd", "roll", "pitch", "uav_ms", "guard"),
+            "usv": ("usv_x", "usv_y", "usv_vx", "usv_vy", "usv_a_x", "usv_a_y", "usv_ms")}
+    paths = {}
+    for role in ("uav", "usv"):
+        lines = [{"type": "header", "format": LOG_FORMAT, "role": role, "algorithm": "distributed",
+                  "backend": "python", "config": config.to_dict()}]
+        for k, row in enumerate(rows):
+            step = {"type": "step", "t": row["t"], "step": k}
+            step.update({c: row[c] for c in keys[role] if c in row and row[c] == row[c]})
+            if k < len(rows) - 1:
+                step.update({"latency_ms": 0.5 + 0.01 * k, "plan_age": k % 3, "late_ms": 0.1,
+                             "overrun": 0, "rx": 1, "tx": 1})
+                lines.append({"type": "plan", "step": k, "start": plans[role].start[k],
+                              "xyz": plans[role].points[k].tolist()})
+            lines.append(step)
+        lines.append({"type": "footer", "stop_reason": "landed"})
+        paths[role] = tmp_path / f"{role}.jsonl"
+        paths[role].write_text("\n".join(json.dumps(x) for x in lines) + "\n")
+    return paths, len(rows) - 1
+
+
+def test_deployed_logs_export_latency_plan_age_and_plans(run_dir, tmp_path):
+    paths, steps = agent_logs(run_dir, tmp_path)
+    out = tmp_path / "deployed.mcap"
+    result = cli("export", "mcap", "--merge", str(paths["uav"]), str(paths["usv"]), "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    summary, _, raw = read_mcap(out)
+    topics = {c.topic for c in summary.channels.values()}
+    assert topics == set(channels.topics(plans=True, deploy=True))
+    latency = [json.loads(d)["latency_ms"] for _, d in by_topic(raw, "/deploy/uav")]
+    assert latency == [0.5 + 0.01 * k for k in range(steps)]
+    assert len(by_topic(raw, "/plan/usv")) == steps
+    shipped = json.loads(layout.shipped_layout("deployed").read_text())
+    assert layout.referenced_topics(shipped) <= topics
+
+
+def test_export_errors_are_one_line(tmp_path):
+    result = cli("export", "mcap", str(tmp_path / "missing"))
+    assert result.returncode == 2 and "not a run directory" in result.stderr
+    assert "Traceback" not in result.stderr
+    result = cli("export", "mcap")
+    assert result.returncode == 2 and "RUN_DIR" in result.stderr
+    (tmp_path / "x.jsonl").write_text("")
+    result = cli("export", "mcap", "--merge", str(tmp_path / "x.jsonl"), str(tmp_path / "x.jsonl"))
+    assert result.returncode == 2 and "not an agent log" in result.stderr
+    assert os.listdir(tmp_path) == ["x.jsonl"]
