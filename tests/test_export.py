@@ -242,7 +242,8 @@ def agent_logs(run_dir, tmp_path):
 def test_deployed_logs_export_latency_plan_age_and_plans(run_dir, tmp_path):
     paths, steps = agent_logs(run_dir, tmp_path)
     out = tmp_path / "deployed.mcap"
-    result = cli("export", "mcap", "--merge", str(paths["uav"]), str(paths["usv"]), "--out", str(out))
+    result = cli("export", "mcap", "--merge", str(paths["uav"]), str(paths["usv"]),
+                 "--out", str(out))
     assert result.returncode == 0, result.stderr
     summary, _, raw = read_mcap(out)
     topics = {c.topic for c in summary.channels.values()}

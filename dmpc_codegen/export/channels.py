@@ -83,8 +83,8 @@ class RunChannels:
         self.scene = SceneUpdateChannel("/scene", context=context)
         self.plans = ({role: SceneUpdateChannel(f"/plan/{role}", context=context)
                        for role in ("uav", "usv")} if plans else {})
-        self.numeric = {topic: (Channel(topic, schema=_schema(name, mapping), message_encoding="json",
-                                        context=context), mapping)
+        self.numeric = {topic: (Channel(topic, schema=_schema(name, mapping),
+                                        message_encoding="json", context=context), mapping)
                         for topic, (name, mapping) in NUMERIC.items()}
         schema = _schema("dmpc.DeployStep", DEPLOY_FIELDS)
         self.deploy = ({role: Channel(f"/deploy/{role}", schema=schema, message_encoding="json",
