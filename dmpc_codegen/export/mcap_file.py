@@ -18,7 +18,7 @@ from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 from ..config import Config
 from ..sim.output import read_run
 from .channels import RunChannels
-from .plans import PlanSeries, read_plans
+from .plans import PlanSeries, plans_in_force, read_plans
 
 PROFILE = "dmpc-codegen"
 
@@ -38,12 +38,6 @@ class RunRecord:
 def load_run(run_dir: str | Path) -> RunRecord:
     config, rows, summary = read_run(run_dir)
     return RunRecord(config, rows, dict(summary), read_plans(run_dir))
-
-
-def plans_in_force(plans: dict[str, PlanSeries] | None, step: int) -> dict:
-    """{role: points} of the plans in force at ``step``."""
-    found = {role: s.in_force(step) for role, s in (plans or {}).items()}
-    return {role: plan[1] for role, plan in found.items() if plan is not None}
 
 
 def publish_run(channels: RunChannels, run: RunRecord) -> None:

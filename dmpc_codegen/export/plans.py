@@ -15,6 +15,7 @@ before k. The file stores only emitted plans:
 
 from __future__ import annotations
 
+import bisect
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -59,8 +60,14 @@ class PlanSeries:
 
     def in_force(self, step: int) -> tuple[int, np.ndarray] | None:
         """(start step, points) of the newest plan emitted at or before ``step``."""
-        i = int(np.searchsorted(self.step, step, side="right")) - 1
+        i = bisect.bisect_right(self.step, step) - 1
         return None if i < 0 else (self.start[i], self.points[i])
+
+
+def plans_in_force(plans: dict[str, PlanSeries] | None, step: int) -> dict:
+    """{role: points} of the plans in force at ``step``."""
+    found = {role: s.in_force(step) for role, s in (plans or {}).items()}
+    return {role: plan[1] for role, plan in found.items() if plan is not None}
 
 
 class PlanRecorder:
