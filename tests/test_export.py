@@ -16,7 +16,7 @@ from dmpc_codegen.agents.messages import TrajectoryMessage
 from dmpc_codegen.config import load_config
 from dmpc_codegen.deploy.runner import LOG_FORMAT
 from dmpc_codegen.export import channels, layout
-from dmpc_codegen.export.mcap_file import export_mcap, load_run
+from dmpc_codegen.export.mcap_file import RunRecord, export_mcap, load_run
 from dmpc_codegen.export.plans import PlanRecorder, read_plans, write_plans
 from dmpc_codegen.safety import min_height
 from dmpc_codegen.sim.output import read_run, write_run
@@ -265,3 +265,59 @@ def test_export_errors_are_one_line(tmp_path):
     result = cli("export", "mcap", "--merge", str(tmp_path / "x.jsonl"), str(tmp_path / "x.jsonl"))
     assert result.returncode == 2 and "not an agent log" in result.stderr
     assert os.listdir(tmp_path) == ["x.jsonl"]
+
+
+def test_deck_motion_moves_and_tilts_the_boat_and_the_pad(run_dir, tmp_path):
+    config, rows, summary = read_run(run_dir)
+    k = np.arange(len(rows))
+    heave, roll, pitch = 0.3 * np.sin(k / 7), 0.1 * np.cos(k / 5), -0.05 * np.sin(k / 3)
+    moving = [{**r, "deck_heave": h, "deck_roll": a, "deck_pitch": b, "pad_z": h + 0.01}
+              for r, h, a, b in zip(rows, heave, roll, pitch)]
+    path = export_mcap(RunRecord(config, moving, dict(summary)), tmp_path / "deck.mcap")
+    _, messages, _ = read_mcap(path)
+    tfs = [m for topic, _, m in messages if topic == "/tf"]
+    for tf, row in zip(tfs, moving):
+        frames = {t.child_frame_id: t for t in tf.transforms}
+        assert frames["usv"].translation.z == row["deck_heave"]
+        assert frames["uav"].translation.z == pytest.approx(row["uav_h"] + row["pad_z"], abs=1e-12)
+        q = frames["usv"].rotation
+        # Roll and pitch of the boat frame, back from the quaternion (yaw = heading).
+        w, x, y, z = q.w, q.x, q.y, q.z
+        assert math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)) == pytest.approx(
+            row["deck_roll"], abs=1e-9)
+        assert math.asin(2 * (w * y - z * x)) == pytest.approx(row["deck_pitch"], abs=1e-9)
+
+
+def test_3d_view_draws_both_trajectories(run_dir):
+    import matplotlib.pyplot as plt
+
+    from dmpc_codegen.export.plots import VIEW_3D, plot_view_3d, view_3d
+
+    config, rows, _ = read_run(run_dir)
+    fig = plt.figure()
+    ax = fig.add_subplot(projection="3d")
+    view_3d(ax, config, rows)
+    uav, usv = (np.array(line.get_data_3d()).T for line in ax.lines[:2])
+    np.testing.assert_array_equal(uav, [[r["uav_x"], r["uav_y"], r["uav_h"]] for r in rows])
+    np.testing.assert_array_equal(usv, [[r["usv_x"], r["usv_y"], 0.0] for r in rows])
+    plt.close(fig)
+    assert plot_view_3d(run_dir, config, rows, "t").name == VIEW_3D
+    assert (run_dir / VIEW_3D).read_bytes()[:4] == b"\x89PNG"
+
+
+def test_deployment_plot_shows_latency_and_plan_age(run_dir, tmp_path):
+    import matplotlib.pyplot as plt
+
+    from dmpc_codegen.deploy.merge import read_log
+    from dmpc_codegen.export.plots import DEPLOYMENT, deployment, plot_deployment
+
+    paths, steps = agent_logs(run_dir, tmp_path)
+    logs = {role: read_log(p)["rows"] for role, p in paths.items()}
+    fig, (lat, age) = plt.subplots(2, 1)
+    deployment(lat, age, logs, 0.05)
+    uav_latency, _ = lat.lines
+    np.testing.assert_allclose(uav_latency.get_xdata(), np.arange(steps) * 0.05)
+    np.testing.assert_array_equal(uav_latency.get_ydata(), [0.5 + 0.01 * k for k in range(steps)])
+    np.testing.assert_array_equal(age.lines[0].get_ydata(), [k % 3 for k in range(steps)])
+    plt.close(fig)
+    assert plot_deployment(tmp_path, logs, 0.05) == tmp_path / DEPLOYMENT

@@ -16,6 +16,8 @@ DECK_COLUMNS = ("deck_heave", "deck_roll", "deck_pitch")
 """Optional row columns: z_b (m), φ_b (rad), θ_b (rad) of the boat in waves."""
 PAD_Z_COLUMN = "pad_z"
 """Optional row column: the pad's height z_pad (m) in the world frame."""
+UAV_ALTITUDE_COLUMN = "uav_z"
+"""Optional row column: the UAV's altitude z (m) above the calm water line."""
 UAV_ATTITUDE_COLUMNS = ("uav_roll", "uav_pitch")
 """Optional row columns: the UAV's true roll φ and pitch θ (rad), from a rigid-body plant."""
 MIN_HEADING_SPEED = 0.05
@@ -50,9 +52,9 @@ def pad_height(row: dict) -> float:
 
 
 def uav_pose(row: dict) -> Pose:
-    """The UAV at its altitude (height above the pad + the pad's height), level unless the
-    run records its attitude."""
-    z = value(row, "uav_h") + pad_height(row)
+    """The UAV at its altitude (recorded, or its height above the pad + the pad's height),
+    level unless the run records its attitude."""
+    z = value(row, UAV_ALTITUDE_COLUMN, value(row, "uav_h") + pad_height(row))
     roll, pitch = (value(row, c) for c in UAV_ATTITUDE_COLUMNS)
     return Pose((value(row, "uav_x"), value(row, "uav_y"), z), quaternion(roll, pitch, 0.0))
 

@@ -67,10 +67,9 @@ def plot_view_3d(run_dir: str | Path, config: Config, rows: list[dict], title: s
     return _save(fig, Path(run_dir) / VIEW_3D)
 
 
-def plot_deployment(run_dir: str | Path, logs: dict[str, list[dict]], sample_time: float) -> Path:
+def deployment(lat, age, logs: dict[str, list[dict]], sample_time: float) -> None:
     """Latency of the messages each agent received, and the age of its peer's plan (steps
     since the newest peer step heard), per step of each agent's log."""
-    fig, (lat, age) = plt.subplots(2, 1, figsize=(7, 5), dpi=110, sharex=True)
     for role, color in (("uav", "tab:blue"), ("usv", "tab:green")):
         rows = [r for r in logs.get(role, []) if "plan_age" in r]
         t = np.array([r["step"] * sample_time for r in rows])
@@ -83,4 +82,9 @@ def plot_deployment(run_dir: str | Path, logs: dict[str, list[dict]], sample_tim
     age.set_xlabel("time (s)")
     for ax in (lat, age):
         ax.legend(fontsize=8)
+
+
+def plot_deployment(run_dir: str | Path, logs: dict[str, list[dict]], sample_time: float) -> Path:
+    fig, (lat, age) = plt.subplots(2, 1, figsize=(7, 5), dpi=110, sharex=True)
+    deployment(lat, age, logs, sample_time)
     return _save(fig, Path(run_dir) / DEPLOYMENT)
