@@ -19,7 +19,7 @@ import numpy as np
 from dmpc_codegen.config import load_config
 from dmpc_codegen.export.channels import topics
 from dmpc_codegen.export.live import LiveView, RealTimeFeed
-from dmpc_codegen.export.plans import PlanRecorder
+from dmpc_codegen.plans import PlanRecorder
 from dmpc_codegen.export.probe import Probe
 from dmpc_codegen.sim.simulator import simulate
 
@@ -51,7 +51,7 @@ def main() -> None:
     probe = Probe(view.port, set(topics(plans=True)))
     recorder = PlanRecorder()
     timed, off = TimedView(view), Off()
-    feed = RealTimeFeed(view, config.sample_time, plans=lambda: recorder.series)
+    feed = RealTimeFeed(view, config.sample_time, plans=recorder.series)
     samples = {"on": [], "off": []}
     last = {"exit": time.perf_counter()}
 
@@ -67,7 +67,7 @@ def main() -> None:
         return False
 
     try:
-        result = simulate(config, stop=hook)
+        result = simulate(config, stop=hook, plans=recorder)
     finally:
         view.close()
         probe.close()

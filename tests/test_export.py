@@ -12,12 +12,11 @@ import pytest
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
-from dmpc_codegen.agents.messages import TrajectoryMessage
 from dmpc_codegen.config import load_config
 from dmpc_codegen.deploy.runner import LOG_FORMAT
 from dmpc_codegen.export import channels, layout
 from dmpc_codegen.export.mcap_file import RunRecord, export_mcap, load_run
-from dmpc_codegen.export.plans import PlanRecorder, read_plans, write_plans
+from dmpc_codegen.plans import read_plans
 from dmpc_codegen.safety import min_height
 from dmpc_codegen.sim.output import read_run, write_run
 from dmpc_codegen.sim.simulator import simulate
@@ -41,26 +40,13 @@ def cli(*args):
                           text=True, cwd=ROOT)
 
 
-def future_plans(rows, length=6):
-    """Plans made of the vehicles' own future positions (what a perfect plan would be)."""
-    recorder = PlanRecorder()
-    for k in range(len(rows) - 1):
-        ahead = rows[k:k + length]
-        for role in ("uav", "usv"):
-            x = np.array([[r[f"{role}_x"], r[f"{role}_y"], 0.0, 0.0] for r in ahead])
-            recorder.record(role, k, [TrajectoryMessage(role, k, x)])
-    return recorder.series
-
-
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("export")
     (tmp / "s.yaml").write_text(SCENARIO.format(root=ROOT))
     result = simulate(load_config(str(tmp / "s.yaml")))
-    out = write_run(tmp / "run", result.config, result.rows, result.summary, plots=False)
-    _, rows, _ = read_run(out)
-    write_plans(out, future_plans(rows))
-    return out
+    return write_run(tmp / "run", result.config, result.rows, result.summary, plots=False,
+                     plans=result.plans)
 
 
 @pytest.fixture(scope="module")
@@ -166,6 +152,20 @@ def test_plans_are_lines_of_the_recorded_plans(run_dir, mcap_path):
             np.testing.assert_array_equal(points[:, :2], recorded[:, :2].astype(float))
             # The exchanged plans carry no heights: the UAV's is drawn at its height now.
             assert set(points[:, 2]) == {rows[k]["uav_h"] if role == "uav" else 0.0}
+
+
+def test_the_simulator_records_each_agents_plan_at_every_step(run_dir):
+    config, rows, summary = read_run(run_dir)
+    plans = read_plans(run_dir)
+    for role in ("uav", "usv"):
+        series = plans[role]
+        assert series.step == list(range(summary["steps"])) == series.start
+        for k, points in enumerate(series.points):
+            assert points.shape == (config.horizon + 1, 3) and np.isnan(points[:, 2]).all()
+            # x̄[0] is the state the agent measured at step k, to OSQP's tolerance.
+            measured = [rows[k][f"{role}_x"], rows[k][f"{role}_y"]]
+            np.testing.assert_allclose(points[0, :2], measured, rtol=config.solver.eps_rel,
+                                       atol=config.solver.eps_abs)
 
 
 def test_danger_region_is_drawn_on_the_safety_boundary(run_dir, mcap_path):
@@ -301,7 +301,8 @@ def test_3d_view_draws_both_trajectories(run_dir):
     np.testing.assert_array_equal(uav, [[r["uav_x"], r["uav_y"], r["uav_h"]] for r in rows])
     np.testing.assert_array_equal(usv, [[r["usv_x"], r["usv_y"], 0.0] for r in rows])
     plt.close(fig)
-    assert plot_view_3d(run_dir, config, rows, "t").name == VIEW_3D
+    summary = {"algorithm": "distributed", "horizon": 20, "landed": True}
+    assert plot_view_3d(run_dir, config, rows, summary).name == VIEW_3D
     assert (run_dir / VIEW_3D).read_bytes()[:4] == b"\x89PNG"
 
 

@@ -1,6 +1,11 @@
 """The live Foxglove WebSocket view: a client on loopback receives the run's messages."""
 
 import json
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import pytest
 
@@ -9,7 +14,9 @@ from dmpc_codegen.errors import DmpcError
 from dmpc_codegen.export.channels import step_ns, topics
 from dmpc_codegen.export.live import LiveView, RealTimeFeed
 from dmpc_codegen.export.probe import Probe
+from dmpc_codegen.sim.output import read_run
 
+ROOT = Path(__file__).resolve().parents[1]
 NOMINAL = "configs/scenarios/nominal.yaml"
 
 
@@ -59,8 +66,8 @@ def test_real_time_feed_paces_the_loop_to_the_sample_period(view):
     for k in range(4):
         now[0] += 0.01  # the step's work
         assert feed(row(k, 0.05)) is False
-    # Step k is due at start + k·T_s: 10 ms of work leaves 40 ms of sleep each step.
-    assert slept == pytest.approx([0.04, 0.04, 0.04, 0.04])
+    # Paced from the end of step 0; then 10 ms of work leaves 40 ms of sleep each step.
+    assert slept == pytest.approx([0.05, 0.04, 0.04, 0.04])
     now[0] += 0.2  # a step that overran is not made up for by sleeping less than nothing
     feed(row(4, 0.05))
     assert len(slept) == 4
@@ -69,3 +76,48 @@ def test_real_time_feed_paces_the_loop_to_the_sample_period(view):
 def test_a_port_in_use_is_a_one_line_error(view):
     with pytest.raises(DmpcError, match="--foxglove-port: cannot serve on 127.0.0.1:"):
         LiveView(view.channels.config, port=view.port, plans=False)
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def connect(port: int, topics: set[str], timeout: float = 30.0) -> Probe:
+    """A probe on the server of a starting process (retried until it listens)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            return Probe(port, topics)
+        except (RuntimeError, OSError):
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.1)
+
+
+@pytest.mark.realtime
+def test_simulate_foxglove_serves_the_run_live_in_real_time(tmp_path):
+    (tmp_path / "s.yaml").write_text(f"extends: {ROOT}/{NOMINAL}\nhorizon: 20\nduration_s: 3.0\n")
+    port = free_port()
+    cmd = [sys.executable, "-m", "dmpc_codegen.cli", "simulate", str(tmp_path / "s.yaml"),
+           "--out", str(tmp_path / "run"), "--no-plots", "--foxglove",
+           "--foxglove-port", str(port)]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        probe = connect(port, {"/landing", "/plan/uav"})
+        out, err = proc.communicate(timeout=60)
+        probe.close()
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, err
+    assert f"ws://localhost:{port}" in err
+    _, rows, summary = read_run(tmp_path / "run")
+    landing = probe.received["/landing"]
+    # Joined while the solvers were built: it sees the run to its final state, paced in time.
+    assert len(landing) >= len(rows) // 2
+    assert json.loads(landing[-1][1])["margin"] == pytest.approx(rows[-1]["margin"], rel=1e-8)
+    assert [t for t, _ in landing] == sorted(t for t, _ in landing)
+    assert summary["realtime_factor"] == pytest.approx(1.0, abs=0.2)
+    assert probe.received["/plan/uav"]

@@ -104,11 +104,12 @@ def test_cli_simulate_and_plot(tmp_path):
     header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
     assert {"t", "uav_h", "d", "margin", "w_cmd", "roll", "pitch"} <= set(header)
     pngs = sorted(p.name for p in out.glob("*.png"))
-    assert pngs == ["altitude_time.png", "altitude_vs_distance.png", "top_view.png"]
+    assert pngs == ["altitude_time.png", "altitude_vs_distance.png", "top_view.png",
+                    "view_3d.png"]
     for png in out.glob("*.png"):
         png.unlink()
     assert cli("plot", str(out)).returncode == 0
-    assert len(list(out.glob("*.png"))) == 3
+    assert len(list(out.glob("*.png"))) == 4
 
 
 def test_cli_simulate_bad_input(tmp_path):

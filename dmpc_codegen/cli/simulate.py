@@ -8,10 +8,13 @@ import click
 
 from dmpc_codegen.backends import BACKENDS
 from dmpc_codegen.config import ALGORITHMS, load_config
+from dmpc_codegen.export.plots import plot_view_3d
 from dmpc_codegen.record.summary import RunSummary
 from dmpc_codegen.sim.output import check_run_dir, read_run, write_run
 from dmpc_codegen.sim.plots import plot_run
 from dmpc_codegen.sim.simulator import simulate as run_simulation
+
+from .live import foxglove_options, plot_deployed, start_live
 
 SUMMARY_LINES = ("algorithm", "backend", "horizon", "landed", "landing_time_s",
                  "touchdown_distance_m", "touchdown_vertical_speed_mps",
@@ -91,9 +94,10 @@ def _default_run_dir(scenario: str, algorithm: str) -> str:
 @click.option("--strict", is_flag=True,
               help="Exit 1 when the run did not land, violated the safety region or applied "
               "fallbacks (for scripts and CI).")
+@foxglove_options
 def simulate(scenario: str | None, config_path: str | None, algorithm: str | None,
              backend: str, solver_dir: str, out_dir: str | None, no_plots: bool,
-             strict: bool) -> None:
+             strict: bool, foxglove: bool, foxglove_port: int) -> None:
     """Simulate a landing on a scenario (YAML) and write a run directory.
 
     Ctrl-C stops the run and exits 130 without writing the run directory.
@@ -112,9 +116,21 @@ def simulate(scenario: str | None, config_path: str | None, algorithm: str | Non
             bar.update(done - state["done"])
             state["done"] = done
 
-        result = run_simulation(config, algorithm, backend, solver_dir, progress)
+        live = start_live(config, foxglove_port) if foxglove else None
+        try:
+            result = run_simulation(config, algorithm, backend, solver_dir, progress,
+                                    stop=live.feed if live else None,
+                                    plans=live.plans if live else None)
+            if live:
+                live.feed.finish(result.rows)
+        finally:
+            if live:
+                live.close()
         bar.update(steps - state["done"])
-    run_dir = write_run(out_dir, config, result.rows, result.summary, plots=not no_plots)
+    run_dir = write_run(out_dir, config, result.rows, result.summary, plots=not no_plots,
+                        plans=result.plans)
+    if not no_plots:
+        plot_view_3d(run_dir, config, result.rows, result.summary)
     click.echo(f"run directory: {run_dir}")
     echo_summary(result.summary)
     exit_if_strict(strict, result.summary)
@@ -146,4 +162,7 @@ def plot(run_dir: str | None, merge: tuple[str, str] | None, out_dir: str | None
     config, rows, summary = read_run(run_dir)
     for path in plot_run(run_dir, config, rows, summary):
         click.echo(str(path))
+    click.echo(str(plot_view_3d(run_dir, config, rows, summary)))
+    if merge:
+        click.echo(str(plot_deployed(run_dir, *merge, config.sample_time)))
     exit_if_strict(strict and bool(merge), summary)

@@ -1,6 +1,8 @@
-"""Runs for Foxglove: MCAP recordings, the live WebSocket view, the predicted plans.
+"""Runs for Foxglove: MCAP recordings and the live WebSocket view.
 
-``plans`` records each agent's plan per step (``plans.npz`` in a run directory), ``channels``
-turns rows and plans into Foxglove messages (well-known schemas for the 3-D scene, JSON for
-the numbers), ``mcap_file`` writes them to a file and ``live`` serves them as a run happens.
+``frames`` and ``scene`` turn rows into poses and Foxglove messages, ``channels`` publishes
+them (well-known schemas for the 3-D scene, JSON for the numbers) on a foxglove Context,
+``mcap_file`` writes a run to a file, ``live`` serves one as it happens, ``layout`` builds the
+shipped layouts and ``plots`` draws the 3-D and deployment PNGs. The plans a run records are
+in :mod:`dmpc_codegen.plans`.
 """

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from ..deploy.merge import merge_logs, read_log
 from .mcap_file import RunRecord
-from .plans import PlanSeries, ROLES
+from ..plans import PlanSeries, ROLES
 
 
 def load_deployed(uav_log: str | Path, usv_log: str | Path) -> RunRecord:

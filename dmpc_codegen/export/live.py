@@ -16,7 +16,7 @@ import foxglove
 from ..config import Config
 from ..errors import DmpcError
 from .channels import STATIC_REPEAT_STEPS, RunChannels
-from .plans import plans_in_force
+from ..plans import PlanRecorder, plans_in_force
 
 DEFAULT_PORT = 8765
 _STOP = object()
@@ -77,23 +77,44 @@ class LiveView:
 class RealTimeFeed:
     """The simulator's per-step hook for ``--foxglove``: hands the row (and the plans in force)
     to the live view, then sleeps until the next step is due on the wall clock (real-time
-    pacing; a step that overran is caught up by not sleeping). Never ends the run.
+    pacing from the end of the first step, after the solvers are built; a step that overran
+    is caught up by not sleeping). Never ends the run.
 
-    ``plans``: {role: PlanSeries}, or a callable returning it (the recorder of a run).
+    ``plans``: {role: PlanSeries} that the run's recorder fills as it goes.
     """
 
-    def __init__(self, view: LiveView, sample_time: float, plans=None, clock=time.monotonic,
-                 sleep=time.sleep):
+    def __init__(self, view: LiveView, sample_time: float, plans: dict | None = None,
+                 clock=time.monotonic, sleep=time.sleep):
         self.view, self.sample_time, self.plans = view, sample_time, plans
         self.clock, self.sleep = clock, sleep
-        self.start = clock()
-        """Wall-clock time of step 0 (the feed is made just before the run starts)."""
+        self.start: float | None = None
+        """Wall-clock time at which step 0 was due."""
+        self.last_step = -1
 
     def __call__(self, row: dict) -> bool:
-        k = int(row["step"])
-        series = self.plans() if callable(self.plans) else self.plans
-        self.view.submit(row, plans_in_force(series, k))
+        k = self.last_step = int(row["step"])
+        if self.start is None:
+            self.start = self.clock() - k * self.sample_time
+        self.view.submit(row, plans_in_force(self.plans, k))
         remaining = self.start + (k + 1) * self.sample_time - self.clock()
         if remaining > 0:
             self.sleep(remaining)
         return False
+
+    def finish(self, rows: list[dict]) -> None:
+        """Hand over the rows the hook did not see (the touchdown step, the final state)."""
+        for row in rows:
+            if int(row["step"]) > self.last_step:
+                self.view.submit(row, plans_in_force(self.plans, int(row["step"])))
+
+
+class LiveRun:
+    """``simulate --foxglove``: the live view, the plan recorder it reads, the pacing hook."""
+
+    def __init__(self, config: Config, port: int = DEFAULT_PORT):
+        self.view = LiveView(config, port)
+        self.plans = PlanRecorder()
+        self.feed = RealTimeFeed(self.view, config.sample_time, self.plans.series)
+
+    def close(self) -> None:
+        self.view.close()

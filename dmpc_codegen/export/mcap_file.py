@@ -18,7 +18,7 @@ from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 from ..config import Config
 from ..sim.output import read_run
 from .channels import RunChannels
-from .plans import PlanSeries, plans_in_force, read_plans
+from ..plans import PlanSeries, plans_in_force, read_plans
 
 PROFILE = "dmpc-codegen"
 

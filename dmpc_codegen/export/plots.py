@@ -3,6 +3,7 @@ message latency and plan age of each agent over time (matplotlib, headless)."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import matplotlib
@@ -53,17 +54,24 @@ def view_3d(ax, config: Config, rows: list[dict]) -> None:
 
 
 def _save(fig, path: Path) -> Path:
+    """Save atomically (a partial file renamed into place)."""
     fig.tight_layout()
-    fig.savefig(path, metadata={"Software": None})
-    plt.close(fig)
+    partial = path.with_name(f".{path.name}.partial")
+    try:
+        fig.savefig(partial, format="png", metadata={"Software": None})
+        os.replace(partial, path)
+    finally:
+        plt.close(fig)
+        partial.unlink(missing_ok=True)
     return path
 
 
-def plot_view_3d(run_dir: str | Path, config: Config, rows: list[dict], title: str) -> Path:
+def plot_view_3d(run_dir: str | Path, config: Config, rows: list[dict], summary) -> Path:
     fig = plt.figure(figsize=(7, 5.5), dpi=110)
     ax = fig.add_subplot(projection="3d")
     view_3d(ax, config, rows)
-    ax.set_title(title, fontsize=9)
+    landed = "landed" if summary["landed"] else "did not land"
+    ax.set_title(f"{summary['algorithm']} (N={summary['horizon']}): {landed}", fontsize=9)
     return _save(fig, Path(run_dir) / VIEW_3D)
 
 

@@ -19,13 +19,14 @@ from pathlib import Path
 
 from ..config import Config
 from ..errors import DmpcError
+from ..plans import write_plans
 from ..record.columns import ROW_NAMES, unknown_columns
 from ..record.summary import RunSummary
 from .run_reader import CONFIG, SUMMARY, TIMESERIES, read_run
 
 MARKER = ".dmpc-run"
 """Marks a directory written by :func:`write_run` (so it may be replaced)."""
-RUN_SUFFIXES = (".json", ".csv", ".yaml", ".png", ".mcap")
+RUN_SUFFIXES = (".json", ".csv", ".yaml", ".png", ".mcap", ".npz")
 """Files of these kinds in a directory without :data:`MARKER` count as an older run's."""
 
 __all__ = ["write_run", "check_run_dir", "read_run", "write_timeseries", "SUMMARY", "TIMESERIES",
@@ -37,12 +38,15 @@ class RunDirectoryError(DmpcError):
 
 
 def write_run(run_dir: str | Path, config: Config, rows: list[dict], summary: RunSummary,
-              plots: bool = True) -> Path:
-    """Write everything a run produced, atomically; returns the directory."""
+              plots: bool = True, plans=None) -> Path:
+    """Write everything a run produced, atomically; returns the directory. ``plans``: the
+    agents' plans ({role: PlanSeries}, written as plans.npz)."""
     run_dir = check_run_dir(run_dir)
     staging = Path(tempfile.mkdtemp(prefix=f".{run_dir.name}.tmp-", dir=run_dir.parent))
     try:
         _write_files(staging, config, rows, summary, plots)
+        if plans:
+            write_plans(staging, plans)
         _replace(staging, run_dir)
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)

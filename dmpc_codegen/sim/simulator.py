@@ -17,6 +17,7 @@ from ..agents.guard import StaleGuard
 from ..agents.messages import message_step
 from ..backends import solver_factory
 from ..config import Config
+from ..plans import PlanRecorder, PlanSeries
 from ..plants import UAVPlant, USVPlant
 from ..record.columns import (safety_fields, time_fields, uav_command_fields, uav_state_fields,
                               usv_command_fields, usv_state_fields)
@@ -32,6 +33,8 @@ class RunResult:
     rows: list[dict]
     summary: RunSummary
     counters: dict = field(default_factory=dict)
+    plans: dict[str, PlanSeries] | None = None
+    """Each agent's plans, as emitted (plans.npz)."""
 
 
 def state_row(step: int, config: Config, uav: UAVPlant, usv: USVPlant, link_down: bool) -> dict:
@@ -47,8 +50,9 @@ def state_row(step: int, config: Config, uav: UAVPlant, usv: USVPlant, link_down
 class ClosedLoop:
     """Both agents, the stale-plan guard, both plants and both links of one run."""
 
-    def __init__(self, config: Config, algorithm: str, solvers):
+    def __init__(self, config: Config, algorithm: str, solvers, plans: PlanRecorder | None = None):
         self.config = config
+        self.plans = plans or PlanRecorder()
         self.uav_agent, self.usv_agent = make_agents(config, solvers, algorithm)
         self.guard = (StaleGuard(config, solvers, algorithm)
                       if config.safety.stale_guard_s is not None else None)
@@ -77,6 +81,8 @@ class ClosedLoop:
         row["usv_ms"] = (time.perf_counter() - start) * 1e3
         row.update(uav_command_fields(out_uav.command, out_uav.attitude))
         row.update(usv_command_fields(out_usv.command))
+        self.plans.record("uav", k, out_uav.outbox, out_uav.info)
+        self.plans.record("usv", k, out_usv.outbox, out_usv.info)
         for message in out_uav.outbox:
             self.up.send(message, k)
         for message in out_usv.outbox:
@@ -101,15 +107,18 @@ class ClosedLoop:
 
 def simulate(config: Config, algorithm: str | None = None, backend: str = "python",
              solver_dir=None, progress: Callable[[int, int], None] | None = None,
-             solvers=None, stop: Callable[[dict], bool] | None = None) -> RunResult:
+             solvers=None, stop: Callable[[dict], bool] | None = None,
+             plans: PlanRecorder | None = None) -> RunResult:
     """Run one landing; stops at touchdown (height ≤ landing tolerance) or after duration_s.
 
     ``solvers`` replaces the backend's solver factory (e.g. a benchmark baseline), and
     ``stop(row)``, called after each step with its time-series row (``uav_ms``, ``usv_ms``…),
-    ends the run early when it returns True.
+    ends the run early when it returns True. ``plans`` records the agents' plans (a caller
+    passes its own to read them during the run).
     """
     algorithm = algorithm or config.algorithm
-    loop = ClosedLoop(config, algorithm, solvers or solver_factory(backend, config, solver_dir))
+    loop = ClosedLoop(config, algorithm, solvers or solver_factory(backend, config, solver_dir),
+                      plans)
     steps = int(round(config.duration_s / config.sample_time))
     rows: list[dict] = []
     wall = time.perf_counter()
@@ -126,4 +135,4 @@ def simulate(config: Config, algorithm: str | None = None, backend: str = "pytho
     rows.append(final)
     wall = time.perf_counter() - wall
     summary = summarize(config, algorithm, backend, rows, counters, wall)
-    return RunResult(config, algorithm, backend, rows, summary, counters)
+    return RunResult(config, algorithm, backend, rows, summary, counters, loop.plans.series)

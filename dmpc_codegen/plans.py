@@ -1,4 +1,5 @@
-"""Each agent's predicted plan at every step: recorded during a run, stored in ``plans.npz``.
+"""Each agent's predicted plan at every step: recorded during a run (simulated or deployed),
+stored in a run directory's ``plans.npz``.
 
 A plan is the agent's own predicted trajectory as points [x, y, h] (m: world x, y and the
 height above the pad); h is NaN where the agent plans only horizontally (the exchanged plans
@@ -22,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..agents.messages import TrajectoryMessage
-from ..errors import DmpcError
+from .agents.messages import TrajectoryMessage
+from .errors import DmpcError
 
 PLANS = "plans.npz"
 ROLES = ("uav", "usv")
