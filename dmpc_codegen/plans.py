@@ -82,6 +82,11 @@ class PlanRecorder:
         if plan is not None:
             self.series[role].add(step, *plan)
 
+    def recorded(self) -> dict[str, PlanSeries] | None:
+        """The series of the agents that emitted plans (None: neither did, e.g. Algorithm 1,
+        whose messages are states and inputs)."""
+        return {role: s for role, s in self.series.items() if s.step} or None
+
 
 def write_plans(run_dir: str | Path, series: dict[str, PlanSeries]) -> Path:
     """Write ``plans.npz`` atomically (a temporary file renamed into place)."""
@@ -105,15 +110,16 @@ def write_plans(run_dir: str | Path, series: dict[str, PlanSeries]) -> Path:
 
 
 def read_plans(run_dir: str | Path) -> dict[str, PlanSeries] | None:
-    """The plans of a run directory, or None when it has no ``plans.npz``."""
+    """The plans of a run directory, or None when it has no ``plans.npz`` (or no plan in it)."""
     path = Path(run_dir) / PLANS
     if not path.is_file():
         return None
     try:
         with np.load(path) as data:
-            return {role: _series(data, role) for role in ROLES if f"{role}_step" in data}
+            series = {role: _series(data, role) for role in ROLES if f"{role}_step" in data}
     except (ValueError, KeyError, OSError) as exc:
         raise DmpcError(f"{path}: not a plans file ({exc})") from None
+    return {role: s for role, s in series.items() if s.step} or None
 
 
 def _series(data, role: str) -> PlanSeries:

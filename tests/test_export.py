@@ -322,3 +322,12 @@ def test_deployment_plot_shows_latency_and_plan_age(run_dir, tmp_path):
     np.testing.assert_array_equal(age.lines[0].get_ydata(), [k % 3 for k in range(steps)])
     plt.close(fig)
     assert plot_deployment(tmp_path, logs, 0.05) == tmp_path / DEPLOYMENT
+
+
+def test_algorithm_1_exchanges_no_plans_and_records_none(tmp_path):
+    (tmp_path / "s.yaml").write_text(SCENARIO.format(root=ROOT).replace("3.0", "0.5"))
+    result = simulate(load_config(str(tmp_path / "s.yaml")), "centralized")
+    assert result.plans is None
+    out = write_run(tmp_path / "run", result.config, result.rows, result.summary, plots=False,
+                    plans=result.plans)
+    assert not (out / "plans.npz").exists() and load_run(out).plans is None

@@ -135,4 +135,4 @@ def simulate(config: Config, algorithm: str | None = None, backend: str = "pytho
     rows.append(final)
     wall = time.perf_counter() - wall
     summary = summarize(config, algorithm, backend, rows, counters, wall)
-    return RunResult(config, algorithm, backend, rows, summary, counters, loop.plans.series)
+    return RunResult(config, algorithm, backend, rows, summary, counters, loop.plans.recorded())
