@@ -3,8 +3,10 @@
 One paced simulation (as ``simulate --foxglove`` runs it) with a live view and a loopback
 client subscribed to every channel; the feed alternates blocks of steps with the view on and
 off, so both sides see the same machine load. Per step it measures the control loop's work
-(agents, links, plants: from waking up to the next hook call) and the hook's own cost
-(handing the row to the view's queue).
+(agents, links, plants: from waking up to the next hook call), the hand-over (queueing the
+row; it includes the publisher thread taking the GIL to publish it, time the loop would
+otherwise sleep) and the wake-up lateness (when the loop resumes after the hook, against
+the next step's due time: what the publisher costs the control loop).
 
     .venv/bin/python scripts/foxglove_overhead.py [SCENARIO] [--block 20]
 """
@@ -53,7 +55,7 @@ def main() -> None:
     timed, off = TimedView(view), Off()
     feed = RealTimeFeed(view, config.sample_time, plans=recorder.series)
     samples = {"on": [], "off": []}
-    last = {"exit": time.perf_counter()}
+    last = {"exit_prev": time.perf_counter()}
 
     def hook(row: dict) -> bool:
         enter = time.perf_counter()
@@ -61,9 +63,12 @@ def main() -> None:
         feed.view, timed.seconds = (timed if mode == "on" else off), 0.0
         before = time.perf_counter()
         feed(row)
+        exit_ = time.perf_counter()
+        due = feed.start + (int(row["step"]) + 1) * config.sample_time
         if int(row["step"]) >= args.block:  # the first block includes building the solvers
-            samples[mode].append((enter - last["exit"], before - enter + timed.seconds))
-        last["exit"] = time.perf_counter()
+            samples[mode].append((enter - last["exit_prev"], before - enter + timed.seconds,
+                                  max(time.monotonic() - due, 0.0)))
+        last["exit_prev"] = exit_
         return False
 
     try:
@@ -74,12 +79,14 @@ def main() -> None:
     received = sum(len(v) for v in probe.received.values())
     print(f"{args.scenario}: {result.summary['steps']} steps at T_s = {config.sample_time} s, "
           f"real-time paced, blocks of {args.block}; client received {received} messages")
-    print(f"{'view':<5} {'steps':>5} {'loop work median':>17} {'p95':>8} {'mean':>8} "
-          f"{'hook median':>12} {'hook max':>9}   (ms)")
+    print(f"{'view':<5} {'steps':>5} | {'loop work median':>16} {'p95':>7} {'mean':>7} | "
+          f"{'hand-over median':>16} {'p95':>7} | {'wake-up late median':>19} {'p95':>7} "
+          f"{'max':>7}   (ms)")
     for mode in ("off", "on"):
-        work, hook_s = (np.array(x) * 1e3 for x in zip(*samples[mode]))
-        print(f"{mode:<5} {len(work):>5} {np.median(work):>17.3f} {np.percentile(work, 95):>8.3f} "
-              f"{work.mean():>8.3f} {np.median(hook_s):>12.4f} {hook_s.max():>9.4f}")
+        work, hand, late = (np.array(x) * 1e3 for x in zip(*samples[mode]))
+        print(f"{mode:<5} {len(work):>5} | {np.median(work):>16.3f} {np.percentile(work, 95):>7.3f} "
+              f"{work.mean():>7.3f} | {np.median(hand):>16.3f} {np.percentile(hand, 95):>7.3f} | "
+              f"{np.median(late):>19.3f} {np.percentile(late, 95):>7.3f} {late.max():>7.3f}")
 
 
 if __name__ == "__main__":

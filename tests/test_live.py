@@ -37,7 +37,7 @@ def view():
 
 
 def test_live_server_delivers_the_run_to_a_loopback_client(view):
-    ts = view.channels.config.sample_time
+    ts = view.config.sample_time
     wanted = {"/tf", "/landing", "/uav/command", "/scene"}
     assert set(topics(plans=False)) >= wanted
     probe = Probe(view.port, wanted)
@@ -75,7 +75,7 @@ def test_real_time_feed_paces_the_loop_to_the_sample_period(view):
 
 def test_a_port_in_use_is_a_one_line_error(view):
     with pytest.raises(DmpcError, match="--foxglove-port: cannot serve on 127.0.0.1:"):
-        LiveView(view.channels.config, port=view.port, plans=False)
+        LiveView(view.config, port=view.port, plans=False)
 
 
 def free_port() -> int:

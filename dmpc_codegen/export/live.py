@@ -1,25 +1,23 @@
 """A run as it happens, on foxglove-sdk's WebSocket server (Foxglove: *Open connection ▸
 Foxglove WebSocket*, ``ws://localhost:8765``): the same channels as an exported MCAP file.
 
-The control loop only hands each row (and the plans in force) to a queue; a worker thread
-builds and sends the messages, so a slow or absent viewer never delays a step.
+The server and the message building run in their own process: the control loop only puts
+each row (and the plans in force) on a queue, so neither a viewer nor the publisher can take
+the loop's time (a publisher thread would, by holding the GIL when a step is due).
 """
 
 from __future__ import annotations
 
-import queue
-import threading
+import multiprocessing
 import time
 
-import foxglove
-
-from ..config import Config
+from ..config import Config, config_from_dict
 from ..errors import DmpcError
-from .channels import STATIC_REPEAT_STEPS, RunChannels
 from ..plans import PlanRecorder, plans_in_force
 
 DEFAULT_PORT = 8765
-_STOP = object()
+START_TIMEOUT_S = 60.0
+"""The publisher process imports foxglove-sdk and starts the server within this time."""
 
 
 class LiveView:
@@ -27,51 +25,81 @@ class LiveView:
 
     def __init__(self, config: Config, port: int = DEFAULT_PORT, host: str = "127.0.0.1",
                  plans: bool = True, deploy: bool = False):
-        self.context = foxglove.Context()
-        try:
-            self.server = foxglove.start_server(name="dmpc-codegen", host=host, port=port,
-                                                context=self.context)
-        except (RuntimeError, OSError) as exc:
-            raise DmpcError(f"--foxglove-port: cannot serve on {host}:{port} ({exc})") from None
-        self.channels = RunChannels(self.context, config, plans=plans, deploy=deploy)
-        self.queue: queue.SimpleQueue = queue.SimpleQueue()
-        self.error: BaseException | None = None
-        self.worker = threading.Thread(target=self._publish, name="foxglove-live", daemon=True)
-        self.worker.start()
-
-    @property
-    def port(self) -> int:
-        return self.server.port
+        self.config = config
+        spawn = multiprocessing.get_context("spawn")  # no fork of a process running solvers
+        self.queue = spawn.Queue()
+        self.status, child_status = spawn.Pipe(duplex=False)
+        self.process = spawn.Process(target=_serve, name="foxglove-live", daemon=True,
+                                     args=(config.to_dict(), host, port, plans, deploy,
+                                           self.queue, child_status))
+        self.process.start()
+        kind, detail = (self.status.recv() if self.status.poll(START_TIMEOUT_S)
+                        else ("error", "the publisher process did not start"))
+        if kind == "error":
+            self.process.join(5)
+            raise DmpcError(f"--foxglove-port: cannot serve on {host}:{port} ({detail})")
+        self.port: int = detail
 
     def submit(self, row: dict, plans: dict | None = None, role: str | None = None) -> None:
         """Queue one row (``role``: a deployed agent's own log row); never blocks."""
         self.queue.put((row, plans, role))
 
-    def _publish(self) -> None:
-        try:
-            self._publish_queued()
-        except BaseException as exc:  # noqa: BLE001 (re-raised by close(), in the caller)
-            self.error = exc
-
-    def _publish_queued(self) -> None:
-        published = 0
-        while (item := self.queue.get()) is not _STOP:
-            row, plans, role = item
-            if role is not None:
-                self.channels.publish_deploy(role, row)
-                continue
-            if published % STATIC_REPEAT_STEPS == 0:  # late joiners get the scene too
-                self.channels.publish_static(int(row["step"]))
-            self.channels.publish_row(row, plans)
-            published += 1
-
     def close(self) -> None:
-        """Send what is queued, then stop the server."""
-        self.queue.put(_STOP)
-        self.worker.join()
-        self.server.stop()
-        if self.error is not None:
-            raise self.error
+        """Publish what is queued, then stop the server and its process."""
+        self.queue.put(None)
+        self.process.join(START_TIMEOUT_S)
+        failure = self._reported_failure()
+        if self.process.is_alive():
+            self.process.terminate()
+            failure = failure or "the publisher process did not stop"
+        if failure or self.process.exitcode:
+            raise DmpcError(f"foxglove live view: {failure or f'exit {self.process.exitcode}'}")
+
+
+    def _reported_failure(self) -> str | None:
+        try:
+            return self.status.recv()[1] if self.status.poll(0) else None
+        except EOFError:  # the process ended without a report: it stopped cleanly
+            return None
+
+
+def _serve(config: dict, host: str, port: int, plans: bool, deploy: bool, rows, status) -> None:
+    """The publisher process: the server, then every queued row until None."""
+    import foxglove  # noqa: PLC0415 (only in this process)
+
+    from .channels import RunChannels  # noqa: PLC0415
+
+    context = foxglove.Context()
+    try:
+        server = foxglove.start_server(name="dmpc-codegen", host=host, port=port,
+                                       context=context)
+    except (RuntimeError, OSError) as exc:
+        status.send(("error", str(exc)))
+        return
+    status.send(("ready", server.port))
+    try:
+        publish_queued(RunChannels(context, config_from_dict(config), plans, deploy), rows)
+    except Exception as exc:  # noqa: BLE001 (reported to the parent at close)
+        status.send(("error", f"{type(exc).__name__}: {exc}"))
+    finally:
+        server.stop()
+
+
+def publish_queued(channels, rows) -> None:
+    """Publish (row, plans, role) items from ``rows`` until None; the static scene first and
+    every STATIC_REPEAT_STEPS rows, for viewers that join late."""
+    from .channels import STATIC_REPEAT_STEPS  # noqa: PLC0415
+
+    published = 0
+    while (item := rows.get()) is not None:
+        row, plans, role = item
+        if role is not None:
+            channels.publish_deploy(role, row)
+            continue
+        if published % STATIC_REPEAT_STEPS == 0:
+            channels.publish_static(int(row["step"]))
+        channels.publish_row(row, plans)
+        published += 1
 
 
 class RealTimeFeed:
