@@ -9,6 +9,7 @@ the loop's time (a publisher thread would, by holding the GIL when a step is due
 from __future__ import annotations
 
 import multiprocessing
+import signal
 import time
 
 from ..config import Config, config_from_dict
@@ -65,6 +66,8 @@ class LiveView:
 
 def _serve(config: dict, host: str, port: int, plans: bool, deploy: bool, rows, status) -> None:
     """The publisher process: the server, then every queued row until None."""
+    # Ctrl-C reaches the whole process group: the parent stops this process (close()).
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     import foxglove  # noqa: PLC0415 (only in this process)
 
     from .channels import RunChannels  # noqa: PLC0415
