@@ -111,7 +111,7 @@ def test_M5_a_full_disk_leaves_the_previous_run_intact(tmp_path, monkeypatch, ru
 def test_M5_no_plots_removes_the_previous_plots(tmp_path, short):
     out = tmp_path / "run"
     code, output = run_cli("simulate", short, "--algorithm", "centralized", "--out", out)
-    assert code == 0 and len(list(out.glob("*.png"))) == 3, output
+    assert code == 0 and len(list(out.glob("*.png"))) == 4, output  # 3 + the 3-D view
     code, output = run_cli("simulate", short, "--algorithm", "centralized", "--out", out,
                            "--no-plots")
     assert code == 0, output

@@ -8,7 +8,6 @@ import click
 
 from dmpc_codegen.backends import BACKENDS
 from dmpc_codegen.config import ALGORITHMS, load_config
-from dmpc_codegen.export.plots import plot_view_3d
 from dmpc_codegen.record.summary import RunSummary
 from dmpc_codegen.sim.output import check_run_dir, read_run, write_run
 from dmpc_codegen.sim.plots import plot_run
@@ -129,8 +128,6 @@ def simulate(scenario: str | None, config_path: str | None, algorithm: str | Non
         bar.update(steps - state["done"])
     run_dir = write_run(out_dir, config, result.rows, result.summary, plots=not no_plots,
                         plans=result.plans)
-    if not no_plots:
-        plot_view_3d(run_dir, config, result.rows, result.summary)
     click.echo(f"run directory: {run_dir}")
     echo_summary(result.summary)
     exit_if_strict(strict, result.summary)
@@ -162,7 +159,6 @@ def plot(run_dir: str | None, merge: tuple[str, str] | None, out_dir: str | None
     config, rows, summary = read_run(run_dir)
     for path in plot_run(run_dir, config, rows, summary):
         click.echo(str(path))
-    click.echo(str(plot_view_3d(run_dir, config, rows, summary)))
     if merge:
         click.echo(str(plot_deployed(run_dir, *merge, config.sample_time)))
     exit_if_strict(strict and bool(merge), summary)

@@ -81,7 +81,8 @@ def altitude_time(ax, config: Config, rows: list[dict]) -> None:
 
 def plot_run(run_dir: str | Path, config: Config, rows: list[dict],
              summary: RunSummary) -> list[Path]:
-    """Write the three PNGs into ``run_dir`` (each atomically); returns their paths."""
+    """Write the three PNGs and the 3-D view into ``run_dir`` (each atomically); returns their
+    paths."""
     run_dir = Path(run_dir)
     paths = []
     for name, draw in zip(PLOTS, (lambda ax: altitude_vs_distance(ax, config, rows),
@@ -99,4 +100,6 @@ def plot_run(run_dir: str | Path, config: Config, rows: list[dict],
             plt.close(fig)
             partial.unlink(missing_ok=True)
         paths.append(run_dir / name)
+    from ..export.plots import plot_view_3d  # noqa: PLC0415 (the 3-D view: export's module)
+    paths.append(plot_view_3d(run_dir, config, rows, summary))
     return paths
