@@ -5,8 +5,8 @@ command line; :class:`dmpc_codegen.backends.compiled.CompiledSolver` loads the r
 """
 
 from .folder import default_out_dir, folder_name, symbol_prefix
-from .pipeline import (GeneratedSolver, generate_solver, generate_solvers, multi_solver_test,
-                       wanted_manifest)
+from .multi import multi_solver_test
+from .pipeline import GeneratedSolver, generate_solver, generate_solvers, wanted_manifest
 
 __all__ = ["GeneratedSolver", "default_out_dir", "folder_name", "generate_solver",
            "generate_solvers", "multi_solver_test", "symbol_prefix", "wanted_manifest"]
