@@ -166,3 +166,24 @@ def test_cascade_sweeps_say_what_they_sweep():
            "formulation": "sparse", "quantity": "outer", "max_n": 900, "capped": False,
            "budget_exhausted": False, "paper_n": 340, "at_max": None}
     assert "| cascade (outer) (outer N, N_in = min(60, N)) | sparse |" in format_table([row], "python")
+
+
+def test_outputs_are_replaced_whole_or_not_at_all(tmp_path, monkeypatch):
+    """A failing figure leaves the previous figure and no partial file behind."""
+    from dmpc_codegen.bench import horizon_plots
+    from dmpc_codegen.bench.horizon import write_outputs
+
+    data = {"results": [], "backend": "python", "rate_hz": 20.0, "deadline_ms": 50.0,
+            "outer_budget_ms": 250.0, "settings": {"iterations": 100}, "fig5": {}}
+    (tmp_path / "fig5_histogram.png").write_bytes(b"previous")
+
+    def broken(data, path):
+        path.write_bytes(b"half")
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(horizon_plots, "plot_fig5", broken)
+    with pytest.raises(OSError, match="No space left"):
+        write_outputs(data, tmp_path)
+    assert (tmp_path / "fig5_histogram.png").read_bytes() == b"previous"
+    assert "| algorithm |" in (tmp_path / "horizon.md").read_text()
+    assert not [p.name for p in tmp_path.iterdir() if "partial" in p.name]

@@ -37,50 +37,59 @@ def find_max_horizon(meets: Callable[[int], bool], start: int = 50, floor: int =
     """
     if floor < 1 or cap < floor:
         raise ValueError(f"need 1 <= floor <= cap, got floor={floor}, cap={cap}")
-    began = clock()
-    result = SearchResult(None)
-    seen: dict[int, bool] = {}
+    search = _Search(meets, budget_s, clock)
+    lo, hi = search.bracket(min(max(start, floor), cap), floor, cap)
+    if lo is not None and hi is not None:
+        lo, hi = search.bisect(lo, hi, tolerance)
+    search.result.max_n = lo
+    search.result.bracket = (lo, hi)
+    return search.result
 
-    def out_of_time() -> bool:
-        if budget_s is not None and clock() - began >= budget_s:
-            result.budget_exhausted = True
+
+class _Search:
+    """The state of one search: memoized evaluations, the time budget, the result so far."""
+
+    def __init__(self, meets: Callable[[int], bool], budget_s: float | None,
+                 clock: Callable[[], float]):
+        self.meets, self.budget_s, self.clock = meets, budget_s, clock
+        self.began = clock()
+        self.result = SearchResult(None)
+        self.seen: dict[int, bool] = {}
+
+    def out_of_time(self) -> bool:
+        if self.budget_s is not None and self.clock() - self.began >= self.budget_s:
+            self.result.budget_exhausted = True
             return True
         return False
 
-    def evaluate(n: int) -> bool:
-        if n not in seen:
-            seen[n] = bool(meets(n))
-            result.evaluations.append((n, seen[n]))
-        return seen[n]
+    def evaluate(self, n: int) -> bool:
+        if n not in self.seen:
+            self.seen[n] = bool(self.meets(n))
+            self.result.evaluations.append((n, self.seen[n]))
+        return self.seen[n]
 
-    lo = hi = None
-    n = min(max(start, floor), cap)
-    if evaluate(n):
-        lo = n
-        while hi is None and not out_of_time():
+    def bracket(self, n: int, floor: int, cap: int) -> tuple[int | None, int | None]:
+        """(lo, hi): doubling up from a passing n, or halving down from a failing one."""
+        if not self.evaluate(n):
+            return self._halve(n, floor)
+        lo, hi = n, None
+        while hi is None and not self.out_of_time():
             if lo >= cap:
-                result.capped = True
+                self.result.capped = True
                 break
             n = min(2 * lo, cap)
-            if evaluate(n):
-                lo = n
-            else:
-                hi = n
-    else:
-        hi = n
-        while lo is None and hi > floor and not out_of_time():
+            lo, hi = (n, None) if self.evaluate(n) else (lo, n)
+        return lo, hi
+
+    def _halve(self, hi: int, floor: int) -> tuple[int | None, int]:
+        lo = None
+        while lo is None and hi > floor and not self.out_of_time():
             n = max(hi // 2, floor)
-            if evaluate(n):
-                lo = n
-            else:
-                hi = n
-    if lo is not None and hi is not None:
-        while hi - lo > max(1, tolerance * lo) and not out_of_time():
+            lo, hi = (n, hi) if self.evaluate(n) else (None, n)
+        return lo, hi
+
+    def bisect(self, lo: int, hi: int, tolerance: float) -> tuple[int, int]:
+        while hi - lo > max(1, tolerance * lo) and not self.out_of_time():
             mid = (lo + hi) // 2
-            if evaluate(mid):
-                lo = mid
-            else:
-                hi = mid
-    result.max_n = lo
-    result.bracket = (lo, hi)
-    return result
+            lo, hi = (mid, hi) if self.evaluate(mid) else (lo, mid)
+        return lo, hi
