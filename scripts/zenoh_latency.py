@@ -15,7 +15,8 @@ import time
 import numpy as np
 
 from dmpc_codegen.agents.messages import TrajectoryMessage
-from dmpc_codegen.deploy.codec import Decoder, Encoder, Expectation, Kind
+from dmpc_codegen.deploy.admission import Decoder, Expectation
+from dmpc_codegen.deploy.codec import Encoder, Kind
 from dmpc_codegen.deploy.transport import ZenohTransport
 
 

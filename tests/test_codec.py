@@ -11,8 +11,9 @@ from hypothesis import strategies as st
 from dmpc_codegen.agents.messages import InputMessage, StateMessage, TrajectoryMessage
 from dmpc_codegen.config import config_from_dict
 from dmpc_codegen.deploy import codec
-from dmpc_codegen.deploy.codec import (Bye, Decoder, DecodeError, Encoder, Expectation, Hello,
-                                       Kind, Start, expectation_for)
+from dmpc_codegen.deploy.admission import (REPLAY_WINDOW, RESYNC_STEPS, Decoder, Expectation,
+                                           expectation_for)
+from dmpc_codegen.deploy.codec import Bye, DecodeError, Encoder, Hello, Kind, Start
 
 N = 20
 
@@ -28,12 +29,13 @@ def trajectory(start=3, seed=0):
 def test_trajectory_round_trip_and_size():
     message = trajectory()
     data = Encoder("usv").encode(message, send_time=12.5)
-    assert len(data) == codec.message_size(Kind.TRAJECTORY, N, 4) == 30 + (N + 1) * 4 * 8
+    assert len(data) == codec.message_size(Kind.TRAJECTORY, N, 4) == 38 + (N + 1) * 4 * 8
     packet = trajectory_decoder().decode(data, step=5)
-    assert packet.kind == Kind.TRAJECTORY and packet.sender == "usv" and packet.seq == 0
-    assert packet.send_time == 12.5 and packet.iteration == 3 and packet.horizon == N
+    h = packet.header
+    assert h.kind == Kind.TRAJECTORY and h.sender == "usv" and h.seq == 0 and h.session == 0
+    assert h.send_time == 12.5 and h.iteration == 3 and h.sent_step == 3 and h.horizon == N
     assert np.array_equal(packet.message.trajectory, message.trajectory)
-    assert packet.message.start_step == 3
+    assert packet.message.start_step == 3 and packet.message.sent_step == 3
 
 
 def test_float32_payload_is_half_the_size():
@@ -53,49 +55,52 @@ def test_centralized_state_and_input_round_trip():
     assert np.array_equal(state.state, np.arange(4.0))
     u = at_usv.decode(enc_uav.encode(InputMessage("uav", 7, np.array([0.5, -1.0]))), 8).message
     assert isinstance(u, InputMessage) and np.array_equal(u.input, [0.5, -1.0])
-    assert len(enc_usv.encode(StateMessage("usv", 7, np.zeros(4)))) == 30 + 32
+    assert len(enc_usv.encode(StateMessage("usv", 7, np.zeros(4)))) == 38 + 32
 
 
 def test_control_records_round_trip():
     enc, dec = Encoder("usv"), Decoder(Expectation("usv", {}, {}))
-    assert dec.decode(enc.control(Hello(b"12345678", "cascade"))).message == Hello(b"12345678", "cascade")
-    assert dec.decode(enc.control(Start(0.25))).message == Start(0.25)
+    hello = Hello(b"12345678", "cascade", 0xDEADBEEF)
+    assert dec.decode(enc.control(hello)).message == hello
+    assert dec.decode(enc.control(Start(0.25, 7))).message == Start(0.25, 7)
     assert dec.decode(enc.control(Bye("landed"))).message == Bye("landed")
 
 
-def _reject(decoder, data, step, exc):
-    with pytest.raises(exc):
+def _reject(decoder, data, step, reason):
+    with pytest.raises(DecodeError) as info:
         decoder.decode(data, step)
+    assert info.value.reason == reason, info.value
 
 
-def test_each_rejection_has_its_own_error_and_counter():
+def test_each_rejection_has_its_own_reason_and_counter():
     enc, dec = Encoder("usv"), trajectory_decoder()
     first = enc.encode(trajectory(start=10))
     dec.decode(first, 10)
-    _reject(dec, first, 10, codec.Duplicate)
-    second, third = enc.encode(trajectory(start=11)), enc.encode(trajectory(start=12))
-    dec.decode(third, 12)
-    _reject(dec, second, 12, codec.OutOfOrder)
-    _reject(dec, enc.encode(trajectory(start=0)), 40, codec.Stale)
-    _reject(dec, enc.encode(trajectory(start=60)), 40, codec.FromTheFuture)
+    _reject(dec, first, 10, "duplicate")
+    _reject(dec, enc.encode(trajectory(start=0)), 40, "stale")
+    _reject(dec, enc.encode(trajectory(start=60)), 40, "future")
     bad = trajectory().trajectory.copy()
     bad[4, 2] = np.nan
-    _reject(dec, enc.encode(TrajectoryMessage("usv", 41, bad)), 41, codec.NonFinite)
-    _reject(dec, enc.encode(TrajectoryMessage("usv", 41, np.zeros((N, 4)))), 41, codec.WrongSize)
-    _reject(dec, enc.encode(StateMessage("usv", 41, np.zeros(4))), 41, codec.WrongSize)
-    _reject(dec, Encoder("uav").encode(trajectory(start=41)), 41, codec.UnexpectedSender)
+    _reject(dec, enc.encode(TrajectoryMessage("usv", 41, bad)), 41, "non_finite")
+    _reject(dec, enc.encode(TrajectoryMessage("usv", 41, np.zeros((N, 4)))), 41, "wrong_size")
+    _reject(dec, enc.encode(StateMessage("usv", 41, np.zeros(4))), 41, "wrong_size")
+    _reject(dec, Encoder("uav").encode(trajectory(start=41)), 41, "sender")
     flipped = bytearray(enc.encode(trajectory(start=41)))
     flipped[40] ^= 0xFF
-    _reject(dec, bytes(flipped), 41, codec.MalformedMessage)
-    _reject(dec, b"DM\x01", 41, codec.MalformedMessage)
+    _reject(dec, bytes(flipped), 41, "malformed")
+    _reject(dec, b"DM\x01", 41, "malformed")
     body = bytearray(enc.encode(trajectory(start=41))[:-4])
-    body[2] = 9  # version
-    _reject(dec, bytes(body) + struct.pack("<I", zlib.crc32(body)), 41, codec.VersionMismatch)
+    body[2] = 1  # version 1
+    _reject(dec, bytes(body) + struct.pack("<I", zlib.crc32(body)), 41, "version")
+    _reject(dec, Encoder("usv", key=b"k" * 16).encode(trajectory(start=41)), 41, "auth")
+    dec.decode(enc.encode(trajectory(start=41)), 41)  # still accepts good frames
+    dec.lock(9)
+    _reject(dec, enc.encode(trajectory(start=41)), 41, "session")
     assert dec.counters["accepted"] == 2
-    for reason in ("duplicate", "out_of_order", "stale", "future", "non_finite", "wrong_size",
-                   "sender", "malformed", "version"):
+    for reason in ("duplicate", "stale", "future", "non_finite", "wrong_size", "sender",
+                   "malformed", "version", "auth", "session"):
         assert dec.counters[reason] >= 1, reason
-    dec.decode(enc.encode(trajectory(start=41)), 41)  # still accepts good messages
+    assert set(dec.counters) - {"accepted"} <= set(codec.REASONS)
 
 
 @settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -130,11 +135,105 @@ def test_mutated_valid_messages_are_decoded_or_rejected_cleanly(data):
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.lists(st.integers(0, 30), min_size=1, max_size=40))
-def test_sequence_numbers_only_move_forward(order):
+@given(st.lists(st.integers(0, 200), min_size=1, max_size=60))
+def test_replay_window_admits_each_sequence_number_once_within_the_window(order):
+    """Against an independent model of RFC 4303: admitted iff unseen and in (h − W, h + W]."""
     enc = Encoder("usv")
-    messages = [enc.encode(trajectory(start=0)) for _ in range(31)]
+    messages = [enc.encode(trajectory(start=0)) for _ in range(201)]
     dec = trajectory_decoder(max_age=10**6)
-    accepted = [p.seq for i in order if (p := dec.accept(messages[i], 0)) is not None]
-    assert accepted == sorted(set(accepted))
+    highest, seen, expected = None, set(), []
+    for i in order:
+        ok = i not in seen and (highest is None or highest - REPLAY_WINDOW < i <= highest + REPLAY_WINDOW)
+        if ok:
+            seen.add(i)
+            highest = i if highest is None else max(highest, i)
+        expected.append(ok)
+    assert [dec.accept(messages[i], 0) is not None for i in order] == expected
     assert dec.counters["accepted"] + dec.rejected() == len(order)
+
+
+def _with_seq(frame: bytes, seq: int) -> bytes:
+    """A copy of ``frame`` with another sequence number and a valid CRC (a forgery)."""
+    body = bytearray(frame[:-4])
+    struct.pack_into("<I", body, 10, seq)
+    return _resealed(bytes(body))
+
+
+def test_H3_forged_sequence_number_costs_at_most_one_message():
+    """One frame with sequence number 0xFFFFFFF0 (valid header and CRC) used to make the
+    decoder reject every later real frame as out of order."""
+    enc, dec = Encoder("usv"), trajectory_decoder()
+    real = [enc.encode(trajectory(start=k), sent_step=k) for k in range(130)]
+    for k in range(5):
+        dec.decode(real[k], k)
+    with pytest.raises(DecodeError) as info:
+        dec.decode(_with_seq(real[5], 0xFFFFFFF0), 5)
+    assert info.value.reason == "beyond_window"
+    accepted = sum(dec.accept(real[k], k) is not None for k in range(5, 130))
+    assert accepted == 125  # every real frame after the forgery
+
+
+def test_H3_forgery_inside_the_window_costs_exactly_the_frame_it_collides_with():
+    enc, dec = Encoder("usv"), trajectory_decoder()
+    real = [enc.encode(trajectory(start=k), sent_step=k) for k in range(40)]
+    for k in range(5):
+        dec.decode(real[k], k)
+    dec.decode(_with_seq(real[5], 12), 5)  # admitted: the CRC cannot tell (see --key-file)
+    lost = [k for k in range(5, 40) if dec.accept(real[k], k) is None]
+    assert lost == [12]
+
+
+def test_H3_replayed_frames_are_rejected():
+    enc, dec = Encoder("usv"), trajectory_decoder(max_age=10**6)
+    real = [enc.encode(trajectory(start=k), sent_step=k) for k in range(REPLAY_WINDOW + 10)]
+    for k, frame in enumerate(real):
+        dec.decode(frame, k)
+    _reject(dec, real[-3], len(real), "duplicate")
+    _reject(dec, real[0], len(real), "replay")
+
+
+def test_H3_frames_of_another_session_are_rejected_as_such():
+    dec = trajectory_decoder()
+    dec.lock(0x1234)
+    ours, other = Encoder("usv", session=0x1234), Encoder("usv", session=0x9999)
+    dec.decode(ours.encode(trajectory(start=3)), 3)
+    with pytest.raises(DecodeError) as info:
+        dec.decode(other.encode(trajectory(start=3)), 3)
+    assert info.value.reason == "session" and info.value.frame.header.session == 0x9999
+    assert dec.counters == {"accepted": 1, "session": 1}
+
+
+def test_H3_a_gap_longer_than_the_window_resynchronizes_after_silence():
+    """A sender that kept counting through a long outage is re-admitted, not locked out."""
+    enc, dec = Encoder("usv"), trajectory_decoder(max_age=10**6)
+    frames = [enc.encode(trajectory(start=k), sent_step=k) for k in range(400)]
+    for k in range(10):
+        dec.decode(frames[k], k)
+    # Frames 10..309 never arrive (300 > W); the outage lasted 300 steps.
+    assert dec.accept(frames[310], 310) is not None and dec.window.resyncs == 1
+    assert all(dec.accept(frames[k], k) is not None for k in range(311, 320))
+    # Without the silence, the same jump is a forgery.
+    _reject(dec, _with_seq(frames[320], 1000), 320, "beyond_window")
+    assert RESYNC_STEPS < REPLAY_WINDOW
+
+
+def test_H3_hmac_key_required_and_checked():
+    key = b"0123456789abcdef"
+    dec = Decoder(Expectation("usv", {Kind.TRAJECTORY: (N, 4)}, {Kind.TRAJECTORY: N}), key=key)
+    good = Encoder("usv", key=key).encode(trajectory(start=3))
+    assert len(good) == codec.message_size(Kind.TRAJECTORY, N, 4, authenticated=True)
+    assert dec.decode(good, 3).message.start_step == 3
+    _reject(dec, Encoder("usv").encode(trajectory(start=4)), 4, "auth")
+    _reject(dec, Encoder("usv", key=b"another key 1234").encode(trajectory(start=4)), 4, "auth")
+    forged = _with_seq(Encoder("usv", key=key).encode(trajectory(start=5)), 99)
+    _reject(dec, forged, 5, "auth")  # a valid CRC is not enough with a key
+    with pytest.raises(ValueError):
+        Encoder("usv", key=b"short")
+
+
+def test_H3_sent_step_travels_separately_from_the_plan_start():
+    """A resent cascade reference: the shift uses start_step, the age uses sent_step."""
+    message = TrajectoryMessage("usv", 10, np.zeros((N + 1, 4)), sent_step=15)
+    packet = trajectory_decoder().decode(Encoder("usv").encode(message), 16)
+    assert packet.message.start_step == 10 and packet.message.sent_step == 15
+    assert packet.header.iteration == 10 and packet.header.sent_step == 15

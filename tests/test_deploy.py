@@ -2,16 +2,19 @@
 
 Small horizon (N = 20) and the interpreted backend; one more landing uses compiled solvers,
 generated for the test (or taken from $DMPC_TEST_GENERATED). Each landing runs in real time
-(~11 s); every process still running at the end of a test is killed.
+(~11 s, marked ``realtime``); every process still running at the end of a test is killed.
+The bad-option tests start no landing.
 """
 
 import json
 import os
 import signal
 import socket
+import struct
 import subprocess
 import sys
 import time
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -55,7 +58,7 @@ class Pair:
             cmd = [*CLI, "agent", role, "--config", config, "--backend", backend,
                    "--log", str(self.logs[role]), "--start-timeout", "30", *endpoint, *extra]
             if solvers:
-                cmd += ["--solvers", solvers]
+                cmd += ["--solver-dir", solvers]
             self.procs[role] = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE,
                                                 stderr=subprocess.STDOUT, text=True)
 
@@ -119,6 +122,7 @@ def land(pairs, tmp_path, **kwargs):
     return pair, config, rows, summary
 
 
+@pytest.mark.realtime
 def test_nominal_landing_over_zenoh(pairs, tmp_path):
     pair, config, rows, summary = land(pairs, tmp_path)
     assert summary["landed"], summary
@@ -131,7 +135,7 @@ def test_nominal_landing_over_zenoh(pairs, tmp_path):
     assert deployment["usv_stop_reason"] == "uav_landed"
     assert deployment["usv_extrapolated_steps"] == 0 and deployment["guard_steps"] == 0
     assert deployment["uav_decoder"].get("accepted", 0) > 150
-    assert deployment["uav_message_bytes"]["trajectory"] == 30 + 21 * 4 * 8
+    assert deployment["uav_message_bytes"]["trajectory"] == 38 + 21 * 4 * 8
     # The same agents as in simulation, so (to within timing jitter) the same landing.
     simulated = simulate(config).summary
     assert summary["landing_time_s"] == pytest.approx(simulated["landing_time_s"], abs=0.25)
@@ -144,6 +148,7 @@ def test_nominal_landing_over_zenoh(pairs, tmp_path):
     assert json.loads((out / "summary.json").read_text())["landed"] is True
 
 
+@pytest.mark.realtime
 def test_distributed_stays_safe_through_a_drop_window(pairs, tmp_path):
     _, config, rows, summary = land(pairs, tmp_path, extra=["--drop-window", "4:2.5"])
     assert summary["safety_violation_steps"] == 0, summary
@@ -158,6 +163,7 @@ def test_distributed_stays_safe_through_a_drop_window(pairs, tmp_path):
     assert summary["deployment"]["guard_steps"] > 0
 
 
+@pytest.mark.realtime
 def test_uav_stays_out_of_the_danger_region_when_the_usv_dies(pairs, tmp_path):
     pair = pairs(tmp_path, scenario(tmp_path, duration=9.0))
     deadline = time.monotonic() + 40
@@ -197,6 +203,89 @@ def test_cli_errors_are_one_line(tmp_path):
     assert "Traceback" not in alone.stderr
 
 
+def run_agent(tmp_path, *args, timeout=60):
+    return subprocess.run([*CLI, "agent", *args], cwd=ROOT, capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def one_line_error(result, option):
+    """Exit 2 and a single 'Error: <option>: ...' line on stderr."""
+    errors = [line for line in result.stderr.splitlines() if line.strip()]
+    assert result.returncode == 2, result.stderr
+    assert len(errors) == 1 and errors[0].startswith(f"Error: {option}"), result.stderr
+
+
+def test_M2_a_failed_start_keeps_the_previous_log(tmp_path):
+    log = tmp_path / "usv.jsonl"
+    log.write_text('{"type": "header", "format": "previous run"}\n')
+    alone = run_agent(tmp_path, "usv", "--config", scenario(tmp_path), "--backend", "python",
+                      "--listen", f"tcp/127.0.0.1:{free_port()}", "--start-timeout", "0.5",
+                      "--log", str(log))
+    assert alone.returncode == 2 and "no UAV agent heard" in alone.stderr
+    assert log.read_text() == '{"type": "header", "format": "previous run"}\n'
+    unwritable = run_agent(tmp_path, "usv", "--config", scenario(tmp_path), "--backend", "python",
+                           "--listen", f"tcp/127.0.0.1:{free_port()}", "--log", str(tmp_path))
+    one_line_error(unwritable, "--log")
+
+
+@pytest.mark.parametrize("value", ["nan", "-1", "0", "inf"])
+def test_L10_start_timeout_must_be_positive_and_finite(tmp_path, value):
+    result = run_agent(tmp_path, "uav", "--config", scenario(tmp_path), "--backend", "python",
+                       "--listen", f"tcp/127.0.0.1:{free_port()}", "--start-timeout", value)
+    one_line_error(result, "--start-timeout")
+
+
+@pytest.mark.parametrize("value", ["", "a//b", "/dmpc", "dmpc/*", "a?b"])
+def test_L11_bad_prefix_is_a_one_line_error(tmp_path, value):
+    result = run_agent(tmp_path, "uav", "--config", scenario(tmp_path), "--backend", "python",
+                       "--listen", f"tcp/127.0.0.1:{free_port()}", "--prefix", value)
+    one_line_error(result, "--prefix")
+
+
+@pytest.mark.parametrize("signum, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_L12_an_interrupted_agent_exits_128_plus_the_signal(tmp_path, signum, status):
+    proc = subprocess.Popen([*CLI, "agent", "usv", "--config", scenario(tmp_path), "--backend",
+                             "python", "--listen", f"tcp/127.0.0.1:{free_port()}",
+                             "--log", str(tmp_path / "usv.jsonl")],
+                            cwd=ROOT, stderr=subprocess.PIPE, text=True)
+    try:
+        assert "waiting for the UAV agent" in proc.stderr.readline()
+        proc.send_signal(signum)
+        assert proc.wait(timeout=30) == status
+    finally:
+        proc.kill()
+        proc.communicate()
+
+
+def test_L13_guard_after_is_reported_under_its_own_name(tmp_path):
+    result = run_agent(tmp_path, "uav", "--config", scenario(tmp_path), "--backend", "python",
+                       "--listen", f"tcp/127.0.0.1:{free_port()}", "--guard-after", "1")
+    one_line_error(result, "--guard-after")
+    assert "stale_guard_s" not in result.stderr
+
+
+@pytest.mark.realtime
+def test_L15_config_mismatch_says_config_differs(tmp_path):
+    port = free_port()
+    other = tmp_path / "other.yaml"
+    other.write_text(SCENARIO.format(root=ROOT, duration=20.0).replace("horizon: 20\n", "horizon: 30\n", 1))
+    uav = subprocess.Popen([*CLI, "agent", "uav", "--config", scenario(tmp_path), "--backend",
+                            "python", "--listen", f"tcp/127.0.0.1:{port}", "--log",
+                            str(tmp_path / "uav.jsonl")], cwd=ROOT, stderr=subprocess.PIPE, text=True)
+    usv = subprocess.Popen([*CLI, "agent", "usv", "--config", str(other), "--backend", "python",
+                            "--peer", f"tcp/127.0.0.1:{port}", "--log", str(tmp_path / "usv.jsonl")],
+                           cwd=ROOT, stderr=subprocess.PIPE, text=True)
+    try:
+        for role, proc in (("uav", uav), ("usv", usv)):
+            _, err = proc.communicate(timeout=60)
+            assert proc.returncode == 2, (role, err)
+            assert "config differs" in err and "no UAV agent heard" not in err, (role, err)
+    finally:
+        for proc in (uav, usv):
+            proc.kill()
+            proc.communicate()
+
+
 @pytest.fixture(scope="module")
 def generated(tmp_path_factory):
     """Compiled N = 20 solvers of the distributed algorithm ($DMPC_TEST_GENERATED, or built now)."""
@@ -207,13 +296,79 @@ def generated(tmp_path_factory):
     result = subprocess.run([*CLI, "generate", "--config", scenario(tmp), "--algorithm", "distributed",
                              "--out", str(out), "--no-c-test"], cwd=ROOT, capture_output=True,
                             text=True, timeout=300)
-    if result.returncode != 0:
-        pytest.skip(f"compiled solvers could not be generated here: {result.stderr[-300:]}")
+    assert result.returncode == 0, f"generate failed:\n{result.stderr[-2000:]}"
     return str(out)
 
 
+@pytest.mark.realtime
 def test_nominal_landing_with_compiled_solvers(pairs, tmp_path, generated):
     _, config, rows, summary = land(pairs, tmp_path, backend="compiled", solvers=generated)
     assert summary["backend"] == "compiled" and summary["landed"]
     assert summary["safety_violation_steps"] == 0
     assert true_margins(rows, config.safety).min() >= -1e-6
+
+
+def _forger(port: int):
+    """A third Zenoh peer on the UAV's endpoint, publishing as if it were the USV."""
+    import zenoh  # noqa: PLC0415
+
+    from dmpc_codegen.deploy.transport import zenoh_config  # noqa: PLC0415
+    session = zenoh.open(zenoh_config([], [f"tcp/127.0.0.1:{port}"]))
+    return session, session.declare_publisher("dmpc/usv")
+
+
+def _uav_header(pair) -> dict:
+    for line in pair.logs["uav"].read_text().splitlines():
+        record = json.loads(line)
+        if record.get("type") == "header":
+            return record
+    raise AssertionError("no UAV header")
+
+
+@pytest.mark.realtime
+def test_H3_forged_frames_and_a_restarted_usv_cost_no_real_message(pairs, tmp_path):
+    """Mid-landing: a frame of the right session with sequence number 0xFFFFFFF0, a frame of
+    another session, and a second USV agent (a restarted one). The landing goes on with no
+    real message lost; the second USV stops with a one-line error and keeps its old log."""
+    from dmpc_codegen.agents.messages import TrajectoryMessage  # noqa: PLC0415
+    from dmpc_codegen.deploy.codec import Encoder  # noqa: PLC0415
+
+    pair = pairs(tmp_path, scenario(tmp_path))
+    port = int(pair.procs["uav"].args[pair.procs["uav"].args.index("--listen") + 1].rsplit(":", 1)[1])
+    deadline = time.monotonic() + 40
+    while not any(r["t"] >= 2.0 for r in pair.rows("uav")):
+        assert time.monotonic() < deadline and pair.procs["uav"].poll() is None, "no start"
+        time.sleep(0.05)
+    session_id = int(_uav_header(pair)["session_id"], 16)
+    old_log = tmp_path / "restarted_usv.jsonl"
+    old_log.write_text("previous\n")
+    restarted = subprocess.Popen([*CLI, "agent", "usv", "--config", scenario(tmp_path),
+                                  "--backend", "python", "--peer", f"tcp/127.0.0.1:{port}",
+                                  "--log", str(old_log)], cwd=ROOT, stderr=subprocess.PIPE, text=True)
+    session, publisher = _forger(port)
+    try:
+        time.sleep(0.5)
+        step = pair.rows("uav")[-1]["step"] + 1
+        plan = TrajectoryMessage("usv", step, np.zeros((21, 4)))
+        forged = bytearray(Encoder("usv", session=session_id).encode(plan)[:-4])
+        struct.pack_into("<I", forged, 10, 0xFFFFFFF0)
+        publisher.put(bytes(forged) + struct.pack("<I", zlib.crc32(forged)))
+        publisher.put(Encoder("usv", session=session_id ^ 1).encode(plan))
+        _, err = restarted.communicate(timeout=60)
+    finally:
+        session.close()
+        restarted.kill()
+    assert restarted.returncode == 2 and "already in another session" in err, err
+    assert old_log.read_text() == "previous\n"
+    check_exit(pair.wait())
+    config, rows, summary = merge_logs(pair.logs["uav"], pair.logs["usv"])
+    assert summary["landed"] and summary["safety_violation_steps"] == 0, summary
+    assert summary["deployment"]["guard_steps"] == 0
+    assert summary["deployment"]["links"]["usv_to_uav"]["lost"] == 0
+    footer = json.loads(pair.logs["uav"].read_text().splitlines()[-1])
+    assert footer["decoder"]["beyond_window"] == 1
+    assert footer["decoder"]["session"] >= 2  # the other session's frame + the new USV's HELLOs
+    assert footer["peer_restarts"] == 1
+    events = [json.loads(line) for line in pair.logs["uav"].read_text().splitlines()
+              if '"event"' in line]
+    assert [e["event"] for e in events] == ["peer_restarted"]

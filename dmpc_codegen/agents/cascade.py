@@ -52,7 +52,8 @@ class CascadeUAV:
                 result = self.outer.collect(step)
                 if result is not None:
                     self.ref_h, self.ref_v = result
-            outbox.append(TrajectoryMessage("uav", self.ref_h.start_step, self.ref_h.x.copy()))
+            outbox.append(TrajectoryMessage("uav", self.ref_h.start_step, self.ref_h.x.copy(),
+                                             sent_step=step))
         inner_h = track(self.inner_h, step, measured.x_h, self.ref_h, self.N_in)
         # d̄ of the inner vertical problem: the inner horizontal plan against the newest USV
         # plan, so the safety region holds even where the outer reference is out of date.
@@ -99,7 +100,8 @@ class CascadeUSV:
                 self.ref = self._solve_outer(step, measured, self.uav_plan.predict(step, self.N + 1))
             else:
                 self.ref = self.outer.collect(step) or self.ref
-            outbox.append(TrajectoryMessage("usv", self.ref.start_step, self.ref.x.copy()))
+            outbox.append(TrajectoryMessage("usv", self.ref.start_step, self.ref.x.copy(),
+                                             sent_step=step))
         inner = track(self.inner_b, step, measured, self.ref, self.N_in)
         if step % self.c == 0:
             start = step + self.c

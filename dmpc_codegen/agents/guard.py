@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..config import Config, guard_message, minimum_guard_steps
-from ..errors import ConfigError
+from ..errors import ConfigError, DmpcError
 from .base import StepOutput, UAVMeasurement
 from .commands import attitude_commands
 from .planner import Planner
@@ -33,9 +33,15 @@ GUARD_AFTER_S = 1.0
 
 
 class StaleGuard:
-    def __init__(self, config: Config, solvers, algorithm: str, after_steps: int | None = None):
+    """``after_steps`` (e.g. ``--guard-after``) overrides the config; ``source`` names it in
+    errors."""
+
+    def __init__(self, config: Config, solvers, algorithm: str, after_steps: int | None = None,
+                 source: str = "--guard-after"):
         self.config = config
         self.horizon = config.plan_horizon(algorithm)
+        if after_steps is None:
+            source = "safety.stale_guard_s"
         if after_steps is None and config.safety.stale_guard_s is not None:
             after_steps = int(round(config.safety.stale_guard_s / config.sample_time))
         if after_steps is None:
@@ -44,8 +50,8 @@ class StaleGuard:
         # A shorter threshold would fire with a perfect link (the config checks its own
         # algorithm; simulate and --guard-after may choose another or another threshold).
         if self.after_steps < minimum_guard_steps(config, algorithm):
-            raise ConfigError("safety.stale_guard_s: "
-                              + guard_message(config, algorithm, self.after_steps))
+            error = ConfigError if source.startswith("safety.") else DmpcError
+            raise error(f"{source}: " + guard_message(config, algorithm, self.after_steps))
         self.vertical = Planner(solvers("vertical", self.horizon))
         far = config.safety.d_s + 1.0
         self.d = np.full(self.horizon + 1, far)

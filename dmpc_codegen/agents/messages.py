@@ -9,11 +9,21 @@ import numpy as np
 
 @dataclass(frozen=True)
 class TrajectoryMessage:
-    """A predicted state trajectory x̄ (Algorithms 2 and 3); row 0 is the state at start_step."""
+    """A predicted state trajectory x̄ (Algorithms 2 and 3); row 0 is the state at start_step.
+
+    ``start_step`` is what the receiver shifts the plan by; ``sent_step`` is the step the
+    message was sent at, what its age is measured from (the cascade resends a reference that
+    started earlier; default: ``start_step``, as the distributed agents send a fresh plan).
+    """
 
     sender: str
     start_step: int
     trajectory: np.ndarray
+    sent_step: int | None = None
+
+    def __post_init__(self):
+        if self.sent_step is None:
+            object.__setattr__(self, "sent_step", self.start_step)
 
 
 @dataclass(frozen=True)
@@ -38,8 +48,9 @@ Message = TrajectoryMessage | StateMessage | InputMessage
 
 
 def message_step(message: Message) -> int:
-    """The iteration a message describes: its plan's first step, or the state/input's step."""
-    return message.start_step if isinstance(message, TrajectoryMessage) else message.step
+    """The step a message was sent at (a trajectory's ``sent_step``, a state's or input's
+    ``step``): the stale-plan guard measures the age of the newest contact from it."""
+    return message.sent_step if isinstance(message, TrajectoryMessage) else message.step
 
 
 def shift_trajectory(x: np.ndarray, n: int, length: int | None = None) -> np.ndarray:

@@ -18,8 +18,9 @@ def _options(f):
                      help="Override the scenario's algorithm."),
         click.option("--backend", type=click.Choice(["compiled", "python"]), default="compiled",
                      show_default=True, help="QP solvers: generated C, or interpreted OSQP."),
-        click.option("--solvers", "solver_dir", default="generated", show_default=True,
-                     help="Folder of generated solvers (compiled backend)."),
+        click.option("--solver-dir", "--solvers", "solver_dir", default="generated",
+                     show_default=True,
+                     help="Folder of generated solvers (compiled backend); --solvers is an alias."),
         click.option("--listen", multiple=True, metavar="ENDPOINT",
                      help="Zenoh endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeatable)."),
         click.option("--peer", multiple=True, metavar="ENDPOINT",
@@ -44,12 +45,47 @@ def _options(f):
         click.option("--no-guard", is_flag=True, help="UAV: disable the stale-plan guard."),
         click.option("--prefix", default="dmpc", show_default=True,
                      help="Zenoh key prefix (separates several vehicle pairs)."),
+        click.option("--key-file", default=None, metavar="FILE",
+                     help="Shared link key (>= 16 bytes, same file on both agents): frames "
+                          "carry and require an HMAC-SHA256 tag [default: $DMPC_LINK_KEY_FILE, "
+                          "else none: CRC-32 only, which is not authentication]."),
     ]):
         f = option(f)
     return f
 
 
+class _Signals:
+    """SIGINT and SIGTERM both stop the agent like Ctrl-C (the log gets its footer, the peer
+    a BYE); the exit status then says which one: 128 + signal number (130 for Ctrl-C)."""
+
+    def __init__(self):
+        self.received: int | None = None
+
+    def __call__(self, signum, frame):
+        self.received = signum
+        raise KeyboardInterrupt
+
+    def install(self) -> None:
+        signal.signal(signal.SIGINT, self)
+        signal.signal(signal.SIGTERM, self)
+
+    def exit_status(self) -> int:
+        return 128 + (self.received or signal.SIGINT)
+
+
 def _run(role: str, **kwargs) -> None:
+    signals = _Signals()
+    signals.install()
+    try:
+        _serve(role, **kwargs)
+    except KeyboardInterrupt:  # before or after the loop (which handles its own)
+        click.echo(f"{role}: interrupted", err=True)
+        sys.exit(signals.exit_status())
+    if signals.received is not None:
+        sys.exit(signals.exit_status())
+
+
+def _serve(role: str, **kwargs) -> None:
     from dmpc_codegen.deploy.app import AgentSpec, build_runner  # noqa: PLC0415
 
     kwargs["listen"], kwargs["peers"] = list(kwargs["listen"]), list(kwargs.pop("peer"))
@@ -58,8 +94,6 @@ def _run(role: str, **kwargs) -> None:
     # Hand the GIL over within 0.5 ms (default 5 ms), so that Zenoh's receive callback is not
     # held up by the cascade's outer-problem thread.
     sys.setswitchinterval(0.0005)
-    # SIGTERM stops like Ctrl-C: the log gets its footer and the peer a BYE.
-    signal.signal(signal.SIGTERM, signal.default_int_handler)
     click.echo(f"{role}: waiting for the {'USV' if role == 'uav' else 'UAV'} agent "
                f"(listen {kwargs['listen']}, peer {kwargs['peers']})", err=True)
     footer = runner.run()

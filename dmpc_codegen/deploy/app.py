@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -9,9 +11,15 @@ from ..agents import make_agent
 from ..agents.guard import StaleGuard
 from ..backends import solver_factory
 from ..config import load_config
+from ..errors import DmpcError
+from .codec import MIN_KEY_BYTES
 from .runner import AgentRunner, RunOptions
-from .transport import FaultInjector, ZenohTransport, parse_drop_window
+from .transport import FaultInjector, ZenohTransport, check_prefix, parse_drop_window
 from .vehicle import simulated_vehicle
+
+KEY_FILE_ENV = "DMPC_LINK_KEY_FILE"
+"""Environment variable naming the shared link key file (``--key-file`` overrides it)."""
+
 
 @dataclass
 class AgentSpec:
@@ -31,6 +39,36 @@ class AgentSpec:
     guard_after_steps: int | None = None
     no_guard: bool = False
     prefix: str = "dmpc"
+    key_file: str | None = None
+
+    def __post_init__(self):
+        """Options the runner cannot honour are refused here, each naming its option."""
+        _positive_seconds("--start-timeout", self.start_timeout_s)
+        if self.silence_timeout_s is not None:
+            _positive_seconds("--silence-timeout", self.silence_timeout_s)
+        if self.seed is not None and not 0 <= self.seed < 2**64:
+            raise DmpcError(f"--seed: must be in [0, 2**64), got {self.seed}")
+        check_prefix(self.prefix)
+
+
+def _positive_seconds(option: str, value: float) -> None:
+    if not (math.isfinite(value) and value > 0):
+        raise DmpcError(f"{option}: must be a positive, finite number of seconds, got {value}")
+
+
+def read_link_key(path: str | None) -> bytes | None:
+    """The shared HMAC key: the file's bytes (surrounding whitespace stripped), or None."""
+    path = path or os.environ.get(KEY_FILE_ENV) or None
+    if path is None:
+        return None
+    try:
+        key = Path(path).read_bytes().strip()
+    except OSError as exc:
+        raise DmpcError(f"--key-file: cannot read {path}: {exc.strerror or exc}") from None
+    if len(key) < MIN_KEY_BYTES:
+        raise DmpcError(f"--key-file: {path} holds {len(key)} bytes; a link key needs at "
+                        f"least {MIN_KEY_BYTES} (e.g. `openssl rand -hex 32 > {path}`)")
+    return key
 
 
 def build_runner(spec: AgentSpec) -> AgentRunner:
@@ -47,11 +85,12 @@ def build_runner(spec: AgentSpec) -> AgentRunner:
     agent = make_agent(spec.role, config, solvers, algorithm, realtime=True)
     guard = None
     if spec.role == "uav" and not spec.no_guard:
-        guard = StaleGuard(config, solvers, algorithm, spec.guard_after_steps)
+        guard = StaleGuard(config, solvers, algorithm, spec.guard_after_steps, "--guard-after")
     silence = spec.silence_timeout_s
     if silence is None:  # a configured break must not look like a dead UAV
         silence = 5.0 + max((d for _, d in windows), default=0.0)
     options = RunOptions(start_timeout_s=spec.start_timeout_s, silence_timeout_s=silence)
+    key = read_link_key(spec.key_file)
     log_path = spec.log_path or str(Path("runs") / f"agent_{spec.role}.jsonl")
     transport = ZenohTransport(spec.role, spec.listen, spec.peers, faults, spec.prefix)
     meta = {"config_path": spec.config_path, "listen": spec.listen, "peers": spec.peers,
@@ -60,7 +99,7 @@ def build_runner(spec: AgentSpec) -> AgentRunner:
     try:
         return AgentRunner(spec.role, config, algorithm, spec.backend, agent,
                            simulated_vehicle(spec.role, config), transport, log_path, options,
-                           guard, meta=meta)
+                           guard, meta=meta, key=key)
     except BaseException:
         transport.close()
         raise

@@ -1,112 +1,84 @@
 """The wire format between the deployed agents: versioned, compact, little-endian binary.
 
-One message is a 26-byte header, a payload and a CRC-32 of both::
+One frame is a 34-byte header, a payload, an optional authentication tag and a CRC-32::
 
     offset size field
     0      2    magic b"DM"
-    2      1    version (1)
+    2      1    version (2)
     3      1    kind (Kind)
     4      1    sender (0 = uav, 1 = usv)
-    5      1    flags (bit 0: payload is float32 instead of float64)
-    6      4    sequence number, u32, per sender and starting at 0
-    10     8    send time, f64 (Unix seconds, the sender's wall clock)
-    18     4    iteration index, i32 (the step the trajectory/state/input belongs to)
-    22     2    horizon length N, u16 (a trajectory has N + 1 rows; 0 for state/input)
-    24     2    state dimension, u16 (columns of the payload; byte count for control kinds)
-    26     ...  payload: (N + 1)·dim (trajectory) or dim (state/input) reals, row-major
+    5      1    flags (bit 0: payload is float32 instead of float64; bit 1: HMAC tag present)
+    6      4    session id, u32, chosen by the UAV in the handshake (0: none yet)
+    10     4    sequence number, u32, per sender and process, starting at 0
+    14     8    send time, f64 (Unix seconds, the sender's wall clock)
+    22     4    iteration index, i32 (the step the trajectory starts at / the state belongs to)
+    26     4    sent step, i32 (the sender's step when it sent the frame)
+    30     2    horizon length N, u16 (a trajectory has N + 1 rows; 0 for state/input)
+    32     2    state dimension, u16 (columns of the payload; byte count for control kinds)
+    34     ...  payload: (N + 1)·dim (trajectory) or dim (state/input) reals, row-major
+    ...    16   HMAC-SHA256 of everything before it, truncated (only with a shared key)
     -4     4    CRC-32 (zlib) of everything before it
 
-The :class:`Decoder` of a receiving agent turns bytes back into the agents' message objects
-and rejects, with a specific :class:`DecodeError` subclass and a counter per reason, anything
-malformed, of the wrong size or shape, non-finite, duplicate, out of order or stale. It never
-raises anything else, whatever the input.
+The CRC detects damaged frames; it is **not** authentication: anyone who can put bytes on
+the link can write a frame with a valid CRC. With a shared key both agents add and require
+the HMAC tag. This module only packs and parses frames (layout, magic, CRC, tag, version,
+kind, flags, payload length); what a receiver admits is :mod:`.admission`.
 """
 
 from __future__ import annotations
 
 import enum
+import hashlib
+import hmac
 import struct
 import time
 import zlib
-from collections import Counter
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-from ..agents.messages import InputMessage, StateMessage, TrajectoryMessage
+from ..agents.messages import InputMessage, StateMessage, TrajectoryMessage, message_step
 
 MAGIC = b"DM"
-VERSION = 1
-HEADER = struct.Struct("<2sBBBBIdiHH")
+VERSION = 2
+HEADER = struct.Struct("<2sBBBBIIdiiHH")
 CRC = struct.Struct("<I")
+TAG_BYTES = 16
 OVERHEAD = HEADER.size + CRC.size
 FLAG_FLOAT32 = 0x01
+FLAG_HMAC = 0x02
 SENDERS = ("uav", "usv")
 CONFIG_DIGEST_BYTES = 8
+MIN_KEY_BYTES = 16
 
 
 class Kind(enum.IntEnum):
     TRAJECTORY = 1  # Algorithms 2 and 3: a predicted state trajectory x̄ (N + 1 rows)
     STATE = 2  # Algorithm 1, USV ──► UAV: the measured USV state x_b
     INPUT = 3  # Algorithm 1, UAV ──► USV: u_b*[0]
-    HELLO = 16  # handshake: config digest + algorithm (control, never fault-injected)
-    START = 17  # handshake: start the loop this many seconds after reception
-    BYE = 18  # the sender stops (the UAV has landed, or gives up)
+    HELLO = 16  # handshake: config digest, algorithm, the sender's instance nonce
+    START = 17  # handshake: the admitted USV instance starts this many seconds after reception
+    BYE = 18  # the sender stops (landed, out of time, stopped, or the handshake failed)
 
 
 DATA_KINDS = (Kind.TRAJECTORY, Kind.STATE, Kind.INPUT)
 ALGORITHM_CODES = {"centralized": 1, "distributed": 2, "cascade": 3}
-BYE_REASONS = {1: "landed", 2: "duration", 3: "stopped"}
-_CONTROL = {Kind.HELLO: struct.Struct(f"<{CONFIG_DIGEST_BYTES}sB"), Kind.START: struct.Struct("<d"),
+BYE_REASONS = {1: "landed", 2: "duration", 3: "stopped", 4: "config_differs",
+               5: "algorithm_differs"}
+_CONTROL = {Kind.HELLO: struct.Struct(f"<{CONFIG_DIGEST_BYTES}sBI"), Kind.START: struct.Struct("<dI"),
             Kind.BYE: struct.Struct("<B")}
 
+REASONS = ("malformed", "version", "auth", "wrong_size", "non_finite", "sender", "session",
+           "duplicate", "replay", "beyond_window", "stale", "future")
+"""Why a frame is rejected: each is a counter key of the receiving decoder."""
 
-# --------------------------------------------------------------------------------------
-# Errors: one subclass per rejection reason; ``reason`` is the counter key.
-# --------------------------------------------------------------------------------------
 
 class DecodeError(Exception):
-    reason = "malformed"
+    """A rejected frame; ``reason`` is one of REASONS, ``frame`` the parsed frame if any."""
 
-
-class MalformedMessage(DecodeError):
-    reason = "malformed"
-
-
-class VersionMismatch(DecodeError):
-    reason = "version"
-
-
-class WrongSize(DecodeError):
-    reason = "wrong_size"
-
-
-class NonFinite(DecodeError):
-    reason = "non_finite"
-
-
-class UnexpectedSender(DecodeError):
-    reason = "sender"
-
-
-class Duplicate(DecodeError):
-    reason = "duplicate"
-
-
-class OutOfOrder(DecodeError):
-    reason = "out_of_order"
-
-
-class Stale(DecodeError):
-    reason = "stale"
-
-
-class FromTheFuture(DecodeError):
-    reason = "future"
-
-
-REASONS = ("malformed", "version", "wrong_size", "non_finite", "sender", "duplicate",
-           "out_of_order", "stale", "future")
+    def __init__(self, reason: str, detail: str, frame: Frame | None = None):
+        super().__init__(f"{reason}: {detail}")
+        self.reason, self.frame = reason, frame
 
 
 # --------------------------------------------------------------------------------------
@@ -117,11 +89,15 @@ REASONS = ("malformed", "version", "wrong_size", "non_finite", "sender", "duplic
 class Hello:
     config_digest: bytes
     algorithm: str
+    instance: int
+    """A random nonce per agent process: a new one means the peer was restarted."""
 
 
 @dataclass(frozen=True)
 class Start:
     delay_s: float
+    instance: int
+    """The USV instance admitted (the session id travels in the header)."""
 
 
 @dataclass(frozen=True)
@@ -130,231 +106,197 @@ class Bye:
 
 
 @dataclass(frozen=True)
-class Packet:
-    """A decoded message: the header fields and the message object the agents understand."""
-
+class Header:
     kind: Kind
     sender: str
+    flags: int
+    session: int
     seq: int
     send_time: float
     iteration: int
+    sent_step: int
     horizon: int
     dim: int
-    message: object
-    size: int
 
     @property
     def is_data(self) -> bool:
         return self.kind in DATA_KINDS
 
 
+@dataclass(frozen=True)
+class Frame:
+    """A parsed frame: its header and raw payload (not yet admitted)."""
+
+    header: Header
+    payload: bytes
+    size: int
+
+
 # --------------------------------------------------------------------------------------
 # Encoding
 # --------------------------------------------------------------------------------------
 
-def _pack(kind: Kind, sender: str, seq: int, iteration: int, horizon: int, dim: int,
-          payload: bytes, flags: int = 0, send_time: float | None = None) -> bytes:
-    header = HEADER.pack(MAGIC, VERSION, int(kind), SENDERS.index(sender), flags,
-                         seq & 0xFFFFFFFF, time.time() if send_time is None else send_time,
-                         iteration, horizon, dim)
-    body = header + payload
-    return body + CRC.pack(zlib.crc32(body))
+def _tag(key: bytes, body: bytes) -> bytes:
+    return hmac.new(key, body, hashlib.sha256).digest()[:TAG_BYTES]
+
+
+def check_key(key: bytes | None) -> bytes | None:
+    if key is not None and len(key) < MIN_KEY_BYTES:
+        raise ValueError(f"a link key needs at least {MIN_KEY_BYTES} bytes, got {len(key)}")
+    return key
 
 
 class Encoder:
-    """Encodes one sender's messages with consecutive sequence numbers."""
+    """Encodes one sender's frames with consecutive sequence numbers (2³² frames: 6.8 years
+    at 20 Hz, so they never wrap within a session)."""
 
-    def __init__(self, sender: str, float32: bool = False):
+    def __init__(self, sender: str, float32: bool = False, session: int = 0,
+                 key: bytes | None = None):
         if sender not in SENDERS:
             raise ValueError(f"sender must be one of {SENDERS}, got {sender!r}")
-        self.sender = sender
+        self.sender, self.session, self.key = sender, session, check_key(key)
         self.dtype = np.dtype("<f4" if float32 else "<f8")
-        self.flags = FLAG_FLOAT32 if float32 else 0
+        self.flags = (FLAG_FLOAT32 if float32 else 0) | (FLAG_HMAC if key else 0)
         self.seq = 0
 
-    def _next(self) -> int:
+    def _frame(self, kind: Kind, iteration: int, sent_step: int, horizon: int, dim: int,
+               payload: bytes, send_time: float | None) -> bytes:
         seq, self.seq = self.seq, self.seq + 1
-        return seq
+        body = HEADER.pack(MAGIC, VERSION, int(kind), SENDERS.index(self.sender), self.flags,
+                           self.session, seq & 0xFFFFFFFF,
+                           time.time() if send_time is None else send_time,
+                           iteration, sent_step, horizon, dim) + payload
+        if self.key:
+            body += _tag(self.key, body)
+        return body + CRC.pack(zlib.crc32(body))
 
-    def encode(self, message, send_time: float | None = None) -> bytes:
-        """Bytes of an agent message (TrajectoryMessage, StateMessage or InputMessage)."""
+    def encode(self, message, send_time: float | None = None, sent_step: int | None = None) -> bytes:
+        """Bytes of an agent message (TrajectoryMessage, StateMessage or InputMessage);
+        ``sent_step`` defaults to :func:`message_step`."""
+        sent = message_step(message) if sent_step is None else sent_step
         if isinstance(message, TrajectoryMessage):
             x = np.ascontiguousarray(message.trajectory, dtype=self.dtype)
             if x.ndim != 2 or x.shape[0] < 1:
                 raise ValueError(f"a trajectory must be 2-D with rows, got shape {x.shape}")
-            return _pack(Kind.TRAJECTORY, self.sender, self._next(), message.start_step,
-                         x.shape[0] - 1, x.shape[1], x.tobytes(), self.flags, send_time)
+            return self._frame(Kind.TRAJECTORY, message.start_step, sent, x.shape[0] - 1,
+                               x.shape[1], x.tobytes(), send_time)
         if isinstance(message, (StateMessage, InputMessage)):
             kind = Kind.STATE if isinstance(message, StateMessage) else Kind.INPUT
             v = np.ascontiguousarray(message.state if kind == Kind.STATE else message.input,
                                      dtype=self.dtype).ravel()
-            return _pack(kind, self.sender, self._next(), message.step, 0, v.size, v.tobytes(),
-                         self.flags, send_time)
+            return self._frame(kind, message.step, sent, 0, v.size, v.tobytes(), send_time)
         raise TypeError(f"cannot encode {type(message).__name__}")
 
-    def control(self, record, iteration: int = 0) -> bytes:
-        """Bytes of a Hello, Start or Bye."""
+    def control(self, record, step: int = 0) -> bytes:
+        """Bytes of a Hello, Start or Bye sent at ``step``."""
         if isinstance(record, Hello):
-            kind, payload = Kind.HELLO, _CONTROL[Kind.HELLO].pack(
-                record.config_digest[:CONFIG_DIGEST_BYTES], ALGORITHM_CODES[record.algorithm])
+            kind, values = Kind.HELLO, (record.config_digest[:CONFIG_DIGEST_BYTES],
+                                        ALGORITHM_CODES[record.algorithm], record.instance)
         elif isinstance(record, Start):
-            kind, payload = Kind.START, _CONTROL[Kind.START].pack(record.delay_s)
+            kind, values = Kind.START, (record.delay_s, record.instance)
         elif isinstance(record, Bye):
-            code = {v: k for k, v in BYE_REASONS.items()}[record.reason]
-            kind, payload = Kind.BYE, _CONTROL[Kind.BYE].pack(code)
+            kind, values = Kind.BYE, ({v: k for k, v in BYE_REASONS.items()}[record.reason],)
         else:
             raise TypeError(f"not a control record: {type(record).__name__}")
-        return _pack(kind, self.sender, self._next(), iteration, 0, len(payload), payload)
+        payload = _CONTROL[kind].pack(*values)
+        return self._frame(kind, step, step, 0, len(payload), payload, None)
 
 
-def message_size(kind: Kind, horizon: int, dim: int, float32: bool = False) -> int:
-    """Bytes on the wire of one data message (before the transport's own framing)."""
+def message_size(kind: Kind, horizon: int, dim: int, float32: bool = False,
+                 authenticated: bool = False) -> int:
+    """Bytes on the wire of one data frame (before the transport's own framing)."""
     rows = horizon + 1 if kind == Kind.TRAJECTORY else 1
-    return OVERHEAD + rows * dim * (4 if float32 else 8)
+    return OVERHEAD + rows * dim * (4 if float32 else 8) + (TAG_BYTES if authenticated else 0)
 
 
 # --------------------------------------------------------------------------------------
-# Decoding
+# Parsing
 # --------------------------------------------------------------------------------------
 
-@dataclass
-class Expectation:
-    """What a receiver accepts from its peer: (horizon, dim) per data kind and age limits.
-
-    ``max_age_steps[kind]``: a message whose iteration index is more than this many steps
-    behind the receiver's current step is stale (a trajectory whose plan ran out, an old
-    state or input). ``max_lead_steps``: how far ahead of the receiver's clock it may be.
-    """
-
-    sender: str
-    shapes: dict[Kind, tuple[int, int]]
-    max_age_steps: dict[Kind, int]
-    max_lead_steps: int = 5
-
-
-@dataclass
-class Decoder:
-    """Bytes from the peer ──► Packet, or a DecodeError counted under its reason."""
-
-    expect: Expectation
-    counters: Counter = field(default_factory=Counter)
-    last_seq: int | None = None
-
-    def decode(self, data: bytes, step: int | None = None) -> Packet:
-        """Decode one message; raises a DecodeError subclass (and counts it) when rejected."""
-        try:
-            packet = self._decode(data, step)
-        except DecodeError as exc:
-            self.counters[exc.reason] += 1
-            raise
-        except Exception as exc:  # noqa: BLE001 (no input may crash the agent)
-            self.counters["malformed"] += 1
-            raise MalformedMessage(f"undecodable: {exc}") from None
-        self.counters["accepted"] += 1
-        return packet
-
-    def accept(self, data: bytes, step: int | None = None) -> Packet | None:
-        """Like :meth:`decode`, but returns None for a rejected message."""
-        try:
-            return self.decode(data, step)
-        except DecodeError:
-            return None
-
-    def rejected(self) -> int:
-        return sum(v for k, v in self.counters.items() if k != "accepted")
-
-    def _decode(self, data: bytes, step: int | None) -> Packet:
-        data = bytes(data)
-        if len(data) < OVERHEAD:
-            raise MalformedMessage(f"{len(data)} bytes is shorter than a header")
-        magic, version, kind, sender, flags, seq, sent, iteration, horizon, dim = \
-            HEADER.unpack_from(data)
-        if magic != MAGIC:
-            raise MalformedMessage(f"bad magic {magic!r}")
-        if (crc := CRC.unpack_from(data, len(data) - CRC.size)[0]) != zlib.crc32(data[:-CRC.size]):
-            raise MalformedMessage(f"CRC mismatch ({crc:#010x})")
-        if version != VERSION:
-            raise VersionMismatch(f"version {version}, expected {VERSION}")
-        try:
-            kind = Kind(kind)
-        except ValueError:
-            raise MalformedMessage(f"unknown kind {kind}") from None
-        if sender >= len(SENDERS) or SENDERS[sender] != self.expect.sender:
-            raise UnexpectedSender(f"sender {sender}, expected {self.expect.sender}")
-        if flags & ~FLAG_FLOAT32:
-            raise MalformedMessage(f"unknown flags {flags:#x}")
-        if not np.isfinite(sent):
-            raise NonFinite("send time is not finite")
-        payload = data[HEADER.size:-CRC.size]
-        if kind in DATA_KINDS:
-            message = self._data(kind, flags, iteration, horizon, dim, payload)
-        else:
-            message = self._control(kind, dim, payload)
-        if self.last_seq is not None:
-            if seq == self.last_seq:
-                raise Duplicate(f"sequence number {seq} seen before")
-            if seq < self.last_seq:
-                raise OutOfOrder(f"sequence number {seq} after {self.last_seq}")
-        if kind in DATA_KINDS and step is not None:
-            age = step - iteration
-            if age > self.expect.max_age_steps.get(kind, 0):
-                self.last_seq = seq
-                raise Stale(f"iteration {iteration} is {age} steps old at step {step}")
-            if -age > self.expect.max_lead_steps:
-                raise FromTheFuture(f"iteration {iteration} is {-age} steps ahead of {step}")
-        self.last_seq = seq
-        return Packet(kind, SENDERS[sender], seq, sent, iteration, horizon, dim, message,
-                      len(data))
-
-    def _data(self, kind, flags, iteration, horizon, dim, payload):
-        shape = self.expect.shapes.get(kind)
-        if shape is None:
-            raise WrongSize(f"{kind.name.lower()} messages are not expected here")
-        if (horizon, dim) != shape:
-            raise WrongSize(f"{kind.name.lower()} of horizon {horizon}, dimension {dim}; "
-                            f"expected {shape[0]}, {shape[1]}")
-        dtype = np.dtype("<f4" if flags & FLAG_FLOAT32 else "<f8")
-        rows = horizon + 1 if kind == Kind.TRAJECTORY else 1
-        if len(payload) != rows * dim * dtype.itemsize:
-            raise WrongSize(f"payload of {len(payload)} bytes, expected "
-                            f"{rows * dim * dtype.itemsize}")
-        values = np.frombuffer(payload, dtype).astype(float)
-        if not np.all(np.isfinite(values)):
-            raise NonFinite(f"{int((~np.isfinite(values)).sum())} non-finite payload values")
-        sender = self.expect.sender
-        if kind == Kind.TRAJECTORY:
-            return TrajectoryMessage(sender, iteration, values.reshape(rows, dim))
-        if kind == Kind.STATE:
-            return StateMessage(sender, iteration, values)
-        return InputMessage(sender, iteration, values)
-
-    def _control(self, kind, dim, payload):
-        layout = _CONTROL[kind]
-        if dim != layout.size or len(payload) != layout.size:
-            raise WrongSize(f"{kind.name.lower()} payload of {len(payload)} bytes, "
-                            f"expected {layout.size}")
-        values = layout.unpack(payload)
-        if kind == Kind.HELLO:
-            codes = {v: k for k, v in ALGORITHM_CODES.items()}
-            if values[1] not in codes:
-                raise MalformedMessage(f"unknown algorithm code {values[1]}")
-            return Hello(values[0], codes[values[1]])
-        if kind == Kind.START:
-            if not np.isfinite(values[0]) or not 0 <= values[0] < 60:
-                raise NonFinite(f"start delay {values[0]} s")
-            return Start(values[0])
-        if values[0] not in BYE_REASONS:
-            raise MalformedMessage(f"unknown stop reason {values[0]}")
-        return Bye(BYE_REASONS[values[0]])
+def parse_frame(data: bytes, key: bytes | None = None) -> Frame:
+    """Bytes ──► Frame; raises DecodeError for anything that is not a well-formed v2 frame
+    (and, with ``key``, one without a valid tag)."""
+    data = bytes(data)
+    if len(data) < OVERHEAD:
+        raise DecodeError("malformed", f"{len(data)} bytes is shorter than a header")
+    magic, version, kind, sender, flags, session, seq, sent, iteration, sent_step, horizon, dim = \
+        HEADER.unpack_from(data)
+    if magic != MAGIC:
+        raise DecodeError("malformed", f"bad magic {magic!r}")
+    if (crc := CRC.unpack_from(data, len(data) - CRC.size)[0]) != zlib.crc32(data[:-CRC.size]):
+        raise DecodeError("malformed", f"CRC mismatch ({crc:#010x})")
+    if version != VERSION:
+        raise DecodeError("version", f"version {version}, expected {VERSION}")
+    if flags & ~(FLAG_FLOAT32 | FLAG_HMAC):
+        raise DecodeError("malformed", f"unknown flags {flags:#x}")
+    end = len(data) - CRC.size
+    if flags & FLAG_HMAC:
+        end -= TAG_BYTES
+    _check_tag(data, end, key, bool(flags & FLAG_HMAC))
+    try:
+        kind = Kind(kind)
+    except ValueError:
+        raise DecodeError("malformed", f"unknown kind {kind}") from None
+    if sender >= len(SENDERS):
+        raise DecodeError("sender", f"sender {sender}")
+    if not np.isfinite(sent):
+        raise DecodeError("non_finite", "send time is not finite")
+    header = Header(kind, SENDERS[sender], flags, session, seq, sent, iteration, sent_step,
+                    horizon, dim)
+    return Frame(header, data[HEADER.size:end], len(data))
 
 
-def expectation_for(role: str, config, algorithm: str) -> Expectation:
-    """What ``role`` (the receiver) accepts from the other agent under ``algorithm``."""
-    peer = "usv" if role == "uav" else "uav"
-    if algorithm == "centralized":
-        kind, dim = (Kind.STATE, 4) if role == "uav" else (Kind.INPUT, 2)
-        # A state or input older than a few sample periods is no longer a measurement.
-        return Expectation(peer, {kind: (0, dim)}, {kind: 5})
-    N = config.plan_horizon(algorithm)
-    # The other vehicle's plan ran out N steps after its start: drop it after that.
-    return Expectation(peer, {Kind.TRAJECTORY: (N, 4)}, {Kind.TRAJECTORY: N})
+def _check_tag(data: bytes, end: int, key: bytes | None, tagged: bool) -> None:
+    if end < HEADER.size:
+        raise DecodeError("malformed", "frame too short for its tag")
+    if key is None:
+        if tagged:
+            raise DecodeError("auth", "authenticated frame, but no link key here")
+        return
+    if not tagged:
+        raise DecodeError("auth", "frame without an authentication tag")
+    if not hmac.compare_digest(data[end:end + TAG_BYTES], _tag(key, data[:end])):
+        raise DecodeError("auth", "authentication tag mismatch (another link key?)")
+
+
+def payload_values(frame: Frame) -> np.ndarray:
+    """The reals of a data frame (rows × dim), checked against the header's shape."""
+    h = frame.header
+    dtype = np.dtype("<f4" if h.flags & FLAG_FLOAT32 else "<f8")
+    rows = h.horizon + 1 if h.kind == Kind.TRAJECTORY else 1
+    if len(frame.payload) != rows * h.dim * dtype.itemsize:
+        raise DecodeError("wrong_size", f"payload of {len(frame.payload)} bytes, expected "
+                                        f"{rows * h.dim * dtype.itemsize}", frame)
+    return np.frombuffer(frame.payload, dtype).astype(float).reshape(rows, h.dim)
+
+
+def data_message(frame: Frame, values: np.ndarray):
+    """The agents' message object of a data frame."""
+    h = frame.header
+    if h.kind == Kind.TRAJECTORY:
+        return TrajectoryMessage(h.sender, h.iteration, values, sent_step=h.sent_step)
+    if h.kind == Kind.STATE:
+        return StateMessage(h.sender, h.iteration, values.ravel())
+    return InputMessage(h.sender, h.iteration, values.ravel())
+
+
+def control_record(frame: Frame):
+    """The Hello, Start or Bye of a control frame."""
+    kind, payload = frame.header.kind, frame.payload
+    layout = _CONTROL[kind]
+    if frame.header.dim != layout.size or len(payload) != layout.size:
+        raise DecodeError("wrong_size", f"{kind.name.lower()} payload of {len(payload)} bytes, "
+                                        f"expected {layout.size}", frame)
+    values = layout.unpack(payload)
+    if kind == Kind.HELLO:
+        codes = {v: k for k, v in ALGORITHM_CODES.items()}
+        if values[1] not in codes:
+            raise DecodeError("malformed", f"unknown algorithm code {values[1]}", frame)
+        return Hello(values[0], codes[values[1]], values[2])
+    if kind == Kind.START:
+        if not np.isfinite(values[0]) or not 0 <= values[0] < 60:
+            raise DecodeError("non_finite", f"start delay {values[0]} s", frame)
+        return Start(*values)
+    if values[0] not in BYE_REASONS:
+        raise DecodeError("malformed", f"unknown stop reason {values[0]}", frame)
+    return Bye(BYE_REASONS[values[0]])

@@ -1,4 +1,4 @@
-"""The real-time loop of one deployed agent (UAV or USV), with its log.
+"""The real-time loop of one deployed agent (UAV or USV).
 
 Per step k, at wall time t0 + k·T_s: drain and decode what arrived, read the vehicle state,
 run the same agent ``step`` as the simulator, apply the command, send the outbox, and log.
@@ -6,11 +6,9 @@ A step whose work ends later than T_s after its start time is an overrun (counte
 ticks that have already passed are skipped (the vehicle holds its command through them), so
 the iteration index always means the same instant on both agents.
 
-Start: a handshake. Both agents send HELLO (config digest, algorithm) every 0.1 s; the UAV,
-on a matching HELLO, sends START ("begin in Δ s") until then, and the USV starts Δ after
-receiving it; no clock synchronization is needed. Nothing heard within the start timeout is
-an error. Stop: the UAV stops when it has landed (or at duration_s) and says BYE; the USV
-stops on BYE, at duration_s, or when the UAV has been silent for the silence timeout.
+Start: :mod:`.handshake` (nothing heard within the start timeout is an error). Stop: the
+UAV stops when it has landed (or at duration_s) and says BYE; the USV stops on BYE, at
+duration_s, or when the UAV has been silent for the silence timeout. Log: :mod:`.log`.
 """
 
 from __future__ import annotations
@@ -22,32 +20,22 @@ import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-import numpy as np
-
 from ..config import Config
-from ..errors import DmpcError
 from ..record.columns import (uav_command_fields, uav_state_fields, usv_command_fields,
                               usv_state_fields)
 from ..record.stats import sample_stats
-from .codec import Bye, Decoder, Encoder, Hello, Kind, Start, expectation_for, message_size
+from .admission import Decoder, expectation_for
+from .codec import VERSION, Bye, DecodeError, Encoder, Hello, Kind, control_record
+from .handshake import Handshake, HandshakeError, HandshakeOptions, Session, new_instance
+from .log import LOG_FORMAT, JsonLinesLog
 
-LOG_FORMAT = "dmpc-agent-log/1"
-
-
-class HandshakeError(DmpcError):
-    """The peer was not heard, or runs another configuration or algorithm."""
+__all__ = ["LOG_FORMAT", "AgentRunner", "HandshakeError", "RunOptions", "config_digest"]
 
 
 @dataclass
-class RunOptions:
-    start_timeout_s: float = 30.0
-    """Give up when the peer is not heard within this long."""
+class RunOptions(HandshakeOptions):
     silence_timeout_s: float = 5.0
     """USV: stop when nothing arrived from the UAV for this long."""
-    start_delay_s: float = 0.5
-    """UAV: start this long after the handshake completes."""
-    hello_period_s: float = 0.1
-    bye_repeats: int = 3
 
 
 def config_digest(config: Config, algorithm: str) -> bytes:
@@ -59,32 +47,6 @@ def config_digest(config: Config, algorithm: str) -> bytes:
 
 def _percentiles(values) -> dict:
     return sample_stats(values, ("count", "median", "p99", "max", "mean"))
-
-
-def _jsonable(value):
-    if isinstance(value, (np.floating, np.integer)):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, bytes):
-        return value.hex()
-    raise TypeError(f"{type(value).__name__} is not JSON serializable")
-
-
-class JsonLinesLog:
-    """One JSON object per line, flushed per line: readable even if the process is killed."""
-
-    def __init__(self, path: str | Path):
-        self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.file = self.path.open("w")
-
-    def write(self, record: dict) -> None:
-        self.file.write(json.dumps(record, default=_jsonable, allow_nan=True) + "\n")
-        self.file.flush()
-
-    def close(self) -> None:
-        self.file.close()
 
 
 def _state_fields(role: str, measured) -> dict:
@@ -99,129 +61,126 @@ def _command_fields(role: str, out) -> dict:
     return usv_command_fields(out.command)
 
 
+_KIND_NAMES = {"TrajectoryMessage": "trajectory", "StateMessage": "state", "InputMessage": "input"}
+
+
 class AgentRunner:
     """Runs one agent against its vehicle and the transport until it stops."""
 
     def __init__(self, role: str, config: Config, algorithm: str, backend: str, agent,
                  vehicle, transport, log_path: str | Path, options: RunOptions | None = None,
-                 guard=None, clock=time.monotonic, meta: dict | None = None):
+                 guard=None, clock=time.monotonic, meta: dict | None = None,
+                 key: bytes | None = None):
         self.role, self.config, self.algorithm, self.backend = role, config, algorithm, backend
         self.agent, self.vehicle, self.transport, self.guard = agent, vehicle, transport, guard
         self.options = options or RunOptions()
         self.clock = clock
         self.Ts = config.sample_time
-        self.encoder = Encoder(role)
-        self.decoder = Decoder(expectation_for(role, config, algorithm))
+        self.instance = new_instance()
+        self.encoder = Encoder(role, session=self.instance if role == "uav" else 0, key=key)
+        self.decoder = Decoder(expectation_for(role, config, algorithm), key=key)
         self.log = JsonLinesLog(log_path)
-        self.meta = meta or {}
+        self.log.check_writable()
+        self.meta = {**(meta or {}), "authenticated": key is not None}
+        self.session: Session | None = None
         self.latency_ms: list[float] = []
         self.age_ms: list[float] = []
         self.compute_ms: list[float] = []
         self.sizes: dict[str, int] = {}
-        self.overruns = 0
-        self.skipped_steps = 0
-        self.last_contact_step = 0
-        self.last_heard = None
-        self.stop_reason = None
-        self.peer_bye = None
-        self.started = None
+        self.overruns = self.skipped_steps = self.last_contact_step = 0
+        self.restarted_instances: set[int] = set()
+        self.last_heard = self.stop_reason = self.peer_bye = self.started = None
         self.tick_latency_ms = None
+        self.told_peer = False
 
-    # ------------------------------------------------------------------ handshake
-    def handshake(self) -> float:
-        """Wait for the peer; the loop's t0 (this process's monotonic clock)."""
-        digest = config_digest(self.config, self.algorithm)
-        hello = self.encoder.control(Hello(digest, self.algorithm))
-        give_up = self.clock() + self.options.start_timeout_s
-        t0 = None
-        next_send = 0.0
-        while True:
-            now = self.clock()
-            if t0 is not None and now >= t0:
-                return t0
-            if t0 is None and now > give_up:
-                raise HandshakeError(f"no {self.transport.peer.upper()} agent heard within "
-                                     f"{self.options.start_timeout_s:g} s (check --peer/--listen)")
-            if now >= next_send:
-                if t0 is None:
-                    self.transport.send_control(hello)
-                else:  # the UAV repeats START with the remaining delay until t0
-                    self.transport.send_control(self.encoder.control(Start(t0 - now)))
-                next_send = now + self.options.hello_period_s
-            for _, data in self.transport.receive():
-                packet = self.decoder.accept(data)
-                if packet is None:
-                    continue
-                if isinstance(packet.message, Hello):
-                    if packet.message.algorithm != self.algorithm:
-                        raise HandshakeError(f"the {self.transport.peer.upper()} agent runs "
-                                             f"{packet.message.algorithm}, this one "
-                                             f"{self.algorithm}")
-                    if packet.message.config_digest != digest[:len(packet.message.config_digest)]:
-                        raise HandshakeError(f"the {self.transport.peer.upper()} agent runs "
-                                             "another configuration (vehicles, costs, safety, "
-                                             "horizons or initial states differ)")
-                    if self.role == "uav" and t0 is None:
-                        t0 = self.clock() + self.options.start_delay_s
-                        next_send = 0.0
-                elif isinstance(packet.message, Start) and self.role == "usv":
-                    return self.clock() + packet.message.delay_s
-            time.sleep(0.005)
-
-    # ------------------------------------------------------------------ the loop
-    def _receive(self, step: int, tick_wall: float) -> tuple[list, int]:
-        inbox, rejected = [], 0
-        self.tick_latency_ms = None
-        for arrival, data in self.transport.receive():
-            packet = self.decoder.accept(data, step)
-            if packet is None:
-                rejected += 1
-                continue
-            self.last_heard = self.clock()
-            if isinstance(packet.message, Bye):
-                self.peer_bye = packet.message.reason
-            if not packet.is_data:
-                continue
-            latency = (arrival - packet.send_time) * 1e3
-            self.latency_ms.append(latency)
-            self.tick_latency_ms = max(latency, self.tick_latency_ms or latency)
-            self.age_ms.append((tick_wall - packet.send_time) * 1e3)
-            self.sizes[packet.kind.name.lower()] = packet.size
-            self.last_contact_step = max(self.last_contact_step, packet.iteration)
-            inbox.append(packet.message)
-        return inbox, rejected
-
-    def _landed(self, measured) -> bool:
-        return self.role == "uav" and measured.x_v[0] <= self.config.landing_tolerance_m
-
-    def _header(self, t0_wall: float) -> dict:
-        return {"type": "header", "format": LOG_FORMAT, "role": self.role,
-                "algorithm": self.algorithm, "backend": self.backend,
-                "config": self.config.to_dict(), "sample_time": self.Ts, "t0_unix": t0_wall,
-                "options": asdict(self.options), **self.meta}
+    # ------------------------------------------------------------------ start
+    def handshake(self) -> Session:
+        """Wait for the peer; lock the decoder and the encoder to the agreed session."""
+        session = Handshake(self.role, config_digest(self.config, self.algorithm),
+                            self.algorithm, self.transport, self.encoder, self.decoder,
+                            self.instance, self.options, self.clock).run()
+        self.encoder.session = session.session
+        self.decoder.lock(session.session)
+        return session
 
     def run(self) -> dict:
         """Handshake, loop, stop; returns the footer (also the log's last line)."""
         try:
-            t0 = self.handshake()
+            self.session = self.handshake()
+            t0 = self.session.t0
             t0_wall = time.time() + (t0 - self.clock())
+            self.log.open()
             self.log.write(self._header(t0_wall))
-            self.last_heard = t0
-            self.started = t0
+            self.last_heard = self.started = t0
             self._loop(t0, t0_wall)
+        except HandshakeError as exc:
+            self.stop_reason, self.told_peer = "handshake_failed", exc.told_peer
+            raise
         except KeyboardInterrupt:
             self.stop_reason = self.stop_reason or "interrupted"
         finally:
             footer = self._finish()
         return footer
 
+    def _header(self, t0_wall: float) -> dict:
+        return {"type": "header", "format": LOG_FORMAT, "role": self.role,
+                "algorithm": self.algorithm, "backend": self.backend,
+                "config": self.config.to_dict(), "sample_time": self.Ts, "t0_unix": t0_wall,
+                "options": asdict(self.options), "wire_version": VERSION,
+                "session_id": f"{self.session.session:08x}", "instance": f"{self.instance:08x}",
+                "peer_instance": f"{self.session.peer_instance:08x}", **self.meta}
+
+    # ------------------------------------------------------------------ receive
+    def _receive(self, step: int, tick_wall: float) -> tuple[list, int]:
+        inbox, rejected = [], 0
+        self.tick_latency_ms = None
+        for arrival, data in self.transport.receive():
+            try:
+                packet = self.decoder.decode(data, step)
+            except DecodeError as exc:
+                rejected += 1
+                if exc.reason == "session":
+                    self._other_session(step, exc.frame)
+                continue
+            self.last_heard = self.clock()
+            if isinstance(packet.message, Bye):
+                self.peer_bye = packet.message.reason
+            if packet.is_data:
+                self._note_data(packet, arrival, tick_wall)
+                inbox.append(packet.message)
+        return inbox, rejected
+
+    def _note_data(self, packet, arrival: float, tick_wall: float) -> None:
+        h = packet.header
+        latency = (arrival - h.send_time) * 1e3
+        self.latency_ms.append(latency)
+        self.tick_latency_ms = max(latency, self.tick_latency_ms or latency)
+        self.age_ms.append((tick_wall - h.send_time) * 1e3)
+        self.sizes[h.kind.name.lower()] = packet.size
+        # The guard measures the age of contact from the send step, not the plan's start.
+        self.last_contact_step = max(self.last_contact_step, h.sent_step)
+
+    def _other_session(self, step: int, frame) -> None:
+        """A HELLO of the peer from another instance: the peer process was restarted."""
+        if frame is None or frame.header.kind != Kind.HELLO:
+            return
+        try:
+            hello = control_record(frame)
+        except DecodeError:
+            return
+        if isinstance(hello, Hello) and hello.instance != self.session.peer_instance \
+                and hello.instance not in self.restarted_instances:
+            self.restarted_instances.add(hello.instance)
+            self.log.event(step, "peer_restarted", instance=f"{hello.instance:08x}",
+                           session=f"{frame.header.session:08x}")
+
+    # ------------------------------------------------------------------ the loop
     def _sleep_until(self, target: float) -> None:
         while (remaining := target - self.clock()) > 0:
             time.sleep(min(remaining, 0.05))
 
     def _loop(self, t0: float, t0_wall: float) -> None:
         steps = int(round(self.config.duration_s / self.Ts))
-        silence = self.options.silence_timeout_s
         k = 0
         while k < steps:
             target = t0 + k * self.Ts
@@ -231,42 +190,11 @@ class AgentRunner:
             measured = self.vehicle.read_state(k)
             row = {"type": "step", "t": k * self.Ts, "step": k, **_state_fields(self.role, measured),
                    "rx": len(inbox), "rejected": rejected}
-            if self.role == "usv" and self.peer_bye is not None:
-                self.stop_reason = f"uav_{self.peer_bye}"
+            if (reason := self._stop_reason(tick, measured)) is not None:
+                self.stop_reason = reason
                 break
-            if self.role == "usv" and tick - self.last_heard > silence:
-                self.stop_reason = "uav_silent"
-                break
-            if self._landed(measured):
-                self.stop_reason = "landed"
-                break
-            out = self.agent.step(k, measured, inbox)
-            guarded = False
-            if self.guard is not None:
-                out, guarded = self.guard(k, measured, out, self.last_contact_step)
-            self.vehicle.apply(k, out.command)
-            tx = dropped = 0
-            for message in out.outbox:
-                data = self.encoder.encode(message)
-                if self.transport.send(data, k):
-                    tx += 1
-                else:
-                    dropped += 1
-                self.sizes.setdefault("sent_" + self._kind_name(message), len(data))
-            done = self.clock()
-            compute_ms = (done - tick) * 1e3
-            overrun = done - target > self.Ts
-            self.overruns += overrun
-            self.compute_ms.append(compute_ms)
-            faults = self.transport.faults
-            row.update(_command_fields(self.role, out))
-            row.update({f"{self.role}_ms": compute_ms, "late_ms": (tick - target) * 1e3,
-                        "overrun": int(overrun),
-                        "link_down": int(bool(faults and faults.in_window(k))),
-                        "tx": tx, "dropped": dropped, "latency_ms": self.tick_latency_ms,
-                        "plan_age": k - self.last_contact_step})
-            if self.role == "uav":
-                row["guard"] = int(guarded)
+            row.update(self._act(k, measured, inbox))
+            row.update(self._timing(k, tick, target))
             self.log.write(row)
             behind = int(math.floor((self.clock() - t0) / self.Ts))
             k_next = max(k + 1, behind)
@@ -278,13 +206,48 @@ class AgentRunner:
             row = {"type": "step", "t": k * self.Ts, "step": k, **_state_fields(self.role, measured)}
         self.log.write(row)  # the final state row (no command), as the simulator's last row
 
-    @staticmethod
-    def _kind_name(message) -> str:
-        return {"TrajectoryMessage": "trajectory", "StateMessage": "state",
-                "InputMessage": "input"}[type(message).__name__]
+    def _stop_reason(self, tick: float, measured) -> str | None:
+        if self.role == "usv" and self.peer_bye is not None:
+            return f"uav_{self.peer_bye}"
+        if self.role == "usv" and tick - self.last_heard > self.options.silence_timeout_s:
+            return "uav_silent"
+        if self.role == "uav" and measured.x_v[0] <= self.config.landing_tolerance_m:
+            return "landed"
+        return None
 
-    def _finish(self) -> dict:
-        reason = self.stop_reason or "error"
+    def _act(self, k: int, measured, inbox: list) -> dict:
+        """Agent step, guard, command, outbox: the row's command and link fields."""
+        out = self.agent.step(k, measured, inbox)
+        guarded = False
+        if self.guard is not None:
+            out, guarded = self.guard(k, measured, out, self.last_contact_step)
+        self.vehicle.apply(k, out.command)
+        tx = dropped = 0
+        for message in out.outbox:
+            data = self.encoder.encode(message, sent_step=k)
+            if self.transport.send(data, k):
+                tx += 1
+            else:
+                dropped += 1
+            self.sizes.setdefault("sent_" + _KIND_NAMES[type(message).__name__], len(data))
+        fields = {**_command_fields(self.role, out), "tx": tx, "dropped": dropped}
+        if self.role == "uav":
+            fields["guard"] = int(guarded)
+        return fields
+
+    def _timing(self, k: int, tick: float, target: float) -> dict:
+        done = self.clock()
+        compute_ms = (done - tick) * 1e3
+        overrun = done - target > self.Ts
+        self.overruns += overrun
+        self.compute_ms.append(compute_ms)
+        faults = self.transport.faults
+        return {f"{self.role}_ms": compute_ms, "late_ms": (tick - target) * 1e3,
+                "overrun": int(overrun), "link_down": int(bool(faults and faults.in_window(k))),
+                "latency_ms": self.tick_latency_ms, "plan_age": k - self.last_contact_step}
+
+    # ------------------------------------------------------------------ stop
+    def _say_bye(self, reason: str) -> None:
         bye = {"landed": "landed", "duration": "duration"}.get(reason, "stopped")
         try:
             for _ in range(self.options.bye_repeats):
@@ -292,31 +255,33 @@ class AgentRunner:
                 time.sleep(0.01)
         except Exception:  # noqa: BLE001 (the session may already be gone)
             pass
+
+    def footer(self, reason: str) -> dict:
+        return {"type": "footer", "stop_reason": reason,
+                "agent": self.agent.counters(),
+                "transport": asdict(self.transport.counters),
+                "decoder": dict(self.decoder.counters),
+                "replay_window_resyncs": self.decoder.window.resyncs,
+                "peer_restarts": len(self.restarted_instances),
+                "overruns": self.overruns, "skipped_steps": self.skipped_steps,
+                "compute_ms": _percentiles(self.compute_ms),
+                "latency_ms": _percentiles(self.latency_ms),
+                "age_at_use_ms": _percentiles(self.age_ms),
+                "message_bytes": self.sizes,
+                "guard_steps": getattr(self.guard, "active_steps", 0),
+                "wall_s": None if self.started is None else self.clock() - self.started}
+
+    def _finish(self) -> dict:
+        reason = self.stop_reason or "error"
+        if not self.told_peer:
+            self._say_bye(reason)
         try:
             self.agent.close()
         finally:
-            footer = {"type": "footer", "stop_reason": reason,
-                      "agent": self.agent.counters(),
-                      "transport": asdict(self.transport.counters),
-                      "decoder": dict(self.decoder.counters),
-                      "overruns": self.overruns, "skipped_steps": self.skipped_steps,
-                      "compute_ms": _percentiles(self.compute_ms),
-                      "latency_ms": _percentiles(self.latency_ms),
-                      "age_at_use_ms": _percentiles(self.age_ms),
-                      "message_bytes": self.sizes,
-                      "guard_steps": getattr(self.guard, "active_steps", 0),
-                      "wall_s": None if self.started is None else self.clock() - self.started}
-            if not self.log.file.closed:
+            footer = self.footer(reason)
+            if self.log.is_open:
                 self.log.write(footer)
                 self.log.close()
             self.transport.close()
         return footer
 
-
-def expected_message_bytes(config: Config, algorithm: str) -> dict:
-    """Bytes per data message of each direction under ``algorithm`` (float64 payload)."""
-    if algorithm == "centralized":
-        return {"usv_to_uav": message_size(Kind.STATE, 0, 4), "uav_to_usv": message_size(Kind.INPUT, 0, 2)}
-    N = config.plan_horizon(algorithm)
-    size = message_size(Kind.TRAJECTORY, N, 4)
-    return {"usv_to_uav": size, "uav_to_usv": size}

@@ -51,6 +51,14 @@ def check_endpoint(endpoint: str, option: str) -> str:
     return endpoint
 
 
+def check_prefix(prefix: str) -> str:
+    """A Zenoh key prefix: non-empty chunks separated by '/', no wildcard or reserved sign."""
+    if not prefix or not all(prefix.split("/")) or any(c in prefix for c in "*$#?"):
+        raise DmpcError(f"--prefix: expected a key like dmpc or fleet/pair1 (no empty part, "
+                        f"leading or trailing '/', nor '*', '$', '#', '?'), got {prefix!r}")
+    return prefix
+
+
 @dataclass
 class FaultInjector:
     """Sender-side faults: drop windows (s since the run's start) and Bernoulli loss."""
@@ -120,6 +128,7 @@ class ZenohTransport:
             check_endpoint(e, "--listen")
         for e in peers:
             check_endpoint(e, "--peer")
+        check_prefix(prefix)
         self.role = role
         self.peer = ROLES[1 - ROLES.index(role)]
         self.faults = faults

@@ -1,0 +1,79 @@
+"""An agent's JSON-lines log: one record per line, flushed per line (readable after a crash).
+
+Record types (the ``type`` key): ``header`` (role, algorithm, backend, resolved config,
+session), ``step`` (one per loop iteration, the simulator's row fields for this vehicle),
+``event`` (something that happened between steps, e.g. ``peer_restarted``) and ``footer``
+(counters and percentiles). A new record type (say, each step's predicted plan) is one more
+entry in RECORD_TYPES and a ``write`` of a dict with that ``type``; readers skip types they
+do not know.
+
+The file is opened only once the handshake has succeeded, so a failed start never destroys
+the log of a previous run; that the path is writable is checked before the handshake.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import DmpcError
+
+LOG_FORMAT = "dmpc-agent-log/1"
+RECORD_TYPES = ("header", "step", "event", "footer")
+
+
+def _jsonable(value):
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, bytes):
+        return value.hex()
+    raise TypeError(f"{type(value).__name__} is not JSON serializable")
+
+
+class JsonLinesLog:
+    """One JSON object per line at ``path``, opened by :meth:`open`."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self.file = None
+
+    def check_writable(self) -> None:
+        """Raise DmpcError now if the log could not be written later (nothing is replaced)."""
+        if self.path.is_dir():
+            raise DmpcError(f"--log: {self.path} is a directory")
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            with tempfile.NamedTemporaryFile(dir=self.path.parent, prefix=".probe-"):
+                pass
+        except OSError as exc:
+            raise DmpcError(f"--log: cannot write to {self.path.parent}: "
+                            f"{exc.strerror or exc}") from None
+        if self.path.exists() and not os.access(self.path, os.W_OK):
+            raise DmpcError(f"--log: {self.path} is not writable")
+
+    @property
+    def is_open(self) -> bool:
+        return self.file is not None and not self.file.closed
+
+    def open(self) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.file = self.path.open("w")
+
+    def write(self, record: dict) -> None:
+        if record.get("type") not in RECORD_TYPES:
+            raise ValueError(f"unknown log record type {record.get('type')!r}")
+        self.file.write(json.dumps(record, default=_jsonable, allow_nan=True) + "\n")
+        self.file.flush()
+
+    def event(self, step: int, name: str, **fields) -> None:
+        self.write({"type": "event", "step": step, "event": name, **fields})
+
+    def close(self) -> None:
+        if self.is_open:
+            self.file.close()
