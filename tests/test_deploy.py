@@ -247,11 +247,16 @@ def test_L12_an_interrupted_agent_exits_128_plus_the_signal(tmp_path, signum, st
     proc = subprocess.Popen([*CLI, "agent", "usv", "--config", scenario(tmp_path), "--backend",
                              "python", "--listen", f"tcp/127.0.0.1:{free_port()}",
                              "--log", str(tmp_path / "usv.jsonl")],
-                            cwd=ROOT, stderr=subprocess.PIPE, text=True)
+                            cwd=ROOT, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "PYTHONFAULTHANDLER": "1"})
     try:
         assert "waiting for the UAV agent" in proc.stderr.readline()
         proc.send_signal(signum)
-        assert proc.wait(timeout=30) == status
+        try:
+            assert proc.wait(timeout=30) == status
+        except subprocess.TimeoutExpired:
+            proc.send_signal(signal.SIGABRT)
+            raise AssertionError(proc.communicate()[1][-5000:])
     finally:
         proc.kill()
         proc.communicate()
@@ -372,3 +377,17 @@ def test_H3_forged_frames_and_a_restarted_usv_cost_no_real_message(pairs, tmp_pa
     events = [json.loads(line) for line in pair.logs["uav"].read_text().splitlines()
               if '"event"' in line]
     assert [e["event"] for e in events] == ["peer_restarted"]
+
+
+@pytest.mark.realtime
+def test_bench_zenoh_loopback_prints_one_row_per_horizon():
+    from dmpc_codegen.deploy.codec import Kind, message_size  # noqa: PLC0415
+
+    result = subprocess.run([*CLI, "bench", "zenoh", "loopback", "--port", str(free_port()),
+                             "--horizons", "5,20", "--count", "5", "--period", "0.01"],
+                            cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    rows = [line.split("|")[1:-1] for line in result.stdout.splitlines()[2:]]
+    assert [(int(r[0]), int(r[1]), int(r[2])) for r in rows] == \
+        [(n, message_size(Kind.TRAJECTORY, n, 4), 5) for n in (5, 20)]
+    assert all(0 < float(r[3]) <= float(r[5]) for r in rows)

@@ -9,11 +9,12 @@ from dmpc_codegen.agents import StepOutput, UAVMeasurement
 from dmpc_codegen.backends import solver_factory
 from dmpc_codegen.config import config_from_dict
 from dmpc_codegen.agents.guard import StaleGuard
+from dmpc_codegen.deploy.app import KEY_FILE_ENV, read_link_key
 from dmpc_codegen.deploy.merge import read_log
 from dmpc_codegen.deploy.runner import LOG_FORMAT, config_digest
 from dmpc_codegen.deploy.transport import FaultInjector, check_endpoint, parse_drop_window
 from dmpc_codegen.deploy.vehicle import simulated_uav, simulated_usv
-from dmpc_codegen.errors import DmpcError
+from dmpc_codegen.errors import ConfigError, DmpcError
 from dmpc_codegen.plants import UAVPlant, USVPlant
 
 CONFIG = config_from_dict({"horizon": 20, "outer_horizon": 20, "inner_horizon": 10})
@@ -93,3 +94,29 @@ def test_a_log_cut_mid_line_is_still_readable(tmp_path):
     (tmp_path / "empty.jsonl").write_text("")
     with pytest.raises(DmpcError, match="not an agent log"):
         read_log(tmp_path / "empty.jsonl")
+
+
+def test_L13_guard_threshold_errors_name_their_source():
+    solvers = solver_factory("python", CONFIG)
+    with pytest.raises(DmpcError, match=r"^--guard-after: must cover at least 2 steps") as info:
+        StaleGuard(CONFIG, solvers, "distributed", 1, "--guard-after")
+    assert not isinstance(info.value, ConfigError)
+    short = config_from_dict({"horizon": 20, "outer_horizon": 20, "inner_horizon": 10,
+                              "safety": {"stale_guard_s": 0.05}})
+    with pytest.raises(ConfigError, match=r"^safety\.stale_guard_s: must cover"):
+        StaleGuard(short, solvers, "distributed")
+
+
+def test_link_key_file_and_environment(tmp_path, monkeypatch):
+    monkeypatch.delenv(KEY_FILE_ENV, raising=False)
+    assert read_link_key(None) is None
+    key = tmp_path / "link.key"
+    key.write_text("00112233445566778899aabbccddeeff\n")
+    assert read_link_key(str(key)) == b"00112233445566778899aabbccddeeff"
+    monkeypatch.setenv(KEY_FILE_ENV, str(key))
+    assert read_link_key(None) == b"00112233445566778899aabbccddeeff"
+    key.write_text("short")
+    with pytest.raises(DmpcError, match=r"^--key-file: .* holds 5 bytes"):
+        read_link_key(str(key))
+    with pytest.raises(DmpcError, match=r"^--key-file: cannot read"):
+        read_link_key(str(tmp_path / "missing.key"))

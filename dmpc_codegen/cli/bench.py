@@ -12,12 +12,16 @@ from dmpc_codegen.bench.qp_scaling import format_markdown, scaling_table
 from dmpc_codegen.config import load_config
 from dmpc_codegen.problems import PROBLEM_NAMES
 
+from .bench_zenoh import bench_zenoh
 from .common import algorithm_list, config_option, int_list
 
 
 @click.group()
 def bench() -> None:
     """Benchmarks (each prints a markdown table)."""
+
+
+bench.add_command(bench_zenoh)
 
 
 @bench.command("qp")
