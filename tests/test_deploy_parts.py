@@ -1,6 +1,9 @@
 """Deployment parts without processes: vehicle interface, stale-plan guard, faults, log reading."""
 
 import json
+import threading
+import time
+from collections import deque
 
 import numpy as np
 import pytest
@@ -9,7 +12,11 @@ from dmpc_codegen.agents import StepOutput, UAVMeasurement
 from dmpc_codegen.backends import solver_factory
 from dmpc_codegen.config import config_from_dict
 from dmpc_codegen.agents.guard import StaleGuard
+from dmpc_codegen.agents.messages import TrajectoryMessage
+from dmpc_codegen.deploy.admission import Decoder, expectation_for
 from dmpc_codegen.deploy.app import KEY_FILE_ENV, read_link_key
+from dmpc_codegen.deploy.codec import Encoder, Hello, Start
+from dmpc_codegen.deploy.handshake import Handshake, HandshakeError, HandshakeOptions
 from dmpc_codegen.deploy.merge import read_log
 from dmpc_codegen.deploy.runner import LOG_FORMAT, config_digest
 from dmpc_codegen.deploy.transport import FaultInjector, check_endpoint, parse_drop_window
@@ -120,3 +127,72 @@ def test_link_key_file_and_environment(tmp_path, monkeypatch):
         read_link_key(str(key))
     with pytest.raises(DmpcError, match=r"^--key-file: cannot read"):
         read_link_key(str(tmp_path / "missing.key"))
+
+
+class _Link:
+    """One direction-pair of in-memory queues standing in for the Zenoh transport."""
+
+    def __init__(self, role, inbox, outbox):
+        self.role, self.peer = role, "usv" if role == "uav" else "uav"
+        self.inbox, self.outbox = inbox, outbox
+
+    def send_control(self, data):
+        self.outbox.append((time.time(), data))
+
+    def receive(self):
+        items = list(self.inbox)
+        self.inbox.clear()
+        return items
+
+
+def _handshake(role, link, instance, config=CONFIG, algorithm="distributed", timeout=5.0):
+    encoder = Encoder(role, session=instance if role == "uav" else 0)
+    decoder = Decoder(expectation_for(role, config, algorithm))
+    return Handshake(role, config_digest(config, algorithm), algorithm, link, encoder, decoder,
+                     instance, HandshakeOptions(start_timeout_s=timeout, start_delay_s=0.1))
+
+
+def test_handshake_agrees_on_the_uav_session_and_start():
+    up, down = deque(), deque()
+    uav = _handshake("uav", _Link("uav", up, down), 0x1111)
+    usv = _handshake("usv", _Link("usv", down, up), 0x2222)
+    results = {}
+    threads = [threading.Thread(target=lambda h=h, r=r: results.__setitem__(r, h.run()))
+               for r, h in (("uav", uav), ("usv", usv))]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(10)
+    assert results["uav"].session == results["usv"].session == 0x1111
+    assert results["uav"].peer_instance == 0x2222 and results["usv"].peer_instance == 0x1111
+    assert abs(results["uav"].t0 - results["usv"].t0) < 0.05
+
+
+def test_H3_a_restarted_uav_finds_the_usv_in_another_session():
+    inbox = deque([(0.0, Encoder("usv", session=0x1111).encode(
+        TrajectoryMessage("usv", 40, np.zeros((21, 4)))))])
+    restarted = _handshake("uav", _Link("uav", inbox, deque()), 0x3333)
+    with pytest.raises(HandshakeError, match="already in another session .0x00001111."):
+        restarted.run()
+
+
+def test_H3_a_restarted_usv_finds_the_uav_in_another_session():
+    running = Encoder("uav", session=0x1111)
+    data = deque([(0.0, running.encode(TrajectoryMessage("uav", 40, np.zeros((21, 4)))))])
+    with pytest.raises(HandshakeError, match="already in another session"):
+        _handshake("usv", _Link("usv", data, deque()), 0x4444).run()
+    start = deque([(0.0, running.control(Start(0.2, 0x2222)))])
+    with pytest.raises(HandshakeError, match="admitted another USV agent"):
+        _handshake("usv", _Link("usv", start, deque()), 0x4444).run()
+
+
+def test_L15_the_agent_that_sees_another_config_tells_its_peer():
+    to_usv = deque()
+    other = config_from_dict({"horizon": 30, "outer_horizon": 20, "inner_horizon": 10})
+    hello = Encoder("usv").control(Hello(config_digest(other, "distributed"), "distributed", 7))
+    uav = _handshake("uav", _Link("uav", deque([(0.0, hello)]), to_usv), 0x1111)
+    with pytest.raises(HandshakeError, match="^config differs: the USV agent runs another"):
+        uav.run()
+    usv = _handshake("usv", _Link("usv", to_usv, deque()), 0x2222, config=other)
+    with pytest.raises(HandshakeError, match="^config differs: the UAV agent runs another"):
+        usv.run()
