@@ -108,10 +108,11 @@ def test_L13_guard_threshold_errors_name_their_source():
     with pytest.raises(DmpcError, match=r"^--guard-after: must cover at least 2 steps") as info:
         StaleGuard(CONFIG, solvers, "distributed", 1, "--guard-after")
     assert not isinstance(info.value, ConfigError)
+    # Long enough for the config's algorithm (distributed), too short for the cascade's c.
     short = config_from_dict({"horizon": 20, "outer_horizon": 20, "inner_horizon": 10,
-                              "safety": {"stale_guard_s": 0.05}})
+                              "safety": {"stale_guard_s": 0.1}})
     with pytest.raises(ConfigError, match=r"^safety\.stale_guard_s: must cover"):
-        StaleGuard(short, solvers, "distributed")
+        StaleGuard(short, solver_factory("python", short), "cascade")
 
 
 def test_link_key_file_and_environment(tmp_path, monkeypatch):
