@@ -338,21 +338,26 @@ def test_H3_forged_frames_and_a_restarted_usv_cost_no_real_message(pairs, tmp_pa
     from dmpc_codegen.agents.messages import TrajectoryMessage  # noqa: PLC0415
     from dmpc_codegen.deploy.codec import Encoder  # noqa: PLC0415
 
-    pair = pairs(tmp_path, scenario(tmp_path))
+    # The USV starts 40 m away (landing at ~20 s): time for the second USV process to start
+    # on a loaded machine while the first landing is still on.
+    config = tmp_path / "far.yaml"
+    config.write_text(SCENARIO.format(root=ROOT, duration=40.0)
+                      + "initial:\n  usv: {position: [-40.0, 6.0], velocity: [0.0, 0.0]}\n")
+    pair = pairs(tmp_path, str(config))
     port = int(pair.procs["uav"].args[pair.procs["uav"].args.index("--listen") + 1].rsplit(":", 1)[1])
     deadline = time.monotonic() + 40
-    while not any(r["t"] >= 2.0 for r in pair.rows("uav")):
+    while not pair.rows("uav"):
         assert time.monotonic() < deadline and pair.procs["uav"].poll() is None, "no start"
         time.sleep(0.05)
     session_id = int(_uav_header(pair)["session_id"], 16)
     old_log = tmp_path / "restarted_usv.jsonl"
     old_log.write_text("previous\n")
-    restarted = subprocess.Popen([*CLI, "agent", "usv", "--config", scenario(tmp_path),
+    restarted = subprocess.Popen([*CLI, "agent", "usv", "--config", str(config),
                                   "--backend", "python", "--peer", f"tcp/127.0.0.1:{port}",
                                   "--log", str(old_log)], cwd=ROOT, stderr=subprocess.PIPE, text=True)
     session, publisher = _forger(port)
     try:
-        time.sleep(0.5)
+        time.sleep(1.0)
         step = pair.rows("uav")[-1]["step"] + 1
         plan = TrajectoryMessage("usv", step, np.zeros((21, 4)))
         forged = bytearray(Encoder("usv", session=session_id).encode(plan)[:-4])
