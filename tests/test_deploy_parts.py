@@ -163,7 +163,10 @@ def test_handshake_agrees_on_the_uav_session_and_start():
     for t in threads:
         t.start()
     for t in threads:
-        t.join(10)
+        t.join(20)
+    assert set(results) == {"uav", "usv"}, "a handshake failed (see the thread's traceback)"
+    # The UAV sent START at once on admission, not one HELLO period later.
+    assert uav.starts_sent >= 1
     assert results["uav"].session == results["usv"].session == 0x1111
     assert results["uav"].peer_instance == 0x2222 and results["usv"].peer_instance == 0x1111
     assert abs(results["uav"].t0 - results["usv"].t0) < 0.05

@@ -74,19 +74,20 @@ class Handshake:
         self.peer_instance: int | None = None
         self.t0: float | None = None
         self.session: int | None = instance if role == "uav" else None
+        self.next_send = 0.0
+        self.starts_sent = 0
 
     def run(self) -> Session:
         give_up = self.clock() + self.options.start_timeout_s
-        next_send = 0.0
         while True:
             now = self.clock()
-            if self.t0 is not None and (self.role == "usv" or now >= self.t0):
+            if self.t0 is not None and (self.role == "usv" or (now >= self.t0 and self.starts_sent)):
                 return Session(self.t0, self.session, self.peer_instance)
             if self.t0 is None and now > give_up:
                 raise HandshakeError(self._silence())
-            if now >= next_send:
+            if now >= self.next_send:
                 self.transport.send_control(self._announcement(now))
-                next_send = now + self.options.hello_period_s
+                self.next_send = now + self.options.hello_period_s
             for _, data in self.transport.receive():
                 packet = self.decoder.accept(data)
                 if packet is not None:
@@ -97,7 +98,8 @@ class Handshake:
         if self.t0 is None:
             return self.encoder.control(Hello(self.digest, self.algorithm, self.instance))
         # The UAV repeats START with the remaining delay until t0.
-        return self.encoder.control(Start(self.t0 - now, self.peer_instance))
+        self.starts_sent += 1
+        return self.encoder.control(Start(max(self.t0 - now, 0.0), self.peer_instance))
 
     def _handle(self, packet: Packet) -> None:
         h, message = packet.header, packet.message
@@ -130,6 +132,7 @@ class Handshake:
         if self.role == "uav" and self.t0 is None:
             self.peer_instance = hello.instance
             self.t0 = self.clock() + self.options.start_delay_s
+            self.next_send = 0.0  # START at once
 
     def _refuse(self, reason: str, message: str) -> None:
         """Tell the peer why (so both agents name the mismatch), then fail."""
