@@ -10,8 +10,9 @@ import scipy.stats
 from dmpc_codegen.config import load_config
 from dmpc_codegen.errors import ConfigError
 from dmpc_codegen.models import GRAVITY, uav_horizontal, uav_vertical, usv
-from dmpc_codegen.world.params import (QuadrotorParams, SeaParams, SensorParams,
-                                       TouchdownParams, WindParams, world_from_dict)
+from dmpc_codegen.config import config_from_dict
+from dmpc_codegen.config.world import (QuadrotorParams, SeaParams, TouchdownParams,
+                                       WindParams)
 from dmpc_codegen.world.quadrotor import QuadrotorPlant
 from dmpc_codegen.world.sea import Sea, jonswap
 from dmpc_codegen.world.sensors import (FixSensor, KalmanFilter, LatestFix,
@@ -21,6 +22,10 @@ from dmpc_codegen.world.touchdown import Touchdown, classify
 from dmpc_codegen.world.wind import KNOT_MPS, Wind, dryden_scales, w20_mps
 
 CONFIG = load_config(None)
+
+
+def world_from_dict(data):
+    return config_from_dict({"world": data}).world
 IDEAL = QuadrotorParams(model="quadrotor", tau_roll_s=0.0, tau_pitch_s=0.0, motor_lag_s=0.0,
                         tilt_max_rad=None, thrust_max_mps2=None,
                         linear_drag=[*CONFIG.uav.drag, 0.0], quadratic_drag=0.0)
@@ -276,9 +281,9 @@ def test_touchdown_classification(touchdown, outcome):
 
 @pytest.mark.parametrize("data, message", [
     ({"sea": {"band": [3.0, 1.0]}}, "world.sea.band: must satisfy 0 < low < high"),
-    ({"wind": {"turbulence": "gale"}}, "world.wind.turbulence: Input should be"),
-    ({"sensors": {"extra": 1}}, "world.sensors.extra: Extra inputs are not permitted"),
-    ({"uav": {"tau_roll_s": -1.0}}, "world.uav.tau_roll_s: Input should be greater"),
+    ({"wind": {"turbulence": "gale"}}, "world.wind.turbulence: must be one of none, auto"),
+    ({"sensors": {"extra": 1}}, "world.sensors.extra: unknown key"),
+    ({"uav": {"tau_roll_s": -1.0}}, "world.uav.tau_roll_s: must be non-negative, got -1.0"),
 ])
 def test_world_params_errors_name_the_key(data, message):
     with pytest.raises(ConfigError, match=message.replace(".", r"\.")):
@@ -286,7 +291,7 @@ def test_world_params_errors_name_the_key(data, message):
 
 
 def test_default_world_is_the_controllers_model_bit_for_bit():
-    from dmpc_codegen.world.params import WorldParams
+    from dmpc_codegen.config.world import WorldParams
     from dmpc_codegen.world.vehicles import UAVWorld, USVWorld
     init = CONFIG.initial
     uav = UAVWorld(CONFIG, WorldParams(), init.x_h(), init.x_v())

@@ -7,7 +7,7 @@ import sys
 import click
 
 from dmpc_codegen.backends import BACKENDS
-from dmpc_codegen.bench import landings
+from dmpc_codegen.bench import landing_seeds, landings
 from dmpc_codegen.bench.qp_scaling import format_markdown, scaling_table
 from dmpc_codegen.config import load_config
 from dmpc_codegen.problems import PROBLEM_NAMES
@@ -53,11 +53,22 @@ def bench_qp(config_path: str, problems: str, horizons: list[int], backend: str)
               show_default=True, help="QP solver backend.")
 @click.option("--solver-dir", "--solvers", "solver_dir", default="generated", show_default=True,
               help="Folder of generated solvers (compiled backend); --solvers is an alias.")
+@click.option("--seeds", type=click.IntRange(min=1), default=None,
+              help="Fly each scenario with seeds 0..K-1 (links, sea, wind, sensors) and print "
+                   "one aggregated row per scenario and algorithm.")
 def bench_landings(config_paths: tuple[str, ...], scenarios: str, algorithms: list[str],
-                   backend: str, solver_dir: str) -> None:
-    """Simulate every algorithm on every scenario; one table row per landing."""
+                   backend: str, solver_dir: str, seeds: int | None) -> None:
+    """Simulate every algorithm on every scenario; one table row per landing (or, with
+    ``--seeds``, one row per scenario and algorithm over K seeded runs)."""
     files = list(config_paths) or [s.strip() for s in scenarios.split(",") if s.strip()]
     names = algorithms
+    if seeds is not None:
+        with click.progressbar(length=len(files) * len(names) * seeds, label="landings",
+                               file=sys.stderr) as bar:
+            rows = landing_seeds.seed_rows(files, names, seeds, backend, solver_dir,
+                                           lambda: bar.update(1))
+        click.echo(landing_seeds.format_markdown(rows))
+        return
     with click.progressbar(length=len(files) * len(names), label="landings",
                            file=sys.stderr) as bar:
         rows = landings.landing_rows(files, names, backend, solver_dir, lambda: bar.update(1))

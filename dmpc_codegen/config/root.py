@@ -12,7 +12,7 @@ from .fields import MAX_STEPS, ConfigModel, Horizon, Range, RuleError
 from .problem import CostParams, InnerParams, SafetyParams, SolverParams
 from .scenario import CommsParams, InitialParams
 from .vehicles import UAVParams, USVParams
-from .world import WorldParams
+from .world import WorldParams, world_timing_rule
 
 ALGORITHMS = ("centralized", "distributed", "cascade")
 
@@ -92,6 +92,13 @@ class Config(ConfigModel):
             if given < minimum:
                 raise RuleError("safety.stale_guard_s", guard_message(self, self.algorithm,
                                                                       given))
+        return self
+
+    @model_validator(mode="after")
+    def _world_fits_the_sample_period(self) -> Config:
+        rule = world_timing_rule(self.world, self.sample_time)
+        if rule is not None:
+            raise RuleError(*rule)
         return self
 
     def steps(self) -> int:

@@ -2,7 +2,9 @@
 
 Rows are aligned on the shared iteration index (both agents start together, step k is the
 same instant on both). Each merged row has the UAV's fields and the USV's true state at that
-step, from which d, h_min and the safety margin are recomputed. Where the USV log has no row
+step, from which d, h_min and the safety margin are recomputed. Where a simulated vehicle
+logged its ``truth`` beside what its agent measured, the truth (with the pad's position and
+height) takes the state columns, so margins are relative to the moving pad. Where the USV log has no row
 for a step (a tick its loop skipped) its state is propagated with the USV plant holding the
 last command; after the USV log ends (the process was killed) the boat is assumed to coast
 with zero input, and those rows are marked ``usv_extrapolated``.
@@ -23,7 +25,7 @@ from ..errors import DmpcError
 from ..plants import USVPlant, USVState
 from ..record.columns import (UAV_COMMAND_NAMES, UAV_STATE_NAMES, USV_COMMAND_NAMES,
                               USV_STATE_NAMES, safety_fields, time_fields, usv_command_of,
-                              usv_state_fields, usv_state_of)
+                              usv_state_of, usv_truth_fields)
 from ..record.summary import summarize
 from .runner import LOG_FORMAT, config_digest
 
@@ -131,18 +133,28 @@ def _usv_track(uav_rows: list[dict], usv: dict, config) -> list[tuple[dict, int]
         k = r["step"]
         b = by_step.get(k)
         if b is not None:
-            plant = USVPlant(config, USVState(usv_state_of(b)), steps=k)
+            truth = b.get("truth") or {}
+            plant = USVPlant(config, USVState(usv_state_of({**b, **truth})), steps=k)
             command = usv_command_of(b)
-            track.append(({key: b[key] for key in USV_KEYS if key in b}, 0))
+            track.append(({**{key: b[key] for key in USV_KEYS if key in b}, **truth,
+                           **_estimation_error(b, truth, USV_STATE_NAMES[:2], "usv")}, 0))
         elif plant is None:
             raise MergeError(f"{usv['path']}: no USV row at or before step {k}")
         else:
             held = command if k <= last_usv_step else usv_command_of({})
             for _ in range(k - previous):
                 plant.step(held)
-            track.append((usv_state_fields(plant.measure()), 1))
+            track.append((usv_truth_fields(plant.state), 1))
         previous = k
     return track
+
+
+def _estimation_error(measured: dict, truth: dict, keys, role: str) -> dict:
+    """``{role}_est_err``: ‖measured − true‖ over ``keys`` where the log has the truth."""
+    if not truth:
+        return {}
+    error = [measured[key] - truth[key] for key in keys]
+    return {f"{role}_est_err": float(sum(e * e for e in error) ** 0.5)}
 
 
 def merged_rows(uav: dict, usv: dict, config) -> list[dict]:
@@ -152,6 +164,9 @@ def merged_rows(uav: dict, usv: dict, config) -> list[dict]:
     for r, (boat, extrapolated) in zip(uav["rows"], _usv_track(uav["rows"], usv, config)):
         row = time_fields(r["step"], config.sample_time)
         row.update({key: r[key] for key in UAV_KEYS if key in r})
+        truth = r.get("truth") or {}
+        row.update(truth)  # a simulated vehicle's true state replaces what its agent measured
+        row.update(_estimation_error(r, truth, ("uav_x", "uav_y", "uav_h"), "uav"))
         row.update(boat)
         row["usv_extrapolated"] = extrapolated
         row.update(safety_fields(row, config.safety))

@@ -21,9 +21,10 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from ..config import Config
-from ..record.columns import (uav_command_fields, uav_state_fields, usv_command_fields,
-                              usv_state_fields)
+from ..record.columns import (uav_command_fields, uav_state_fields, uav_truth_fields,
+                              usv_command_fields, usv_state_fields, usv_truth_fields)
 from ..record.stats import sample_stats
+from ..world.vehicles import world_seed
 from .admission import Decoder, expectation_for
 from .codec import VERSION, Bye, DecodeError, Encoder, Hello, Kind, control_record
 from .handshake import Handshake, HandshakeError, HandshakeOptions, Session, new_instance
@@ -39,9 +40,11 @@ class RunOptions(HandshakeOptions):
 
 
 def config_digest(config: Config, algorithm: str) -> bytes:
-    """What both agents must agree on: everything but the comms, duration and seed."""
+    """What both agents must agree on: everything but the comms, duration and seed — and the
+    world's seed (the sea is a function of it, so both processes must share it)."""
     data = {k: v for k, v in config.to_dict().items() if k not in ("comms", "duration_s", "seed")}
     data["algorithm"] = algorithm
+    data["world_seed"] = world_seed(config, config.world)  # both must see the same sea
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).digest()
 
 
@@ -53,6 +56,15 @@ def _state_fields(role: str, measured) -> dict:
     if role == "uav":
         return uav_state_fields(measured.x_h, measured.x_v)
     return usv_state_fields(measured)
+
+
+def _truth_fields(role: str, vehicle) -> dict:
+    """{"truth": the true state} for a simulated vehicle; {} for a real one."""
+    true_state = getattr(vehicle, "true_state", None)
+    if true_state is None:
+        return {}
+    fields = uav_truth_fields if role == "uav" else usv_truth_fields
+    return {"truth": fields(true_state())}
 
 
 def _command_fields(role: str, out) -> dict:
@@ -188,7 +200,8 @@ class AgentRunner:
             tick = self.clock()
             inbox, rejected = self._receive(k, t0_wall + (tick - t0))
             measured = self.vehicle.read_state(k)
-            row = {"type": "step", "t": k * self.Ts, "step": k, **_state_fields(self.role, measured),
+            row = {"type": "step", "t": k * self.Ts, "step": k,
+                   **_state_fields(self.role, measured), **_truth_fields(self.role, self.vehicle),
                    "rx": len(inbox), "rejected": rejected}
             if (reason := self._stop_reason(tick, measured)) is not None:
                 self.stop_reason = reason
@@ -203,7 +216,8 @@ class AgentRunner:
         else:
             self.stop_reason = "duration"
             measured = self.vehicle.read_state(k)
-            row = {"type": "step", "t": k * self.Ts, "step": k, **_state_fields(self.role, measured)}
+            row = {"type": "step", "t": k * self.Ts, "step": k,
+                   **_state_fields(self.role, measured), **_truth_fields(self.role, self.vehicle)}
         self.log.write(row)  # the final state row (no command), as the simulator's last row
 
     def _stop_reason(self, tick: float, measured) -> str | None:

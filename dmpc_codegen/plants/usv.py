@@ -1,6 +1,9 @@
-"""The USV plant: today the controller's own discretized linear model of the boat.
+"""The USV plant: the boat's centre of motion on the controller's own model, and its deck.
 
-Command [a_x, a_y]. The measurement is the exact state x_b = [p_x, p_y, v_x, v_y].
+Command [a_x, a_y]. The centre of motion x_b = [p_x, p_y, v_x, v_y] is what the USV's
+messages carry and what the MPC aims at; the deck (heave, roll, pitch and the pad at its lever
+arm, ``config.world.sea``) belongs to the world. The measurement is x_b through the boat's
+sensors (exact at the world's defaults).
 """
 
 from __future__ import annotations
@@ -10,36 +13,46 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import Config
-from ..models import usv
+from ..world.sea import DeckState
+from ..world.vehicles import USVWorld
 
 
 @dataclass
 class USVState:
     x_b: np.ndarray
     """Centre of motion [p_x, p_y, v_x, v_y]."""
+    pad_xy: np.ndarray | None = None
+    """Pad centre, horizontal (m); None: at the centre of motion."""
+    deck: DeckState | None = None
+    """Heave, roll, pitch and the pad's height and vertical speed; None: calm."""
 
     def copy(self) -> USVState:
-        return USVState(self.x_b.copy())
+        pad = None if self.pad_xy is None else self.pad_xy.copy()
+        return USVState(self.x_b.copy(), pad, self.deck)
 
 
 class USVPlant:
-    """x_b⁺ = A_b x_b + B_b a."""
+    """x_b⁺ = A_b x_b + B_b a, with the deck moving in the run's sea."""
 
     NU = 2
 
     def __init__(self, config: Config, state: USVState | None = None, steps: int = 0):
         self.sample_time = config.sample_time
-        self.model = usv(config)
-        self._state = state.copy() if state else USVState(config.initial.x_b())
-        self.steps = steps
+        x_b = state.x_b if state else config.initial.x_b()
+        self.world = USVWorld(config, config.world, x_b, steps)
+        self.model = self.world.model
+
+    @property
+    def steps(self) -> int:
+        return self.world.steps
 
     @property
     def state(self) -> USVState:
-        return self._state.copy()
+        t = self.world.truth
+        return USVState(t.x_b, t.pad_xy, t.deck)
 
     def step(self, command: np.ndarray) -> None:
-        self._state = USVState(self.model.step(self._state.x_b, np.asarray(command, dtype=float)))
-        self.steps += 1
+        self.world.step(command)
 
     def measure(self) -> np.ndarray:
-        return self._state.x_b.copy()
+        return self.world.estimate()

@@ -32,7 +32,8 @@ TIME = _columns(("t", "s", "time since the start, k·T_s"), ("step", "", "iterat
 UAV_STATE = _columns(("uav_x", "m", "UAV p_x"), ("uav_y", "m", "UAV p_y"),
                      ("uav_h", "m", "UAV height above the deck h"),
                      ("uav_vx", "m/s", "UAV velocity u"), ("uav_vy", "m/s", "UAV velocity v"),
-                     ("uav_w", "m/s", "UAV vertical speed w"))
+                     ("uav_w", "m/s", "rate ḣ of the height above the deck (the UAV's vertical "
+                      "speed w in calm water)"))
 USV_STATE = _columns(("usv_x", "m", "USV p_x"), ("usv_y", "m", "USV p_y"),
                      ("usv_vx", "m/s", "USV v_x"), ("usv_vy", "m/s", "USV v_y"))
 SAFETY = _columns(("d", "m", "horizontal distance between the vehicles"),
@@ -49,9 +50,23 @@ UAV_COMMAND = _columns(("a_x", "m/s²", "UAV commanded acceleration a*_x"),
                        ("pitch", "rad", "UAV pitch set-point θ_cmd"))
 USV_COMMAND = _columns(("usv_a_x", "m/s²", "USV commanded acceleration a_x"),
                        ("usv_a_y", "m/s²", "USV commanded acceleration a_y"))
+WORLD = _columns(
+    ("uav_z", "m", "UAV altitude z above the calm water line"),
+    ("uav_vz", "m/s", "UAV's own vertical speed w"),
+    ("uav_roll", "rad", "UAV true roll φ (0 for the linear model)"),
+    ("uav_pitch", "rad", "UAV true pitch θ (0 for the linear model)"),
+    ("wind_x", "m/s", "wind velocity x over the step"), ("wind_y", "m/s", "wind velocity y"),
+    ("wind_z", "m/s", "wind velocity z"),
+    ("pad_x", "m", "pad centre p_x (the USV's centre of motion plus the lever arm)"),
+    ("pad_y", "m", "pad centre p_y"), ("pad_z", "m", "pad height z_pad above the calm water line"),
+    ("pad_vz", "m/s", "pad vertical speed ż_pad"), ("pad_tilt", "deg", "pad tilt"),
+    ("uav_est_err", "m", "‖measured − true‖ of the UAV's [p_x, p_y, h] as its agent got it"),
+    ("usv_est_err", "m", "‖measured − true‖ of the USV's [p_x, p_y] as its agent got it"))
+"""The world's quantities (see :mod:`dmpc_codegen.world`); calm and exact at its defaults."""
 MERGE = _columns(("usv_extrapolated", "", "1 where the merge propagated the USV model "
                   "(no USV log row for this step)"),)
-ROW_COLUMNS = TIME + UAV_STATE + USV_STATE + SAFETY + STATUS + UAV_COMMAND + USV_COMMAND + MERGE
+ROW_COLUMNS = (TIME + UAV_STATE + USV_STATE + SAFETY + STATUS + UAV_COMMAND + USV_COMMAND
+               + WORLD + MERGE)
 """Every column of timeseries.csv, in file order."""
 
 LOG_COLUMNS = _columns(
@@ -60,7 +75,9 @@ LOG_COLUMNS = _columns(
      "ended more than T_s after its start time"), ("tx", "", "messages put on the wire"),
     ("dropped", "", "messages dropped by fault injection"),
     ("latency_ms", "ms", "largest send-to-arrival latency of this step's messages"),
-    ("plan_age", "steps", "k minus the newest peer step heard"))
+    ("plan_age", "steps", "k minus the newest peer step heard"),
+    ("truth", "", "simulated vehicles: the true state as row fields, beside the measured "
+     "state columns the agent used"))
 """Columns only a deployed agent's log rows carry (beside ``type``)."""
 
 COLUMNS = {c.name: c for c in ROW_COLUMNS + LOG_COLUMNS}
@@ -108,9 +125,49 @@ def usv_command_of(row: dict) -> np.ndarray:
     return np.array([row.get(name, 0.0) for name in USV_COMMAND_NAMES], dtype=float)
 
 
+def uav_world_fields(uav) -> dict:
+    """The UAV's WORLD columns from its plant state (true values)."""
+    return {"uav_z": uav.altitude, "uav_vz": uav.vertical_speed,
+            "uav_roll": uav.attitude[0], "uav_pitch": uav.attitude[1],
+            **dict(zip(("wind_x", "wind_y", "wind_z"), uav.wind))}
+
+
+def usv_world_fields(usv) -> dict:
+    """The pad's WORLD columns from the USV plant state (true values)."""
+    deck = usv.deck
+    return {"pad_x": usv.pad_xy[0], "pad_y": usv.pad_xy[1], "pad_z": float(deck.pad_height),
+            "pad_vz": float(deck.pad_vertical_speed), "pad_tilt": float(np.degrees(deck.tilt))}
+
+
+def world_fields(uav, usv) -> dict:
+    """The WORLD columns of a UAV and a USV plant state (true values)."""
+    return {**uav_world_fields(uav), **usv_world_fields(usv)}
+
+
+def uav_truth_fields(uav) -> dict:
+    """A UAV plant's true state as row fields (a deployed log's ``truth``)."""
+    return {**uav_state_fields(uav.x_h, uav.x_v), **uav_world_fields(uav)}
+
+
+def usv_truth_fields(usv) -> dict:
+    """A USV plant's true state as row fields (a deployed log's ``truth``)."""
+    return {**usv_state_fields(usv.x_b), **usv_world_fields(usv)}
+
+
+def estimation_error_fields(uav_true, uav_measured, usv_true, usv_measured) -> dict:
+    """uav_est_err, usv_est_err: how far the agents' view is from the truth."""
+    uav = np.r_[uav_measured.x_h[:2] - uav_true.x_h[:2], uav_measured.x_v[0] - uav_true.x_v[0]]
+    usv = np.asarray(usv_measured)[:2] - usv_true.x_b[:2]
+    return {"uav_est_err": float(np.linalg.norm(uav)), "usv_est_err": float(np.linalg.norm(usv))}
+
+
 def safety_fields(row: dict, safety: SafetyParams) -> dict:
-    """d, h_min(d) and the margin h − h_min(d), from a row's UAV and USV state columns."""
-    d = float(np.linalg.norm([row["uav_x"] - row["usv_x"], row["uav_y"] - row["usv_y"]]))
+    """d, h_min(d) and the margin h − h_min(d), from a row's UAV and pad (or USV) columns.
+
+    d is measured to the pad centre (``pad_x``, ``pad_y``) where the row has it, and h is the
+    height above the pad: the safety region moves with the deck."""
+    pad_x, pad_y = row.get("pad_x", row["usv_x"]), row.get("pad_y", row["usv_y"])
+    d = float(np.linalg.norm([row["uav_x"] - pad_x, row["uav_y"] - pad_y]))
     h_min = float(min_height(d, safety))
     return {"d": d, "h_min": h_min, "margin": row["uav_h"] - h_min}
 

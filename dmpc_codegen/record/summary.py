@@ -16,6 +16,7 @@ import numpy as np
 from ..config import Config
 from ..errors import DmpcError
 from .stats import timing_stats
+from .touchdown import world_summary
 
 SAFETY_TOLERANCE_M = 1e-6
 """Margins above −tolerance count as safe (solver tolerance, not a modelling allowance)."""
@@ -34,7 +35,8 @@ class RunSummary(Mapping):
     inner_horizon: int | None
     outer_period: int | None
     landed: bool
-    """Touched down (height ≤ landing tolerance) within d_l of the USV."""
+    """Touched down (height above the pad ≤ landing tolerance) within d_l of the pad centre,
+    with the closing speed and pad tilt within ``world.touchdown`` (``touchdown_outcome``)."""
     touched_down: bool
     landing_time_s: float | None
     touchdown_distance_m: float | None
@@ -65,6 +67,17 @@ class RunSummary(Mapping):
     fallbacks_applied: dict = field(default_factory=dict)
     """Commands that were not a fresh solution: ``previous_plan`` (a failed solve replaced by
     the last good plan, shifted) and ``stale_plan_guard`` (the guard's climb-and-hold)."""
+    touchdown_relative_speed_mps: float | None = None
+    """Closing speed ż_pad − w (m/s) between UAV and pad at touchdown."""
+    touchdown_pad_tilt_deg: float | None = None
+    touchdown_heave_m: float | None = None
+    """Pad height z_pad (m) at touchdown."""
+    touchdown_outcome: str | None = None
+    """landed, off_pad, hard_landing or tilted_deck; None without a touchdown."""
+    estimation_error_m: dict = field(default_factory=dict)
+    """Per agent ({uav, usv}): mean, p95, max of ‖measured − true‖ position (m)."""
+    world: dict = field(default_factory=dict)
+    """The world's settings (config ``world:``)."""
     deployment: dict | None = None
     """Merged agent logs only: stop reasons, per-agent counters, link statistics."""
 
@@ -129,7 +142,8 @@ def summarize(config: Config, algorithm: str, backend: str, rows: list[dict], co
               wall_s: float | None) -> RunSummary:
     final = rows[-1]
     touched = bool(final["uav_h"] <= config.landing_tolerance_m)
-    landed = bool(touched and final["d"] < config.safety.d_l)
+    world = world_summary(config, rows, touched)
+    landed = bool(touched and world["touchdown_outcome"] == "landed")
     violations, nan_steps, min_margin = _margin_stats(rows)
     uav_ms = [r.get("uav_ms", math.nan) for r in rows[:-1]]
     deadline_ms = config.sample_time * 1e3
@@ -143,7 +157,8 @@ def summarize(config: Config, algorithm: str, backend: str, rows: list[dict], co
         landed=landed, touched_down=touched,
         landing_time_s=simulated_s if landed else None,
         touchdown_distance_m=float(final["d"]) if touched else None,
-        touchdown_vertical_speed_mps=float(-final["uav_w"]) if touched else None,
+        touchdown_vertical_speed_mps=float(-final.get("uav_vz", final["uav_w"])) if touched
+        else None,
         safety_violation_steps=violations, min_safety_margin_m=min_margin,
         nan_margin_steps=nan_steps,
         iteration_ms=timing_stats(uav_ms),
@@ -157,4 +172,5 @@ def summarize(config: Config, algorithm: str, backend: str, rows: list[dict], co
         messages_sent=sum(_counter(link, "sent") for link in links),
         messages_lost=sum(_counter(link, "lost") for link in links),
         steps=len(rows) - 1, simulated_s=simulated_s, wall_s=wall_s,
-        realtime_factor=float(simulated_s / wall_s) if wall_s else None, seed=config.seed)
+        realtime_factor=float(simulated_s / wall_s) if wall_s else None, seed=config.seed,
+        **world)

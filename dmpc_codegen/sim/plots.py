@@ -70,13 +70,22 @@ def altitude_time(ax, config: Config, rows: list[dict]) -> None:
     ax.plot(t, _series(rows, "uav_h"), label="h_UAV")
     ax.plot(t, _series(rows, "h_min"), "--", color="tab:red", label="safety bound h_min(d)")
     ax.plot(t, _series(rows, "d"), ":", color="tab:green", label="distance d")
+    if _deck_moves(rows):  # the UAV's altitude over the pad's height, above the water line
+        ax.plot(t, _series(rows, "uav_z"), color="tab:purple", linewidth=1, label="altitude z_UAV")
+        ax.plot(t, _series(rows, "pad_z"), color="tab:brown", label="pad height z_pad")
+        ax.axhline(0.0, color="tab:gray", linewidth=0.5)
     for dropout in config.comms.dropouts:
         ax.axvspan(dropout.start_s, dropout.start_s + dropout.duration_s, color="tab:orange",
                    alpha=0.2, label="communication break")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("m")
-    ax.set_ylim(bottom=0)
+    if not _deck_moves(rows):
+        ax.set_ylim(bottom=0)
     ax.legend()
+
+
+def _deck_moves(rows: list[dict]) -> bool:
+    return "pad_z" in rows[0] and any(r.get("pad_z") for r in rows)
 
 
 def plot_run(run_dir: str | Path, config: Config, rows: list[dict],

@@ -19,8 +19,9 @@ from ..backends import solver_factory
 from ..config import Config
 from ..plans import PlanRecorder, PlanSeries
 from ..plants import UAVPlant, USVPlant
-from ..record.columns import (safety_fields, time_fields, uav_command_fields, uav_state_fields,
-                              usv_command_fields, usv_state_fields)
+from ..record.columns import (estimation_error_fields, safety_fields, time_fields,
+                              uav_command_fields, uav_state_fields, usv_command_fields,
+                              usv_state_fields, world_fields)
 from ..record.summary import RunSummary, summarize
 from .channel import Link
 
@@ -41,7 +42,7 @@ def state_row(step: int, config: Config, uav: UAVPlant, usv: USVPlant, link_down
     """The row of step ``step`` before any command: true states, safety margin, link."""
     s, b = uav.state, usv.state
     row = {**time_fields(step, config.sample_time), **uav_state_fields(s.x_h, s.x_v),
-           **usv_state_fields(b.x_b)}
+           **usv_state_fields(b.x_b), **world_fields(s, b)}
     row.update(safety_fields(row, config.safety))
     row["link_down"] = int(link_down)
     return row
@@ -67,17 +68,19 @@ class ClosedLoop:
     def step(self, k: int) -> dict:
         """One iteration: measure, run both agents, exchange messages, advance the plants."""
         row = self.row(k)
+        measured, usv_measured = self.uav.measure(), self.usv.measure()
+        row.update(estimation_error_fields(self.uav.state, measured, self.usv.state,
+                                           usv_measured))
         start = time.perf_counter()
         inbox = self.down.receive(k)
         self.last_contact = max([self.last_contact] + [message_step(m) for m in inbox])
-        measured = self.uav.measure()
         out_uav = self.uav_agent.step(k, measured, inbox)
         if self.guard is not None:
             out_uav, guarded = self.guard(k, measured, out_uav, self.last_contact)
             row["guard"] = int(guarded)
         row["uav_ms"] = (time.perf_counter() - start) * 1e3
         start = time.perf_counter()
-        out_usv = self.usv_agent.step(k, self.usv.measure(), self.up.receive(k))
+        out_usv = self.usv_agent.step(k, usv_measured, self.up.receive(k))
         row["usv_ms"] = (time.perf_counter() - start) * 1e3
         row.update(uav_command_fields(out_uav.command, out_uav.attitude))
         row.update(usv_command_fields(out_usv.command))

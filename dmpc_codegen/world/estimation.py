@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..models import LinearModel
-from .params import SensorParams
+from ..config.world import SensorParams
 from .sensors import FixSensor, KalmanFilter, LatestFix, white_acceleration_noise, whole_steps
 
 # (position, velocity) index pairs of each controller model's state.

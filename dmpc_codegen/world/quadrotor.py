@@ -23,7 +23,7 @@ import numpy as np
 from ..config import Config
 from ..errors import ConfigError
 from ..models import GRAVITY, attitude_commands
-from .params import QuadrotorParams
+from ..config.world import QuadrotorParams
 
 STATE_NAMES = ("p_x", "p_y", "z", "v_x", "v_y", "w", "phi", "theta", "a_T")
 

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..models import GRAVITY
-from .params import SeaParams
+from ..config.world import SeaParams
 
 
 def jonswap(omega: np.ndarray, hs: float, tp: float, gamma: float) -> np.ndarray:

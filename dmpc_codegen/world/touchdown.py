@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .params import TouchdownParams
+from ..config.world import TouchdownParams
 
 OUTCOMES = ("landed", "off_pad", "hard_landing", "tilted_deck")
 

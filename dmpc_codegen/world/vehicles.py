@@ -19,7 +19,7 @@ import numpy as np
 
 from ..models import uav_horizontal, uav_vertical, usv
 from .estimation import StateEstimate
-from .params import WorldParams
+from ..config.world import WorldParams
 from .quadrotor import QuadrotorPlant
 from .sea import DeckState, Sea, boat_course
 from .streams import world_rng

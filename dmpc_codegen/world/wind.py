@@ -20,7 +20,7 @@ import functools
 
 import numpy as np
 
-from .params import KNOT_MPS, WindParams
+from ..config.world import KNOT_MPS, WindParams
 
 FOOT_M = 0.3048
 W20_KT = {"light": 15.0, "moderate": 30.0, "severe": 45.0}

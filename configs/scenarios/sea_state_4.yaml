@@ -1,0 +1,8 @@
+# Sea state 4 (WMO): H_s = 1.9 m, T_p = 6.0 s (wind sea, T_p in [3.6, 5]·√H_s), JONSWAP γ = 3.3,
+# waves travelling towards 45° (quartering the boat's +x course), on the quadrotor + RTK world.
+extends: calm_quadrotor_rtk.yaml
+world:
+  sea:
+    significant_wave_height_m: 1.9
+    peak_period_s: 6.0
+    direction_deg: 45.0

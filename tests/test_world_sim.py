@@ -1,0 +1,112 @@
+"""The world in closed loop: defaults reproduce today's runs, worlds are seeded and reported."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dmpc_codegen.config import config_from_dict, load_config
+from dmpc_codegen.deploy.runner import config_digest
+from dmpc_codegen.deploy.vehicle import simulated_uav, simulated_usv
+from dmpc_codegen.record.columns import ROW_NAMES
+from dmpc_codegen.sim.simulator import simulate
+
+NOMINAL = "configs/scenarios/nominal.yaml"
+SCENARIOS = ["calm_quadrotor_rtk", "sea_state_2", "sea_state_3", "sea_state_4", "gusts",
+             "everything"]
+
+
+def _short(path: str, **overrides):
+    """A scenario at a small horizon (fast), with overrides."""
+    return load_config(path).with_overrides({"horizon": 30, **overrides})
+
+
+def test_default_world_reproduces_the_nominal_landing():
+    result = simulate(load_config(NOMINAL), "distributed")
+    s = result.summary
+    assert s["landed"] and s["landing_time_s"] == pytest.approx(9.90)
+    assert round(s["touchdown_vertical_speed_mps"], 3) == 0.146
+    assert s["touchdown_relative_speed_mps"] == s["touchdown_vertical_speed_mps"]
+    assert s["touchdown_outcome"] == "landed" and s["touchdown_heave_m"] == 0.0
+    assert s["estimation_error_m"]["uav"]["max"] == 0.0
+    explicit = load_config(NOMINAL).with_overrides({"world": {
+        "uav": {"model": "linear"}, "sea": {"significant_wave_height_m": 0.0},
+        "wind": {"turbulence": "none"}, "sensors": {"estimator": "none"}}})
+    again = simulate(explicit, "distributed")
+    keys = [k for k in result.rows[0] if not k.endswith("_ms")]
+    assert [[r.get(k) for k in keys] for r in again.rows] == [[r.get(k) for k in keys]
+                                                              for r in result.rows]
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_world_scenarios_load_and_declare_their_columns(name):
+    config = load_config(f"configs/scenarios/{name}.yaml")
+    assert config.world.uav.model == "quadrotor"
+    assert config.world.sensors.estimator == "kalman"
+
+
+def test_wavy_run_is_deterministic_by_world_seed_and_reports_the_deck():
+    base = _short("configs/scenarios/sea_state_3.yaml", duration_s=3.0)
+    a, b = simulate(base), simulate(base)
+    c = simulate(base.with_overrides({"world": {**base.world.model_dump(), "seed": 99}}))
+    pad = [[r["pad_z"] for r in run.rows] for run in (a, b, c)]
+    assert pad[0] == pad[1] and pad[0] != pad[2]
+    assert [r["uav_x"] for r in a.rows] == [r["uav_x"] for r in b.rows]
+    assert max(abs(z) for z in pad[0]) > 0.05
+    assert set(a.rows[0]) <= set(ROW_NAMES)
+    # h is measured from the moving pad: altitude − pad height
+    for r in a.rows:
+        assert r["uav_h"] == pytest.approx(r["uav_z"] - r["pad_z"])
+    assert a.summary["world"]["sea"]["significant_wave_height_m"] == 0.9
+    assert a.summary["estimation_error_m"]["uav"]["mean"] > 0
+
+
+def test_touchdown_outside_the_limits_is_a_hard_landing_not_a_landing():
+    config = _short(NOMINAL, world={"touchdown": {"max_relative_speed_mps": 0.01}})
+    s = simulate(config, "distributed").summary
+    assert s["touched_down"] and not s["landed"]
+    assert s["touchdown_outcome"] == "hard_landing"
+    assert s["touchdown_relative_speed_mps"] > 0.01
+
+
+def test_safety_distance_is_to_the_pad_centre():
+    config = _short(NOMINAL, duration_s=1.0,
+                    world={"sea": {"pad_lever_arm_m": [1.5, -0.5, 0.0]}})
+    row = simulate(config, "distributed").rows[0]
+    # Boat heading +x (desired velocity [1, 0]): pad = centre + (1.5, −0.5).
+    assert row["pad_x"] == pytest.approx(row["usv_x"] + 1.5)
+    assert row["pad_y"] == pytest.approx(row["usv_y"] - 0.5)
+    assert row["d"] == pytest.approx(np.hypot(row["uav_x"] - row["pad_x"],
+                                              row["uav_y"] - row["pad_y"]))
+
+
+def test_world_seed_joins_the_handshake_digest():
+    config = load_config(NOMINAL)
+    other_run_seed = config.with_overrides({"seed": 5})
+    other_world_seed = config.with_overrides({"world": {"seed": 5}})
+    digest = config_digest(config, "distributed")
+    assert config_digest(other_run_seed, "distributed") != digest  # the run seed seeds the sea
+    assert config_digest(other_world_seed, "distributed") != digest
+    pinned = config.with_overrides({"world": {"seed": 1}})
+    assert config_digest(pinned.with_overrides({"seed": 7}), "distributed") == config_digest(
+        pinned, "distributed")
+
+
+def test_deployed_simulated_vehicles_live_in_the_same_world():
+    config = load_config("configs/scenarios/sea_state_3.yaml")
+    uav, usv = simulated_uav(config), simulated_usv(config)
+    for k in range(20):
+        uav.apply(k, np.zeros(3))
+        usv.apply(k, np.zeros(2))
+    uav.read_state(20), usv.read_state(20)
+    deck = usv.true_state().deck
+    assert uav.true_state().x_v[0] == pytest.approx(uav.true_state().altitude
+                                                    - float(deck.pad_height))
+
+
+def test_world_keys_are_validated():
+    from dmpc_codegen.errors import ConfigError
+    with pytest.raises(ConfigError, match=r"world\.wind\.turbulence"):
+        config_from_dict({"world": {"wind": {"turbulence": "gale"}}})
+    with pytest.raises(ConfigError, match=r"world\.sensors\.latency_s"):
+        simulate(_short(NOMINAL, world={"sensors": {"latency_s": 0.07}}), "distributed")
