@@ -110,3 +110,25 @@ def test_world_keys_are_validated():
         config_from_dict({"world": {"wind": {"turbulence": "gale"}}})
     with pytest.raises(ConfigError, match=r"world\.sensors\.latency_s"):
         simulate(_short(NOMINAL, world={"sensors": {"latency_s": 0.07}}), "distributed")
+
+
+def test_merge_uses_the_logged_truth_and_the_pad():
+    from dmpc_codegen.deploy.merge import merged_rows
+    from dmpc_codegen.deploy.runner import _state_fields, _truth_fields
+    config = load_config("configs/scenarios/sea_state_3.yaml").with_overrides(
+        {"world": {"sea": {"significant_wave_height_m": 0.9, "peak_period_s": 4.0,
+                           "pad_lever_arm_m": [1.0, 0.0, 0.0]},
+                   "sensors": {"position_sigma_m": [0.3, 0.3]}}})
+    uav, usv = simulated_uav(config), simulated_usv(config)
+    logs = {}
+    for role, vehicle in (("uav", uav), ("usv", usv)):
+        rows = [{"step": k, **_state_fields(role, vehicle.read_state(k)),
+                 **_truth_fields(role, vehicle)} for k in range(3)]
+        logs[role] = {"rows": rows, "path": f"{role}.jsonl"}
+    merged = merged_rows(logs["uav"], logs["usv"], config)
+    for row, u, b in zip(merged, logs["uav"]["rows"], logs["usv"]["rows"]):
+        assert row["uav_h"] == u["truth"]["uav_h"] != u["uav_h"]  # truth, not the noisy fix
+        assert row["pad_x"] == b["truth"]["pad_x"] == pytest.approx(b["truth"]["usv_x"] + 1.0)
+        assert row["d"] == pytest.approx(np.hypot(row["uav_x"] - row["pad_x"],
+                                                  row["uav_y"] - row["pad_y"]))
+        assert row["uav_est_err"] > 0

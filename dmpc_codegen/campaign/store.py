@@ -30,7 +30,8 @@ METRICS = {"backend": pa.string(), "horizon": pa.int64(), "inner_horizon": pa.in
            "safety_violation_steps": pa.int64(), "deadline_misses": pa.int64(),
            "outer_budget_misses": pa.int64(), "guard_steps": pa.int64(),
            "qp_failures.uav": pa.int64(), "qp_failures.usv": pa.int64(),
-           "messages_sent": pa.int64(), "messages_lost": pa.int64(), "steps": pa.int64()}
+           "messages_sent": pa.int64(), "messages_lost": pa.int64(), "steps": pa.int64(),
+           "touchdown_outcome": pa.string()}
 """summary.json metrics that are not floats; every other metric is a float64 column."""
 
 TIMING = ("wall_time_s", "wall_s", "realtime_factor", "deadline_misses", "outer_budget_misses")
@@ -46,6 +47,8 @@ def flatten(summary: dict, prefix: str = "") -> dict[str, Any]:
     """Nested summary dicts become dotted columns (``iteration_ms.median``)."""
     flat: dict[str, Any] = {}
     for key, value in summary.items():
+        if not prefix and key == "world":
+            continue  # the world's settings are inputs (drawn columns), not metrics
         if isinstance(value, dict):
             flat.update(flatten(value, f"{prefix}{key}."))
         else:

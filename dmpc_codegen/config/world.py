@@ -63,7 +63,8 @@ class SeaParams(ConfigModel):
     """JONSWAP sea realized as a sum of sinusoids: the deck's heave, roll and pitch."""
 
     significant_wave_height_m: Annotated[float, Range(ge=0, le=20.0)] = 0.0
-    """H_s (m); 0: calm water (no deck motion). Sea states: 2 0.1–0.5, 3 0.5–1.25, 4 1.25–2.5."""
+    """H_s (m); 0: calm water (no deck motion). Sea states (WMO): 2 0.1–0.5, 3 0.5–1.25,
+    4 1.25–2.5."""
     peak_period_s: Annotated[float, Range(gt=0, le=30.0)] = 4.0
     """T_p (s): peak period, ω_p = 2π/T_p (wind sea: 3.6–5 √H_s)."""
     gamma: Annotated[float, Range(ge=1.0, le=10.0)] = 3.3
