@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -11,6 +13,7 @@ from dmpc_codegen.deploy.vehicle import simulated_uav, simulated_usv
 from dmpc_codegen.record.columns import ROW_NAMES
 from dmpc_codegen.sim.simulator import simulate
 
+ROOT = Path(__file__).resolve().parents[1]
 NOMINAL = "configs/scenarios/nominal.yaml"
 SCENARIOS = ["calm_quadrotor_rtk", "sea_state_2", "sea_state_3", "sea_state_4", "gusts",
              "everything"]
@@ -132,3 +135,24 @@ def test_merge_uses_the_logged_truth_and_the_pad():
         assert row["d"] == pytest.approx(np.hypot(row["uav_x"] - row["pad_x"],
                                                   row["uav_y"] - row["pad_y"]))
         assert row["uav_est_err"] > 0
+
+
+def test_cli_bench_landings_over_seeds(tmp_path):
+    import subprocess
+    import sys
+    scenario = tmp_path / "short.yaml"
+    scenario.write_text(f"extends: {ROOT / NOMINAL}\nhorizon: 20\nduration_s: 1.0\n"
+                        "comms: {loss_probability: 0.5}\n")
+    result = subprocess.run([sys.executable, "-m", "dmpc_codegen.cli", "bench", "landings",
+                             "--config", str(scenario), "--algorithms", "distributed",
+                             "--seeds", "2"], capture_output=True, text=True, cwd=ROOT)
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.strip().splitlines()
+    assert lines[0].startswith("| scenario | algorithm | runs | landed %")
+    cells = [c.strip() for c in lines[2].strip("|").split("|")]
+    assert cells[:4] == ["short", "distributed", "2", "0"]  # 1 s is too short to land
+    assert cells[4] == "2 no touchdown"
+    bad = subprocess.run([sys.executable, "-m", "dmpc_codegen.cli", "bench", "landings",
+                          "--config", str(scenario), "--seeds", "0"],
+                         capture_output=True, text=True, cwd=ROOT)
+    assert bad.returncode == 2 and "--seeds" in bad.stderr

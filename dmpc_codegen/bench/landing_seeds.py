@@ -7,6 +7,7 @@ and sensors) and aggregate the summaries into one table row.
 
 from __future__ import annotations
 
+import time
 from typing import Callable, Iterable
 
 import numpy as np
@@ -16,7 +17,7 @@ from ..sim.simulator import simulate
 
 COLUMNS = ("scenario", "algorithm", "runs", "landed %", "not landed (why)",
            "runs with violation", "worst margin (m)", "rel. speed p50 / p95 (m/s)",
-           "distance p95 (m)", "x real time")
+           "distance p95 (m)", "x real time (wall / CPU)")
 
 
 def seed_summaries(scenario: str, algorithm: str, seeds: int, backend: str,
@@ -24,8 +25,11 @@ def seed_summaries(scenario: str, algorithm: str, seeds: int, backend: str,
     base = load_config(scenario)
     summaries = []
     for seed in range(seeds):
-        summaries.append(simulate(base.with_overrides({"seed": seed}), algorithm, backend,
-                                  solver_dir).summary)
+        cpu = time.process_time()
+        summary = simulate(base.with_overrides({"seed": seed}), algorithm, backend,
+                           solver_dir).summary
+        # CPU time of this process: on a shared machine the wall clock measures the load.
+        summaries.append({**summary.to_dict(), "cpu_s": time.process_time() - cpu})
         progress()
     return summaries
 
@@ -42,6 +46,8 @@ def aggregate(scenario: str, algorithm: str, summaries: list) -> dict:
                 s["touchdown_outcome"] or "no touchdown", 0) + 1
     margins = [s["min_safety_margin_m"] for s in summaries if s["min_safety_margin_m"] is not None]
     wall = sum(s["wall_s"] or 0.0 for s in summaries)
+    cpu = sum(s.get("cpu_s", 0.0) for s in summaries)
+    simulated = sum(s["simulated_s"] for s in summaries)
     return {
         "scenario": scenario.rsplit("/", 1)[-1].removesuffix(".yaml"), "algorithm": algorithm,
         "runs": len(summaries),
@@ -52,7 +58,8 @@ def aggregate(scenario: str, algorithm: str, summaries: list) -> dict:
         "speed_p50": float(np.percentile(speeds, 50)) if speeds else None,
         "speed_p95": float(np.percentile(speeds, 95)) if speeds else None,
         "distance_p95": float(np.percentile(distances, 95)) if distances else None,
-        "realtime_factor": sum(s["simulated_s"] for s in summaries) / wall if wall else None,
+        "realtime_factor": simulated / wall if wall else None,
+        "cpu_realtime_factor": simulated / cpu if cpu else None,
     }
 
 
@@ -74,6 +81,7 @@ def format_markdown(rows: list[dict]) -> str:
         cells = [r["scenario"], r["algorithm"], str(r["runs"]), _fmt(r["landed_pct"], 0), why,
                  str(r["violation_runs"]), _fmt(r["worst_margin_m"], 3),
                  f"{_fmt(r['speed_p50'], 3)} / {_fmt(r['speed_p95'], 3)}",
-                 _fmt(r["distance_p95"], 3), _fmt(r["realtime_factor"], 1)]
+                 _fmt(r["distance_p95"], 3),
+                 f"{_fmt(r['realtime_factor'], 1)} / {_fmt(r['cpu_realtime_factor'], 1)}"]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
