@@ -303,7 +303,8 @@ def test_default_world_is_the_controllers_model_bit_for_bit():
         command, boat_command = rng.uniform(-1, 1, 3), rng.uniform(-1, 1, 2)
         uav.step(command)
         boat.step(boat_command)
-        x_h, x_v, x_b = h.step(x_h, command[:2]), v.step(x_v, command[2:]), b.step(x_b, boat_command)
+        x_h, x_v = h.step(x_h, command[:2]), v.step(x_v, command[2:])
+        x_b = b.step(x_b, boat_command)
         for got, want in ((uav.truth.x_h, x_h), (uav.truth.x_v, x_v), (uav.estimate()[0], x_h),
                           (uav.estimate()[1], x_v), (boat.truth.x_b, x_b), (boat.estimate(), x_b)):
             np.testing.assert_array_equal(got, want)

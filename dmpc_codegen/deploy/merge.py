@@ -4,8 +4,9 @@ Rows are aligned on the shared iteration index (both agents start together, step
 same instant on both). Each merged row has the UAV's fields and the USV's true state at that
 step, from which d, h_min and the safety margin are recomputed. Where a simulated vehicle
 logged its ``truth`` beside what its agent measured, the truth (with the pad's position and
-height) takes the state columns, so margins are relative to the moving pad. Where the USV log has no row
-for a step (a tick its loop skipped) its state is propagated with the USV plant holding the
+height) takes the state columns, so margins are relative to the moving pad.
+
+Where the USV log has no row for a step (a tick its loop skipped) its state is propagated with the USV plant holding the
 last command; after the USV log ends (the process was killed) the boat is assumed to coast
 with zero input, and those rows are marked ``usv_extrapolated``.
 

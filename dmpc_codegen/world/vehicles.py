@@ -4,8 +4,8 @@
 wind above the moving pad; its vertical state for the agents is x_v = [h, ḣ]: the height above
 the pad h = z − z_pad and its rate ḣ = w − ż_pad (what an RTK moving baseline between the two
 vehicles measures, and what keeps ḣ = w of the controller's vertical model consistent over a
-heaving deck; the touchdown constraint then limits the closing speed). In calm water ḣ = w. :class:`USVWorld` moves the boat's
-centre of motion with the controller's model (what the USV's messages carry) and carries the
+heaving deck; the touchdown constraint then limits the closing speed). In calm water ḣ = w.
+:class:`USVWorld` moves the boat's centre of motion with the controller's model (what the USV's messages carry) and carries the
 deck: heave, roll, pitch and the pad at its lever arm. Both evaluate the same sea, a
 deterministic function of (config, world seed, time), so separate processes agree on it.
 Each vehicle's sensors deliver noisy, delayed fixes, filtered or not (``world.sensors``).
