@@ -6,9 +6,9 @@ step, from which d, h_min and the safety margin are recomputed. Where a simulate
 logged its ``truth`` beside what its agent measured, the truth (with the pad's position and
 height) takes the state columns, so margins are relative to the moving pad.
 
-Where the USV log has no row for a step (a tick its loop skipped) its state is propagated with the USV plant holding the
-last command; after the USV log ends (the process was killed) the boat is assumed to coast
-with zero input, and those rows are marked ``usv_extrapolated``.
+Where the USV log has no row for a step (a tick its loop skipped) its state is propagated
+with the USV plant holding the last command; after the USV log ends (the process was killed)
+the boat is assumed to coast with zero input, and those rows are marked ``usv_extrapolated``.
 
 The two logs must be of one run: same roles, algorithm and configuration digest, the same
 session id where the handshake recorded one, and start instants within
