@@ -124,11 +124,11 @@ def test_lost_autopilot_heartbeat_stops_the_agent_commanding():
             vehicle.read_state(k)
             vehicle.apply(k, np.zeros(3))
             if vehicle.failed_safe and sent_at_loss is None:
-                sent_at_loss = vehicle.counters.setpoints
+                sent_at_loss = vehicle.counters()["setpoints"]
             time.sleep(CONFIG.sample_time)
         assert vehicle.failed_safe and "heartbeat lost" in vehicle.failed_safe
-        assert vehicle.counters.setpoints == sent_at_loss  # nothing sent after the loss
-        assert vehicle.counters.failsafes == 1
+        assert vehicle.counters()["setpoints"] == sent_at_loss  # nothing sent after the loss
+        assert vehicle.counters()["failsafes"] == 1
         # The hold request reached the autopilot (PX4: AUTO.LOITER).
         assert wait_for(lambda: sim.mode == px4_custom_mode("AUTO", "LOITER"), 3)
         vehicle.link.close()

@@ -45,6 +45,20 @@ def _options(f):
         click.option("--no-guard", is_flag=True, help="UAV: disable the stale-plan guard."),
         click.option("--prefix", default="dmpc", show_default=True,
                      help="Zenoh key prefix (separates several vehicle pairs)."),
+        click.option("--vehicle", default="sim", show_default=True,
+                     metavar="sim|mavlink:CONNECTION",
+                     help="The vehicle: the project's simulated plant, or an autopilot over "
+                          "MAVLink (pymavlink connection string, e.g. "
+                          "mavlink:udpin:0.0.0.0:14540 or mavlink:/dev/ttyUSB0)."),
+        click.option("--baud", type=click.IntRange(min=1), default=921600, show_default=True,
+                     help="Serial baud rate of a MAVLink serial device."),
+        click.option("--origin", default=None, metavar="LAT,LON,ALT",
+                     help="MAVLink: the shared local origin, sent to the autopilot as "
+                          "SET_GPS_GLOBAL_ORIGIN (give both agents the same)."),
+        click.option("--deck-height", "deck_height_m", type=float, default=0.0,
+                     show_default=True,
+                     help="MAVLink UAV: height of the pad over the shared origin (m), used "
+                          "when no downward DISTANCE_SENSOR reports."),
         click.option("--key-file", default=None, metavar="FILE",
                      help="Shared link key (>= 16 bytes, same file on both agents): frames "
                           "carry and require an HMAC-SHA256 tag [default: $DMPC_LINK_KEY_FILE, "

@@ -40,6 +40,12 @@ class AgentSpec:
     no_guard: bool = False
     prefix: str = "dmpc"
     key_file: str | None = None
+    vehicle: str = "sim"
+    """``sim`` (the project's plant) or ``mavlink:CONNECTION`` (a pymavlink connection)."""
+    baud: int = 921600
+    origin: str | None = None
+    """``LAT,LON,ALT`` sent to the autopilot as SET_GPS_GLOBAL_ORIGIN (MAVLink vehicles)."""
+    deck_height_m: float = 0.0
 
     def __post_init__(self):
         """Options the runner cannot honour are refused here, each naming its option."""
@@ -49,6 +55,10 @@ class AgentSpec:
         if self.seed is not None and not 0 <= self.seed < 2**64:
             raise DmpcError(f"--seed: must be in [0, 2**64), got {self.seed}")
         check_prefix(self.prefix)
+        if self.vehicle != "sim" and not self.vehicle.startswith("mavlink:"):
+            raise DmpcError(f"--vehicle: expected sim or mavlink:CONNECTION, got {self.vehicle!r}")
+        if self.vehicle == "mavlink:":
+            raise DmpcError("--vehicle: mavlink: needs a connection, e.g. mavlink:udpin:0.0.0.0:14540")
 
 
 def _positive_seconds(option: str, value: float) -> None:
@@ -89,7 +99,8 @@ def build_runner(spec: AgentSpec) -> AgentRunner:
     silence = spec.silence_timeout_s
     if silence is None:  # a configured break must not look like a dead UAV
         silence = 5.0 + max((d for _, d in windows), default=0.0)
-    options = RunOptions(start_timeout_s=spec.start_timeout_s, silence_timeout_s=silence)
+    options = RunOptions(start_timeout_s=spec.start_timeout_s, silence_timeout_s=silence,
+                         live_start_states=spec.vehicle != "sim")
     key = read_link_key(spec.key_file)
     log_path = spec.log_path or str(Path("runs") / f"agent_{spec.role}.jsonl")
     transport = ZenohTransport(spec.role, spec.listen, spec.peers, faults, spec.prefix)
@@ -98,9 +109,39 @@ def build_runner(spec: AgentSpec) -> AgentRunner:
             "guard_after_steps": guard.after_steps if guard else None}
     try:
         return AgentRunner(spec.role, config, algorithm, spec.backend, agent,
-                           simulated_vehicle(spec.role, config), transport, log_path, options,
-                           guard, meta=meta, key=key)
+                           make_vehicle(spec, config), transport, log_path, options,
+                           guard, meta=meta | {"vehicle": spec.vehicle}, key=key)
     except BaseException:
         transport.close()
         raise
+
+
+def make_vehicle(spec: AgentSpec, config):
+    """The agent's vehicle; a MAVLink one is taken over (OFFBOARD) before the handshake."""
+    if spec.vehicle == "sim":
+        return simulated_vehicle(spec.role, config)
+    from ..mavlink.link import MavlinkLink  # noqa: PLC0415 — only for MAVLink vehicles
+    from ..mavlink.vehicle import MavlinkOptions, MavlinkVehicle  # noqa: PLC0415
+    options = MavlinkOptions(start_timeout_s=spec.start_timeout_s,
+                             deck_height_m=spec.deck_height_m, origin=_origin(spec.origin))
+    vehicle = MavlinkVehicle(spec.role, config, MavlinkLink(spec.vehicle[len("mavlink:"):],
+                                                            spec.baud), options)
+    try:
+        vehicle.start()
+    except BaseException:
+        vehicle.link.close()
+        raise
+    return vehicle
+
+
+def _origin(text: str | None) -> tuple[float, float, float] | None:
+    if text is None:
+        return None
+    try:
+        lat, lon, alt = (float(v) for v in text.split(","))
+    except ValueError:
+        raise DmpcError(f"--origin: expected LAT,LON,ALT (degrees, degrees, metres), got {text!r}") from None
+    if not (-90 <= lat <= 90 and -180 <= lon <= 180 and math.isfinite(alt)):
+        raise DmpcError(f"--origin: latitude, longitude or altitude out of range in {text!r}")
+    return lat, lon, alt
 

@@ -37,12 +37,16 @@ __all__ = ["LOG_FORMAT", "AgentRunner", "HandshakeError", "RunOptions", "config_
 class RunOptions(HandshakeOptions):
     silence_timeout_s: float = 5.0
     """USV: stop when nothing arrived from the UAV for this long."""
+    live_start_states: bool = False
+    """The vehicles report their start states (MAVLink): ``initial.*`` leaves the digest."""
 
 
-def config_digest(config: Config, algorithm: str) -> bytes:
-    """What both agents must agree on: everything but the comms, duration and seed — and the
-    world's seed (the sea is a function of it, so both processes must share it)."""
-    data = {k: v for k, v in config.to_dict().items() if k not in ("comms", "duration_s", "seed")}
+def config_digest(config: Config, algorithm: str, live_start_states: bool = False) -> bytes:
+    """What both agents must agree on: everything but the comms, duration and seed (and the
+    initial states, when the vehicles report their own) — and the world's seed (the sea is a
+    function of it, so both processes must share it)."""
+    skip = ("comms", "duration_s", "seed") + (("initial",) if live_start_states else ())
+    data = {k: v for k, v in config.to_dict().items() if k not in skip}
     data["algorithm"] = algorithm
     data["world_seed"] = world_seed(config, config.world)  # both must see the same sea
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).digest()
@@ -108,7 +112,7 @@ class AgentRunner:
     # ------------------------------------------------------------------ start
     def handshake(self) -> Session:
         """Wait for the peer; lock the decoder and the encoder to the agreed session."""
-        session = Handshake(self.role, config_digest(self.config, self.algorithm),
+        session = Handshake(self.role, config_digest(self.config, self.algorithm, self.options.live_start_states),
                             self.algorithm, self.transport, self.encoder, self.decoder,
                             self.instance, self.options, self.clock).run()
         self.encoder.session = session.session
@@ -283,6 +287,7 @@ class AgentRunner:
                 "age_at_use_ms": _percentiles(self.age_ms),
                 "message_bytes": self.sizes,
                 "guard_steps": getattr(self.guard, "active_steps", 0),
+                "vehicle": self.vehicle.counters(),
                 "wall_s": None if self.started is None else self.clock() - self.started}
 
     def _finish(self) -> dict:
@@ -291,6 +296,7 @@ class AgentRunner:
             self._say_bye(reason)
         try:
             self.agent.close()
+            self.vehicle.close()  # a MAVLink UAV commands LAND here, a USV its hold
         finally:
             footer = self.footer(reason)
             if self.log.is_open:

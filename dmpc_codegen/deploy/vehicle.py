@@ -25,6 +25,10 @@ class Vehicle(Protocol):
 
     def close(self) -> None: ...
 
+    def counters(self) -> dict:
+        """What the vehicle's bridge counted (set-points, fail-safes, ...), for the log."""
+        ...
+
 
 class SimulatedVehicle:
     """A :class:`Vehicle` over a plant: steps it up to the requested step (ZOH command)."""
@@ -56,6 +60,9 @@ class SimulatedVehicle:
 
     def close(self) -> None:
         pass
+
+    def counters(self) -> dict:
+        return {}
 
 
 def simulated_uav(config: Config) -> SimulatedVehicle:

@@ -73,7 +73,7 @@ class MavlinkVehicle:
         self.role, self.config, self.link = role, config, link
         self.options = options or MavlinkOptions()
         self.telemetry = Telemetry()
-        self.counters = BridgeCounters()
+        self._counts = BridgeCounters()
         self.failed_safe: str | None = None
         self.streaming_since: float | None = None
         self.engaged = False
@@ -156,7 +156,7 @@ class MavlinkVehicle:
             return
         now = self.link.clock()
         self.link.send_setpoint(self._setpoint(command), int(now * 1000))
-        self.counters.setpoints += 1
+        self._counts.setpoints += 1
         self.streaming_since = self.streaming_since if self.streaming_since is not None else now
         self._engage(now)
 
@@ -182,7 +182,7 @@ class MavlinkVehicle:
         if now >= self._next_request:
             guided = ARDUCOPTER["GUIDED"] if self.role == "uav" else ARDUROVER["GUIDED"]
             self.link.set_mode(("OFFBOARD", None), guided)
-            self.counters.offboard_requests += 1
+            self._counts.offboard_requests += 1
             self._next_request = now + 1.0
 
     def _in_offboard(self) -> bool:
@@ -197,16 +197,21 @@ class MavlinkVehicle:
         if self.failed_safe:
             return
         self.failed_safe = reason
-        self.counters.failsafes += 1
-        self.counters.events.append(f"failsafe: {reason}")
+        self._counts.failsafes += 1
+        self._counts.events.append(f"failsafe: {reason}")
         hold = ARDUCOPTER["BRAKE"] if self.role == "uav" else ARDUROVER["HOLD"]
         self.link.set_mode(("AUTO", "LOITER"), hold)
+
+    def counters(self) -> dict:
+        c = self._counts
+        return {"setpoints": c.setpoints, "offboard_requests": c.offboard_requests,
+                "failsafes": c.failsafes, "events": list(c.events)}
 
     def close(self) -> None:
         """The agent is done: the UAV lands (LAND), the USV holds; no more set-points."""
         if self.role == "uav" and not self.failed_safe:
             self.link.command(mavlink.MAV_CMD_NAV_LAND)
-            self.counters.events.append("LAND commanded")
+            self._counts.events.append("LAND commanded")
         elif not self.failed_safe:
             self.link.set_mode(("AUTO", "LOITER"), ARDUROVER["HOLD"])
         self.failed_safe = self.failed_safe or "closed"

@@ -1,0 +1,133 @@
+"""A full landing with both agents on MAVLink: each agent process talks to its own simulated
+autopilot process over UDP on loopback, the agents to each other over Zenoh."""
+
+from __future__ import annotations
+
+import json
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from dmpc_codegen.config import load_config
+from dmpc_codegen.sim.simulator import simulate
+
+ROOT = Path(__file__).resolve().parents[1]
+CLI = [sys.executable, "-m", "dmpc_codegen.cli"]
+SCENARIO = """extends: {root}/configs/scenarios/nominal.yaml
+horizon: 20
+outer_horizon: 20
+inner_horizon: 10
+duration_s: 20.0
+"""
+
+pytestmark = [pytest.mark.realtime, pytest.mark.slow]
+
+
+def free_port(kind=socket.SOCK_STREAM) -> int:
+    with socket.socket(socket.AF_INET, kind) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class MavlinkPair:
+    """vehicle-sim uav/usv + agent uav/usv on --vehicle mavlink:…, all child processes."""
+
+    def __init__(self, tmp_path: Path, config: str):
+        self.tmp = tmp_path
+        self.procs: dict[str, subprocess.Popen] = {}
+        zenoh = free_port()
+        for role in ("uav", "usv"):
+            udp = free_port(socket.SOCK_DGRAM)
+            self.procs[f"sim_{role}"] = self._start(
+                "vehicle-sim", role, "--mavlink", f"udpout:127.0.0.1:{udp}", "--config", config,
+                "--duration", "60", "--offboard-loss", "0.5", "--stats", str(self.stats_path(role)))
+            endpoint = (["--listen", f"tcp/127.0.0.1:{zenoh}"] if role == "uav"
+                        else ["--peer", f"tcp/127.0.0.1:{zenoh}"])
+            self.procs[role] = self._start(
+                "agent", role, "--config", config, "--backend", "python",
+                "--vehicle", f"mavlink:udpin:127.0.0.1:{udp}", "--log", str(self.log(role)),
+                "--start-timeout", "30", *endpoint)
+
+    def _start(self, *args) -> subprocess.Popen:
+        return subprocess.Popen([*CLI, *args], cwd=ROOT, stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True)
+
+    def log(self, role: str) -> Path:
+        return self.tmp / f"{role}.jsonl"
+
+    def stats_path(self, role: str) -> Path:
+        return self.tmp / f"sim_{role}.json"
+
+    def wait_agents(self, timeout=120.0) -> None:
+        for role in ("uav", "usv"):
+            out, _ = self.procs[role].communicate(timeout=timeout)
+            assert self.procs[role].returncode == 0, f"{role} agent:\n{out}"
+
+    def stop_sims(self) -> dict:
+        stats = {}
+        for role in ("uav", "usv"):
+            proc = self.procs[f"sim_{role}"]
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+            proc.communicate(timeout=20)
+            stats[role] = json.loads(self.stats_path(role).read_text())
+        return stats
+
+    def close(self) -> None:
+        for proc in self.procs.values():
+            if proc.poll() is None:
+                proc.kill()
+            proc.communicate()
+
+
+@pytest.fixture
+def mavlink_pair(tmp_path):
+    path = tmp_path / "n20.yaml"
+    path.write_text(SCENARIO.format(root=ROOT))
+    pair = MavlinkPair(tmp_path, str(path))
+    yield pair, str(path)
+    pair.close()
+
+
+def test_full_landing_on_mavlink_lands_like_the_simulator(mavlink_pair, tmp_path):
+    pair, config = mavlink_pair
+    pair.wait_agents()
+    stats = pair.stop_sims()
+    merged = tmp_path / "merged"
+    result = subprocess.run([*CLI, "plot", "--merge", str(pair.log("uav")), str(pair.log("usv")),
+                             "--out", str(merged)], cwd=ROOT, capture_output=True,
+                            text=True, timeout=120)
+    assert result.returncode == 0, result.stdout + result.stderr
+    summary = json.loads((merged / "summary.json").read_text())
+    reference = simulate(load_config(config)).summary
+    assert summary["landed"] and reference["landed"]
+    assert summary["safety_violation_steps"] == 0
+    # Not the same landing: telemetry is up to half a step old, and the USV's velocity
+    # set-points act on that lagged velocity (measured here: 11.8 s against the simulator's
+    # 10.3 s at N = 20). Safe and landed is the claim; the time within 25 %.
+    assert abs(summary["landing_time_s"] - reference["landing_time_s"]) \
+        < 0.25 * reference["landing_time_s"]
+    assert any("LAND commanded" in text for _, text in stats["uav"]["events"])
+    assert any("-> OFFBOARD" in text for _, text in stats["usv"]["events"])
+    assert stats["uav"]["latency_ms"]["median"] < 20.0
+    print("bridge latency (set-point sent -> received by the simulated autopilot):",
+          stats["uav"]["latency_ms"])
+
+
+def test_killing_the_agent_makes_the_autopilot_failsafe_act(mavlink_pair):
+    pair, _ = mavlink_pair
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:  # until the landing is under way
+        if pair.log("uav").exists() and pair.log("uav").read_text().count('"step"') > 20:
+            break
+        time.sleep(0.1)
+    pair.procs["uav"].kill()
+    pair.procs["uav"].communicate()
+    time.sleep(1.5)  # > --offboard-loss
+    stats = pair.stop_sims()
+    assert any("failsafe: no set-point" in text for _, text in stats["uav"]["events"]), stats
