@@ -82,7 +82,7 @@ class MavlinkPair:
         for proc in self.procs.values():
             if proc.poll() is None:
                 proc.kill()
-            proc.communicate()
+            proc.wait()
 
 
 @pytest.fixture
