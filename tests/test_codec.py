@@ -209,12 +209,32 @@ def test_H3_a_gap_longer_than_the_window_resynchronizes_after_silence():
     frames = [enc.encode(trajectory(start=k), sent_step=k) for k in range(400)]
     for k in range(10):
         dec.decode(frames[k], k)
-    # Frames 10..309 never arrive (300 > W); the outage lasted 300 steps.
-    assert dec.accept(frames[310], 310) is not None and dec.window.resyncs == 1
-    assert all(dec.accept(frames[k], k) is not None for k in range(311, 320))
+    # Frames 10..309 never arrive (300 > W); the outage lasted 300 steps. The first frame
+    # after it proposes the resync, the second confirms it: one frame lost.
+    _reject(dec, frames[310], 310, "resync_candidate")
+    assert dec.accept(frames[311], 311) is not None and dec.window.resyncs == 1
+    assert all(dec.accept(frames[k], k) is not None for k in range(312, 320))
     # Without the silence, the same jump is a forgery.
     _reject(dec, _with_seq(frames[320], 1000), 320, "beyond_window")
     assert RESYNC_STEPS < REPLAY_WINDOW
+
+
+def test_H3_a_forgery_right_after_a_silence_costs_at_most_one_real_frame():
+    """Review finding: after ≥ RESYNC_STEPS silent steps one forged frame far ahead re-anchored
+    the window and the next 17 real frames were rejected as replays."""
+    enc, dec = Encoder("usv"), trajectory_decoder(max_age=10**6)
+    frames = [enc.encode(trajectory(start=k), sent_step=k) for k in range(120)]
+    for k in range(10):
+        dec.decode(frames[k], k)
+    # A 40-step dropout (frames 10..49 lost), then a forgery with seq 0xFFFFFFF0.
+    _reject(dec, _with_seq(frames[50], 0xFFFFFFF0), 50, "resync_candidate")
+    admitted = [k for k in range(50, 80) if dec.accept(frames[k], k) is not None]
+    assert admitted == list(range(50, 80)) or admitted == list(range(51, 80))
+    assert dec.window.highest == enc_seq(frames[79])
+
+
+def enc_seq(frame: bytes) -> int:
+    return struct.unpack_from("<I", frame, 10)[0]
 
 
 def test_H3_hmac_key_required_and_checked():

@@ -60,8 +60,10 @@ class ReplayWindow:
     receiver to the real frames behind it); one within the window costs at most the one real
     frame that carries the same number. A real gap longer than W (a link outage while the
     sender kept counting) would lock the peer out for good, so after ``resync_steps`` steps
-    without an admitted frame the next frame that passes every other check re-anchors the
-    window; a replayed old frame cannot, as it is stale by then.
+    without an admitted frame the window re-anchors — but only on two frames that agree (the
+    second at most W above the first), so one forged frame after a silence cannot move it: it
+    is dropped as a ``resync_candidate`` and replaced by the next real one. A real resync
+    costs the one frame that proposes it; a forgery costs at most that one real frame too.
     """
 
     def __init__(self, size: int = REPLAY_WINDOW, resync_steps: int = RESYNC_STEPS):
@@ -70,6 +72,8 @@ class ReplayWindow:
         self.seen = 0  # bit i: highest − i was admitted
         self.last_step = 0
         self.resyncs = 0
+        self.candidate: int | None = None
+        """After a silence: the sequence number a frame proposed to re-anchor on."""
 
     def _idle(self, step: int | None) -> bool:
         return step is not None and step - self.last_step > self.resync_steps
@@ -81,7 +85,7 @@ class ReplayWindow:
         ahead = seq - self.highest
         if ahead > self.size or ahead <= -self.size:
             if self._idle(step):
-                return True
+                return self._confirm(seq)
             if ahead > 0:
                 raise DecodeError("beyond_window", f"sequence number {seq} beyond "
                                                    f"{self.highest} + {self.size}")
@@ -91,7 +95,16 @@ class ReplayWindow:
             raise DecodeError("duplicate", f"sequence number {seq} seen before")
         return False
 
+    def _confirm(self, seq: int) -> bool:
+        """Re-anchor on ``seq`` if it follows the pending candidate, else make it the candidate."""
+        candidate, self.candidate = self.candidate, seq
+        if candidate is not None and 0 < seq - candidate <= self.size:
+            return True
+        raise DecodeError("resync_candidate", f"sequence number {seq} proposes a resync; "
+                                              "waiting for a second frame to confirm it")
+
     def admit(self, seq: int, step: int | None, anchor: bool) -> None:
+        self.candidate = None
         if anchor:
             self.resyncs += self.highest is not None
             self.highest, self.seen = seq, 1
