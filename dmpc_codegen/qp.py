@@ -69,10 +69,7 @@ class ThetaLayout:
                              f"expected {self.names}")
         theta = np.empty(self.size)
         for f in self.fields:
-            value = np.asarray(arrays[f.name], dtype=float)
-            if value.shape != f.shape:
-                raise ThetaError(f"theta.{f.name}: expected shape {f.shape}, got {value.shape}")
-            theta[f.offset:f.offset + f.size] = value.ravel()
+            theta[f.offset:f.offset + f.size] = _field_values(f, arrays[f.name]).ravel()
         return theta
 
     def unpack(self, theta: np.ndarray) -> dict[str, np.ndarray]:
@@ -85,9 +82,28 @@ class ThetaLayout:
         return [{"name": f.name, "offset": f.offset, "shape": list(f.shape)} for f in self.fields]
 
 
+def _field_values(f: ThetaField, value) -> np.ndarray:
+    """One θ field as a float array of its shape with finite entries, or ThetaError."""
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ThetaError(f"theta.{f.name}: expected numbers of shape {f.shape}, got "
+                         f"{type(value).__name__} {value!r:.60}") from None
+    if array.shape != f.shape:
+        raise ThetaError(f"theta.{f.name}: expected shape {f.shape}, got {array.shape}")
+    bad = ~np.isfinite(array.ravel())
+    if bad.any():
+        raise ThetaError(f"theta.{f.name}: entries must be finite, got {array.ravel()[bad][0]} "
+                         f"at index {int(np.flatnonzero(bad)[0])}")
+    return array
+
+
 def check_theta(theta, size: int) -> np.ndarray:
     """θ as a contiguous float vector of the right size, with finite entries."""
-    theta = np.ascontiguousarray(theta, dtype=float).ravel()
+    try:
+        theta = np.ascontiguousarray(theta, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise ThetaError(f"theta: expected {size} numbers, got {type(theta).__name__}") from None
     if theta.size != size:
         raise ThetaError(f"theta: expected {size} entries, got {theta.size}")
     if not np.all(np.isfinite(theta)):
@@ -193,7 +209,10 @@ class ParametricQP:
 
     def unpack(self, z: np.ndarray) -> dict[str, np.ndarray]:
         """Split a solution into trajectories: states (N+1 rows), inputs (N rows), slacks."""
-        stages = np.asarray(z).reshape(self.horizon + 1, self.spec.nw)
+        z = np.asarray(z)
+        if z.ndim != 1 or z.size != self.n:
+            raise ThetaError(f"{self.name}: a solution z has {self.n} entries, got shape {z.shape}")
+        stages = z.reshape(self.horizon + 1, self.spec.nw)
         return {name: stages[:self.horizon if name.startswith("u") else None, a:b]
                 for name, (a, b) in self.spec.blocks.items()}
 

@@ -61,6 +61,9 @@ class FailingAfter:
             return self.solver.solve(theta)
         return SolveResult(None, SolveStatus.FAILED, 0, 0.0)
 
+    def shift_warm_start(self, steps):
+        self.solver.shift_warm_start(steps)
+
 
 def test_failed_qp_falls_back_to_shifted_plan():
     config = load_config("configs/scenarios/nominal.yaml").with_overrides({"horizon": 20})
@@ -142,6 +145,9 @@ class Recording:
     def solve(self, theta):
         self.thetas.append(self.qp.theta_layout.unpack(theta.copy()))
         return self.solver.solve(theta)
+
+    def shift_warm_start(self, steps):
+        self.solver.shift_warm_start(steps)
 
 
 def recording_solvers(config):

@@ -8,9 +8,13 @@ import shutil
 import numpy as np
 import pytest
 
-from dmpc_codegen.backends import SolveStatus, make_solver
+from dmpc_codegen.agents import AGENTS, ROLES, agent_class, required_solvers
+from dmpc_codegen.agents.planner import Planner
+from dmpc_codegen.backends import BACKENDS as NAMES
+from dmpc_codegen.backends import SolveResult, Solver, SolveStatus, make_solver
 from dmpc_codegen.backends.validation import invalid_data
-from dmpc_codegen.config import load_config
+from dmpc_codegen.config import SolverParams, load_config
+from dmpc_codegen.errors import ThetaError
 from dmpc_codegen.problems import build_problem
 from dmpc_codegen.qp import INFINITY, QPData
 
@@ -30,14 +34,140 @@ def compiled_dir(tmp_path_factory):
     return out
 
 
+PLAIN_RHO = SolverParams(adaptive_rho=False, shift_warm_start=False, max_iter=200)
+"""Fixed ρ: a solve's iterations then depend on its warm start only."""
+
+
+@pytest.fixture(scope="module")
+def compiled_plain_rho_dir(tmp_path_factory):
+    from dmpc_codegen.codegen.pipeline import generate_solver  # noqa: PLC0415
+
+    out = tmp_path_factory.mktemp("generated_plain_rho")
+    generate_solver(build_problem("vertical", CONFIG, N), PLAIN_RHO, out, jobs=2)
+    return out
+
+
 @pytest.fixture
 def solver_for(request):
-    def make(backend: str, qp):
+    def make(backend: str, qp, settings=CONFIG.solver):
         if backend == "compiled":
-            return make_solver(backend, qp, CONFIG.solver,
-                               generated_dir=request.getfixturevalue("compiled_dir"))
-        return make_solver(backend, qp, CONFIG.solver)
+            folder = "compiled_dir" if settings is CONFIG.solver else "compiled_plain_rho_dir"
+            return make_solver(backend, qp, settings,
+                               generated_dir=request.getfixturevalue(folder))
+        return make_solver(backend, qp, settings)
     return make
+
+
+# ── the Solver contract ─────────────────────────────────────────────────────────────────
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_every_backend_is_a_solver(backend, solver_for):
+    qp = build_problem("distributed_usv", CONFIG, N)
+    solver = solver_for(backend, qp)
+    assert isinstance(solver, Solver) and solver.backend == backend and solver.qp is qp
+    result = solver.solve(qp.nominal_theta())
+    assert result.status is SolveStatus.SOLVED and result.z.shape == (qp.n,)
+    solver.shift_warm_start(1)  # part of the contract on every backend
+    assert solver.solve(qp.nominal_theta()).ok
+
+
+def test_cli_backend_choices_are_the_registry():
+    from dmpc_codegen.cli import main  # noqa: PLC0415
+
+    def commands(group, path=()):
+        for name, command in group.commands.items():
+            yield from (commands(command, path + (name,)) if hasattr(command, "commands")
+                        else [(path + (name,), command)])
+
+    choices = {path: tuple(p.type.choices) for path, command in commands(main)
+               for p in command.params if p.name == "backend"}
+    assert len(choices) >= 5 and set(choices.values()) == {tuple(NAMES)}, choices
+
+
+class _Stub:
+    """A solver that records what the Planner asks of it."""
+
+    backend = "stub"
+
+    def __init__(self, qp, results):
+        self.qp, self.results, self.shifts = qp, list(results), []
+
+    def solve(self, theta):
+        return self.results.pop(0)
+
+    def shift_warm_start(self, steps):
+        self.shifts.append(steps)
+
+
+def test_planner_shifts_the_warm_start_by_the_steps_elapsed():
+    qp = build_problem("vertical", CONFIG, N)
+    z = np.zeros(qp.n)
+    solver = _Stub(qp, [SolveResult(z, SolveStatus.SOLVED, 1, 0.0)] * 4)
+    planner = Planner(solver)
+    theta = dict(x0=np.array([5.0, 0.0]), d=np.full(N + 1, 0.2), b=np.ones(N + 1))
+    for step in (3, 4, 6, 6):
+        planner.solve(step, **theta)
+    assert solver.shifts == [1, 2]  # none before the first solve, none for 0 steps
+
+
+@pytest.mark.parametrize("algorithm", list(AGENTS))
+@pytest.mark.parametrize("role", ROLES)
+def test_required_solvers_are_the_solvers_each_agent_builds(algorithm, role):
+    """The one declaration `generate --algorithm` and `check` use matches construction."""
+    from dmpc_codegen.agents import make_agent  # noqa: PLC0415
+
+    asked = []
+
+    def factory(name, horizon):
+        asked.append((name, horizon))
+        return _Stub(None, [])
+
+    agent = make_agent(role, CONFIG, factory, algorithm)
+    agent.close()
+    assert asked == agent_class(role, algorithm).required_solvers(CONFIG)
+    assert set(asked) <= set(required_solvers(algorithm, CONFIG))
+
+
+# ── warm start after a failed solve (issue 9, "Also") ───────────────────────────────────
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_failed_iterate_is_never_the_next_warm_start(backend, solver_for):
+    """After a MAX_ITER solve the next one starts from the last good solution: it takes the
+    iterations of a solver that never failed (5), not those from the failed iterate (200)."""
+    qp = build_problem("vertical", CONFIG, N)
+    good = qp.pack_theta(x0=np.array([5.0, 0.0]), d=np.full(N + 1, 0.2), b=np.ones(N + 1))
+    hard = qp.pack_theta(x0=np.array([5.0, -30.0]), d=np.full(N + 1, 0.2), b=np.ones(N + 1))
+    recovering, reference = (solver_for(backend, qp, PLAIN_RHO) for _ in range(2))
+    assert recovering.solve(good).ok and reference.solve(good).ok
+    failed = recovering.solve(hard)
+    assert failed.status is SolveStatus.MAX_ITER and failed.z is None
+    again, expected = recovering.solve(good), reference.solve(good)
+    assert again.ok and again.iterations == expected.iterations < PLAIN_RHO.max_iter / 10
+    np.testing.assert_allclose(again.z, expected.z, atol=10 * PLAIN_RHO.eps_abs)
+
+
+# ── θ packing (issue 9 L18) ─────────────────────────────────────────────────────────────
+
+@pytest.mark.parametrize("x0, message", [
+    ("high", "theta.x0: expected numbers of shape (2,), got str 'high'"),
+    ([[1.0], [2.0, 3.0]],
+     "theta.x0: expected numbers of shape (2,), got list [[1.0], [2.0, 3.0]]"),
+    ([1.0, float("nan")], "theta.x0: entries must be finite, got nan at index 1"),
+    ([1.0, 2.0, 3.0], "theta.x0: expected shape (2,), got (3,)"),
+])
+def test_L18_pack_theta_raises_theta_error(x0, message):
+    qp = build_problem("vertical", CONFIG, N)
+    with pytest.raises(ThetaError) as error:
+        qp.pack_theta(x0=x0, d=np.zeros(N + 1), b=np.ones(N + 1))
+    assert str(error.value) == message
+
+
+def test_L18_unpack_of_a_wrong_size_vector_raises_theta_error():
+    qp = build_problem("vertical", CONFIG, N)
+    with pytest.raises(ThetaError, match=f"vertical: a solution z has {qp.n} entries, got"):
+        qp.unpack(np.zeros(qp.n + 1))
+    with pytest.raises(ThetaError, match=f"theta: expected {qp.theta_layout.size} entries"):
+        qp.theta_layout.unpack(np.zeros(3))
 
 
 # ── H1: a rejected update is a failed solve ─────────────────────────────────────────────

@@ -120,13 +120,14 @@ def test_bad_algorithm_is_a_one_line_error(tmp_path):
 
 def test_shifted_warm_start_keeps_the_optimum_and_saves_iterations():
     from dmpc_codegen.agents.planner import Planner
-    from dmpc_codegen.backends.warm_start import ShiftedWarmStart, shift_iterate
+    from dmpc_codegen.backends.warm_start import shift_iterate
 
     N = 40
     qp = build_problem("vertical", CONFIG, N)
-    tight = SolverParams(eps_abs=1e-6, eps_rel=1e-6, max_iter=100000)
-    plain, shifted = InterpretedSolver(qp, tight), InterpretedSolver(qp, tight)
-    planners = Planner(plain), Planner(ShiftedWarmStart(shifted))
+    tight = dict(eps_abs=1e-6, eps_rel=1e-6, max_iter=100000)
+    plain = InterpretedSolver(qp, SolverParams(**tight, shift_warm_start=False))
+    shifted = InterpretedSolver(qp, SolverParams(**tight, shift_warm_start=True))
+    planners = Planner(plain), Planner(shifted)
     iterations = np.zeros(2)
     for step in range(15):  # a descent over the deck: the horizon recedes one step each time
         theta = {"x0": np.array([3.0 - 0.1 * step, -0.5]), "d": np.full(N + 1, 0.2),

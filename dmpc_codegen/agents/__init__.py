@@ -4,33 +4,52 @@ from __future__ import annotations
 
 from ..config import Config
 from ..errors import ConfigError
-from .base import SolverFactory, StepOutput, UAVMeasurement
+from .base import Agent, SolverFactory, StepOutput, UAVMeasurement
 from .cascade import CascadeUAV, CascadeUSV
 from .centralized import CentralizedUAV, CentralizedUSV
 from .distributed import DistributedUAV, DistributedUSV
 
-
 AGENTS = {"centralized": (CentralizedUAV, CentralizedUSV),
           "distributed": (DistributedUAV, DistributedUSV),
           "cascade": (CascadeUAV, CascadeUSV)}
+"""algorithm ──► (UAV agent class, USV agent class); each declares ``required_solvers``."""
+
+ROLES = ("uav", "usv")
+
+
+def agent_class(role: str, algorithm: str) -> type:
+    if algorithm not in AGENTS:
+        raise ConfigError(f"algorithm: must be one of {', '.join(AGENTS)}, got {algorithm!r}")
+    if role not in ROLES:
+        raise ConfigError(f"role: must be one of {', '.join(ROLES)}, got {role!r}")
+    return AGENTS[algorithm][role == "usv"]
+
+
+def required_solvers(algorithm: str, config: Config,
+                     roles: tuple[str, ...] = ROLES) -> list[tuple[str, int]]:
+    """The (problem, N) solvers the agents of ``algorithm`` build, without repeats: the one
+    declaration `generate --algorithm` and `check` use (each class's ``required_solvers``)."""
+    classes = [agent_class(role, algorithm) for role in roles]
+    pairs = [pair for cls in classes for pair in cls.required_solvers(config)]
+    return list(dict.fromkeys(pairs))
 
 
 def make_agent(role: str, config: Config, solvers: SolverFactory, algorithm: str | None = None,
-               realtime: bool = False):
+               realtime: bool = False) -> Agent:
     """The agent of ``role`` ('uav' or 'usv'); only its own solvers are built."""
     algorithm = algorithm or config.algorithm
-    if algorithm not in AGENTS:
-        raise ConfigError(f"algorithm: must be one of {', '.join(AGENTS)}, got {algorithm!r}")
-    cls = AGENTS[algorithm][role == "usv"]
+    cls = agent_class(role, algorithm)
     if algorithm == "cascade":
         return cls(config, solvers, realtime)
     return cls() if cls is CentralizedUSV else cls(config, solvers)
 
 
 def make_agents(config: Config, solvers: SolverFactory, algorithm: str | None = None,
-                realtime: bool = False):
+                realtime: bool = False) -> tuple[Agent, Agent]:
     """(UAV agent, USV agent) of ``algorithm`` (default: the config's)."""
-    return tuple(make_agent(role, config, solvers, algorithm, realtime) for role in ("uav", "usv"))
+    uav, usv = (make_agent(role, config, solvers, algorithm, realtime) for role in ROLES)
+    return uav, usv
 
 
-__all__ = ["AGENTS", "StepOutput", "UAVMeasurement", "SolverFactory", "make_agent", "make_agents"]
+__all__ = ["AGENTS", "ROLES", "Agent", "StepOutput", "UAVMeasurement", "SolverFactory",
+           "agent_class", "make_agent", "make_agents", "required_solvers"]

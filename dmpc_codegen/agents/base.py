@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable, Protocol
+from typing import Protocol
 
 import numpy as np
 
-SolverFactory = Callable[[str, int], object]
-"""(problem name, horizon) ──► a solver with ``.qp`` and ``.solve(theta)``."""
+from ..backends.base import SolverFactory
+
+__all__ = ["Agent", "SolverFactory", "StepOutput", "UAVMeasurement"]
 
 
 @dataclass

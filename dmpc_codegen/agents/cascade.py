@@ -23,6 +23,12 @@ def track(planner: Planner, step: int, x0: np.ndarray, reference: Plan, N_in: in
 
 
 class CascadeUAV:
+    @classmethod
+    def required_solvers(cls, config: Config) -> list[tuple[str, int]]:
+        """The (problem, N) solvers this agent builds (what `generate --algorithm` makes)."""
+        N, N_in = config.plan_horizon("cascade"), config.inner_horizon
+        return [("distributed_uav", N), ("vertical", N), ("inner_h", N_in), ("inner_v", N_in)]
+
     def __init__(self, config: Config, solvers: SolverFactory, realtime: bool = False):
         self.config = config
         self.c, self.N, self.N_in = config.outer_period, config.plan_horizon("cascade"), config.inner_horizon
@@ -80,6 +86,11 @@ class CascadeUAV:
 
 
 class CascadeUSV:
+    @classmethod
+    def required_solvers(cls, config: Config) -> list[tuple[str, int]]:
+        N, N_in = config.plan_horizon("cascade"), config.inner_horizon
+        return [("distributed_usv", N), ("inner_b", N_in)]
+
     def __init__(self, config: Config, solvers: SolverFactory, realtime: bool = False):
         self.c, self.N, self.N_in = config.outer_period, config.plan_horizon("cascade"), config.inner_horizon
         self.outer_b = Planner(solvers("distributed_usv", self.N))

@@ -23,6 +23,11 @@ from .planner import Planner
 
 
 class CentralizedUAV:
+    @classmethod
+    def required_solvers(cls, config: Config) -> list[tuple[str, int]]:
+        """The (problem, N) solvers this agent builds (what `generate --algorithm` makes)."""
+        return [("centralized", config.horizon), ("vertical", config.horizon)]
+
     def __init__(self, config: Config, solvers: SolverFactory):
         self.config = config
         N = config.horizon
@@ -70,6 +75,10 @@ class CentralizedUAV:
 
 class CentralizedUSV:
     """Sends its measured state each step; applies the newest input, or none at all."""
+
+    @classmethod
+    def required_solvers(cls, config: Config) -> list[tuple[str, int]]:
+        return []
 
     def step(self, step: int, measured: np.ndarray, inbox: list) -> StepOutput:
         inputs = [m for m in inbox if isinstance(m, InputMessage) and m.step <= step]

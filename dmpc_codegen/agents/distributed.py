@@ -25,6 +25,11 @@ def vertical_theta(config: Config, x_v: np.ndarray, x_h: np.ndarray, x_b: np.nda
 
 
 class DistributedUAV:
+    @classmethod
+    def required_solvers(cls, config: Config) -> list[tuple[str, int]]:
+        """The (problem, N) solvers this agent builds (what `generate --algorithm` makes)."""
+        return [("distributed_uav", config.horizon), ("vertical", config.horizon)]
+
     def __init__(self, config: Config, solvers: SolverFactory):
         self.config = config
         self.N = config.horizon
@@ -52,6 +57,10 @@ class DistributedUAV:
 
 
 class DistributedUSV:
+    @classmethod
+    def required_solvers(cls, config: Config) -> list[tuple[str, int]]:
+        return [("distributed_usv", config.horizon)]
+
     def __init__(self, config: Config, solvers: SolverFactory):
         self.N = config.horizon
         self.horizontal = Planner(solvers("distributed_usv", self.N))

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..backends.base import SolveResult, Solver
 from .messages import shift_trajectory
 
 
@@ -31,20 +32,19 @@ class Planner:
     current step (the paper's shift), and ``failures`` counts how often it was used.
     """
 
-    def __init__(self, solver, state_key: str = "x", input_key: str = "u"):
+    def __init__(self, solver: Solver, state_key: str = "x", input_key: str = "u"):
         self.solver = solver
         self.qp = solver.qp
         self.state_key, self.input_key = state_key, input_key
         self.previous: Plan | None = None
         self.failures = 0
-        self.last_result = None
+        self.last_result: SolveResult | None = None
         self.last_step: int | None = None
 
     def solve(self, step: int, **theta) -> Plan:
-        # Solvers that shift their warm start along the horizon learn the steps elapsed.
-        advance = getattr(self.solver, "advance", None)
-        if advance is not None and self.last_step is not None:
-            advance(step - self.last_step)
+        # The warm start moves along the horizon by the steps elapsed (a no-op where off).
+        if self.last_step is not None and step > self.last_step:
+            self.solver.shift_warm_start(step - self.last_step)
         self.last_step = step
         result = self.solver.solve(self.qp.pack_theta(**theta))
         self.last_result = result

@@ -1,47 +1,75 @@
-"""Solver backends by name: ``python`` (interpreted OSQP) and ``compiled`` (generated C)."""
+"""Solver backends by name: every one implements the :class:`Solver` Protocol.
+
+``python``: OSQP through its Python interface; ``compiled``: the generated embedded C solver
+(``dmpc-codegen generate``); the registry below is the one list of names (the CLI's
+``--backend`` choices come from it).
+"""
 
 from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
 
 from ..config import SolverParams
 from ..errors import SolverError
 from ..qp import ParametricQP
-from .base import SolveResult, SolveStatus
+from .base import Solver, SolverFactory, SolveResult, SolveStatus
 from .interpreted import InterpretedSolver
-from .warm_start import ShiftedWarmStart
-
-BACKENDS = ("python", "compiled")
 
 
-def make_solver(backend: str, qp: ParametricQP, settings: SolverParams | None = None, **options):
-    """A solver for ``qp``: ``solve(theta) -> SolveResult``, the same for every backend."""
-    if backend == "python":
-        return InterpretedSolver(qp, settings)
-    if backend == "compiled":
-        from .compiled import CompiledSolver  # noqa: PLC0415 (needs the generated code)
-        return CompiledSolver(qp, settings, **options)
-    raise SolverError(f"backend: unknown name {backend!r}; valid names are: {', '.join(BACKENDS)}")
+def _compiled(qp: ParametricQP, settings: SolverParams | None, **options) -> Solver:
+    from .compiled import CompiledSolver  # noqa: PLC0415 (needs the codegen stack)
+    return CompiledSolver(qp, settings, **options)
 
 
-__all__ = ["BACKENDS", "InterpretedSolver", "SolveResult", "SolveStatus", "make_solver"]
+@dataclass(frozen=True)
+class Backend:
+    """One registered backend: ``make(qp, settings, **options)`` ──► a Solver."""
+
+    name: str
+    description: str
+    make: Callable[..., Solver]
+    generated: bool = False
+    """Loads solvers generated beforehand (``generated_dir`` option: where they are)."""
 
 
-def solver_factory(backend: str, config, solver_dir=None):
-    """(problem name, N) ──► a new solver of ``backend``: what the agents are given.
+REGISTRY: dict[str, Backend] = {b.name: b for b in (
+    Backend("python", "OSQP through its Python interface", InterpretedSolver),
+    Backend("compiled", "the generated embedded C solver (OSQP), see `generate`", _compiled,
+            generated=True),
+)}
+BACKENDS = tuple(REGISTRY)
+"""Every backend name, in the order the CLI lists them."""
 
-    ``solver_dir`` is where the compiled backend finds ``<problem>_N<N>/`` folders.
+
+def backend(name: str) -> Backend:
+    if name not in REGISTRY:
+        raise SolverError(f"backend: unknown name {name!r}; valid names are: "
+                          f"{', '.join(BACKENDS)}")
+    return REGISTRY[name]
+
+
+def make_solver(name: str, qp: ParametricQP, settings: SolverParams | None = None,
+                **options) -> Solver:
+    """A solver for ``qp`` on backend ``name``: ``solve(theta) -> SolveResult``."""
+    return backend(name).make(qp, settings, **options)
+
+
+def solver_factory(name: str, config, solver_dir=None) -> SolverFactory:
+    """(problem name, N) ──► a new solver of backend ``name``: what the agents are given.
+
+    ``solver_dir`` is where a generated backend finds ``<problem>_N<N>/`` folders.
     """
     from ..problems import build_problem  # noqa: PLC0415 (problems import the backends' users)
 
-    if backend not in BACKENDS:
-        raise SolverError(f"backend: unknown name {backend!r}; valid names are: "
-                          f"{', '.join(BACKENDS)}")
-    options = {} if backend == "python" else {"generated_dir": solver_dir or "generated"}
+    chosen = backend(name)
+    options = {"generated_dir": solver_dir or "generated"} if chosen.generated else {}
 
-    def make(name: str, horizon: int):
-        solver = make_solver(backend, build_problem(name, config, horizon), config.solver,
-                             **options)
-        if config.solver.shift_warm_start and config.solver.warm_start:
-            solver = ShiftedWarmStart(solver)
-        return solver
+    def make(problem: str, horizon: int) -> Solver:
+        return chosen.make(build_problem(problem, config, horizon), config.solver, **options)
 
     return make
+
+
+__all__ = ["BACKENDS", "REGISTRY", "Backend", "InterpretedSolver", "SolveResult", "SolveStatus",
+           "Solver", "SolverFactory", "backend", "make_solver", "solver_factory"]

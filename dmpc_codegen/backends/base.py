@@ -1,15 +1,20 @@
-"""What every solver backend returns: the project's own status enum and a result record."""
+"""The solver contract: the project's status enum, the result record and the Solver Protocol."""
 
 from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Callable, Protocol, runtime_checkable
 
 import numpy as np
 
+if TYPE_CHECKING:
+    from ..qp import ParametricQP
+
 
 class SolveStatus(enum.Enum):
-    """Outcome of one QP solve. Only SOLVED and SOLVED_INACCURATE carry a solution."""
+    """Outcome of one QP solve, whatever the library. Only SOLVED and SOLVED_INACCURATE carry
+    a solution. Each library has one mapping onto it (``osqp_status``, ``piqp_status``)."""
 
     SOLVED = "solved"
     SOLVED_INACCURATE = "solved_inaccurate"
@@ -24,24 +29,6 @@ class SolveStatus(enum.Enum):
         return self in (SolveStatus.SOLVED, SolveStatus.SOLVED_INACCURATE)
 
 
-# OSQP's integer status values (osqp.SolverStatus, identical in the generated C) ──► ours.
-_OSQP_STATUS = {
-    1: SolveStatus.SOLVED,
-    2: SolveStatus.SOLVED_INACCURATE,
-    3: SolveStatus.PRIMAL_INFEASIBLE,
-    4: SolveStatus.PRIMAL_INFEASIBLE,
-    5: SolveStatus.DUAL_INFEASIBLE,
-    6: SolveStatus.DUAL_INFEASIBLE,
-    7: SolveStatus.MAX_ITER,
-    8: SolveStatus.TIME_LIMIT,
-}
-
-
-def status_from_osqp(value: int) -> SolveStatus:
-    """Map an OSQP status value; anything unknown (non-convex, interrupted, unsolved) fails."""
-    return _OSQP_STATUS.get(int(value), SolveStatus.FAILED)
-
-
 @dataclass
 class SolveResult:
     """One solve: ``z`` is the primal solution, or None when the status is not usable."""
@@ -50,33 +37,53 @@ class SolveResult:
     status: SolveStatus
     iterations: int
     solve_time_s: float
-    """Wall time of the whole call: θ ──► QP data update and the OSQP solve."""
+    """Wall time of the whole call: θ ──► QP data update and the solve."""
     detail: str = ""
     """Why a solve failed before the solver ran (e.g. rejected QP data), else empty."""
+    objective: float | None = None
+    """½ zᵀ P z + qᵀ z at ``z`` as the library reports it (None when not usable)."""
 
     @property
     def ok(self) -> bool:
         return self.z is not None
 
 
-OSQP_SIGINT = 10
-"""osqp.SolverStatus.OSQP_SIGINT: OSQP's own SIGINT handler caught a Ctrl-C during the solve."""
-
-
-def make_result(x: np.ndarray, status_value: int, iterations: int, seconds: float) -> SolveResult:
-    """A SolveResult that withholds the iterate of every unusable or non-finite solve.
-
-    A Ctrl-C that OSQP caught is not a failed solve: it is handed back as KeyboardInterrupt.
-    """
-    if int(status_value) == OSQP_SIGINT:
-        raise KeyboardInterrupt("Ctrl-C during an OSQP solve")
-    status = status_from_osqp(status_value)
-    if status.usable and not np.all(np.isfinite(x)):
+def make_result(x: np.ndarray | None, status: SolveStatus, iterations: int, seconds: float,
+                objective: float | None = None) -> SolveResult:
+    """A SolveResult that withholds the iterate of every unusable or non-finite solve."""
+    if status.usable and (x is None or not np.all(np.isfinite(x))):
         status = SolveStatus.FAILED
-    z = np.array(x, dtype=float, copy=True) if status.usable else None
-    return SolveResult(z, status, int(iterations), seconds)
+    if not status.usable:
+        return SolveResult(None, status, int(iterations), seconds)
+    return SolveResult(np.array(x, dtype=float, copy=True), status, int(iterations), seconds,
+                       objective=None if objective is None else float(objective))
 
 
 def failed_result(detail: str, seconds: float) -> SolveResult:
     """The result of a solve refused before the solver ran (invalid QP data, ...)."""
     return SolveResult(None, SolveStatus.FAILED, 0, seconds, detail)
+
+
+@runtime_checkable
+class Solver(Protocol):
+    """A solver of one ParametricQP, constructed ready to solve (set up at the nominal θ).
+
+    - ``solve(θ)`` evaluates the QP data at θ, refuses invalid data (backends/validation.py)
+      and solves; only a usable status carries ``z``. A failed solve is never a solution.
+    - Warm start (``settings.warm_start``, where the library has one): each solve starts
+      from the previous solution; after a failed solve, from the last good one.
+    - ``shift_warm_start(n)``: the next solve starts from the last good solution moved n
+      stages along the horizon (``settings.shift_warm_start``); a no-op where the library has
+      no warm start. The Planner calls it with the steps elapsed since its previous solve.
+    """
+
+    backend: str
+    qp: ParametricQP
+
+    def solve(self, theta: np.ndarray) -> SolveResult: ...
+
+    def shift_warm_start(self, steps: int) -> None: ...
+
+
+SolverFactory = Callable[[str, int], Solver]
+"""(problem name, horizon N) ──► a new Solver: what the agents are given."""

@@ -30,7 +30,9 @@ from ..codegen.wrapper import templates_hash
 from ..config import SolverParams
 from ..errors import ArtifactError, ManifestMismatchError
 from ..qp import ParametricQP, check_theta
-from .base import SolveResult, make_result
+from .base import SolveResult, SolveStatus, make_result
+from .osqp_status import osqp_status
+from .warm_start import shift_iterate, shifting
 
 
 class _Workspace:
@@ -121,10 +123,10 @@ class CompiledSolver:
                 else:
                     ext.cold_start()
                 workspace.owner = self
-            flag, status, iterations, *_ = ext.solve(self._theta, self._z, self._y)
+            flag, status, iterations, objective, *_ = ext.solve(self._theta, self._z, self._y)
             self._rho = ext.rho()
-            result = make_result(self._z, status if flag == 0 else 0, iterations,
-                                 time.perf_counter() - start)
+            result = make_result(self._z, osqp_status(status) if flag == 0 else SolveStatus.FAILED,
+                                 iterations, time.perf_counter() - start, objective)
             if flag == INVALID_DATA_FLAG:
                 result.detail = f"{self.qp.name}: invalid QP data (see backends/validation.py)"
             if result.ok:
@@ -139,10 +141,8 @@ class CompiledSolver:
     def shift_warm_start(self, steps: int) -> None:
         """Warm-start the next solve from the last iterate moved ``steps`` stages ahead
         (what InterpretedSolver.shift_warm_start does; see backends/warm_start.py)."""
-        if not self._solved_once or not self.settings.warm_start:
+        if not self._solved_once or steps <= 0 or not shifting(self.settings):
             return
-        from .warm_start import shift_iterate  # noqa: PLC0415
-
         x, y = shift_iterate(self.qp, self._z, self._y, steps)
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
             return

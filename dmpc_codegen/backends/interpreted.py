@@ -11,8 +11,9 @@ from ..config import SolverParams
 from ..errors import SolverError
 from ..qp import ParametricQP, QPData
 from .base import SolveResult, failed_result, make_result
+from .osqp_status import osqp_status
 from .validation import invalid_data
-from .warm_start import shift_iterate
+from .warm_start import shift_iterate, shifting
 
 
 class InterpretedSolver:
@@ -57,7 +58,8 @@ class InterpretedSolver:
             return failed_result(f"{self.qp.name}: {reason}", time.perf_counter() - start)
         result = self._osqp.solve(raise_error=False)
         info = result.info
-        solved = make_result(result.x, info.status_val, info.iter, time.perf_counter() - start)
+        solved = make_result(result.x, osqp_status(info.status_val), info.iter,
+                             time.perf_counter() - start, info.obj_val)
         if solved.ok:
             self._iterate = (result.x, result.y)
         elif self._iterate is not None and self.settings.warm_start:
@@ -67,7 +69,7 @@ class InterpretedSolver:
 
     def shift_warm_start(self, steps: int) -> None:
         """Warm-start the next solve from the last iterate moved ``steps`` stages ahead."""
-        if self._iterate is None or not self.settings.warm_start:
+        if self._iterate is None or steps <= 0 or not shifting(self.settings):
             return
         x, y = shift_iterate(self.qp, *self._iterate, steps)
         if np.all(np.isfinite(x)) and np.all(np.isfinite(y)):

@@ -4,9 +4,9 @@ A receding-horizon QP solved n steps after the previous one asks for (nearly) th
 trajectory from stage n on. Starting OSQP there, rather than from the previous iterate as it
 is, cuts the ADMM iterations (the vertical QP's ~50–70 to ~10 in a nominal landing). The
 optimum and its tolerance are unchanged (the iterate it ends on differs within tolerance).
-``solver_factory`` wraps every agent solver in :class:`ShiftedWarmStart` unless
-``solver.shift_warm_start`` is false; the Planner calls ``advance(n)`` before each solve
-with the steps elapsed since the previous one.
+Every Solver has ``shift_warm_start(n)`` (a no-op unless ``solver.warm_start`` and
+``solver.shift_warm_start`` are on, and where the library has no warm start); the Planner
+calls it before each solve with the steps elapsed since the previous one.
 """
 
 from __future__ import annotations
@@ -14,6 +14,11 @@ from __future__ import annotations
 import numpy as np
 
 from ..qp import ParametricQP
+
+
+def shifting(settings) -> bool:
+    """Whether solvers with these settings shift their warm start along the horizon."""
+    return bool(settings.warm_start and settings.shift_warm_start)
 
 
 def _shift_blocks(v: np.ndarray, count: int, n: int) -> np.ndarray:
@@ -31,24 +36,3 @@ def shift_iterate(qp: ParametricQP, z: np.ndarray, y: np.ndarray, n: int):
     initial = dynamics[min(n, N) - 1]  # the row that fixed x_n now fixes x_0
     stage = _shift_blocks(y[(N + 1) * nx:], N + 1, n)
     return z, np.concatenate([initial, _shift_blocks(dynamics.ravel(), N, n), stage])
-
-
-class ShiftedWarmStart:
-    """A solver whose next warm start is its last iterate shifted by ``advance(n)``."""
-
-    def __init__(self, solver):
-        self.solver = solver
-        self.qp = solver.qp
-        self.backend = getattr(solver, "backend", None)
-
-    def advance(self, steps: int) -> None:
-        if steps > 0:
-            self.solver.shift_warm_start(steps)
-
-    def solve(self, theta):
-        return self.solver.solve(theta)
-
-
-def shifted_factory(factory):
-    """A solver factory whose solvers are wrapped in :class:`ShiftedWarmStart`."""
-    return lambda name, horizon: ShiftedWarmStart(factory(name, horizon))

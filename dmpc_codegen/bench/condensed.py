@@ -26,7 +26,9 @@ import numpy as np
 import osqp
 import scipy.sparse as sp
 
-from ..backends.base import SolveResult, make_result
+from ..backends.base import SolveResult, failed_result, make_result
+from ..backends.osqp_status import osqp_status
+from ..backends.validation import invalid_data
 from ..config import Config, SolverParams
 from ..qp import INFINITY, ParametricQP
 
@@ -138,6 +140,9 @@ class CondensedSolver:
     def solve(self, theta) -> SolveResult:
         start = time.perf_counter()
         data = self.qp.evaluate(theta)
+        reason = invalid_data(data)
+        if reason is not None:
+            return failed_result(f"{self.qp.name}: {reason}", time.perf_counter() - start)
         update = {}
         if data.Px is not None and not (data.Px == self._px).all():
             self._px[:] = data.Px
@@ -148,7 +153,11 @@ class CondensedSolver:
         result = self._osqp.solve(raise_error=False)
         info = result.info
         z = self.condensed.expand(result.x, c) if result.x is not None else np.full(self.qp.n, np.nan)
-        return make_result(z, info.status_val, info.iter, time.perf_counter() - start)
+        return make_result(z, osqp_status(info.status_val), info.iter,
+                           time.perf_counter() - start, info.obj_val)
+
+    def shift_warm_start(self, steps: int) -> None:
+        """No-op: the condensed baseline keeps OSQP's plain warm start."""
 
 
 def condensed_factory(config: Config, settings: SolverParams | None = None):

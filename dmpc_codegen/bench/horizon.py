@@ -31,28 +31,27 @@ warm starts (:mod:`dmpc_codegen.backends.warm_start`, what the agents run by def
 condensed: the paper's formulation (baseline)."""
 
 
-def _plain_warm_start(config: Config) -> Config:
-    return config.with_overrides({"solver.shift_warm_start": False})
+def _with_shift(config: Config, shift: bool) -> Config:
+    return config.with_overrides({"solver.shift_warm_start": shift})
 
 
 def formulation_factories(backend: str, baseline: str | None, solver_dir=None,
                           warm_starts: tuple[str, ...] = ("previous",)) -> dict:
     """formulation name ──► (config ──► solver factory): sparse on ``backend``, the baseline."""
     from ..backends import solver_factory  # noqa: PLC0415
-    from ..backends.warm_start import shifted_factory  # noqa: PLC0415
     from .condensed import condensed_factory  # noqa: PLC0415
 
-    if backend == "compiled":
-        from .compiled_factory import generating_factory  # noqa: PLC0415
-        sparse = lambda cfg: generating_factory(cfg, solver_dir)  # noqa: E731
-    else:
-        # Plain warm starts here: "sparse+shift" adds the shift explicitly.
-        sparse = lambda cfg: solver_factory(backend, _plain_warm_start(cfg), solver_dir)  # noqa: E731
+    def sparse(cfg: Config, shift: bool):
+        if backend == "compiled":
+            from .compiled_factory import generating_factory  # noqa: PLC0415
+            return generating_factory(_with_shift(cfg, shift), solver_dir)
+        return solver_factory(backend, _with_shift(cfg, shift), solver_dir)
+
     factories = {}
     if "previous" in warm_starts:
-        factories["sparse"] = sparse
+        factories["sparse"] = lambda cfg: sparse(cfg, False)
     if "shifted" in warm_starts:
-        factories["sparse+shift"] = lambda cfg: shifted_factory(sparse(cfg))
+        factories["sparse+shift"] = lambda cfg: sparse(cfg, True)
     if baseline == "condensed":
         factories["condensed"] = condensed_factory
     return factories

@@ -7,6 +7,7 @@ import sys
 
 import click
 
+from dmpc_codegen.backends import BACKENDS
 from dmpc_codegen.config import ALGORITHMS
 
 
@@ -16,8 +17,8 @@ def _options(f):
                      help="Scenario YAML; both agents must use the same one."),
         click.option("--algorithm", type=click.Choice(ALGORITHMS), default=None,
                      help="Override the scenario's algorithm."),
-        click.option("--backend", type=click.Choice(["compiled", "python"]), default="compiled",
-                     show_default=True, help="QP solvers: generated C, or interpreted OSQP."),
+        click.option("--backend", type=click.Choice(BACKENDS), default="compiled",
+                     show_default=True, help="QP solver backend."),
         click.option("--solver-dir", "--solvers", "solver_dir", default="generated",
                      show_default=True,
                      help="Folder of generated solvers (compiled backend); --solvers is an alias."),

@@ -30,7 +30,7 @@ bench.add_command(bench_zenoh)
               help="Comma-separated problem names.")
 @click.option("--horizons", default="100,1000,5000", show_default=True, callback=int_list,
               help="Comma-separated horizons N.")
-@click.option("--backend", type=click.Choice(["python", "compiled"]), default="python",
+@click.option("--backend", type=click.Choice(BACKENDS), default="python",
               show_default=True)
 def bench_qp(config_path: str, problems: str, horizons: list[int], backend: str) -> None:
     """QP size, build time and median solve time per problem and horizon."""
@@ -80,7 +80,7 @@ def bench_landings(config_paths: tuple[str, ...], scenarios: str, algorithms: li
               show_default=True, help="Scenario YAML of the timed landings.")
 @click.option("--algorithms", default="centralized,distributed,cascade", show_default=True,
               help="Comma-separated algorithms.")
-@click.option("--backend", type=click.Choice(["python", "compiled"]), default="python",
+@click.option("--backend", type=click.Choice(BACKENDS), default="python",
               show_default=True, help="Backend of the sparse formulation.")
 @click.option("--rate", type=click.FloatRange(min=0, min_open=True), default=20.0,
               show_default=True, help="Update rate (Hz): the deadline is 1/rate.")

@@ -17,7 +17,7 @@ class DmpcGroup(click.Group):
     and Ctrl-C into "Interrupted.", exit 130.
 
     A Ctrl-C that arrives during an OSQP solve is caught by OSQP's own SIGINT handler; the
-    backends hand it back as KeyboardInterrupt (backends/base.make_result), so it lands here
+    backends hand it back as KeyboardInterrupt (backends/osqp_status.py), so it lands here
     too instead of counting as a failed solve. No signal handler is installed anywhere, so
     the library stays callable from worker threads.
     """
@@ -37,9 +37,18 @@ class DmpcGroup(click.Group):
             sys.exit(2)
 
 
+DEFAULT_CONFIG = "configs/paper.yaml"
+
 config_option = click.option(
-    "--config", "config_path", default="configs/paper.yaml", show_default=True,
+    "--config", "config_path", default=DEFAULT_CONFIG, show_default=True,
     help="YAML config (a scenario file or the paper defaults).")
+
+
+def config_file_or_option(positional: str | None, option: str | None) -> str:
+    """The config path of a command taking ``--config FILE`` and a positional alias."""
+    if positional and option and positional != option:
+        raise click.UsageError(f"two configs given: {positional} and --config {option}")
+    return positional or option or DEFAULT_CONFIG
 
 
 def int_list(ctx: click.Context, param: click.Parameter, value: str) -> list[int]:

@@ -8,6 +8,7 @@ import time
 
 import click
 
+from dmpc_codegen.agents import required_solvers
 from dmpc_codegen.codegen import default_out_dir, generate_solvers
 from dmpc_codegen.codegen.cross import TARGETS
 from dmpc_codegen.config import ALGORITHMS, Config, load_config
@@ -18,14 +19,8 @@ from .common import EXIT_INTERRUPTED, config_option
 
 
 def algorithm_solvers(algorithm: str, config: Config) -> list[tuple[str, int]]:
-    """The (problem, N) pairs the agents of an algorithm ask for (see dmpc_codegen/agents/)."""
-    N, outer = config.horizon, config.outer_horizon or config.horizon
-    return {
-        "centralized": [("centralized", N), ("vertical", N)],
-        "distributed": [("distributed_uav", N), ("distributed_usv", N), ("vertical", N)],
-        "cascade": [("distributed_uav", outer), ("distributed_usv", outer), ("vertical", outer)]
-        + [(name, config.inner_horizon) for name in INNER_PROBLEMS],
-    }[algorithm]
+    """The (problem, N) pairs the agents of an algorithm ask for (their required_solvers)."""
+    return required_solvers(algorithm, config)
 
 
 def _problem_names(values: tuple[str, ...]) -> list[str]:
