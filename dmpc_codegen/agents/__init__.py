@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from ..config import Config
 from ..errors import ConfigError
+from ..problems import PROBLEM_NAMES
 from .base import Agent, SolverFactory, StepOutput, UAVMeasurement
 from .cascade import CascadeUAV, CascadeUSV
 from .centralized import CentralizedUAV, CentralizedUSV
@@ -27,11 +28,12 @@ def agent_class(role: str, algorithm: str) -> type:
 
 def required_solvers(algorithm: str, config: Config,
                      roles: tuple[str, ...] = ROLES) -> list[tuple[str, int]]:
-    """The (problem, N) solvers the agents of ``algorithm`` build, without repeats: the one
-    declaration `generate --algorithm` and `check` use (each class's ``required_solvers``)."""
+    """The (problem, N) solvers the agents of ``algorithm`` build, in the order of
+    PROBLEM_NAMES, without repeats: the one declaration `generate --algorithm` and `check`
+    use (each class's ``required_solvers``)."""
     classes = [agent_class(role, algorithm) for role in roles]
-    pairs = [pair for cls in classes for pair in cls.required_solvers(config)]
-    return list(dict.fromkeys(pairs))
+    pairs = {pair for cls in classes for pair in cls.required_solvers(config)}
+    return sorted(pairs, key=lambda pair: (PROBLEM_NAMES.index(pair[0]), pair[1]))
 
 
 def make_agent(role: str, config: Config, solvers: SolverFactory, algorithm: str | None = None,
