@@ -8,6 +8,10 @@ stage has the same layout; u_N only carries its input cost and bounds. Rows are
 
     [x_0 = x0 (n_x) | dynamics x_{k+1} = A x_k + B u_k, k < N | stage rows of w_k, k ≤ N].
 
+The first two blocks are equalities at every θ (``ParametricQP.equality_rows``: a backend
+whose library separates equalities, like PIQP, reads them from there), the stage rows are
+inequalities (l ≤ A z ≤ u, either bound possibly ±INFINITY).
+
 P and A have fixed sparsity; θ enters q, l, u (and P's values for the vertical problem)
 through a CasADi MX function that maps one SX stage function over the horizon, so building,
 nnz and evaluation grow linearly in N and the same function can be generated as C.
@@ -173,6 +177,7 @@ class ParametricQP:
         self.theta_layout = layout
         self.data_function = data_function
         self.p_depends_on_theta = p_depends_on_theta
+        self._p_diagonal: np.ndarray | None = None
         self._buffers = [np.zeros(data_function.nnz_out(i)) for i in range(data_function.n_out())]
         self._theta = np.zeros(layout.size)
         self._buffer, self._eval = data_function.buffer()
@@ -193,6 +198,24 @@ class ParametricQP:
     @property
     def nnz(self) -> int:
         return self.P.nnz + self.A.nnz
+
+    @property
+    def n_equality(self) -> int:
+        """Rows that are equalities at every θ: x₀ = x0 and the dynamics, (N+1)·n_x."""
+        return (self.horizon + 1) * self.spec.nx
+
+    @property
+    def equality_rows(self) -> slice:
+        """The equality rows (l = u at every θ) ahead of the stage rows (inequalities)."""
+        return slice(0, self.n_equality)
+
+    @property
+    def p_diagonal(self) -> np.ndarray:
+        """Positions of P's diagonal in ``P.data`` (its values must be ≥ 0: P ⪰ 0)."""
+        if self._p_diagonal is None:
+            columns = np.repeat(np.arange(self.n), np.diff(self.P.indptr))
+            self._p_diagonal = np.flatnonzero(self.P.indices == columns)
+        return self._p_diagonal
 
     def evaluate(self, theta) -> QPData:
         """q, l, u (and P values) at θ, without converting through CasADi DM."""

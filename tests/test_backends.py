@@ -13,15 +13,18 @@ from dmpc_codegen.agents.planner import Planner
 from dmpc_codegen.backends import BACKENDS as NAMES
 from dmpc_codegen.backends import SolveResult, Solver, SolveStatus, make_solver
 from dmpc_codegen.backends.validation import invalid_data
+from dmpc_codegen.bench.qp_scaling import format_markdown, objective, perturbed_thetas, scaling_table
 from dmpc_codegen.config import SolverParams, load_config
 from dmpc_codegen.errors import ThetaError
-from dmpc_codegen.problems import build_problem
+from dmpc_codegen.problems import PROBLEM_NAMES, build_problem
 from dmpc_codegen.qp import INFINITY, QPData
 
 N = 8
 CONFIG = load_config("configs/paper.yaml")
 needs_cmake = pytest.mark.skipif(shutil.which("cmake") is None, reason="needs CMake")
-BACKENDS = ["python", pytest.param("compiled", marks=[pytest.mark.slow, needs_cmake])]
+WARM_STARTED = ["python", pytest.param("compiled", marks=[pytest.mark.slow, needs_cmake])]
+"""The OSQP backends (warm-started); PIQP's interior point method has no warm start."""
+BACKENDS = [*WARM_STARTED, "piqp"]
 
 
 @pytest.fixture(scope="module")
@@ -130,7 +133,7 @@ def test_required_solvers_are_the_solvers_each_agent_builds(algorithm, role):
 
 # ── warm start after a failed solve (issue 9, "Also") ───────────────────────────────────
 
-@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("backend", WARM_STARTED)
 def test_failed_iterate_is_never_the_next_warm_start(backend, solver_for):
     """After a MAX_ITER solve the next one starts from the last good solution: it takes the
     iterations of a solver that never failed (5), not those from the failed iterate (200)."""
@@ -257,3 +260,97 @@ def test_H1_unrepresentable_boat_is_never_landed_on():
     heights = [row["uav_h"] for row in result.rows]
     assert min(heights) >= CONFIG.initial.uav.position[2] - 1e-3  # held, never descended
     assert summary["safety_violation_steps"] == 0 and not summary["landed"]
+
+
+# ── PIQP: a second library behind the same contract (issue 10 item 2) ───────────────────
+
+TIGHT = SolverParams(eps_abs=1e-8, eps_rel=1e-8, max_iter=200000, polish=True)
+
+
+@pytest.mark.parametrize("name", PROBLEM_NAMES)
+def test_piqp_agrees_with_osqp_on_each_problem(name):
+    qp = build_problem(name, CONFIG, N)
+    osqp_solver, piqp_solver = (make_solver(b, qp, TIGHT) for b in ("python", "piqp"))
+    for theta in perturbed_thetas(qp, 3, seed=1):
+        a, b = osqp_solver.solve(theta), piqp_solver.solve(theta)
+        assert a.status is b.status is SolveStatus.SOLVED
+        f_a, f_b = objective(qp, theta, a.z), objective(qp, theta, b.z)
+        assert abs(f_a - f_b) <= 1e-6 * max(1.0, abs(f_a))
+        np.testing.assert_allclose(b.z, a.z, atol=1e-4 * max(1.0, np.abs(a.z).max()))
+        assert b.objective == pytest.approx(f_b, rel=1e-9, abs=1e-9)  # PIQP's own value
+
+
+def test_bench_qp_rows_compare_the_libraries_per_problem():
+    rows = scaling_table(["vertical", "inner_v"], [N], CONFIG, ("python", "piqp"), solves=8)
+    for row in rows:
+        osqp_run, piqp_run = row["backends"]["python"], row["backends"]["piqp"]
+        assert osqp_run["failures"] == piqp_run["failures"] == 0
+        assert osqp_run["objective_gap"] == 0.0  # the reference column
+        assert piqp_run["objective_gap"] < 1e-2  # OSQP stops at eps 1e-3
+        assert piqp_run["median_iterations"] >= 1
+    table = format_markdown(rows)
+    assert "| python solve (ms) | python iterations | piqp solve (ms) |" in table
+    assert table.count("\n") == 1 + len(rows)
+
+
+def test_piqp_status_mapping():
+    import piqp  # noqa: PLC0415
+
+    from dmpc_codegen.backends.piqp_solver import piqp_status  # noqa: PLC0415
+
+    usable = {s for s in piqp.Status.__members__.values() if piqp_status(s).usable}
+    assert usable == {piqp.Status.PIQP_SOLVED}
+    assert piqp_status(piqp.Status.PIQP_NUMERICS) is SolveStatus.FAILED
+    assert piqp_status(piqp.Status.PIQP_MAX_ITER_REACHED) is SolveStatus.MAX_ITER
+
+
+@pytest.mark.parametrize("name", PROBLEM_NAMES)
+def test_declared_equality_rows_are_x0_and_the_dynamics(name):
+    """Any trajectory of the model x_{k+1} = A x_k + B u_k from x0 meets the declared rows
+    with equality, and they are equalities (l = u) in the data."""
+    qp = build_problem(name, CONFIG, N)
+    spec, eq = qp.spec, qp.equality_rows
+    assert eq == slice(0, (N + 1) * spec.nx)
+    data = qp.evaluate(qp.nominal_theta())
+    np.testing.assert_array_equal(data.l[eq], data.u[eq])
+    w = np.random.default_rng(0).normal(0, 1, (N + 1, spec.nw))
+    w[0, :spec.nx] = data.l[:spec.nx]
+    for k in range(N):
+        w[k + 1, :spec.nx] = spec.A @ w[k, :spec.nx] + spec.B @ w[k, spec.nx:spec.nx + spec.nu]
+    np.testing.assert_allclose(qp.A[eq] @ w.ravel(), data.l[eq], atol=1e-9)
+
+
+def test_declared_equality_with_unequal_bounds_is_invalid():
+    qp = build_problem("inner_v", CONFIG, N)
+    data = qp.evaluate(qp.nominal_theta())
+    data.u[1] += 1.0
+    assert invalid_data(data) is None  # on its own a valid inequality ...
+    assert "row 1 is an equality (x0 or dynamics)" in invalid_data(data, qp)  # ... not here
+
+
+def test_piqp_lands_like_osqp():
+    from dmpc_codegen.sim.simulator import simulate  # noqa: PLC0415
+
+    config = load_config("configs/scenarios/nominal.yaml")
+    runs = {b: simulate(config, "distributed", b).summary for b in ("python", "piqp")}
+    assert runs["piqp"]["landed"] and runs["piqp"]["safety_violation_steps"] == 0
+    assert runs["piqp"]["qp_failures"] == {"uav": 0, "usv": 0}
+    assert abs(runs["piqp"]["landing_time_s"] - runs["python"]["landing_time_s"]) <= 0.1
+
+
+def test_cli_bench_qp_prints_the_libraries_side_by_side():
+    from click.testing import CliRunner  # noqa: PLC0415
+
+    from dmpc_codegen.cli import main  # noqa: PLC0415
+    from dmpc_codegen.cli.bench import bench_qp  # noqa: PLC0415
+
+    runner = CliRunner()
+    result = runner.invoke(main, ["bench", "qp", "--problems", "inner_v", "--horizons", "6,12",
+                                  "--solves", "4"])
+    assert result.exit_code == 0, result.output
+    rows = [line for line in result.output.splitlines() if line.startswith("| inner_v |")]
+    assert [row.split("|")[2].strip() for row in rows] == ["6", "12"]
+    assert "piqp objective gap" in result.output
+    bad = runner.invoke(main, ["bench", "qp", "--backends", "python,gurobi"])
+    assert bad.exit_code == 2 and "unknown ['gurobi']" in bad.output
+    assert all(p.help for p in bench_qp.params if p.param_type_name == "option")

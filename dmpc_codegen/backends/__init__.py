@@ -1,8 +1,8 @@
 """Solver backends by name: every one implements the :class:`Solver` Protocol.
 
 ``python``: OSQP through its Python interface; ``compiled``: the generated embedded C solver
-(``dmpc-codegen generate``); the registry below is the one list of names (the CLI's
-``--backend`` choices come from it).
+(``dmpc-codegen generate``); ``piqp``: PIQP through its Python interface. The registry below
+is the one list of names (the CLI's ``--backend`` choices come from it).
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ from ..errors import SolverError
 from ..qp import ParametricQP
 from .base import Solver, SolverFactory, SolveResult, SolveStatus
 from .interpreted import InterpretedSolver
+from .piqp_solver import PIQPSolver
 
 
 def _compiled(qp: ParametricQP, settings: SolverParams | None, **options) -> Solver:
@@ -37,6 +38,8 @@ REGISTRY: dict[str, Backend] = {b.name: b for b in (
     Backend("python", "OSQP through its Python interface", InterpretedSolver),
     Backend("compiled", "the generated embedded C solver (OSQP), see `generate`", _compiled,
             generated=True),
+    Backend("piqp", "PIQP (proximal interior point, sparse_multistage KKT) through its "
+            "Python interface", PIQPSolver),
 )}
 BACKENDS = tuple(REGISTRY)
 """Every backend name, in the order the CLI lists them."""
@@ -71,5 +74,6 @@ def solver_factory(name: str, config, solver_dir=None) -> SolverFactory:
     return make
 
 
-__all__ = ["BACKENDS", "REGISTRY", "Backend", "InterpretedSolver", "SolveResult", "SolveStatus",
+__all__ = ["BACKENDS", "REGISTRY", "Backend", "InterpretedSolver", "PIQPSolver", "SolveResult",
+           "SolveStatus",
            "Solver", "SolverFactory", "backend", "make_solver", "solver_factory"]

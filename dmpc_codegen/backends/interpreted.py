@@ -38,7 +38,7 @@ class InterpretedSolver:
 
     def _load(self, data: QPData) -> str | None:
         """Load the data at one θ into OSQP; why they were refused, or None."""
-        reason = invalid_data(data)
+        reason = invalid_data(data, self.qp)
         if reason is not None:
             return reason
         if self._native.update_data_vec(q=data.q, l=data.l, u=data.u) != 0:

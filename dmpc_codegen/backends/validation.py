@@ -7,16 +7,18 @@ SolveStatus.FAILED, data that are not
 
 - finite, with |q|, |P values| < INFINITY,
 - bounds with |l|, |u| ≤ INFINITY (exactly ±INFINITY: deliberately absent) and l ≤ u,
-- rows fixed to a value (l = u, e.g. x₀ and the dynamics) at a finite value.
+- rows fixed to a value (l = u, e.g. x₀ and the dynamics) at a finite value,
 
-The generated C solver applies the same rules (``solver.c.j2``).
+and, given the ParametricQP: its declared equality rows have l = u, and P's diagonal is
+≥ 0 (necessary for P ⪰ 0; b̄ enters P in problem (2)). The generated C solver applies the
+first three rules (``solver.c.j2``); OSQP's own factorization refuses a non-convex P there.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..qp import INFINITY, QPData
+from ..qp import INFINITY, ParametricQP, QPData
 
 
 def _first(mask: np.ndarray) -> int:
@@ -48,8 +50,33 @@ def _bounds(l: np.ndarray, u: np.ndarray) -> str | None:
     return None
 
 
-def invalid_data(data: QPData) -> str | None:
-    """Why the QP data at one θ must not be solved, or None when they are valid."""
+def _declared(data: QPData, qp: ParametricQP) -> str | None:
+    eq = qp.equality_rows
+    differ = data.l[eq] != data.u[eq]
+    if differ.any():
+        i = _first(differ)
+        return (f"row {i} is an equality (x0 or dynamics) but l = {float(data.l[i])!r} "
+                f"!= u = {float(data.u[i])!r}")
+    if data.Px is not None:
+        diagonal = data.Px[qp.p_diagonal]
+        negative = diagonal < 0
+        if negative.any():
+            i = _first(negative)
+            return (f"P's diagonal entry {i} = {float(diagonal[i])!r} < 0: P is not positive "
+                    "semidefinite")
+    return None
+
+
+def evaluate_checked(qp: ParametricQP, theta) -> tuple[QPData, str | None]:
+    """The QP data at θ, and why they must not be solved (None: valid)."""
+    data = qp.evaluate(theta)
+    return data, invalid_data(data, qp)
+
+
+def invalid_data(data: QPData, qp: ParametricQP | None = None) -> str | None:
+    """Why the QP data at one θ must not be solved, or None when they are valid; with
+    ``qp``, also checked against what it declares (equality rows, P ⪰ 0's diagonal)."""
     return (_unbounded("q", data.q)
             or (None if data.Px is None else _unbounded("P", data.Px))
-            or _bounds(data.l, data.u))
+            or _bounds(data.l, data.u)
+            or (None if qp is None else _declared(data, qp)))

@@ -28,7 +28,7 @@ import scipy.sparse as sp
 
 from ..backends.base import SolveResult, failed_result, make_result
 from ..backends.osqp_status import osqp_status
-from ..backends.validation import invalid_data
+from ..backends.validation import evaluate_checked
 from ..config import Config, SolverParams
 from ..qp import INFINITY, ParametricQP
 
@@ -139,8 +139,7 @@ class CondensedSolver:
 
     def solve(self, theta) -> SolveResult:
         start = time.perf_counter()
-        data = self.qp.evaluate(theta)
-        reason = invalid_data(data)
+        data, reason = evaluate_checked(self.qp, theta)
         if reason is not None:
             return failed_result(f"{self.qp.name}: {reason}", time.perf_counter() - start)
         update = {}

@@ -24,21 +24,39 @@ def bench() -> None:
 bench.add_command(bench_zenoh)
 
 
+def _backend_list(ctx: click.Context, param: click.Parameter, value: str) -> tuple[str, ...]:
+    names = tuple(dict.fromkeys(v.strip() for v in value.split(",") if v.strip()))
+    unknown = [n for n in names if n not in BACKENDS]
+    if unknown or not names:
+        raise click.BadParameter(f"unknown {unknown}; choose from {', '.join(BACKENDS)}")
+    return names
+
+
 @bench.command("qp")
 @config_option
 @click.option("--problems", default=",".join(PROBLEM_NAMES), show_default=True,
               help="Comma-separated problem names.")
 @click.option("--horizons", default="100,1000,5000", show_default=True, callback=int_list,
               help="Comma-separated horizons N.")
-@click.option("--backend", type=click.Choice(BACKENDS), default="python",
-              show_default=True)
-def bench_qp(config_path: str, problems: str, horizons: list[int], backend: str) -> None:
-    """QP size, build time and median solve time per problem and horizon."""
+@click.option("--backends", "--backend", "backends", default="python,piqp", show_default=True,
+              callback=_backend_list,
+              help=f"Comma-separated backends, side by side ({', '.join(BACKENDS)}); objective "
+                   "gaps are relative to the first.")
+@click.option("--solves", type=click.IntRange(min=2), default=30, show_default=True,
+              help="θ draws solved per problem, N and backend (the first 5 are not timed).")
+@click.option("--solver-dir", default="generated", show_default=True,
+              help="Folder of generated solvers (compiled backend only).")
+def bench_qp(config_path: str, problems: str, horizons: list[int], backends: tuple[str, ...],
+             solves: int, solver_dir: str) -> None:
+    """QP size, build time and, per backend, median solve time, iterations and objective gap
+    per problem and horizon."""
     config = load_config(config_path)
     names = [n.strip() for n in problems.split(",") if n.strip()]
     total = len(names) * len(horizons)
-    with click.progressbar(length=total, label="solving", file=click.get_text_stream("stderr")) as bar:
-        rows = scaling_table(names, horizons, config, backend, progress=lambda row: bar.update(1))
+    options = {"compiled": {"generated_dir": solver_dir}}
+    with click.progressbar(length=total, label="solving", file=sys.stderr) as bar:
+        rows = scaling_table(names, horizons, config, backends,
+                             progress=lambda row: bar.update(1), solves=solves, **options)
     click.echo(format_markdown(rows))
 
 
