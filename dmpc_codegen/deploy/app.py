@@ -9,7 +9,7 @@ from pathlib import Path
 
 from ..agents import make_agent
 from ..agents.guard import StaleGuard
-from ..backends import solver_factory
+from ..backends import SolverFactory, solver_factory
 from ..config import load_config
 from ..errors import DmpcError
 from .codec import MIN_KEY_BYTES
@@ -91,7 +91,7 @@ def build_runner(spec: AgentSpec) -> AgentRunner:
     seed = config.seed if spec.seed is None else spec.seed
     # Different streams per role, so the two agents' losses are independent.
     faults = FaultInjector(config.sample_time, windows, loss, seed * 2 + (spec.role == "usv"))
-    solvers = solver_factory(spec.backend, config, spec.solver_dir)
+    solvers: SolverFactory = solver_factory(spec.backend, config, spec.solver_dir)
     agent = make_agent(spec.role, config, solvers, algorithm, realtime=True)
     guard = None
     if spec.role == "uav" and not spec.no_guard:
