@@ -127,6 +127,17 @@ def test_M5_a_directory_that_is_not_a_run_is_never_replaced(tmp_path, short):
     assert (out / "notes.txt").read_text() == "keep me"
 
 
+def test_M5_a_user_file_in_a_previous_run_directory_is_never_deleted(tmp_path, short):
+    """Review finding: a marked run directory holding a user's file was replaced, file and all."""
+    out = tmp_path / "run"
+    code, output = run_cli("simulate", short, "--out", out, "--no-plots")
+    assert code == 0, output
+    (out / "mynotes.txt").write_text("keep me")
+    code, output = run_cli("simulate", short, "--out", out, "--no-plots")
+    assert code == 2 and "not a run directory (holds mynotes.txt)" in output
+    assert (out / "mynotes.txt").read_text() == "keep me"
+
+
 def test_M6_failed_solves_and_fallbacks_show_and_strict_exits_1(tmp_path, short):
     starved = tmp_path / "starved.yaml"
     starved.write_text(f"extends: {short}\nduration_s: 2.0\nsolver: {{max_iter: 5}}\n")

@@ -102,10 +102,14 @@ def _check_replaceable(run_dir: Path) -> None:
         return
     if not run_dir.is_dir():
         raise RunDirectoryError(f"{run_dir}: exists and is not a directory")
-    entries = list(run_dir.iterdir())
-    if not entries or (run_dir / MARKER).is_file():
+    entries = [p for p in run_dir.iterdir() if p.name != MARKER]
+    if not entries:
         return
+    # Even a marked run directory is refused when it holds a file a run does not write
+    # (replacing it would delete the user's file).
     foreign = [p.name for p in entries if not (p.is_file() and p.suffix in RUN_SUFFIXES)]
+    if not foreign and (run_dir / MARKER).is_file():
+        return
     if foreign or not (run_dir / SUMMARY).is_file():
         name = foreign[0] if foreign else entries[0].name
         raise RunDirectoryError(f"{run_dir}: not a run directory (holds {name}); "
