@@ -116,6 +116,12 @@ def _drop_key(key, step=5):
     return edit
 
 
+def _set_key(key, value, step=5):
+    def edit(records):
+        next(r for r in records if r.get("step") == step)[key] = value
+    return edit
+
+
 @pytest.mark.parametrize("damage, message", [
     ("uav_row_without_height", "step 5 has no 'uav_h'"),
     ("usv_row_without_position", "step 5 has no 'usv_x'"),
@@ -123,6 +129,11 @@ def _drop_key(key, step=5):
     ("garbage_line", ":3: not a JSON line"),
     ("header_config_invalid", "invalid config"),
     ("header_without_role", "header has no 'role'"),
+    # Review findings: wrong types gave a TypeError traceback, a huge step hung the merge.
+    ("uav_height_as_text", "step 5: 'uav_h' is not a number ('7')"),
+    ("uav_height_null", "step 5: 'uav_h' is not a number (None)"),
+    ("guard_as_text", "step 5: 'guard' is not a number ('yes')"),
+    ("step_far_ahead", "steps must increase and stay within"),
 ])
 def test_M4_plot_merge_of_damaged_logs_is_a_one_line_error(tmp_path, landing, damage, message):
     uav_edit = usv_edit = None
@@ -134,6 +145,14 @@ def test_M4_plot_merge_of_damaged_logs_is_a_one_line_error(tmp_path, landing, da
         usv_edit = lambda r: r[0]["config"].update(horizon="long")  # noqa: E731
     elif damage == "header_without_role":
         uav_edit = lambda r: r[0].pop("role")  # noqa: E731
+    elif damage == "uav_height_as_text":
+        uav_edit = _set_key("uav_h", "7")
+    elif damage == "uav_height_null":
+        uav_edit = _set_key("uav_h", None)
+    elif damage == "guard_as_text":
+        uav_edit = _set_key("guard", "yes")
+    elif damage == "step_far_ahead":
+        uav_edit = _set_key("step", 10**12)
     uav, usv = write_logs(tmp_path, landing, uav_edit, usv_edit)
     if damage == "binary_log":
         usv.write_bytes(bytes(range(256)) * 8)

@@ -22,6 +22,7 @@ import json
 from pathlib import Path
 
 from ..config import config_from_dict
+from ..config.fields import MAX_STEPS
 from ..errors import DmpcError
 from ..plants import USVPlant, USVState
 from ..record.columns import (UAV_COMMAND_NAMES, UAV_STATE_NAMES, USV_COMMAND_NAMES,
@@ -96,10 +97,29 @@ def _check_log(log: dict, role: str) -> None:
     if header["role"] != role:
         raise MergeError(f"--merge: expected the UAV log then the USV log, got "
                          f"{log['path']} of the {header['role']} for the {role}")
+    previous = -1
     for row in log["rows"]:
         absent = [k for k in REQUIRED[role] if k not in row]
         if absent:
             raise MergeError(f"{log['path']}: step {row['step']} has no {absent[0]!r}")
+        _check_row_values(log["path"], row, role, previous)
+        previous = row["step"]
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _check_row_values(path: str, row: dict, role: str, previous: int) -> None:
+    """Numbers where numbers belong, and steps that increase within a run's length."""
+    step = row["step"]
+    if not previous < step <= MAX_STEPS:
+        raise MergeError(f"{path}: step {step} after step {previous}: steps must increase "
+                         f"and stay within {MAX_STEPS}")
+    keys = REQUIRED[role][1:] + (("guard",) if "guard" in row else ())
+    bad = [k for k in keys if not _is_number(row[k])]
+    if bad:
+        raise MergeError(f"{path}: step {step}: {bad[0]!r} is not a number ({row[bad[0]]!r})")
 
 
 def _check_same_run(uav: dict, usv: dict):
