@@ -67,6 +67,13 @@ def test_wilson_interval_matches_scipy(k, n):
     assert mine.high == pytest.approx(ref.high, abs=1e-9)
 
 
+@pytest.mark.parametrize("n", [1, 7, 19, 300, 1000])
+def test_wilson_interval_contains_the_rate_at_the_extremes(n):
+    """Found on the 900-run campaign: rounding put high just below p = 1 (a negative bar)."""
+    assert wilson(n, n).high == 1.0 and wilson(n, n).low < 1.0
+    assert wilson(0, n).low == 0.0 and wilson(0, n).high > 0.0
+
+
 def test_mcnemar_exact_is_the_binomial_tail_of_the_discordant_pairs():
     a = [True] * 9 + [False] * 2 + [True] * 5 + [False] * 4
     b = [False] * 9 + [True] * 2 + [True] * 5 + [False] * 4

@@ -147,7 +147,8 @@ def _plot_factor(path: Path, factor: str, labels: list[str], table: dict) -> Non
     for ax, (name, title) in zip(axes, OUTCOMES.items()):
         for j, (algorithm, rates) in enumerate(table.items()):
             values = np.array([r.value for r in rates[name]])
-            err = np.array([[v - r.low, r.high - v] for v, r in zip(values, rates[name])]).T
+            err = np.array([[max(0.0, v - r.low), max(0.0, r.high - v)]
+                            for v, r in zip(values, rates[name])]).T
             ax.errorbar(x + 0.08 * (j - 1), values, yerr=err, fmt="o", capsize=3, label=algorithm)
         ax.set(title=title, ylim=(-0.05, 1.05), xticks=x, ylabel="rate")
         ax.set_xticklabels(labels, rotation=20, fontsize=8)
