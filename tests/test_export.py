@@ -271,8 +271,9 @@ def test_deck_motion_moves_and_tilts_the_boat_and_the_pad(run_dir, tmp_path):
     config, rows, summary = read_run(run_dir)
     k = np.arange(len(rows))
     heave, roll, pitch = 0.3 * np.sin(k / 7), 0.1 * np.cos(k / 5), -0.05 * np.sin(k / 3)
-    moving = [{**r, "deck_heave": h, "deck_roll": a, "deck_pitch": b, "pad_z": h + 0.01}
-              for r, h, a, b in zip(rows, heave, roll, pitch)]
+    # The world records the altitude as h above the pad plus the pad's height (uav_z).
+    moving = [{**r, "deck_heave": h, "deck_roll": a, "deck_pitch": b, "pad_z": h + 0.01,
+               "uav_z": r["uav_h"] + h + 0.01} for r, h, a, b in zip(rows, heave, roll, pitch)]
     path = export_mcap(RunRecord(config, moving, dict(summary)), tmp_path / "deck.mcap")
     _, messages, _ = read_mcap(path)
     tfs = [m for topic, _, m in messages if topic == "/tf"]
