@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Iterable
+from collections.abc import Iterable
 
 WINDOW_EPS_S = 1e-9
 """Slack on the window start, so that k·T_s computed in floating point lands inside."""

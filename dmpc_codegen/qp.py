@@ -20,7 +20,7 @@ nnz and evaluation grow linearly in N and the same function can be generated as 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable
+from collections.abc import Callable
 
 import casadi as ca
 import numpy as np

@@ -29,7 +29,7 @@ BACKENDS = [*WARM_STARTED, "piqp"]
 
 @pytest.fixture(scope="module")
 def compiled_dir(tmp_path_factory):
-    from dmpc_codegen.codegen import generate_solvers  # noqa: PLC0415
+    from dmpc_codegen.codegen import generate_solvers
 
     out = tmp_path_factory.mktemp("generated")
     generate_solvers(CONFIG, [("distributed_usv", N), ("vertical", N)], out, jobs=2,
@@ -43,7 +43,7 @@ PLAIN_RHO = SolverParams(adaptive_rho=False, shift_warm_start=False, max_iter=20
 
 @pytest.fixture(scope="module")
 def compiled_plain_rho_dir(tmp_path_factory):
-    from dmpc_codegen.codegen.pipeline import generate_solver  # noqa: PLC0415
+    from dmpc_codegen.codegen.pipeline import generate_solver
 
     out = tmp_path_factory.mktemp("generated_plain_rho")
     generate_solver(build_problem("vertical", CONFIG, N), PLAIN_RHO, out, jobs=2)
@@ -75,7 +75,7 @@ def test_every_backend_is_a_solver(backend, solver_for):
 
 
 def test_cli_backend_choices_are_the_registry():
-    from dmpc_codegen.cli import main  # noqa: PLC0415
+    from dmpc_codegen.cli import main
 
     def commands(group, path=()):
         for name, command in group.commands.items():
@@ -117,7 +117,7 @@ def test_planner_shifts_the_warm_start_by_the_steps_elapsed():
 @pytest.mark.parametrize("role", ROLES)
 def test_required_solvers_are_the_solvers_each_agent_builds(algorithm, role):
     """The one declaration `generate --algorithm` and `check` use matches construction."""
-    from dmpc_codegen.agents import make_agent  # noqa: PLC0415
+    from dmpc_codegen.agents import make_agent
 
     asked = []
 
@@ -233,7 +233,7 @@ def test_H1_infinite_bounds_and_equalities_are_valid():
 
 
 def test_H1_project_infinity_is_osqps():
-    import osqp  # noqa: PLC0415
+    import osqp
 
     assert osqp.OSQP().constant("OSQP_INFTY") == INFINITY
 
@@ -251,7 +251,7 @@ def _escaped_validation(config, usv_position):
 
 def test_H1_unrepresentable_boat_is_never_landed_on():
     """Before the fix the UAV descended onto the nominal θ's boat (min margin −3.95 m)."""
-    from dmpc_codegen.sim.simulator import simulate  # noqa: PLC0415
+    from dmpc_codegen.sim.simulator import simulate
 
     result = simulate(_escaped_validation(CONFIG, [1.0e31, 0.0]), "distributed", "python")
     summary = result.summary
@@ -294,9 +294,9 @@ def test_bench_qp_rows_compare_the_libraries_per_problem():
 
 
 def test_piqp_status_mapping():
-    import piqp  # noqa: PLC0415
+    import piqp
 
-    from dmpc_codegen.backends.piqp_solver import piqp_status  # noqa: PLC0415
+    from dmpc_codegen.backends.piqp_solver import piqp_status
 
     usable = {s for s in piqp.Status.__members__.values() if piqp_status(s).usable}
     assert usable == {piqp.Status.PIQP_SOLVED}
@@ -329,7 +329,7 @@ def test_declared_equality_with_unequal_bounds_is_invalid():
 
 
 def test_piqp_lands_like_osqp():
-    from dmpc_codegen.sim.simulator import simulate  # noqa: PLC0415
+    from dmpc_codegen.sim.simulator import simulate
 
     config = load_config("configs/scenarios/nominal.yaml")
     runs = {b: simulate(config, "distributed", b).summary for b in ("python", "piqp")}
@@ -339,10 +339,10 @@ def test_piqp_lands_like_osqp():
 
 
 def test_cli_bench_qp_prints_the_libraries_side_by_side():
-    from click.testing import CliRunner  # noqa: PLC0415
+    from click.testing import CliRunner
 
-    from dmpc_codegen.cli import main  # noqa: PLC0415
-    from dmpc_codegen.cli.bench import bench_qp  # noqa: PLC0415
+    from dmpc_codegen.cli import main
+    from dmpc_codegen.cli.bench import bench_qp
 
     runner = CliRunner()
     result = runner.invoke(main, ["bench", "qp", "--problems", "inner_v", "--horizons", "6,12",

@@ -1,6 +1,5 @@
 """Constraint back-off (safety.backoff_m) and the cascade's inner safety rows (issue 9, Also)."""
 
-import copy
 
 import numpy as np
 import pytest

@@ -21,7 +21,7 @@ from dmpc_codegen.campaign import runner
 from dmpc_codegen.campaign.draws import make_draws, make_tasks
 from dmpc_codegen.campaign.replay import replay
 from dmpc_codegen.campaign.report import write_report
-from dmpc_codegen.campaign.spec import SpecError, parse_spec
+from dmpc_codegen.campaign.spec import parse_spec
 from dmpc_codegen.campaign.stats import mcnemar_exact, wilson
 from dmpc_codegen.campaign.store import RESULTS, is_timing
 from dmpc_codegen.cli import main

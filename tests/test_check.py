@@ -47,6 +47,6 @@ def test_unknown_theta_problem_lists_the_names():
 
 
 def test_every_option_has_help():
-    from dmpc_codegen.cli.check import check  # noqa: PLC0415
+    from dmpc_codegen.cli.check import check
 
     assert all(p.help for p in check.params if p.param_type_name == "option")

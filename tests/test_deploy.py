@@ -256,7 +256,7 @@ def test_L12_an_interrupted_agent_exits_128_plus_the_signal(tmp_path, signum, st
             assert proc.wait(timeout=30) == status
         except subprocess.TimeoutExpired:
             proc.send_signal(signal.SIGABRT)
-            raise AssertionError(proc.communicate()[1][-5000:])
+            raise AssertionError(proc.communicate()[1][-5000:]) from None
     finally:
         proc.kill()
         proc.communicate()
@@ -315,9 +315,9 @@ def test_nominal_landing_with_compiled_solvers(pairs, tmp_path, generated):
 
 def _forger(port: int):
     """A third Zenoh peer on the UAV's endpoint, publishing as if it were the USV."""
-    import zenoh  # noqa: PLC0415
+    import zenoh
 
-    from dmpc_codegen.deploy.transport import zenoh_config  # noqa: PLC0415
+    from dmpc_codegen.deploy.transport import zenoh_config
     session = zenoh.open(zenoh_config([], [f"tcp/127.0.0.1:{port}"]))
     return session, session.declare_publisher("dmpc/usv")
 
@@ -335,8 +335,8 @@ def test_H3_forged_frames_and_a_restarted_usv_cost_no_real_message(pairs, tmp_pa
     """Mid-landing: a frame of the right session with sequence number 0xFFFFFFF0, a frame of
     another session, and a second USV agent (a restarted one). The landing goes on with no
     real message lost; the second USV stops with a one-line error and keeps its old log."""
-    from dmpc_codegen.agents.messages import TrajectoryMessage  # noqa: PLC0415
-    from dmpc_codegen.deploy.codec import Encoder  # noqa: PLC0415
+    from dmpc_codegen.agents.messages import TrajectoryMessage
+    from dmpc_codegen.deploy.codec import Encoder
 
     # The USV starts 40 m away (landing at ~20 s): time for the second USV process to start
     # on a loaded machine while the first landing is still on.
@@ -386,7 +386,7 @@ def test_H3_forged_frames_and_a_restarted_usv_cost_no_real_message(pairs, tmp_pa
 
 @pytest.mark.realtime
 def test_bench_zenoh_loopback_prints_one_row_per_horizon():
-    from dmpc_codegen.deploy.codec import Kind, message_size  # noqa: PLC0415
+    from dmpc_codegen.deploy.codec import Kind, message_size
 
     result = subprocess.run([*CLI, "bench", "zenoh", "loopback", "--port", str(free_port()),
                              "--horizons", "5,20", "--count", "5", "--period", "0.01"],

@@ -115,7 +115,7 @@ def test_M5_no_plots_removes_the_previous_plots(tmp_path, short):
     code, output = run_cli("simulate", short, "--algorithm", "centralized", "--out", out,
                            "--no-plots")
     assert code == 0, output
-    assert not list(out.glob("*.png")) and RUN_FILES <= {p.name for p in out.iterdir()}
+    assert not list(out.glob("*.png")) and {p.name for p in out.iterdir()} >= RUN_FILES
 
 
 def test_M5_a_directory_that_is_not_a_run_is_never_replaced(tmp_path, short):

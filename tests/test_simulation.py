@@ -42,7 +42,7 @@ def true_margins(result):
 def test_nominal_landing_is_safe(runs, algorithm):
     result = runs(NOMINAL, algorithm)
     summary = result.summary
-    assert REQUIRED_KEYS <= set(summary)
+    assert set(summary) >= REQUIRED_KEYS
     assert summary["landed"], summary
     assert summary["touchdown_distance_m"] < result.config.safety.d_l
     assert 0 <= summary["touchdown_vertical_speed_mps"] <= 0.3 + 0.05
@@ -99,7 +99,7 @@ def test_cli_simulate_and_plot(tmp_path):
     result = cli("simulate", str(scenario), "--algorithm", "cascade", "--out", str(out))
     assert result.returncode == 0, result.stderr
     summary = json.loads((out / "summary.json").read_text())
-    assert REQUIRED_KEYS <= set(summary) and summary["algorithm"] == "cascade"
+    assert set(summary) >= REQUIRED_KEYS and summary["algorithm"] == "cascade"
     assert summary["horizon"] == 40 and summary["landed"]
     header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
     assert {"t", "uav_h", "d", "margin", "w_cmd", "roll", "pitch"} <= set(header)

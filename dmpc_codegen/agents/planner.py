@@ -19,7 +19,7 @@ class Plan:
     start_step: int
     extra: dict
 
-    def shifted_to(self, step: int) -> "Plan":
+    def shifted_to(self, step: int) -> Plan:
         n = step - self.start_step
         return Plan(shift_trajectory(self.x, n), shift_trajectory(self.u, n), step,
                     {k: shift_trajectory(v, n) for k, v in self.extra.items()})

@@ -8,7 +8,7 @@ is the one list of names (the CLI's ``--backend`` choices come from it).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
+from collections.abc import Callable
 
 from ..config import SolverParams
 from ..errors import SolverError
@@ -19,7 +19,7 @@ from .piqp_solver import PIQPSolver
 
 
 def _compiled(qp: ParametricQP, settings: SolverParams | None, **options) -> Solver:
-    from .compiled import CompiledSolver  # noqa: PLC0415 (needs the codegen stack)
+    from .compiled import CompiledSolver
     return CompiledSolver(qp, settings, **options)
 
 
@@ -63,7 +63,7 @@ def solver_factory(name: str, config, solver_dir=None) -> SolverFactory:
 
     ``solver_dir`` is where a generated backend finds ``<problem>_N<N>/`` folders.
     """
-    from ..problems import build_problem  # noqa: PLC0415 (problems import the backends' users)
+    from ..problems import build_problem
 
     chosen = backend(name)
     options = {"generated_dir": solver_dir or "generated"} if chosen.generated else {}

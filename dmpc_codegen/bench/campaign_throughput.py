@@ -11,7 +11,7 @@ import tempfile
 import time
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Callable, Iterator
+from collections.abc import Callable, Iterator
 
 from ..campaign import runner
 
@@ -20,7 +20,7 @@ COLUMNS = ("executor", "workers", "runs", "wall (s)", "landings / min", "per-wor
 
 @contextmanager
 def _local_cluster(workers: int) -> Iterator:
-    from distributed import LocalCluster  # noqa: PLC0415 — optional extra
+    from distributed import LocalCluster
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                       dashboard_address=None) as cluster:
         with runner.dask_executor(cluster.scheduler_address) as executor:
@@ -32,7 +32,7 @@ def _executors() -> list[tuple[str, int, Callable]]:
              ("process pool", 1, lambda: runner.local_pool(1)),
              ("process pool", 2, lambda: runner.local_pool(2))]
     try:
-        import distributed  # noqa: F401, PLC0415
+        import distributed  # noqa: F401
         modes.append(("dask LocalCluster", 2, lambda: _local_cluster(2)))
     except ImportError:
         pass

@@ -8,7 +8,7 @@ backends.  Solve time is the backends' ``solve_time_s``: θ ──► QP data �
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 

@@ -13,9 +13,9 @@ from ..config import Config
 
 
 def generating_factory(config: Config, solver_dir=None):
-    from ..backends.compiled import CompiledSolver  # noqa: PLC0415 (needs the codegen stack)
-    from ..codegen.pipeline import generate_solver  # noqa: PLC0415
-    from ..problems import build_problem  # noqa: PLC0415
+    from ..backends.compiled import CompiledSolver
+    from ..codegen.pipeline import generate_solver
+    from ..problems import build_problem
 
     out_dir = Path(solver_dir or "generated")
 

@@ -161,7 +161,7 @@ class CondensedSolver:
 
 def condensed_factory(config: Config, settings: SolverParams | None = None):
     """(problem name, N) ──► a CondensedSolver: the baseline's counterpart of solver_factory."""
-    from ..problems import build_problem  # noqa: PLC0415 (as in backends.solver_factory)
+    from ..problems import build_problem
 
     def make(name: str, horizon: int) -> CondensedSolver:
         return CondensedSolver(build_problem(name, config, horizon), settings or config.solver)

@@ -10,7 +10,7 @@ the whole benchmark for every formulation side by side and re-exports the parts'
 from __future__ import annotations
 
 import time
-from typing import Callable
+from collections.abc import Callable
 
 from ..config import Config
 from .horizon_evaluation import (Evaluation, HorizonSettings, Target, configure, evaluate,
@@ -38,12 +38,12 @@ def _with_shift(config: Config, shift: bool) -> Config:
 def formulation_factories(backend: str, baseline: str | None, solver_dir=None,
                           warm_starts: tuple[str, ...] = ("previous",)) -> dict:
     """formulation name ──► (config ──► solver factory): sparse on ``backend``, the baseline."""
-    from ..backends import solver_factory  # noqa: PLC0415
-    from .condensed import condensed_factory  # noqa: PLC0415
+    from ..backends import solver_factory
+    from .condensed import condensed_factory
 
     def sparse(cfg: Config, shift: bool):
         if backend == "compiled":
-            from .compiled_factory import generating_factory  # noqa: PLC0415
+            from .compiled_factory import generating_factory
             return generating_factory(_with_shift(cfg, shift), solver_dir)
         return solver_factory(backend, _with_shift(cfg, shift), solver_dir)
 

@@ -8,7 +8,7 @@ sweep with N_in = min(configured N_in, N) (:func:`sweep_description` labels the 
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 from ..config import Config
 from .horizon_evaluation import Evaluation, HorizonSettings, Target, evaluate
@@ -52,7 +52,7 @@ def sweep(config: Config, target: Target, formulation: str, factory_for, setting
                               cap=settings.baseline_max_n if baseline else settings.max_n,
                               tolerance=settings.tolerance,
                               budget_s=settings.baseline_budget_s if baseline else settings.budget_s)
-    at_max = next((e for e in evaluations if e.N == result.max_n), None)
+    at_max = next((e for e in evaluations if result.max_n == e.N), None)
     return {"algorithm": target.algorithm, "quantity": target.quantity, "key": target.key,
             "label": target.label, "formulation": formulation, "fixed": fixed,
             "sweeps": sweep_description(target, fixed),

@@ -8,7 +8,7 @@ and sensors) and aggregate the summaries into one table row.
 from __future__ import annotations
 
 import time
-from typing import Callable, Iterable
+from collections.abc import Callable, Iterable
 
 import numpy as np
 

@@ -139,9 +139,9 @@ def _factor_table(factor: str, labels: list[str], table: dict) -> list[str]:
 
 
 def _plot_factor(path: Path, factor: str, labels: list[str], table: dict) -> None:
-    import matplotlib  # noqa: PLC0415 — plotting only when reporting
+    import matplotlib
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # noqa: PLC0415
+    import matplotlib.pyplot as plt
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), sharex=True)
     x = np.arange(len(labels))
     for ax, (name, title) in zip(axes, OUTCOMES.items()):
@@ -159,7 +159,7 @@ def _plot_factor(path: Path, factor: str, labels: list[str], table: dict) -> Non
 
 
 def _save(fig, path: Path) -> None:
-    import matplotlib.pyplot as plt  # noqa: PLC0415
+    import matplotlib.pyplot as plt
     tmp = path.with_name(path.stem + ".tmp.png")
     fig.savefig(tmp, dpi=110)
     plt.close(fig)
@@ -167,9 +167,9 @@ def _save(fig, path: Path) -> None:
 
 
 def _distributions(rows: list[dict], algorithms: list[str], plots: Path) -> str:
-    import matplotlib  # noqa: PLC0415
+    import matplotlib
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # noqa: PLC0415
+    import matplotlib.pyplot as plt
     fig, axes = plt.subplots(1, len(DISTRIBUTIONS), figsize=(13, 3.6))
     lines = ["## Distributions", "", "| metric | algorithm | p5 | p50 | p95 | worst |", "|---|---|---:|---:|---:|---:|"]
     for ax, metric in zip(axes, DISTRIBUTIONS):

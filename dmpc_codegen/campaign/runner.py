@@ -14,7 +14,7 @@ from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_complet
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Iterator
+from collections.abc import Callable, Iterator
 
 from .. import __version__
 from ..config import Config, config_from_dict, load_config
@@ -153,7 +153,7 @@ def local_pool(workers: int) -> Iterator[Executor | None]:
 def dask_executor(address: str) -> Iterator[Executor]:
     """The executor of an existing Dask scheduler (``tcp://host:8786``)."""
     try:
-        from distributed import Client  # noqa: PLC0415 — optional extra
+        from distributed import Client
     except ImportError:
         raise SpecError("--scheduler needs dask.distributed: pip install -e '.[cluster]'") from None
     try:

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any, Literal, Union
+from typing import Any, Literal
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
@@ -29,7 +29,6 @@ class SpecError(DmpcError):
     """A campaign spec is missing, malformed, or one of its draws makes an invalid config."""
 
 
-Scalar = Union[float, int]
 Vector = list[float]
 
 
@@ -40,10 +39,10 @@ class _Strict(BaseModel):
 class Uniform(_Strict):
     """``uniform: [low, high]`` for a scalar, ``[[lows…], [highs…]]`` for a vector."""
 
-    uniform: list[Union[float, Vector]] = Field(min_length=2, max_length=2)
+    uniform: list[float | Vector] = Field(min_length=2, max_length=2)
 
     @model_validator(mode="after")
-    def _ordered(self) -> "Uniform":
+    def _ordered(self) -> Uniform:
         low, high = self.uniform
         lows, highs = (low if isinstance(low, list) else [low]), (high if isinstance(high, list) else [high])
         if len(lows) != len(highs) or not lows or isinstance(low, list) != isinstance(high, list):
@@ -64,7 +63,7 @@ class NormalParams(_Strict):
     """Draws above are redrawn (truncation)."""
 
     @model_validator(mode="after")
-    def _ordered(self) -> "NormalParams":
+    def _ordered(self) -> NormalParams:
         if not self.low < self.high:
             raise ValueError(f"need low < high, got {self.low} and {self.high}")
         return self
@@ -88,7 +87,7 @@ class Grid(_Strict):
     grid: list[Any] = Field(min_length=1)
 
 
-Distribution = Union[Uniform, Normal, Choice, Grid]
+Distribution = Uniform | Normal | Choice | Grid
 _KINDS = {"uniform": Uniform, "normal": Normal, "choice": Choice, "grid": Grid}
 
 
@@ -115,7 +114,7 @@ class CampaignSpec(_Strict):
         return data
 
     @model_validator(mode="after")
-    def _distinct_algorithms(self) -> "CampaignSpec":
+    def _distinct_algorithms(self) -> CampaignSpec:
         if len(set(self.algorithms)) != len(self.algorithms):
             raise ValueError(f"algorithms: listed twice in {self.algorithms}")
         return self

@@ -38,7 +38,7 @@ def run_one(base: Config, task: RunTask, backend: str = "python",
             summary = simulate(config, task.algorithm, backend, solver_dir).summary
         summary = {k: v for k, v in summary.items() if k not in ("algorithm", "seed")}
         record.update(flatten(summary))
-    except Exception as exc:  # noqa: BLE001 — recorded; the campaign goes on
+    except Exception as exc:
         record["error"] = f"{type(exc).__name__}: {exc}".splitlines()[0]
     record["wall_time_s"] = time.perf_counter() - start
     return record

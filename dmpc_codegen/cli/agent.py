@@ -101,7 +101,7 @@ def _run(role: str, **kwargs) -> None:
 
 
 def _serve(role: str, **kwargs) -> None:
-    from dmpc_codegen.deploy.app import AgentSpec, build_runner  # noqa: PLC0415
+    from dmpc_codegen.deploy.app import AgentSpec, build_runner
 
     kwargs["listen"], kwargs["peers"] = list(kwargs["listen"]), list(kwargs.pop("peer"))
     kwargs["drop_windows"] = list(kwargs["drop_windows"])

@@ -129,13 +129,13 @@ def bench_horizon(config_path, algorithms, backend, rate, iterations, warmup, ba
                   baseline_max_n, baseline_budget_s, tolerance, warm_start, solver_dir, out_dir,
                   quick):
     """Largest N meeting the paper's 20 Hz criterion, per algorithm, vs the condensed form."""
-    import shlex  # noqa: PLC0415
-    import sys  # noqa: PLC0415
-    from pathlib import Path  # noqa: PLC0415
+    import shlex
+    import sys
+    from pathlib import Path
 
-    from dmpc_codegen.bench.horizon import (HorizonSettings, quick_settings, run_benchmark,  # noqa: PLC0415
+    from dmpc_codegen.bench.horizon import (HorizonSettings, quick_settings, run_benchmark,
                                             write_outputs)
-    from dmpc_codegen.config import ALGORITHMS  # noqa: PLC0415
+    from dmpc_codegen.config import ALGORITHMS
 
     config = load_config(config_path)
     names = [a.strip() for a in algorithms.split(",") if a.strip()]
@@ -175,8 +175,8 @@ def bench_horizon(config_path, algorithms, backend, rate, iterations, warmup, ba
               help="Landings per executor (the same ones each time).")
 def bench_campaign(spec_path: str, runs: int) -> None:
     """Landings per minute: serial, process pool (1, 2 workers), 2-worker LocalCluster."""
-    from dmpc_codegen.bench.campaign_throughput import format_markdown as table  # noqa: PLC0415
-    from dmpc_codegen.bench.campaign_throughput import throughput_rows  # noqa: PLC0415
+    from dmpc_codegen.bench.campaign_throughput import format_markdown as table
+    from dmpc_codegen.bench.campaign_throughput import throughput_rows
     with click.progressbar(length=4, label="executors", file=click.get_text_stream("stderr")) as bar:
         rows = throughput_rows(spec_path, runs, progress=lambda: bar.update(1))
     click.echo(table(rows))
@@ -198,12 +198,12 @@ def bench_campaign(spec_path: str, runs: int) -> None:
 def bench_codegen(config_path: str, problems: str, horizons: list[int], solves: int,
                   solver_dir: str, jobs: int) -> None:
     """Compiled (generated C) vs interpreted OSQP: median solve time side by side."""
-    import time  # noqa: PLC0415
+    import time
 
-    from dmpc_codegen.bench import codegen as codegen_bench  # noqa: PLC0415
-    from dmpc_codegen.codegen import generate_solvers  # noqa: PLC0415
+    from dmpc_codegen.bench import codegen as codegen_bench
+    from dmpc_codegen.codegen import generate_solvers
 
-    from .generate import _problem_names  # noqa: PLC0415
+    from .generate import _problem_names
 
     config = load_config(config_path)
     names = _problem_names((problems,))

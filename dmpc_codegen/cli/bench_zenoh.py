@@ -26,8 +26,8 @@ def bench_zenoh(mode: str, listen: tuple[str, ...], peer: tuple[str, ...], port:
     """One-way latency (RTT/2) of trajectory frames: `loopback` runs both sides here; on two
     hosts run `echo --listen tcp/0.0.0.0:7450` on one and `ping --peer tcp/HOST:7450` on the
     other."""
-    from dmpc_codegen.deploy import latency  # noqa: PLC0415 (imports zenoh)
-    from dmpc_codegen.deploy.transport import ZenohTransport  # noqa: PLC0415
+    from dmpc_codegen.deploy import latency
+    from dmpc_codegen.deploy.transport import ZenohTransport
 
     if mode == "loopback":
         rows = latency.loopback(port, horizons, count, period_s)

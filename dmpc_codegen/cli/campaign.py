@@ -56,7 +56,7 @@ class _Bar:
     """tqdm bar with the running landed / unsafe / error counts."""
 
     def __init__(self, total: int):
-        from tqdm import tqdm  # noqa: PLC0415
+        from tqdm import tqdm
         self.bar = tqdm(total=total, unit="run", file=sys.stderr, dynamic_ncols=True)
         self.counts = {"landed": 0, "unsafe": 0, "errors": 0}
 
@@ -67,7 +67,7 @@ class _Bar:
         self.bar.set_postfix(self.counts, refresh=False)
         self.bar.update()
 
-    def __enter__(self) -> "_Bar":
+    def __enter__(self) -> _Bar:
         return self
 
     def __exit__(self, *exc) -> None:

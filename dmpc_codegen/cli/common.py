@@ -64,7 +64,7 @@ def int_list(ctx: click.Context, param: click.Parameter, value: str) -> list[int
 
 def algorithm_list(ctx: click.Context, param: click.Parameter, value: str) -> list[str]:
     """Parse 'distributed,cascade' into known algorithm names (a click callback)."""
-    from dmpc_codegen.config import ALGORITHMS  # noqa: PLC0415
+    from dmpc_codegen.config import ALGORITHMS
 
     names = [a.strip() for a in value.split(",") if a.strip()]
     unknown = [a for a in names if a not in ALGORITHMS]

@@ -22,10 +22,10 @@ def export() -> None:
 def export_mcap_command(run_dir: str | None, merge: tuple[str, str] | None,
                         out_path: str | None) -> None:
     """Write RUN_DIR (or merged agent logs) as an MCAP file for Foxglove."""
-    from dmpc_codegen.export.mcap_file import export_mcap, load_run  # noqa: PLC0415
+    from dmpc_codegen.export.mcap_file import export_mcap, load_run
 
     if merge:
-        from dmpc_codegen.export.deployed import load_deployed  # noqa: PLC0415
+        from dmpc_codegen.export.deployed import load_deployed
 
         run = load_deployed(*merge)
         out = Path(out_path) if out_path else Path(merge[0]).parent / "deployed.mcap"

@@ -14,7 +14,7 @@ def foxglove_options(f):
 
 
 def start_live(config, port: int):
-    from dmpc_codegen.export.live import LiveRun  # noqa: PLC0415
+    from dmpc_codegen.export.live import LiveRun
 
     live = LiveRun(config, port)
     click.echo(f"foxglove: open a Foxglove WebSocket connection to ws://localhost:"
@@ -24,8 +24,8 @@ def start_live(config, port: int):
 
 def plot_deployed(run_dir, uav_log: str, usv_log: str, sample_time: float):
     """Message latency and plan age of both agents, from their logs."""
-    from dmpc_codegen.deploy.merge import read_log  # noqa: PLC0415
-    from dmpc_codegen.export.plots import plot_deployment  # noqa: PLC0415
+    from dmpc_codegen.deploy.merge import read_log
+    from dmpc_codegen.export.plots import plot_deployment
 
     logs = {"uav": read_log(uav_log)["rows"], "usv": read_log(usv_log)["rows"]}
     return plot_deployment(run_dir, logs, sample_time)

@@ -147,7 +147,7 @@ def plot(run_dir: str | None, merge: tuple[str, str] | None, out_dir: str | None
     """Redraw the plots of RUN_DIR from its time series (or of merged agent logs)."""
     summary = None
     if merge:
-        from dmpc_codegen.deploy.merge import merge_logs  # noqa: PLC0415
+        from dmpc_codegen.deploy.merge import merge_logs
 
         config, rows, summary = merge_logs(*merge)
         run_dir = str(write_run(out_dir or run_dir or "runs/deployed", config, rows, summary,

@@ -27,7 +27,7 @@ from dmpc_codegen.config import load_config
 def vehicle_sim(role: str, connection: str, config_path: str, duration_s: float | None,
                 offboard_loss_s: float, stats_path: str | None) -> None:
     """Run ROLE's plant behind a MAVLink connection, speaking PX4's offboard subset."""
-    from dmpc_codegen.mavlink.autopilot_sim import SimAutopilot  # noqa: PLC0415
+    from dmpc_codegen.mavlink.autopilot_sim import SimAutopilot
 
     config = load_config(config_path)
     sim = SimAutopilot(role, config, connection, offboard_loss_s)

@@ -15,7 +15,7 @@ import contextlib
 import fcntl
 import os
 from pathlib import Path
-from typing import Iterator
+from collections.abc import Iterator
 
 from ..errors import OutputFolderError
 

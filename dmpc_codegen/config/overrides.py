@@ -16,7 +16,7 @@ _PART = re.compile(r"([A-Za-z_]\w*)|\[(\d+)\]")
 
 def apply_overrides(config: BaseModel, overrides: dict[str, Any]) -> Any:
     """``config`` with every ``"a.b[0].c": value`` of ``overrides`` set, validated again."""
-    from .loader import config_from_dict  # noqa: PLC0415  (the loader imports the root model)
+    from .loader import config_from_dict
 
     data = config.to_dict()
     for path, value in overrides.items():

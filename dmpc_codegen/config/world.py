@@ -7,7 +7,7 @@ Physics and parameter sources: ``WORLD.md``; the code is in :mod:`dmpc_codegen.w
 
 from __future__ import annotations
 
-from typing import Annotated, Literal, Optional
+from typing import Annotated, Literal
 
 from pydantic import AfterValidator
 
@@ -38,9 +38,9 @@ class QuadrotorParams(ConfigModel):
     """k_φ: steady-state gain of the roll loop."""
     k_pitch: Annotated[float, Range(gt=0, le=10.0)] = 1.0
     """k_θ: steady-state gain of the pitch loop."""
-    tilt_max_rad: Optional[Annotated[float, Range(gt=0, le=1.5)]] = 0.6
+    tilt_max_rad: Annotated[float, Range(gt=0, le=1.5)] | None = 0.6
     """|φ_cmd|, |θ_cmd| limit (rad); null: no limit."""
-    thrust_max_mps2: Optional[Annotated[float, Range(gt=0, le=200.0)]] = 19.62
+    thrust_max_mps2: Annotated[float, Range(gt=0, le=200.0)] | None = 19.62
     """a_T,max (m/s², thrust per unit mass; ≈ 2 g); a_T is saturated to [0, a_T,max];
     null: no limit."""
     motor_lag_s: TimeConstant = 0.02
@@ -110,7 +110,7 @@ class SensorParams(ConfigModel):
     relative to the moving pad (RTK: 0.01–0.02, 0.02–0.03)."""
     velocity_sigma_mps: Sigma = 0.0
     """σ (m/s) of every velocity component of a fix (RTK ≈ 0.05)."""
-    rate_hz: Optional[Annotated[float, Range(gt=0, le=1000.0)]] = None
+    rate_hz: Annotated[float, Range(gt=0, le=1000.0)] | None = None
     """Fix rate (Hz); its period must be a whole number of sample periods; null: every step."""
     latency_s: Annotated[float, Range(ge=0, le=10.0)] = 0.0
     """Age of a fix when the agent gets it (s); a whole number of sample periods."""
@@ -133,7 +133,7 @@ class TouchdownParams(ConfigModel):
 class WorldParams(ConfigModel):
     """The simulated world; its defaults are the controllers' own calm, noise-free model."""
 
-    seed: Optional[Annotated[int, Range(ge=0)]] = None
+    seed: Annotated[int, Range(ge=0)] | None = None
     """Seed of the world's random streams (sea, wind, sensors); null: the run's ``seed``."""
     uav: QuadrotorParams = QuadrotorParams()
     """The UAV plant."""

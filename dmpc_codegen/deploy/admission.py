@@ -143,7 +143,7 @@ class Decoder:
         except DecodeError as exc:
             self.counters[exc.reason] += 1
             raise
-        except Exception as exc:  # noqa: BLE001 (no input may crash the agent)
+        except Exception as exc:
             self.counters["malformed"] += 1
             raise DecodeError("malformed", f"undecodable: {exc}") from None
         self.counters["accepted"] += 1

@@ -120,8 +120,8 @@ def make_vehicle(spec: AgentSpec, config):
     """The agent's vehicle; a MAVLink one is taken over (OFFBOARD) before the handshake."""
     if spec.vehicle == "sim":
         return simulated_vehicle(spec.role, config)
-    from ..mavlink.link import MavlinkLink  # noqa: PLC0415 — only for MAVLink vehicles
-    from ..mavlink.vehicle import MavlinkOptions, MavlinkVehicle  # noqa: PLC0415
+    from ..mavlink.link import MavlinkLink
+    from ..mavlink.vehicle import MavlinkOptions, MavlinkVehicle
     options = MavlinkOptions(start_timeout_s=spec.start_timeout_s,
                              deck_height_m=spec.deck_height_m, origin=_origin(spec.origin))
     vehicle = MavlinkVehicle(spec.role, config, MavlinkLink(spec.vehicle[len("mavlink:"):],

@@ -271,7 +271,7 @@ class AgentRunner:
             for _ in range(self.options.bye_repeats):
                 self.transport.send_control(self.encoder.control(Bye(bye)))
                 time.sleep(0.01)
-        except Exception:  # noqa: BLE001 (the session may already be gone)
+        except Exception:
             pass
 
     def footer(self, reason: str) -> dict:

@@ -68,9 +68,9 @@ def _serve(config: dict, host: str, port: int, plans: bool, deploy: bool, rows, 
     """The publisher process: the server, then every queued row until None."""
     # Ctrl-C reaches the whole process group: the parent stops this process (close()).
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    import foxglove  # noqa: PLC0415 (only in this process)
+    import foxglove
 
-    from .channels import RunChannels  # noqa: PLC0415
+    from .channels import RunChannels
 
     context = foxglove.Context()
     try:
@@ -82,7 +82,7 @@ def _serve(config: dict, host: str, port: int, plans: bool, deploy: bool, rows, 
     status.send(("ready", server.port))
     try:
         publish_queued(RunChannels(context, config_from_dict(config), plans, deploy), rows)
-    except Exception as exc:  # noqa: BLE001 (reported to the parent at close)
+    except Exception as exc:
         status.send(("error", f"{type(exc).__name__}: {exc}"))
     finally:
         server.stop()
@@ -91,7 +91,7 @@ def _serve(config: dict, host: str, port: int, plans: bool, deploy: bool, rows, 
 def publish_queued(channels, rows) -> None:
     """Publish (row, plans, role) items from ``rows`` until None; the static scene first and
     every STATIC_REPEAT_STEPS rows, for viewers that join late."""
-    from .channels import STATIC_REPEAT_STEPS  # noqa: PLC0415
+    from .channels import STATIC_REPEAT_STEPS
 
     published = 0
     while (item := rows.get()) is not None:

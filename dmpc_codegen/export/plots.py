@@ -9,12 +9,12 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from ..config import Config  # noqa: E402
-from ..safety import min_height  # noqa: E402
-from . import frames  # noqa: E402
+from ..config import Config
+from ..safety import min_height
+from . import frames
 
 VIEW_3D = "view_3d.png"
 DEPLOYMENT = "deployment_latency.png"

@@ -31,12 +31,12 @@ class Probe:
     def _run(self) -> None:
         try:
             asyncio.run(self._client())
-        except Exception as exc:  # noqa: BLE001 (reported by the constructor / wait)
+        except Exception as exc:
             self.error = exc
             self.ready.set()
 
     async def _client(self) -> None:
-        import websockets  # noqa: PLC0415 (a test extra)
+        import websockets
 
         async with websockets.connect(self.url, subprotocols=[SUBPROTOCOL]) as ws:
             channels: dict[int, str] = {}

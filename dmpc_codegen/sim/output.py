@@ -56,7 +56,7 @@ def write_run(run_dir: str | Path, config: Config, rows: list[dict], summary: Ru
 
 def _write_files(folder: Path, config: Config, rows: list[dict], summary: RunSummary,
                  plots: bool) -> None:
-    import yaml  # noqa: PLC0415
+    import yaml
 
     data = summary.to_dict()
     _reject_non_finite(data, SUMMARY)
@@ -64,7 +64,7 @@ def _write_files(folder: Path, config: Config, rows: list[dict], summary: RunSum
     _write_synced(folder / CONFIG, yaml.safe_dump(config.to_dict(), sort_keys=False))
     write_timeseries(folder / TIMESERIES, rows)
     if plots:
-        from .plots import plot_run  # noqa: PLC0415 (matplotlib only when plotting)
+        from .plots import plot_run
         plot_run(folder, config, rows, summary)
     _write_synced(folder / MARKER, "written by dmpc-codegen; this directory may be replaced\n")
 

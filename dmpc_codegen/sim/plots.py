@@ -8,12 +8,12 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from ..config import Config  # noqa: E402
-from ..record.summary import RunSummary  # noqa: E402
-from ..safety import min_height  # noqa: E402
+from ..config import Config
+from ..record.summary import RunSummary
+from ..safety import min_height
 
 PLOTS = ("altitude_vs_distance.png", "top_view.png", "altitude_time.png")
 
@@ -109,6 +109,6 @@ def plot_run(run_dir: str | Path, config: Config, rows: list[dict],
             plt.close(fig)
             partial.unlink(missing_ok=True)
         paths.append(run_dir / name)
-    from ..export.plots import plot_view_3d  # noqa: PLC0415 (the 3-D view: export's module)
+    from ..export.plots import plot_view_3d
     paths.append(plot_view_3d(run_dir, config, rows, summary))
     return paths

@@ -47,7 +47,7 @@ def _text(path: Path) -> str:
 
 
 def read_config(path: Path) -> Config:
-    import yaml  # noqa: PLC0415
+    import yaml
 
     try:
         data = yaml.safe_load(_text(path))

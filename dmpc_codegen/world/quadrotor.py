@@ -93,7 +93,8 @@ class QuadrotorPlant:
             roll, pitch = np.clip([roll, pitch], -limit, limit)
         return np.array([roll, pitch, command[2]], dtype=float)
 
-    def step(self, command: np.ndarray, wind: np.ndarray = np.zeros(3)) -> np.ndarray:
+    def step(self, command: np.ndarray, wind: np.ndarray | None = None) -> np.ndarray:
+        wind = np.zeros(3) if wind is None else wind
         self.setpoint = self.attitude_setpoints(np.asarray(command, dtype=float))
         x = np.asarray(self._step(self.x, self.setpoint, wind)).ravel()
         p = self.params

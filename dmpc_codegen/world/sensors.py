@@ -16,7 +16,6 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..models import LinearModel
-from ..config.world import SensorParams
 
 
 def whole_steps(value_s: float, sample_time: float, key: str) -> int:

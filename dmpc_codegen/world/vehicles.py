@@ -52,7 +52,7 @@ class UAVTruth:
     wind: np.ndarray
     """Wind velocity (m/s) over the last step."""
 
-    def copy(self) -> "UAVTruth":
+    def copy(self) -> UAVTruth:
         return UAVTruth(self.x_h.copy(), self.x_v.copy(), self.altitude, self.vertical_speed,
                         self.attitude, self.wind.copy())
 
@@ -148,7 +148,7 @@ class USVTruth:
     deck: DeckState
     """Heave, roll, pitch, pad height and vertical speed now."""
 
-    def copy(self) -> "USVTruth":
+    def copy(self) -> USVTruth:
         return USVTruth(self.x_b.copy(), self.pad_xy.copy(), self.deck)
 
 
