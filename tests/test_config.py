@@ -303,6 +303,16 @@ def test_L6_numeric_looking_strings_say_how_to_write_the_number(tmp_path, text, 
     assert_refused(tmp_path, text + "\n", message)
 
 
+@pytest.mark.parametrize("text,key", [("duration_s: 12:30", "duration_s"),
+                                      ("seed: 0x10", "seed"), ("horizon: 1_00", "horizon")])
+def test_L6_yaml_1_1_number_forms_are_not_read_silently(tmp_path, text, key):
+    """Review finding: PyYAML read 12:30 as 750, 0x10 as 16 and 1_00 as 100 without a word."""
+    with pytest.raises(ConfigError, match=rf"{key}: "):
+        path = tmp_path / "c.yaml"
+        path.write_text(text + "\n")
+        load_config(path)
+
+
 def test_L7_duplicate_keys_are_refused_naming_key_and_line(tmp_path):
     assert_refused(tmp_path, "horizon: 10\nseed: 1\nhorizon: 20\n",
                    "line 3: duplicate key 'horizon' (first at line 1)")
