@@ -40,7 +40,7 @@ def run_command(spec_path: str, out_dir: str, workers: int | None, scheduler: st
     executor = (runner.dask_executor(scheduler) if scheduler
                 else runner.local_pool((os.cpu_count() or 1) if workers is None else workers))
     try:
-        with executor as pool, _progress(len(prepared.tasks)) as bar:
+        with executor as pool, _Bar(len(prepared.tasks)) as bar:
             outcome = runner.run(prepared, pool, backend, solver_dir, on_done=bar.record)
     except KeyboardInterrupt:
         click.echo(f"\nInterrupted: finished runs are kept in {out_dir}; continue with --resume.",
@@ -72,10 +72,6 @@ class _Bar:
 
     def __exit__(self, *exc) -> None:
         self.bar.close()
-
-
-def _progress(total: int) -> _Bar:
-    return _Bar(total)
 
 
 @campaign.command("report")
