@@ -19,6 +19,9 @@ from ..plans import PlanRecorder, plans_in_force
 DEFAULT_PORT = 8765
 START_TIMEOUT_S = 60.0
 """The publisher process imports foxglove-sdk and starts the server within this time."""
+LINGER_S = 1.0
+"""The server stays up this long after the last row: stopping it at once drops the messages
+still queued for a client, so a viewer would miss the run's final state."""
 
 
 class LiveView:
@@ -56,7 +59,6 @@ class LiveView:
         if failure or self.process.exitcode:
             raise DmpcError(f"foxglove live view: {failure or f'exit {self.process.exitcode}'}")
 
-
     def _reported_failure(self) -> str | None:
         try:
             return self.status.recv()[1] if self.status.poll(0) else None
@@ -82,6 +84,7 @@ def _serve(config: dict, host: str, port: int, plans: bool, deploy: bool, rows, 
     status.send(("ready", server.port))
     try:
         publish_queued(RunChannels(context, config_from_dict(config), plans, deploy), rows)
+        time.sleep(LINGER_S)
     except Exception as exc:
         status.send(("error", f"{type(exc).__name__}: {exc}"))
     finally:

@@ -50,11 +50,15 @@ class Probe:
                 {"id": i, "channelId": c} for i, c in enumerate(wanted)]}))
             await asyncio.sleep(0.2)  # the server handles the subscription first
             self.ready.set()
-            while not self._stop.is_set():
+            while True:
                 try:
                     data = await asyncio.wait_for(ws.recv(), 0.1)
                 except asyncio.TimeoutError:
+                    if self._stop.is_set():  # drained: nothing arrived for 0.1 s
+                        return
                     continue
+                except websockets.ConnectionClosed:  # the server stopped
+                    return
                 if isinstance(data, bytes) and data[0] == MESSAGE_DATA:
                     sub, stamp = struct.unpack_from("<IQ", data, 1)
                     self.received[by_sub[sub]].append((stamp, data[13:]))
@@ -69,5 +73,6 @@ class Probe:
         return False
 
     def close(self) -> None:
+        """Stop once what is already on the socket has been read."""
         self._stop.set()
         self.thread.join(5)
