@@ -52,7 +52,8 @@ def _damaged(tmp_path, run_dir, name, content):
 
 
 @pytest.mark.parametrize("name, content, message", [
-    ("timeseries.csv", lambda b: b[:len(b) // 2], "truncated"),
+    ("timeseries.csv", lambda b: b[:len(b) // 2].rstrip(b"\n0123456789"), "truncated"),
+    ("timeseries.csv", lambda b: b"".join(b.splitlines(True)[:10]), "truncated"),
     ("timeseries.csv", lambda b: b"", "empty"),
     ("timeseries.csv", lambda b: bytes(range(256)) * 4, "not a text file"),
     ("timeseries.csv", lambda b: b.replace(b"0.05,", b"abc,", 1), "not a number"),

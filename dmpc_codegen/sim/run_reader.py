@@ -32,8 +32,12 @@ def read_run(run_dir: str | Path) -> tuple[Config, list[dict], RunSummary]:
     for name in (SUMMARY, TIMESERIES, CONFIG):
         if not (run_dir / name).is_file():
             raise RunReadError(f"{run_dir}: not a run directory (no {name})")
-    return (read_config(run_dir / CONFIG), read_timeseries(run_dir / TIMESERIES),
-            read_summary(run_dir / SUMMARY))
+    config, rows = read_config(run_dir / CONFIG), read_timeseries(run_dir / TIMESERIES)
+    summary = read_summary(run_dir / SUMMARY)
+    if len(rows) != summary.steps + 1:  # cut at a line boundary: every line looks whole
+        raise RunReadError(f"{run_dir / TIMESERIES}: truncated ({len(rows)} rows, "
+                           f"{SUMMARY} says {summary.steps} steps + the final state)")
+    return config, rows, summary
 
 
 def _text(path: Path) -> str:
