@@ -13,6 +13,7 @@ from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
 from dmpc_codegen.config import load_config
+from dmpc_codegen.deploy.log import plan_record
 from dmpc_codegen.deploy.runner import LOG_FORMAT
 from dmpc_codegen.export import channels, layout
 from dmpc_codegen.export.mcap_file import RunRecord, export_mcap, load_run
@@ -150,8 +151,10 @@ def test_plans_are_lines_of_the_recorded_plans(run_dir, mcap_path):
             points = np.array([[p.x, p.y, p.z] for p in entity.lines[0].points])
             recorded = plans[role].points[k]
             np.testing.assert_array_equal(points[:, :2], recorded[:, :2].astype(float))
-            # The exchanged plans carry no heights: the UAV's is drawn at its height now.
-            assert set(points[:, 2]) == {rows[k]["uav_h"] if role == "uav" else 0.0}
+            # The UAV's line is 3-D (its vertical plan's heights; calm sea: pad at z = 0);
+            # the USV's plan has no heights and lies on the deck.
+            heights = recorded[:, 2].astype(float) if role == "uav" else 0.0
+            np.testing.assert_array_equal(points[:, 2], heights)
 
 
 def test_the_simulator_records_each_agents_plan_at_every_step(run_dir):
@@ -161,11 +164,17 @@ def test_the_simulator_records_each_agents_plan_at_every_step(run_dir):
         series = plans[role]
         assert series.step == list(range(summary["steps"])) == series.start
         for k, points in enumerate(series.points):
-            assert points.shape == (config.horizon + 1, 3) and np.isnan(points[:, 2]).all()
-            # x̄[0] is the state the agent measured at step k, to OSQP's tolerance.
-            measured = [rows[k][f"{role}_x"], rows[k][f"{role}_y"]]
-            np.testing.assert_allclose(points[0, :2], measured, rtol=config.solver.eps_rel,
-                                       atol=config.solver.eps_abs)
+            assert points.shape == (config.horizon + 1, 3)
+            # x̄[0] is the state the agent measured at step k, to OSQP's tolerance; the
+            # UAV's plan carries the heights of its vertical plan (2), from h[0] = its
+            # height now; the USV plans no height.
+            own = ("x", "y", "h") if role == "uav" else ("x", "y")
+            measured = [rows[k][f"{role}_{c}"] for c in own]
+            np.testing.assert_allclose(points[0, :len(own)], measured,
+                                       rtol=config.solver.eps_rel, atol=config.solver.eps_abs)
+            assert np.isfinite(points[:, 2]).all() if role == "uav" else np.isnan(points[:, 2]).all()
+        if role == "uav":  # the plan descends: its heights are predictions, not h[0] repeated
+            assert any(p[-1, 2] < p[0, 2] - 0.05 for p in series.points)
 
 
 def test_danger_region_is_drawn_on_the_safety_boundary(run_dir, mcap_path):
@@ -230,8 +239,7 @@ def agent_logs(run_dir, tmp_path):
             if k < len(rows) - 1:
                 step.update({"latency_ms": 0.5 + 0.01 * k, "plan_age": k % 3, "late_ms": 0.1,
                              "overrun": 0, "rx": 1, "tx": 1})
-                lines.append({"type": "plan", "step": k, "start": plans[role].start[k],
-                              "xyz": plans[role].points[k].tolist()})
+                lines.append(plan_record(k, plans[role].start[k], plans[role].points[k]))
             lines.append(step)
         lines.append({"type": "footer", "stop_reason": "landed"})
         paths[role] = tmp_path / f"{role}.jsonl"

@@ -6,7 +6,7 @@ import numpy as np
 
 from ..config import Config
 from .base import SolverFactory, StepOutput, UAVMeasurement
-from .commands import attitude_commands, horizontal_distances
+from .commands import attitude_commands, horizontal_distances, plan_points
 from .distributed import desired_velocity, vertical_theta
 from .messages import TrajectoryMessage, shift_trajectory
 from .outer_loop import OuterLoop
@@ -49,7 +49,7 @@ class CascadeUAV:
 
     def step(self, step: int, measured: UAVMeasurement, inbox: list) -> StepOutput:
         self.usv_plan.update(inbox)
-        outbox = []
+        outbox, info = [], {}
         if step % self.c == 0:
             if self.ref_h is None:
                 x_b = self.usv_plan.predict(step, self.N + 1)
@@ -60,6 +60,8 @@ class CascadeUAV:
                     self.ref_h, self.ref_v = result
             outbox.append(TrajectoryMessage("uav", self.ref_h.start_step, self.ref_h.x.copy(),
                                              sent_step=step))
+            info = {"plan_start": self.ref_h.start_step,
+                    "plan_xyz": plan_points(self.ref_h.x, self.ref_v.x)}
         inner_h = track(self.inner_h, step, measured.x_h, self.ref_h, self.N_in)
         # d̄ of the inner vertical problem: the inner horizontal plan against the newest USV
         # plan, so the safety region holds even where the outer reference is out of date.
@@ -73,7 +75,7 @@ class CascadeUAV:
                                                self.N + 1))
         a, w_cmd = inner_h.u[0], inner_v.u[0, 0]
         attitude = attitude_commands(a, w_cmd, measured.x_v[1], self.config.uav.vertical)
-        return StepOutput(np.array([a[0], a[1], w_cmd]), outbox, attitude)
+        return StepOutput(np.array([a[0], a[1], w_cmd]), outbox, attitude, info)
 
     def counters(self) -> dict:
         planners = (self.outer_h, self.outer_v, self.inner_h, self.inner_v)

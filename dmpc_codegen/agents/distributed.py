@@ -7,7 +7,7 @@ import numpy as np
 from ..config import Config
 from ..safety import landing_allowed
 from .base import SolverFactory, StepOutput, UAVMeasurement
-from .commands import attitude_commands, horizontal_distances
+from .commands import attitude_commands, horizontal_distances, plan_points
 from .messages import TrajectoryMessage
 from .planner import Planner
 from .relaxation import RelaxedOtherPlan
@@ -47,7 +47,8 @@ class DistributedUAV:
         attitude = attitude_commands(a, w_cmd, measured.x_v[1], self.config.uav.vertical)
         outbox = [TrajectoryMessage("uav", step, plan.x.copy())]
         return StepOutput(np.array([a[0], a[1], w_cmd]), outbox, attitude,
-                          {"d": theta_v["d"], "b": theta_v["b"]})
+                          {"d": theta_v["d"], "b": theta_v["b"], "plan_start": step,
+                           "plan_xyz": plan_points(plan.x, vertical.x)})
 
     def counters(self) -> dict:
         return {"qp_failures": self.horizontal.failures + self.vertical.failures}

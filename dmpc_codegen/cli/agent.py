@@ -10,6 +10,8 @@ import click
 from dmpc_codegen.backends import BACKENDS
 from dmpc_codegen.config import ALGORITHMS
 
+from .live import agent_foxglove_options, start_agent_view
+
 
 def _options(f):
     for option in reversed([
@@ -66,7 +68,7 @@ def _options(f):
                           "else none: CRC-32 only, which is not authentication]."),
     ]):
         f = option(f)
-    return f
+    return agent_foxglove_options(f)
 
 
 class _Signals:
@@ -105,7 +107,18 @@ def _serve(role: str, **kwargs) -> None:
 
     kwargs["listen"], kwargs["peers"] = list(kwargs["listen"]), list(kwargs.pop("peer"))
     kwargs["drop_windows"] = list(kwargs["drop_windows"])
-    runner = build_runner(AgentSpec(role=role, **kwargs))
+    foxglove, foxglove_port = kwargs.pop("foxglove"), kwargs.pop("foxglove_port")
+    view = feed = None
+    if foxglove:  # before the solvers and the vehicle, so that a port in use fails first
+        from dmpc_codegen.config import load_config
+        view, feed = start_agent_view(load_config(kwargs["config_path"]), role, foxglove_port)
+    try:
+        runner = build_runner(AgentSpec(role=role, **kwargs))
+    except BaseException:
+        if view is not None:
+            view.close()
+        raise
+    runner.observer = feed
     # Hand the GIL over within 0.5 ms (default 5 ms), so that Zenoh's receive callback is not
     # held up by the cascade's outer-problem thread.
     sys.setswitchinterval(0.0005)
@@ -115,6 +128,8 @@ def _serve(role: str, **kwargs) -> None:
         footer = runner.run()
     finally:
         runner.transport.close()
+        if view is not None:
+            view.close()
     lat = footer["latency_ms"]
     click.echo(f"{role}: stopped ({footer['stop_reason']}); log {runner.log.path}; "
                f"overruns {footer['overruns']}; received {footer['decoder'].get('accepted', 0)}, "

@@ -2,10 +2,10 @@
 
 Record types (the ``type`` key): ``header`` (role, algorithm, backend, resolved config,
 session), ``step`` (one per loop iteration, the simulator's row fields for this vehicle),
+``plan`` (the agent's own predicted plan, when its step emitted one: :func:`plan_record`),
 ``event`` (something that happened between steps, e.g. ``peer_restarted``) and ``footer``
-(counters and percentiles). A new record type (say, each step's predicted plan) is one more
-entry in RECORD_TYPES and a ``write`` of a dict with that ``type``; readers skip types they
-do not know.
+(counters and percentiles). A new record type is one more entry in RECORD_TYPES and a
+``write`` of a dict with that ``type``; readers skip types they do not know.
 
 The file is opened only once the handshake has succeeded, so a failed start never destroys
 the log of a previous run; that the path is writable is checked before the handshake.
@@ -23,7 +23,10 @@ import numpy as np
 from ..errors import DmpcError
 
 LOG_FORMAT = "dmpc-agent-log/1"
-RECORD_TYPES = ("header", "step", "event", "footer")
+RECORD_TYPES = ("header", "step", "plan", "event", "footer")
+PLAN_DECIMALS = 4
+"""Plan points are logged to 0.1 mm: a plan is a prediction, and full float precision would
+triple the log's size (plans are most of it)."""
 
 
 def _jsonable(value):
@@ -34,6 +37,29 @@ def _jsonable(value):
     if isinstance(value, bytes):
         return value.hex()
     raise TypeError(f"{type(value).__name__} is not JSON serializable")
+
+
+def plan_record(step: int, start: int, points) -> dict:
+    """The ``plan`` record of the plan (points (n, 3): x, y, h; :mod:`dmpc_codegen.plans`)
+    an agent emitted at ``step``, whose first point is the state at ``start``. A NaN height
+    (a horizontal-only plan) is written as null, so the line stays standard JSON."""
+    xyz = [[None if v != v else round(float(v), PLAN_DECIMALS) for v in p] for p in points]
+    return {"type": "plan", "step": int(step), "start": int(start), "xyz": xyz}
+
+
+def plan_of_record(record: dict) -> tuple[int, int, np.ndarray]:
+    """(step, start, points (n, 3), null heights as NaN) of a ``plan`` record; ValueError
+    naming the field that is missing or malformed."""
+    for key in ("step", "start"):
+        if not isinstance(record.get(key), int) or isinstance(record.get(key), bool):
+            raise ValueError(f"plan record without an integer {key!r}")
+    try:
+        points = np.array(record.get("xyz"), dtype=float)
+    except (TypeError, ValueError):
+        points = None
+    if points is None or points.ndim != 2 or points.shape[1] != 3 or not len(points):
+        raise ValueError("plan record's 'xyz' is not a list of [x, y, h] points")
+    return record["step"], record["start"], points
 
 
 class JsonLinesLog:

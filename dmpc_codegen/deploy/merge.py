@@ -29,6 +29,7 @@ from ..record.columns import (UAV_COMMAND_NAMES, UAV_STATE_NAMES, USV_COMMAND_NA
                               USV_STATE_NAMES, safety_fields, time_fields, usv_command_of,
                               usv_state_of, usv_truth_fields)
 from ..record.summary import summarize
+from .log import plan_of_record
 from .runner import LOG_FORMAT, config_digest
 
 UAV_KEYS = UAV_STATE_NAMES + UAV_COMMAND_NAMES + ("uav_ms", "guard")
@@ -66,11 +67,12 @@ def _records(path: Path) -> list[tuple[int, dict]]:
 
 
 def read_log(path: str | Path) -> dict:
-    """{'header', 'rows', 'footer', 'path'} of an agent log; a truncated last line is ignored."""
+    """{'header', 'rows', 'plans', 'footer', 'path'} of an agent log ('plans': (step, start,
+    points) of its plan records); a truncated last line is ignored."""
     path = Path(path)
     if not path.is_file():
         raise MergeError(f"{path}: no such agent log")
-    header, footer, rows = None, None, []
+    header, footer, rows, plans = None, None, [], []
     for number, record in _records(path):
         kind = record.get("type")
         if kind == "header":
@@ -79,13 +81,18 @@ def read_log(path: str | Path) -> dict:
             if not isinstance(record.get("step"), int):
                 raise MergeError(f"{path}:{number}: step row without an integer 'step'")
             rows.append(record)
+        elif kind == "plan":
+            try:
+                plans.append(plan_of_record(record))
+            except ValueError as exc:
+                raise MergeError(f"{path}:{number}: {exc}") from None
         elif kind == "footer":
             footer = record
     if header is None or header.get("format") != LOG_FORMAT:
         raise MergeError(f"{path}: not an agent log (no {LOG_FORMAT} header; did the agent start?)")
     if not rows:
         raise MergeError(f"{path}: the agent log has no steps")
-    return {"header": header, "rows": rows, "footer": footer, "path": str(path)}
+    return {"header": header, "rows": rows, "plans": plans, "footer": footer, "path": str(path)}
 
 
 def _check_log(log: dict, role: str) -> None:

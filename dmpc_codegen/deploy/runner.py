@@ -8,7 +8,9 @@ the iteration index always means the same instant on both agents.
 
 Start: :mod:`.handshake` (nothing heard within the start timeout is an error). Stop: the
 UAV stops when it has landed (or at duration_s) and says BYE; the USV stops on BYE, at
-duration_s, or when the UAV has been silent for the silence timeout. Log: :mod:`.log`.
+duration_s, or when the UAV has been silent for the silence timeout. Log: :mod:`.log` (each
+step's row, and the agent's own plan whenever its step emitted one). ``observer``: called
+with (row, plan or None) after each logged row (``agent --foxglove``; it must not block).
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from ..config import Config
+from ..plans import own_plan
 from ..record.columns import (uav_command_fields, uav_state_fields, uav_truth_fields,
                               usv_command_fields, usv_state_fields, usv_truth_fields)
 from ..record.stats import sample_stats
@@ -28,7 +31,7 @@ from ..world.vehicles import world_seed
 from .admission import Decoder, expectation_for
 from .codec import VERSION, Bye, DecodeError, Encoder, Hello, Kind, control_record
 from .handshake import Handshake, HandshakeError, HandshakeOptions, Session, new_instance
-from .log import LOG_FORMAT, JsonLinesLog
+from .log import LOG_FORMAT, JsonLinesLog, plan_record
 
 __all__ = ["LOG_FORMAT", "AgentRunner", "HandshakeError", "RunOptions", "config_digest"]
 
@@ -86,7 +89,7 @@ class AgentRunner:
     def __init__(self, role: str, config: Config, algorithm: str, backend: str, agent,
                  vehicle, transport, log_path: str | Path, options: RunOptions | None = None,
                  guard=None, clock=time.monotonic, meta: dict | None = None,
-                 key: bytes | None = None):
+                 key: bytes | None = None, observer=None):
         self.role, self.config, self.algorithm, self.backend = role, config, algorithm, backend
         self.agent, self.vehicle, self.transport, self.guard = agent, vehicle, transport, guard
         self.options = options or RunOptions()
@@ -108,6 +111,9 @@ class AgentRunner:
         self.last_heard = self.stop_reason = self.peer_bye = self.started = None
         self.tick_latency_ms = None
         self.told_peer = False
+        self.observer = observer
+        self.plan: tuple | None = None
+        """(start step, points) of the plan this step's agent emitted (plans.own_plan)."""
 
     # ------------------------------------------------------------------ start
     def handshake(self) -> Session:
@@ -213,6 +219,7 @@ class AgentRunner:
             row.update(self._act(k, measured, inbox))
             row.update(self._timing(k, tick, target))
             self.log.write(row)
+            self._after_step(k, row)
             behind = int(math.floor((self.clock() - t0) / self.Ts))
             k_next = max(k + 1, behind)
             self.skipped_steps += k_next - (k + 1)
@@ -223,6 +230,15 @@ class AgentRunner:
             row = {"type": "step", "t": k * self.Ts, "step": k,
                    **_state_fields(self.role, measured), **_truth_fields(self.role, self.vehicle)}
         self.log.write(row)  # the final state row (no command), as the simulator's last row
+        self._after_step(k, row)
+
+    def _after_step(self, k: int, row: dict) -> None:
+        """The plan record of step k (when the agent emitted one), then the observer."""
+        plan, self.plan = self.plan, None
+        if plan is not None:
+            self.log.write(plan_record(k, *plan))
+        if self.observer is not None:
+            self.observer(row, plan)
 
     def _stop_reason(self, tick: float, measured) -> str | None:
         if self.role == "usv" and self.peer_bye is not None:
@@ -239,6 +255,7 @@ class AgentRunner:
         guarded = False
         if self.guard is not None:
             out, guarded = self.guard(k, measured, out, self.last_contact_step)
+        self.plan = own_plan(out.outbox, out.info)
         self.vehicle.apply(k, out.command)
         tx = dropped = 0
         for message in out.outbox:

@@ -101,8 +101,20 @@ class RunChannels:
     def publish_row(self, row: dict, plans: dict | None = None) -> None:
         """One time-series row; ``plans``: {role: points (n, 3)} of the plans in force."""
         ns = self.ns(int(row["step"]))
-        self.tf.log(scene.row_transforms(ns, row, self.heading(row), self.lever_arm),
-                    log_time=ns)
+        self._publish(ns, row, scene.row_transforms(ns, row, self.heading(row), self.lever_arm),
+                      plans)
+
+    def publish_agent_row(self, role: str, log_row: dict, plan=None) -> None:
+        """A deployed agent's own log row (``agent --foxglove``): its frames, the channels
+        its fields fill, its plan in force (points (n, 3) or None) and /deploy/<role>."""
+        ns = self.ns(int(log_row["step"]))
+        own = ("uav",) if role == "uav" else ("usv", "pad")
+        transforms = scene.row_transforms(ns, log_row, self.heading(log_row), self.lever_arm, own)
+        self._publish(ns, log_row, transforms, None if plan is None else {role: plan})
+        self.publish_deploy(role, log_row)
+
+    def _publish(self, ns: int, row: dict, transforms, plans: dict | None) -> None:
+        self.tf.log(transforms, log_time=ns)
         for role, points in (plans or {}).items():
             if role in self.plans:
                 line = scene.plan_line(ns, role, scene.plan_points(role, points, row))

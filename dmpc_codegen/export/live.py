@@ -45,7 +45,8 @@ class LiveView:
         self.port: int = detail
 
     def submit(self, row: dict, plans: dict | None = None, role: str | None = None) -> None:
-        """Queue one row (``role``: a deployed agent's own log row); never blocks."""
+        """Queue one row (``role``: a deployed agent's own log row, ``plans`` then holds at
+        most its own plan); never blocks."""
         self.queue.put((row, plans, role))
 
     def close(self) -> None:
@@ -99,12 +100,12 @@ def publish_queued(channels, rows) -> None:
     published = 0
     while (item := rows.get()) is not None:
         row, plans, role = item
-        if role is not None:
-            channels.publish_deploy(role, row)
-            continue
         if published % STATIC_REPEAT_STEPS == 0:
             channels.publish_static(int(row["step"]))
-        channels.publish_row(row, plans)
+        if role is None:
+            channels.publish_row(row, plans)
+        else:
+            channels.publish_agent_row(role, row, (plans or {}).get(role))
         published += 1
 
 
@@ -140,6 +141,22 @@ class RealTimeFeed:
         for row in rows:
             if int(row["step"]) > self.last_step:
                 self.view.submit(row, plans_in_force(self.plans, int(row["step"])))
+
+
+class AgentFeed:
+    """``agent --foxglove``: the deployed runner's observer. Hands each log row of the agent
+    and its plan in force (the newest it emitted) to the live view: a queue put, never a
+    wait, so the control loop keeps its period."""
+
+    def __init__(self, view: LiveView, role: str):
+        self.view, self.role = view, role
+        self.points = None
+
+    def __call__(self, row: dict, plan: tuple | None) -> None:
+        if plan is not None:
+            self.points = plan[1]
+        self.view.submit(row, None if self.points is None else {self.role: self.points},
+                         self.role)
 
 
 class LiveRun:

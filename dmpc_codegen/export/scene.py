@@ -42,12 +42,16 @@ def transform(ns: int, parent: str, child: str, p: frames.Pose) -> FrameTransfor
                           rotation=Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]))
 
 
-def row_transforms(ns: int, row: dict, heading: float, lever_arm) -> FrameTransforms:
-    """world → uav, world → usv, usv → pad at one row."""
-    return FrameTransforms(transforms=[
-        transform(ns, "world", "uav", frames.uav_pose(row)),
-        transform(ns, "world", "usv", frames.usv_pose(row, heading)),
-        transform(ns, "usv", "pad", frames.pad_pose(lever_arm))])
+def row_transforms(ns: int, row: dict, heading: float, lever_arm,
+                   children=("uav", "usv", "pad")) -> FrameTransforms:
+    """world → uav, world → usv, usv → pad at one row (those of ``children``: a deployed
+    agent knows only its own, the UAV's ``uav``, the USV's ``usv`` and ``pad``)."""
+    poses = {"uav": ("world", frames.uav_pose(row)),
+             "usv": ("world", frames.usv_pose(row, heading)),
+             "pad": ("usv", frames.pad_pose(lever_arm))}
+    return FrameTransforms(transforms=[transform(ns, parent, child, pose)
+                                       for child, (parent, pose) in poses.items()
+                                       if child in children])
 
 
 def _ring(radius: float, z: float) -> list[Point3]:
@@ -113,9 +117,10 @@ def plan_line(ns: int, role: str, points: np.ndarray) -> SceneUpdate:
 
 
 def plan_points(role: str, points: np.ndarray, row: dict) -> np.ndarray:
-    """A plan's points in the world frame at ``row``. Plan heights are heights above the pad;
-    where a plan has none (an exchanged horizontal plan) the UAV's is drawn at its current
-    height and the USV's on the deck."""
+    """A plan's points in the world frame at ``row``. Plan heights are heights above the pad
+    (the UAV's from its vertical plan, problem (2)); where a plan has none (a recording of
+    horizontal plans only) the UAV's is drawn at its current height and the USV's on the
+    deck."""
     points = np.array(points, dtype=float)
     missing = frames.value(row, "uav_h") if role == "uav" else 0.0
     points[np.isnan(points[:, 2]), 2] = missing

@@ -1,0 +1,229 @@
+"""A deployed agent's plans and live view: plan records in its log (one per step), their
+export to MCAP as 3-D plan lines, and ``agent --foxglove`` serving its own channels."""
+
+import json
+import subprocess
+import sys
+import threading
+import time
+from collections import deque
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
+
+from dmpc_codegen.agents import make_agent
+from dmpc_codegen.backends import solver_factory
+from dmpc_codegen.config import config_from_dict
+from dmpc_codegen.deploy.log import plan_of_record, plan_record
+from dmpc_codegen.deploy.runner import AgentRunner, RunOptions
+from dmpc_codegen.deploy.transport import TransportCounters
+from dmpc_codegen.deploy.vehicle import simulated_vehicle
+from dmpc_codegen.export.channels import step_ns
+from dmpc_codegen.export.deployed import load_deployed
+from dmpc_codegen.export.live import AgentFeed, LiveView
+from dmpc_codegen.export.mcap_file import export_mcap
+from dmpc_codegen.export.probe import Probe
+
+from .test_live import connect, free_port
+
+ROOT = Path(__file__).resolve().parents[1]
+ROLES = ("uav", "usv")
+SETTINGS = {"horizon": 10, "outer_horizon": 10, "inner_horizon": 5, "duration_s": 1.5}
+
+
+class MemoryLink:
+    """One agent's end of an in-memory link (what ZenohTransport offers the runner)."""
+
+    def __init__(self, role: str, inbox: deque, outbox: deque):
+        self.role, self.peer = role, ROLES[1 - ROLES.index(role)]
+        self.inbox, self.outbox = inbox, outbox
+        self.counters, self.faults = TransportCounters(), None
+
+    def send(self, data: bytes, step) -> bool:
+        self.counters.sent += 1
+        self.send_control(data)
+        return True
+
+    def send_control(self, data: bytes) -> None:
+        self.outbox.append((time.time(), data))
+
+    def receive(self) -> list:
+        items = []
+        while self.inbox:
+            items.append(self.inbox.popleft())
+        return items
+
+    def close(self) -> None:
+        pass
+
+
+def run_pair(tmp_path, algorithm="distributed", observers=None) -> dict:
+    """Both agents' runners in threads over memory links; {role: log path}."""
+    config = config_from_dict(SETTINGS)
+    solvers = solver_factory("python", config)
+    up, down = deque(), deque()
+    links = {"uav": MemoryLink("uav", down, up), "usv": MemoryLink("usv", up, down)}
+    logs = {role: tmp_path / f"{role}.jsonl" for role in ROLES}
+    runners = {role: AgentRunner(role, config, algorithm, "python",
+                                 make_agent(role, config, solvers, algorithm, realtime=True),
+                                 simulated_vehicle(role, config), links[role], logs[role],
+                                 RunOptions(start_timeout_s=60.0, start_delay_s=0.2),
+                                 observer=(observers or {}).get(role))
+               for role in ROLES}
+    errors = []
+
+    def run(runner):
+        try:
+            runner.run()
+        except BaseException as exc:  # reported below, in the test's thread
+            errors.append(exc)
+
+    threads = [threading.Thread(target=run, args=(r,)) for r in runners.values()]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(120)
+    assert not errors and not any(t.is_alive() for t in threads), errors
+    return logs
+
+
+def records(path: Path, kind: str) -> list[dict]:
+    return [r for r in map(json.loads, path.read_text().splitlines()) if r["type"] == kind]
+
+
+def plan_lines(path: Path, topic: str) -> list[tuple[int, np.ndarray]]:
+    """(log time, points) of every plan line on ``topic`` of an MCAP file."""
+    lines = []
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _, _, message, decoded in reader.iter_decoded_messages(topics=[topic]):
+            (entity,) = decoded.entities
+            lines.append((message.log_time,
+                          np.array([[p.x, p.y, p.z] for p in entity.lines[0].points])))
+    return lines
+
+
+def test_plan_record_round_trip_and_bad_records():
+    points = np.array([[1.23456789, -2.0, np.nan], [3.0, 4.0, 5.00004999]])
+    record = plan_record(7, 6, points)
+    assert json.loads(json.dumps(record, allow_nan=False)) == record  # standard JSON: no NaN
+    step, start, back = plan_of_record(record)
+    assert (step, start) == (7, 6)
+    np.testing.assert_array_equal(back, [[1.2346, -2.0, np.nan], [3.0, 4.0, 5.0]])
+    for bad, message in (({**record, "start": "6"}, "integer 'start'"),
+                         ({**record, "xyz": [[1.0, 2.0]]}, "'xyz' is not a list"),
+                         ({**record, "xyz": []}, "'xyz' is not a list")):
+        with pytest.raises(ValueError, match=message):
+            plan_of_record(bad)
+
+
+def test_deployed_logs_hold_one_plan_per_step_and_export_them_as_3d_lines(tmp_path):
+    logs = run_pair(tmp_path)
+    config = load_config_of(logs["uav"])
+    plans = {}
+    for role in ROLES:
+        steps = [r["step"] for r in records(logs[role], "step")]
+        plans[role] = records(logs[role], "plan")
+        # Algorithm 2: a plan at every step that commanded; the final state row has none.
+        assert [p["step"] for p in plans[role]] == steps[:-1] == [p["start"] for p in plans[role]]
+        assert all(len(p["xyz"]) == config.horizon + 1 for p in plans[role])
+    # The USV plans no height; the UAV's plan carries its vertical plan's, from h now.
+    assert all(z is None for p in plans["usv"] for _, _, z in p["xyz"])
+    first_row = records(logs["uav"], "step")[0]
+    assert plans["uav"][0]["xyz"][0][2] == pytest.approx(first_row["uav_h"], abs=1e-3)
+
+    out = export_mcap(load_deployed(logs["uav"], logs["usv"]), tmp_path / "deployed.mcap")
+    for role in ROLES:
+        lines = plan_lines(out, f"/plan/{role}")
+        assert [t for t, _ in lines] == [step_ns(p["step"], config.sample_time)
+                                         for p in plans[role]]
+        for (_, points), record in zip(lines, plans[role]):
+            logged = np.array(record["xyz"], dtype=float).astype(np.float32).astype(float)
+            np.testing.assert_array_equal(points[:, :2], logged[:, :2])
+            if role == "uav":  # in 3-D: the logged heights (calm sea: the pad at z = 0)
+                np.testing.assert_array_equal(points[:, 2], logged[:, 2])
+
+
+def test_cascade_agents_log_a_plan_every_outer_period(tmp_path):
+    logs = run_pair(tmp_path, algorithm="cascade")
+    config = load_config_of(logs["uav"])
+    for role in ROLES:
+        steps = [r["step"] for r in records(logs[role], "step")][:-1]
+        plans = records(logs[role], "plan")
+        assert [p["step"] for p in plans] == [k for k in steps if k % config.outer_period == 0]
+    heights = [np.array(p["xyz"], dtype=float)[:, 2] for p in records(logs["uav"], "plan")]
+    assert all(np.isfinite(h).all() for h in heights)
+
+
+def load_config_of(log: Path):
+    return config_from_dict(records(log, "header")[0]["config"])
+
+
+def state_messages(probe: Probe, topic: str) -> list[dict]:
+    return [json.loads(p) for _, p in probe.received[topic]]
+
+
+@pytest.mark.realtime
+def test_agent_feed_serves_the_agents_own_channels_live(tmp_path):
+    view = LiveView(config_from_dict(SETTINGS), port=0, deploy=True)
+    try:
+        topics = {"/uav/state", "/deploy/uav", "/plan/uav", "/tf", "/usv/state", "/scene"}
+        probe = Probe(view.port, topics)
+        try:
+            logs = run_pair(tmp_path, observers={"uav": AgentFeed(view, "uav")})
+            rows = records(logs["uav"], "step")
+            assert probe.wait_for({"/uav/state": len(rows), "/plan/uav": len(rows),
+                                   "/tf": len(rows)}, timeout=60)
+        finally:
+            view.close()
+            probe.close()
+    except BaseException:
+        view.process.kill()
+        raise
+    states = state_messages(probe, "/uav/state")
+    assert [s["h"] for s in states] == [r["uav_h"] for r in rows]
+    assert [t for t, _ in probe.received["/uav/state"]] == [
+        step_ns(r["step"], view.config.sample_time) for r in rows]
+    deploy = state_messages(probe, "/deploy/uav")
+    assert [d["plan_age"] for d in deploy] == [r["plan_age"] for r in rows if "plan_age" in r]
+    assert not probe.received["/usv/state"]  # the UAV agent serves its own channels only
+    assert probe.received["/scene"]
+
+
+@pytest.mark.realtime
+def test_agent_foxglove_serves_the_deployed_uav_live(tmp_path):
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text(f"extends: {ROOT}/configs/scenarios/nominal.yaml\nhorizon: 20\n"
+                        "duration_s: 3.0\n")
+    zenoh, port = free_port(), free_port()
+    logs = {role: tmp_path / f"{role}.jsonl" for role in ROLES}
+    procs = {}
+    for role, endpoint, extra in (
+            ("uav", ["--listen", f"tcp/127.0.0.1:{zenoh}"], ["--foxglove", "--foxglove-port",
+                                                             str(port)]),
+            ("usv", ["--peer", f"tcp/127.0.0.1:{zenoh}"], [])):
+        cmd = [sys.executable, "-m", "dmpc_codegen.cli", "agent", role, "--config",
+               str(scenario), "--backend", "python", "--log", str(logs[role]),
+               "--start-timeout", "60", *endpoint, *extra]
+        procs[role] = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE,
+                                       stderr=subprocess.STDOUT, text=True)
+    try:
+        probe = connect(port, {"/uav/state", "/plan/uav", "/deploy/uav"}, timeout=90)
+        outputs = {role: p.communicate(timeout=120)[0] for role, p in procs.items()}
+        probe.close()
+    finally:
+        for p in procs.values():
+            p.kill()
+    for role, p in procs.items():
+        assert p.returncode == 0, f"{role}: {outputs[role]}"
+    assert f"ws://localhost:{port}" in outputs["uav"]
+    rows = records(logs["uav"], "step")
+    states = probe.received["/uav/state"]
+    # Joined while the agent started: it sees the run to the final row, in time order.
+    assert states and json.loads(states[-1][1])["h"] == rows[-1]["uav_h"]
+    assert [t for t, _ in states] == sorted(t for t, _ in states)
+    assert probe.received["/plan/uav"] and probe.received["/deploy/uav"]
+    assert len(records(logs["uav"], "plan")) == len(rows) - 1
