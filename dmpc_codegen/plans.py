@@ -2,8 +2,9 @@
 stored in a run directory's ``plans.npz``.
 
 A plan is the agent's own predicted trajectory as points [x, y, h] (m: world x, y and the
-height above the pad); h is NaN where the agent plans only horizontally (the exchanged plans
-x̄_h, x̄_b carry no height).
+height above the pad). The UAV's carries the heights of its vertical plan x̄_v (problem (2),
+``StepOutput.info["plan_xyz"]``); h is NaN where an agent plans only horizontally (the USV;
+the exchanged plans x̄_h, x̄_b carry no height).
 An agent emits a new plan at some steps (every step in Algorithm 2, every c steps in
 Algorithm 3's outer loop); the plan in force at step k is the newest one emitted at or
 before k. The file stores only emitted plans:
@@ -33,8 +34,9 @@ ROLES = ("uav", "usv")
 def own_plan(outbox: list, info: dict | None = None) -> tuple[int, np.ndarray] | None:
     """(start step, points (n, 3)) of the plan an agent's step put out, or None.
 
-    ``info["plan_xyz"]`` (with ``info["plan_start"]``) wins when an agent provides it (it can
-    carry heights); otherwise the trajectory message the agent sends is its plan.
+    ``info["plan_xyz"]`` (with ``info["plan_start"]``) wins when an agent provides it (the
+    UAV agents do, with their vertical plan's heights); otherwise the trajectory message the
+    agent sends is its plan.
     """
     info = info or {}
     if "plan_xyz" in info:
