@@ -135,12 +135,18 @@ def test_deployed_logs_hold_one_plan_per_step_and_export_them_as_3d_lines(tmp_pa
     first_row = records(logs["uav"], "step")[0]
     assert plans["uav"][0]["xyz"][0][2] == pytest.approx(first_row["uav_h"], abs=1e-3)
 
-    out = export_mcap(load_deployed(logs["uav"], logs["usv"]), tmp_path / "deployed.mcap")
+    run = load_deployed(logs["uav"], logs["usv"])
+    out = export_mcap(run, tmp_path / "deployed.mcap")
+    merged_steps = [int(r["step"]) for r in run.rows][:-1]  # the final row has no plan
     for role in ROLES:
         lines = plan_lines(out, f"/plan/{role}")
-        assert [t for t, _ in lines] == [step_ns(p["step"], config.sample_time)
-                                         for p in plans[role]]
-        for (_, points), record in zip(lines, plans[role]):
+        # One line per merged step: the plan in force, i.e. the newest logged at or before
+        # it (a step the agent's loop skipped shows its previous plan).
+        assert [t for t, _ in lines] == [step_ns(k, config.sample_time) for k in merged_steps]
+        if role == "uav":  # the merged rows are the UAV's: each of its plans drawn once
+            assert [p["step"] for p in plans[role]] == merged_steps
+        for k, (_, points) in zip(merged_steps, lines):
+            record = [p for p in plans[role] if p["step"] <= k][-1]
             logged = np.array(record["xyz"], dtype=float).astype(np.float32).astype(float)
             np.testing.assert_array_equal(points[:, :2], logged[:, :2])
             if role == "uav":  # in 3-D: the logged heights (calm sea: the pad at z = 0)
