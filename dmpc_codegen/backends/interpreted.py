@@ -56,12 +56,15 @@ class InterpretedSolver:
         reason = self._load(self.qp.evaluate(theta))
         if reason is not None:
             return failed_result(f"{self.qp.name}: {reason}", time.perf_counter() - start)
-        result = self._osqp.solve(raise_error=False)
-        info = result.info
-        solved = make_result(result.x, osqp_status(info.status_val), info.iter,
+        # The binding directly: osqp.OSQP.solve also copies every info field into a namespace
+        # per call (≈ 5 % of a python-backend step), which nothing here reads.
+        self._native.solve()
+        info, solution = self._native.info, self._native.solution
+        x = solution.x  # the binding returns a fresh copy on every access
+        solved = make_result(x, osqp_status(info.status_val), info.iter,
                              time.perf_counter() - start, info.obj_val)
         if solved.ok:
-            self._iterate = (result.x, result.y)
+            self._iterate = (x, solution.y)
         elif self._iterate is not None and self.settings.warm_start:
             # A failed iterate is no warm start: the next solve begins at the last good one.
             self._osqp.warm_start(x=self._iterate[0], y=self._iterate[1])

@@ -11,6 +11,8 @@ calls it before each solve with the steps elapsed since the previous one.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from ..qp import ParametricQP
@@ -21,10 +23,17 @@ def shifting(settings) -> bool:
     return bool(settings.warm_start and settings.shift_warm_start)
 
 
+@functools.lru_cache(maxsize=256)
+def _shifted_index(count: int, n: int) -> np.ndarray:
+    """Block k ← block k+n (the last one repeated): built once per (count, n), read-only."""
+    index = np.minimum(np.arange(count) + n, count - 1)
+    index.flags.writeable = False
+    return index
+
+
 def _shift_blocks(v: np.ndarray, count: int, n: int) -> np.ndarray:
     """``count`` equal blocks of v, block k ← block k+n (the last one repeated)."""
-    blocks = v.reshape(count, -1)
-    return blocks[np.minimum(np.arange(count) + n, count - 1)].ravel()
+    return v.reshape(count, -1)[_shifted_index(count, n)].ravel()
 
 
 def shift_iterate(qp: ParametricQP, z: np.ndarray, y: np.ndarray, n: int):

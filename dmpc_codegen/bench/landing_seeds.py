@@ -13,7 +13,7 @@ from collections.abc import Callable, Iterable
 import numpy as np
 
 from ..config import load_config
-from ..sim.simulator import simulate
+from ..sim.simulator import simulate, single_threaded_blas
 
 COLUMNS = ("scenario", "algorithm", "runs", "landed %", "not landed (why)",
            "runs with violation", "worst margin (m)", "rel. speed p50 / p95 (m/s)",
@@ -26,8 +26,9 @@ def seed_summaries(scenario: str, algorithm: str, seeds: int, backend: str,
     summaries = []
     for seed in range(seeds):
         cpu = time.process_time()
-        summary = simulate(base.with_overrides({"seed": seed}), algorithm, backend,
-                           solver_dir).summary
+        with single_threaded_blas():
+            summary = simulate(base.with_overrides({"seed": seed}), algorithm, backend,
+                               solver_dir).summary
         # CPU time of this process: on a shared machine the wall clock measures the load.
         summaries.append({**summary.to_dict(), "cpu_s": time.process_time() - cpu})
         progress()

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable
 
 from ..config import load_config
-from ..sim.simulator import simulate
+from ..sim.simulator import simulate, single_threaded_blas
 
 COLUMNS = ("scenario", "algorithm", "landed", "landing time (s)", "touchdown speed (m/s)",
            "touchdown distance (m)", "violation steps", "min margin (m)",
@@ -18,7 +18,8 @@ def landing_rows(scenarios: Iterable[str], algorithms: Iterable[str], backend: s
     for scenario in scenarios:
         config = load_config(scenario)
         for algorithm in algorithms:
-            summary = simulate(config, algorithm, backend, solver_dir).summary
+            with single_threaded_blas():
+                summary = simulate(config, algorithm, backend, solver_dir).summary
             rows.append({"scenario": scenario, **summary})
             progress()
     return rows

@@ -11,7 +11,7 @@ from dmpc_codegen.config import ALGORITHMS, load_config
 from dmpc_codegen.record.summary import RunSummary
 from dmpc_codegen.sim.output import check_run_dir, read_run, write_run
 from dmpc_codegen.sim.plots import plot_run
-from dmpc_codegen.sim.simulator import simulate as run_simulation
+from dmpc_codegen.sim.simulator import simulate as run_simulation, single_threaded_blas
 
 from .live import foxglove_options, plot_deployed, start_live
 
@@ -117,9 +117,10 @@ def simulate(scenario: str | None, config_path: str | None, algorithm: str | Non
 
         live = start_live(config, foxglove_port) if foxglove else None
         try:
-            result = run_simulation(config, algorithm, backend, solver_dir, progress,
-                                    stop=live.feed if live else None,
-                                    plans=live.plans if live else None)
+            with single_threaded_blas():
+                result = run_simulation(config, algorithm, backend, solver_dir, progress,
+                                        stop=live.feed if live else None,
+                                        plans=live.plans if live else None)
             if live:
                 live.feed.finish(result.rows)
         finally:

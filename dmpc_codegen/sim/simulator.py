@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from collections.abc import Callable
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from ..agents import make_agents
 from ..agents.guard import StaleGuard
@@ -24,6 +25,17 @@ from ..record.columns import (estimation_error_fields, safety_fields, time_field
                               usv_state_fields, world_fields)
 from ..record.summary import RunSummary, summarize
 from .channel import Link
+
+
+def single_threaded_blas():
+    """A context limiting BLAS (and OpenMP) to one thread, for processes that simulate.
+
+    Outside OSQP's own C code the loop's linear algebra is on matrices of at most 9×9 (ZOH
+    discretization, Kalman gains): waking OpenBLAS's thread pool costs more than the work — a
+    6×6 matrix exponential took ~8 ms with it on the shared 2-core machine and 0.1 ms
+    without, with the same result. The limit is process-wide state, so :func:`simulate`
+    leaves it to its callers (the CLI, the benchmarks, campaign workers)."""
+    return threadpool_limits(1)
 
 
 @dataclass

@@ -83,6 +83,7 @@ class Sea:
         k = self.omega**2 / GRAVITY
         self._slope_along = -self.amplitude * k * np.cos(beta)
         self._slope_across = -self.amplitude * k * np.sin(beta)
+        self._last: tuple[float, DeckState] | None = None
 
     @property
     def calm(self) -> bool:
@@ -110,6 +111,14 @@ class Sea:
         return DeckState(heave, roll, pitch,
                          heave + z_p - x_p * pitch + y_p * roll,
                          heave_rate - x_p * pitch_rate + y_p * roll_rate)
+
+    def deck_at(self, t: float) -> DeckState:
+        """:meth:`deck` at one time, the last one kept: a step asks for its deck several
+        times (the UAV's view, its truth, the row). Calm water is still: one evaluation."""
+        t = 0.0 if self.calm else float(t)
+        if self._last is None or self._last[0] != t:
+            self._last = (t, self.deck(t))
+        return self._last[1]
 
     def pad_offset(self, heading: float) -> np.ndarray:
         """Horizontal world-frame offset (m) of the pad centre from the centre of motion."""

@@ -109,7 +109,7 @@ class UAVWorld:
         self._observe()
 
     def pad(self, step: int) -> DeckState:
-        return self.sea.deck(step * self.ts)
+        return self.sea.deck_at(step * self.ts)
 
     @property
     def truth(self) -> UAVTruth:
@@ -166,7 +166,7 @@ class USVWorld:
 
     @property
     def truth(self) -> USVTruth:
-        deck = self.sea.deck(self.steps * self.ts)
+        deck = self.sea.deck_at(self.steps * self.ts)
         return USVTruth(self.x_b.copy(), self.x_b[:2] + self._offset, deck)
 
     def step(self, command: np.ndarray) -> None:
