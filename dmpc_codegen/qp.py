@@ -19,6 +19,7 @@ nnz and evaluation grow linearly in N and the same function can be generated as 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from collections.abc import Callable
 
@@ -42,7 +43,7 @@ class ThetaField:
 
     @property
     def size(self) -> int:
-        return int(np.prod(self.shape))
+        return math.prod(self.shape)  # np.prod costs ~10 µs; every θ packing asks
 
 
 class ThetaLayout:
@@ -65,7 +66,27 @@ class ThetaLayout:
         return [f.name for f in self.fields]
 
     def pack(self, **arrays) -> np.ndarray:
-        """θ from one array per field; every field is required and checked for shape."""
+        """θ from one array per field; every field is required and checked for shape.
+
+        Called for every solve: the common case (the right fields, shapes and finite
+        numbers) costs one pass; anything else goes through :meth:`_pack_checked`, whose
+        error names the first offending field."""
+        if arrays.keys() == self._by_name.keys():
+            theta = np.empty(self.size)
+            try:
+                for f in self.fields:
+                    array = np.asarray(arrays[f.name], dtype=float)
+                    if array.shape != f.shape:
+                        break
+                    theta[f.offset:f.offset + f.size] = array.ravel()
+                else:
+                    if np.isfinite(theta).all():
+                        return theta
+            except (TypeError, ValueError):
+                pass
+        return self._pack_checked(arrays)
+
+    def _pack_checked(self, arrays: dict) -> np.ndarray:
         missing = [n for n in self.names if n not in arrays]
         extra = [n for n in arrays if n not in self._by_name]
         if missing or extra:
@@ -180,7 +201,10 @@ class ParametricQP:
         self._p_diagonal: np.ndarray | None = None
         self._buffers = [np.zeros(data_function.nnz_out(i)) for i in range(data_function.n_out())]
         self._theta = np.zeros(layout.size)
-        self._buffer, self._eval = data_function.buffer()
+        # Evaluated through its SX expansion: the same operations without the MX virtual
+        # machine's per-node dispatch (4–6× faster at N = 100; ~1 ms to expand). The MX
+        # function stays what is generated as C (its node count does not grow with N).
+        self._buffer, self._eval = data_function.expand().buffer()
         self._buffer.set_arg(0, memoryview(self._theta))
         for i, out in enumerate(self._buffers):
             self._buffer.set_res(i, memoryview(out))

@@ -73,9 +73,30 @@ def evaluate_checked(qp: ParametricQP, theta) -> tuple[QPData, str | None]:
     return data, invalid_data(data, qp)
 
 
+def _plainly_valid(data: QPData, qp: ParametricQP | None) -> bool:
+    """The rules above in a few reductions (every solve pays them); False sends the data
+    through the checks that say what is wrong. NaN fails every comparison, and with
+    −∞ ≤ l ≤ u ≤ ∞ a row fixed at infinity has max l = ∞ or min u = −∞."""
+    q, l, u, px = data.q, data.l, data.u, data.Px
+    if not (-INFINITY < q.min() and q.max() < INFINITY):
+        return False
+    if px is not None and px.size and not (-INFINITY < px.min() and px.max() < INFINITY):
+        return False
+    if not (-INFINITY <= l.min() and l.max() < INFINITY
+            and -INFINITY < u.min() and u.max() <= INFINITY and (l <= u).all()):
+        return False
+    if qp is None:
+        return True
+    eq = qp.equality_rows
+    return bool((data.l[eq] == data.u[eq]).all()
+                and (px is None or not qp.p_diagonal.size or px[qp.p_diagonal].min() >= 0))
+
+
 def invalid_data(data: QPData, qp: ParametricQP | None = None) -> str | None:
     """Why the QP data at one θ must not be solved, or None when they are valid; with
     ``qp``, also checked against what it declares (equality rows, P ⪰ 0's diagonal)."""
+    if _plainly_valid(data, qp):
+        return None
     return (_unbounded("q", data.q)
             or (None if data.Px is None else _unbounded("P", data.Px))
             or _bounds(data.l, data.u)
