@@ -78,12 +78,12 @@ def _plainly_valid(data: QPData, qp: ParametricQP | None) -> bool:
     through the checks that say what is wrong. NaN fails every comparison, and with
     −∞ ≤ l ≤ u ≤ ∞ a row fixed at infinity has max l = ∞ or min u = −∞."""
     q, l, u, px = data.q, data.l, data.u, data.Px
-    if not (-INFINITY < q.min() and q.max() < INFINITY):
+    if not (q.min() > -INFINITY and q.max() < INFINITY):
         return False
-    if px is not None and px.size and not (-INFINITY < px.min() and px.max() < INFINITY):
+    if px is not None and px.size and not (px.min() > -INFINITY and px.max() < INFINITY):
         return False
-    if not (-INFINITY <= l.min() and l.max() < INFINITY
-            and -INFINITY < u.min() and u.max() <= INFINITY and (l <= u).all()):
+    if not (l.min() >= -INFINITY and l.max() < INFINITY
+            and u.min() > -INFINITY and u.max() <= INFINITY and (l <= u).all()):
         return False
     if qp is None:
         return True

@@ -7,9 +7,9 @@ import sys
 import click
 
 from dmpc_codegen.backends import BACKENDS
-from dmpc_codegen.bench import landing_seeds, landings
+from dmpc_codegen.bench import landing_seeds, landings, speed
 from dmpc_codegen.bench.qp_scaling import format_markdown, scaling_table
-from dmpc_codegen.config import load_config
+from dmpc_codegen.config import ALGORITHMS, load_config
 from dmpc_codegen.problems import PROBLEM_NAMES
 
 from .bench_zenoh import bench_zenoh
@@ -91,6 +91,31 @@ def bench_landings(config_paths: tuple[str, ...], scenarios: str, algorithms: li
                            file=sys.stderr) as bar:
         rows = landings.landing_rows(files, names, backend, solver_dir, lambda: bar.update(1))
     click.echo(landings.format_markdown(rows))
+
+
+@bench.command("speed")
+@click.option("--config", "config_paths", multiple=True, metavar="FILE",
+              default=("configs/scenarios/nominal.yaml", "configs/scenarios/everything.yaml"),
+              show_default=True, help="Scenario YAML; repeat for several.")
+@click.option("--algorithm", type=click.Choice(ALGORITHMS), default=None,
+              help="Override the scenarios' algorithm.")
+@click.option("--backend", type=click.Choice(BACKENDS), default="python",
+              show_default=True, help="QP solver backend.")
+@click.option("--solver-dir", "--solvers", "solver_dir", default="generated", show_default=True,
+              help="Folder of generated solvers (compiled backend); --solvers is an alias.")
+@click.option("--seeds", type=click.IntRange(min=1), default=3, show_default=True,
+              help="Fly each scenario with seeds 0..K-1.")
+@click.option("--repeats", type=click.IntRange(min=1), default=3, show_default=True,
+              help="Times every seed is flown (the runs are interleaved across scenarios).")
+def bench_speed(config_paths: tuple[str, ...], algorithm: str | None, backend: str,
+                solver_dir: str, seeds: int, repeats: int) -> None:
+    """× real time of whole landings (setup included) per CPU second and per wall second,
+    the scenarios interleaved run by run so that their figures share the machine's load."""
+    with click.progressbar(length=len(config_paths) * seeds * repeats, label="landings",
+                           file=sys.stderr) as bar:
+        runs = speed.speed_runs(config_paths, algorithm, backend, seeds, repeats, solver_dir,
+                                lambda: bar.update(1))
+    click.echo(speed.format_markdown(speed.speed_rows(runs)))
 
 
 @bench.command("horizon")

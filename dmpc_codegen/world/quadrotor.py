@@ -81,6 +81,15 @@ class QuadrotorPlant:
         self.params, self.vertical = params, vertical
         self._rhs = quadrotor_rhs(params, vertical.tau_w, vertical.k_w)
         self._step = rk4_step(self._rhs, config.sample_time, params.integration_step_s)
+        # Called through a buffer on fixed arrays: a plain call converts every argument to
+        # and from DM (≈ 3/4 of its cost at one T_s).
+        self._inputs = (np.zeros(9), np.zeros(3), np.zeros(3))
+        self._next = np.zeros(9)
+        buffer, self._evaluate = self._step.buffer()
+        for i, array in enumerate(self._inputs):
+            buffer.set_arg(i, memoryview(array))
+        buffer.set_res(0, memoryview(self._next))
+        self._buffer = buffer  # keeps the buffer (and its views) alive
         self.x = np.concatenate([position, velocity, [0.0, 0.0, GRAVITY]]).astype(float)
         self.setpoint = np.zeros(3)
         """[φ_cmd, θ_cmd, w_cmd] applied over the last step (after the tilt limit)."""
@@ -96,7 +105,10 @@ class QuadrotorPlant:
     def step(self, command: np.ndarray, wind: np.ndarray | None = None) -> np.ndarray:
         wind = np.zeros(3) if wind is None else wind
         self.setpoint = self.attitude_setpoints(np.asarray(command, dtype=float))
-        x = np.asarray(self._step(self.x, self.setpoint, wind)).ravel()
+        for array, value in zip(self._inputs, (self.x, self.setpoint, wind)):
+            array[:] = value
+        self._evaluate()
+        x = self._next.copy()
         p = self.params
         # An ideal loop has no state of its own: record the value it took.
         if p.tau_roll_s == 0.0:
