@@ -95,8 +95,11 @@ def _plainly_valid(data: QPData, qp: ParametricQP | None) -> bool:
 def invalid_data(data: QPData, qp: ParametricQP | None = None) -> str | None:
     """Why the QP data at one θ must not be solved, or None when they are valid; with
     ``qp``, also checked against what it declares (equality rows, P ⪰ 0's diagonal)."""
-    if _plainly_valid(data, qp):
-        return None
+    return None if _plainly_valid(data, qp) else first_violation(data, qp)
+
+
+def first_violation(data: QPData, qp: ParametricQP | None = None) -> str | None:
+    """The rules one by one: the first one the data break, or None."""
     return (_unbounded("q", data.q)
             or (None if data.Px is None else _unbounded("P", data.Px))
             or _bounds(data.l, data.u)

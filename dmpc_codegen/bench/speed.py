@@ -65,7 +65,7 @@ def format_markdown(rows: list[dict]) -> str:
     lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
     for r in rows:
         cells = [r["scenario"], r["algorithm"], str(r["runs"]), f"{r['simulated_s']:.1f}",
-                 f"{r['cpu_s']:.2f}", f"{r['wall_s']:.2f}", f"{r['cpu_realtime_factor']:.1f}",
+                 f"{r['cpu_s']:.3f}", f"{r['wall_s']:.3f}", f"{r['cpu_realtime_factor']:.1f}",
                  f"{r['wall_realtime_factor']:.1f}",
                  " / ".join(f"{x:.1f}" for x in r["per_run"])]
         lines.append("| " + " | ".join(cells) + " |")
