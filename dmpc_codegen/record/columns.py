@@ -156,7 +156,8 @@ def usv_truth_fields(usv) -> dict:
 
 def estimation_error_fields(uav_true, uav_measured, usv_true, usv_measured) -> dict:
     """uav_est_err, usv_est_err: how far the agents' view is from the truth."""
-    uav = np.r_[uav_measured.x_h[:2] - uav_true.x_h[:2], uav_measured.x_v[0] - uav_true.x_v[0]]
+    uav = np.append(uav_measured.x_h[:2] - uav_true.x_h[:2],
+                    uav_measured.x_v[0] - uav_true.x_v[0])  # np.r_ costs ~10× more per step
     usv = np.asarray(usv_measured)[:2] - usv_true.x_b[:2]
     return {"uav_est_err": float(np.linalg.norm(uav)), "usv_est_err": float(np.linalg.norm(usv))}
 

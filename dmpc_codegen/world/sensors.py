@@ -87,6 +87,7 @@ class KalmanFilter:
         self.R = np.diag(np.asarray(r_sigma, dtype=float) ** 2)
         self.x = np.asarray(initial, dtype=float).copy()
         self.P = np.asarray(initial_cov, dtype=float).copy()
+        self._identity = np.eye(len(self.x))
         self.step, self._keep = 0, max_delay_steps + 1
         self._history = {0: (self.x.copy(), self.P.copy())}
         """step ──► (estimate, covariance) before that step's command."""
@@ -95,7 +96,7 @@ class KalmanFilter:
     def _correct(self, x, p, z):
         gain = np.linalg.solve(p + self.R, p).T  # P (P + R)^{-1}; H = I, P, R symmetric
         x = x + gain @ (z - x)
-        p = (np.eye(len(x)) - gain) @ p
+        p = (self._identity - gain) @ p
         return x, (p + p.T) / 2
 
     def _predict(self, x, p, u):
