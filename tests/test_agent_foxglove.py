@@ -2,6 +2,7 @@
 export to MCAP as 3-D plan lines, and ``agent --foxglove`` serving its own channels."""
 
 import json
+import socket
 import subprocess
 import sys
 import threading
@@ -233,3 +234,19 @@ def test_agent_foxglove_serves_the_deployed_uav_live(tmp_path):
     assert [t for t, _ in states] == sorted(t for t, _ in states)
     assert probe.received["/plan/uav"] and probe.received["/deploy/uav"]
     assert len(records(logs["uav"], "plan")) == len(rows) - 1
+
+
+def test_agent_foxglove_port_in_use_is_a_one_line_error(tmp_path):
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        result = subprocess.run(
+            [sys.executable, "-m", "dmpc_codegen.cli", "agent", "uav", "--config",
+             str(ROOT / "configs/scenarios/nominal.yaml"), "--backend", "python", "--listen",
+             f"tcp/127.0.0.1:{free_port()}", "--log", str(tmp_path / "uav.jsonl"),
+             "--foxglove", "--foxglove-port", str(port)], cwd=ROOT, capture_output=True,
+            text=True, timeout=120)
+    assert result.returncode == 2
+    assert result.stderr.startswith(f"Error: --foxglove-port: cannot serve on 127.0.0.1:{port} ")
+    assert len(result.stderr.splitlines()) == 1 and not (tmp_path / "uav.jsonl").exists()

@@ -14,6 +14,7 @@ from .live import agent_foxglove_options, start_agent_view
 
 
 def _options(f):
+    f = agent_foxglove_options(f)  # applied first: listed last in --help
     for option in reversed([
         click.option("--config", "config_path", required=True,
                      help="Scenario YAML; both agents must use the same one."),
@@ -68,7 +69,7 @@ def _options(f):
                           "else none: CRC-32 only, which is not authentication]."),
     ]):
         f = option(f)
-    return agent_foxglove_options(f)
+    return f
 
 
 class _Signals:
