@@ -19,7 +19,8 @@ from dmpc_codegen.agents import make_agent
 from dmpc_codegen.backends import solver_factory
 from dmpc_codegen.config import config_from_dict
 from dmpc_codegen.deploy.log import plan_of_record, plan_record
-from dmpc_codegen.deploy.runner import AgentRunner, RunOptions
+from dmpc_codegen.deploy.merge import MergeError, read_log
+from dmpc_codegen.deploy.runner import LOG_FORMAT, AgentRunner, RunOptions
 from dmpc_codegen.deploy.transport import TransportCounters
 from dmpc_codegen.deploy.vehicle import simulated_vehicle
 from dmpc_codegen.export.channels import step_ns
@@ -250,3 +251,16 @@ def test_agent_foxglove_port_in_use_is_a_one_line_error(tmp_path):
     assert result.returncode == 2
     assert result.stderr.startswith(f"Error: --foxglove-port: cannot serve on 127.0.0.1:{port} ")
     assert len(result.stderr.splitlines()) == 1 and not (tmp_path / "uav.jsonl").exists()
+
+
+@pytest.mark.parametrize("record, message", [
+    ({"type": "plan", "step": 0, "xyz": [[0.0, 0.0, None]]}, "integer 'start'"),
+    ({"type": "plan", "step": 0, "start": 0, "xyz": [[0.0, "a", 1.0]]}, "'xyz' is not a list"),
+])
+def test_a_damaged_plan_record_is_refused_naming_its_line(tmp_path, record, message):
+    path = tmp_path / "uav.jsonl"
+    lines = [{"type": "header", "format": LOG_FORMAT, "role": "uav"},
+             {"type": "step", "step": 0}, record, {"type": "step", "step": 1}]
+    path.write_text("\n".join(map(json.dumps, lines)) + "\n")
+    with pytest.raises(MergeError, match=f"^{path}:3: plan record.*{message}"):
+        read_log(path)
