@@ -122,6 +122,18 @@ def test_bad_spec_exits_2_with_one_line(tmp_path, vary, fragment):
     assert not (tmp_path / "out" / RESULTS).exists()
 
 
+def test_review_limit_still_validates_every_draw(tmp_path):
+    """Review: only the first --limit runs were validated, so a try-out passed a spec whose
+    full run is refused. Draws 2 and 3 (the second grid cell) are invalid."""
+    spec = write_spec(tmp_path, vary="\n  comms.loss_probability: {grid: [0.1, 1.5]}")
+    result = CliRunner().invoke(main, ["campaign", "run", str(spec), "--out",
+                                       str(tmp_path / "out"), "--workers", "0", "--limit", "2"])
+    assert result.exit_code == 2, result.output
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and "draw 2 (comms.loss_probability=1.5)" in lines[0], result.output
+    assert not (tmp_path / "out" / "runs").exists()
+
+
 # ── running ───────────────────────────────────────────────────────────────────────────────
 
 @pytest.mark.slow
@@ -217,3 +229,37 @@ def test_replay_reproduces_the_recorded_summary_and_report_lists_it(tmp_path):
     report = write_report(runner.open_campaign(tmp_path / "out")).read_text()
     assert "campaign replay" in report and "## Paired comparison" in report
     assert (tmp_path / "out" / "plots" / "distributions.png").stat().st_size > 0
+
+
+def _sigint_default() -> None:
+    # A background job (`cmd &` in a script) starts with SIGINT ignored; a terminal's does not.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("when", ["workers starting", "runs finishing"])
+def test_review9_ctrl_c_is_interrupted_exit_130_without_tracebacks_keeping_finished_runs(
+        tmp_path, when):
+    """Review finding 9: Ctrl-C printed the workers' KeyboardInterrupt tracebacks (workers
+    still importing: the campaign is recorded, its workers were spawned ms later and import
+    for seconds; or once runs are finishing)."""
+    spec = write_spec(tmp_path, runs=8)
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "dmpc_codegen.cli", "campaign", "run",
+                             str(spec), "--out", str(out), "--workers", "2"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True, preexec_fn=_sigint_default)
+    ready = (lambda: (out / "campaign.json").exists()) if when == "workers starting" else \
+        (lambda: bool(list((out / "runs").glob("*.json"))))
+    deadline = time.monotonic() + 180
+    while not ready() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(1.0 if when == "workers starting" else 0.0)
+    os.killpg(proc.pid, signal.SIGINT)  # a terminal's Ctrl-C: the campaign and its workers
+    _, err = proc.communicate(timeout=180)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert "Interrupted" in err.strip().splitlines()[-1]
+    kept = {p.stem for p in (out / "runs").glob("*.json")}
+    assert len(kept) < 16
+    assert {r["run_id"] for r in pq.read_table(out / RESULTS).to_pylist()} == kept

@@ -21,7 +21,7 @@ from ..config import Config, config_from_dict, load_config
 from .draws import RunTask, make_draws, make_tasks, validate_draws
 from .spec import CampaignSpec, SpecError, load_spec, parse_spec
 from .store import compact, finished_runs, write_record
-from .threads import pin_threads
+from .threads import sigint_ignored, start_worker
 from .worker import run_one
 
 CAMPAIGN = "campaign.json"
@@ -54,9 +54,9 @@ def prepare(spec_path: str | Path, out_dir: str | Path, resume: bool = False,
     spec, base_path = load_spec(spec_path)
     base = load_config(base_path)
     tasks = make_tasks(spec, make_draws(spec))
+    validate_draws(base, tasks)  # all of them: a try-out must not pass a spec the full run refuses
     if limit is not None:
         tasks = tasks[:limit]
-    validate_draws(base, tasks)
     out_dir = Path(out_dir)
     _record_campaign(out_dir, spec, base, resume)
     return Campaign(out_dir, spec, base, tasks)
@@ -142,9 +142,20 @@ def local_pool(workers: int) -> Iterator[Executor | None]:
         yield None
         return
     pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
-                               initializer=pin_threads)
+                               initializer=start_worker)
+    with sigint_ignored():
+        # Every worker is spawned here (one per submit while none is idle) and inherits
+        # SIG_IGN: a Ctrl-C is the campaign's, never a traceback from a worker's imports.
+        for _ in range(workers):
+            pool.submit(int)
     try:
         yield pool
+    except BaseException:
+        # Ctrl-C or an error: the runs in flight are lost anyway (as after a SIGKILL); the
+        # workers ignore SIGINT, so stop them instead of waiting for their landings to end.
+        for process in list((pool._processes or {}).values()):
+            process.terminate()
+        raise
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
 
