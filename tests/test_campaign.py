@@ -18,13 +18,14 @@ from click.testing import CliRunner
 from scipy.stats import binomtest
 
 from dmpc_codegen.campaign import runner
-from dmpc_codegen.campaign.draws import make_draws, make_tasks
+from dmpc_codegen.campaign.draws import config_for, make_draws, make_tasks, validate_draws
 from dmpc_codegen.campaign.replay import replay
 from dmpc_codegen.campaign.report import write_report
-from dmpc_codegen.campaign.spec import parse_spec
+from dmpc_codegen.campaign.spec import load_spec, parse_spec
 from dmpc_codegen.campaign.stats import mcnemar_exact, wilson
 from dmpc_codegen.campaign.store import RESULTS, is_timing
 from dmpc_codegen.cli import main
+from dmpc_codegen.config import load_config
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "configs" / "scenarios" / "comm_loss.yaml"
@@ -132,6 +133,29 @@ def test_review_limit_still_validates_every_draw(tmp_path):
     lines = result.output.strip().splitlines()
     assert len(lines) == 1 and "draw 2 (comms.loss_probability=1.5)" in lines[0], result.output
     assert not (tmp_path / "out" / "runs").exists()
+
+
+@pytest.mark.parametrize("name", ["paper-comms.yaml", "sea-states.yaml"])
+def test_shipped_campaign_validates_every_draw(name):
+    spec, base_path = load_spec(ROOT / "configs" / "campaigns" / name)
+    base = load_config(base_path)
+    tasks = make_tasks(spec, make_draws(spec))
+    validate_draws(base, tasks)
+    assert len(tasks) == spec.runs * spec.cells * len(spec.algorithms)
+    assert spec.algorithms == ["centralized", "distributed", "cascade"]
+
+
+def test_sea_states_campaign_flies_the_shipped_sea_state_scenarios():
+    spec, base_path = load_spec(ROOT / "configs" / "campaigns" / "sea-states.yaml")
+    base = load_config(base_path)
+    seas = {}
+    for task in make_tasks(spec, make_draws(spec)):
+        sea = config_for(base, task).world.sea
+        seas[sea.significant_wave_height_m] = sea
+    assert sorted(seas) == [0.0, 0.1, 0.3, 0.9, 1.9]  # sea states 0–4
+    for state, height in ((2, 0.3), (3, 0.9), (4, 1.9)):
+        shipped = load_config(ROOT / "configs" / "scenarios" / f"sea_state_{state}.yaml")
+        assert seas[height] == shipped.world.sea, state
 
 
 # ── running ───────────────────────────────────────────────────────────────────────────────
