@@ -23,9 +23,11 @@ from dmpc_codegen.campaign.replay import replay
 from dmpc_codegen.campaign.report import write_report
 from dmpc_codegen.campaign.spec import load_spec, parse_spec
 from dmpc_codegen.campaign.stats import mcnemar_exact, wilson
+from dmpc_codegen.campaign.solvers import solver_sets
 from dmpc_codegen.campaign.store import RESULTS, is_timing
+from dmpc_codegen.campaign.worker import run_one
 from dmpc_codegen.cli import main
-from dmpc_codegen.config import load_config
+from dmpc_codegen.config import config_hash, load_config
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "configs" / "scenarios" / "comm_loss.yaml"
@@ -41,8 +43,8 @@ duration_s: 4.0
 
 
 def write_spec(tmp_path: Path, runs: int = 2, algorithms=("distributed", "cascade"),
-               vary: str | None = None) -> Path:
-    (tmp_path / "base.yaml").write_text(SMALL_BASE)
+               vary: str | None = None, base: str = SMALL_BASE) -> Path:
+    (tmp_path / "base.yaml").write_text(base)
     vary = vary or """
   initial.usv.position: {uniform: [[-3.0, -3.0], [3.0, 3.0]]}
   comms.dropouts[0].start_s: {uniform: [0.2, 2.0]}
@@ -287,3 +289,84 @@ def test_review9_ctrl_c_is_interrupted_exit_130_without_tracebacks_keeping_finis
     kept = {p.stem for p in (out / "runs").glob("*.json")}
     assert len(kept) < 16
     assert {r["run_id"] for r in pq.read_table(out / RESULTS).to_pylist()} == kept
+
+
+# ── compiled backend: one solver set per QP config hash ──────────────────────────────────
+
+QP_GRID = """
+  cost.input_weight: {grid: [0.1, 0.2]}
+  initial.usv.position: {uniform: [[-3.0, -3.0], [3.0, 3.0]]}
+  comms.delay_steps: {choice: [0, 1]}"""
+
+
+def test_solver_sets_group_runs_by_the_qp_config_hash(tmp_path):
+    spec = write_spec(tmp_path, runs=3, algorithms=("centralized", "distributed"), vary=QP_GRID)
+    campaign = runner.prepare(spec, tmp_path / "out")
+    sets = solver_sets(campaign.base, campaign.tasks)
+    hashes = [config_hash(config_for(campaign.base, t))[:16] for t in campaign.tasks]
+    assert [s.hash for s in sets] == list(dict.fromkeys(hashes)) and len(sets) == 2
+    for chosen in sets:
+        assert chosen.runs == hashes.count(chosen.hash) == 6
+        assert chosen.solvers == {(p, 20) for p in ("centralized", "vertical", "distributed_uav",
+                                                    "distributed_usv")}
+        assert chosen.config.cost.input_weight in (0.1, 0.2)
+    assert {s.config.cost.input_weight for s in sets} == {0.1, 0.2}
+
+
+def test_a_worker_without_its_solver_set_records_how_to_get_it(tmp_path):
+    spec = write_spec(tmp_path, runs=1, algorithms=("centralized",))
+    campaign = runner.prepare(spec, tmp_path / "out")
+    place = runner.solver_place(campaign, tmp_path / "elsewhere")
+    record = run_one(campaign.base, campaign.tasks[0], "compiled", place)
+    error = record["error"]
+    folder = tmp_path / "elsewhere" / config_hash(config_for(campaign.base, campaign.tasks[0]))[:16]
+    assert error.startswith("MissingSolversError: worker ") and "\n" not in error
+    assert f"no compiled centralized_N20, vertical_N20 in {folder}" in error
+    assert f"`dmpc-codegen campaign solvers {spec} --solver-dir {tmp_path / 'elsewhere'}`" in error
+    assert "landed" not in record  # no landing happened, none is recorded
+
+
+@pytest.mark.slow
+def test_compiled_campaign_generates_each_solver_set_once_and_lands_like_python(tmp_path,
+                                                                                monkeypatch):
+    import dmpc_codegen.codegen.pipeline as pipeline
+    generated = []
+    real = pipeline.generate_solvers
+
+    def counting(config, requests, out_dir, **options):
+        generated.append((Path(out_dir).name, sorted(requests)))
+        return real(config, requests, out_dir, **options)
+
+    monkeypatch.setattr(pipeline, "generate_solvers", counting)
+    spec = write_spec(tmp_path, runs=2, algorithms=("centralized",), vary=QP_GRID,
+                      base=SMALL_BASE.replace("horizon: 20", "horizon: 10"))
+    out = tmp_path / "compiled"
+    args = ["campaign", "run", str(spec), "--backend", "compiled"]
+    result = CliRunner().invoke(main, args + ["--out", str(out), "--workers", "0"])
+    assert result.exit_code == 0, result.output
+    sets = sorted(p.name for p in (out / "solvers").iterdir())
+    assert sorted(name for name, _ in generated) == sets and len(sets) == 2
+    assert all(req == [("centralized", 10), ("vertical", 10)] for _, req in generated)
+    for name in sets:
+        for solver in ("centralized_N10", "vertical_N10"):
+            manifest = json.loads((out / "solvers" / name / solver / "manifest.json").read_text())
+            assert manifest["config_hash"].startswith(name)
+    # A worker process finds the sets through --solver-dir (up to date: nothing rebuilt).
+    pooled = tmp_path / "pooled"
+    result = CliRunner().invoke(main, args + ["--out", str(pooled), "--workers", "1",
+                                              "--solver-dir", str(out / "solvers")])
+    assert result.exit_code == 0, result.output
+    python = tmp_path / "python"
+    assert CliRunner().invoke(main, ["campaign", "run", str(spec), "--out", str(python),
+                                     "--workers", "0"]).exit_code == 0
+    compiled, pooled_rows, reference = (pq.read_table(d / RESULTS).to_pylist()
+                                        for d in (out, pooled, python))
+    assert len(compiled) == 4 and all(r["error"] is None for r in compiled + pooled_rows)
+    assert landing_columns(pq.read_table(pooled / RESULTS)) == \
+        landing_columns(pq.read_table(out / RESULTS))
+    for mine, theirs in zip(compiled, reference):
+        assert mine["backend"] == "compiled" and theirs["backend"] == "python"
+        for key in ("landed", "safety_violation_steps", "steps", "messages_lost"):
+            assert mine[key] == theirs[key], key
+        assert mine["min_safety_margin_m"] == pytest.approx(theirs["min_safety_margin_m"],
+                                                            abs=1e-6)

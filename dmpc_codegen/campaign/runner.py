@@ -17,10 +17,12 @@ from pathlib import Path
 from collections.abc import Callable, Iterator
 
 from .. import __version__
+from ..backends import backend as backend_named
 from ..config import Config, config_from_dict, load_config
 from .draws import RunTask, make_draws, make_tasks, validate_draws
 from .spec import CampaignSpec, SpecError, load_spec, parse_spec
 from .store import compact, finished_runs, write_record
+from .solvers import SOLVERS_DIR, SolverPlace, SolverSet, generate_sets, solver_sets
 from .threads import sigint_ignored, start_worker
 from .worker import run_one
 
@@ -35,6 +37,8 @@ class Campaign:
     spec: CampaignSpec
     base: Config
     tasks: list[RunTask]
+    spec_path: str = "SPEC.yaml"
+    """The spec file as given (named in the advice of a missing-solvers error)."""
 
 
 @dataclass
@@ -51,15 +55,25 @@ class Outcome:
 def prepare(spec_path: str | Path, out_dir: str | Path, resume: bool = False,
             limit: int | None = None) -> Campaign:
     """Validate the spec and every draw, then record the campaign in ``out_dir``."""
+    spec, base, tasks = _load(spec_path, limit)
+    out_dir = Path(out_dir)
+    _record_campaign(out_dir, spec, base, resume)
+    return Campaign(out_dir, spec, base, tasks, str(spec_path))
+
+
+def _load(spec_path: str | Path, limit: int | None) -> tuple[CampaignSpec, Config,
+                                                              list[RunTask]]:
     spec, base_path = load_spec(spec_path)
     base = load_config(base_path)
     tasks = make_tasks(spec, make_draws(spec))
     validate_draws(base, tasks)  # all of them: a try-out must not pass a spec the full run refuses
-    if limit is not None:
-        tasks = tasks[:limit]
-    out_dir = Path(out_dir)
-    _record_campaign(out_dir, spec, base, resume)
-    return Campaign(out_dir, spec, base, tasks)
+    return spec, base, tasks[:limit]
+
+
+def spec_solver_sets(spec_path: str | Path, limit: int | None = None) -> list[SolverSet]:
+    """The distinct solver sets of a spec's (first ``limit``) runs, every draw validated."""
+    _, base, tasks = _load(spec_path, limit)
+    return solver_sets(base, tasks)
 
 
 def _record_campaign(out_dir: Path, spec: CampaignSpec, base: Config, resume: bool) -> None:
@@ -97,13 +111,24 @@ def open_campaign(out_dir: str | Path) -> Campaign:
 
 def run(campaign: Campaign, executor: Executor | None, backend: str = "python",
         solver_dir: str | None = None,
-        on_done: Callable[[dict], None] = lambda record: None) -> Outcome:
-    """Run every unfinished task (``executor`` None: serially, in this process)."""
+        on_done: Callable[[dict], None] = lambda record: None, jobs: int = 1,
+        report: Callable[[str], None] = lambda line: None) -> Outcome:
+    """Run every unfinished task (``executor`` None: serially, in this process).
+
+    A generated backend (``compiled``) first gets each distinct solver set of the pending
+    runs under ``solver_dir`` (default ``OUT/solvers``), ``jobs`` compiles at a time."""
     done = finished_runs(campaign.out_dir)
     pending = [t for t in campaign.tasks if t.run_id not in done]
     outcome = Outcome(0, len(campaign.tasks) - len(pending), 0, 0, 0)
+    place = None
+    if backend_named(backend).generated and pending:
+        place = solver_place(campaign, solver_dir)
+        sets = solver_sets(campaign.base, pending)
+        report(f"{backend} backend: {len(sets)} solver sets (distinct QP config hashes) for "
+               f"{len(pending)} runs in {place.root}")
+        generate_sets(sets, place.root, jobs, report)
     try:
-        for record in _results(campaign.base, pending, executor, backend, solver_dir):
+        for record in _results(campaign.base, pending, executor, backend, place):
             write_record(campaign.out_dir, record)
             _count(outcome, record)
             on_done(record)
@@ -112,13 +137,23 @@ def run(campaign: Campaign, executor: Executor | None, backend: str = "python",
     return outcome
 
 
+def solver_place(campaign: Campaign, solver_dir: str | Path | None) -> SolverPlace:
+    """The campaign's solver root (absolute: the workers may start elsewhere) and the advice
+    a worker without it gives."""
+    root = Path(solver_dir or campaign.out_dir / SOLVERS_DIR).resolve()
+    return SolverPlace(str(root), (
+        f"every worker must see {root} at that path (a shared filesystem, or a copy), or "
+        f"generate them there with `dmpc-codegen campaign solvers {campaign.spec_path} "
+        f"--solver-dir {root}`"))
+
+
 def _results(base: Config, tasks: list[RunTask], executor: Executor | None, backend: str,
-             solver_dir: str | None) -> Iterator[dict]:
+             solvers: SolverPlace | None) -> Iterator[dict]:
     if executor is None:
         for task in tasks:
-            yield run_one(base, task, backend, solver_dir)
+            yield run_one(base, task, backend, solvers)
         return
-    futures: list[Future] = [executor.submit(run_one, base, t, backend, solver_dir)
+    futures: list[Future] = [executor.submit(run_one, base, t, backend, solvers)
                              for t in tasks]
     try:
         for future in as_completed(futures):

@@ -16,6 +16,7 @@ from .. import __version__
 from ..config import Config
 from ..sim.simulator import simulate
 from .draws import RunTask, config_for
+from .solvers import SolverPlace, check_solvers
 from .store import drawn_columns, flatten
 
 
@@ -25,8 +26,10 @@ def resolved_config_hash(config: Config) -> str:
 
 
 def run_one(base: Config, task: RunTask, backend: str = "python",
-            solver_dir: str | None = None) -> dict:
-    """The record of one landing; a run that raises is recorded with its error text."""
+            solvers: SolverPlace | None = None) -> dict:
+    """The record of one landing; a run that raises is recorded with its error text.
+
+    ``solvers``: where a generated backend (``compiled``) finds the run's solver set."""
     start = time.perf_counter()
     record = {"run_id": task.run_id, "algorithm": task.algorithm, "draw": task.draw.index,
               "seed": task.draw.seed, "version": __version__, "error": None,
@@ -35,7 +38,8 @@ def run_one(base: Config, task: RunTask, backend: str = "python",
         with threadpool_limits(1):
             config = config_for(base, task)
             record["config_hash"] = resolved_config_hash(config)
-            summary = simulate(config, task.algorithm, backend, solver_dir).summary
+            folder = solvers and check_solvers(solvers, config, task.algorithm)
+            summary = simulate(config, task.algorithm, backend, folder).summary
         summary = {k: v for k, v in summary.items() if k not in ("algorithm", "seed")}
         record.update(flatten(summary))
     except Exception as exc:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import sys
+from pathlib import Path
 
 import click
 
@@ -11,11 +12,16 @@ from dmpc_codegen.backends import BACKENDS
 from dmpc_codegen.campaign import report as reporting
 from dmpc_codegen.campaign import runner
 from dmpc_codegen.campaign.replay import replay as replay_run
+from dmpc_codegen.campaign.solvers import generate_sets
 
 
 @click.group()
 def campaign() -> None:
     """Thousands of randomized landings from one spec, locally or on a Dask cluster."""
+
+
+SOLVER_ROOT_HELP = ("Compiled backend: root of the solver sets, one <config hash>/ folder per "
+                    "distinct QP, the same path on every worker  [default: OUT/solvers].")
 
 
 @campaign.command("run")
@@ -29,7 +35,7 @@ def campaign() -> None:
 @click.option("--backend", type=click.Choice(BACKENDS), default="python", show_default=True,
               help="QP solver backend of every run.")
 @click.option("--solver-dir", "--solvers", "solver_dir", default=None,
-              help="Folder of generated solvers (compiled backend).")
+              help=SOLVER_ROOT_HELP)
 @click.option("--resume", is_flag=True, help="Finish a campaign folder: skip finished runs.")
 @click.option("--limit", type=click.IntRange(min=1), default=None,
               help="Only the first K runs (a try-out).")
@@ -37,11 +43,12 @@ def run_command(spec_path: str, out_dir: str, workers: int | None, scheduler: st
                 backend: str, solver_dir: str | None, resume: bool, limit: int | None) -> None:
     """Run every landing of SPEC.yaml; each finished run is durable at once."""
     prepared = runner.prepare(spec_path, out_dir, resume=resume, limit=limit)
-    executor = (runner.dask_executor(scheduler) if scheduler
-                else runner.local_pool((os.cpu_count() or 1) if workers is None else workers))
+    workers = (os.cpu_count() or 1) if workers is None else workers
+    executor = runner.dask_executor(scheduler) if scheduler else runner.local_pool(workers)
     try:
         with executor as pool, _Bar(len(prepared.tasks)) as bar:
-            outcome = runner.run(prepared, pool, backend, solver_dir, on_done=bar.record)
+            outcome = runner.run(prepared, pool, backend, solver_dir, on_done=bar.record,
+                                 jobs=max(1, workers), report=bar.write)
     except KeyboardInterrupt:
         click.echo(f"\nInterrupted: finished runs are kept in {out_dir}; continue with --resume.",
                    err=True)
@@ -67,11 +74,34 @@ class _Bar:
         self.bar.set_postfix(self.counts, refresh=False)
         self.bar.update()
 
+    def write(self, line: str) -> None:
+        self.bar.write(line, file=sys.stderr)
+
     def __enter__(self) -> _Bar:
         return self
 
     def __exit__(self, *exc) -> None:
         self.bar.close()
+
+
+@campaign.command("solvers")
+@click.argument("spec_path", metavar="SPEC.yaml")
+@click.option("--solver-dir", "--solvers", "solver_dir", required=True,
+              help="Root of the solver sets: the --solver-dir (or OUT/solvers) of the "
+                   "campaign run, as its workers see it.")
+@click.option("--limit", type=click.IntRange(min=1), default=None,
+              help="Only the solvers of the first K runs.")
+@click.option("--jobs", type=click.IntRange(min=1), default=os.cpu_count() or 1,
+              show_default="CPU cores", help="Parallel compiles.")
+def solvers_command(spec_path: str, solver_dir: str, limit: int | None, jobs: int) -> None:
+    """Generate the compiled solvers of SPEC.yaml's runs under --solver-dir, one set per QP
+    config hash (what `campaign run --backend compiled` does first; here for a worker node
+    that does not share the campaign's filesystem)."""
+    sets = runner.spec_solver_sets(spec_path, limit)
+    click.echo(f"{len(sets)} solver sets (distinct QP config hashes) in {solver_dir}", err=True)
+    generate_sets(sets, solver_dir, jobs, report=lambda line: click.echo(line, err=True))
+    click.echo(f"{sum(len(s.solvers) for s in sets)} solvers ready in "
+               f"{Path(solver_dir).resolve()}")
 
 
 @campaign.command("report")
@@ -90,7 +120,7 @@ def report_command(out_dir: str) -> None:
 @click.option("--backend", type=click.Choice(BACKENDS), default="python", show_default=True,
               help="QP solver backend.")
 @click.option("--solver-dir", "--solvers", "solver_dir", default=None,
-              help="Folder of generated solvers (compiled backend).")
+              help=SOLVER_ROOT_HELP.replace("OUT/", "DIR/"))
 @click.option("--no-plots", is_flag=True, help="Skip the PNG plots.")
 def replay_command(out_dir: str, run_id: str, run_dir: str | None, backend: str,
                    solver_dir: str | None, no_plots: bool) -> None:
