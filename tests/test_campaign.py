@@ -370,3 +370,7 @@ def test_compiled_campaign_generates_each_solver_set_once_and_lands_like_python(
             assert mine[key] == theirs[key], key
         assert mine["min_safety_margin_m"] == pytest.approx(theirs["min_safety_margin_m"],
                                                             abs=1e-6)
+    again, _ = replay(runner.open_campaign(out), compiled[1]["run_id"], "compiled",
+                      plots=False)  # the campaign's own solver set, found up to date
+    assert again.summary["min_safety_margin_m"] == compiled[1]["min_safety_margin_m"]
+    assert sorted(p.name for p in (out / "solvers").iterdir()) == sets
