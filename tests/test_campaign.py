@@ -20,7 +20,7 @@ from scipy.stats import binomtest
 from dmpc_codegen.campaign import runner
 from dmpc_codegen.campaign.draws import config_for, make_draws, make_tasks, validate_draws
 from dmpc_codegen.campaign.replay import replay
-from dmpc_codegen.campaign.report import write_report
+from dmpc_codegen.campaign.report import factor_bins, listed_levels, write_report
 from dmpc_codegen.campaign.spec import load_spec, parse_spec
 from dmpc_codegen.campaign.stats import mcnemar_exact, wilson
 from dmpc_codegen.campaign.solvers import solver_sets
@@ -374,3 +374,12 @@ def test_compiled_campaign_generates_each_solver_set_once_and_lands_like_python(
                       plots=False)  # the campaign's own solver set, found up to date
     assert again.summary["min_safety_margin_m"] == compiled[1]["min_safety_margin_m"]
     assert sorted(p.name for p in (out / "solvers").iterdir()) == sets
+
+
+def test_discrete_factor_bins_follow_the_spec_order():
+    labels, index = factor_bins(["b", "a", "c", "a", None], False, order=["c", "zz", "a", "b"])
+    assert labels == ["c", "a", "b"] and index == [2, 1, 0, 1, -1]
+    spec = parse_spec({"base": "x", "algorithms": ["cascade"], "runs": 1, "vary": {
+        "world.sea": {"grid": [{"significant_wave_height_m": 1.9}, {"significant_wave_height_m": 0.0}]}}})
+    assert listed_levels(spec, "world.sea") == ['{"significant_wave_height_m": 1.9}',
+                                                 '{"significant_wave_height_m": 0.0}']

@@ -9,6 +9,7 @@ with the command that replays each.
 from __future__ import annotations
 
 import itertools
+import json
 import os
 from pathlib import Path
 
@@ -16,6 +17,7 @@ import numpy as np
 
 from .runner import Campaign
 from .stats import Rate, mcnemar_exact, wilson
+from .spec import Choice, Grid
 from .store import continuous_columns, drawn_schema, read_table
 
 REPORT, PLOTS = "report.md", "plots"
@@ -91,10 +93,14 @@ def _paired_table(rows: list[dict], algorithms: list[str]) -> str:
     return "\n".join(lines)
 
 
-def factor_bins(values: list, continuous: bool, bins: int = 5) -> tuple[list[str], list[int]]:
-    """Labels and per-value bin indices: quantile bins of a continuous factor, else per value."""
+def factor_bins(values: list, continuous: bool, bins: int = 5,
+                order: list | None = None) -> tuple[list[str], list[int]]:
+    """Labels and per-value bin indices: quantile bins of a continuous factor, else per value
+    (in ``order``, the spec's, when given: sea states 0–4 read in their order)."""
     if not continuous:
-        distinct = sorted({v for v in values if v is not None}, key=str)
+        present = {v for v in values if v is not None}
+        listed = [v for v in dict.fromkeys(order or []) if v in present]
+        distinct = listed + sorted(present - set(listed), key=str)
         index = {v: i for i, v in enumerate(distinct)}
         return [str(v) for v in distinct], [index.get(v, -1) for v in values]
     numbers = np.asarray([v for v in values if v is not None], float)
@@ -114,13 +120,23 @@ def _factor_section(campaign: Campaign, rows: list[dict], algorithms: list[str],
         return ""
     lines = ["## Rates by varied factor", ""]
     for factor in factors:
-        labels, index = factor_bins([r.get(factor) for r in rows], factor in continuous)
+        labels, index = factor_bins([r.get(factor) for r in rows], factor in continuous,
+                                    order=listed_levels(campaign.spec, factor))
         bin_of = {r["run_id"]: i for r, i in zip(rows, index)}
         table = {a: _binned(flown(rows, a), bin_of, len(labels)) for a in algorithms}
         lines += _factor_table(factor, labels, table)
         _plot_factor(plots / f"factor_{_slug(factor)}.png", factor, labels, table)
         lines.append(f"![{factor}]({PLOTS}/factor_{_slug(factor)}.png)\n")
     return "\n".join(lines)
+
+
+def listed_levels(spec, column: str) -> list | None:
+    """A choice or grid key's values as its column holds them, in the order the spec lists."""
+    dist = spec.vary.get(column)
+    if not isinstance(dist, (Choice, Grid)):
+        return None
+    values = dist.choice if isinstance(dist, Choice) else dist.grid
+    return [json.dumps(v, sort_keys=True) if isinstance(v, (list, dict)) else v for v in values]
 
 
 def _binned(rows: list[dict], bin_of: dict[str, int], count: int) -> dict[str, list[Rate]]:
