@@ -60,9 +60,10 @@ def test_centralized_state_and_input_round_trip():
 
 def test_control_records_round_trip():
     enc, dec = Encoder("usv"), Decoder(Expectation("usv", {}, {}))
-    hello = Hello(b"12345678", "cascade", 0xDEADBEEF)
+    hello = Hello(b"12345678", "cascade", 0xDEADBEEF, (1.0, -2.5, 0.25, 3.0))
     assert dec.decode(enc.control(hello)).message == hello
-    assert dec.decode(enc.control(Start(0.25, 7))).message == Start(0.25, 7)
+    start = Start(0.25, 7, (-4.0, 0.5, 1e-3, -2.0))
+    assert dec.decode(enc.control(start)).message == start
     assert dec.decode(enc.control(Bye("landed"))).message == Bye("landed")
 
 

@@ -146,17 +146,22 @@ class _Link:
         return items
 
 
-def _handshake(role, link, instance, config=CONFIG, algorithm="distributed", timeout=5.0):
+def _handshake(role, link, instance, config=CONFIG, algorithm="distributed", timeout=5.0,
+               state=None):
     encoder = Encoder(role, session=instance if role == "uav" else 0)
     decoder = Decoder(expectation_for(role, config, algorithm))
+    initial = {"uav": CONFIG.initial.x_h, "usv": CONFIG.initial.x_b}[role]
+    own_state = initial if state is None else (lambda: state)
     return Handshake(role, config_digest(config, algorithm), algorithm, link, encoder, decoder,
-                     instance, HandshakeOptions(start_timeout_s=timeout, start_delay_s=0.1))
+                     instance, HandshakeOptions(start_timeout_s=timeout, start_delay_s=0.1),
+                     own_state)
 
 
-def test_handshake_agrees_on_the_uav_session_and_start():
+def test_handshake_agrees_on_the_uav_session_and_start_and_exchanges_the_start_states():
     up, down = deque(), deque()
-    uav = _handshake("uav", _Link("uav", up, down), 0x1111)
-    usv = _handshake("usv", _Link("usv", down, up), 0x2222)
+    x_h, x_b = np.array([-30.0, 12.5, 1.0, -0.5]), np.array([4.0, -3.0, 0.25, 0.75])
+    uav = _handshake("uav", _Link("uav", up, down), 0x1111, state=x_h)
+    usv = _handshake("usv", _Link("usv", down, up), 0x2222, state=x_b)
     results = {}
     threads = [threading.Thread(target=lambda h=h, r=r: results.__setitem__(r, h.run()))
                for r, h in (("uav", uav), ("usv", usv))]
@@ -170,6 +175,16 @@ def test_handshake_agrees_on_the_uav_session_and_start():
     assert results["uav"].session == results["usv"].session == 0x1111
     assert results["uav"].peer_instance == 0x2222 and results["usv"].peer_instance == 0x1111
     assert abs(results["uav"].t0 - results["usv"].t0) < 0.05
+    # Each side learns the other's vehicle state, not the config's initial.* (wire v3).
+    assert results["uav"].peer_state.tolist() == x_b.tolist()
+    assert results["usv"].peer_state.tolist() == x_h.tolist()
+
+
+def test_a_non_finite_start_state_is_rejected_as_such():
+    hello = Encoder("usv").control(Hello(config_digest(CONFIG, "distributed"), "distributed",
+                                         7, (0.0, float("nan"), 0.0, 0.0)))
+    decoder = Decoder(expectation_for("uav", CONFIG, "distributed"))
+    assert decoder.accept(hello) is None and decoder.counters["non_finite"] == 1
 
 
 def test_H3_a_restarted_uav_finds_the_usv_in_another_session():
@@ -185,7 +200,7 @@ def test_H3_a_restarted_usv_finds_the_uav_in_another_session():
     data = deque([(0.0, running.encode(TrajectoryMessage("uav", 40, np.zeros((21, 4)))))])
     with pytest.raises(HandshakeError, match="already in another session"):
         _handshake("usv", _Link("usv", data, deque()), 0x4444).run()
-    start = deque([(0.0, running.control(Start(0.2, 0x2222)))])
+    start = deque([(0.0, running.control(Start(0.2, 0x2222, (0.0,) * 4)))])
     with pytest.raises(HandshakeError, match="admitted another USV agent"):
         _handshake("usv", _Link("usv", start, deque()), 0x4444).run()
 
@@ -193,7 +208,8 @@ def test_H3_a_restarted_usv_finds_the_uav_in_another_session():
 def test_L15_the_agent_that_sees_another_config_tells_its_peer():
     to_usv = deque()
     other = config_from_dict({"horizon": 30, "outer_horizon": 20, "inner_horizon": 10})
-    hello = Encoder("usv").control(Hello(config_digest(other, "distributed"), "distributed", 7))
+    hello = Encoder("usv").control(Hello(config_digest(other, "distributed"), "distributed", 7,
+                                         (0.0,) * 4))
     uav = _handshake("uav", _Link("uav", deque([(0.0, hello)]), to_usv), 0x1111)
     with pytest.raises(HandshakeError, match="^config differs: the USV agent runs another"):
         uav.run()

@@ -75,7 +75,11 @@ class CascadeUAV:
                                                self.N + 1))
         a, w_cmd = inner_h.u[0], inner_v.u[0, 0]
         attitude = attitude_commands(a, w_cmd, measured.x_v[1], self.config.uav.vertical)
-        return StepOutput(np.array([a[0], a[1], w_cmd]), outbox, attitude, info)
+        return StepOutput(np.array([a[0], a[1], w_cmd]), outbox, attitude, info,
+                          self.inner_h.exhausted or self.inner_v.exhausted)
+
+    def assume_other_state(self, state: np.ndarray) -> None:
+        self.usv_plan.assume(state)
 
     def counters(self) -> dict:
         planners = (self.outer_h, self.outer_v, self.inner_h, self.inner_v)
@@ -119,7 +123,10 @@ class CascadeUSV:
         if step % self.c == 0:
             start = step + self.c
             self.outer.submit(start, start, inner.x[self.c], self.uav_plan.predict(start, self.N + 1))
-        return StepOutput(inner.u[0].copy(), outbox)
+        return StepOutput(inner.u[0].copy(), outbox, no_plan=self.inner_b.exhausted)
+
+    def assume_other_state(self, state: np.ndarray) -> None:
+        self.uav_plan.assume(state)
 
     def counters(self) -> dict:
         return {"qp_failures": self.outer_b.failures + self.inner_b.failures,

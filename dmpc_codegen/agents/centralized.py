@@ -64,7 +64,14 @@ class CentralizedUAV:
         u_b = plan.extra["u_b"][1]
         self.inputs_sent[step + 1] = u_b
         return StepOutput(np.array([a[0], a[1], w_cmd]), [InputMessage("uav", step + 1, u_b)],
-                          attitude, {"d": d, "b": b})
+                          attitude, {"d": d, "b": b},
+                          self.horizontal.exhausted or self.vertical.exhausted)
+
+    def assume_other_state(self, state: np.ndarray) -> None:
+        """x_b at step 0 until the USV's first state message."""
+        if self.usv_state_step or self.inputs_sent:
+            raise ValueError("the USV's start state after the start")
+        self.usv_state = np.asarray(state, dtype=float).ravel().copy()
 
     def counters(self) -> dict:
         return {"qp_failures": self.horizontal.failures + self.vertical.failures}
@@ -85,6 +92,9 @@ class CentralizedUSV:
         command = max(inputs, key=lambda m: m.step).input if inputs else np.zeros(2)
         return StepOutput(np.array(command, dtype=float),
                           [StateMessage("usv", step, np.array(measured, dtype=float))])
+
+    def assume_other_state(self, state: np.ndarray) -> None:
+        """Nothing to assume: the USV applies the UAV's inputs and sends its own state."""
 
     def counters(self) -> dict:
         return {"qp_failures": 0}

@@ -48,7 +48,11 @@ class DistributedUAV:
         outbox = [TrajectoryMessage("uav", step, plan.x.copy())]
         return StepOutput(np.array([a[0], a[1], w_cmd]), outbox, attitude,
                           {"d": theta_v["d"], "b": theta_v["b"], "plan_start": step,
-                           "plan_xyz": plan_points(plan.x, vertical.x)})
+                           "plan_xyz": plan_points(plan.x, vertical.x)},
+                          self.horizontal.exhausted or self.vertical.exhausted)
+
+    def assume_other_state(self, state: np.ndarray) -> None:
+        self.usv_plan.assume(state)
 
     def counters(self) -> dict:
         return {"qp_failures": self.horizontal.failures + self.vertical.failures}
@@ -72,7 +76,11 @@ class DistributedUSV:
         self.uav_plan.update(inbox)
         x_h = self.uav_plan.predict(step, self.N + 1)
         plan = self.horizontal.solve(step, x0=measured, x_other=x_h, v_des=self.v_des)
-        return StepOutput(plan.u[0].copy(), [TrajectoryMessage("usv", step, plan.x.copy())])
+        return StepOutput(plan.u[0].copy(), [TrajectoryMessage("usv", step, plan.x.copy())],
+                          no_plan=self.horizontal.exhausted)
+
+    def assume_other_state(self, state: np.ndarray) -> None:
+        self.uav_plan.assume(state)
 
     def counters(self) -> dict:
         return {"qp_failures": self.horizontal.failures}

@@ -71,4 +71,6 @@ class StaleGuard:
         command[2] = plan.u[0, 0]
         attitude = attitude_commands(command[:2], command[2], measured.x_v[1],
                                      self.config.uav.vertical)
-        return StepOutput(command, out.outbox, attitude, {**out.info, "guard": True}), True
+        no_plan = out.no_plan or self.vertical.exhausted  # the agent's may be the horizontal
+        return StepOutput(command, out.outbox, attitude, {**out.info, "guard": True},
+                          no_plan), True

@@ -67,13 +67,24 @@ def shift_trajectory(x: np.ndarray, n: int, length: int | None = None) -> np.nda
 class OtherPlan:
     """The most recent predicted trajectory x̂_other of the other vehicle.
 
-    Until a plan arrives, the other vehicle is assumed to hold its initial state.
+    Until a plan arrives, the other vehicle is assumed to hold its initial state (the
+    config's ``initial.*``, or the state its agent reported at the start: :meth:`assume`).
     """
 
     def __init__(self, initial_state: np.ndarray):
         self.trajectory = np.asarray(initial_state, dtype=float)[None, :]
         self.start_step = 0
         self.received = 0
+
+    def assume(self, state: np.ndarray) -> None:
+        """Hold the other vehicle at ``state`` until its first plan (only before one came)."""
+        if self.received:
+            raise ValueError("the other vehicle's start state after its first plan")
+        state = np.asarray(state, dtype=float).ravel()
+        if state.shape != self.trajectory.shape[1:]:
+            raise ValueError(f"start state of shape {state.shape}, expected "
+                             f"{self.trajectory.shape[1:]}")
+        self.trajectory = state[None, :]
 
     def update(self, inbox: list) -> None:
         for message in inbox:

@@ -30,6 +30,9 @@ class Planner:
 
     A failed QP never becomes a command: the fallback is the last good plan moved to the
     current step (the paper's shift), and ``failures`` counts how often it was used.
+    ``exhausted`` says that the last solve failed with no plan left: there was no good plan
+    yet, or the last one (N inputs) started N or more steps ago, so its shift only repeats
+    its final input.
     """
 
     def __init__(self, solver: Solver, state_key: str = "x", input_key: str = "u"):
@@ -40,6 +43,9 @@ class Planner:
         self.failures = 0
         self.last_result: SolveResult | None = None
         self.last_step: int | None = None
+        self.good_step: int | None = None
+        """Start step of the last good plan."""
+        self.exhausted = False
 
     def solve(self, step: int, **theta) -> Plan:
         # The warm start moves along the horizon by the steps elapsed (a no-op where off).
@@ -52,8 +58,10 @@ class Planner:
             parts = self.qp.unpack(result.z)
             x, u = parts.pop(self.state_key), parts.pop(self.input_key)
             self.previous = Plan(x, u, step, parts)
+            self.good_step, self.exhausted = step, False
             return self.previous
         self.failures += 1
+        self.exhausted = self.good_step is None or step - self.good_step >= self.qp.horizon
         if self.previous is None:
             self.previous = self._hold(step, theta)
         return self.previous.shifted_to(step)

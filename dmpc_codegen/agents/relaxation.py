@@ -43,6 +43,9 @@ class RelaxedOtherPlan:
         before = shift_trajectory(trajectory, message.start_step - start, len(new))
         return self.alpha * new + (1.0 - self.alpha) * before
 
+    def assume(self, state: np.ndarray) -> None:
+        self.plan.assume(state)
+
     def predict(self, step: int, length: int) -> np.ndarray:
         return self.plan.predict(step, length)
 

@@ -4,7 +4,7 @@ One frame is a 34-byte header, a payload, an optional authentication tag and a C
 
     offset size field
     0      2    magic b"DM"
-    2      1    version (2)
+    2      1    version (3)
     3      1    kind (Kind)
     4      1    sender (0 = uav, 1 = usv)
     5      1    flags (bit 0: payload is float32 instead of float64; bit 1: HMAC tag present)
@@ -21,7 +21,16 @@ One frame is a 34-byte header, a payload, an optional authentication tag and a C
 
 The CRC detects damaged frames; it is **not** authentication: anyone who can put bytes on
 the link can write a frame with a valid CRC. With a shared key both agents add and require
-the HMAC tag. This module only packs and parses frames (layout, magic, CRC, tag, version,
+the HMAC tag.
+
+Control payloads (``dim`` = their byte count): HELLO = config digest (8 bytes), algorithm
+code (u8), instance nonce (u32), start state (4 × f64); START = delay (f64, s), admitted USV
+instance (u32), start state (4 × f64); BYE = reason code (u8). The start state is the
+sender's vehicle as it reads now — UAV x_h = [p_x, p_y, u, v], USV x_b = [p_x, p_y, v_x, v_y]
+(ENU, m and m/s) — what the peer assumes until the sender's first data frame (version 3
+added it; version 2 assumed ``initial.*`` of the config).
+
+This module only packs and parses frames (layout, magic, CRC, tag, version,
 kind, flags, payload length); what a receiver admits is :mod:`.admission`.
 """
 
@@ -40,7 +49,7 @@ import numpy as np
 from ..agents.messages import InputMessage, StateMessage, TrajectoryMessage, message_step
 
 MAGIC = b"DM"
-VERSION = 2
+VERSION = 3
 HEADER = struct.Struct("<2sBBBBIIdiiHH")
 CRC = struct.Struct("<I")
 TAG_BYTES = 16
@@ -50,14 +59,17 @@ FLAG_HMAC = 0x02
 SENDERS = ("uav", "usv")
 CONFIG_DIGEST_BYTES = 8
 MIN_KEY_BYTES = 16
+START_STATE_DIM = 4
+"""Reals of the start state in HELLO and START: x_h (UAV) or x_b (USV)."""
 
 
 class Kind(enum.IntEnum):
     TRAJECTORY = 1  # Algorithms 2 and 3: a predicted state trajectory x̄ (N + 1 rows)
     STATE = 2  # Algorithm 1, USV ──► UAV: the measured USV state x_b
     INPUT = 3  # Algorithm 1, UAV ──► USV: u_b*[0]
-    HELLO = 16  # handshake: config digest, algorithm, the sender's instance nonce
-    START = 17  # handshake: the admitted USV instance starts this many seconds after reception
+    HELLO = 16  # handshake: config digest, algorithm, instance nonce, the sender's state
+    START = 17  # handshake: the admitted USV instance starts this many seconds after
+    #              reception; the UAV's state
     BYE = 18  # the sender stops (landed, out of time, stopped, or the handshake failed)
 
 
@@ -65,8 +77,8 @@ DATA_KINDS = (Kind.TRAJECTORY, Kind.STATE, Kind.INPUT)
 ALGORITHM_CODES = {"centralized": 1, "distributed": 2, "cascade": 3}
 BYE_REASONS = {1: "landed", 2: "duration", 3: "stopped", 4: "config_differs",
                5: "algorithm_differs"}
-_CONTROL = {Kind.HELLO: struct.Struct(f"<{CONFIG_DIGEST_BYTES}sBI"), Kind.START: struct.Struct("<dI"),
-            Kind.BYE: struct.Struct("<B")}
+_CONTROL = {Kind.HELLO: struct.Struct(f"<{CONFIG_DIGEST_BYTES}sBI{START_STATE_DIM}d"),
+            Kind.START: struct.Struct(f"<dI{START_STATE_DIM}d"), Kind.BYE: struct.Struct("<B")}
 
 REASONS = ("malformed", "version", "auth", "wrong_size", "non_finite", "sender", "session",
            "duplicate", "replay", "beyond_window", "stale", "future")
@@ -91,6 +103,8 @@ class Hello:
     algorithm: str
     instance: int
     """A random nonce per agent process: a new one means the peer was restarted."""
+    state: tuple[float, ...]
+    """The sender's vehicle state now (x_h or x_b, START_STATE_DIM reals)."""
 
 
 @dataclass(frozen=True)
@@ -98,6 +112,8 @@ class Start:
     delay_s: float
     instance: int
     """The USV instance admitted (the session id travels in the header)."""
+    state: tuple[float, ...]
+    """The UAV's state x_h when it sent the START."""
 
 
 @dataclass(frozen=True)
@@ -191,15 +207,23 @@ class Encoder:
         """Bytes of a Hello, Start or Bye sent at ``step``."""
         if isinstance(record, Hello):
             kind, values = Kind.HELLO, (record.config_digest[:CONFIG_DIGEST_BYTES],
-                                        ALGORITHM_CODES[record.algorithm], record.instance)
+                                        ALGORITHM_CODES[record.algorithm], record.instance,
+                                        *_start_state(record.state))
         elif isinstance(record, Start):
-            kind, values = Kind.START, (record.delay_s, record.instance)
+            kind, values = Kind.START, (record.delay_s, record.instance, *_start_state(record.state))
         elif isinstance(record, Bye):
             kind, values = Kind.BYE, ({v: k for k, v in BYE_REASONS.items()}[record.reason],)
         else:
             raise TypeError(f"not a control record: {type(record).__name__}")
         payload = _CONTROL[kind].pack(*values)
         return self._frame(kind, step, step, 0, len(payload), payload, None)
+
+
+def _start_state(state) -> tuple[float, ...]:
+    values = tuple(float(v) for v in np.ravel(state))
+    if len(values) != START_STATE_DIM:
+        raise ValueError(f"a start state has {START_STATE_DIM} values, got {len(values)}")
+    return values
 
 
 def message_size(kind: Kind, horizon: int, dim: int, float32: bool = False,
@@ -214,7 +238,7 @@ def message_size(kind: Kind, horizon: int, dim: int, float32: bool = False,
 # --------------------------------------------------------------------------------------
 
 def parse_frame(data: bytes, key: bytes | None = None) -> Frame:
-    """Bytes ──► Frame; raises DecodeError for anything that is not a well-formed v2 frame
+    """Bytes ──► Frame; raises DecodeError for anything that is not a well-formed frame of this VERSION
     (and, with ``key``, one without a valid tag)."""
     data = bytes(data)
     if len(data) < OVERHEAD:
@@ -288,15 +312,19 @@ def control_record(frame: Frame):
         raise DecodeError("wrong_size", f"{kind.name.lower()} payload of {len(payload)} bytes, "
                                         f"expected {layout.size}", frame)
     values = layout.unpack(payload)
+    if kind in (Kind.HELLO, Kind.START):
+        values, state = values[:-START_STATE_DIM], values[-START_STATE_DIM:]
+        if not np.all(np.isfinite(state)):
+            raise DecodeError("non_finite", f"{kind.name.lower()} start state {state}", frame)
     if kind == Kind.HELLO:
         codes = {v: k for k, v in ALGORITHM_CODES.items()}
         if values[1] not in codes:
             raise DecodeError("malformed", f"unknown algorithm code {values[1]}", frame)
-        return Hello(values[0], codes[values[1]], values[2])
+        return Hello(values[0], codes[values[1]], values[2], state)
     if kind == Kind.START:
         if not np.isfinite(values[0]) or not 0 <= values[0] < 60:
             raise DecodeError("non_finite", f"start delay {values[0]} s", frame)
-        return Start(*values)
+        return Start(*values, state)
     if values[0] not in BYE_REASONS:
         raise DecodeError("malformed", f"unknown stop reason {values[0]}", frame)
     return Bye(BYE_REASONS[values[0]])

@@ -7,6 +7,13 @@ sends START ("begin in Δ s", the admitted instance) until then; the USV adopts 
 of the START addressed to it and starts Δ after receiving it. No clock synchronization is
 needed. From then on each agent admits only frames of that session.
 
+Start states: HELLO and START carry the sender's vehicle state, read when it is sent
+(``own_state``; UAV x_h, USV x_b). The UAV keeps the newest state of the admitted USV's
+HELLOs (which go on until its START arrives), the USV the state of the START it adopts; each
+agent then assumes the other there until the other's first data frame (``Session.peer_state``),
+instead of at ``initial.*`` of the config. The state is at most one HELLO period plus the start
+delay old at step 0; simulated vehicles report ``initial.*`` exactly.
+
 A mismatch (another config or algorithm) is reported to the peer with a BYE naming it, so
 both agents say what differs. A restarted agent is not re-admitted: it finds its peer
 already in another session (data frames of a session it is not in, or a START for another
@@ -18,7 +25,10 @@ from __future__ import annotations
 
 import secrets
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
+
+import numpy as np
 
 from ..errors import DmpcError
 from .admission import Decoder, Packet
@@ -44,6 +54,8 @@ class Session:
     """Start of step 0 on this process's monotonic clock."""
     session: int
     peer_instance: int
+    peer_state: np.ndarray
+    """The peer's vehicle state as it reported it (UAV x_h or USV x_b)."""
 
 
 @dataclass
@@ -66,12 +78,14 @@ class Handshake:
 
     def __init__(self, role: str, digest: bytes, algorithm: str, transport, encoder: Encoder,
                  decoder: Decoder, instance: int, options: HandshakeOptions,
-                 clock=time.monotonic):
+                 own_state: Callable[[], np.ndarray], clock=time.monotonic):
         self.role, self.digest, self.algorithm = role, digest, algorithm
+        self.own_state = own_state
         self.transport, self.encoder, self.decoder = transport, encoder, decoder
         self.instance, self.options, self.clock = instance, options, clock
         self.peer = transport.peer.upper()
         self.peer_instance: int | None = None
+        self.peer_state: np.ndarray | None = None
         self.t0: float | None = None
         self.session: int | None = instance if role == "uav" else None
         self.next_send = 0.0
@@ -82,7 +96,7 @@ class Handshake:
         while True:
             now = self.clock()
             if self.t0 is not None and (self.role == "usv" or (now >= self.t0 and self.starts_sent)):
-                return Session(self.t0, self.session, self.peer_instance)
+                return Session(self.t0, self.session, self.peer_instance, self.peer_state)
             if self.t0 is None and now > give_up:
                 raise HandshakeError(self._silence())
             if now >= self.next_send:
@@ -95,11 +109,12 @@ class Handshake:
             time.sleep(0.005)
 
     def _announcement(self, now: float) -> bytes:
+        state = tuple(float(v) for v in self.own_state())
         if self.t0 is None:
-            return self.encoder.control(Hello(self.digest, self.algorithm, self.instance))
+            return self.encoder.control(Hello(self.digest, self.algorithm, self.instance, state))
         # The UAV repeats START with the remaining delay until t0.
         self.starts_sent += 1
-        return self.encoder.control(Start(max(self.t0 - now, 0.0), self.peer_instance))
+        return self.encoder.control(Start(max(self.t0 - now, 0.0), self.peer_instance, state))
 
     def _handle(self, packet: Packet) -> None:
         h, message = packet.header, packet.message
@@ -121,6 +136,7 @@ class Handshake:
                                      f"{h.session:#010x}); restart both agents")
             # The UAV's instance nonce is the session id.
             self.session = self.peer_instance = h.session
+            self.peer_state = np.array(message.state, dtype=float)
             self.t0 = self.clock() + message.delay_s
 
     def _hello(self, hello: Hello) -> None:
@@ -133,6 +149,9 @@ class Handshake:
             self.peer_instance = hello.instance
             self.t0 = self.clock() + self.options.start_delay_s
             self.next_send = 0.0  # START at once
+        if self.role == "uav" and hello.instance == self.peer_instance:
+            # The admitted USV's newest state: it says HELLO until the START reaches it.
+            self.peer_state = np.array(hello.state, dtype=float)
 
     def _refuse(self, reason: str, message: str) -> None:
         """Tell the peer why (so both agents name the mismatch), then fail."""

@@ -11,6 +11,15 @@ UAV stops when it has landed (or at duration_s) and says BYE; the USV stops on B
 duration_s, or when the UAV has been silent for the silence timeout. Log: :mod:`.log` (each
 step's row, and the agent's own plan whenever its step emitted one). ``observer``: called
 with (row, plan or None) after each logged row (``agent --foxglove``; it must not block).
+
+Start states: each agent assumes the other where the other's vehicle said it was in the
+handshake (:mod:`.handshake`), logged as ``peer_start_state`` in the header.
+
+No plan left: when a solve behind the command failed and the last good plan is used up
+(``StepOutput.no_plan``), the command is not applied: the vehicle is told to hold
+(``Vehicle.hold``; a MAVLink autopilot's hold mode, a simulated vehicle brakes to rest), a
+``no_plan_hold`` event is logged, the footer counts it (``no_plan_holds``) and the agent stops
+at the next step (stop reason ``no_plan_hold``, BYE ``stopped`` to the peer).
 """
 
 from __future__ import annotations
@@ -114,15 +123,18 @@ class AgentRunner:
         self.observer = observer
         self.plan: tuple | None = None
         """(start step, points) of the plan this step's agent emitted (plans.own_plan)."""
+        self.no_plan_holds = 0
 
     # ------------------------------------------------------------------ start
     def handshake(self) -> Session:
         """Wait for the peer; lock the decoder and the encoder to the agreed session."""
         session = Handshake(self.role, config_digest(self.config, self.algorithm, self.options.live_start_states),
                             self.algorithm, self.transport, self.encoder, self.decoder,
-                            self.instance, self.options, self.clock).run()
+                            self.instance, self.options, self.vehicle.start_state,
+                            self.clock).run()
         self.encoder.session = session.session
         self.decoder.lock(session.session)
+        self.agent.assume_other_state(session.peer_state)
         return session
 
     def run(self) -> dict:
@@ -150,7 +162,8 @@ class AgentRunner:
                 "config": self.config.to_dict(), "sample_time": self.Ts, "t0_unix": t0_wall,
                 "options": asdict(self.options), "wire_version": VERSION,
                 "session_id": f"{self.session.session:08x}", "instance": f"{self.instance:08x}",
-                "peer_instance": f"{self.session.peer_instance:08x}", **self.meta}
+                "peer_instance": f"{self.session.peer_instance:08x}",
+                "peer_start_state": self.session.peer_state.tolist(), **self.meta}
 
     # ------------------------------------------------------------------ receive
     def _receive(self, step: int, tick_wall: float) -> tuple[list, int]:
@@ -241,6 +254,8 @@ class AgentRunner:
             self.observer(row, plan)
 
     def _stop_reason(self, tick: float, measured) -> str | None:
+        if self.no_plan_holds:
+            return "no_plan_hold"
         if self.role == "usv" and self.peer_bye is not None:
             return f"uav_{self.peer_bye}"
         if self.role == "usv" and tick - self.last_heard > self.options.silence_timeout_s:
@@ -256,7 +271,10 @@ class AgentRunner:
         if self.guard is not None:
             out, guarded = self.guard(k, measured, out, self.last_contact_step)
         self.plan = own_plan(out.outbox, out.info)
-        self.vehicle.apply(k, out.command)
+        if out.no_plan:
+            self._hold(k)
+        else:
+            self.vehicle.apply(k, out.command)
         tx = dropped = 0
         for message in out.outbox:
             data = self.encoder.encode(message, sent_step=k)
@@ -268,7 +286,17 @@ class AgentRunner:
         fields = {**_command_fields(self.role, out), "tx": tx, "dropped": dropped}
         if self.role == "uav":
             fields["guard"] = int(guarded)
+        if out.no_plan:
+            fields["no_plan"] = 1  # the command above was not applied: the vehicle holds
         return fields
+
+    def _hold(self, k: int) -> None:
+        """No plan left: the vehicle holds instead of applying the fallback command."""
+        reason = f"solve failed at step {k} with no plan left"
+        self.vehicle.hold(reason)
+        self.no_plan_holds += 1
+        self.log.event(k, "no_plan_hold", reason=reason,
+                       qp_failures=self.agent.counters().get("qp_failures"))
 
     def _timing(self, k: int, tick: float, target: float) -> dict:
         done = self.clock()
@@ -304,6 +332,7 @@ class AgentRunner:
                 "age_at_use_ms": _percentiles(self.age_ms),
                 "message_bytes": self.sizes,
                 "guard_steps": getattr(self.guard, "active_steps", 0),
+                "no_plan_holds": self.no_plan_holds,
                 "vehicle": self.vehicle.counters(),
                 "wall_s": None if self.started is None else self.clock() - self.started}
 

@@ -136,6 +136,14 @@ class MavlinkVehicle:
         return UAVMeasurement(np.array([p[0], p[1], v[0], v[1]]),
                               np.array([self._height(p[2]), v[2]]))
 
+    def start_state(self) -> np.ndarray:
+        """x_h (UAV) or x_b (USV) now, for the handshake; called while the agent waits for its
+        peer, so it also streams the take-over's neutral set-point (the autopilot would
+        otherwise leave OFFBOARD on its set-point timeout before the first MPC command)."""
+        state = self.read_state(-1)
+        self.apply(-1, np.zeros(3 if self.role == "uav" else 2))
+        return np.array(state.x_h if self.role == "uav" else state, dtype=float)
+
     def _height(self, altitude: float) -> float:
         t = self.telemetry
         if t.range_time is not None and self.link.clock() - t.range_time <= self.options.stale_s:

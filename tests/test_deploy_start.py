@@ -1,0 +1,178 @@
+"""Two deployed agents in one process over in-memory links: the start states the vehicles
+report in the handshake, and the hold when a solve fails with no plan left.
+
+The runners' loops run in real time, but nothing asserted depends on timing: step 0 always
+runs, the hold comes at the first step whose plan is used up (later, never earlier, when a
+slow machine skips steps), and every wait is on a thread finishing with a generous timeout.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from dmpc_codegen.agents import make_agent
+from dmpc_codegen.backends import solver_factory
+from dmpc_codegen.backends.base import failed_result
+from dmpc_codegen.config import config_from_dict
+from dmpc_codegen.deploy.runner import AgentRunner, RunOptions
+from dmpc_codegen.deploy.transport import TransportCounters
+from dmpc_codegen.deploy.vehicle import simulated_uav, simulated_usv
+from dmpc_codegen.plants import UAVPlant, USVPlant
+from dmpc_codegen.plants.usv import USVState
+from dmpc_codegen.record.columns import UAV_COMMAND_NAMES
+
+N = 10
+CONFIG = config_from_dict({"horizon": N, "outer_horizon": N, "inner_horizon": 5,
+                           "duration_s": 2.0})
+
+
+class MemoryTransport:
+    """The Zenoh transport's interface over two in-memory queues; data frames sent at a step
+    in ``drop_steps`` are lost."""
+
+    def __init__(self, role: str, inbox: deque, outbox: deque, drop_steps=()):
+        self.role, self.peer = role, "usv" if role == "uav" else "uav"
+        self.inbox, self.outbox, self.drop_steps = inbox, outbox, set(drop_steps)
+        self.counters = TransportCounters()
+        self.faults = None
+
+    def send(self, data: bytes, step: int | None) -> bool:
+        self.counters.sent += 1
+        if step in self.drop_steps:
+            self.counters.lost += 1
+            return False
+        self.send_control(data)
+        return True
+
+    def send_control(self, data: bytes) -> None:
+        self.outbox.append((time.time(), data))
+
+    def receive(self) -> list:
+        items = []
+        while self.inbox:
+            items.append(self.inbox.popleft())
+        return items
+
+    def close(self) -> None:
+        pass
+
+
+@dataclass
+class Run:
+    logs: dict
+    vehicles: dict
+    footers: dict
+
+    def records(self, role: str, kind: str) -> list[dict]:
+        rows = [json.loads(line) for line in self.logs[role].read_text().splitlines()]
+        return [r for r in rows if r["type"] == kind]
+
+
+def run_pair(tmp_path, vehicles: dict, solvers: dict | None = None) -> Run:
+    """Both agents (distributed) to the end of the run, each in its own thread. The USV's
+    step-0 plan is lost, so the UAV's step 0 surely ran on the handshake's start state (an
+    in-memory link could otherwise deliver it within the same tick)."""
+    up, down = deque(), deque()
+    links = {"uav": MemoryTransport("uav", up, down),
+             "usv": MemoryTransport("usv", down, up, drop_steps={0})}
+    options = RunOptions(start_timeout_s=60.0, start_delay_s=0.2, silence_timeout_s=10.0,
+                         live_start_states=True)
+    runners, footers, errors = {}, {}, []
+    for role in ("uav", "usv"):
+        factory = (solvers or {}).get(role) or solver_factory("python", CONFIG)
+        agent = make_agent(role, CONFIG, factory, "distributed", realtime=True)
+        runners[role] = AgentRunner(role, CONFIG, "distributed", "python", agent,
+                                    vehicles[role], links[role], tmp_path / f"{role}.jsonl",
+                                    options)
+
+    def run(role):
+        try:
+            footers[role] = runners[role].run()
+        except BaseException as exc:  # reported below, with the role
+            errors.append((role, exc))
+
+    threads = [threading.Thread(target=run, args=(role,)) for role in runners]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join(120)
+    assert not errors, errors
+    assert set(footers) == {"uav", "usv"}, "an agent did not finish within 120 s"
+    return Run({role: tmp_path / f"{role}.jsonl" for role in runners}, vehicles, footers)
+
+
+def first_uav_command(x_b: np.ndarray) -> np.ndarray:
+    """The UAV agent's step-0 command, computed apart from any runner, against x_b."""
+    agent = make_agent("uav", CONFIG, solver_factory("python", CONFIG), "distributed")
+    agent.assume_other_state(x_b)
+    return agent.step(0, UAVPlant(CONFIG).measure(), []).command
+
+
+def test_the_uav_plans_its_first_step_against_where_the_usv_really_starts(tmp_path):
+    # The USV's vehicle is not where initial.* says: 3 m east, 2 m south, already moving.
+    x_b = CONFIG.initial.x_b() + np.array([3.0, -2.0, 0.4, 0.0])
+    usv = simulated_usv(CONFIG, USVPlant(CONFIG, USVState(x_b)))
+    run = run_pair(tmp_path, {"uav": simulated_uav(CONFIG), "usv": usv})
+    uav_header, usv_header = run.records("uav", "header")[0], run.records("usv", "header")[0]
+    assert uav_header["peer_start_state"] == x_b.tolist()
+    assert usv_header["peer_start_state"] == CONFIG.initial.x_h().tolist()
+    step0 = run.records("uav", "step")[0]
+    assert step0["step"] == 0 and step0["rx"] == 0
+    logged = np.array([step0[name] for name in UAV_COMMAND_NAMES[:3]])
+    # The same command as an agent that assumes the real USV state, computed here ...
+    assert logged == pytest.approx(first_uav_command(x_b), abs=1e-9)
+    # ... and not the one assuming initial.* (which the agent did before wire v3).
+    assert not np.allclose(logged, first_uav_command(CONFIG.initial.x_b()), atol=1e-3)
+
+
+class FailingAfter:
+    """A Solver that solves ``good`` times, then reports FAILED for ever (a forced failure)."""
+
+    def __init__(self, solver, good: int):
+        self.solver, self.qp, self.good = solver, solver.qp, good
+        self.calls = 0
+
+    def solve(self, theta):
+        self.calls += 1
+        if self.calls > self.good:
+            return failed_result("forced failure (test)", 0.0)
+        return self.solver.solve(theta)
+
+    def shift_warm_start(self, n: int) -> None:
+        self.solver.shift_warm_start(n)
+
+
+def test_a_failed_solve_with_no_plan_left_holds_the_vehicle_logs_and_counts_it(tmp_path):
+    good = 5
+    python = solver_factory("python", CONFIG)
+    failing = {"usv": lambda problem, horizon: FailingAfter(python(problem, horizon), good)}
+    usv = simulated_usv(CONFIG)
+    run = run_pair(tmp_path, {"uav": simulated_uav(CONFIG), "usv": usv}, failing)
+    events = [e for e in run.records("usv", "event") if e["event"] == "no_plan_hold"]
+    assert len(events) == 1, events
+    hold_step = events[0]["step"]
+    # Steps 0..good-1 solved; the plan of step good-1 covers N inputs, so the first step
+    # without one is good-1+N (later only if the loop skipped steps).
+    assert hold_step >= good - 1 + N
+    rows = {r["step"]: r for r in run.records("usv", "step")}
+    assert rows[hold_step].get("no_plan") == 1
+    assert not any(r.get("no_plan") for k, r in rows.items() if k < hold_step)
+    footer = run.footers["usv"]
+    assert footer["stop_reason"] == "no_plan_hold" and footer["no_plan_holds"] == 1
+    assert footer["agent"]["qp_failures"] >= 1
+    assert footer["vehicle"] == {"holds": 1}
+    assert usv.held.startswith(f"solve failed at step {hold_step}")
+    # The hold brakes the boat (a = −k v) instead of applying the fallback command.
+    assert max(rows) > hold_step  # the final state row: the agent stopped at the next step
+    v_at_hold = np.hypot(rows[hold_step]["usv_vx"], rows[hold_step]["usv_vy"])
+    usv.read_state(usv.step + 20)  # one more second of holding
+    assert np.hypot(*usv.true_state().x_b[2:4]) < 0.5 * v_at_hold
+    # The UAV was told (BYE stopped) and finished its run; it never held.
+    assert run.footers["uav"]["no_plan_holds"] == 0
