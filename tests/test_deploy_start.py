@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from dmpc_codegen.agents import make_agent
+from dmpc_codegen.agents.planner import Planner
 from dmpc_codegen.backends import solver_factory
 from dmpc_codegen.backends.base import failed_result
 from dmpc_codegen.config import config_from_dict
@@ -176,3 +177,20 @@ def test_a_failed_solve_with_no_plan_left_holds_the_vehicle_logs_and_counts_it(t
     assert np.hypot(*usv.true_state().x_b[2:4]) < 0.5 * v_at_hold
     # The UAV was told (BYE stopped) and finished its run; it never held.
     assert run.footers["uav"]["no_plan_holds"] == 0
+
+
+def test_a_planner_has_no_plan_left_n_steps_after_its_last_good_solve():
+    python = solver_factory("python", CONFIG)
+    planner = Planner(FailingAfter(python("distributed_usv", N), 1))
+    theta = {"x0": CONFIG.initial.x_b(), "x_other": np.tile(CONFIG.initial.x_h(), (N + 1, 1)),
+             "v_des": np.zeros(2)}
+    planner.solve(3, **theta)
+    assert not planner.exhausted
+    for step in range(4, 3 + N):  # the plan of step 3 has inputs for steps 3 … 3 + N − 1
+        planner.solve(step, **theta)
+        assert not planner.exhausted, step
+    planner.solve(3 + N, **theta)
+    assert planner.exhausted and planner.failures == N
+    never = Planner(FailingAfter(python("distributed_usv", N), 0))
+    never.solve(0, **theta)
+    assert never.exhausted  # no good plan at all

@@ -161,3 +161,21 @@ def test_usv_follows_its_velocity_setpoints():
         # The autopilot reaches each velocity set-point in one plant step (model inverse).
         assert true[2:4] == pytest.approx(target, abs=1e-3)
         assert target[0] > 0.5 and abs(target[1]) < 1e-6
+
+
+def test_start_state_reports_the_vehicle_and_keeps_offboard_through_the_handshake():
+    port = free_port()
+    with Autopilot("usv", port, offboard_loss_s=0.5) as sim:
+        vehicle = MavlinkVehicle("usv", CONFIG, MavlinkLink(f"udpin:127.0.0.1:{port}"))
+        vehicle.start()
+        deadline = time.monotonic() + 2.0  # 4 × the set-point timeout, at the HELLO period
+        while time.monotonic() < deadline:
+            state = vehicle.start_state()
+            time.sleep(0.1)
+        assert sim.mode == px4_custom_mode("OFFBOARD") and not vehicle.failed_safe
+        assert not any("failsafe" in text for _, text in sim.stats.events)
+        # x_b in ENU, as the autopilot's LOCAL_POSITION_NED (float32, ≤ 2 telemetry periods old).
+        true = sim.vehicle.true_state().x_b
+        assert state.shape == (4,)
+        assert state[:2] == pytest.approx(true[:2], abs=0.05)
+        vehicle.link.close()

@@ -115,6 +115,12 @@ def test_full_landing_on_mavlink_lands_like_the_simulator(mavlink_pair, tmp_path
     assert any("LAND commanded" in text for _, text in stats["uav"]["events"])
     assert any("-> OFFBOARD" in text for _, text in stats["usv"]["events"])
     assert stats["uav"]["latency_ms"]["median"] < 20.0
+    # The UAV started from where the USV's autopilot said the boat was (handshake), which
+    # is where the USV agent's own first row has it (it moves < 0.1 s + 0.5 s in between).
+    start = json.loads(pair.log("uav").read_text().splitlines()[0])["peer_start_state"]
+    usv_rows = (json.loads(line) for line in pair.log("usv").read_text().splitlines())
+    usv_first = next(row for row in usv_rows if row["type"] == "step")
+    assert abs(start[0] - usv_first["usv_x"]) < 1.0 and abs(start[1] - usv_first["usv_y"]) < 1.0
     print("bridge latency (set-point sent -> received by the simulated autopilot):",
           stats["uav"]["latency_ms"])
 
