@@ -24,7 +24,7 @@ from dmpc_codegen.backends.base import failed_result
 from dmpc_codegen.config import config_from_dict
 from dmpc_codegen.deploy.runner import AgentRunner, RunOptions
 from dmpc_codegen.deploy.transport import TransportCounters
-from dmpc_codegen.deploy.vehicle import simulated_uav, simulated_usv
+from dmpc_codegen.deploy.vehicle import SimulatedVehicle, simulated_uav, simulated_usv
 from dmpc_codegen.plants import UAVPlant, USVPlant
 from dmpc_codegen.plants.usv import USVState
 from dmpc_codegen.record.columns import UAV_COMMAND_NAMES
@@ -83,7 +83,7 @@ def run_pair(tmp_path, vehicles: dict, solvers: dict | None = None) -> Run:
     up, down = deque(), deque()
     links = {"uav": MemoryTransport("uav", up, down),
              "usv": MemoryTransport("usv", down, up, drop_steps={0})}
-    options = RunOptions(start_timeout_s=60.0, start_delay_s=0.2, silence_timeout_s=10.0,
+    options = RunOptions(start_timeout_s=60.0, start_delay_s=1.0, silence_timeout_s=10.0,
                          live_start_states=True)
     runners, footers, errors = {}, {}, []
     for role in ("uav", "usv"):
@@ -109,6 +109,26 @@ def run_pair(tmp_path, vehicles: dict, solvers: dict | None = None) -> Run:
     return Run({role: tmp_path / f"{role}.jsonl" for role in runners}, vehicles, footers)
 
 
+class RecordingVehicle(SimulatedVehicle):
+    """A simulated vehicle that records the order of the runner's start-up calls."""
+
+    def __init__(self, vehicle: SimulatedVehicle):
+        self.__dict__.update(vehicle.__dict__)
+        self.calls: list[str] = []
+
+    def standby(self) -> None:
+        self.calls.append("standby")
+
+    def start_state(self):
+        self.calls.append("start_state")
+        return super().start_state()
+
+    def apply(self, step, command) -> None:
+        if not self.calls or self.calls[-1] != "apply":
+            self.calls.append("apply")
+        super().apply(step, command)
+
+
 def first_uav_command(x_b: np.ndarray) -> np.ndarray:
     """The UAV agent's step-0 command, computed apart from any runner, against x_b."""
     agent = make_agent("uav", CONFIG, solver_factory("python", CONFIG), "distributed")
@@ -119,7 +139,7 @@ def first_uav_command(x_b: np.ndarray) -> np.ndarray:
 def test_the_uav_plans_its_first_step_against_where_the_usv_really_starts(tmp_path):
     # The USV's vehicle is not where initial.* says: 3 m east, 2 m south, already moving.
     x_b = CONFIG.initial.x_b() + np.array([3.0, -2.0, 0.4, 0.0])
-    usv = simulated_usv(CONFIG, USVPlant(CONFIG, USVState(x_b)))
+    usv = RecordingVehicle(simulated_usv(CONFIG, USVPlant(CONFIG, USVState(x_b))))
     run = run_pair(tmp_path, {"uav": simulated_uav(CONFIG), "usv": usv})
     uav_header, usv_header = run.records("uav", "header")[0], run.records("usv", "header")[0]
     assert uav_header["peer_start_state"] == x_b.tolist()
@@ -131,6 +151,10 @@ def test_the_uav_plans_its_first_step_against_where_the_usv_really_starts(tmp_pa
     assert logged == pytest.approx(first_uav_command(x_b), abs=1e-9)
     # ... and not the one assuming initial.* (which the agent did before wire v3).
     assert not np.allclose(logged, first_uav_command(CONFIG.initial.x_b()), atol=1e-3)
+    # The USV's vehicle was kept in standby with each HELLO and after the START (it starts
+    # the start delay later), up to its first command.
+    first_apply = usv.calls.index("apply")
+    assert usv.calls[first_apply - 1] == "standby" and "start_state" in usv.calls[:first_apply]
 
 
 class FailingAfter:

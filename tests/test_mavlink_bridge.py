@@ -163,13 +163,14 @@ def test_usv_follows_its_velocity_setpoints():
         assert target[0] > 0.5 and abs(target[1]) < 1e-6
 
 
-def test_start_state_reports_the_vehicle_and_keeps_offboard_through_the_handshake():
+def test_start_state_reports_the_vehicle_and_standby_keeps_offboard_through_the_handshake():
     port = free_port()
     with Autopilot("usv", port, offboard_loss_s=0.5) as sim:
         vehicle = MavlinkVehicle("usv", CONFIG, MavlinkLink(f"udpin:127.0.0.1:{port}"))
         vehicle.start()
         deadline = time.monotonic() + 2.0  # 4 × the set-point timeout, at the HELLO period
         while time.monotonic() < deadline:
+            vehicle.standby()  # what the runner calls with every HELLO and until the start
             state = vehicle.start_state()
             time.sleep(0.1)
         assert sim.mode == px4_custom_mode("OFFBOARD") and not vehicle.failed_safe

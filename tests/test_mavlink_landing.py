@@ -108,8 +108,9 @@ def test_full_landing_on_mavlink_lands_like_the_simulator(mavlink_pair, tmp_path
     assert summary["landed"] and reference["landed"]
     assert summary["safety_violation_steps"] == 0
     # Not the same landing: telemetry is up to half a step old, and the USV's velocity
-    # set-points act on that lagged velocity (measured here: 11.8 s against the simulator's
-    # 10.3 s at N = 20). Safe and landed is the claim; the time within 25 %.
+    # set-points act on that lagged velocity (measured here: 10.35 s against the simulator's
+    # 10.3 s at N = 20; 11.8 s before the agents kept OFFBOARD alive through the handshake
+    # and the start delay). Safe and landed is the claim; the time within 25 % (slow CI).
     assert abs(summary["landing_time_s"] - reference["landing_time_s"]) \
         < 0.25 * reference["landing_time_s"]
     assert any("LAND commanded" in text for _, text in stats["uav"]["events"])

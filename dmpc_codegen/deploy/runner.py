@@ -130,12 +130,22 @@ class AgentRunner:
         """Wait for the peer; lock the decoder and the encoder to the agreed session."""
         session = Handshake(self.role, config_digest(self.config, self.algorithm, self.options.live_start_states),
                             self.algorithm, self.transport, self.encoder, self.decoder,
-                            self.instance, self.options, self.vehicle.start_state,
-                            self.clock).run()
+                            self.instance, self.options, self._own_state, self.clock).run()
         self.encoder.session = session.session
         self.decoder.lock(session.session)
         self.agent.assume_other_state(session.peer_state)
         return session
+
+    def _own_state(self):
+        """This vehicle's start state, read for every HELLO/START; the wait is standby."""
+        self.vehicle.standby()
+        return self.vehicle.start_state()
+
+    def _standby_until(self, t0: float) -> None:
+        """The USV starts Δ after the START it got: its vehicle stays in standby till then."""
+        while (remaining := t0 - self.clock()) > 0:
+            self.vehicle.standby()
+            time.sleep(min(remaining, self.options.hello_period_s))
 
     def run(self) -> dict:
         """Handshake, loop, stop; returns the footer (also the log's last line)."""
@@ -146,6 +156,7 @@ class AgentRunner:
             self.log.open()
             self.log.write(self._header(t0_wall))
             self.last_heard = self.started = t0
+            self._standby_until(t0)
             self._loop(t0, t0_wall)
         except HandshakeError as exc:
             self.stop_reason, self.told_peer = "handshake_failed", exc.told_peer

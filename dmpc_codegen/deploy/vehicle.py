@@ -3,7 +3,8 @@
 A real autopilot bridge (MAVLink, ROS, ...) implements :class:`Vehicle`: ``read_state(step)``
 returns the latest estimate at the start of step ``step`` and ``apply(step, command)`` hands
 the command over, to be held until the next one; ``start_state()`` is what the handshake
-tells the other agent (UAV x_h, USV x_b, read now); ``hold(reason)`` ends the MPC's command
+tells the other agent (UAV x_h, USV x_b, read now), ``standby()`` keeps the vehicle as it is
+while the agent waits for the start; ``hold(reason)`` ends the MPC's command
 for good and makes the vehicle hold where it is (a MAVLink autopilot's hold mode). The simulated vehicles below wrap the plant
 of their one vehicle (:mod:`dmpc_codegen.plants`), as the paper's HIL tests simulated the
 boat: the plant advances one sample period per step of the agent's clock, holding the last
@@ -26,6 +27,11 @@ class Vehicle(Protocol):
 
     def start_state(self) -> np.ndarray:
         """The state the other agent assumes until this one's first message: x_h or x_b."""
+        ...
+
+    def standby(self) -> None:
+        """Called at least every 0.1 s while the agent waits for its peer and the start: keep
+        the vehicle as the take-over left it (a MAVLink autopilot needs set-points)."""
         ...
 
     def apply(self, step: int, command: np.ndarray) -> None: ...
@@ -94,6 +100,9 @@ class SimulatedVehicle:
         self._advance_to(step)
         if not self.held:
             self.command = np.array(command, dtype=float)
+
+    def standby(self) -> None:
+        """Nothing to keep alive: the plant only moves when the agent's steps advance it."""
 
     def hold(self, reason: str) -> None:
         self.held = self.held or reason

@@ -137,12 +137,17 @@ class MavlinkVehicle:
                               np.array([self._height(p[2]), v[2]]))
 
     def start_state(self) -> np.ndarray:
-        """x_h (UAV) or x_b (USV) now, for the handshake; called while the agent waits for its
-        peer, so it also streams the take-over's neutral set-point (the autopilot would
-        otherwise leave OFFBOARD on its set-point timeout before the first MPC command)."""
+        """x_h (UAV) or x_b (USV) now, in ENU, for the handshake."""
         state = self.read_state(-1)
-        self.apply(-1, np.zeros(3 if self.role == "uav" else 2))
         return np.array(state.x_h if self.role == "uav" else state, dtype=float)
+
+    def standby(self) -> None:
+        """While the agent waits for its peer and the start: stream the take-over's neutral
+        set-point, or the autopilot leaves OFFBOARD on its set-point timeout before the first
+        MPC command."""
+        self._drain()
+        self._check_health()
+        self.apply(-1, np.zeros(3 if self.role == "uav" else 2))
 
     def _height(self, altitude: float) -> float:
         t = self.telemetry
