@@ -6,7 +6,6 @@ import socket
 import subprocess
 import sys
 import threading
-import time
 from collections import deque
 from pathlib import Path
 
@@ -21,7 +20,6 @@ from dmpc_codegen.config import config_from_dict
 from dmpc_codegen.deploy.log import plan_of_record, plan_record
 from dmpc_codegen.deploy.merge import MergeError, read_log
 from dmpc_codegen.deploy.runner import LOG_FORMAT, AgentRunner, RunOptions
-from dmpc_codegen.deploy.transport import TransportCounters
 from dmpc_codegen.deploy.vehicle import simulated_vehicle
 from dmpc_codegen.export.channels import step_ns
 from dmpc_codegen.export.deployed import load_deployed
@@ -29,37 +27,12 @@ from dmpc_codegen.export.live import AgentFeed, LiveView
 from dmpc_codegen.export.mcap_file import export_mcap
 from dmpc_codegen.export.probe import Probe
 
+from .memory_link import MemoryLink
 from .test_live import connect, free_port
 
 ROOT = Path(__file__).resolve().parents[1]
 ROLES = ("uav", "usv")
 SETTINGS = {"horizon": 10, "outer_horizon": 10, "inner_horizon": 5, "duration_s": 1.5}
-
-
-class MemoryLink:
-    """One agent's end of an in-memory link (what ZenohTransport offers the runner)."""
-
-    def __init__(self, role: str, inbox: deque, outbox: deque):
-        self.role, self.peer = role, ROLES[1 - ROLES.index(role)]
-        self.inbox, self.outbox = inbox, outbox
-        self.counters, self.faults = TransportCounters(), None
-
-    def send(self, data: bytes, step) -> bool:
-        self.counters.sent += 1
-        self.send_control(data)
-        return True
-
-    def send_control(self, data: bytes) -> None:
-        self.outbox.append((time.time(), data))
-
-    def receive(self) -> list:
-        items = []
-        while self.inbox:
-            items.append(self.inbox.popleft())
-        return items
-
-    def close(self) -> None:
-        pass
 
 
 def run_pair(tmp_path, algorithm="distributed", observers=None) -> dict:

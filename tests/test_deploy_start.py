@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import threading
-import time
 from collections import deque
 from dataclasses import dataclass
 
@@ -23,46 +22,16 @@ from dmpc_codegen.backends import solver_factory
 from dmpc_codegen.backends.base import failed_result
 from dmpc_codegen.config import config_from_dict
 from dmpc_codegen.deploy.runner import AgentRunner, RunOptions
-from dmpc_codegen.deploy.transport import TransportCounters
 from dmpc_codegen.deploy.vehicle import SimulatedVehicle, simulated_uav, simulated_usv
 from dmpc_codegen.plants import UAVPlant, USVPlant
 from dmpc_codegen.plants.usv import USVState
 from dmpc_codegen.record.columns import UAV_COMMAND_NAMES
 
+from .memory_link import MemoryLink
+
 N = 10
 CONFIG = config_from_dict({"horizon": N, "outer_horizon": N, "inner_horizon": 5,
                            "duration_s": 2.0})
-
-
-class MemoryTransport:
-    """The Zenoh transport's interface over two in-memory queues; data frames sent at a step
-    in ``drop_steps`` are lost."""
-
-    def __init__(self, role: str, inbox: deque, outbox: deque, drop_steps=()):
-        self.role, self.peer = role, "usv" if role == "uav" else "uav"
-        self.inbox, self.outbox, self.drop_steps = inbox, outbox, set(drop_steps)
-        self.counters = TransportCounters()
-        self.faults = None
-
-    def send(self, data: bytes, step: int | None) -> bool:
-        self.counters.sent += 1
-        if step in self.drop_steps:
-            self.counters.lost += 1
-            return False
-        self.send_control(data)
-        return True
-
-    def send_control(self, data: bytes) -> None:
-        self.outbox.append((time.time(), data))
-
-    def receive(self) -> list:
-        items = []
-        while self.inbox:
-            items.append(self.inbox.popleft())
-        return items
-
-    def close(self) -> None:
-        pass
 
 
 @dataclass
@@ -81,8 +50,8 @@ def run_pair(tmp_path, vehicles: dict, solvers: dict | None = None) -> Run:
     step-0 plan is lost, so the UAV's step 0 surely ran on the handshake's start state (an
     in-memory link could otherwise deliver it within the same tick)."""
     up, down = deque(), deque()
-    links = {"uav": MemoryTransport("uav", up, down),
-             "usv": MemoryTransport("usv", down, up, drop_steps={0})}
+    links = {"uav": MemoryLink("uav", up, down),
+             "usv": MemoryLink("usv", down, up, drop_steps={0})}
     options = RunOptions(start_timeout_s=60.0, start_delay_s=1.0, silence_timeout_s=10.0,
                          live_start_states=True)
     runners, footers, errors = {}, {}, []
