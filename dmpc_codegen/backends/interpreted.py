@@ -57,7 +57,7 @@ class InterpretedSolver:
         if reason is not None:
             return failed_result(f"{self.qp.name}: {reason}", time.perf_counter() - start)
         # The binding directly: osqp.OSQP.solve also copies every info field into a namespace
-        # per call (≈ 5 % of a python-backend step), which nothing here reads.
+        # per call (3–4 % of a python-backend landing, profiled), which nothing here reads.
         self._native.solve()
         info, solution = self._native.info, self._native.solution
         x = solution.x  # the binding returns a fresh copy on every access
