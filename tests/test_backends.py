@@ -78,7 +78,8 @@ def test_cli_backend_choices_are_the_registry():
     from dmpc_codegen.cli import main
 
     def commands(group, path=()):
-        for name, command in group.commands.items():
+        for name in group.list_commands(None):
+            command = group.get_command(None, name)
             yield from (commands(command, path + (name,)) if hasattr(command, "commands")
                         else [(path + (name,), command)])
 

@@ -183,6 +183,36 @@ def test_M1_ctrl_c_during_simulate_stops_it_with_exit_130(tmp_path):
     assert not out.exists() and list(tmp_path.iterdir()) == [long]
 
 
+# Ctrl-C while the command's modules are still being imported (seconds on a loaded machine):
+# the child sends itself SIGINT from inside the first NumPy import, so no timing is involved.
+INTERRUPT_DURING_IMPORTS = """
+import os, signal, sys
+signal.signal(signal.SIGINT, signal.default_int_handler)  # what a terminal's Ctrl-C meets
+
+class InterruptOnImport:
+    def find_spec(self, name, path=None, target=None):
+        if name == "numpy":
+            sys.meta_path.remove(self)
+            os.kill(os.getpid(), signal.SIGINT)
+        return None
+
+sys.meta_path.insert(0, InterruptOnImport())
+from dmpc_codegen.cli import main
+main(sys.argv[1:], prog_name="dmpc-codegen")
+"""
+
+
+def test_M1_ctrl_c_during_start_up_imports_is_interrupted_exit_130(tmp_path):
+    """Was: a KeyboardInterrupt traceback through the imports, exit by SIGINT (or a
+    "Fatal Python error … finalizing" abort)."""
+    out = tmp_path / "run"
+    result = subprocess.run([sys.executable, "-c", INTERRUPT_DURING_IMPORTS, "simulate", NOMINAL,
+                             "--out", str(out), "--no-plots"], capture_output=True, text=True,
+                            timeout=120)
+    assert (result.returncode, result.stderr.strip()) == (130, "Interrupted."), result.stderr
+    assert result.stdout == "" and not out.exists()
+
+
 def test_simulate_takes_config_and_solver_dir_options(tmp_path, short):
     code, output = run_cli("simulate", "--config", short, "--solver-dir", tmp_path / "none",
                            "--out", tmp_path / "a", "--no-plots")
@@ -202,7 +232,7 @@ def test_simulate_takes_config_and_solver_dir_options(tmp_path, short):
 def test_every_option_has_help(path):
     command = main
     for name in path:
-        command = command.commands[name]
+        command = command.get_command(None, name)
     undocumented = [p.name for p in command.params
                     if isinstance(p, click.Option) and not p.help]
     assert undocumented == []
