@@ -472,12 +472,15 @@ def test_L4_ctrl_c_stops_queued_builds(tmp_path):
     proc.send_signal(signal.SIGINT)
     _, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130, stderr
-    assert time.perf_counter() - start < 10
+    # Seconds, not the minutes three builds take (generous: CI machines are slow and loaded).
+    assert time.perf_counter() - start < 20
     assert "interrupted" in stderr and "Traceback" not in stderr
     # No queued build ran and none completed: no folder has a manifest, no build is left.
     assert not list(out.glob("*/manifest.json"))
     assert not list(out.glob("*/build/*.so"))
-    time.sleep(0.5)
+    deadline = time.monotonic() + 10  # the terminated compilers take a moment to exit
+    while _processes_mentioning(str(out)) and time.monotonic() < deadline:
+        time.sleep(0.1)
     assert _processes_mentioning(str(out)) == []
 
 

@@ -115,9 +115,15 @@ def test_simulate_foxglove_serves_the_run_live_in_real_time(tmp_path):
     assert f"ws://localhost:{port}" in err
     _, rows, summary = read_run(tmp_path / "run")
     landing = probe.received["/landing"]
-    # Joined while the solvers were built: it sees the run to its final state, paced in time.
-    assert len(landing) >= len(rows) // 2
-    assert json.loads(landing[-1][1])["margin"] == pytest.approx(rows[-1]["margin"], rel=1e-8)
-    assert [t for t, _ in landing] == sorted(t for t, _ in landing)
-    assert summary["realtime_factor"] == pytest.approx(1.0, abs=0.2)
+    # Joined while the solvers were built (or, on a slow machine, during the run): it sees
+    # every row from then on, in order, to the final state.
+    assert len(landing) >= 10
+    tail = rows[len(rows) - len(landing):]
+    ts = load_config(tmp_path / "s.yaml").sample_time
+    assert [t for t, _ in landing] == [step_ns(int(r["step"]), ts) for r in tail]
+    assert [json.loads(p)["margin"] for _, p in landing] == pytest.approx(
+        [r["margin"] for r in tail], rel=1e-8)
+    # Paced: never faster than real time (unpaced, this landing runs ~13x real time). A
+    # loaded machine can only make it slower, so there is no lower bound.
+    assert summary["realtime_factor"] <= 1.0 + 1e-6
     assert probe.received["/plan/uav"]

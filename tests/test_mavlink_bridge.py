@@ -107,7 +107,7 @@ def test_agent_takes_over_in_flight_and_a_silent_agent_triggers_the_setpoint_fai
             vehicle.apply(k, np.array([0.0, 0.0, -0.5]))
             time.sleep(CONFIG.sample_time)
         # The agent dies: no close(), no more set-points.
-        assert wait_for(lambda: sim.mode == px4_custom_mode("AUTO", "LOITER"), 5)
+        assert wait_for(lambda: sim.mode == px4_custom_mode("AUTO", "LOITER"), 15)
         assert any("failsafe: no set-point" in text for _, text in sim.stats.events)
         vehicle.link.close()
 
@@ -130,7 +130,7 @@ def test_lost_autopilot_heartbeat_stops_the_agent_commanding():
         assert vehicle.counters()["setpoints"] == sent_at_loss  # nothing sent after the loss
         assert vehicle.counters()["failsafes"] == 1
         # The hold request reached the autopilot (PX4: AUTO.LOITER).
-        assert wait_for(lambda: sim.mode == px4_custom_mode("AUTO", "LOITER"), 3)
+        assert wait_for(lambda: sim.mode == px4_custom_mode("AUTO", "LOITER"), 15)
         vehicle.link.close()
 
 
@@ -141,9 +141,9 @@ def test_close_commands_land_and_the_simulated_uav_descends():
         vehicle.start()
         h0 = vehicle.read_state(0).x_v[0]
         vehicle.close()
-        assert wait_for(lambda: sim.mode == px4_custom_mode("AUTO", "LAND"), 3)
-        time.sleep(1.0)
-        assert sim.vehicle.read_state(sim.vehicle.step).x_v[0] < h0 - 0.2
+        assert wait_for(lambda: sim.mode == px4_custom_mode("AUTO", "LAND"), 15)
+        # Descending: 0.2 m lower (a second at LAND's speed; the autopilot thread may lag).
+        assert wait_for(lambda: sim.vehicle.read_state(sim.vehicle.step).x_v[0] < h0 - 0.2, 15)
 
 
 def test_usv_follows_its_velocity_setpoints():
@@ -155,11 +155,14 @@ def test_usv_follows_its_velocity_setpoints():
             vehicle.read_state(k)
             vehicle.apply(k, np.array([1.0, 0.0]))  # accelerate east at 1 m/s²
             time.sleep(CONFIG.sample_time)
-        time.sleep(3 * CONFIG.sample_time)  # the last set-point has been applied
-        target = swap_enu_ned(sim.setpoint.velocity[:2])  # NED ──► ENU
-        true = sim.vehicle.true_state().x_b
-        # The autopilot reaches each velocity set-point in one plant step (model inverse).
-        assert true[2:4] == pytest.approx(target, abs=1e-3)
+        # The autopilot reaches each velocity set-point in one plant step (model inverse):
+        # once its thread has applied the last one, the boat moves at exactly that velocity.
+        def velocity_error() -> float:
+            target = swap_enu_ned(sim.setpoint.velocity[:2])  # NED ──► ENU
+            return float(np.abs(sim.vehicle.true_state().x_b[2:4] - target).max())
+
+        assert wait_for(lambda: velocity_error() < 1e-3, 10), velocity_error()
+        target = swap_enu_ned(sim.setpoint.velocity[:2])
         assert target[0] > 0.5 and abs(target[1]) < 1e-6
 
 

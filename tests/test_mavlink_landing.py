@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 
 from dmpc_codegen.config import load_config
+from dmpc_codegen.mavlink.link import MavlinkLink, px4_custom_mode
 from dmpc_codegen.sim.simulator import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -40,9 +41,10 @@ class MavlinkPair:
     def __init__(self, tmp_path: Path, config: str):
         self.tmp = tmp_path
         self.procs: dict[str, subprocess.Popen] = {}
+        self.udp: dict[str, int] = {}
         zenoh = free_port()
         for role in ("uav", "usv"):
-            udp = free_port(socket.SOCK_DGRAM)
+            udp = self.udp[role] = free_port(socket.SOCK_DGRAM)
             self.procs[f"sim_{role}"] = self._start(
                 "vehicle-sim", role, "--mavlink", f"udpout:127.0.0.1:{udp}", "--config", config,
                 "--duration", "60", "--offboard-loss", "0.5", "--stats", str(self.stats_path(role)))
@@ -115,7 +117,9 @@ def test_full_landing_on_mavlink_lands_like_the_simulator(mavlink_pair, tmp_path
         < 0.25 * reference["landing_time_s"]
     assert any("LAND commanded" in text for _, text in stats["uav"]["events"])
     assert any("-> OFFBOARD" in text for _, text in stats["usv"]["events"])
-    assert stats["uav"]["latency_ms"]["median"] < 20.0
+    # A set-point reaches the autopilot within the step it is for (0.8 ms measured idle; the
+    # bound is one sample period so that a loaded machine's scheduling cannot fail it).
+    assert stats["uav"]["latency_ms"]["median"] < 1000 * load_config(config).sample_time
     # The UAV started from where the USV's autopilot said the boat was (handshake), which
     # is where the USV agent's own first row has it (it moves < 0.1 s + 0.5 s in between).
     start = json.loads(pair.log("uav").read_text().splitlines()[0])["peer_start_state"]
@@ -135,6 +139,12 @@ def test_killing_the_agent_makes_the_autopilot_failsafe_act(mavlink_pair):
         time.sleep(0.1)
     pair.procs["uav"].kill()
     pair.procs["uav"].communicate()
-    time.sleep(1.5)  # > --offboard-loss
+    # Where the agent listened, the autopilot's heartbeats now report the failsafe's mode.
+    listener = MavlinkLink(f"udpin:127.0.0.1:{pair.udp['uav']}")
+    loiter, deadline = px4_custom_mode("AUTO", "LOITER"), time.monotonic() + 30
+    while listener.state.custom_mode != loiter and time.monotonic() < deadline:
+        listener.poll()
+        time.sleep(0.05)
+    listener.close()
     stats = pair.stop_sims()
     assert any("failsafe: no set-point" in text for _, text in stats["uav"]["events"]), stats

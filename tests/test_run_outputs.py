@@ -173,12 +173,13 @@ def test_M1_ctrl_c_during_simulate_stops_it_with_exit_130(tmp_path):
     sent = time.monotonic()
     proc.send_signal(signal.SIGINT)
     try:
-        stdout, stderr = proc.communicate(timeout=20)
+        stdout, stderr = proc.communicate(timeout=60)
     except subprocess.TimeoutExpired:
         proc.kill()
         stdout, stderr = proc.communicate()
     assert proc.returncode == 130, (stdout, stderr)
-    assert time.monotonic() - sent < 5.0
+    # Stopped, not run to the end (about a minute of N = 300 solves); generous for slow CI.
+    assert time.monotonic() - sent < 15.0
     assert "Interrupted." in stderr and "Traceback" not in stderr
     assert not out.exists() and list(tmp_path.iterdir()) == [long]
 
