@@ -12,6 +12,7 @@ from collections.abc import Callable
 
 from ..config import SolverParams
 from ..errors import SolverError
+from ..problems import build_problem
 from ..qp import ParametricQP
 from .base import Solver, SolverFactory, SolveResult, SolveStatus
 from .interpreted import InterpretedSolver
@@ -19,6 +20,7 @@ from .piqp_solver import PIQPSolver
 
 
 def _compiled(qp: ParametricQP, settings: SolverParams | None, **options) -> Solver:
+    # The compiled backend needs the codegen stack (templates, CMake): loaded when chosen.
     from .compiled import CompiledSolver
     return CompiledSolver(qp, settings, **options)
 
@@ -63,8 +65,6 @@ def solver_factory(name: str, config, solver_dir=None) -> SolverFactory:
 
     ``solver_dir`` is where a generated backend finds ``<problem>_N<N>/`` folders.
     """
-    from ..problems import build_problem
-
     chosen = backend(name)
     options = {"generated_dir": solver_dir or "generated"} if chosen.generated else {}
 

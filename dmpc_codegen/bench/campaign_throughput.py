@@ -20,6 +20,7 @@ COLUMNS = ("executor", "workers", "runs", "wall (s)", "landings / min", "per-wor
 
 @contextmanager
 def _local_cluster(workers: int) -> Iterator:
+    # dask.distributed is an optional extra (`pip install -e '.[cluster]'`).
     from distributed import LocalCluster
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                       dashboard_address=None) as cluster:

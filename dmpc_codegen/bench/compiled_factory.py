@@ -13,6 +13,7 @@ from ..config import Config
 
 
 def generating_factory(config: Config, solver_dir=None):
+    # The compiled backend needs the codegen stack (templates, CMake): loaded when used.
     from ..backends.compiled import CompiledSolver
     from ..codegen.pipeline import generate_solver
     from ..problems import build_problem

@@ -30,6 +30,7 @@ from ..backends.base import SolveResult, failed_result, make_result
 from ..backends.osqp_status import osqp_status
 from ..backends.validation import evaluate_checked
 from ..config import Config, SolverParams
+from ..problems import build_problem
 from ..qp import INFINITY, ParametricQP
 
 
@@ -161,8 +162,6 @@ class CondensedSolver:
 
 def condensed_factory(config: Config, settings: SolverParams | None = None):
     """(problem name, N) ──► a CondensedSolver: the baseline's counterpart of solver_factory."""
-    from ..problems import build_problem
-
     def make(name: str, horizon: int) -> CondensedSolver:
         return CondensedSolver(build_problem(name, config, horizon), settings or config.solver)
 

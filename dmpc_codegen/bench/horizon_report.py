@@ -66,6 +66,7 @@ def write_outputs(data: dict, out_dir, command: str | None = None) -> dict:
     Each file is written beside its final name and renamed into place, so an interrupted
     run leaves the previous file, never half a new one.
     """
+    # matplotlib only when a figure is asked for.
     from .horizon_plots import plot_fig5, plot_scaling
 
     out = Path(out_dir)

@@ -26,6 +26,7 @@ def bench_zenoh(mode: str, listen: tuple[str, ...], peer: tuple[str, ...], port:
     """One-way latency (RTT/2) of trajectory frames: `loopback` runs both sides here; on two
     hosts run `echo --listen tcp/0.0.0.0:7450` on one and `ping --peer tcp/HOST:7450` on the
     other."""
+    # Zenoh only for this benchmark, not for every `bench` subcommand.
     from dmpc_codegen.deploy import latency
     from dmpc_codegen.deploy.transport import ZenohTransport
 

@@ -71,7 +71,7 @@ def read_yaml(path: Path) -> dict[str, Any]:
     """The top-level mapping of the YAML file ``path`` (one-line ConfigError otherwise)."""
     text = _read_text(path)
     try:
-        data = yaml.load(text, Loader=ConfigLoader)
+        data = yaml.load(text, Loader=ConfigLoader)  # a SafeLoader subclass: no objects
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark
         problem = " ".join(str(exc.problem).split())

@@ -16,6 +16,7 @@ _PART = re.compile(r"([A-Za-z_]\w*)|\[(\d+)\]")
 
 def apply_overrides(config: BaseModel, overrides: dict[str, Any]) -> Any:
     """``config`` with every ``"a.b[0].c": value`` of ``overrides`` set, validated again."""
+    # Import cycle: the loader imports the root model, which imports this module.
     from .loader import config_from_dict
 
     data = config.to_dict()

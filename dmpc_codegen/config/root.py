@@ -118,6 +118,7 @@ class Config(ConfigModel):
     def with_overrides(self, overrides: dict[str, Any]) -> Config:
         """A new, revalidated config with ``{"a.b": value, "comms.dropouts[0].start_s": 3.0}``
         applied; raises :class:`~dmpc_codegen.errors.ConfigError` naming the key."""
+        # Import cycle: overrides builds a Config through the loader, which imports this.
         from .overrides import apply_overrides
 
         return apply_overrides(self, overrides)

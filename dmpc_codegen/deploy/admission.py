@@ -143,7 +143,7 @@ class Decoder:
         except DecodeError as exc:
             self.counters[exc.reason] += 1
             raise
-        except Exception as exc:
+        except Exception as exc:  # no input may crash the agent: counted, then refused
             self.counters["malformed"] += 1
             raise DecodeError("malformed", f"undecodable: {exc}") from None
         self.counters["accepted"] += 1

@@ -102,7 +102,7 @@ class TransportCounters:
 
 
 def zenoh_config(listen: list[str], peers: list[str]):
-    import zenoh
+    import zenoh  # only the deployed agents need it: not on every import of deploy
 
     config = zenoh.Config()
     config.insert_json5("mode", json.dumps("peer"))
@@ -118,7 +118,7 @@ class ZenohTransport:
 
     def __init__(self, role: str, listen: list[str], peers: list[str],
                  faults: FaultInjector | None = None, prefix: str = "dmpc"):
-        import zenoh
+        import zenoh  # as in zenoh_config
 
         if role not in ROLES:
             raise DmpcError(f"role must be one of {ROLES}, got {role!r}")
@@ -136,7 +136,7 @@ class ZenohTransport:
         self.queue: deque[tuple[float, bytes]] = deque()
         try:
             self.session = zenoh.open(zenoh_config(listen, peers))
-        except Exception as exc:
+        except Exception as exc:  # zenoh raises its own ZError, with the reason
             raise TransportError(f"cannot open the Zenoh session (listen {listen}, peer "
                                  f"{peers}): {exc}") from None
         self.subscriber = self.session.declare_subscriber(f"{prefix}/{self.peer}", self._on_sample)
@@ -182,5 +182,5 @@ class ZenohTransport:
     def close(self) -> None:
         try:
             self.session.close()
-        except Exception:
+        except Exception:  # closing twice, or after the peer died, is fine
             pass

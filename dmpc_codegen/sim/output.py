@@ -64,7 +64,7 @@ def _write_files(folder: Path, config: Config, rows: list[dict], summary: RunSum
     _write_synced(folder / CONFIG, yaml.safe_dump(config.to_dict(), sort_keys=False))
     write_timeseries(folder / TIMESERIES, rows)
     if plots:
-        from .plots import plot_run
+        from .plots import plot_run  # matplotlib only when plotting
         plot_run(folder, config, rows, summary)
     _write_synced(folder / MARKER, "written by dmpc-codegen; this directory may be replaced\n")
 

@@ -109,6 +109,7 @@ def plot_run(run_dir: str | Path, config: Config, rows: list[dict],
             plt.close(fig)
             partial.unlink(missing_ok=True)
         paths.append(run_dir / name)
+    # The 3-D view is drawn by export's module (shared with `export`, a layer above sim).
     from ..export.plots import plot_view_3d
     paths.append(plot_view_3d(run_dir, config, rows, summary))
     return paths
