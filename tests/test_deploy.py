@@ -357,7 +357,10 @@ def test_H3_forged_frames_and_a_restarted_usv_cost_no_real_message(pairs, tmp_pa
                                   "--log", str(old_log)], cwd=ROOT, stderr=subprocess.PIPE, text=True)
     session, publisher = _forger(port)
     try:
-        time.sleep(1.0)
+        deadline = time.monotonic() + 30  # the UAV's subscription has reached the forger
+        while not publisher.matching_status.matching:
+            assert time.monotonic() < deadline, "the forger never saw the UAV's subscriber"
+            time.sleep(0.05)
         step = pair.rows("uav")[-1]["step"] + 1
         plan = TrajectoryMessage("usv", step, np.zeros((21, 4)))
         forged = bytearray(Encoder("usv", session=session_id).encode(plan)[:-4])

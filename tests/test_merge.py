@@ -164,3 +164,31 @@ def test_M4_plot_merge_of_damaged_logs_is_a_one_line_error(tmp_path, landing, da
     assert output.startswith("Error: ") and output.count("\n") == 1, output
     assert message in output
     assert not (tmp_path / "run").exists()
+
+
+def _realistic_link(records, receiver_misses=()):
+    """Step k's message arrives at k + 1; none at step 0, none sent in the final state row;
+    the receiver's rows in ``receiver_misses`` got nothing."""
+    steps = [r for r in records if r["type"] == "step"]
+    for r in steps:
+        r["rx"] = int(r["step"] > 0 and r["step"] not in receiver_misses)
+    steps[-1]["tx"] = 0
+
+
+def test_a_late_senders_last_message_is_not_counted_lost(tmp_path, landing):
+    """On a loaded machine the USV ran its step L - 1 after the UAV's last tick L: that
+    message found the UAV stopped (it was counted as lost: the CI flake of test_H3)."""
+    last = landing.rows[-1]["step"]
+    _, _, summary = merge_logs(*write_logs(
+        tmp_path, landing, uav_edit=lambda r: _realistic_link(r, receiver_misses={last}),
+        usv_edit=_realistic_link))
+    usv_to_uav = summary["deployment"]["links"]["usv_to_uav"]
+    assert usv_to_uav == {"sent": last, "lost": 0, "injected": 0, "delivered": last - 1,
+                          "after_receiver_stopped": 1}
+    assert summary["messages_lost"] == 0
+    # A message missing mid-run is still a loss.
+    _, _, summary = merge_logs(*write_logs(
+        tmp_path, landing, uav_edit=lambda r: _realistic_link(r, receiver_misses={50, last}),
+        usv_edit=_realistic_link))
+    assert summary["deployment"]["links"]["usv_to_uav"]["lost"] == 1
+    assert summary["messages_lost"] == 1

@@ -205,15 +205,19 @@ def merged_rows(uav: dict, usv: dict, config) -> list[dict]:
 
 
 def _link(sender: list[dict], receiver: list[dict]) -> dict:
-    """Counts of one direction. A message sent at step k is due at k + 1: one due after the
-    receiver's last step found nobody listening, and is not counted as lost by the link."""
+    """Counts of one direction. A message sent at step k is due at k + 1, but a sender may
+    run up to one step late (its loop skips the ticks that have passed, never more), so one
+    sent in the receiver's last two steps may find it stopped: such a message is not counted
+    as lost by the link. (Counting only the last step made a late sender's final message a
+    loss on a loaded machine.)"""
     last = max(r["step"] for r in receiver)
     tx = sum(r.get("tx", 0) for r in sender)
-    tx_due = sum(r.get("tx", 0) for r in sender if r["step"] < last)
+    tx_due = sum(r.get("tx", 0) for r in sender if r["step"] < last - 1)
     dropped = sum(r.get("dropped", 0) for r in sender)
     rx = sum(r.get("rx", 0) for r in receiver)
-    return {"sent": tx + dropped, "lost": dropped + max(tx_due - rx, 0), "injected": dropped,
-            "delivered": rx, "after_receiver_stopped": tx - tx_due}
+    lost = max(tx_due - rx, 0)
+    return {"sent": tx + dropped, "lost": dropped + lost, "injected": dropped,
+            "delivered": rx, "after_receiver_stopped": tx - rx - lost}
 
 
 def _deployment(uav: dict, usv: dict, rows: list[dict], links: dict) -> dict:
