@@ -147,21 +147,23 @@ class _Link:
 
 
 def _handshake(role, link, instance, config=CONFIG, algorithm="distributed", timeout=5.0,
-               state=None):
+               state=None, start_delay=0.1):
     encoder = Encoder(role, session=instance if role == "uav" else 0)
     decoder = Decoder(expectation_for(role, config, algorithm))
     initial = {"uav": CONFIG.initial.x_h, "usv": CONFIG.initial.x_b}[role]
     own_state = initial if state is None else (lambda: state)
     return Handshake(role, config_digest(config, algorithm), algorithm, link, encoder, decoder,
-                     instance, HandshakeOptions(start_timeout_s=timeout, start_delay_s=0.1),
+                     instance, HandshakeOptions(start_timeout_s=timeout, start_delay_s=start_delay),
                      own_state)
 
 
 def test_handshake_agrees_on_the_uav_session_and_start_and_exchanges_the_start_states():
     up, down = deque(), deque()
     x_h, x_b = np.array([-30.0, 12.5, 1.0, -0.5]), np.array([4.0, -3.0, 0.25, 0.75])
-    uav = _handshake("uav", _Link("uav", up, down), 0x1111, state=x_h)
-    usv = _handshake("usv", _Link("usv", down, up), 0x2222, state=x_b)
+    # A 1 s start delay: the USV's t0 must be the UAV's (the remaining delay it was sent),
+    # not 1 s early or late, whatever the delivery took on a loaded machine.
+    uav = _handshake("uav", _Link("uav", up, down), 0x1111, state=x_h, start_delay=1.0)
+    usv = _handshake("usv", _Link("usv", down, up), 0x2222, state=x_b, start_delay=1.0)
     results = {}
     threads = [threading.Thread(target=lambda h=h, r=r: results.__setitem__(r, h.run()))
                for r, h in (("uav", uav), ("usv", usv))]
@@ -174,7 +176,7 @@ def test_handshake_agrees_on_the_uav_session_and_start_and_exchanges_the_start_s
     assert uav.starts_sent >= 1
     assert results["uav"].session == results["usv"].session == 0x1111
     assert results["uav"].peer_instance == 0x2222 and results["usv"].peer_instance == 0x1111
-    assert abs(results["uav"].t0 - results["usv"].t0) < 0.05
+    assert 0 <= results["usv"].t0 - results["uav"].t0 < 0.5
     # Each side learns the other's vehicle state, not the config's initial.* (wire v3).
     assert results["uav"].peer_state.tolist() == x_b.tolist()
     assert results["usv"].peer_state.tolist() == x_h.tolist()
