@@ -189,6 +189,24 @@ def test_a_non_finite_start_state_is_rejected_as_such():
     assert decoder.accept(hello) is None and decoder.counters["non_finite"] == 1
 
 
+@pytest.mark.parametrize("state", [(1e300, 0.0, 0.0, 0.0), (0.0, -2e4, 0.0, 0.0),
+                                   (0.0, 0.0, 0.0, 1e3)])
+def test_review_a_start_state_beyond_the_config_bounds_is_refused_not_assumed(state):
+    """A forged or garbled HELLO/START with a finite but absurd state (beyond |p| <= 1e4 m,
+    |v| <= 100 m/s, the bounds initial.* must meet) was admitted and the peer planned
+    against it."""
+    digest = config_digest(CONFIG, "distributed")
+    hello = Encoder("usv").control(Hello(digest, "distributed", 7, state))
+    decoder = Decoder(expectation_for("uav", CONFIG, "distributed"))
+    assert decoder.accept(hello) is None and decoder.counters["out_of_range"] == 1
+    start = Encoder("uav", session=0x1111).control(Start(0.5, 7, state))
+    usv = Decoder(expectation_for("usv", CONFIG, "distributed"))
+    assert usv.accept(start) is None and usv.counters["out_of_range"] == 1
+    inside = (1e4, -1e4, 100.0, -100.0)  # the bounds themselves are valid states
+    assert Decoder(expectation_for("uav", CONFIG, "distributed")).accept(
+        Encoder("usv").control(Hello(digest, "distributed", 7, inside))).message.state == inside
+
+
 def test_H3_a_restarted_uav_finds_the_usv_in_another_session():
     inbox = deque([(0.0, Encoder("usv", session=0x1111).encode(
         TrajectoryMessage("usv", 40, np.zeros((21, 4)))))])

@@ -47,6 +47,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..agents.messages import InputMessage, StateMessage, TrajectoryMessage, message_step
+from ..config.fields import MAX_POSITION_M, MAX_SPEED_MS
 
 MAGIC = b"DM"
 VERSION = 3
@@ -80,8 +81,8 @@ BYE_REASONS = {1: "landed", 2: "duration", 3: "stopped", 4: "config_differs",
 _CONTROL = {Kind.HELLO: struct.Struct(f"<{CONFIG_DIGEST_BYTES}sBI{START_STATE_DIM}d"),
             Kind.START: struct.Struct(f"<dI{START_STATE_DIM}d"), Kind.BYE: struct.Struct("<B")}
 
-REASONS = ("malformed", "version", "auth", "wrong_size", "non_finite", "sender", "session",
-           "duplicate", "replay", "beyond_window", "stale", "future")
+REASONS = ("malformed", "version", "auth", "wrong_size", "non_finite", "out_of_range", "sender",
+           "session", "duplicate", "replay", "beyond_window", "stale", "future")
 """Why a frame is rejected: each is a counter key of the receiving decoder."""
 
 
@@ -316,6 +317,11 @@ def control_record(frame: Frame):
         values, state = values[:-START_STATE_DIM], values[-START_STATE_DIM:]
         if not np.all(np.isfinite(state)):
             raise DecodeError("non_finite", f"{kind.name.lower()} start state {state}", frame)
+        # The bounds a config's initial.* must meet: a state no config could hold is not assumed.
+        if max(map(abs, state[:2])) > MAX_POSITION_M or max(map(abs, state[2:])) > MAX_SPEED_MS:
+            raise DecodeError("out_of_range", f"{kind.name.lower()} start state {state} beyond "
+                                              f"|p| <= {MAX_POSITION_M:g} m, |v| <= {MAX_SPEED_MS:g} m/s",
+                              frame)
     if kind == Kind.HELLO:
         codes = {v: k for k, v in ALGORITHM_CODES.items()}
         if values[1] not in codes:
