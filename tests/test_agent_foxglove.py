@@ -2,6 +2,7 @@
 export to MCAP as 3-D plan lines, and ``agent --foxglove`` serving its own channels."""
 
 import json
+import re
 import socket
 import subprocess
 import sys
@@ -237,3 +238,30 @@ def test_a_damaged_plan_record_is_refused_naming_its_line(tmp_path, record, mess
     path.write_text("\n".join(map(json.dumps, lines)) + "\n")
     with pytest.raises(MergeError, match=f"^{path}:3: plan record.*{message}"):
         read_log(path)
+
+
+def _plan(step, start, xyz=((0.0, 0.0, 1.0),)):
+    return {"type": "plan", "step": step, "start": start, "xyz": [list(p) for p in xyz]}
+
+
+@pytest.mark.parametrize("plans, line, message", [
+    ([_plan(-5, 0)], 3, "start 0 and step -5 are not 0 <= start <= step"),
+    ([_plan(10**15, 0)], 3, "step 1000000000000000 are not"),
+    ([_plan(0, 3)], 3, "start 3 and step 0 are not"),
+    ([_plan(0, 0, [(float("nan"), 0.0, 1.0)])], 3, "non-finite coordinate"),
+    ([_plan(0, 0, [(0.0, 0.0, float("inf"))])], 3, "non-finite coordinate"),
+    ([_plan(1, 1), _plan(1, 1)], 4, "of step 1 after one of step 1: plan steps must increase"),
+])
+def test_review_plan_records_out_of_order_or_non_finite_are_refused(tmp_path, plans, line,
+                                                                     message):
+    """Negative, runaway or duplicated plan steps, a start after its step and NaN/inf
+    coordinates were read and exported silently (drawn as a plan in force, or never)."""
+    path = tmp_path / "uav.jsonl"
+    lines = [{"type": "header", "format": LOG_FORMAT, "role": "uav"},
+             {"type": "step", "step": 0}, *plans, {"type": "step", "step": 1}]
+    path.write_text("\n".join(map(json.dumps, lines)) + "\n")
+    with pytest.raises(MergeError, match=f"^{re.escape(str(path))}:{line}: plan record.*{message}"):
+        read_log(path)
+    usv_plan = _plan(0, 0, [(0.0, 0.0, None)])  # a USV plan has no heights: still valid
+    path.write_text("\n".join(map(json.dumps, lines[:2] + [usv_plan] + lines[-1:])) + "\n")
+    assert np.isnan(read_log(path)["plans"][0][2][0, 2])

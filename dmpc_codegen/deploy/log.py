@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..config import MAX_STEPS
 from ..errors import DmpcError
 
 LOG_FORMAT = "dmpc-agent-log/1"
@@ -53,12 +54,19 @@ def plan_of_record(record: dict) -> tuple[int, int, np.ndarray]:
     for key in ("step", "start"):
         if not isinstance(record.get(key), int) or isinstance(record.get(key), bool):
             raise ValueError(f"plan record without an integer {key!r}")
+    if not 0 <= record["start"] <= record["step"] <= MAX_STEPS:
+        # A plan starts at or before the step that emitted it (cascade: its outer start).
+        raise ValueError(f"plan record's start {record['start']} and step {record['step']} "
+                         f"are not 0 <= start <= step <= {MAX_STEPS}")
     try:
         points = np.array(record.get("xyz"), dtype=float)
     except (TypeError, ValueError):
         points = None
     if points is None or points.ndim != 2 or points.shape[1] != 3 or not len(points):
         raise ValueError("plan record's 'xyz' is not a list of [x, y, h] points")
+    # Only a height may be absent (null: the USV plans none); nothing else non-finite.
+    if not (np.isfinite(points[:, :2]).all() and not np.isinf(points[:, 2]).any()):
+        raise ValueError("plan record's 'xyz' holds a non-finite coordinate")
     return record["step"], record["start"], points
 
 

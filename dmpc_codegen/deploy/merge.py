@@ -86,6 +86,9 @@ def read_log(path: str | Path) -> dict:
                 plans.append(plan_of_record(record))
             except ValueError as exc:
                 raise MergeError(f"{path}:{number}: {exc}") from None
+            if len(plans) > 1 and plans[-1][0] <= plans[-2][0]:
+                raise MergeError(f"{path}:{number}: plan record of step {plans[-1][0]} after "
+                                 f"one of step {plans[-2][0]}: plan steps must increase")
         elif kind == "footer":
             footer = record
     if header is None or header.get("format") != LOG_FORMAT:
