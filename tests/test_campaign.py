@@ -351,6 +351,12 @@ def test_compiled_campaign_generates_each_solver_set_once_and_lands_like_python(
         for solver in ("centralized_N10", "vertical_N10"):
             manifest = json.loads((out / "solvers" / name / solver / "manifest.json").read_text())
             assert manifest["config_hash"].startswith(name)
+    # What a node without the shared folder runs: the same sets, found up to date here.
+    made = CliRunner().invoke(main, ["campaign", "solvers", str(spec), "--solver-dir",
+                                     str(out / "solvers"), "--jobs", "1"])
+    assert made.exit_code == 0, made.output
+    assert "2 solver sets" in made.output and "up to date" in made.output
+    assert f"4 solvers ready in {out / 'solvers'}" in made.output
     # A worker process finds the sets through --solver-dir (up to date: nothing rebuilt).
     pooled = tmp_path / "pooled"
     result = CliRunner().invoke(main, args + ["--out", str(pooled), "--workers", "1",
