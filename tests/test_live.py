@@ -11,7 +11,7 @@ import pytest
 
 from dmpc_codegen.config import load_config
 from dmpc_codegen.errors import DmpcError
-from dmpc_codegen.export.channels import step_ns, topics
+from dmpc_codegen.export.channels import STATIC_REPEAT_STEPS, step_ns, topics
 from dmpc_codegen.export.live import LiveView, RealTimeFeed
 from dmpc_codegen.export.probe import Probe
 from dmpc_codegen.sim.output import read_run
@@ -36,22 +36,53 @@ def view():
     live.close()
 
 
+WARM_UP_STEP = 10_000
+"""Steps of the rows sent until the subscription is live: never one of the test's steps."""
+
+
+def until(condition, timeout: float = 60.0) -> bool:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.02)
+    return True
+
+
+def subscribed(view, probe: Probe, ts: float) -> None:
+    """Warm-up rows until one arrives: the server takes the probe's subscription in its own
+    time (a loaded machine took longer than the probe's 0.2 s) and drops messages until then."""
+    for i in range(1200):
+        view.submit(row(WARM_UP_STEP + i, ts))
+        if until(lambda: probe.received["/tf"], timeout=0.05):
+            return
+    raise AssertionError("the probe's subscription never became live")
+
+
 def test_live_server_delivers_the_run_to_a_loopback_client(view):
     ts = view.config.sample_time
     wanted = {"/tf", "/landing", "/uav/command", "/scene"}
     assert set(topics(plans=False)) >= wanted
     probe = Probe(view.port, wanted)
+    stamps = [step_ns(k, ts) for k in range(25)]
+
+    def of_the_rows(topic):
+        return [(t, p) for t, p in probe.received[topic] if t in stamps]
+
     try:
+        subscribed(view, probe, ts)
+        scenes = len(probe.received["/scene"])
         rows = [row(k, ts) for k in range(25)]
         for r in rows:
             view.submit(r)
-        assert probe.wait_for({"/tf": 25, "/landing": 25, "/uav/command": 25, "/scene": 1})
+        assert until(lambda: all(len(of_the_rows(t)) == 25 for t in ("/tf", "/landing", "/uav/command")))
+        # The scene again within STATIC_REPEAT_STEPS rows, for a viewer that joined late.
+        assert STATIC_REPEAT_STEPS <= len(rows) and len(probe.received["/scene"]) > scenes
     finally:
         probe.close()
-    landing = [json.loads(p) for _, p in probe.received["/landing"]]
-    assert [m["margin"] for m in landing] == [r["margin"] for r in rows]
-    assert [t for t, _ in probe.received["/tf"]] == [step_ns(k, ts) for k in range(25)]
-    assert len(probe.received["/scene"]) == 2  # repeated for viewers that join late
+    landing = [json.loads(p)["margin"] for _, p in of_the_rows("/landing")]
+    assert landing == [r["margin"] for r in rows]
+    assert [t for t, _ in of_the_rows("/tf")] == stamps
 
 
 def test_real_time_feed_paces_the_loop_to_the_sample_period(view):

@@ -161,8 +161,10 @@ def test_M6_failed_solves_and_fallbacks_show_and_strict_exits_1(tmp_path, short)
 def test_M1_ctrl_c_during_simulate_stops_it_with_exit_130(tmp_path):
     """OSQP catches SIGINT during a solve; the run must stop anyway, and write nothing."""
     long = tmp_path / "long.yaml"
-    long.write_text(f"extends: {NOMINAL}\nhorizon: 300\nduration_s: 60.0\n"
-                    "initial: {usv: {position: [40.0, 0.0]}}\n")
+    # Far enough that the landing takes minutes of N = 300 solves, however fast the machine
+    # (at 40 m it ended inside the sleep below once the simulation got faster).
+    long.write_text(f"extends: {NOMINAL}\nhorizon: 300\nduration_s: 600.0\n"
+                    "initial: {usv: {position: [400.0, 0.0]}}\n")
     out = tmp_path / "run"
     proc = subprocess.Popen([sys.executable, "-m", "dmpc_codegen.cli", "simulate", str(long),
                              "--algorithm", "distributed", "--out", str(out), "--no-plots"],
@@ -178,7 +180,7 @@ def test_M1_ctrl_c_during_simulate_stops_it_with_exit_130(tmp_path):
         proc.kill()
         stdout, stderr = proc.communicate()
     assert proc.returncode == 130, (stdout, stderr)
-    # Stopped, not run to the end (about a minute of N = 300 solves); generous for slow CI.
+    # Stopped, not run to the end (minutes of N = 300 solves); generous for slow CI.
     assert time.monotonic() - sent < 15.0
     assert "Interrupted." in stderr and "Traceback" not in stderr
     assert not out.exists() and list(tmp_path.iterdir()) == [long]

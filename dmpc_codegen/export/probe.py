@@ -13,6 +13,8 @@ import time
 MESSAGE_DATA = 0x01
 """Binary opcode of a message: u8 opcode, u32 subscription id, u64 log time (LE), payload."""
 SUBPROTOCOL = "foxglove.sdk.v1"
+READY_TIMEOUT_S = 30.0
+"""Connecting and subscribing take well under a second; this much is for a loaded machine."""
 
 
 class Probe:
@@ -25,7 +27,7 @@ class Probe:
         self._stop = threading.Event()
         self.thread = threading.Thread(target=self._run, name="foxglove-probe", daemon=True)
         self.thread.start()
-        if not self.ready.wait(10) or self.error:
+        if not self.ready.wait(READY_TIMEOUT_S) or self.error:
             raise RuntimeError(f"probe could not subscribe to {sorted(self.topics)}: {self.error}")
 
     def _run(self) -> None:
@@ -41,7 +43,7 @@ class Probe:
         async with websockets.connect(self.url, subprotocols=[SUBPROTOCOL]) as ws:
             channels: dict[int, str] = {}
             while set(channels.values()) < self.topics:
-                message = json.loads(await asyncio.wait_for(ws.recv(), 10))
+                message = json.loads(await asyncio.wait_for(ws.recv(), READY_TIMEOUT_S))
                 if message.get("op") == "advertise":
                     channels.update({c["id"]: c["topic"] for c in message["channels"]})
             wanted = [c for c, topic in channels.items() if topic in self.topics]
@@ -63,7 +65,7 @@ class Probe:
                     sub, stamp = struct.unpack_from("<IQ", data, 1)
                     self.received[by_sub[sub]].append((stamp, data[13:]))
 
-    def wait_for(self, counts: dict[str, int], timeout: float = 10.0) -> bool:
+    def wait_for(self, counts: dict[str, int], timeout: float = 60.0) -> bool:
         """True once every topic holds at least its count of messages."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
