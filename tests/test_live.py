@@ -77,7 +77,7 @@ def test_live_server_delivers_the_run_to_a_loopback_client(view):
             view.submit(r)
         assert until(lambda: all(len(of_the_rows(t)) == 25 for t in ("/tf", "/landing", "/uav/command")))
         # The scene again within STATIC_REPEAT_STEPS rows, for a viewer that joined late.
-        assert STATIC_REPEAT_STEPS <= len(rows) and len(probe.received["/scene"]) > scenes
+        assert len(rows) >= STATIC_REPEAT_STEPS and len(probe.received["/scene"]) > scenes
     finally:
         probe.close()
     landing = [json.loads(p)["margin"] for _, p in of_the_rows("/landing")]
