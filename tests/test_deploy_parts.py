@@ -207,6 +207,19 @@ def test_review_a_start_state_beyond_the_config_bounds_is_refused_not_assumed(st
         Encoder("usv").control(Hello(digest, "distributed", 7, inside))).message.state == inside
 
 
+@pytest.mark.parametrize("state, reason", [((float("nan"), 0.0, 0.0, 0.0), "non_finite"),
+                                           ((5e4, 0.0, 0.0, 0.0), "out_of_range")])
+def test_review_a_peer_whose_start_state_is_refused_is_named_not_called_unheard(state, reason):
+    """A USV whose vehicle reports an unusable start state: every HELLO is refused, and the
+    UAV said "no USV agent heard (check --peer/--listen)" — the wrong fix to look for."""
+    usv = Encoder("usv").control(Hello(config_digest(CONFIG, "distributed"), "distributed", 7,
+                                       state))
+    inbox = deque([(0.0, usv)] * 3)
+    with pytest.raises(HandshakeError, match=rf"^the USV agent's start state is refused "
+                                             rf"\({reason}, 3 frame\(s\)\): its vehicle reports"):
+        _handshake("uav", _Link("uav", inbox, deque()), 0x3333, timeout=0.5).run()
+
+
 def test_H3_a_restarted_uav_finds_the_usv_in_another_session():
     inbox = deque([(0.0, Encoder("usv", session=0x1111).encode(
         TrajectoryMessage("usv", 40, np.zeros((21, 4)))))])

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..config.fields import MAX_POSITION_M, MAX_SPEED_MS
 from ..errors import DmpcError
 from .admission import Decoder, Packet
 from .codec import Bye, Encoder, Hello, Start
@@ -177,5 +178,11 @@ class Handshake:
                     "give both agents the same --key-file")
         if counts["version"]:
             return f"the {self.peer} agent speaks another wire version; run the same release on both"
+        refused = {r: counts[r] for r in ("non_finite", "out_of_range") if counts[r]}
+        if refused:
+            return (f"the {self.peer} agent's start state is refused ("
+                    + ", ".join(f"{r}, {n} frame(s)" for r, n in refused.items())
+                    + f"): its vehicle reports a state that is not finite or beyond "
+                      f"|p| <= {MAX_POSITION_M:g} m, |v| <= {MAX_SPEED_MS:g} m/s; check its telemetry")
         return (f"no {self.peer} agent heard within {self.options.start_timeout_s:g} s "
                 "(check --peer/--listen)")
