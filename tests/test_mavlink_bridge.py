@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import socket
+import subprocess
+import sys
 import threading
 import time
 
@@ -12,7 +14,7 @@ import pytest
 from dmpc_codegen.config import load_config
 from dmpc_codegen.mavlink.autopilot_sim import SimAutopilot
 from dmpc_codegen.mavlink.frames import swap_enu_ned
-from dmpc_codegen.mavlink.link import MavlinkLink, mavlink, px4_custom_mode
+from dmpc_codegen.mavlink.link import MavlinkError, MavlinkLink, mavlink, px4_custom_mode
 from dmpc_codegen.mavlink.setpoints import (UAV_ACCELERATION_MASK, USV_VELOCITY_MASK,
                                             uav_command, uav_setpoint, usv_setpoint)
 from dmpc_codegen.mavlink.vehicle import MavlinkOptions, MavlinkVehicle
@@ -183,3 +185,18 @@ def test_start_state_reports_the_vehicle_and_standby_keeps_offboard_through_the_
         assert state.shape == (4,)
         assert state[:2] == pytest.approx(true[:2], abs=0.05)
         vehicle.link.close()
+
+
+def test_review_a_serial_autopilot_path_opens_or_is_a_one_line_error(tmp_path):
+    """`--vehicle mavlink:/dev/ttyUSB0` (the serial link of a real drone) died with
+    ModuleNotFoundError: pyserial was not a dependency; `vehicle-sim --mavlink` with a bad
+    connection printed a traceback."""
+    device = str(tmp_path / "no-such-tty")
+    with pytest.raises(MavlinkError, match=f"^--vehicle mavlink:{device}: cannot open .*could "
+                                           "not open port"):
+        MavlinkLink(device)
+    result = subprocess.run([sys.executable, "-m", "dmpc_codegen.cli", "vehicle-sim", "uav",
+                             "--mavlink", device], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2, result.stderr
+    assert result.stderr.startswith(f"Error: --mavlink {device}: cannot open (")
+    assert len(result.stderr.splitlines()) == 1

@@ -25,7 +25,7 @@ from ..models import attitude_commands, usv
 from ..config import Config
 from ..deploy.vehicle import simulated_vehicle
 from .frames import swap_enu_ned
-from .link import PX4_MAIN, PX4_SUB, px4_custom_mode, px4_mode_name
+from .link import PX4_MAIN, PX4_SUB, MavlinkError, px4_custom_mode, px4_mode_name
 from .setpoints import Setpoint, uav_command
 
 mavlink = mavutil.mavlink
@@ -60,8 +60,11 @@ class SimAutopilot:
         self.vehicle = simulated_vehicle(role, config)
         self.usv_model = usv(config)
         """The boat's discretized model, inverted to follow velocity set-points."""
-        self.master = mavutil.mavlink_connection(connection, source_system=1 if role == "uav" else 2,
-                                                 source_component=1)
+        try:
+            self.master = mavutil.mavlink_connection(
+                connection, source_system=1 if role == "uav" else 2, source_component=1)
+        except (OSError, ValueError) as exc:
+            raise MavlinkError(f"--mavlink {connection}: cannot open ({exc})") from None
         self.offboard_loss_s = offboard_loss_s
         self.mode = px4_custom_mode("POSCTL")
         self.intervals = {mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED: DEFAULT_INTERVAL_S,
