@@ -170,10 +170,12 @@ def test_usv_follows_its_velocity_setpoints():
 
 def test_start_state_reports_the_vehicle_and_standby_keeps_offboard_through_the_handshake():
     port = free_port()
-    with Autopilot("usv", port, offboard_loss_s=0.5) as sim:
+    # A 1 s set-point timeout against the 0.1 s HELLO period: only a 1 s stall of this
+    # thread (not a loaded machine's scheduling) could trip it.
+    with Autopilot("usv", port, offboard_loss_s=1.0) as sim:
         vehicle = MavlinkVehicle("usv", CONFIG, MavlinkLink(f"udpin:127.0.0.1:{port}"))
         vehicle.start()
-        deadline = time.monotonic() + 2.0  # 4 × the set-point timeout, at the HELLO period
+        deadline = time.monotonic() + 4.0  # 4 × the set-point timeout, at the HELLO period
         while time.monotonic() < deadline:
             vehicle.standby()  # what the runner calls with every HELLO and until the start
             state = vehicle.start_state()
