@@ -27,7 +27,9 @@ from dmpc_codegen.campaign.solvers import solver_sets
 from dmpc_codegen.campaign.store import RESULTS, is_timing
 from dmpc_codegen.campaign.worker import run_one
 from dmpc_codegen.cli import main
+from dmpc_codegen.codegen.manifest import qp_fingerprint
 from dmpc_codegen.config import config_hash, load_config
+from dmpc_codegen.problems import build_problem
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "configs" / "scenarios" / "comm_loss.yaml"
@@ -291,35 +293,67 @@ def test_review9_ctrl_c_is_interrupted_exit_130_without_tracebacks_keeping_finis
     assert {r["run_id"] for r in pq.read_table(out / RESULTS).to_pylist()} == kept
 
 
-# ── compiled backend: one solver set per QP config hash ──────────────────────────────────
+# ── compiled backend: one solver set per distinct set of QPs ─────────────────────────────
 
 QP_GRID = """
   cost.input_weight: {grid: [0.1, 0.2]}
   initial.usv.position: {uniform: [[-3.0, -3.0], [3.0, 3.0]]}
   comms.delay_steps: {choice: [0, 1]}"""
+THETA_ONLY = """
+  usv.desired_velocity: {uniform: [[-1.5, -1.5], [1.5, 1.5]]}
+  initial.usv.position: {uniform: [[-3.0, -3.0], [3.0, 3.0]]}"""
+SMALL_N10 = SMALL_BASE.replace("horizon: 20", "horizon: 10")
 
 
-def test_solver_sets_group_runs_by_the_qp_config_hash(tmp_path):
-    spec = write_spec(tmp_path, runs=3, algorithms=("centralized", "distributed"), vary=QP_GRID)
+def fingerprints(config, solvers) -> dict:
+    return {(p, n): qp_fingerprint(build_problem(p, config, n)) for p, n in solvers}
+
+
+def test_fingerprint_a_key_only_in_theta_makes_one_solver_set(tmp_path):
+    spec = write_spec(tmp_path, runs=3, algorithms=("centralized", "distributed"),
+                      vary=THETA_ONLY, base=SMALL_N10)
     campaign = runner.prepare(spec, tmp_path / "out")
-    sets = solver_sets(campaign.base, campaign.tasks)
-    hashes = [config_hash(config_for(campaign.base, t))[:16] for t in campaign.tasks]
-    assert [s.hash for s in sets] == list(dict.fromkeys(hashes)) and len(sets) == 2
-    for chosen in sets:
-        assert chosen.runs == hashes.count(chosen.hash) == 6
-        assert chosen.solvers == {(p, 20) for p in ("centralized", "vertical", "distributed_uav",
-                                                    "distributed_usv")}
-        assert chosen.config.cost.input_weight in (0.1, 0.2)
-    assert {s.config.cost.input_weight for s in sets} == {0.1, 0.2}
+    configs = [config_for(campaign.base, t) for t in campaign.tasks]
+    hashes = {config_hash(c) for c in configs}
+    assert len(hashes) == 3  # the varied key is in a QP section: three config hashes …
+    (only,) = solver_sets(campaign.base, campaign.tasks, campaign.spec.algorithms)
+    assert only.runs == 6 and only.config_hashes == hashes  # … but one set of QPs
+    assert only.solvers == {(p, 10) for p in ("centralized", "vertical", "distributed_uav",
+                                              "distributed_usv")}
+    # Independently: every draw's QPs have the same fingerprints (θ carries the velocity).
+    assert all(fingerprints(c, only.solvers) == fingerprints(configs[0], only.solvers)
+               for c in configs)
+    place = runner.solver_place(campaign, tmp_path / "root", [only])
+    assert {place.folder(c) for c in configs} == {(tmp_path / "root" / only.hash).resolve()}
+
+
+@pytest.mark.parametrize("vary, distinct", [
+    ("\n  horizon: {grid: [10, 12]}", 2),
+    (QP_GRID.replace("[0.1, 0.2]", "[0.1, 0.2, 0.1]"), 2),
+])
+def test_fingerprint_a_key_that_shapes_the_qp_makes_one_set_per_value(tmp_path, vary, distinct):
+    spec = write_spec(tmp_path, runs=2, algorithms=("centralized",), vary=vary, base=SMALL_N10)
+    campaign = runner.prepare(spec, tmp_path / "out")
+    sets = solver_sets(campaign.base, campaign.tasks, campaign.spec.algorithms)
+    assert len(sets) == distinct and sum(s.runs for s in sets) == len(campaign.tasks)
+    prints = [fingerprints(s.config, s.solvers) for s in sets]
+    assert prints[0] != prints[1] and len({s.hash for s in sets}) == distinct
+    # A set's key depends on its config and the spec, not on which runs are pending
+    # (--resume, --limit, replay find the same folder).
+    for task in campaign.tasks:
+        (alone,) = solver_sets(campaign.base, [task], campaign.spec.algorithms)
+        (mine,) = [s for s in sets if alone.requests <= s.requests]
+        assert alone.hash == mine.hash
 
 
 def test_a_worker_without_its_solver_set_records_how_to_get_it(tmp_path):
     spec = write_spec(tmp_path, runs=1, algorithms=("centralized",))
     campaign = runner.prepare(spec, tmp_path / "out")
-    place = runner.solver_place(campaign, tmp_path / "elsewhere")
+    sets = solver_sets(campaign.base, campaign.tasks, campaign.spec.algorithms)
+    place = runner.solver_place(campaign, tmp_path / "elsewhere", sets)
     record = run_one(campaign.base, campaign.tasks[0], "compiled", place)
     error = record["error"]
-    folder = tmp_path / "elsewhere" / config_hash(config_for(campaign.base, campaign.tasks[0]))[:16]
+    folder = tmp_path / "elsewhere" / sets[0].hash
     assert error.startswith("MissingSolversError: worker ") and "\n" not in error
     assert f"no compiled centralized_N20, vertical_N20 in {folder}" in error
     assert f"`dmpc-codegen campaign solvers {spec} --solver-dir {tmp_path / 'elsewhere'}`" in error
@@ -338,8 +372,7 @@ def test_compiled_campaign_generates_each_solver_set_once_and_lands_like_python(
         return real(config, requests, out_dir, **options)
 
     monkeypatch.setattr(pipeline, "generate_solvers", counting)
-    spec = write_spec(tmp_path, runs=2, algorithms=("centralized",), vary=QP_GRID,
-                      base=SMALL_BASE.replace("horizon: 20", "horizon: 10"))
+    spec = write_spec(tmp_path, runs=2, algorithms=("centralized",), vary=QP_GRID, base=SMALL_N10)
     out = tmp_path / "compiled"
     args = ["campaign", "run", str(spec), "--backend", "compiled"]
     result = CliRunner().invoke(main, args + ["--out", str(out), "--workers", "0"])
@@ -347,10 +380,12 @@ def test_compiled_campaign_generates_each_solver_set_once_and_lands_like_python(
     sets = sorted(p.name for p in (out / "solvers").iterdir())
     assert sorted(name for name, _ in generated) == sets and len(sets) == 2
     assert all(req == [("centralized", 10), ("vertical", 10)] for _, req in generated)
+    planned = {s.hash: s for s in runner.spec_solver_sets(spec)}
+    assert sorted(planned) == sets
     for name in sets:
         for solver in ("centralized_N10", "vertical_N10"):
             manifest = json.loads((out / "solvers" / name / solver / "manifest.json").read_text())
-            assert manifest["config_hash"].startswith(name)
+            assert manifest["config_hash"] in planned[name].config_hashes
     # What a node without the shared folder runs: the same sets, found up to date here.
     made = CliRunner().invoke(main, ["campaign", "solvers", str(spec), "--solver-dir",
                                      str(out / "solvers"), "--jobs", "1"])

@@ -26,8 +26,9 @@ def replay(campaign: Campaign, run: str, backend: str = "python", solver_dir: st
     config = config_for(campaign.base, task)
     folder = None
     if backend_named(backend).generated:  # the campaign's solver set of this run
-        place = solver_place(campaign, solver_dir)
-        generate_sets(solver_sets(campaign.base, [task]), place.root)  # up to date: skipped
+        sets = solver_sets(campaign.base, [task], campaign.spec.algorithms)
+        place = solver_place(campaign, solver_dir, sets)
+        generate_sets(sets, place.root)  # up to date: skipped
         folder = check_solvers(place, config, task.algorithm)
     result = simulate(config, task.algorithm, backend, folder)
     out = Path(out_dir) if out_dir is not None else campaign.out_dir / "replays" / run

@@ -22,7 +22,8 @@ from ..config import Config, config_from_dict, load_config
 from .draws import RunTask, make_draws, make_tasks, validate_draws
 from .spec import CampaignSpec, SpecError, load_spec, parse_spec
 from .store import compact, finished_runs, write_record
-from .solvers import SOLVERS_DIR, SolverPlace, SolverSet, generate_sets, solver_sets
+from .solvers import (SOLVERS_DIR, SolverPlace, SolverSet, generate_sets, set_folders,
+                      solver_sets)
 from .threads import sigint_ignored, start_worker
 from .worker import run_one
 
@@ -72,8 +73,8 @@ def _load(spec_path: str | Path, limit: int | None) -> tuple[CampaignSpec, Confi
 
 def spec_solver_sets(spec_path: str | Path, limit: int | None = None) -> list[SolverSet]:
     """The distinct solver sets of a spec's (first ``limit``) runs, every draw validated."""
-    _, base, tasks = _load(spec_path, limit)
-    return solver_sets(base, tasks)
+    spec, base, tasks = _load(spec_path, limit)
+    return solver_sets(base, tasks, spec.algorithms)
 
 
 def _record_campaign(out_dir: Path, spec: CampaignSpec, base: Config, resume: bool) -> None:
@@ -116,15 +117,17 @@ def run(campaign: Campaign, executor: Executor | None, backend: str = "python",
     """Run every unfinished task (``executor`` None: serially, in this process).
 
     A generated backend (``compiled``) first gets each distinct solver set of the pending
-    runs under ``solver_dir`` (default ``OUT/solvers``), ``jobs`` compiles at a time."""
+    runs (runs with the same QPs share one) under ``solver_dir`` (default ``OUT/solvers``),
+    ``jobs`` compiles at a time."""
     done = finished_runs(campaign.out_dir)
     pending = [t for t in campaign.tasks if t.run_id not in done]
     outcome = Outcome(0, len(campaign.tasks) - len(pending), 0, 0, 0)
     place = None
     if backend_named(backend).generated and pending:
-        place = solver_place(campaign, solver_dir)
-        sets = solver_sets(campaign.base, pending)
-        report(f"{backend} backend: {len(sets)} solver sets (distinct QP config hashes) for "
+        report(f"{backend} backend: fingerprinting the QPs of {len(pending)} runs")
+        sets = solver_sets(campaign.base, pending, campaign.spec.algorithms)
+        place = solver_place(campaign, solver_dir, sets)
+        report(f"{backend} backend: {len(sets)} solver sets (distinct QPs) for "
                f"{len(pending)} runs in {place.root}")
         generate_sets(sets, place.root, jobs, report)
     try:
@@ -137,14 +140,15 @@ def run(campaign: Campaign, executor: Executor | None, backend: str = "python",
     return outcome
 
 
-def solver_place(campaign: Campaign, solver_dir: str | Path | None) -> SolverPlace:
-    """The campaign's solver root (absolute: the workers may start elsewhere) and the advice
-    a worker without it gives."""
+def solver_place(campaign: Campaign, solver_dir: str | Path | None,
+                 sets: list[SolverSet]) -> SolverPlace:
+    """The campaign's solver root (absolute: the workers may start elsewhere), the folder of
+    each run's set (by :func:`~.solvers.solver_request`), and the advice a worker without it gives."""
     root = Path(solver_dir or campaign.out_dir / SOLVERS_DIR).resolve()
     return SolverPlace(str(root), (
         f"every worker must see {root} at that path (a shared filesystem, or a copy), or "
         f"generate them there with `dmpc-codegen campaign solvers {campaign.spec_path} "
-        f"--solver-dir {root}`"))
+        f"--solver-dir {root}`"), tuple(campaign.spec.algorithms), set_folders(sets))
 
 
 def _results(base: Config, tasks: list[RunTask], executor: Executor | None, backend: str,

@@ -1,15 +1,21 @@
-"""Generated solvers of a campaign (``--backend compiled``): one solver set per QP config hash.
+"""Generated solvers of a campaign (``--backend compiled``): one solver set per distinct QP set.
 
-Runs whose QP-defining config sections agree (:func:`~dmpc_codegen.config.config_hash`, the
-hash every generated manifest records) fly the same QPs, so they share one folder
-``ROOT/<hash>/`` holding a ``<problem>_N<N>/`` solver for every (problem, N) any of them needs
-(``agents.required_solvers``). Each set is generated once, before any run starts; every run
-then checks, on its worker, that its set is there, and is recorded with a one-line error that
-says how to get it there when it is not.
+Runs whose QPs are the same share one folder ``ROOT/<key>/`` holding a ``<problem>_N<N>/``
+solver for every (problem, N) any of them needs (``agents.required_solvers``). "The same" is
+what the compiled backend checks before loading a solver: the ``qp_fingerprint`` of every
+problem the spec's algorithms build, and the solver settings. So a varied key that only enters
+θ (``usv.desired_velocity``, say) changes the config hash but not the set; a horizon or a cost
+weight compiled into P makes another set. The QPs are built (not compiled) once per distinct
+:func:`~dmpc_codegen.config.config_hash` and horizons (:func:`solver_request`) to find the key.
+The parent maps each request to its set (:class:`SolverPlace`); every run then checks, on its
+worker, that its set is there, and is recorded with a one-line error that says how to get it
+there when it is not.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import socket
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -18,15 +24,16 @@ from pathlib import Path
 from ..agents import required_solvers
 from ..codegen.build import extension_path
 from ..codegen.folder import folder_name
-from ..codegen.manifest import read_manifest
+from ..codegen.manifest import qp_fingerprint, read_manifest, solver_settings
 from ..config import Config, config_hash
 from ..errors import DmpcError
+from ..problems import build_problem
 from .draws import RunTask, config_for
 
 SOLVERS_DIR = "solvers"
-"""Default solver root inside the campaign folder: ``OUT/solvers/<hash>/``."""
+"""Default solver root inside the campaign folder: ``OUT/solvers/<key>/``."""
 HASH_CHARS = 16
-"""Leading hex digits of the config hash that name a set's folder."""
+"""Leading hex digits of a set's key (:func:`set_key`) that name its folder."""
 
 
 class MissingSolversError(DmpcError):
@@ -35,15 +42,19 @@ class MissingSolversError(DmpcError):
 
 @dataclass
 class SolverSet:
-    """The solvers of every run whose QPs share one config hash."""
+    """The solvers of every run whose QPs are the same (one :func:`set_key`)."""
 
     hash: str
-    """First HASH_CHARS hex digits of ``config_hash`` (the folder name)."""
+    """First HASH_CHARS hex digits of the set's key (the folder name)."""
     config: Config
-    """One of the runs' configs (they agree on every QP-defining key)."""
+    """One of the runs' configs (they all build the same QPs; it is what generate gets)."""
     solvers: set[tuple[str, int]] = field(default_factory=set)
     """(problem, N) pairs any of the runs builds."""
     runs: int = 0
+    config_hashes: set[str] = field(default_factory=set)
+    """Full ``config_hash`` of every run in the set."""
+    requests: set[str] = field(default_factory=set)
+    """:func:`solver_request` of every run in the set (a worker's way to its folder)."""
 
 
 @dataclass(frozen=True)
@@ -54,25 +65,66 @@ class SolverPlace:
     """Absolute folder holding one ``<hash>/`` folder per set (the same path on every worker)."""
     how_to_get_them: str
     """The advice in a missing-solvers error (a shared path, or the command that makes them)."""
+    algorithms: tuple[str, ...] = ()
+    """The spec's algorithms (what :func:`solver_request` is over)."""
+    sets: dict[str, str] = field(default_factory=dict)
+    """Set folder name of each :func:`solver_request` (computed in the parent: the QPs are
+    built there once per request, not on every worker)."""
 
     def folder(self, config: Config) -> Path:
-        return Path(self.root) / solver_hash(config)
+        request = solver_request(config, self.algorithms)[0]
+        if request not in self.sets:
+            raise MissingSolversError(f"no solver set was planned for config hash "
+                                      f"{config_hash(config)[:HASH_CHARS]} in {self.root}: "
+                                      f"{self.how_to_get_them}")
+        return Path(self.root) / self.sets[request]
 
 
-def solver_hash(config: Config) -> str:
-    return config_hash(config)[:HASH_CHARS]
+def solver_request(config: Config, algorithms: Iterable[str]) -> tuple[str, list[tuple[str, int]]]:
+    """(SHA-256 of the config hash and the pairs, the pairs): the (problem, N) pairs that
+    ``algorithms`` build from ``config``. Cheap; equal requests have equal sets."""
+    pairs = sorted({pair for algorithm in algorithms
+                    for pair in required_solvers(algorithm, config)})
+    data = json.dumps([config_hash(config), pairs]).encode()
+    return hashlib.sha256(data).hexdigest(), pairs
 
 
-def solver_sets(base: Config, tasks: Iterable[RunTask]) -> list[SolverSet]:
-    """The distinct solver sets of ``tasks``, in the order their first run appears."""
+def set_key(config: Config, pairs: Iterable[tuple[str, int]]) -> str:
+    """SHA-256 of what the generated solvers of ``config`` are: every (problem, N) of
+    ``pairs`` with its ``qp_fingerprint``, and the solver settings.
+
+    ``pairs``: what all the spec's algorithms build, not a run's own, so that a run's set
+    does not depend on which other runs are pending (``--resume``, ``--limit``, replay find
+    the same folder)."""
+    data = {"solver_settings": solver_settings(config.solver),
+            "qps": [[problem, horizon, qp_fingerprint(build_problem(problem, config, horizon))]
+                    for problem, horizon in pairs]}
+    return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
+
+
+def solver_sets(base: Config, tasks: Iterable[RunTask],
+                algorithms: Iterable[str]) -> list[SolverSet]:
+    """The distinct solver sets of ``tasks`` (``algorithms``: the spec's), in the order their
+    first run appears; the QPs are built once per distinct :func:`solver_request`."""
+    algorithms = tuple(algorithms)
+    keys: dict[str, str] = {}
     sets: dict[str, SolverSet] = {}
     for task in tasks:
         config = config_for(base, task)
-        key = solver_hash(config)
-        chosen = sets.setdefault(key, SolverSet(key, config))
+        request, pairs = solver_request(config, algorithms)
+        if request not in keys:
+            keys[request] = set_key(config, pairs)[:HASH_CHARS]
+        chosen = sets.setdefault(keys[request], SolverSet(keys[request], config))
         chosen.solvers.update(required_solvers(task.algorithm, config))
         chosen.runs += 1
+        chosen.config_hashes.add(config_hash(config))
+        chosen.requests.add(request)
     return list(sets.values())
+
+
+def set_folders(sets: Iterable[SolverSet]) -> dict[str, str]:
+    """:func:`solver_request` ──► set folder name, the mapping a :class:`SolverPlace` carries."""
+    return {request: chosen.hash for chosen in sets for request in chosen.requests}
 
 
 def generate_sets(sets: list[SolverSet], root: str | Path, jobs: int = 1,
@@ -108,5 +160,6 @@ def check_solvers(place: SolverPlace, config: Config, algorithm: str) -> Path:
     if missing:
         raise MissingSolversError(
             f"worker {socket.gethostname()} has no compiled {', '.join(missing)} in {folder} "
-            f"(config hash {folder.name}): {place.how_to_get_them}")
+            f"(solver set {folder.name}, config hash {config_hash(config)[:HASH_CHARS]}): "
+            f"{place.how_to_get_them}")
     return folder

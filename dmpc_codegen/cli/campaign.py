@@ -20,8 +20,9 @@ def campaign() -> None:
     """Thousands of randomized landings from one spec, locally or on a Dask cluster."""
 
 
-SOLVER_ROOT_HELP = ("Compiled backend: root of the solver sets, one <config hash>/ folder per "
-                    "distinct QP, the same path on every worker  [default: OUT/solvers].")
+SOLVER_ROOT_HELP = ("Compiled backend: root of the solver sets, one <key>/ folder per "
+                    "distinct set of QPs (qp_fingerprint), the same path on every worker  "
+                    "[default: OUT/solvers].")
 
 
 @campaign.command("run")
@@ -94,11 +95,11 @@ class _Bar:
 @click.option("--jobs", type=click.IntRange(min=1), default=os.cpu_count() or 1,
               show_default="CPU cores", help="Parallel compiles.")
 def solvers_command(spec_path: str, solver_dir: str, limit: int | None, jobs: int) -> None:
-    """Generate the compiled solvers of SPEC.yaml's runs under --solver-dir, one set per QP
-    config hash (what `campaign run --backend compiled` does first; here for a worker node
+    """Generate the compiled solvers of SPEC.yaml's runs under --solver-dir, one set per
+    distinct set of QPs (what `campaign run --backend compiled` does first; here for a worker node
     that does not share the campaign's filesystem)."""
     sets = runner.spec_solver_sets(spec_path, limit)
-    click.echo(f"{len(sets)} solver sets (distinct QP config hashes) in {solver_dir}", err=True)
+    click.echo(f"{len(sets)} solver sets (distinct QPs) in {solver_dir}", err=True)
     generate_sets(sets, solver_dir, jobs, report=lambda line: click.echo(line, err=True))
     click.echo(f"{sum(len(s.solvers) for s in sets)} solvers ready in "
                f"{Path(solver_dir).resolve()}")
