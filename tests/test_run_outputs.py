@@ -162,9 +162,10 @@ def test_M1_ctrl_c_during_simulate_stops_it_with_exit_130(tmp_path):
     """OSQP catches SIGINT during a solve; the run must stop anyway, and write nothing."""
     long = tmp_path / "long.yaml"
     # Far enough that the landing takes minutes of N = 300 solves, however fast the machine
-    # (at 40 m it ended inside the sleep below once the simulation got faster).
-    long.write_text(f"extends: {NOMINAL}\nhorizon: 300\nduration_s: 600.0\n"
-                    "initial: {usv: {position: [400.0, 0.0]}}\n")
+    # (at 40 m it ended inside the sleep below once the simulation got faster; 400 m took
+    # 8 s of run on this machine, too close to the sleep for a fast CI one).
+    long.write_text(f"extends: {NOMINAL}\nhorizon: 300\nduration_s: 1200.0\n"
+                    "initial: {usv: {position: [4000.0, 0.0]}}\n")
     out = tmp_path / "run"
     proc = subprocess.Popen([sys.executable, "-m", "dmpc_codegen.cli", "simulate", str(long),
                              "--algorithm", "distributed", "--out", str(out), "--no-plots"],
