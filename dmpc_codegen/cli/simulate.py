@@ -33,8 +33,9 @@ def echo_summary(summary: RunSummary) -> None:
     fallbacks = summary.fallbacks_applied
     click.echo(f"  {'fallbacks_applied':<30} {sum(fallbacks.values())} ("
                + ", ".join(f"{k} {v}" for k, v in fallbacks.items()) + ")")
-    if summary.nan_margin_steps:
-        click.echo(f"  {'nan_margin_steps':<30} {summary.nan_margin_steps}")
+    for key in ("nan_margin_steps", "no_plan_holds"):  # shown only when they happened
+        if summary[key]:
+            click.echo(f"  {key:<30} {summary[key]}")
     timing = summary.iteration_ms
     if timing["median"] is not None:
         click.echo(f"  {'iteration_ms (median/p95/max)':<30} {timing['median']:.2f} / "

@@ -244,6 +244,12 @@ def _guard_steps(uav: dict) -> int:
     return int(sum(r.get("guard", 0) for r in uav["rows"]))
 
 
+def _agent_counters(log: dict) -> dict:
+    """The footer's agent counters and its no-plan holds (counted by the runner)."""
+    footer = log["footer"] or {}
+    return {**footer.get("agent", {}), "no_plan_holds": footer.get("no_plan_holds", 0)}
+
+
 def merge_logs(uav_log: str | Path, usv_log: str | Path):
     """(config, rows, summary) of a deployed run from its two agent logs."""
     uav, usv = read_log(uav_log), read_log(usv_log)
@@ -253,8 +259,8 @@ def merge_logs(uav_log: str | Path, usv_log: str | Path):
     rows = merged_rows(uav, usv, config)
     links = {"uav_to_usv": _link(uav["rows"], usv["rows"]),
              "usv_to_uav": _link(usv["rows"], uav["rows"])}
-    counters = {"uav": {**(uav["footer"] or {}).get("agent", {}), "guard_steps": _guard_steps(uav)},
-                "usv": (usv["footer"] or {}).get("agent", {}), **links}
+    counters = {"uav": {**_agent_counters(uav), "guard_steps": _guard_steps(uav)},
+                "usv": _agent_counters(usv), **links}
     summary = summarize(config, uav["header"]["algorithm"], uav["header"]["backend"], rows,
                         counters, (uav["footer"] or {}).get("wall_s"))
     # Deadline: the whole step (wake-up lateness + work) must end within T_s of its start.

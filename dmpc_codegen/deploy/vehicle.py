@@ -20,6 +20,7 @@ import numpy as np
 
 from ..config import Config
 from ..plants import Plant, UAVPlant, USVPlant
+from ..plants.base import hold_acceleration
 
 
 class Vehicle(Protocol):
@@ -45,11 +46,6 @@ class Vehicle(Protocol):
     def counters(self) -> dict:
         """What the vehicle's bridge counted (set-points, fail-safes, ...), for the log."""
         ...
-
-
-HOLD_GAIN = 1.0
-"""1/s: a holding simulated vehicle commands a = −k v (and w_cmd = 0), as the simulated
-autopilot does outside OFFBOARD."""
 
 
 class SimulatedVehicle:
@@ -80,7 +76,7 @@ class SimulatedVehicle:
 
     def _hold_command(self) -> np.ndarray:
         velocity = np.asarray(self.reported(self.plant.state), dtype=float)[2:4]
-        a = np.clip(-HOLD_GAIN * velocity, -self.max_acceleration, self.max_acceleration)
+        a = hold_acceleration(velocity, self.max_acceleration)
         return np.concatenate([a, np.zeros(len(self.command) - 2)])
 
     def start_state(self) -> np.ndarray:

@@ -24,6 +24,7 @@ from pymavlink import mavutil
 from ..models import attitude_commands, usv
 from ..config import Config
 from ..deploy.vehicle import simulated_vehicle
+from ..plants.base import hold_acceleration
 from .frames import swap_enu_ned
 from .link import PX4_MAIN, PX4_SUB, MavlinkError, px4_custom_mode, px4_mode_name
 from .setpoints import Setpoint, uav_command
@@ -31,8 +32,6 @@ from .setpoints import Setpoint, uav_command
 mavlink = mavutil.mavlink
 DEFAULT_INTERVAL_S = 0.25
 LAND_SPEED_MPS = 0.5
-HOLD_GAIN = 1.0
-"""1/s: outside OFFBOARD the autopilot commands a = −k v (and w_cmd = 0)."""
 
 
 @dataclass
@@ -197,8 +196,7 @@ class SimAutopilot:
             if self.mode == px4_custom_mode("OFFBOARD") and self.setpoint is not None:
                 v = self.config.uav.vertical
                 return uav_command(self.setpoint, x_v[1], v.tau_w, v.k_w)
-            hold = np.clip(-HOLD_GAIN * x_h[2:4], -self.config.uav.max_acceleration,
-                           self.config.uav.max_acceleration)
+            hold = hold_acceleration(x_h[2:4], self.config.uav.max_acceleration)  # outside OFFBOARD
             landing = self.mode == px4_custom_mode("AUTO", "LAND")
             if landing and x_v[0] <= self.config.landing_tolerance_m:
                 self.landed = True
@@ -213,7 +211,7 @@ class SimAutopilot:
             b = self.usv_model
             a_vv, b_vv = np.diag(b.A)[2:4], np.diag(b.B[2:4, :])
             return np.clip((target - a_vv * x_b[2:4]) / b_vv, -limit, limit)
-        return np.clip(-HOLD_GAIN * x_b[2:4], -limit, limit)
+        return hold_acceleration(x_b[2:4], limit)
 
     def _telemetry(self, step: int, now: float) -> None:
         t_ms = int((now - self.boot) * 1000)

@@ -25,3 +25,14 @@ class Plant(Protocol):
 
     def measure(self):
         """What the vehicle's sensors read now, in the form its agent takes as measurement."""
+
+
+HOLD_GAIN = 1.0
+"""1/s: a holding vehicle (an autopilot's position hold, a simulated vehicle told to hold)
+commands a = −k v; the UAV's w_cmd is 0 (it keeps its altitude)."""
+
+
+def hold_acceleration(velocity: np.ndarray, max_acceleration: float) -> np.ndarray:
+    """The hold's horizontal acceleration, a = −k v within ±``max_acceleration``."""
+    return np.clip(-HOLD_GAIN * np.asarray(velocity, dtype=float), -max_acceleration,
+                   max_acceleration)

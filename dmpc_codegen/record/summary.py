@@ -67,6 +67,9 @@ class RunSummary(Mapping):
     fallbacks_applied: dict = field(default_factory=dict)
     """Commands that were not a fresh solution: ``previous_plan`` (a failed solve replaced by
     the last good plan, shifted) and ``stale_plan_guard`` (the guard's climb-and-hold)."""
+    no_plan_holds: int = 0
+    """Vehicles told to hold because their agent's solve failed with no plan left; the run
+    ends there (deployed: the agent stops at the next step)."""
     touchdown_relative_speed_mps: float | None = None
     """Closing speed ż_pad − w (m/s) between UAV and pad at touchdown."""
     touchdown_pad_tilt_deg: float | None = None
@@ -161,6 +164,7 @@ def summarize(config: Config, algorithm: str, backend: str, rows: list[dict], co
         else None,
         safety_violation_steps=violations, min_safety_margin_m=min_margin,
         nan_margin_steps=nan_steps,
+        no_plan_holds=_counter(uav, "no_plan_holds") + _counter(usv, "no_plan_holds"),
         iteration_ms=timing_stats(uav_ms),
         usv_iteration_ms=timing_stats([r.get("usv_ms", math.nan) for r in rows[:-1]]),
         deadline_misses=int(sum(v > deadline_ms for v in uav_ms if v == v)),

@@ -20,6 +20,7 @@ from ..backends import solver_factory
 from ..config import Config
 from ..plans import PlanRecorder, PlanSeries
 from ..plants import UAVPlant, USVPlant
+from ..plants.base import hold_acceleration
 from ..record.columns import (estimation_error_fields, safety_fields, time_fields,
                               uav_command_fields, uav_state_fields, usv_command_fields,
                               usv_state_fields, world_fields)
@@ -73,6 +74,9 @@ class ClosedLoop:
         self.uav, self.usv = UAVPlant(config), USVPlant(config)
         rng = np.random.default_rng(config.seed)
         self.up, self.down = (Link(config.comms, config.sample_time, r) for r in rng.spawn(2))
+        self.no_plan_holds = {"uav": 0, "usv": 0}
+        """Agents whose solve failed with no plan left: as deployed, the vehicle holds and the
+        run ends (``simulate`` stops after that step)."""
 
     def row(self, k: int) -> dict:
         return state_row(k, self.config, self.uav, self.usv, self.up.in_dropout(k))
@@ -94,17 +98,36 @@ class ClosedLoop:
         start = time.perf_counter()
         out_usv = self.usv_agent.step(k, usv_measured, self.up.receive(k))
         row["usv_ms"] = (time.perf_counter() - start) * 1e3
-        row.update(uav_command_fields(out_uav.command, out_uav.attitude))
-        row.update(usv_command_fields(out_usv.command))
+        uav_command, usv_command = self._applied(out_uav), self._applied(out_usv, usv=True)
+        row.update(uav_command_fields(uav_command, out_uav.attitude))
+        row.update(usv_command_fields(usv_command))
         self.plans.record("uav", k, out_uav.outbox, out_uav.info)
         self.plans.record("usv", k, out_usv.outbox, out_usv.info)
         for message in out_uav.outbox:
             self.up.send(message, k)
         for message in out_usv.outbox:
             self.down.send(message, k)
-        self.uav.step(out_uav.command)
-        self.usv.step(out_usv.command)
+        self.uav.step(uav_command)
+        self.usv.step(usv_command)
         return row
+
+    def _applied(self, out, usv: bool = False) -> np.ndarray:
+        """The agent's command, or the vehicle's hold when its agent has no plan left (a failed
+        solve is never applied): a = −k v, the UAV's w_cmd 0 — what a deployed simulated
+        vehicle does when told to hold."""
+        if not out.no_plan:
+            return out.command
+        role, plant = ("usv", self.usv) if usv else ("uav", self.uav)
+        self.no_plan_holds[role] += 1
+        velocity = plant.state.x_b[2:4] if usv else plant.state.x_h[2:4]
+        limit = (self.config.usv if usv else self.config.uav).max_acceleration
+        hold = np.zeros(len(out.command))
+        hold[:2] = hold_acceleration(velocity, limit)
+        return hold
+
+    @property
+    def held(self) -> bool:
+        return any(self.no_plan_holds.values())
 
     def close(self, last_step: int) -> dict:
         """Release the agents; the run's counters."""
@@ -115,8 +138,9 @@ class ClosedLoop:
         self.up.close(last_step)
         self.down.close(last_step)
         guard_steps = self.guard.active_steps if self.guard else 0
-        return {"uav": self.uav_agent.counters() | {"guard_steps": guard_steps},
-                "usv": self.usv_agent.counters(),
+        return {"uav": self.uav_agent.counters() | {"guard_steps": guard_steps,
+                                                    "no_plan_holds": self.no_plan_holds["uav"]},
+                "usv": self.usv_agent.counters() | {"no_plan_holds": self.no_plan_holds["usv"]},
                 "uav_to_usv": vars(self.up.counters), "usv_to_uav": vars(self.down.counters)}
 
 
@@ -142,7 +166,8 @@ def simulate(config: Config, algorithm: str | None = None, backend: str = "pytho
             rows.append(loop.step(k))
             if progress:
                 progress(k + 1, steps)
-            if loop.uav.state.x_v[0] <= config.landing_tolerance_m or (stop and stop(rows[-1])):
+            if (loop.uav.state.x_v[0] <= config.landing_tolerance_m or loop.held
+                    or (stop and stop(rows[-1]))):
                 break
         final = loop.row(len(rows))
     finally:
