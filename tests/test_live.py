@@ -54,7 +54,9 @@ def subscribed(view, probe: Probe, ts: float) -> None:
     time (a loaded machine took longer than the probe's 0.2 s) and drops messages until then."""
     for i in range(1200):
         view.submit(row(WARM_UP_STEP + i, ts))
-        if until(lambda: probe.received["/tf"], timeout=0.05):
+        # Every row topic: the server takes each channel's subscription separately.
+        if until(lambda: all(probe.received[t] for t in ("/tf", "/landing", "/uav/command")),
+                 timeout=0.05):
             return
     raise AssertionError("the probe's subscription never became live")
 
