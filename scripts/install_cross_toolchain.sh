@@ -5,8 +5,10 @@
 set -euo pipefail
 # The libc6-dev-*-cross packages (the targets' C library, also what qemu -L /usr/<triplet> runs
 # against) are only recommended by the compilers, so they are named here.
+# The host build (CMake, a C compiler, Python headers for the solver extensions, venv for
+# `make`'s .venv) is named too, so a bare machine gets everything the tests compile with.
 packages=(gcc-aarch64-linux-gnu libc6-dev-arm64-cross gcc-arm-linux-gnueabihf libc6-dev-armhf-cross
-          qemu-user)
+          qemu-user cmake gcc make python3-dev python3-venv)
 missing=()
 for package in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$package" 2>/dev/null | grep -q "install ok installed" \
