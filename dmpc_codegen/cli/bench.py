@@ -13,7 +13,7 @@ from dmpc_codegen.config import ALGORITHMS, load_config
 from dmpc_codegen.problems import PROBLEM_NAMES
 
 from .bench_zenoh import bench_zenoh
-from .common import algorithm_list, config_option, int_list
+from .common import algorithm_list, backend_options, config_option, int_list
 
 
 @click.group()
@@ -67,10 +67,7 @@ def bench_qp(config_path: str, problems: str, horizons: list[int], backends: tup
               show_default=True, help="Comma-separated scenario files.")
 @click.option("--algorithms", default="centralized,distributed,cascade", show_default=True,
               callback=algorithm_list, help="Comma-separated algorithms, each run on every scenario.")
-@click.option("--backend", type=click.Choice(BACKENDS), default="python",
-              show_default=True, help="QP solver backend.")
-@click.option("--solver-dir", "--solvers", "solver_dir", default="generated", show_default=True,
-              help="Folder of generated solvers (compiled backend); --solvers is an alias.")
+@backend_options
 @click.option("--seeds", type=click.IntRange(min=1), default=None,
               help="Fly each scenario with seeds 0..K-1 (links, sea, wind, sensors) and print "
                    "one aggregated row per scenario and algorithm.")
@@ -99,10 +96,7 @@ def bench_landings(config_paths: tuple[str, ...], scenarios: str, algorithms: li
               show_default=True, help="Scenario YAML; repeat for several.")
 @click.option("--algorithm", type=click.Choice(ALGORITHMS), default=None,
               help="Override the scenarios' algorithm.")
-@click.option("--backend", type=click.Choice(BACKENDS), default="python",
-              show_default=True, help="QP solver backend.")
-@click.option("--solver-dir", "--solvers", "solver_dir", default="generated", show_default=True,
-              help="Folder of generated solvers (compiled backend); --solvers is an alias.")
+@backend_options
 @click.option("--seeds", type=click.IntRange(min=1), default=3, show_default=True,
               help="Fly each scenario with seeds 0..K-1.")
 @click.option("--repeats", type=click.IntRange(min=1), default=3, show_default=True,

@@ -72,3 +72,15 @@ def algorithm_list(ctx: click.Context, param: click.Parameter, value: str) -> li
         raise click.BadParameter(f"unknown {unknown}; choose from {', '.join(ALGORITHMS)}")
     return names
 
+
+
+def backend_options(command):
+    """``--backend`` (any registered backend; python by default) and ``--solver-dir`` (alias
+    ``--solvers``) of the commands that fly landings."""
+    from dmpc_codegen.backends import BACKENDS  # the CLI's start-up imports only click
+
+    command = click.option("--solver-dir", "--solvers", "solver_dir", default="generated",
+                           show_default=True, help="Folder of generated solvers (compiled "
+                           "backend); --solvers is an alias.")(command)
+    return click.option("--backend", type=click.Choice(BACKENDS), default="python",
+                        show_default=True, help="QP solver backend.")(command)

@@ -6,13 +6,13 @@ import sys
 
 import click
 
-from dmpc_codegen.backends import BACKENDS
 from dmpc_codegen.config import ALGORITHMS, load_config
 from dmpc_codegen.record.summary import RunSummary
 from dmpc_codegen.sim.output import check_run_dir, read_run, write_run
 from dmpc_codegen.sim.plots import plot_run
 from dmpc_codegen.sim.simulator import simulate as run_simulation, single_threaded_blas
 
+from .common import backend_options
 from .live import foxglove_options, plot_deployed, start_live
 
 SUMMARY_LINES = ("algorithm", "backend", "horizon", "landed", "landing_time_s",
@@ -84,10 +84,7 @@ def _default_run_dir(scenario: str, algorithm: str) -> str:
               help="Scenario YAML (the positional SCENARIO is an alias).")
 @click.option("--algorithm", type=click.Choice(ALGORITHMS), default=None,
               help="Override the scenario's algorithm.")
-@click.option("--backend", type=click.Choice(BACKENDS), default="python",
-              show_default=True, help="QP solver backend.")
-@click.option("--solver-dir", "--solvers", "solver_dir", default="generated", show_default=True,
-              help="Folder of generated solvers (compiled backend); --solvers is an alias.")
+@backend_options
 @click.option("--out", "out_dir", default=None,
               help="Run directory, replaced atomically [default: runs/<scenario>_<algorithm>].")
 @click.option("--no-plots", is_flag=True, help="Skip the PNG plots.")
