@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from collections.abc import Callable
 
 from pymavlink import mavutil
+from pymavlink.dialects.v20 import all as mavlink2
 
 from ..errors import DmpcError
 
@@ -22,6 +23,21 @@ HEARTBEAT_PERIOD_S = 1.0
 
 class MavlinkError(DmpcError):
     """The autopilot could not be reached, or refused what the agent needs."""
+
+
+def open_connection(connection: str, key: bytes | None = None, **kwargs):
+    """``mavutil.mavlink_connection(connection, **kwargs)``; with a 32-byte ``key`` it speaks
+    MAVLink 2, signs what it sends and refuses every message without a valid signature
+    (pymavlink hands those back as BAD_DATA "Invalid signature")."""
+    master = mavutil.mavlink_connection(connection, **kwargs)
+    if key is not None:
+        # MAVLink 2 on this connection only (the MAVLINK20 variable would switch the process).
+        master.mav = mavlink2.MAVLink(master, srcSystem=master.source_system,
+                                      srcComponent=master.source_component)
+        master.mav.robust_parsing = master.robust_parsing
+        master.WIRE_PROTOCOL_VERSION = "2.0"
+        master.setup_signing(key, sign_outgoing=True, allow_unsigned_callback=None)
+    return master
 
 
 # Hold / land / offboard per autopilot, as DO_SET_MODE (base mode flag, custom mode numbers).

@@ -27,6 +27,7 @@ from ..config import Config
 from ..models import usv as usv_model
 from .frames import swap_enu_ned
 from .link import ARDUCOPTER, ARDUROVER, MavlinkError, MavlinkLink, mavlink, px4_custom_mode
+from .plausibility import ContinuityGate, plausible_range_m
 from .setpoints import uav_setpoint, usv_setpoint
 
 DOWNWARD = mavlink.MAV_SENSOR_ROTATION_PITCH_270
@@ -63,6 +64,14 @@ class BridgeCounters:
     offboard_requests: int = 0
     failsafes: int = 0
     events: list = field(default_factory=list)
+    rejected: dict = field(default_factory=dict)
+    """"message: reason" ──► how many of the autopilot's messages were refused."""
+
+    def reject(self, what: str, detail: str) -> None:
+        """Count a refused message; log the first of each kind (a 40 Hz flood stays short)."""
+        if what not in self.rejected:
+            self.events.append(f"rejected {what}: {detail}")
+        self.rejected[what] = self.rejected.get(what, 0) + 1
 
 
 class MavlinkVehicle:
@@ -79,6 +88,9 @@ class MavlinkVehicle:
         self.engaged = False
         self._next_request = 0.0
         self._usv_model = usv_model(config) if role == "usv" else None
+        stale = self.options.stale_s
+        self._fix_gate = ContinuityGate(3, max_gap_s=stale)
+        self._range_gate = ContinuityGate(1, max_gap_s=stale)
 
     # ── start ──────────────────────────────────────────────────────────────────────────────
 
@@ -116,13 +128,27 @@ class MavlinkVehicle:
         self.engaged = True
 
     def _drain(self) -> None:
+        """Take what the autopilot sent; a fix or range that is not plausible is counted and
+        dropped (the state then ages into the stale-position fail-safe)."""
         for msg in self.link.poll():
             kind, now = msg.get_type(), self.link.clock()
             if kind == "LOCAL_POSITION_NED":
-                self.telemetry.position = np.array([msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz])
-                self.telemetry.position_time = now
+                fix = [msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz]
+                if (why := self._fix_gate.check(fix, msg.time_boot_ms, now)) is not None:
+                    self._counts.reject(f"LOCAL_POSITION_NED: {why}", _fields(fix))
+                    continue
+                self.telemetry.position, self.telemetry.position_time = np.array(fix), now
             elif kind == "DISTANCE_SENSOR" and msg.orientation == DOWNWARD:
-                self.telemetry.range_m, self.telemetry.range_time = msg.current_distance / 100, now
+                self._range(msg, now)
+
+    def _range(self, msg, now: float) -> None:
+        reading = plausible_range_m(msg.current_distance, msg.min_distance, msg.max_distance)
+        why = "invalid" if reading is None else self._range_gate.check([reading], msg.time_boot_ms, now)
+        if why is not None:
+            self._counts.reject(f"DISTANCE_SENSOR: {why}", f"{msg.current_distance} cm in "
+                                f"[{msg.min_distance}, {msg.max_distance}]")
+            return
+        self.telemetry.range_m, self.telemetry.range_time = reading, now
 
     # ── Vehicle ───────────────────────────────────────────────────────────────────────────
 
@@ -218,7 +244,8 @@ class MavlinkVehicle:
     def counters(self) -> dict:
         c = self._counts
         return {"setpoints": c.setpoints, "offboard_requests": c.offboard_requests,
-                "failsafes": c.failsafes, "events": list(c.events)}
+                "failsafes": c.failsafes, "rejected": dict(c.rejected),
+                "events": list(c.events)}
 
     def close(self) -> None:
         """The agent is done: the UAV lands (LAND), the USV holds; no more set-points."""
@@ -230,3 +257,7 @@ class MavlinkVehicle:
         self.failed_safe = self.failed_safe or "closed"
         self.link.poll()
         self.link.close()
+
+
+def _fields(values) -> str:
+    return "[" + ", ".join(f"{v:.6g}" for v in values) + "]"

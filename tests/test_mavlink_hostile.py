@@ -1,0 +1,128 @@
+"""The MAVLink bridge against an autopilot that lies, and against strangers on its link.
+
+The autopilot is ``tests/hostile_autopilot.py`` on UDP loopback; the bridge is the agents'
+:class:`MavlinkVehicle`, flown step by step as the deployed runner does (read_state, apply).
+Every wait is a condition with a deadline, so a loaded machine only makes the tests slower.
+"""
+
+from __future__ import annotations
+
+import math
+import socket
+import time
+
+import numpy as np
+import pytest
+
+from dmpc_codegen.config import load_config
+from dmpc_codegen.mavlink.link import MavlinkLink, mavlink
+from dmpc_codegen.mavlink.plausibility import JUMP_SLACK_M, ContinuityGate, Reject
+from dmpc_codegen.mavlink.vehicle import MavlinkOptions, MavlinkVehicle
+
+from tests.hostile_autopilot import HostileAutopilot
+
+CONFIG = load_config("configs/scenarios/nominal.yaml")
+PX4_HOLD = (mavlink.MAV_CMD_DO_SET_MODE, 4.0, 3.0)  # AUTO.LOITER: (command, main, sub)
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def fly(vehicle: MavlinkVehicle, until, timeout_s: float = 20.0) -> list:
+    """Steps of the deployed runner (read, apply a gentle descent) until ``until(vehicle)``
+    or the deadline; returns every state read."""
+    states, deadline, k = [], time.monotonic() + timeout_s, 0
+    while not until(vehicle):
+        assert time.monotonic() < deadline, f"not reached in {timeout_s} s: {vehicle.counters()}"
+        states.append(vehicle.read_state(k))
+        vehicle.apply(k, np.array([0.0, 0.0, -0.2]))
+        k += 1
+        time.sleep(CONFIG.sample_time)
+    return states
+
+
+def holds_sent(autopilot: HostileAutopilot) -> list:
+    return [c for c in autopilot.commands if (c[0], c[3], c[4]) == PX4_HOLD]
+
+
+def started(port: int, **options) -> MavlinkVehicle:
+    vehicle = MavlinkVehicle("uav", CONFIG, MavlinkLink(f"udpin:127.0.0.1:{port}"),
+                             MavlinkOptions(**options))
+    vehicle.start()
+    return vehicle
+
+
+# ── the plausibility gate, on exact cases ────────────────────────────────────────────────
+
+def test_a_position_may_move_at_most_the_speed_bound_times_the_time_between_fixes():
+    gate = ContinuityGate(1)
+    assert gate.check([7.0], boot_ms=1000, now=10.0) is None
+    # 25 ms later: 100 m/s × 0.025 s + slack = 2.5 m + 1 m.
+    limit = 100.0 * 0.025 + JUMP_SLACK_M
+    assert gate.check([7.0 - limit - 1e-6], boot_ms=1025, now=10.025) == Reject.JUMP
+    # A stream of refused fixes never re-anchors: each is judged over one fix period from
+    # the last accepted position, however long ago that was.
+    for k in range(2, 40):
+        assert gate.check([0.01], boot_ms=1000 + 25 * k, now=10 + 0.025 * k) == Reject.JUMP
+    assert gate.check([7.0 - limit + 1e-6], boot_ms=2025, now=11.025) is None
+
+
+def test_a_lying_autopilot_clock_cannot_stretch_the_allowed_jump():
+    gate = ContinuityGate(1, max_gap_s=0.5)
+    assert gate.check([7.0], boot_ms=2**32 - 10, now=10.0) is None
+    # time_boot_ms wrapped: 20 ms, not −4.3e9 ms.
+    assert gate.check([7.5], boot_ms=10, now=10.02) is None
+    # It claims 1000 s passed in 0.02 s of receipt: at most 0.02 + 0.5 s count (51 m + slack).
+    assert gate.check([7.5 + 60.0], boot_ms=1_000_010, now=10.04) == Reject.JUMP
+
+
+@pytest.mark.parametrize("values, reason", [
+    ([math.nan, 0.0, -7.0, 0.0, 0.0, 0.0], Reject.NON_FINITE),
+    ([0.0, 0.0, -7.0, 0.0, 0.0, math.inf], Reject.NON_FINITE),
+    ([0.0, 0.0, -1e4 - 1.0, 0.0, 0.0, 0.0], Reject.OUT_OF_RANGE),
+    ([0.0, 0.0, -7.0, 0.0, 0.0, 100.5], Reject.OUT_OF_RANGE),
+    ([0.0, 0.0, -1e4, 0.0, 0.0, -100.0], None),
+])
+def test_a_first_fix_must_be_finite_with_positions_and_speeds_within_the_config_bounds(
+        values, reason):
+    assert ContinuityGate(3).check(values, boot_ms=0, now=0.0) == reason
+
+
+# ── the bridge against a lying autopilot ─────────────────────────────────────────────────
+
+@pytest.mark.realtime
+@pytest.mark.parametrize("hostility", ["nan_fix", "nan_vz", "huge_fix", "jump_to_pad"])
+def test_an_implausible_fix_is_refused_counted_and_ends_in_the_stale_position_hold(hostility):
+    port = free_port()
+    with HostileAutopilot(port, hostility, height_m=7.0) as autopilot:
+        vehicle = started(port)
+        states = fly(vehicle, lambda v: v.failed_safe, timeout_s=30)
+        assert vehicle.failed_safe.startswith("position data stale"), vehicle.failed_safe
+        heights = [s.x_v[0] for s in states]
+        # What the agent read stayed the last plausible state: finite, never a touchdown.
+        assert all(np.all(np.isfinite(np.r_[s.x_h, s.x_v])) for s in states)
+        assert min(heights) > 6.0, min(heights)
+        rejected = vehicle.counters()["rejected"]
+        reason = {"nan_fix": "non_finite", "nan_vz": "non_finite", "huge_fix": "out_of_range",
+                  "jump_to_pad": "jump"}[hostility]
+        assert rejected.get(f"LOCAL_POSITION_NED: {reason}", 0) > 0, rejected
+        assert any(e.startswith(f"rejected LOCAL_POSITION_NED: {reason}")
+                   for e in vehicle.counters()["events"])
+        # The hold reached the autopilot (PX4 AUTO.LOITER, DO_SET_MODE 4/3).
+        assert fly(vehicle, lambda v: holds_sent(autopilot), timeout_s=10) is not None
+        vehicle.link.close()
+
+
+@pytest.mark.realtime
+def test_a_plausible_descent_to_the_pad_is_accepted_fix_by_fix():
+    port = free_port()
+    with HostileAutopilot(port, None, height_m=4.0, descent_mps=1.0):
+        vehicle = started(port)
+        states = fly(vehicle, lambda v: v.telemetry.position[2] >= -CONFIG.landing_tolerance_m)
+        assert not vehicle.failed_safe and vehicle.counters()["rejected"] == {}
+        heights = [s.x_v[0] for s in states]
+        assert max(heights) > 1.0 and np.all(np.diff(heights) <= 0)
+        vehicle.link.close()
