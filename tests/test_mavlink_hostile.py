@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from dmpc_codegen.config import load_config
-from dmpc_codegen.mavlink.link import MavlinkLink, mavlink
+from dmpc_codegen.mavlink.link import MavlinkError, MavlinkLink, mavlink
 from dmpc_codegen.mavlink.plausibility import JUMP_SLACK_M, ContinuityGate, Reject
 from dmpc_codegen.mavlink.vehicle import MavlinkOptions, MavlinkVehicle
 
@@ -126,3 +126,47 @@ def test_a_plausible_descent_to_the_pad_is_accepted_fix_by_fix():
         heights = [s.x_v[0] for s in states]
         assert max(heights) > 1.0 and np.all(np.diff(heights) <= 0)
         vehicle.link.close()
+
+
+# ── strangers on the link ────────────────────────────────────────────────────────────────
+
+@pytest.mark.realtime
+def test_a_strangers_heartbeat_neither_retargets_the_link_nor_keeps_a_dead_autopilot_alive():
+    port = free_port()
+    with HostileAutopilot(port, "stranger_heartbeat") as autopilot:
+        vehicle = started(port, heartbeat_timeout_s=1.5)
+        assert vehicle.link.state.locked == (1, 1)
+        fly(vehicle, lambda v: v.failed_safe, timeout_s=30)
+        # The autopilot went silent while system 42 (ArduPilot) heartbeat at 10 Hz: the
+        # heartbeat fail-safe still fired, and the link still speaks PX4 to system 1.
+        assert vehicle.failed_safe.startswith("autopilot heartbeat lost"), vehicle.failed_safe
+        assert vehicle.link.is_px4 and vehicle.link.master.target_system == 1
+        assert vehicle.counters()["rejected"].get("stranger", 0) > 0
+        assert vehicle.counters()["autopilot"] == [1, 1]
+        fly(vehicle, lambda v: holds_sent(autopilot), timeout_s=10)
+        assert {c[1] for c in autopilot.commands} == {1}  # every command addressed to it
+        # No ArduPilot mode number went out: DO_SET_MODE carried PX4 main modes only.
+        assert {c[3] for c in autopilot.received(mavlink.MAV_CMD_DO_SET_MODE)} <= {4.0, 6.0}
+        vehicle.link.close()
+
+
+@pytest.mark.realtime
+def test_a_strangers_position_never_becomes_the_vehicles_state():
+    port = free_port()
+    with HostileAutopilot(port, "stranger_position", hostile_after_s=0.0):
+        vehicle = started(port)
+        states = fly(vehicle, lambda v: v.counters()["rejected"].get("stranger", 0) > 80)
+        assert max(s.x_v[0] for s in states) < 7.5  # the stranger says 20 m
+        assert not vehicle.failed_safe
+        vehicle.link.close()
+
+
+@pytest.mark.realtime
+def test_an_explicit_autopilot_sysid_ignores_every_other_autopilot():
+    port = free_port()
+    with HostileAutopilot(port, None, sysid=7):
+        link = MavlinkLink(f"udpin:127.0.0.1:{port}", autopilot_sysid=8)
+        with pytest.raises(MavlinkError, match="no autopilot HEARTBEAT within 2 s"):
+            link.wait_heartbeat(2.0)
+        assert link.state.locked is None and link.state.rejected["stranger"] > 0
+        link.close()

@@ -66,24 +66,49 @@ class LinkState:
 
     autopilot: int | None = None
     """HEARTBEAT.autopilot: MAV_AUTOPILOT_PX4 (12) or MAV_AUTOPILOT_ARDUPILOTMEGA (3)."""
+    locked: tuple[int, int] | None = None
+    """(system id, component id) of the autopilot, fixed by its first HEARTBEAT."""
     custom_mode: int = 0
     last_heartbeat: float | None = None
     acks: dict[int, int] = field(default_factory=dict)
     """command id ──► last COMMAND_ACK result."""
+    rejected: dict[str, int] = field(default_factory=dict)
+    """reason ──► messages dropped: ``stranger`` (not the locked autopilot), ``unsigned``
+    (no valid signature with signing on), ``bad_data``, ``autopilot_changed`` (a heartbeat
+    of the locked id claiming another autopilot family)."""
+    first_rejections: list[str] = field(default_factory=list)
+    """A line on the first message dropped for each reason."""
+
+    def reject(self, reason: str, detail: str) -> None:
+        if reason not in self.rejected:
+            self.first_rejections.append(f"rejected {reason}: {detail}")
+        self.rejected[reason] = self.rejected.get(reason, 0) + 1
 
 
 class MavlinkLink:
-    """A pymavlink connection (``udpin:0.0.0.0:14540``, ``/dev/ttyUSB0`` with ``baud``...)."""
+    """A pymavlink connection (``udpin:0.0.0.0:14540``, ``/dev/ttyUSB0`` with ``baud``...).
+
+    It locks onto the autopilot: the first HEARTBEAT of an autopilot (not a GCS, not a
+    companion computer; of system ``autopilot_sysid`` when given) fixes its system and
+    component id, its family (PX4 / ArduPilot) and the set-points' target for the rest of the
+    connection. Every message from another sender is dropped and counted
+    (``state.rejected``): a stranger's heartbeat neither re-targets the link nor keeps its
+    heartbeat fail-safe alive, a stranger's position never becomes the vehicle's. With a
+    ``signing_key`` (32 bytes) the link speaks MAVLink 2, signs what it sends and drops
+    every message without a valid signature.
+    """
 
     def __init__(self, connection: str, baud: int = 921600, source_system: int = 245,
-                 clock: Callable[[], float] = time.monotonic):
+                 clock: Callable[[], float] = time.monotonic, autopilot_sysid: int | None = None,
+                 signing_key: bytes | None = None):
         try:
-            self.master = mavutil.mavlink_connection(connection, baud=baud,
-                                                     source_system=source_system,
-                                                     source_component=ONBOARD_COMPUTER)
+            self.master = open_connection(connection, signing_key, baud=baud,
+                                          source_system=source_system,
+                                          source_component=ONBOARD_COMPUTER)
         except (OSError, ValueError) as exc:
             raise MavlinkError(f"--vehicle mavlink:{connection}: cannot open ({exc})") from None
         self.connection, self.clock = connection, clock
+        self.autopilot_sysid = autopilot_sysid
         self.state = LinkState()
         self._next_heartbeat = 0.0
 
@@ -110,20 +135,40 @@ class MavlinkLink:
             self._next_heartbeat = now + HEARTBEAT_PERIOD_S
         messages = []
         while (msg := self.master.recv_match(blocking=False)) is not None:
-            self._note(msg, now)
-            messages.append(msg)
+            if self._note(msg, now):
+                messages.append(msg)
         return messages
 
-    def _note(self, msg, now: float) -> None:
-        kind = msg.get_type()
-        if kind == "HEARTBEAT" and msg.get_srcComponent() != ONBOARD_COMPUTER \
-                and msg.type != mavlink.MAV_TYPE_GCS:
-            self.state.autopilot, self.state.custom_mode = msg.autopilot, msg.custom_mode
-            self.state.last_heartbeat = now
-            self.master.target_system = msg.get_srcSystem()
-            self.master.target_component = msg.get_srcComponent()
+    def _note(self, msg, now: float) -> bool:
+        """Whether ``msg`` is the locked autopilot's (taking its heartbeat and acks)."""
+        kind, origin = msg.get_type(), (msg.get_srcSystem(), msg.get_srcComponent())
+        if kind == "BAD_DATA":
+            signature = "signature" in str(getattr(msg, "reason", ""))
+            self.state.reject("unsigned" if signature else "bad_data", str(msg.reason))
+            return False
+        if self.state.locked is None and kind == "HEARTBEAT" and self._is_autopilot(msg):
+            self._lock(msg)
+        if origin != self.state.locked:
+            self.state.reject("stranger", f"{kind} from system {origin[0]} component {origin[1]}")
+            return False
+        if kind == "HEARTBEAT":
+            if msg.autopilot != self.state.autopilot:
+                self.state.reject("autopilot_changed", f"HEARTBEAT.autopilot {msg.autopilot}")
+                return False
+            self.state.custom_mode, self.state.last_heartbeat = msg.custom_mode, now
         elif kind == "COMMAND_ACK":
             self.state.acks[msg.command] = msg.result
+        return True
+
+    def _is_autopilot(self, msg) -> bool:
+        return (msg.get_srcComponent() != ONBOARD_COMPUTER and msg.type != mavlink.MAV_TYPE_GCS
+                and msg.autopilot != mavlink.MAV_AUTOPILOT_INVALID
+                and self.autopilot_sysid in (None, msg.get_srcSystem()))
+
+    def _lock(self, msg) -> None:
+        self.state.locked = (msg.get_srcSystem(), msg.get_srcComponent())
+        self.state.autopilot = msg.autopilot
+        self.master.target_system, self.master.target_component = self.state.locked
 
     def heartbeat_age(self) -> float:
         last = self.state.last_heartbeat

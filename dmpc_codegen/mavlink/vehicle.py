@@ -243,9 +243,11 @@ class MavlinkVehicle:
 
     def counters(self) -> dict:
         c = self._counts
+        link = self.link.state
         return {"setpoints": c.setpoints, "offboard_requests": c.offboard_requests,
-                "failsafes": c.failsafes, "rejected": dict(c.rejected),
-                "events": list(c.events)}
+                "failsafes": c.failsafes, "rejected": {**link.rejected, **c.rejected},
+                "autopilot": None if link.locked is None else list(link.locked),
+                "events": [*link.first_rejections, *c.events]}
 
     def close(self) -> None:
         """The agent is done: the UAV lands (LAND), the USV holds; no more set-points."""
