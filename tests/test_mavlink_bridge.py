@@ -136,16 +136,16 @@ def test_lost_autopilot_heartbeat_stops_the_agent_commanding():
         vehicle.link.close()
 
 
-def test_close_commands_land_and_the_simulated_uav_descends():
+def test_a_stop_in_the_air_holds_and_never_commands_land():
     port = free_port()
     with Autopilot("uav", port) as sim:
         vehicle = MavlinkVehicle("uav", CONFIG, MavlinkLink(f"udpin:127.0.0.1:{port}"))
         vehicle.start()
-        h0 = vehicle.read_state(0).x_v[0]
-        vehicle.close()
-        assert wait_for(lambda: sim.mode == px4_custom_mode("AUTO", "LAND"), 15)
-        # Descending: 0.2 m lower (a second at LAND's speed; the autopilot thread may lag).
-        assert wait_for(lambda: sim.vehicle.read_state(sim.vehicle.step).x_v[0] < h0 - 0.2, 15)
+        assert vehicle.read_state(0).x_v[0] > 5.0
+        vehicle.close("duration")
+        assert wait_for(lambda: sim.mode == px4_custom_mode("AUTO", "LOITER"), 15)
+        assert not any("LAND" in text for _, text in sim.stats.events)
+        assert "hold commanded at stop (duration)" in vehicle.counters()["events"]
 
 
 def test_usv_follows_its_velocity_setpoints():

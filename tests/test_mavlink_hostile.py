@@ -170,3 +170,41 @@ def test_an_explicit_autopilot_sysid_ignores_every_other_autopilot():
             link.wait_heartbeat(2.0)
         assert link.state.locked is None and link.state.rejected["stranger"] > 0
         link.close()
+
+
+# ── the end of a flight ──────────────────────────────────────────────────────────────────
+
+@pytest.mark.realtime
+def test_land_is_commanded_after_a_plausible_touchdown():
+    port = free_port()
+    with HostileAutopilot(port, None, height_m=3.0, descent_mps=1.5) as autopilot:
+        vehicle = started(port)
+        fly(vehicle, lambda v: v.touched_down())
+        vehicle.close("landed")
+        assert wait_for(lambda: autopilot.received(mavlink.MAV_CMD_NAV_LAND))
+        assert not holds_sent(autopilot)
+        assert "LAND commanded (touchdown)" in vehicle.counters()["events"]
+
+
+@pytest.mark.realtime
+@pytest.mark.parametrize("hostility, reason", [("jump_to_pad", "landed"), (None, "error")])
+def test_a_stop_without_a_real_touchdown_holds_instead_of_landing(hostility, reason):
+    """A false "landed" (the fix jumped to the pad) and an error at 7 m both end in the hold."""
+    port = free_port()
+    with HostileAutopilot(port, hostility, hostile_after_s=0.0) as autopilot:
+        vehicle = started(port)
+        fly(vehicle, lambda v: v.counters()["setpoints"] > 10)
+        assert not vehicle.touched_down()
+        vehicle.close(reason)
+        assert wait_for(lambda: holds_sent(autopilot))
+        assert not autopilot.received(mavlink.MAV_CMD_NAV_LAND)
+        assert f"hold commanded at stop ({reason})" in vehicle.counters()["events"]
+
+
+def wait_for(predicate, timeout_s: float = 10.0) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.02)
+    return True

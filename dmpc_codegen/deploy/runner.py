@@ -353,7 +353,7 @@ class AgentRunner:
             self._say_bye(reason)
         try:
             self.agent.close()
-            self.vehicle.close()  # a MAVLink UAV commands LAND here, a USV its hold
+            self.vehicle.close(reason)  # a MAVLink UAV lands after a touchdown, else holds
         finally:
             footer = self.footer(reason)
             if self.log.is_open:

@@ -41,7 +41,9 @@ class Vehicle(Protocol):
         """Stop following commands for good and hold (the agent has no command left)."""
         ...
 
-    def close(self) -> None: ...
+    def close(self, reason) -> None:
+        """The agent stopped, for ``reason`` (the runner's stop reason): end the flight."""
+        ...
 
     def counters(self) -> dict:
         """What the vehicle's bridge counted (set-points, fail-safes, ...), for the log."""
@@ -103,7 +105,7 @@ class SimulatedVehicle:
     def hold(self, reason: str) -> None:
         self.held = self.held or reason
 
-    def close(self) -> None:
+    def close(self, reason) -> None:
         pass
 
     def counters(self) -> dict:

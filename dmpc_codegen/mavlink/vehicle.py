@@ -4,8 +4,9 @@ Per control step: ``read_state`` drains the link and returns the latest LOCAL_PO
 the project's ENU frame; ``apply`` streams one SET_POSITION_TARGET_LOCAL_NED. The agent takes
 over in flight: after set-points have streamed for ``engage_after_s`` (PX4 needs > 2 Hz for
 ≥ 1 s) it requests OFFBOARD (PX4) or GUIDED (ArduPilot), again every second until the
-autopilot reports it. ``close`` ends the agent's flight: the UAV commands LAND, the USV a
-hold, and the set-points stop.
+autopilot reports it. ``close(reason)`` ends the agent's flight: the UAV commands LAND after a
+touchdown (stop reason ``landed`` and its own fresh fix on the pad), else — and the USV always
+— the autopilot's hold; the set-points stop.
 
 Fail-safe: stale position data, a lost autopilot heartbeat or ``hold(reason)`` (a failed
 solve with no plan left) stop the MPC set-points for good and command the autopilot's hold
@@ -249,17 +250,30 @@ class MavlinkVehicle:
                 "autopilot": None if link.locked is None else list(link.locked),
                 "events": [*link.first_rejections, *c.events]}
 
-    def close(self) -> None:
-        """The agent is done: the UAV lands (LAND), the USV holds; no more set-points."""
-        if self.role == "uav" and not self.failed_safe:
-            self.link.command(mavlink.MAV_CMD_NAV_LAND)
-            self._counts.events.append("LAND commanded")
-        elif not self.failed_safe:
-            self.link.set_mode(("AUTO", "LOITER"), ARDUROVER["HOLD"])
+    def close(self, reason) -> None:
+        """The agent is done (``reason``: why the runner stopped, e.g. ``landed``): the UAV
+        gets LAND only after a real touchdown, else the autopilot's hold, like the USV; no
+        more set-points."""
+        if not self.failed_safe:
+            if self.role == "uav" and getattr(reason, "value", reason) == "landed" \
+                    and self.touched_down():
+                self.link.command(mavlink.MAV_CMD_NAV_LAND)
+                self._counts.events.append("LAND commanded (touchdown)")
+            else:
+                self.link.set_mode(("AUTO", "LOITER"), ARDUCOPTER["BRAKE"] if self.role == "uav"
+                                   else ARDUROVER["HOLD"])
+                self._counts.events.append(f"hold commanded at stop ({reason})")
         self.failed_safe = self.failed_safe or "closed"
         self.link.poll()
         self.link.close()
 
+    def touched_down(self) -> bool:
+        """The vehicle's own last accepted fix, fresh, has the UAV on the pad (every fix before
+        it passed the continuity gate, so the descent to it was plausible)."""
+        t = self.telemetry
+        if t.position_time is None or self.link.clock() - t.position_time > self.options.stale_s:
+            return False
+        return self._height(-float(t.position[2])) <= self.config.landing_tolerance_m
 
 def _fields(values) -> str:
     return "[" + ", ".join(f"{v:.6g}" for v in values) + "]"
