@@ -7,19 +7,24 @@ Every wait is a condition with a deadline, so a loaded machine only makes the te
 
 from __future__ import annotations
 
+import contextlib
+import hashlib
 import math
+import os
 import socket
 import time
 
 import numpy as np
 import pytest
+from pymavlink import mavutil
 
 from dmpc_codegen.config import load_config
-from dmpc_codegen.mavlink.link import MavlinkError, MavlinkLink, mavlink
+from dmpc_codegen.mavlink.link import MavlinkError, MavlinkLink, mavlink, read_signing_key
 from dmpc_codegen.mavlink.plausibility import JUMP_SLACK_M, ContinuityGate, Reject
 from dmpc_codegen.mavlink.vehicle import MavlinkOptions, MavlinkVehicle
 
 from tests.hostile_autopilot import HostileAutopilot
+from tests.test_mavlink_bridge import Autopilot
 
 CONFIG = load_config("configs/scenarios/nominal.yaml")
 PX4_HOLD = (mavlink.MAV_CMD_DO_SET_MODE, 4.0, 3.0)  # AUTO.LOITER: (command, main, sub)
@@ -42,6 +47,15 @@ def fly(vehicle: MavlinkVehicle, until, timeout_s: float = 20.0) -> list:
         k += 1
         time.sleep(CONFIG.sample_time)
     return states
+
+
+def wait_for(predicate, timeout_s: float = 10.0) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.02)
+    return True
 
 
 def holds_sent(autopilot: HostileAutopilot) -> list:
@@ -201,10 +215,65 @@ def test_a_stop_without_a_real_touchdown_holds_instead_of_landing(hostility, rea
         assert f"hold commanded at stop ({reason})" in vehicle.counters()["events"]
 
 
-def wait_for(predicate, timeout_s: float = 10.0) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while not predicate():
-        if time.monotonic() > deadline:
-            return False
-        time.sleep(0.02)
-    return True
+# ── MAVLink 2 signing ────────────────────────────────────────────────────────────────────
+
+KEY = hashlib.sha256(b"a passphrase of at least sixteen bytes").digest()
+
+
+@pytest.mark.realtime
+def test_with_signing_an_unsigned_message_in_the_autopilots_name_is_refused():
+    port = free_port()
+    with HostileAutopilot(port, "unsigned", hostile_after_s=0.0, key=KEY):
+        vehicle = MavlinkVehicle("uav", CONFIG, MavlinkLink(f"udpin:127.0.0.1:{port}",
+                                                            signing_key=KEY))
+        vehicle.start()  # the signed heartbeats and fixes are taken
+        states = fly(vehicle, lambda v: v.counters()["rejected"].get("unsigned", 0) > 80)
+        assert max(s.x_v[0] for s in states) < 7.5  # the unsigned fixes say 20 m
+        assert not vehicle.failed_safe and "stranger" not in vehicle.counters()["rejected"]
+        vehicle.link.close()
+
+
+@pytest.mark.realtime
+def test_vehicle_sim_signs_and_refuses_an_unsigned_agent():
+    port = free_port()
+    with Autopilot("uav", port, signing_key=KEY) as sim:
+        vehicle = MavlinkVehicle("uav", CONFIG, MavlinkLink(f"udpin:127.0.0.1:{port}",
+                                                            signing_key=KEY))
+        vehicle.start()  # OFFBOARD granted: both ends sign and accept each other
+        assert sim.stats.rejected == 0 and "unsigned" not in vehicle.counters()["rejected"]
+        vehicle.link.close()
+    port = free_port()
+    with Autopilot("uav", port, signing_key=KEY) as sim, process_wide_mavlink_version():
+        link = MavlinkLink(f"udpin:127.0.0.1:{port}")  # no key: heard, but not obeyed
+        link.wait_heartbeat(10)
+        assert wait_for(lambda: link.poll() is not None and sim.stats.rejected >= 3)
+        link.set_mode(("OFFBOARD", None), 0)
+        assert wait_for(lambda: sim.stats.rejected >= 4)
+        assert mavlink.MAV_CMD_DO_SET_MODE not in link.state.acks
+        link.close()
+
+
+@contextlib.contextmanager
+def process_wide_mavlink_version():
+    """An unsigned pymavlink link that hears MAVLink 2 switches the whole process to it
+    (MAVLINK20 and the dialect module); undo that for the tests after this one."""
+    before = "MAVLINK20" in os.environ
+    try:
+        yield
+    finally:
+        if not before and os.environ.pop("MAVLINK20", None) is not None:
+            mavutil.set_dialect(mavutil.current_dialect)
+
+
+def test_a_signing_passphrase_file_is_checked_naming_the_option(tmp_path):
+    short, fifo = tmp_path / "short", tmp_path / "fifo"
+    short.write_text("too short\n")
+    os.mkfifo(fifo)  # no writer: reading it would block the start
+    for path, message in [(tmp_path / "missing", "is not a readable regular file"),
+                          (fifo, "is not a readable regular file"),
+                          (short, "holds 9 bytes; a signing passphrase needs at least 16")]:
+        with pytest.raises(MavlinkError, match=f"^--mavlink-key-file: {path} {message}"):
+            read_signing_key(str(path), "--mavlink-key-file")
+    good = tmp_path / "good"
+    good.write_text("  a passphrase of at least sixteen bytes\n")
+    assert read_signing_key(str(good), "--mavlink-key-file") == KEY

@@ -63,6 +63,13 @@ def _options(f):
                      show_default=True,
                      help="MAVLink UAV: height of the pad over the shared origin (m), used "
                           "when no downward DISTANCE_SENSOR reports."),
+        click.option("--autopilot-sysid", type=click.IntRange(1, 255), default=None,
+                     help="MAVLink: lock onto this system id's autopilot only [default: the "
+                          "first autopilot heard]; every other sender is ignored."),
+        click.option("--mavlink-key-file", default=None, metavar="FILE",
+                     help="MAVLink 2 signing: the key is SHA-256 of this passphrase file "
+                          "(>= 16 bytes; MAVProxy's `signing setup PASSPHRASE`); sign, and "
+                          "refuse unsigned messages."),
         click.option("--key-file", default=None, metavar="FILE",
                      help="Shared link key (>= 16 bytes, same file on both agents): frames "
                           "carry and require an HMAC-SHA256 tag [default: $DMPC_LINK_KEY_FILE, "

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import math
 import sys
+from pathlib import Path
 
 import click
 
 from dmpc_codegen.config import load_config
+from dmpc_codegen.errors import DmpcError
 
 
 @click.command("vehicle-sim")
@@ -16,21 +19,31 @@ from dmpc_codegen.config import load_config
                    "listens with --vehicle mavlink:udpin:0.0.0.0:14540).")
 @click.option("--config", "config_path", default="configs/scenarios/nominal.yaml",
               show_default=True, help="Scenario YAML: the plant, initial state and T_s.")
-@click.option("--duration", "duration_s", type=click.FloatRange(min=0, min_open=True),
-              default=None, help="Seconds to run  [default: the config's duration_s + 30].")
-@click.option("--offboard-loss", "offboard_loss_s", type=click.FloatRange(min=0, min_open=True),
-              default=1.0, show_default=True,
+@click.option("--duration", "duration_s", type=float, default=None,
+              help="Seconds to run  [default: the config's duration_s + 30].")
+@click.option("--offboard-loss", "offboard_loss_s", type=float, default=1.0, show_default=True,
               help="OFFBOARD with no set-point for this long: failsafe to AUTO.LOITER "
                    "(PX4's COM_OF_LOSS_T).")
 @click.option("--stats", "stats_path", default=None,
               help="Write set-point counts, latency and events as JSON here at exit.")
+@click.option("--mavlink-key-file", default=None, metavar="FILE",
+              help="MAVLink 2 signing, as the agents' --mavlink-key-file: sign, and refuse "
+                   "unsigned messages.")
 def vehicle_sim(role: str, connection: str, config_path: str, duration_s: float | None,
-                offboard_loss_s: float, stats_path: str | None) -> None:
+                offboard_loss_s: float, stats_path: str | None,
+                mavlink_key_file: str | None) -> None:
     """Run ROLE's plant behind a MAVLink connection, speaking PX4's offboard subset."""
     from dmpc_codegen.mavlink.autopilot_sim import SimAutopilot
+    from dmpc_codegen.mavlink.link import read_signing_key
 
+    if duration_s is not None:
+        _positive_seconds("--duration", duration_s)
+    _positive_seconds("--offboard-loss", offboard_loss_s)
+    if stats_path:
+        _writable_file("--stats", Path(stats_path))
+    key = read_signing_key(mavlink_key_file, "--mavlink-key-file")
     config = load_config(config_path)
-    sim = SimAutopilot(role, config, connection, offboard_loss_s)
+    sim = SimAutopilot(role, config, connection, offboard_loss_s, signing_key=key)
     try:
         sim.run(duration_s or config.duration_s + 30.0)
     except KeyboardInterrupt:
@@ -41,3 +54,16 @@ def vehicle_sim(role: str, connection: str, config_path: str, duration_s: float 
         sim.close()
         for t, text in sim.stats.events:
             click.echo(f"  {t:7.3f} s  {text}", err=True)
+
+
+def _positive_seconds(option: str, value: float) -> None:
+    if not (math.isfinite(value) and value > 0):
+        raise DmpcError(f"{option}: must be a positive, finite number of seconds, got {value}")
+
+
+def _writable_file(option: str, path: Path) -> None:
+    """Checked before the run, not after it."""
+    if path.is_dir():
+        raise DmpcError(f"{option}: {path} is a directory; give a file name")
+    if not path.parent.is_dir():
+        raise DmpcError(f"{option}: directory {path.parent} does not exist")

@@ -46,6 +46,10 @@ class AgentSpec:
     origin: str | None = None
     """``LAT,LON,ALT`` sent to the autopilot as SET_GPS_GLOBAL_ORIGIN (MAVLink vehicles)."""
     deck_height_m: float = 0.0
+    autopilot_sysid: int | None = None
+    """MAVLink: lock onto this system id's autopilot only (default: the first autopilot)."""
+    mavlink_key_file: str | None = None
+    """MAVLink 2 signing passphrase file: sign, and refuse unsigned messages."""
 
     def __post_init__(self):
         """Options the runner cannot honour are refused here, each naming its option."""
@@ -59,6 +63,10 @@ class AgentSpec:
             raise DmpcError(f"--vehicle: expected sim or mavlink:CONNECTION, got {self.vehicle!r}")
         if self.vehicle == "mavlink:":
             raise DmpcError("--vehicle: mavlink: needs a connection, e.g. mavlink:udpin:0.0.0.0:14540")
+        if self.vehicle.startswith("mavlink:"):  # before the solvers are built
+            from ..mavlink.link import check_connection, read_signing_key
+            check_connection(self.vehicle[len("mavlink:"):], "--vehicle mavlink:")
+            read_signing_key(self.mavlink_key_file, "--mavlink-key-file")
 
 
 def _positive_seconds(option: str, value: float) -> None:
@@ -120,12 +128,14 @@ def make_vehicle(spec: AgentSpec, config):
     """The agent's vehicle; a MAVLink one is taken over (OFFBOARD) before the handshake."""
     if spec.vehicle == "sim":
         return simulated_vehicle(spec.role, config)
-    from ..mavlink.link import MavlinkLink
+    from ..mavlink.link import MavlinkLink, read_signing_key
     from ..mavlink.vehicle import MavlinkOptions, MavlinkVehicle
     options = MavlinkOptions(start_timeout_s=spec.start_timeout_s,
                              deck_height_m=spec.deck_height_m, origin=_origin(spec.origin))
-    vehicle = MavlinkVehicle(spec.role, config, MavlinkLink(spec.vehicle[len("mavlink:"):],
-                                                            spec.baud), options)
+    link = MavlinkLink(spec.vehicle[len("mavlink:"):], spec.baud,
+                       autopilot_sysid=spec.autopilot_sysid,
+                       signing_key=read_signing_key(spec.mavlink_key_file, "--mavlink-key-file"))
+    vehicle = MavlinkVehicle(spec.role, config, link, options)
     try:
         vehicle.start()
     except BaseException:

@@ -26,7 +26,8 @@ from ..config import Config
 from ..deploy.vehicle import simulated_vehicle
 from ..plants.base import hold_acceleration
 from .frames import swap_enu_ned
-from .link import PX4_MAIN, PX4_SUB, MavlinkError, px4_custom_mode, px4_mode_name
+from .link import (PX4_MAIN, PX4_SUB, MavlinkError, check_connection, open_connection,
+                   px4_custom_mode, px4_mode_name)
 from .setpoints import Setpoint, uav_command
 
 mavlink = mavutil.mavlink
@@ -39,6 +40,8 @@ class SimStats:
     """What the simulated autopilot saw, written as JSON at exit."""
 
     setpoints: int = 0
+    rejected: int = 0
+    """Messages refused: unsigned or badly signed with signing on, or garbled."""
     latencies_ms: list = field(default_factory=list)
     events: list = field(default_factory=list)
     """(time since start (s), text): mode changes, refusals, failsafes."""
@@ -47,21 +50,25 @@ class SimStats:
         lat = np.asarray(self.latencies_ms, float)
         stats = ({"median": float(np.median(lat)), "p99": float(np.percentile(lat, 99)),
                   "max": float(lat.max())} if lat.size else None)
-        return {"setpoints": self.setpoints, "latency_ms": stats, "events": self.events}
+        return {"setpoints": self.setpoints, "rejected": self.rejected, "latency_ms": stats,
+                "events": self.events}
 
 
 class SimAutopilot:
     """One vehicle (``uav`` or ``usv``) of the project's world behind a MAVLink connection."""
 
     def __init__(self, role: str, config: Config, connection: str,
-                 offboard_loss_s: float = 1.0, clock: Callable[[], float] = time.monotonic):
+                 offboard_loss_s: float = 1.0, clock: Callable[[], float] = time.monotonic,
+                 signing_key: bytes | None = None):
         self.role, self.config, self.clock = role, config, clock
         self.vehicle = simulated_vehicle(role, config)
         self.usv_model = usv(config)
         """The boat's discretized model, inverted to follow velocity set-points."""
+        check_connection(connection, "--mavlink ")
         try:
-            self.master = mavutil.mavlink_connection(
-                connection, source_system=1 if role == "uav" else 2, source_component=1)
+            self.master = open_connection(connection, signing_key,
+                                          source_system=1 if role == "uav" else 2,
+                                          source_component=1)
         except (OSError, ValueError) as exc:
             raise MavlinkError(f"--mavlink {connection}: cannot open ({exc})") from None
         self.offboard_loss_s = offboard_loss_s
@@ -124,7 +131,9 @@ class SimAutopilot:
 
     def handle(self, msg, now: float) -> None:
         kind = msg.get_type()
-        if kind == "SET_POSITION_TARGET_LOCAL_NED":
+        if kind == "BAD_DATA":
+            self.stats.rejected += 1
+        elif kind == "SET_POSITION_TARGET_LOCAL_NED":
             self._setpoint(msg, now)
         elif kind == "COMMAND_LONG":
             self._command_long(msg, now)

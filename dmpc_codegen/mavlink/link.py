@@ -6,9 +6,12 @@ arrived and sends this side's 1 Hz HEARTBEAT when it is due.
 
 from __future__ import annotations
 
+import hashlib
+import socket
 import time
 from dataclasses import dataclass, field
 from collections.abc import Callable
+from pathlib import Path
 
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import all as mavlink2
@@ -23,6 +26,52 @@ HEARTBEAT_PERIOD_S = 1.0
 
 class MavlinkError(DmpcError):
     """The autopilot could not be reached, or refused what the agent needs."""
+
+
+MIN_PASSPHRASE_BYTES = 16
+NETWORK_SCHEMES = {"udp": False, "udpin": False, "udpout": True, "udpbcast": True,
+                   "tcp": True, "tcpin": False}
+"""pymavlink's network connections ──► whether HOST is a destination to resolve."""
+
+
+def check_connection(connection: str, option: str) -> None:
+    """``option`` (``--mavlink `` or ``--vehicle mavlink:``) ``connection``: a network
+    connection string's port is 1…65535 and a destination host resolves
+    (pymavlink would fail on the first send, or drop every packet silently); serial devices
+    are checked by opening them."""
+    scheme, _, address = connection.partition(":")
+    if scheme not in NETWORK_SCHEMES:
+        return
+    host, colon, port = address.rpartition(":")
+    if not colon or not host or not port.isdigit() or not 0 < int(port) <= 65535:
+        raise MavlinkError(f"{option}{connection}: expected {scheme}:HOST:PORT with a port "
+                           "in 1..65535")
+    if NETWORK_SCHEMES[scheme]:
+        try:
+            socket.getaddrinfo(host, int(port))
+        except (OSError, UnicodeError) as exc:
+            raise MavlinkError(f"{option}{connection}: cannot resolve host {host!r} "
+                               f"({exc})") from None
+
+
+def read_signing_key(path: str | None, option: str) -> bytes | None:
+    """The MAVLink 2 signing key of a passphrase file: SHA-256 of its bytes (surrounding
+    whitespace stripped), as MAVProxy's ``signing setup PASSPHRASE`` derives it, so the
+    autopilot can be given the same key with MAVProxy. None without a file."""
+    if path is None:
+        return None
+    file = Path(path)
+    if not file.is_file():  # a FIFO or a device would block the start
+        raise MavlinkError(f"{option}: {path} is not a readable regular file")
+    try:
+        passphrase = file.read_bytes().strip()
+    except OSError as exc:
+        raise MavlinkError(f"{option}: cannot read {path}: {exc.strerror or exc}") from None
+    if len(passphrase) < MIN_PASSPHRASE_BYTES:
+        raise MavlinkError(f"{option}: {path} holds {len(passphrase)} bytes; a signing "
+                           f"passphrase needs at least {MIN_PASSPHRASE_BYTES} (e.g. "
+                           f"`openssl rand -hex 32 > {path}`)")
+    return hashlib.sha256(passphrase).digest()
 
 
 def open_connection(connection: str, key: bytes | None = None, **kwargs):
@@ -101,6 +150,7 @@ class MavlinkLink:
     def __init__(self, connection: str, baud: int = 921600, source_system: int = 245,
                  clock: Callable[[], float] = time.monotonic, autopilot_sysid: int | None = None,
                  signing_key: bytes | None = None):
+        check_connection(connection, "--vehicle mavlink:")
         try:
             self.master = open_connection(connection, signing_key, baud=baud,
                                           source_system=source_system,

@@ -1,0 +1,64 @@
+"""`vehicle-sim` and the agents' MAVLink options refuse bad input before the run: one line
+naming the flag, exit status 2."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from dmpc_codegen.deploy.app import AgentSpec
+from dmpc_codegen.errors import DmpcError
+from dmpc_codegen.mavlink.link import MavlinkError, check_connection
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG = str(ROOT / "configs/scenarios/nominal.yaml")
+
+
+def vehicle_sim(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "dmpc_codegen.cli", "vehicle-sim", "uav",
+                           "--config", CONFIG, *args], cwd=ROOT, capture_output=True,
+                          text=True, timeout=120)
+
+
+@pytest.mark.parametrize("args, error", [
+    (["--mavlink", "udpout:127.0.0.1:14999", "--duration", "nan"],
+     "--duration: must be a positive, finite number of seconds, got nan"),
+    (["--mavlink", "udpout:127.0.0.1:14999", "--duration", "-1"],
+     "--duration: must be a positive, finite number of seconds, got -1.0"),
+    (["--mavlink", "udpout:127.0.0.1:14999", "--offboard-loss", "nan"],
+     "--offboard-loss: must be a positive, finite number of seconds, got nan"),
+    (["--mavlink", "udpout:127.0.0.1:99999"],
+     "--mavlink udpout:127.0.0.1:99999: expected udpout:HOST:PORT with a port in 1..65535"),
+    (["--mavlink", "udpout:256.1.1.1:9999"],
+     "--mavlink udpout:256.1.1.1:9999: cannot resolve host '256.1.1.1'"),
+    (["--mavlink", "udpout:127.0.0.1:14999", "--stats", "/no/such/dir/stats.json"],
+     "--stats: directory /no/such/dir does not exist"),
+])
+def test_vehicle_sim_refuses_bad_options_before_the_run_in_one_line(args, error):
+    result = vehicle_sim(*args, "--duration" if "--duration" not in args else "--offboard-loss",
+                         "600")  # a run that passed the checks would take 10 minutes
+    assert result.returncode == 2, result.stderr
+    assert result.stderr.startswith(f"Error: {error}"), result.stderr
+    assert len(result.stderr.splitlines()) == 1, result.stderr
+
+
+@pytest.mark.parametrize("connection, error", [
+    ("udpin:0.0.0.0:70000", "expected udpin:HOST:PORT with a port in 1..65535"),
+    ("udpin:0.0.0.0:0", "expected udpin:HOST:PORT with a port in 1..65535"),
+    ("udpout:127.0.0.1", "expected udpout:HOST:PORT"),
+    ("tcp:256.1.1.1:5760", "cannot resolve host '256.1.1.1'"),
+])
+def test_a_mavlink_connection_string_is_checked_before_the_agent_builds_anything(
+        connection, error):
+    with pytest.raises(DmpcError, match=f"^--vehicle mavlink:{connection}: {error}"):
+        AgentSpec(role="uav", config_path=CONFIG, vehicle=f"mavlink:{connection}")
+    check_connection("/dev/ttyUSB0", "--vehicle mavlink:")  # a device: opening it tells
+
+
+def test_the_agents_mavlink_signing_file_is_checked_before_the_agent_builds_anything(tmp_path):
+    with pytest.raises(MavlinkError, match="^--mavlink-key-file: .* is not a readable"):
+        AgentSpec(role="uav", config_path=CONFIG, vehicle="mavlink:udpin:0.0.0.0:14540",
+                  mavlink_key_file=str(tmp_path / "missing"))
