@@ -55,3 +55,9 @@ class ArtifactError(ManifestMismatchError):
 class OutputFolderError(CodegenError):
     """``generate`` may not write into a folder: it does not own it (no marker file), another
     ``generate`` holds its lock, or the folder is otherwise unusable."""
+
+
+class WorldError(DmpcError):
+    """The simulated world left the finite numbers during a run (its physics diverged).
+
+    The message starts with ``world:`` and names the vehicle and the time."""

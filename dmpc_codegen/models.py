@@ -14,9 +14,7 @@ import numpy as np
 import scipy.linalg
 
 from .config import Config, VerticalParams
-
-GRAVITY = 9.81
-"""g (m/s²)."""
+from .config.world import GRAVITY  # g (m/s²), used here and re-exported
 
 
 @dataclass(frozen=True)

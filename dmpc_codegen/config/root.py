@@ -12,7 +12,7 @@ from .fields import MAX_STEPS, ConfigModel, Horizon, Range, RuleError
 from .problem import CostParams, InnerParams, SafetyParams, SolverParams
 from .scenario import CommsParams, InitialParams
 from .vehicles import UAVParams, USVParams
-from .world import WorldParams, world_timing_rule
+from .world import WorldParams, world_rule
 
 ALGORITHMS = ("centralized", "distributed", "cascade")
 
@@ -96,7 +96,7 @@ class Config(ConfigModel):
 
     @model_validator(mode="after")
     def _world_fits_the_sample_period(self) -> Config:
-        rule = world_timing_rule(self.world, self.sample_time)
+        rule = world_rule(self.world, self.uav, self.sample_time)
         if rule is not None:
             raise RuleError(*rule)
         return self

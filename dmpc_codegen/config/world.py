@@ -7,14 +7,28 @@ Physics and parameter sources: ``WORLD.md``; the code is in :mod:`dmpc_codegen.w
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Literal
 
-from pydantic import AfterValidator
+import numpy as np
+from pydantic import AfterValidator, model_validator
 
-from .fields import ConfigModel, Positive, Range, vector
+from .fields import ConfigModel, Positive, Range, RuleError, vector
 
 KNOT_MPS = 1852.0 / 3600.0
 """One knot in m/s."""
+W20_KT = {"light": 15.0, "moderate": 30.0, "severe": 45.0}
+"""W₂₀ (kt) of the named Dryden turbulence levels (MIL-F-8785C)."""
+GRAVITY = 9.81
+"""g (m/s²); ``models.GRAVITY`` is this one (config is below models)."""
+MIN_PEAK_PERIOD_S = 0.5
+"""Shortest T_p (s): λ_p = g T_p²/2π = 0.39 m. Shorter waves are ripples that move no hull,
+far below any sea state's peak (sea state 1, H_s ≈ 0.1 m: T_p ≥ 3.6 √0.1 ≈ 1.1 s); below it
+ω_p grows without bound (T_p = 1e-300 made the calm sea NaN)."""
+MAX_STEEPNESS = 1.0 / 7.0
+"""H_s / λ_p bound: a wave steeper than 1/7 breaks (Michell's limit H/λ ≈ 0.142), λ_p the
+deep-water peak wavelength g T_p²/2π. Steeper seas do not exist; they made pad speeds of
+10⁶ m/s (H_s 0.5 m, T_p 0.001 s)."""
 
 Gain = Annotated[float, Range(ge=0, le=100.0)]
 TimeConstant = Annotated[float, Range(ge=0, le=10.0)]
@@ -50,7 +64,10 @@ class QuadrotorParams(ConfigModel):
     quadratic_drag: Annotated[float, Range(ge=0, le=10.0)] = 0.01
     """c_q (1/m): quadratic drag −c_q ‖v_r‖ v_r."""
     integration_step_s: Annotated[float, Range(gt=0, le=1.0)] = 0.005
-    """RK4 step (s); the sample period must be a whole number of steps."""
+    """RK4 step (s); the sample period must be a whole number of steps, at most 1000 of them,
+    and RK4 must be stable on the plant's fastest linearised mode (drag at the largest
+    airspeed, the attitude, vertical-speed and motor loops): step·|λ| ≤ 0.8·2.785 for a
+    decaying mode."""
 
 
 def _band_ordered(band: tuple[float, ...]) -> tuple[float, ...]:
@@ -65,8 +82,9 @@ class SeaParams(ConfigModel):
     significant_wave_height_m: Annotated[float, Range(ge=0, le=20.0)] = 0.0
     """H_s (m); 0: calm water (no deck motion). Sea states (WMO): 2 0.1–0.5, 3 0.5–1.25,
     4 1.25–2.5."""
-    peak_period_s: Annotated[float, Range(gt=0, le=30.0)] = 4.0
-    """T_p (s): peak period, ω_p = 2π/T_p (wind sea: 3.6–5 √H_s)."""
+    peak_period_s: Annotated[float, Range(ge=MIN_PEAK_PERIOD_S, le=30.0)] = 4.0
+    """T_p (s): peak period, ω_p = 2π/T_p (wind sea: 3.6–5 √H_s). With H_s it must make a
+    sea that exists: H_s ≤ λ_p/7, λ_p = g T_p²/2π (e.g. H_s 0.9 m needs T_p ≥ 2.0 s)."""
     gamma: Annotated[float, Range(ge=1.0, le=10.0)] = 3.3
     """γ: JONSWAP peak enhancement (1: Pierson–Moskowitz)."""
     direction_deg: Annotated[float, Range(ge=-360.0, le=360.0)] = 0.0
@@ -88,6 +106,16 @@ class SeaParams(ConfigModel):
     """r_pad = (x_p, y_p, z_p) (m): pad centre from the boat's centre of motion, body frame
     (x forward, y left, z up). It belongs to the world: the USV's messages keep its
     centre-of-motion position, what the MPC aims at."""
+
+    @model_validator(mode="after")
+    def _sea_exists(self) -> SeaParams:
+        wavelength = GRAVITY * self.peak_period_s**2 / (2 * math.pi)
+        if self.significant_wave_height_m > MAX_STEEPNESS * wavelength:
+            raise RuleError("significant_wave_height_m", (
+                f"must be at most λ_p/7 = {MAX_STEEPNESS * wavelength:.3g} m (steeper waves "
+                f"break; λ_p = g T_p²/2π = {wavelength:.3g} m at {{prefix}}peak_period_s "
+                f"{self.peak_period_s:g} s), got {self.significant_wave_height_m:g}"))
+        return self
 
 
 class WindParams(ConfigModel):
@@ -164,3 +192,82 @@ def world_timing_rule(world: WorldParams, sample_time: float) -> tuple[str, str]
         return ("world.uav.integration_step_s", f"sample_time ({sample_time:g} s) must be a "
                 f"whole number of integration steps, got {uav.integration_step_s:g}")
     return None
+
+
+def w20_mps(params: WindParams) -> float:
+    """W₂₀ (m/s) that sets the turbulence intensities."""
+    if params.turbulence == "auto":
+        return float(np.hypot(*params.mean_mps))
+    return W20_KT.get(params.turbulence, 0.0) * KNOT_MPS
+
+
+RK4_REAL_LIMIT = 2.785
+"""RK4's real-axis stability limit: |R(−2.785)| = 1 for R(z) = 1 + z + z²/2 + z³/6 + z⁴/24,
+the factor a step of h multiplies a mode e^{λt} by (z = hλ)."""
+RK4_MARGIN = 0.8
+"""Fraction of RK4's stability region a step may use: hλ/0.8 must still be stable, i.e.
+h|λ| ≤ 2.23 for a decaying real mode (R(−2.23) = 0.42 > 0: no sign-flipping either)."""
+MAX_SUBSTEPS = 1000
+"""Most RK4 steps per sample period: one T_s is one unrolled CasADi Function (measured: 1000
+steps take 1.4 s to build and 4 ms per T_s; 1e-300 s steps never finished building)."""
+TURBULENCE_SIGMAS = 4.0
+"""Gusts counted in the largest airspeed: 4 σ_u of the Dryden turbulence."""
+
+
+def largest_airspeed(world: WorldParams, uav) -> float:
+    """V (m/s) bounding the UAV's airspeed: its speed limits (``uav.max_speed`` per horizontal
+    component, ``uav.vertical.speed_bounds``) plus the mean wind and 4 σ_u of the turbulence
+    (σ_u ≤ 0.1 W₂₀ / 0.177^0.4, the Dryden intensity at its lowest altitude)."""
+    wind, w20 = world.wind, w20_mps(world.wind)
+    vehicle = math.hypot(math.sqrt(2) * uav.max_speed, max(map(abs, uav.vertical.speed_bounds)))
+    return vehicle + math.hypot(*wind.mean_mps) + TURBULENCE_SIGMAS * 0.1 * w20 / 0.177**0.4
+
+
+def quadrotor_modes(params: QuadrotorParams, uav, airspeed: float) -> list[tuple[str, complex]]:
+    """(what, λ) of the quadrotor's fastest modes, linearised: the drag −K_lin − 2 c_q V per
+    axis (the Jacobian of c_q ‖v‖ v has largest eigenvalue 2 c_q ‖v‖), the roll and pitch
+    loops −1/τ, and the vertical-speed loop with the motor lag (the tilt's 1/(cos φ cos θ)
+    cancels in ẇ): ẇ = a_T − d_z w, ȧ_T = −(w/τ_w + a_T)/τ_T."""
+    quad = 2 * params.quadratic_drag * airspeed
+    drag = [k + quad for k in params.linear_drag]
+    what = f"drag (linear_drag + 2·quadratic_drag·V, V = {airspeed:.3g} m/s)"
+    modes = [(f"{axis} {what}", complex(-d)) for axis, d in zip("xy", drag)]
+    modes += [(f"{name} loop (1/{name})", complex(-1 / tau)) for name, tau in
+              (("tau_roll_s", params.tau_roll_s), ("tau_pitch_s", params.tau_pitch_s))
+              if tau > 0]
+    tau_w, lag = uav.vertical.tau_w, params.motor_lag_s
+    vertical = f"vertical loop (z {what}, uav.vertical.tau_w, motor_lag_s)"
+    if lag == 0:
+        return modes + [(vertical, complex(-(drag[2] + 1 / tau_w)))]
+    jacobian = np.array([[-drag[2], 1.0], [-1 / (tau_w * lag), -1 / lag]])
+    return modes + [(vertical, complex(lam)) for lam in np.linalg.eigvals(jacobian)]
+
+
+def _rk4_stable(z: complex) -> bool:
+    return abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24) <= 1.0
+
+
+def quadrotor_stability_rule(world: WorldParams, uav, sample_time: float):
+    """(key, message) when RK4 at ``integration_step_s`` is not stable (with margin) on the
+    quadrotor's linearised modes or takes more than MAX_SUBSTEPS per sample period; else None."""
+    step = world.uav.integration_step_s
+    key = "world.uav.integration_step_s"
+    if sample_time / step > MAX_SUBSTEPS * (1 + 1e-9):
+        return key, (f"must be at least sample_time/{MAX_SUBSTEPS} = "
+                     f"{sample_time / MAX_SUBSTEPS:g} s (RK4 steps per sample period), "
+                     f"got {step:g}")
+    if world.uav.model != "quadrotor":
+        return None
+    for what, lam in quadrotor_modes(world.uav, uav, largest_airspeed(world, uav)):
+        if not _rk4_stable(step * lam / RK4_MARGIN):
+            limit = RK4_MARGIN * RK4_REAL_LIMIT / abs(lam)
+            return key, (f"RK4 is unstable on the {what}: |λ| = {abs(lam):.4g} 1/s, "
+                         f"step·|λ| = {step * abs(lam):.3g} > {RK4_MARGIN:g}·{RK4_REAL_LIMIT} "
+                         f"(use a step ≤ {limit:.3g} s), got {step:g}")
+    return None
+
+
+def world_rule(world: WorldParams, uav, sample_time: float) -> tuple[str, str] | None:
+    """(key, message) of the first world rule the config breaks (timing, RK4), or None."""
+    return (quadrotor_stability_rule(world, uav, sample_time)
+            or world_timing_rule(world, sample_time))

@@ -23,7 +23,7 @@ import numpy as np
 from ..config import Config
 from ..errors import ConfigError
 from ..models import GRAVITY, attitude_commands
-from ..config.world import QuadrotorParams
+from ..config.world import MAX_SUBSTEPS, QuadrotorParams
 
 STATE_NAMES = ("p_x", "p_y", "z", "v_x", "v_y", "w", "phi", "theta", "a_T")
 
@@ -58,7 +58,11 @@ def quadrotor_rhs(params: QuadrotorParams, tau_w: float, k_w: float) -> ca.Funct
 
 def rk4_step(rhs: ca.Function, sample_time: float, substep: float) -> ca.Function:
     """x(t + T_s) from x(t) by ``T_s / substep`` RK4 steps, inputs held (one Function)."""
-    steps = int(round(sample_time / substep))
+    steps = sample_time / substep
+    if steps > MAX_SUBSTEPS * (1 + 1e-9):
+        raise ConfigError(f"world.uav.integration_step_s: must be at least sample_time/"
+                          f"{MAX_SUBSTEPS} = {sample_time / MAX_SUBSTEPS:g} s, got {substep}")
+    steps = int(round(steps))
     if steps < 1 or abs(steps * substep - sample_time) > 1e-9:
         raise ConfigError(f"world.uav.integration_step_s: sample_time ({sample_time}) must be "
                           f"a whole number of integration steps, got {substep}")

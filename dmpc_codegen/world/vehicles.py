@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import WorldError
 from ..models import uav_horizontal, uav_vertical, usv
 from .estimation import StateEstimate
 from ..config.world import WorldParams
@@ -86,13 +87,26 @@ class _Quadrotor:
         return x[[0, 1, 3, 4]].copy(), float(x[2]), float(x[5]), (float(x[6]), float(x[7]))
 
 
+def check_finite(vehicle: str, step: int, sample_time: float, *values) -> None:
+    """A non-finite true state stops the run here, naming the world (not, a step later, the
+    solver that was handed it)."""
+    if not all(np.isfinite(v).all() for v in values):
+        raise WorldError(f"world: the simulated {vehicle}'s true state is not finite at "
+                         f"t = {step * sample_time:g} s (step {step}): the world's physics "
+                         f"diverged (world.uav, world.wind, world.sea)")
+
+
 def _estimators(config, world: WorldParams, models, initial, stream: str):
     rng = world_rng(world_seed(config, world), stream)
     return [StateEstimate(m, world.sensors, x0, rng) for m, x0 in zip(models, initial)]
 
 
 class UAVWorld:
-    """The true UAV; ``step(command)`` advances T_s, ``estimate()`` is what its agent gets."""
+    """The true UAV; ``step(command)`` advances T_s, ``estimate()`` is what its agent gets.
+
+    It starts at ``x_v = [h, w]``: the height above the pad and its own vertical speed in the
+    world frame (the config's initial velocity), so a UAV at rest over a heaving deck is at
+    rest, not launched with the deck's speed; its agent's ḣ starts at w − ż_pad."""
 
     def __init__(self, config, world: WorldParams, x_h, x_v, steps: int = 0):
         self.config, self.world, self.ts, self.steps = config, world, config.sample_time, steps
@@ -100,12 +114,12 @@ class UAVWorld:
         self.wind = Wind(world.wind, world_rng(world_seed(config, world), "wind"), self.ts)
         self.last_wind = np.zeros(3)
         deck = self.pad(self.steps)
-        z_w = [x_v[0] + float(deck.pad_height), x_v[1] + float(deck.pad_vertical_speed)]
+        z_w = [x_v[0] + float(deck.pad_height), x_v[1]]
         self.body = (_Quadrotor(config, world.uav, x_h, z_w) if world.uav.model == "quadrotor"
                      else _LinearUAV(config, x_h, z_w))
+        relative = np.array([x_v[0], x_v[1] - float(deck.pad_vertical_speed)])
         self.sensors = _estimators(config, world, (uav_horizontal(config), uav_vertical(config)),
-                                   (np.asarray(x_h, float), np.asarray(x_v, float)),
-                                   "sensors.uav")
+                                   (np.asarray(x_h, float), relative), "sensors.uav")
         self._observe()
 
     def pad(self, step: int) -> DeckState:
@@ -127,6 +141,8 @@ class UAVWorld:
         self.last_wind = self.wind.sample(z, velocity)
         self.body.step(command, self.last_wind)
         self.steps += 1
+        x_h, z, w, _ = self.body.read()
+        check_finite("UAV", self.steps, self.ts, x_h, z, w, self.pad(self.steps).pad_height)
         self._observe()
 
     def _observe(self) -> None:
@@ -174,6 +190,9 @@ class USVWorld:
         self.sensor.applied(self.steps, command)
         self.x_b = self.model.step(self.x_b, command)
         self.steps += 1
+        deck = self.sea.deck_at(self.steps * self.ts)
+        check_finite("USV", self.steps, self.ts, self.x_b, deck.pad_height, deck.roll,
+                     deck.pitch)
         self.sensor.observe(self.steps, self.x_b)
 
     def estimate(self) -> np.ndarray:

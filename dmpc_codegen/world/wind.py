@@ -20,17 +20,9 @@ import functools
 
 import numpy as np
 
-from ..config.world import KNOT_MPS, WindParams
+from ..config.world import KNOT_MPS, WindParams, w20_mps  # noqa: F401  (re-exported)
 
 FOOT_M = 0.3048
-W20_KT = {"light": 15.0, "moderate": 30.0, "severe": 45.0}
-
-
-def w20_mps(params: WindParams) -> float:
-    """W₂₀ (m/s) that sets the turbulence intensities."""
-    if params.turbulence == "auto":
-        return float(np.hypot(*params.mean_mps))
-    return W20_KT.get(params.turbulence, 0.0) * KNOT_MPS
 
 
 def dryden_scales(altitude_m: float, w20: float) -> tuple[np.ndarray, np.ndarray]:
