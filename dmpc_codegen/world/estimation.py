@@ -25,7 +25,7 @@ class StateEstimate:
     """Sensor + estimator for the state of one controller model (UAV h or v, or the USV)."""
 
     def __init__(self, model: LinearModel, params: SensorParams, initial: np.ndarray,
-                 rng: np.random.Generator):
+                 rng: np.random.Generator, first_step: int = 0):
         ts = model.sample_time
         period = 1 if params.rate_hz is None else whole_steps(1.0 / params.rate_hz, ts,
                                                               "rate_hz")
@@ -36,7 +36,7 @@ class StateEstimate:
             q = white_acceleration_noise(model, AXES[model.name], params.process_sigma_mps2)
             initial_cov = np.diag(np.maximum(sigma, 1e-6) ** 2)
             self.filter = KalmanFilter(model, q, np.maximum(sigma, 1e-9), initial, initial_cov,
-                                       latency + period)
+                                       latency + period, first_step)
         else:
             self.filter = LatestFix(initial)
         self.value = np.asarray(initial, dtype=float).copy()

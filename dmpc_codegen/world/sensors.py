@@ -82,14 +82,16 @@ class KalmanFilter:
     """x⁺ = A x + B u + w, w ~ N(0, Q); z = x + v, v ~ N(0, R); delayed fixes re-propagated."""
 
     def __init__(self, model: LinearModel, q: np.ndarray, r_sigma, initial, initial_cov,
-                 max_delay_steps: int = 0):
+                 max_delay_steps: int = 0, first_step: int = 0):
         self.A, self.B, self.Q = model.A, model.B, q
         self.R = np.diag(np.asarray(r_sigma, dtype=float) ** 2)
         self.x = np.asarray(initial, dtype=float).copy()
         self.P = np.asarray(initial_cov, dtype=float).copy()
         self._identity = np.eye(len(self.x))
-        self.step, self._keep = 0, max_delay_steps + 1
-        self._history = {0: (self.x.copy(), self.P.copy())}
+        # A vehicle rebuilt mid-run (the log merge's USV at a logged step) starts its filter
+        # at that step, not at 0.
+        self.step, self._keep = first_step, max_delay_steps + 1
+        self._history = {first_step: (self.x.copy(), self.P.copy())}
         """step ──► (estimate, covariance) before that step's command."""
         self._commands: dict[int, np.ndarray] = {}
 

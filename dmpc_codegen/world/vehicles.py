@@ -96,9 +96,10 @@ def check_finite(vehicle: str, step: int, sample_time: float, *values) -> None:
                          f"diverged (world.uav, world.wind, world.sea)")
 
 
-def _estimators(config, world: WorldParams, models, initial, stream: str):
+def _estimators(config, world: WorldParams, models, initial, stream: str, steps: int):
+    """The vehicle's sensors, from step ``steps`` on (a vehicle may start mid-run)."""
     rng = world_rng(world_seed(config, world), stream)
-    return [StateEstimate(m, world.sensors, x0, rng) for m, x0 in zip(models, initial)]
+    return [StateEstimate(m, world.sensors, x0, rng, steps) for m, x0 in zip(models, initial)]
 
 
 class UAVWorld:
@@ -119,7 +120,7 @@ class UAVWorld:
                      else _LinearUAV(config, x_h, z_w))
         relative = np.array([x_v[0], x_v[1] - float(deck.pad_vertical_speed)])
         self.sensors = _estimators(config, world, (uav_horizontal(config), uav_vertical(config)),
-                                   (np.asarray(x_h, float), relative), "sensors.uav")
+                                   (np.asarray(x_h, float), relative), "sensors.uav", steps)
         self._observe()
 
     def pad(self, step: int) -> DeckState:
@@ -177,7 +178,8 @@ class USVWorld:
         self.sea, heading = run_sea(config, world)
         self._offset = self.sea.pad_offset(heading)
         self.x_b = np.array(x_b, dtype=float)
-        self.sensor, = _estimators(config, world, (self.model,), (self.x_b,), "sensors.usv")
+        self.sensor, = _estimators(config, world, (self.model,), (self.x_b,), "sensors.usv",
+                                   steps)
         self.sensor.observe(self.steps, self.x_b)
 
     @property
