@@ -356,3 +356,33 @@ def test_kalman_filter_bridges_fix_latency_on_a_moving_uav():
             err.append(uav.estimate()[0][:2] - uav.truth.x_h[:2])
         errors[estimator] = np.sqrt(np.mean(np.square(err)))
     assert errors["kalman"] < 0.05 < errors["none"]
+
+
+@pytest.mark.parametrize("latency", [0.0, 0.049, 0.05, 0.06, 0.07, 0.1, 0.101, 0.35])
+def test_a_fix_arrives_at_the_first_step_at_or_after_its_arrival_time(latency):
+    from dmpc_codegen.world.estimation import StateEstimate
+    config = config_from_dict({"world": {"sensors": {"latency_s": latency}}})
+    ts = config.sample_time
+    late = next(k for k in range(100) if k * ts >= latency - 1e-9)  # first step at or after
+    sensor = StateEstimate(uav_horizontal(config), config.world.sensors, np.zeros(4),
+                           world_rng(0, "sensors.uav"))
+    for step in range(12):
+        value = sensor.observe(step, np.full(4, float(step)))  # truth = the step's number
+        assert value[0] == max(step - late, 0)
+        sensor.applied(step, np.zeros(2))
+
+
+def test_kalman_filter_corrects_a_fractional_latency_fix_at_the_instant_it_was_taken():
+    """Noise-free fixes 0.06 s late (delivered 2 steps on): re-propagated from the instant each
+    was taken, the estimate is the truth; the latest fix alone lags it."""
+    from dmpc_codegen.world.vehicles import UAVWorld
+    errors = {}
+    for estimator in ("none", "kalman"):
+        world = world_from_dict({"sensors": {"latency_s": 0.06, "estimator": estimator}})
+        uav = UAVWorld(CONFIG, world, CONFIG.initial.x_h(), CONFIG.initial.x_v())
+        rng, err = np.random.default_rng(3), []
+        for _ in range(60):
+            uav.step(np.r_[rng.uniform(-2, 2, 2), rng.uniform(-1, 1)])
+            err.append(np.abs(uav.estimate()[0] - uav.truth.x_h).max())
+        errors[estimator] = max(err[5:])
+    assert errors["kalman"] < 1e-6 < 0.01 < errors["none"]

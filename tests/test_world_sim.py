@@ -111,8 +111,8 @@ def test_world_keys_are_validated():
     from dmpc_codegen.errors import ConfigError
     with pytest.raises(ConfigError, match=r"world\.wind\.turbulence"):
         config_from_dict({"world": {"wind": {"turbulence": "gale"}}})
-    with pytest.raises(ConfigError, match=r"world\.sensors\.latency_s"):
-        simulate(_short(NOMINAL, world={"sensors": {"latency_s": 0.07}}), "distributed")
+    with pytest.raises(ConfigError, match=r"world\.sensors\.rate_hz"):
+        simulate(_short(NOMINAL, world={"sensors": {"rate_hz": 7.0}}), "distributed")
 
 
 def test_merge_uses_the_logged_truth_and_the_pad():

@@ -141,7 +141,9 @@ class SensorParams(ConfigModel):
     rate_hz: Annotated[float, Range(gt=0, le=1000.0)] | None = None
     """Fix rate (Hz); its period must be a whole number of sample periods; null: every step."""
     latency_s: Annotated[float, Range(ge=0, le=10.0)] = 0.0
-    """Age of a fix when the agent gets it (s); a whole number of sample periods."""
+    """Age of a fix when it arrives (s), any value: the agent gets it at the first step at or
+    after its arrival (0.06 s at T_s 0.05 s: 2 steps late); a Kalman filter corrects at the
+    instant the fix was taken."""
     estimator: Literal["none", "kalman"] = "none"
     """``none``: the agents get the latest fix as it is; ``kalman``: a linear Kalman filter per
     vehicle on the controller's own model fills in between fixes and bridges the latency."""
@@ -185,9 +187,6 @@ def world_timing_rule(world: WorldParams, sample_time: float) -> tuple[str, str]
     if sensors.rate_hz is not None and not _whole_periods(1.0 / sensors.rate_hz, sample_time):
         return ("world.sensors.rate_hz", f"its period 1/rate_hz must be a whole number of "
                 f"sample periods ({sample_time:g} s), got {sensors.rate_hz:g} Hz")
-    if sensors.latency_s > 0 and not _whole_periods(sensors.latency_s, sample_time):
-        return ("world.sensors.latency_s", f"must be a whole number of sample periods "
-                f"({sample_time:g} s), got {sensors.latency_s:g}")
     if not _whole_periods(sample_time, uav.integration_step_s):
         return ("world.uav.integration_step_s", f"sample_time ({sample_time:g} s) must be a "
                 f"whole number of integration steps, got {uav.integration_step_s:g}")

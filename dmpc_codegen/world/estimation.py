@@ -6,7 +6,8 @@ import numpy as np
 
 from ..models import LinearModel
 from ..config.world import SensorParams
-from .sensors import FixSensor, KalmanFilter, LatestFix, white_acceleration_noise, whole_steps
+from .sensors import (FixSensor, KalmanFilter, LatestFix, delivery_steps,
+                      white_acceleration_noise, whole_steps)
 
 # (position, velocity) index pairs of each controller model's state.
 AXES = {"h": [(0, 2), (1, 3)], "b": [(0, 2), (1, 3)], "v": [(0, 1)]}
@@ -29,7 +30,7 @@ class StateEstimate:
         ts = model.sample_time
         period = 1 if params.rate_hz is None else whole_steps(1.0 / params.rate_hz, ts,
                                                               "rate_hz")
-        latency = whole_steps(params.latency_s, ts, "latency_s")
+        latency = delivery_steps(params.latency_s, ts)
         sigma = fix_sigma(model.name, params)
         self.sensor = FixSensor(sigma, period, latency, rng)
         if params.estimator == "kalman":

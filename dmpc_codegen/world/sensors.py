@@ -1,7 +1,8 @@
 """What an agent can know: noisy, delayed fixes and a Kalman filter on the controller's model.
 
 A fix of a state vector is the true value plus Gaussian noise of per-component σ, taken every
-``period`` sample periods and delivered ``latency`` periods later. The estimate an agent gets
+``period`` sample periods and delivered ``latency`` periods later (the first step at or after
+its arrival time: :func:`delivery_steps`). The estimate an agent gets
 at step k is either the latest delivered fix (``none``) or a linear Kalman filter on the
 MPC's own discretized model (``kalman``): predicted every step with the applied command,
 corrected by each fix at the step it was taken, then re-propagated through the commands
@@ -10,6 +11,7 @@ applied since (exact handling of the delay).
 
 from __future__ import annotations
 
+import math
 from collections import deque
 
 import numpy as np
@@ -25,6 +27,17 @@ def whole_steps(value_s: float, sample_time: float, key: str) -> int:
         raise ConfigError(f"world.sensors.{key}: must be a whole number of sample periods "
                           f"({sample_time} s), got {value_s} s")
     return int(steps)
+
+
+def delivery_steps(latency_s: float, sample_time: float) -> int:
+    """Steps from a fix's sample to its delivery: the first step at or after its arrival
+    time, ⌈latency / T_s⌉ (a latency within 1e-9 s of whole periods is that many, so whole
+    latencies are exact). 0.06 s at T_s = 0.05 s: delivered 2 steps (0.1 s) after it was
+    taken; a Kalman filter still corrects at the instant the fix was taken."""
+    steps = round(latency_s / sample_time)
+    if abs(steps * sample_time - latency_s) <= 1e-9:
+        return int(steps)
+    return int(math.ceil(latency_s / sample_time))
 
 
 class FixSensor:
