@@ -1,7 +1,8 @@
 """What an agent can know: noisy, delayed fixes and a Kalman filter on the controller's model.
 
 A fix of a state vector is the true value plus Gaussian noise of per-component σ, taken every
-``period`` sample periods and delivered ``latency`` periods later. The estimate an agent gets
+``period`` sample periods and delivered ``latency`` periods later (the first step at or after
+its arrival time: :func:`delivery_steps`). The estimate an agent gets
 at step k is either the latest delivered fix (``none``) or a linear Kalman filter on the
 MPC's own discretized model (``kalman``): predicted every step with the applied command,
 corrected by each fix at the step it was taken, then re-propagated through the commands
@@ -10,6 +11,7 @@ applied since (exact handling of the delay).
 
 from __future__ import annotations
 
+import math
 from collections import deque
 
 import numpy as np
@@ -25,6 +27,17 @@ def whole_steps(value_s: float, sample_time: float, key: str) -> int:
         raise ConfigError(f"world.sensors.{key}: must be a whole number of sample periods "
                           f"({sample_time} s), got {value_s} s")
     return int(steps)
+
+
+def delivery_steps(latency_s: float, sample_time: float) -> int:
+    """Steps from a fix's sample to its delivery: the first step at or after its arrival
+    time, ⌈latency / T_s⌉ (a latency within 1e-9 s of whole periods is that many, so whole
+    latencies are exact). 0.06 s at T_s = 0.05 s: delivered 2 steps (0.1 s) after it was
+    taken; a Kalman filter still corrects at the instant the fix was taken."""
+    steps = round(latency_s / sample_time)
+    if abs(steps * sample_time - latency_s) <= 1e-9:
+        return int(steps)
+    return int(math.ceil(latency_s / sample_time))
 
 
 class FixSensor:
@@ -82,14 +95,16 @@ class KalmanFilter:
     """x⁺ = A x + B u + w, w ~ N(0, Q); z = x + v, v ~ N(0, R); delayed fixes re-propagated."""
 
     def __init__(self, model: LinearModel, q: np.ndarray, r_sigma, initial, initial_cov,
-                 max_delay_steps: int = 0):
+                 max_delay_steps: int = 0, first_step: int = 0):
         self.A, self.B, self.Q = model.A, model.B, q
         self.R = np.diag(np.asarray(r_sigma, dtype=float) ** 2)
         self.x = np.asarray(initial, dtype=float).copy()
         self.P = np.asarray(initial_cov, dtype=float).copy()
         self._identity = np.eye(len(self.x))
-        self.step, self._keep = 0, max_delay_steps + 1
-        self._history = {0: (self.x.copy(), self.P.copy())}
+        # A vehicle rebuilt mid-run (the log merge's USV at a logged step) starts its filter
+        # at that step, not at 0.
+        self.step, self._keep = first_step, max_delay_steps + 1
+        self._history = {first_step: (self.x.copy(), self.P.copy())}
         """step ──► (estimate, covariance) before that step's command."""
         self._commands: dict[int, np.ndarray] = {}
 
