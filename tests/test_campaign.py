@@ -21,7 +21,7 @@ from dmpc_codegen.campaign import runner
 from dmpc_codegen.campaign.draws import config_for, make_draws, make_tasks, validate_draws
 from dmpc_codegen.campaign.replay import replay
 from dmpc_codegen.campaign.report import factor_bins, listed_levels, write_report
-from dmpc_codegen.campaign.spec import load_spec, parse_spec
+from dmpc_codegen.campaign.spec import SpecError, load_spec, parse_spec
 from dmpc_codegen.campaign.stats import mcnemar_exact, wilson
 from dmpc_codegen.campaign.solvers import solver_sets
 from dmpc_codegen.campaign.store import RESULTS, is_timing
@@ -108,6 +108,59 @@ def test_draws_are_paired_reproducible_and_inside_their_distributions():
     assert len({d.seed for d in draws}) == 150
     tasks = make_tasks(spec, draws)
     assert [t.draw for t in tasks[:2]] == [draws[0], draws[0]]  # both algorithms, one draw
+
+
+def campaign_run(spec: Path, out: Path, *extra: str):
+    return CliRunner().invoke(main, ["campaign", "run", str(spec), "--out", str(out),
+                                     "--workers", "0", *extra])
+
+
+def one_line_error(result) -> str:
+    """The single line a refused command prints (exit 2)."""
+    assert result.exit_code == 2, result.output
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1, result.output
+    return lines[0]
+
+
+@pytest.mark.parametrize("params,where", [("{mean: .nan, std: 0.1}", "mean"),
+                                          ("{mean: 0.1, std: .inf}", "std"),
+                                          ("{mean: -.inf, std: 0.1, high: 0.3}", "mean")])
+def test_normal_with_a_non_finite_mean_or_std_is_refused_naming_the_key(tmp_path, params,
+                                                                       where):
+    spec = write_spec(tmp_path, vary=f"\n  comms.loss_probability: {{normal: {params}}}")
+    line = one_line_error(campaign_run(spec, tmp_path / "out"))
+    assert f"vary.comms.loss_probability.normal.{where}: Input should be a finite number" in line
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("key", ["algorithm", "seed"])
+def test_varying_a_key_the_campaign_sets_per_run_is_refused_naming_it(tmp_path, key):
+    values = "[centralized, cascade]" if key == "algorithm" else "[1, 2]"
+    spec = write_spec(tmp_path, vary=f"\n  {key}: {{choice: {values}}}\n"
+                                     "  comms.delay_steps: {choice: [0, 1]}")
+    line = one_line_error(campaign_run(spec, tmp_path / "out"))
+    assert f"vary: {key} cannot be varied" in line and "comms.delay_steps" not in line
+    assert not (tmp_path / "out").exists()
+
+
+def test_spec_numbers_are_read_as_in_configs_yaml_1_2(tmp_path):
+    spec = write_spec(tmp_path, vary="\n  comms.loss_probability: {uniform: [1e-3, 2E-2]}")
+    parsed, _ = load_spec(spec)
+    assert parsed.vary["comms.loss_probability"].uniform == [0.001, 0.02]
+    spec.write_text(spec.read_text().replace("runs: 2", "runs: 0x10"))
+    with pytest.raises(SpecError, match="runs: Input should be a valid integer"):
+        load_spec(spec)  # YAML 1.1 read 0x10 as 16
+
+
+def test_duplicate_key_in_a_spec_is_refused_naming_its_line(tmp_path):
+    spec = write_spec(tmp_path, vary="\n  comms.delay_steps: {choice: [0, 1]}"
+                                     "\n  comms.delay_steps: {choice: [2]}")
+    line = one_line_error(campaign_run(spec, tmp_path / "out"))
+    assert f"{spec}: line 7: duplicate key 'comms.delay_steps' (first at line 6)" in line
+    spec.write_text("runs: 1\n" + spec.read_text())
+    with pytest.raises(SpecError, match="line 4: duplicate key 'runs' \\(first at line 1\\)"):
+        load_spec(spec)
 
 
 @pytest.mark.parametrize("vary,fragment", [

@@ -16,13 +16,14 @@ A spec is YAML validated like a config (one-line ``key: message`` errors, :class
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from ..errors import DmpcError
+from ..config.loader import parse_yaml
+from ..errors import ConfigError, DmpcError
 
 
 class SpecError(DmpcError):
@@ -53,9 +54,9 @@ class Uniform(_Strict):
 
 
 class NormalParams(_Strict):
-    mean: float
+    mean: float = Field(allow_inf_nan=False)
     """Mean of the untruncated normal."""
-    std: float = Field(gt=0)
+    std: float = Field(gt=0, allow_inf_nan=False)
     """Standard deviation of the untruncated normal."""
     low: float = -math.inf
     """Draws below are redrawn (truncation)."""
@@ -88,6 +89,8 @@ class Grid(_Strict):
 
 
 Distribution = Uniform | Normal | Choice | Grid
+RESERVED = ("algorithm", "seed")
+"""Config keys every run's own: ``algorithm`` from ``algorithms:``, ``seed`` from the draw."""
 _KINDS = {"uniform": Uniform, "normal": Normal, "choice": Choice, "grid": Grid}
 
 
@@ -117,6 +120,17 @@ class CampaignSpec(_Strict):
     def _distinct_algorithms(self) -> CampaignSpec:
         if len(set(self.algorithms)) != len(self.algorithms):
             raise ValueError(f"algorithms: listed twice in {self.algorithms}")
+        return self
+
+    @model_validator(mode="after")
+    def _no_reserved_keys(self) -> CampaignSpec:
+        # The campaign sets these per run (and records them in its own columns): a drawn
+        # value would be overridden or would override them behind the record's back.
+        reserved = [key for key in self.vary if re.split(r"[.\[]", key)[0] in RESERVED]
+        if reserved:
+            raise ValueError(f"vary: {', '.join(reserved)} cannot be varied: the campaign sets "
+                             "algorithm (list them in algorithms:) and seed (drawn per run "
+                             "from the campaign seed:)")
         return self
 
     @property
@@ -150,11 +164,13 @@ def load_spec(path: str | Path) -> tuple[CampaignSpec, Path]:
     """(spec, resolved base scenario path) of a spec file; :class:`SpecError` on bad input."""
     path = Path(path)
     try:
-        data = yaml.safe_load(path.read_text())
+        data = parse_yaml(path.read_text())  # as configs are read: YAML 1.2, no duplicate keys
     except OSError as exc:
         raise SpecError(f"{path}: cannot read ({exc.strerror})") from None
-    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+    except UnicodeDecodeError as exc:
         raise SpecError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    except ConfigError as exc:
+        raise SpecError(f"{path}: {exc}") from None
     spec = parse_spec(data, str(path))
     base = (path.parent / spec.base).resolve()
     if not base.is_file():

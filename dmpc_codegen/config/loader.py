@@ -69,16 +69,7 @@ def config_from_dict(data: Any) -> Config:
 
 def read_yaml(path: Path) -> dict[str, Any]:
     """The top-level mapping of the YAML file ``path`` (one-line ConfigError otherwise)."""
-    text = _read_text(path)
-    try:
-        data = yaml.load(text, Loader=ConfigLoader)  # a SafeLoader subclass: no objects
-    except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark
-        problem = " ".join(str(exc.problem).split())
-        raise ConfigError(f"YAML syntax error at line {mark.line + 1}, column "
-                          f"{mark.column + 1}: {problem}") from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"YAML error: {' '.join(str(exc).split())}") from None
+    data = parse_yaml(_read_text(path))
     if data is None:
         # An empty file is more likely a truncated one than a request for the defaults.
         raise ConfigError("the file is empty; write {} (or extends: paper.yaml) to run with "
@@ -86,6 +77,20 @@ def read_yaml(path: Path) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise ConfigError(f"the top level must be a mapping, got {type(data).__name__}")
     return data
+
+
+def parse_yaml(text: str) -> Any:
+    """YAML text as the config files are read (1.2 numbers, duplicate keys refused), with a
+    one-line ConfigError naming the line of a syntax error."""
+    try:
+        return yaml.load(text, Loader=ConfigLoader)  # a SafeLoader subclass: no objects
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark
+        problem = " ".join(str(exc.problem).split())
+        raise ConfigError(f"YAML syntax error at line {mark.line + 1}, column "
+                          f"{mark.column + 1}: {problem}") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"YAML error: {' '.join(str(exc).split())}") from None
 
 
 def _read_text(path: Path) -> str:
