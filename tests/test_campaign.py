@@ -295,6 +295,26 @@ def test_rerun_without_resume_is_refused(tmp_path):
     assert resumed.exit_code == 0 and "0 runs finished, 1 already done" in resumed.output
 
 
+TINY_BASE = SMALL_BASE.replace("duration_s: 4.0", "duration_s: 0.3")  # bookkeeping only
+
+
+def test_world_seeds_beyond_int64_are_stored_exactly_as_uint64(tmp_path):
+    seeds = [2**63, 2**64 - 1]
+    spec = write_spec(tmp_path, runs=2, algorithms=("distributed",), base=TINY_BASE,
+                      vary=f"\n  world.seed: {{grid: {seeds}}}")
+    result = campaign_run(spec, tmp_path / "out")
+    assert result.exit_code == 0, result.output
+    table = pq.read_table(tmp_path / "out" / RESULTS)
+    assert table.column("error").to_pylist() == [None] * 4  # the world flies such seeds
+    assert str(table.schema.field("world.seed").type) == "uint64"
+    assert table.column("world.seed").to_pylist() == [seeds[0]] * 2 + [seeds[1]] * 2
+    assert str(table.schema.field("seed").type) == "uint64"
+    runs = {r["run_id"]: r for r in map(json.loads, map(Path.read_text,
+                                                        (tmp_path / "out" / "runs").iterdir()))}
+    assert table.column("seed").to_pylist() == [runs[i]["seed"] for i in
+                                                table.column("run_id").to_pylist()]
+
+
 def test_replay_reproduces_the_recorded_summary_and_report_lists_it(tmp_path):
     spec = write_spec(tmp_path, runs=2)
     campaign = runner.prepare(spec, tmp_path / "out")

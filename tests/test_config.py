@@ -253,6 +253,7 @@ def test_H1_positions_and_velocities_are_bounded(tmp_path, text, message):
     ("sample_time: 1.0e-300", "sample_time: must be at least 0.0001, got 1e-300"),
     ("seed: -1", "seed: must be non-negative, got -1"),
     (f"seed: {2**64}", f"seed: must be in [0, {2**64}), got {2**64}"),
+    (f"world: {{seed: {2**64}}}", f"world.seed: must be in [0, {2**64}), got {2**64}"),
     ("horizon: 10000000", "horizon: must be in [2, 50000], got 10000000"),
     ("inner_horizon: 60000", "inner_horizon: must be in [2, 50000], got 60000"),
     ("duration_s: 86400", "duration_s: must be at most 200000 sample periods (10000 s at "
@@ -267,6 +268,7 @@ def test_M3_numbers_are_bounded_to_what_the_code_can_honour(tmp_path, text, mess
 def test_M3_large_seeds_and_horizons_at_the_limits_are_accepted(tmp_path):
     config = load_config(write(tmp_path, f"seed: {2**64 - 1}\nhorizon: 20000\n"))
     assert config.seed == 2**64 - 1 and MAX_HORIZON >= 20000  # bench horizon --max-n
+    assert config.with_overrides({"world.seed": 2**64 - 1}).world.seed == 2**64 - 1
     assert config.with_overrides({"duration_s": 10000.0}).steps() == 200000
 
 

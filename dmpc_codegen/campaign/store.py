@@ -93,7 +93,7 @@ def _choice_fields(key: str, values: list) -> list[tuple[str, pa.DataType]]:
     if all(isinstance(v, bool) for v in values):
         return [(key, pa.bool_())]
     if all(isinstance(v, int) and not isinstance(v, bool) for v in values):
-        return [(key, pa.int64())]
+        return [(key, _int_type(values))]
     if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
         return [(key, pa.float64())]
     lengths = {len(v) if isinstance(v, list) else None for v in values}
@@ -101,6 +101,14 @@ def _choice_fields(key: str, values: list) -> list[tuple[str, pa.DataType]]:
             isinstance(x, (int, float)) for v in values for x in v):
         return [(f"{key}[{i}]", pa.float64()) for i in range(lengths.pop())]
     return [(key, pa.string())]  # mixed, nested or null choices: JSON text
+
+
+def _int_type(values: list[int]) -> pa.DataType:
+    """int64, or uint64 for non-negative values beyond it (seeds reach 2⁶⁴ − 1), else JSON
+    text: every integer is stored exactly."""
+    if all(-2**63 <= v < 2**63 for v in values):
+        return pa.int64()
+    return pa.uint64() if all(0 <= v < 2**64 for v in values) else pa.string()
 
 
 def table_schema(spec: CampaignSpec, metric_names: Iterable[str]) -> pa.Schema:

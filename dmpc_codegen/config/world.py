@@ -133,8 +133,9 @@ class TouchdownParams(ConfigModel):
 class WorldParams(ConfigModel):
     """The simulated world; its defaults are the controllers' own calm, noise-free model."""
 
-    seed: Annotated[int, Range(ge=0)] | None = None
-    """Seed of the world's random streams (sea, wind, sensors); null: the run's ``seed``."""
+    seed: Annotated[int, Range(ge=0, lt=2**64)] | None = None
+    """Seed of the world's random streams (sea, wind, sensors), 0 ≤ seed < 2⁶⁴ like ``seed``;
+    null: the run's ``seed``."""
     uav: QuadrotorParams = QuadrotorParams()
     """The UAV plant."""
     sea: SeaParams = SeaParams()
