@@ -315,6 +315,77 @@ def test_world_seeds_beyond_int64_are_stored_exactly_as_uint64(tmp_path):
                                                 table.column("run_id").to_pylist()]
 
 
+def flown_campaign(tmp_path: Path, runs: int = 1) -> tuple[Path, Path]:
+    """(spec, folder) of a finished two-algorithm campaign of short landings."""
+    spec = write_spec(tmp_path, runs=runs, base=TINY_BASE)
+    out = tmp_path / "out"
+    result = campaign_run(spec, out)
+    assert result.exit_code == 0, result.output
+    return spec, out
+
+
+def landing_record(path: Path) -> dict:
+    return {k: v for k, v in json.loads(path.read_text()).items() if not is_timing(k)}
+
+
+def test_a_damaged_run_record_is_flown_again_on_resume_and_said_so(tmp_path):
+    spec, out = flown_campaign(tmp_path)
+    truncated, emptied = out / "runs" / "cascade-000000.json", out / "runs" / "distributed-000000.json"
+    before = landing_record(truncated)
+    truncated.write_text(truncated.read_text()[:40])
+    emptied.write_text("")
+    resumed = campaign_run(spec, out, "--resume")
+    assert resumed.exit_code == 0, resumed.output
+    for path in (truncated, emptied):
+        assert f"{path}: " in resumed.output
+    assert resumed.output.count("damaged run record, flying that run again") == 2
+    assert "2 runs finished, 0 already done, 0 raised" in resumed.output
+    assert landing_record(truncated) == before  # the same landing, flown again
+    rows = pq.read_table(out / RESULTS).to_pylist()
+    assert sorted(r["run_id"] for r in rows) == ["cascade-000000", "distributed-000000"]
+
+
+def report(out: Path):
+    return CliRunner().invoke(main, ["campaign", "report", str(out)])
+
+
+@pytest.mark.parametrize("damage", ["truncated", "missing"])
+def test_report_rebuilds_a_damaged_or_missing_results_table_from_the_run_records(tmp_path,
+                                                                                damage):
+    _, out = flown_campaign(tmp_path)
+    table = pq.read_table(out / RESULTS)
+    if damage == "truncated":
+        (out / RESULTS).write_bytes((out / RESULTS).read_bytes()[:100])
+    else:
+        (out / RESULTS).unlink()
+    made = report(out)
+    assert made.exit_code == 0, made.output
+    why = "is damaged (" if damage == "truncated" else "is missing:"
+    assert f"{out / RESULTS} {why}" in made.output
+    assert f"rebuilt from the 2 run records in {out / 'runs'}" in made.output
+    rebuilt = pq.read_table(out / RESULTS)
+    assert rebuilt.schema == table.schema  # NaN metrics: compare the rows as JSON text
+    assert json.dumps(rebuilt.to_pylist()) == json.dumps(table.to_pylist())
+    assert "2 runs recorded of the spec's 2" in (out / "report.md").read_text()
+
+
+def test_report_without_any_finished_run_says_why_and_how_to_fly_them(tmp_path):
+    spec = write_spec(tmp_path, runs=1)
+    runner.prepare(spec, tmp_path / "out")
+    line = one_line_error(report(tmp_path / "out"))
+    assert f"{RESULTS} is missing and runs/ holds no finished run" in line
+    assert f"campaign run SPEC.yaml --out {tmp_path / 'out'} --resume" in line
+
+
+@pytest.mark.parametrize("text", ["", '{"spec": {"base": "base.ya', "[1, 2]"])
+def test_a_damaged_campaign_record_is_a_one_line_error(tmp_path, text):
+    spec, out = flown_campaign(tmp_path)
+    (out / "campaign.json").write_text(text)
+    for result in (campaign_run(spec, out, "--resume"), report(out)):
+        line = one_line_error(result)
+        assert f"{out / 'campaign.json'}: damaged (" in line and "new --out" in line
+
+
 def test_replay_reproduces_the_recorded_summary_and_report_lists_it(tmp_path):
     spec = write_spec(tmp_path, runs=2)
     campaign = runner.prepare(spec, tmp_path / "out")

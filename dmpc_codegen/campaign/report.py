@@ -11,6 +11,7 @@ from __future__ import annotations
 import itertools
 import json
 import os
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -42,9 +43,10 @@ def rate(rows: list[dict], name: str) -> Rate:
     return wilson(sum(outcome(r, name) for r in rows), len(rows))
 
 
-def write_report(campaign: Campaign) -> Path:
-    """Write ``report.md`` and ``plots/*.png`` into the campaign folder; returns the report."""
-    rows = read_table(campaign.out_dir).to_pylist()
+def write_report(campaign: Campaign, note: Callable[[str], None] = lambda line: None) -> Path:
+    """Write ``report.md`` and ``plots/*.png`` into the campaign folder; returns the report.
+    ``note``: told when the results table had to be rebuilt from the run records."""
+    rows = read_table(campaign.out_dir, campaign.spec, note).to_pylist()
     algorithms = [a for a in campaign.spec.algorithms if any(r["algorithm"] == a for r in rows)]
     plots = campaign.out_dir / PLOTS
     plots.mkdir(exist_ok=True)

@@ -19,9 +19,10 @@ from collections.abc import Callable, Iterator
 from .. import __version__
 from ..backends import backend as backend_named
 from ..config import Config, config_from_dict, load_config
+from ..errors import DmpcError
 from .draws import RunTask, make_draws, make_tasks, validate_draws
 from .spec import CampaignSpec, SpecError, load_spec, parse_spec
-from .store import compact, finished_runs, write_record
+from .store import compact, read_runs, write_record
 from .solvers import (SOLVERS_DIR, SolverPlace, SolverSet, generate_sets, set_folders,
                       solver_sets)
 from .threads import sigint_ignored, start_worker
@@ -85,13 +86,13 @@ def _record_campaign(out_dir: Path, spec: CampaignSpec, base: Config, resume: bo
         if not resume:
             raise SpecError(f"{out_dir}: holds a campaign already; pass --resume to finish it "
                             "or choose another --out")
-        if json.loads(path.read_text())["spec"] != meta["spec"]:
+        if _read_meta(path)["spec"] != meta["spec"]:
             raise SpecError(f"{out_dir}: was started from a different spec; --resume needs the "
                             "same one")
         return
     out_dir.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(meta, indent=1, sort_keys=True) + "\n")
+    tmp.write_text(json.dumps(meta, indent=1) + "\n")  # the spec's key order: the columns'
     os.replace(tmp, path)
 
 
@@ -101,13 +102,26 @@ def open_campaign(out_dir: str | Path) -> Campaign:
     path = out_dir / CAMPAIGN
     if not path.is_file():
         raise SpecError(f"{out_dir}: not a campaign folder (no {CAMPAIGN})")
+    meta = _read_meta(path)
     try:
-        meta = json.loads(path.read_text())
         spec = parse_spec(meta["spec"], str(path))
         base = config_from_dict(meta["base_config"])
-    except (ValueError, KeyError, TypeError) as exc:
+    except DmpcError as exc:
         raise SpecError(f"{path}: damaged ({exc})") from None
     return Campaign(out_dir, spec, base, make_tasks(spec, make_draws(spec)))
+
+
+def _read_meta(path: Path) -> dict:
+    """campaign.json as written by :func:`prepare`; a one-line SpecError if it is not."""
+    try:
+        meta = json.loads(path.read_text())
+        if not (isinstance(meta, dict) and isinstance(meta.get("spec"), dict)
+                and isinstance(meta.get("base_config"), dict)):
+            raise ValueError("not a campaign record: no spec and base_config mappings")
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise SpecError(f"{path}: damaged ({str(exc).splitlines()[0] or 'empty'}); restore "
+                        "it, or fly the spec into a new --out") from None
+    return meta
 
 
 def run(campaign: Campaign, executor: Executor | None, backend: str = "python",
@@ -119,7 +133,10 @@ def run(campaign: Campaign, executor: Executor | None, backend: str = "python",
     A generated backend (``compiled``) first gets each distinct solver set of the pending
     runs (runs with the same QPs share one) under ``solver_dir`` (default ``OUT/solvers``),
     ``jobs`` compiles at a time."""
-    done = finished_runs(campaign.out_dir)
+    runs = read_runs(campaign.out_dir)
+    for damaged in runs.damaged:
+        report(f"{damaged}: damaged run record, flying that run again")
+    done = runs.records.keys()
     pending = [t for t in campaign.tasks if t.run_id not in done]
     outcome = Outcome(0, len(campaign.tasks) - len(pending), 0, 0, 0)
     place = None

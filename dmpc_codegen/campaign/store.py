@@ -9,15 +9,16 @@ from __future__ import annotations
 import json
 import math
 import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 
 import pyarrow as pa
 import pyarrow.parquet as pq
 
 from .draws import RunTask
-from .spec import CampaignSpec, Choice, Grid, Uniform
+from .spec import CampaignSpec, Choice, Grid, SpecError, Uniform
 
 RUNS_DIR, RESULTS = "runs", "results.parquet"
 
@@ -144,19 +145,42 @@ def _fsync_dir(folder: Path) -> None:
         os.close(fd)
 
 
-def finished_runs(out_dir: Path) -> set[str]:
-    """Run ids with a complete record (a half-written ``.tmp`` does not count)."""
+@dataclass
+class Runs:
+    """The run records of a campaign folder, by run id, and those that cannot be read."""
+
+    records: dict[str, dict]
+    damaged: list[str]
+    """``runs/<id>.json: why`` of each unreadable record (the run counts as not flown)."""
+
+
+def read_runs(out_dir: Path) -> Runs:
+    """Every complete record (a half-written ``.tmp`` does not count). A record that is not
+    the JSON of its run (truncated, emptied by a full disk, edited) is listed as damaged."""
+    runs = Runs({}, [])
     folder = out_dir / RUNS_DIR
-    return {p.stem for p in folder.glob("*.json")} if folder.is_dir() else set()
+    for path in sorted(folder.glob("*.json")) if folder.is_dir() else []:
+        try:
+            record = json.loads(path.read_text())
+            if not (isinstance(record, dict) and record.get("run_id") == path.stem
+                    and isinstance(record.get("draw"), int) and "error" in record):
+                raise ValueError("not the record of this run")
+        except (ValueError, UnicodeDecodeError) as exc:
+            runs.damaged.append(f"{path}: {str(exc).splitlines()[0] if str(exc) else 'empty'}")
+            continue
+        runs.records[path.stem] = record
+    return runs
 
 
 def read_records(out_dir: Path) -> list[dict]:
-    records = [json.loads(p.read_text()) for p in sorted((out_dir / RUNS_DIR).glob("*.json"))]
+    """The readable records in table order (draw, then run id)."""
+    records = read_runs(out_dir).records.values()
     return sorted(records, key=lambda r: (r["draw"], r["run_id"]))
 
 
 def compact(out_dir: Path, spec: CampaignSpec) -> pa.Table:
-    """Rewrite ``results.parquet`` from every run record (atomically); returns the table."""
+    """Rewrite ``results.parquet`` from every readable run record (atomically); returns the
+    table."""
     records = read_records(out_dir)
     metrics = {key for r in records for key in r} - {name for name, _ in FIXED}
     schema = table_schema(spec, metrics)
@@ -178,5 +202,24 @@ def _cell(value: Any, kind: pa.DataType) -> Any:
     return value
 
 
-def read_table(out_dir: Path) -> pa.Table:
-    return pq.read_table(out_dir / RESULTS)
+def read_table(out_dir: Path, spec: CampaignSpec,
+               note: Callable[[str], None] = lambda line: None) -> pa.Table:
+    """``results.parquet``; rebuilt from ``runs/`` (and ``note`` says so) when it is missing
+    (a killed campaign never compacted) or unreadable (truncated)."""
+    path = out_dir / RESULTS
+    try:
+        return pq.read_table(path)
+    except FileNotFoundError:
+        why = "is missing"
+    except (OSError, pa.ArrowException) as exc:
+        why = f"is damaged ({str(exc).splitlines()[0]})"
+    runs = read_runs(out_dir)
+    if not runs.records:
+        raise SpecError(f"{out_dir}: no results: {RESULTS} {why} and {RUNS_DIR}/ holds no "
+                        "finished run; fly them with `dmpc-codegen campaign run SPEC.yaml "
+                        f"--out {out_dir} --resume`")
+    table = compact(out_dir, spec)
+    note(f"{path} {why}: rebuilt from the {len(runs.records)} run records in "
+         f"{out_dir / RUNS_DIR}" + (f" ({len(runs.damaged)} damaged, left out)"
+                                    if runs.damaged else ""))
+    return table

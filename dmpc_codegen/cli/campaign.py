@@ -109,7 +109,8 @@ def solvers_command(spec_path: str, solver_dir: str, limit: int | None, jobs: in
 @click.argument("out_dir", metavar="DIR")
 def report_command(out_dir: str) -> None:
     """Write DIR/report.md and DIR/plots/ from a campaign's results."""
-    path = reporting.write_report(runner.open_campaign(out_dir))
+    path = reporting.write_report(runner.open_campaign(out_dir),
+                                  note=lambda line: click.echo(line, err=True))
     click.echo(f"wrote {path}")
 
 
