@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -371,7 +372,7 @@ def test_report_rebuilds_a_damaged_or_missing_results_table_from_the_run_records
 
 def test_report_without_any_finished_run_says_why_and_how_to_fly_them(tmp_path):
     spec = write_spec(tmp_path, runs=1)
-    runner.prepare(spec, tmp_path / "out")
+    runner.prepare(spec, tmp_path / "out").close()
     line = one_line_error(report(tmp_path / "out"))
     assert f"{RESULTS} is missing and runs/ holds no finished run" in line
     assert f"campaign run SPEC.yaml --out {tmp_path / 'out'} --resume" in line
@@ -384,6 +385,58 @@ def test_a_damaged_campaign_record_is_a_one_line_error(tmp_path, text):
     for result in (campaign_run(spec, out, "--resume"), report(out)):
         line = one_line_error(result)
         assert f"{out / 'campaign.json'}: damaged (" in line and "new --out" in line
+
+
+def test_resume_after_the_base_scenario_changed_is_refused_naming_the_file(tmp_path):
+    spec, out = flown_campaign(tmp_path)
+    meta = json.loads((out / "campaign.json").read_text())
+    assert meta["base_config"]["duration_s"] == 0.3 and meta["base_digest"] == hashlib.sha256(
+        json.dumps(meta["base_config"], sort_keys=True).encode()).hexdigest()
+    (out / "runs" / "cascade-000000.json").unlink()
+    base = tmp_path / "base.yaml"
+    base.write_text(TINY_BASE.replace("duration_s: 0.3", "duration_s: 0.35"))
+    line = one_line_error(campaign_run(spec, out, "--resume"))
+    assert f"the base scenario {base.resolve()} (or a file it extends) changed" in line
+    assert "(duration_s)" in line
+    assert sorted(p.name for p in (out / "runs").iterdir()) == ["distributed-000000.json"]
+    base.write_text(TINY_BASE)  # restored: the campaign goes on
+    assert campaign_run(spec, out, "--resume").exit_code == 0
+
+
+def test_replay_refuses_a_run_whose_record_flew_another_config(tmp_path):
+    """A folder resumed with an edited base before resumes were checked: a record of the
+    edited world next to the stored base. Replay must not fly the stored one as that run."""
+    spec, out = flown_campaign(tmp_path)
+    (tmp_path / "base.yaml").write_text(TINY_BASE.replace("duration_s: 0.3", "duration_s: 0.35"))
+    other = tmp_path / "other"
+    assert campaign_run(spec, other).exit_code == 0
+    mixed = out / "runs" / "cascade-000000.json"
+    mixed.write_bytes((other / "runs" / mixed.name).read_bytes())
+    with pytest.raises(SpecError, match="^cascade-000000: its record flew config .* replay "
+                                        "would not reproduce it"):
+        replay(runner.open_campaign(out), "cascade-000000", plots=False)
+    again, _ = replay(runner.open_campaign(out), "distributed-000000", plots=False)
+    assert again.summary["steps"] == landing_record(out / "runs" / "distributed-000000.json")[
+        "steps"]
+
+
+def test_a_second_campaign_process_on_a_folder_is_refused_naming_the_holder(tmp_path):
+    spec, out = flown_campaign(tmp_path)
+    holder = subprocess.Popen(
+        [sys.executable, "-c", "import sys, time\nfrom dmpc_codegen.campaign import runner\n"
+         "c = runner.prepare(sys.argv[1], sys.argv[2], resume=True)\nprint('locked', "
+         "flush=True)\ntime.sleep(120)", str(spec), str(out)],
+        stdout=subprocess.PIPE, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        line = one_line_error(campaign_run(spec, out, "--resume"))
+        assert line == (f"Error: {out}: in use by another campaign process (pid {holder.pid}); "
+                        "wait for it to end or stop it, then --resume")
+    finally:
+        holder.kill()
+        holder.wait()
+    resumed = campaign_run(spec, out, "--resume")  # a killed holder leaves no stale lock
+    assert "0 runs finished, 2 already done" in resumed.output
 
 
 def test_replay_reproduces_the_recorded_summary_and_report_lists_it(tmp_path):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 from ..sim.output import write_run
@@ -11,6 +12,8 @@ from ..backends import backend as backend_named
 from .runner import Campaign, solver_place
 from .solvers import check_solvers, generate_sets, solver_sets
 from .spec import SpecError
+from .store import record_path
+from .worker import resolved_config_hash
 
 
 def replay(campaign: Campaign, run: str, backend: str = "python", solver_dir: str | None = None,
@@ -24,6 +27,7 @@ def replay(campaign: Campaign, run: str, backend: str = "python", solver_dir: st
         raise SpecError(f"run id {run!r} is not in {campaign.out_dir} (ids look like {known}, …)")
     task = tasks[run]
     config = config_for(campaign.base, task)
+    _check_recorded(campaign, run, resolved_config_hash(config))
     folder = None
     if backend_named(backend).generated:  # the campaign's solver set of this run
         sets = solver_sets(campaign.base, [task], campaign.spec.algorithms)
@@ -34,3 +38,16 @@ def replay(campaign: Campaign, run: str, backend: str = "python", solver_dir: st
     out = Path(out_dir) if out_dir is not None else campaign.out_dir / "replays" / run
     write_run(out, config, result.rows, result.summary, plots=plots)
     return result, out
+
+
+def _check_recorded(campaign: Campaign, run: str, flying: str) -> None:
+    """Refuse to fly another config than the run's record says it flew (a folder resumed
+    after its base scenario changed, before resumes were checked for that)."""
+    try:
+        recorded = json.loads(record_path(campaign.out_dir, run).read_text()).get("config_hash")
+    except (OSError, ValueError, AttributeError):
+        return  # not flown yet, or a damaged record: nothing to contradict
+    if recorded is not None and recorded != flying:
+        raise SpecError(f"{run}: its record flew config {recorded[:12]}…, the campaign's base "
+                        f"config gives {flying[:12]}… (its base changed between resumes); "
+                        "replay would not reproduce it")

@@ -7,6 +7,8 @@ counted, so a killed campaign resumes with ``resume=True`` and loses only the ru
 
 from __future__ import annotations
 
+import fcntl
+import hashlib
 import json
 import multiprocessing
 import os
@@ -15,6 +17,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from collections.abc import Callable, Iterator
+from typing import IO
 
 from .. import __version__
 from ..backends import backend as backend_named
@@ -28,7 +31,7 @@ from .solvers import (SOLVERS_DIR, SolverPlace, SolverSet, generate_sets, set_fo
 from .threads import sigint_ignored, start_worker
 from .worker import run_one
 
-CAMPAIGN = "campaign.json"
+CAMPAIGN, LOCK = "campaign.json", "campaign.lock"
 
 
 @dataclass
@@ -41,6 +44,13 @@ class Campaign:
     tasks: list[RunTask]
     spec_path: str = "SPEC.yaml"
     """The spec file as given (named in the advice of a missing-solvers error)."""
+    lock: IO | None = None
+    """The open lock file of a campaign being run (:func:`prepare`); :meth:`close` frees it."""
+
+    def close(self) -> None:
+        if self.lock is not None:
+            self.lock.close()  # closing the file releases its flock
+            self.lock = None
 
 
 @dataclass
@@ -56,44 +66,95 @@ class Outcome:
 
 def prepare(spec_path: str | Path, out_dir: str | Path, resume: bool = False,
             limit: int | None = None) -> Campaign:
-    """Validate the spec and every draw, then record the campaign in ``out_dir``."""
-    spec, base, tasks = _load(spec_path, limit)
+    """Validate the spec and every draw, then lock ``out_dir`` (one campaign process at a
+    time: :meth:`Campaign.close` unlocks it) and record the campaign there."""
+    spec, base_path, base, tasks = _load(spec_path, limit)
     out_dir = Path(out_dir)
-    _record_campaign(out_dir, spec, base, resume)
-    return Campaign(out_dir, spec, base, tasks, str(spec_path))
+    lock = _lock(out_dir)
+    try:
+        _record_campaign(out_dir, spec, base, resume, base_path)
+    except BaseException:
+        lock.close()
+        raise
+    return Campaign(out_dir, spec, base, tasks, str(spec_path), lock)
 
 
-def _load(spec_path: str | Path, limit: int | None) -> tuple[CampaignSpec, Config,
+def _lock(out_dir: Path) -> IO:
+    """The campaign folder's lock file, flock'ed (freed when the process ends, even by a
+    kill); a one-line SpecError naming the holder when another process has it."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    handle = (out_dir / LOCK).open("a+")
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        handle.seek(0)
+        holder = handle.read().strip() or "unknown"
+        handle.close()
+        raise SpecError(f"{out_dir}: in use by another campaign process (pid {holder}); "
+                        "wait for it to end or stop it, then --resume") from None
+    handle.truncate(0)
+    handle.write(f"{os.getpid()}\n")
+    handle.flush()
+    return handle
+
+
+def _load(spec_path: str | Path, limit: int | None) -> tuple[CampaignSpec, Path, Config,
                                                               list[RunTask]]:
     spec, base_path = load_spec(spec_path)
     base = load_config(base_path)
     tasks = make_tasks(spec, make_draws(spec))
     validate_draws(base, tasks)  # all of them: a try-out must not pass a spec the full run refuses
-    return spec, base, tasks[:limit]
+    return spec, base_path, base, tasks[:limit]
 
 
 def spec_solver_sets(spec_path: str | Path, limit: int | None = None) -> list[SolverSet]:
     """The distinct solver sets of a spec's (first ``limit``) runs, every draw validated."""
-    spec, base, tasks = _load(spec_path, limit)
+    spec, _, base, tasks = _load(spec_path, limit)
     return solver_sets(base, tasks, spec.algorithms)
 
 
-def _record_campaign(out_dir: Path, spec: CampaignSpec, base: Config, resume: bool) -> None:
-    meta = {"spec": spec.model_dump(mode="json"), "base_config": base.to_dict(),
+def _record_campaign(out_dir: Path, spec: CampaignSpec, base: Config, resume: bool,
+                     base_path: Path) -> None:
+    resolved = json.loads(json.dumps(base.to_dict()))  # as campaign.json holds it
+    meta = {"spec": spec.model_dump(mode="json"), "base_path": str(base_path),
+            "base_config": resolved, "base_digest": base_digest(resolved),
             "version": __version__}
     path = out_dir / CAMPAIGN
     if path.exists():
         if not resume:
             raise SpecError(f"{out_dir}: holds a campaign already; pass --resume to finish it "
                             "or choose another --out")
-        if _read_meta(path)["spec"] != meta["spec"]:
+        flown = _read_meta(path)
+        if flown["spec"] != meta["spec"]:
             raise SpecError(f"{out_dir}: was started from a different spec; --resume needs the "
                             "same one")
+        if flown.get("base_digest", base_digest(flown["base_config"])) != meta["base_digest"]:
+            changed = _changed_keys(flown["base_config"], resolved)
+            raise SpecError(f"{out_dir}: the base scenario {base_path} (or a file it extends) "
+                            f"changed since the campaign started ({', '.join(changed[:5])}"
+                            f"{', …' if len(changed) > 5 else ''}); --resume needs the one its "
+                            "runs flew: restore it, or fly the spec into a new --out")
         return
-    out_dir.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp")
     tmp.write_text(json.dumps(meta, indent=1) + "\n")  # the spec's key order: the columns'
     os.replace(tmp, path)
+
+
+def base_digest(base_config: dict) -> str:
+    """SHA-256 of a resolved base config (every key): what a resume must fly again."""
+    return hashlib.sha256(json.dumps(base_config, sort_keys=True).encode()).hexdigest()
+
+
+def _changed_keys(old: dict, new: dict, prefix: str = "") -> list[str]:
+    """Dotted keys whose values differ between two config dicts."""
+    keys = []
+    for key in sorted(set(old) | set(new)):
+        a, b = old.get(key), new.get(key)
+        if isinstance(a, dict) and isinstance(b, dict):
+            keys += _changed_keys(a, b, f"{prefix}{key}.")
+        elif a != b:
+            keys.append(f"{prefix}{key}")
+    return keys
 
 
 def open_campaign(out_dir: str | Path) -> Campaign:

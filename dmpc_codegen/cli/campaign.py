@@ -54,6 +54,8 @@ def run_command(spec_path: str, out_dir: str, workers: int | None, scheduler: st
         click.echo(f"\nInterrupted: finished runs are kept in {out_dir}; continue with --resume.",
                    err=True)
         sys.exit(130)
+    finally:
+        prepared.close()
     click.echo(f"{outcome.finished} runs finished, {outcome.skipped} already done, "
                f"{outcome.errors} raised; results in {out_dir}/results.parquet")
     if outcome.errors:
