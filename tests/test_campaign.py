@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import itertools
 import json
 import math
 import os
@@ -19,7 +20,8 @@ from click.testing import CliRunner
 from scipy.stats import binomtest
 
 from dmpc_codegen.campaign import runner
-from dmpc_codegen.campaign.draws import config_for, make_draws, make_tasks, validate_draws
+from dmpc_codegen.campaign.draws import (Tasks, config_for, make_draws, make_tasks,
+                                         validate_draws)
 from dmpc_codegen.campaign.replay import replay
 from dmpc_codegen.campaign.report import factor_bins, listed_levels, write_report
 from dmpc_codegen.campaign.spec import SpecError, load_spec, parse_spec
@@ -183,14 +185,60 @@ def test_bad_spec_exits_2_with_one_line(tmp_path, vary, fragment):
 
 def test_review_limit_still_validates_every_draw(tmp_path):
     """Review: only the first --limit runs were validated, so a try-out passed a spec whose
-    full run is refused. Draws 2 and 3 (the second grid cell) are invalid."""
-    spec = write_spec(tmp_path, vary="\n  comms.loss_probability: {grid: [0.1, 1.5]}")
-    result = CliRunner().invoke(main, ["campaign", "run", str(spec), "--out",
-                                       str(tmp_path / "out"), "--workers", "0", "--limit", "2"])
+    full run is refused. Draws 2 and 3 (the second grid cell) are invalid: the try-out flies
+    its two runs at once, then the other draws are checked and the command exits 2."""
+    spec = write_spec(tmp_path, base=TINY_BASE,
+                      vary="\n  comms.loss_probability: {grid: [0.1, 1.5]}")
+    result = campaign_run(spec, tmp_path / "out", "--limit", "2")
     assert result.exit_code == 2, result.output
-    lines = result.output.strip().splitlines()
-    assert len(lines) == 1 and "draw 2 (comms.loss_probability=1.5)" in lines[0], result.output
-    assert not (tmp_path / "out" / "runs").exists()
+    last = result.output.strip().splitlines()[-1]
+    assert last.startswith("Error: the try-out flew, but the full campaign is refused: draw 2 "
+                           "(comms.loss_probability=1.5) for distributed: "
+                           "comms.loss_probability: must be in [0, 1], got 1.5"), last
+    assert "2 runs finished, 0 already done, 0 raised" in result.output
+    assert sorted(p.stem for p in (tmp_path / "out" / "runs").iterdir()) == [
+        "cascade-000000", "distributed-000000"]
+
+
+def test_a_limited_try_out_draws_and_checks_only_its_own_runs_before_flying(tmp_path,
+                                                                            monkeypatch):
+    """`runs: 1000000` with --limit 1 ran nothing for minutes: every draw was made and
+    checked first. Now the try-out's runs are; the others are checked after it (progress)."""
+    import dmpc_codegen.campaign.draws as draws
+    checked, real = [], draws.config_for
+    monkeypatch.setattr(draws, "config_for", lambda base, task: checked.append(task.run_id)
+                        or real(base, task))
+    spec = write_spec(tmp_path, runs=3000, algorithms=("distributed",), base=TINY_BASE,
+                      vary="\n  comms.loss_probability: {uniform: [0.0, 0.3]}")
+    shown = []
+    campaign = runner.prepare(spec, tmp_path / "out", limit=1,
+                              progress=lambda tasks: shown.append(len(tasks)) or tasks)
+    assert checked == ["distributed-000000"] and shown == [1] and len(campaign.tasks) == 1
+    first = np.random.SeedSequence(7).spawn(1)[0].spawn(2)[1]  # child 0 of any spawn(n)
+    assert campaign.tasks[0].draw.seed == int(first.generate_state(1, np.uint64)[0])
+    runner.check_rest(campaign, progress=lambda tasks: shown.append(len(tasks)) or tasks)
+    assert shown == [1, 2999] and checked == [f"distributed-{i:06d}" for i in range(3000)]
+    campaign.close()
+
+
+def test_lazily_made_tasks_are_the_spawned_draws_in_grid_order():
+    spec = parse_spec({"base": "x", "algorithms": ["distributed", "cascade"], "runs": 3,
+                       "seed": 11, "vary": {"g": {"grid": [1, 2]}, "h": {"grid": ["a", "b"]},
+                                            "u": {"uniform": [0.0, 1.0]}}})
+    tasks = Tasks(spec)
+    seeds = [int(child.spawn(2)[1].generate_state(1, np.uint64)[0])
+             for child in np.random.SeedSequence(11).spawn(12)]  # as the README says
+    assert len(tasks) == 24
+    for k, task in enumerate(tasks):
+        index = k // 2
+        assert task.run_id == f"{('distributed', 'cascade')[k % 2]}-{index:06d}"
+        assert task.draw.seed == seeds[index]
+        cell = list(itertools.product([1, 2], ["a", "b"]))[index // 3]
+        assert (task.draw.values["g"], task.draw.values["h"]) == cell
+        assert tasks.find(task.run_id) == task
+    assert list(tasks[5:9]) == list(tasks)[5:9] and len(tasks[5:][2:3]) == 1
+    assert tasks[5:][2:3][0] == tasks[7]
+    assert tasks.find("cascade-000012") is None and tasks.find("x-000001") is None
 
 
 @pytest.mark.parametrize("name", ["paper-comms.yaml", "sea-states.yaml"])

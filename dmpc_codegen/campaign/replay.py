@@ -7,7 +7,7 @@ from pathlib import Path
 
 from ..sim.output import write_run
 from ..sim.simulator import RunResult, simulate
-from .draws import config_for
+from .draws import Tasks, config_for
 from ..backends import backend as backend_named
 from .runner import Campaign, solver_place
 from .solvers import check_solvers, generate_sets, solver_sets
@@ -21,11 +21,10 @@ def replay(campaign: Campaign, run: str, backend: str = "python", solver_dir: st
     """Rerun ``run`` from the campaign's own spec and base config; write its run directory.
 
     ``solver_dir``: a generated backend's solver root, as in ``campaign run``."""
-    tasks = {t.run_id: t for t in campaign.tasks}
-    if run not in tasks:
-        known = ", ".join(list(tasks)[:3])
+    task = Tasks(campaign.spec).find(run)
+    if task is None:
+        known = ", ".join(t.run_id for t in campaign.tasks[:3])
         raise SpecError(f"run id {run!r} is not in {campaign.out_dir} (ids look like {known}, …)")
-    task = tasks[run]
     config = config_for(campaign.base, task)
     _check_recorded(campaign, run, resolved_config_hash(config))
     folder = None

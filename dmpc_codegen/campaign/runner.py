@@ -23,7 +23,7 @@ from .. import __version__
 from ..backends import backend as backend_named
 from ..config import Config, config_from_dict, load_config
 from ..errors import DmpcError
-from .draws import RunTask, make_draws, make_tasks, validate_draws
+from .draws import Progress, RunTask, Tasks, validate_draws
 from .spec import CampaignSpec, SpecError, load_spec, parse_spec
 from .store import compact, read_runs, write_record
 from .solvers import (SOLVERS_DIR, SolverPlace, SolverSet, generate_sets, set_folders,
@@ -41,7 +41,8 @@ class Campaign:
     out_dir: Path
     spec: CampaignSpec
     base: Config
-    tasks: list[RunTask]
+    tasks: Tasks
+    """The tasks to fly (the first ``--limit`` of the spec's)."""
     spec_path: str = "SPEC.yaml"
     """The spec file as given (named in the advice of a missing-solvers error)."""
     lock: IO | None = None
@@ -65,10 +66,11 @@ class Outcome:
 
 
 def prepare(spec_path: str | Path, out_dir: str | Path, resume: bool = False,
-            limit: int | None = None) -> Campaign:
-    """Validate the spec and every draw, then lock ``out_dir`` (one campaign process at a
+            limit: int | None = None, progress: Progress = lambda tasks: tasks) -> Campaign:
+    """Validate the spec and the draws to fly (the first ``limit``: a try-out starts at once;
+    :func:`check_rest` checks the others), then lock ``out_dir`` (one campaign process at a
     time: :meth:`Campaign.close` unlocks it) and record the campaign there."""
-    spec, base_path, base, tasks = _load(spec_path, limit)
+    spec, base_path, base, tasks = _load(spec_path, limit, progress)
     out_dir = Path(out_dir)
     lock = _lock(out_dir)
     try:
@@ -98,18 +100,28 @@ def _lock(out_dir: Path) -> IO:
     return handle
 
 
-def _load(spec_path: str | Path, limit: int | None) -> tuple[CampaignSpec, Path, Config,
-                                                              list[RunTask]]:
+def _load(spec_path: str | Path, limit: int | None, progress: Progress
+          ) -> tuple[CampaignSpec, Path, Config, Tasks]:
     spec, base_path = load_spec(spec_path)
     base = load_config(base_path)
-    tasks = make_tasks(spec, make_draws(spec))
-    validate_draws(base, tasks)  # all of them: a try-out must not pass a spec the full run refuses
-    return spec, base_path, base, tasks[:limit]
+    tasks = Tasks(spec)[:limit]
+    validate_draws(base, tasks, progress)
+    return spec, base_path, base, tasks
 
 
-def spec_solver_sets(spec_path: str | Path, limit: int | None = None) -> list[SolverSet]:
-    """The distinct solver sets of a spec's (first ``limit``) runs, every draw validated."""
-    spec, _, base, tasks = _load(spec_path, limit)
+def check_rest(campaign: Campaign, progress: Progress = lambda tasks: tasks) -> None:
+    """The draws after a ``--limit`` try-out, checked after it flew: a try-out must not pass
+    a spec the full run refuses (SpecError naming the first bad draw)."""
+    try:
+        validate_draws(campaign.base, Tasks(campaign.spec)[len(campaign.tasks):], progress)
+    except SpecError as exc:
+        raise SpecError(f"the try-out flew, but the full campaign is refused: {exc}") from None
+
+
+def spec_solver_sets(spec_path: str | Path, limit: int | None = None,
+                     progress: Progress = lambda tasks: tasks) -> list[SolverSet]:
+    """The distinct solver sets of a spec's (first ``limit``) runs, each validated."""
+    spec, _, base, tasks = _load(spec_path, limit, progress)
     return solver_sets(base, tasks, spec.algorithms)
 
 
@@ -169,7 +181,7 @@ def open_campaign(out_dir: str | Path) -> Campaign:
         base = config_from_dict(meta["base_config"])
     except DmpcError as exc:
         raise SpecError(f"{path}: damaged ({exc})") from None
-    return Campaign(out_dir, spec, base, make_tasks(spec, make_draws(spec)))
+    return Campaign(out_dir, spec, base, Tasks(spec))
 
 
 def _read_meta(path: Path) -> dict:
@@ -198,7 +210,8 @@ def run(campaign: Campaign, executor: Executor | None, backend: str = "python",
     for damaged in runs.damaged:
         report(f"{damaged}: damaged run record, flying that run again")
     done = runs.records.keys()
-    pending = [t for t in campaign.tasks if t.run_id not in done]
+    tasks = campaign.tasks  # the finished ones are skipped without drawing them
+    pending = [tasks[k] for k in range(len(tasks)) if tasks.run_id_at(k) not in done]
     outcome = Outcome(0, len(campaign.tasks) - len(pending), 0, 0, 0)
     place = None
     if backend_named(backend).generated and pending:

@@ -39,11 +39,13 @@ SOLVER_ROOT_HELP = ("Compiled backend: root of the solver sets, one <key>/ folde
               help=SOLVER_ROOT_HELP)
 @click.option("--resume", is_flag=True, help="Finish a campaign folder: skip finished runs.")
 @click.option("--limit", type=click.IntRange(min=1), default=None,
-              help="Only the first K runs (a try-out).")
+              help="Only the first K runs (a try-out): they fly at once, the other "
+                   "draws are checked after.")
 def run_command(spec_path: str, out_dir: str, workers: int | None, scheduler: str | None,
                 backend: str, solver_dir: str | None, resume: bool, limit: int | None) -> None:
     """Run every landing of SPEC.yaml; each finished run is durable at once."""
-    prepared = runner.prepare(spec_path, out_dir, resume=resume, limit=limit)
+    prepared = runner.prepare(spec_path, out_dir, resume=resume, limit=limit,
+                              progress=_checking)
     workers = (os.cpu_count() or 1) if workers is None else workers
     executor = runner.dask_executor(scheduler) if scheduler else runner.local_pool(workers)
     try:
@@ -58,8 +60,17 @@ def run_command(spec_path: str, out_dir: str, workers: int | None, scheduler: st
         prepared.close()
     click.echo(f"{outcome.finished} runs finished, {outcome.skipped} already done, "
                f"{outcome.errors} raised; results in {out_dir}/results.parquet")
+    if limit is not None:
+        runner.check_rest(prepared, _checking)
     if outcome.errors:
         sys.exit(1)
+
+
+def _checking(tasks):
+    """A progress bar over the draws being checked, shown once it takes a second."""
+    from tqdm import tqdm
+    return tqdm(tasks, desc="checking draws", unit="run", file=sys.stderr, delay=1.0,
+                dynamic_ncols=True, leave=False)
 
 
 class _Bar:
@@ -100,7 +111,7 @@ def solvers_command(spec_path: str, solver_dir: str, limit: int | None, jobs: in
     """Generate the compiled solvers of SPEC.yaml's runs under --solver-dir, one set per
     distinct set of QPs (what `campaign run --backend compiled` does first; here for a worker node
     that does not share the campaign's filesystem)."""
-    sets = runner.spec_solver_sets(spec_path, limit)
+    sets = runner.spec_solver_sets(spec_path, limit, _checking)
     click.echo(f"{len(sets)} solver sets (distinct QPs) in {solver_dir}", err=True)
     generate_sets(sets, solver_dir, jobs, report=lambda line: click.echo(line, err=True))
     click.echo(f"{sum(len(s.solvers) for s in sets)} solvers ready in "
