@@ -118,6 +118,11 @@ def check_rest(campaign: Campaign, progress: Progress = lambda tasks: tasks) -> 
         raise SpecError(f"the try-out flew, but the full campaign is refused: {exc}") from None
 
 
+def spec_size(campaign: Campaign) -> int:
+    """Runs of the full campaign (``campaign.tasks`` may be a try-out's first few)."""
+    return len(Tasks(campaign.spec))
+
+
 def spec_solver_sets(spec_path: str | Path, limit: int | None = None,
                      progress: Progress = lambda tasks: tasks) -> list[SolverSet]:
     """The distinct solver sets of a spec's (first ``limit``) runs, each validated."""

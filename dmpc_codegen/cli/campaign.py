@@ -60,7 +60,10 @@ def run_command(spec_path: str, out_dir: str, workers: int | None, scheduler: st
         prepared.close()
     click.echo(f"{outcome.finished} runs finished, {outcome.skipped} already done, "
                f"{outcome.errors} raised; results in {out_dir}/results.parquet")
-    if limit is not None:
+    rest = runner.spec_size(prepared) - len(prepared.tasks)
+    if rest > 0:
+        click.echo(f"checking the other {rest} draws for the full run (Ctrl-C skips this; "
+                   "the full run checks them before it flies)", err=True)
         runner.check_rest(prepared, _checking)
     if outcome.errors:
         sys.exit(1)
