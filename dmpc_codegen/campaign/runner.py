@@ -7,6 +7,8 @@ counted, so a killed campaign resumes with ``resume=True`` and loses only the ru
 
 from __future__ import annotations
 
+import fcntl
+import hashlib
 import json
 import multiprocessing
 import os
@@ -15,19 +17,21 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from collections.abc import Callable, Iterator
+from typing import IO
 
 from .. import __version__
 from ..backends import backend as backend_named
 from ..config import Config, config_from_dict, load_config
-from .draws import RunTask, make_draws, make_tasks, validate_draws
+from ..errors import DmpcError
+from .draws import Progress, RunTask, Tasks, validate_draws
 from .spec import CampaignSpec, SpecError, load_spec, parse_spec
-from .store import compact, finished_runs, write_record
+from .store import compact, read_runs, write_record
 from .solvers import (SOLVERS_DIR, SolverPlace, SolverSet, generate_sets, set_folders,
                       solver_sets)
 from .threads import sigint_ignored, start_worker
 from .worker import run_one
 
-CAMPAIGN = "campaign.json"
+CAMPAIGN, LOCK = "campaign.json", "campaign.lock"
 
 
 @dataclass
@@ -37,9 +41,17 @@ class Campaign:
     out_dir: Path
     spec: CampaignSpec
     base: Config
-    tasks: list[RunTask]
+    tasks: Tasks
+    """The tasks to fly (the first ``--limit`` of the spec's)."""
     spec_path: str = "SPEC.yaml"
     """The spec file as given (named in the advice of a missing-solvers error)."""
+    lock: IO | None = None
+    """The open lock file of a campaign being run (:func:`prepare`); :meth:`close` frees it."""
+
+    def close(self) -> None:
+        if self.lock is not None:
+            self.lock.close()  # closing the file releases its flock
+            self.lock = None
 
 
 @dataclass
@@ -54,45 +66,112 @@ class Outcome:
 
 
 def prepare(spec_path: str | Path, out_dir: str | Path, resume: bool = False,
-            limit: int | None = None) -> Campaign:
-    """Validate the spec and every draw, then record the campaign in ``out_dir``."""
-    spec, base, tasks = _load(spec_path, limit)
+            limit: int | None = None, progress: Progress = lambda tasks: tasks) -> Campaign:
+    """Validate the spec and the draws to fly (the first ``limit``: a try-out starts at once;
+    :func:`check_rest` checks the others), then lock ``out_dir`` (one campaign process at a
+    time: :meth:`Campaign.close` unlocks it) and record the campaign there."""
+    spec, base_path, base, tasks = _load(spec_path, limit, progress)
     out_dir = Path(out_dir)
-    _record_campaign(out_dir, spec, base, resume)
-    return Campaign(out_dir, spec, base, tasks, str(spec_path))
+    lock = _lock(out_dir)
+    try:
+        _record_campaign(out_dir, spec, base, resume, base_path)
+    except BaseException:
+        lock.close()
+        raise
+    return Campaign(out_dir, spec, base, tasks, str(spec_path), lock)
 
 
-def _load(spec_path: str | Path, limit: int | None) -> tuple[CampaignSpec, Config,
-                                                              list[RunTask]]:
+def _lock(out_dir: Path) -> IO:
+    """The campaign folder's lock file, flock'ed (freed when the process ends, even by a
+    kill); a one-line SpecError naming the holder when another process has it."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    handle = (out_dir / LOCK).open("a+")
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        handle.seek(0)
+        holder = handle.read().strip() or "unknown"
+        handle.close()
+        raise SpecError(f"{out_dir}: in use by another campaign process (pid {holder}); "
+                        "wait for it to end or stop it, then --resume") from None
+    handle.truncate(0)
+    handle.write(f"{os.getpid()}\n")
+    handle.flush()
+    return handle
+
+
+def _load(spec_path: str | Path, limit: int | None, progress: Progress
+          ) -> tuple[CampaignSpec, Path, Config, Tasks]:
     spec, base_path = load_spec(spec_path)
     base = load_config(base_path)
-    tasks = make_tasks(spec, make_draws(spec))
-    validate_draws(base, tasks)  # all of them: a try-out must not pass a spec the full run refuses
-    return spec, base, tasks[:limit]
+    tasks = Tasks(spec)[:limit]
+    validate_draws(base, tasks, progress)
+    return spec, base_path, base, tasks
 
 
-def spec_solver_sets(spec_path: str | Path, limit: int | None = None) -> list[SolverSet]:
-    """The distinct solver sets of a spec's (first ``limit``) runs, every draw validated."""
-    spec, base, tasks = _load(spec_path, limit)
+def check_rest(campaign: Campaign, progress: Progress = lambda tasks: tasks) -> None:
+    """The draws after a ``--limit`` try-out, checked after it flew: a try-out must not pass
+    a spec the full run refuses (SpecError naming the first bad draw)."""
+    try:
+        validate_draws(campaign.base, Tasks(campaign.spec)[len(campaign.tasks):], progress)
+    except SpecError as exc:
+        raise SpecError(f"the try-out flew, but the full campaign is refused: {exc}") from None
+
+
+def spec_size(campaign: Campaign) -> int:
+    """Runs of the full campaign (``campaign.tasks`` may be a try-out's first few)."""
+    return len(Tasks(campaign.spec))
+
+
+def spec_solver_sets(spec_path: str | Path, limit: int | None = None,
+                     progress: Progress = lambda tasks: tasks) -> list[SolverSet]:
+    """The distinct solver sets of a spec's (first ``limit``) runs, each validated."""
+    spec, _, base, tasks = _load(spec_path, limit, progress)
     return solver_sets(base, tasks, spec.algorithms)
 
 
-def _record_campaign(out_dir: Path, spec: CampaignSpec, base: Config, resume: bool) -> None:
-    meta = {"spec": spec.model_dump(mode="json"), "base_config": base.to_dict(),
+def _record_campaign(out_dir: Path, spec: CampaignSpec, base: Config, resume: bool,
+                     base_path: Path) -> None:
+    resolved = json.loads(json.dumps(base.to_dict()))  # as campaign.json holds it
+    meta = {"spec": spec.model_dump(mode="json"), "base_path": str(base_path),
+            "base_config": resolved, "base_digest": base_digest(resolved),
             "version": __version__}
     path = out_dir / CAMPAIGN
     if path.exists():
         if not resume:
             raise SpecError(f"{out_dir}: holds a campaign already; pass --resume to finish it "
                             "or choose another --out")
-        if json.loads(path.read_text())["spec"] != meta["spec"]:
+        flown = _read_meta(path)
+        if flown["spec"] != meta["spec"]:
             raise SpecError(f"{out_dir}: was started from a different spec; --resume needs the "
                             "same one")
+        if flown.get("base_digest", base_digest(flown["base_config"])) != meta["base_digest"]:
+            changed = _changed_keys(flown["base_config"], resolved)
+            raise SpecError(f"{out_dir}: the base scenario {base_path} (or a file it extends) "
+                            f"changed since the campaign started ({', '.join(changed[:5])}"
+                            f"{', …' if len(changed) > 5 else ''}); --resume needs the one its "
+                            "runs flew: restore it, or fly the spec into a new --out")
         return
-    out_dir.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(meta, indent=1, sort_keys=True) + "\n")
+    tmp.write_text(json.dumps(meta, indent=1) + "\n")  # the spec's key order: the columns'
     os.replace(tmp, path)
+
+
+def base_digest(base_config: dict) -> str:
+    """SHA-256 of a resolved base config (every key): what a resume must fly again."""
+    return hashlib.sha256(json.dumps(base_config, sort_keys=True).encode()).hexdigest()
+
+
+def _changed_keys(old: dict, new: dict, prefix: str = "") -> list[str]:
+    """Dotted keys whose values differ between two config dicts."""
+    keys = []
+    for key in sorted(set(old) | set(new)):
+        a, b = old.get(key), new.get(key)
+        if isinstance(a, dict) and isinstance(b, dict):
+            keys += _changed_keys(a, b, f"{prefix}{key}.")
+        elif a != b:
+            keys.append(f"{prefix}{key}")
+    return keys
 
 
 def open_campaign(out_dir: str | Path) -> Campaign:
@@ -101,13 +180,26 @@ def open_campaign(out_dir: str | Path) -> Campaign:
     path = out_dir / CAMPAIGN
     if not path.is_file():
         raise SpecError(f"{out_dir}: not a campaign folder (no {CAMPAIGN})")
+    meta = _read_meta(path)
     try:
-        meta = json.loads(path.read_text())
         spec = parse_spec(meta["spec"], str(path))
         base = config_from_dict(meta["base_config"])
-    except (ValueError, KeyError, TypeError) as exc:
+    except DmpcError as exc:
         raise SpecError(f"{path}: damaged ({exc})") from None
-    return Campaign(out_dir, spec, base, make_tasks(spec, make_draws(spec)))
+    return Campaign(out_dir, spec, base, Tasks(spec))
+
+
+def _read_meta(path: Path) -> dict:
+    """campaign.json as written by :func:`prepare`; a one-line SpecError if it is not."""
+    try:
+        meta = json.loads(path.read_text())
+        if not (isinstance(meta, dict) and isinstance(meta.get("spec"), dict)
+                and isinstance(meta.get("base_config"), dict)):
+            raise ValueError("not a campaign record: no spec and base_config mappings")
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise SpecError(f"{path}: damaged ({str(exc).splitlines()[0] or 'empty'}); restore "
+                        "it, or fly the spec into a new --out") from None
+    return meta
 
 
 def run(campaign: Campaign, executor: Executor | None, backend: str = "python",
@@ -119,8 +211,12 @@ def run(campaign: Campaign, executor: Executor | None, backend: str = "python",
     A generated backend (``compiled``) first gets each distinct solver set of the pending
     runs (runs with the same QPs share one) under ``solver_dir`` (default ``OUT/solvers``),
     ``jobs`` compiles at a time."""
-    done = finished_runs(campaign.out_dir)
-    pending = [t for t in campaign.tasks if t.run_id not in done]
+    runs = read_runs(campaign.out_dir)
+    for damaged in runs.damaged:
+        report(f"{damaged}: damaged run record, flying that run again")
+    done = runs.records.keys()
+    tasks = campaign.tasks  # the finished ones are skipped without drawing them
+    pending = [tasks[k] for k in range(len(tasks)) if tasks.run_id_at(k) not in done]
     outcome = Outcome(0, len(campaign.tasks) - len(pending), 0, 0, 0)
     place = None
     if backend_named(backend).generated and pending:
