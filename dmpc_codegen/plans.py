@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import bisect
 import os
+import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -112,19 +114,48 @@ def write_plans(run_dir: str | Path, series: dict[str, PlanSeries]) -> Path:
 
 
 def read_plans(run_dir: str | Path) -> dict[str, PlanSeries] | None:
-    """The plans of a run directory, or None when it has no ``plans.npz`` (or no plan in it)."""
+    """The plans of a run directory, or None when it has no ``plans.npz`` (or no plan in it).
+
+    A ``plans.npz`` that is damaged, holds neither agent's arrays, lacks one of an agent's four
+    arrays or whose arrays disagree is an error naming the file: a file that claims to be the
+    run's plans but is not must not export as "no plans recorded".
+    """
     path = Path(run_dir) / PLANS
     if not path.is_file():
         return None
     try:
         with np.load(path) as data:
-            series = {role: _series(data, role) for role in ROLES if f"{role}_step" in data}
-    except (ValueError, KeyError, OSError) as exc:
-        raise DmpcError(f"{path}: not a plans file ({exc})") from None
+            series = _read_series(path, data)
+    except (ValueError, KeyError, OSError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
+        raise DmpcError(f"{path}: not a plans file ({type(exc).__name__}: {exc})") from None
     return {role: s for role, s in series.items() if s.step} or None
 
 
-def _series(data, role: str) -> PlanSeries:
+def _read_series(path: Path, data) -> dict[str, PlanSeries]:
+    names = set(data.files)
+    present = [role for role in ROLES if any(n in names for n in _arrays(role))]
+    if not present:
+        raise DmpcError(f"{path}: not a plans file: none of the arrays "
+                        f"{', '.join(n for role in ROLES for n in _arrays(role))}")
+    missing = [n for role in present for n in _arrays(role) if n not in names]
+    if missing:
+        raise DmpcError(f"{path}: not a plans file: missing arrays {', '.join(missing)}")
+    return {role: _series(path, data, role) for role in present}
+
+
+def _arrays(role: str) -> tuple[str, ...]:
+    return tuple(f"{role}_{name}" for name in ("step", "start", "offset", "xyz"))
+
+
+def _series(path: Path, data, role: str) -> PlanSeries:
+    step, start = data[f"{role}_step"], data[f"{role}_start"]
     offset, xyz = data[f"{role}_offset"], data[f"{role}_xyz"]
+    consistent = (step.ndim == start.ndim == offset.ndim == 1 and xyz.ndim == 2
+                  and xyz.shape[1] == 3 and len(start) == len(step) and len(offset) == len(step) + 1
+                  and offset[0] == 0 and offset[-1] == len(xyz) and np.all(np.diff(offset) >= 0))
+    if not consistent:
+        raise DmpcError(f"{path}: not a plans file: {role}_step, {role}_start, {role}_offset and "
+                        f"{role}_xyz disagree in shape (steps {step.shape}, starts {start.shape}, "
+                        f"offsets {offset.shape}, points {xyz.shape})")
     points = [xyz[a:b] for a, b in zip(offset[:-1], offset[1:])]
-    return PlanSeries(data[f"{role}_step"].tolist(), data[f"{role}_start"].tolist(), points)
+    return PlanSeries(step.tolist(), start.tolist(), points)

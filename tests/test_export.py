@@ -15,6 +15,7 @@ from mcap_protobuf.decoder import DecoderFactory
 from dmpc_codegen.config import load_config
 from dmpc_codegen.deploy.log import plan_record
 from dmpc_codegen.deploy.runner import LOG_FORMAT
+from dmpc_codegen.errors import DmpcError
 from dmpc_codegen.export import channels, layout
 from dmpc_codegen.export.mcap_file import RunRecord, export_mcap, load_run
 from dmpc_codegen.plans import read_plans
@@ -209,6 +210,69 @@ def test_a_run_without_plans_exports_without_them(run_dir, tmp_path):
     assert result.returncode == 0 and "no plans recorded" in result.stdout
     summary, _, _ = read_mcap(bare / "recording.mcap")
     assert {c.topic for c in summary.channels.values()} == set(channels.topics(plans=False))
+
+
+def copy_run(run_dir, dest):
+    """The run's files (without its recording) in ``dest``."""
+    dest.mkdir()
+    for name in ("summary.json", "timeseries.csv", "config.yaml", "plans.npz"):
+        (dest / name).write_bytes((run_dir / name).read_bytes())
+    return dest
+
+
+def test_a_damaged_plans_file_is_a_one_line_error_naming_it(run_dir, tmp_path):
+    damaged = copy_run(run_dir, tmp_path / "damaged")
+    plans = damaged / "plans.npz"
+    plans.write_bytes(plans.read_bytes()[:300])  # truncated: the zip's directory is gone
+    result = cli("export", "mcap", str(damaged))
+    assert result.returncode == 2, result.stderr
+    assert "Traceback" not in result.stderr and len(result.stderr.strip().splitlines()) == 1
+    assert f"{plans}: not a plans file" in result.stderr
+    assert not (damaged / "recording.mcap").exists()
+
+
+@pytest.mark.parametrize("drop, named", [
+    (("uav_step", "uav_start", "uav_offset", "uav_xyz", "usv_step", "usv_start", "usv_offset",
+      "usv_xyz"), "none of the arrays uav_step"),
+    (("usv_xyz", "usv_offset"), "missing arrays usv_offset, usv_xyz"),
+])
+def test_a_plans_file_without_the_plan_arrays_is_an_error_naming_them(run_dir, tmp_path, drop, named):
+    other = copy_run(run_dir, tmp_path / "other")
+    arrays = dict(np.load(run_dir / "plans.npz"))
+    np.savez(other / "plans.npz", unrelated=np.zeros(3),
+             **{k: v for k, v in arrays.items() if k not in drop})
+    result = cli("export", "mcap", str(other))
+    assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
+    assert f"{other / 'plans.npz'}: not a plans file: {named}" in result.stderr
+    assert "no plans recorded" not in result.stdout
+
+
+def test_plan_arrays_that_disagree_in_length_are_an_error(run_dir, tmp_path):
+    other = copy_run(run_dir, tmp_path / "other")
+    arrays = dict(np.load(run_dir / "plans.npz"))
+    arrays["uav_offset"] = arrays["uav_offset"][:-2]
+    np.savez(other / "plans.npz", **arrays)
+    with pytest.raises(DmpcError, match="uav_step, uav_start, uav_offset and uav_xyz disagree"):
+        read_plans(other)
+
+
+def test_out_naming_a_directory_is_refused_naming_the_flag(run_dir, tmp_path):
+    result = cli("export", "mcap", str(run_dir), "--out", str(tmp_path))
+    assert result.returncode == 2
+    assert f"--out: {tmp_path} is a directory" in result.stderr and ".tmp" not in result.stderr
+    assert os.listdir(tmp_path) == []
+    with pytest.raises(DmpcError, match=f"^{tmp_path}: cannot write the MCAP file") as caught:
+        export_mcap(load_run(run_dir), tmp_path)
+    assert ".tmp" not in str(caught.value)
+
+
+def test_run_dir_together_with_merge_is_refused(run_dir, tmp_path):
+    paths, _ = agent_logs(run_dir, tmp_path)
+    out = tmp_path / "which.mcap"
+    result = cli("export", "mcap", str(run_dir), "--merge", str(paths["uav"]), str(paths["usv"]),
+                 "--out", str(out))
+    assert result.returncode == 2 and "not both" in result.stderr and str(run_dir) in result.stderr
+    assert not out.exists()
 
 
 def test_shipped_layout_is_current_and_its_topics_exist(mcap_path):

@@ -24,6 +24,9 @@ def export_mcap_command(run_dir: str | None, merge: tuple[str, str] | None,
     """Write RUN_DIR (or merged agent logs) as an MCAP file for Foxglove."""
     from dmpc_codegen.export.mcap_file import export_mcap, load_run
 
+    if merge and run_dir is not None:
+        raise click.UsageError(f"give RUN_DIR or --merge UAV_LOG USV_LOG, not both (RUN_DIR {run_dir} "
+                               "with --merge)")
     if merge:
         from dmpc_codegen.export.deployed import load_deployed
 
@@ -34,6 +37,9 @@ def export_mcap_command(run_dir: str | None, merge: tuple[str, str] | None,
     else:
         run = load_run(run_dir)
         out = Path(out_path) if out_path else Path(run_dir) / "recording.mcap"
+    if out.is_dir():
+        raise click.BadParameter(f"{out} is a directory; give the MCAP file's name, e.g. "
+                                 f"{out / 'recording.mcap'}", param_hint="--out")
     path = export_mcap(run, out)
     click.echo(f"{path} ({path.stat().st_size / 1e6:.2f} MB, {len(run.rows) - 1} steps"
                f"{', with plans' if run.plans else ', no plans recorded'})")

@@ -16,6 +16,7 @@ import yaml
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 
 from ..config import Config
+from ..errors import DmpcError
 from ..sim.output import read_run
 from .channels import RunChannels
 from ..plans import PlanSeries, plans_in_force, read_plans
@@ -82,6 +83,8 @@ def export_mcap(run: RunRecord, out: str | Path) -> Path:
                           media_type="application/yaml",
                           data=yaml.safe_dump(run.config.to_dict(), sort_keys=False).encode())
         os.replace(tmp, out)
+    except OSError as exc:  # name the file asked for, not the temporary one
+        raise DmpcError(f"{out}: cannot write the MCAP file ({exc.strerror or exc})") from None
     finally:
         tmp.unlink(missing_ok=True)
     return out
