@@ -1,6 +1,9 @@
 """Deployment parts without processes: vehicle interface, stale-plan guard, faults, log reading."""
 
 import json
+import os
+import subprocess
+import sys
 import threading
 import time
 from collections import deque
@@ -128,6 +131,27 @@ def test_link_key_file_and_environment(tmp_path, monkeypatch):
         read_link_key(str(key))
     with pytest.raises(DmpcError, match=r"^--key-file: cannot read"):
         read_link_key(str(tmp_path / "missing.key"))
+
+
+def test_a_key_file_that_is_not_a_regular_file_is_refused_at_once(tmp_path):
+    """A FIFO with no writer must not block the agent (before --start-timeout can run): the
+    key is read in a child process so that a blocking read fails the test instead of hanging it."""
+    fifo = tmp_path / "link.key"
+    os.mkfifo(fifo)
+    code = ("import sys; from dmpc_codegen.deploy.app import read_link_key\n"
+            "from dmpc_codegen.errors import DmpcError\n"
+            "for p in sys.argv[1:]:\n"
+            "    try: read_link_key(p)\n"
+            "    except DmpcError as e: print(e)\n")
+    try:
+        result = subprocess.run([sys.executable, "-c", code, str(fifo), str(tmp_path), "/dev/zero"],
+                                capture_output=True, text=True, timeout=30)
+    except subprocess.TimeoutExpired:
+        pytest.fail("reading a FIFO key file blocked")
+    assert result.stdout.splitlines() == [
+        f"--key-file: {fifo} is not a regular file (a FIFO)",
+        f"--key-file: {tmp_path} is not a regular file (a directory)",
+        "--key-file: /dev/zero is not a regular file (a character device)"], result.stderr
 
 
 class _Link:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import stat
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -72,13 +73,35 @@ def read_link_key(path: str | None) -> bytes | None:
     if path is None:
         return None
     try:
-        key = Path(path).read_bytes().strip()
+        key = _read_regular_file(path, "--key-file").strip()
     except OSError as exc:
         raise DmpcError(f"--key-file: cannot read {path}: {exc.strerror or exc}") from None
     if len(key) < MIN_KEY_BYTES:
         raise DmpcError(f"--key-file: {path} holds {len(key)} bytes; a link key needs at "
                         f"least {MIN_KEY_BYTES} (e.g. `openssl rand -hex 32 > {path}`)")
     return key
+
+
+def _read_regular_file(path: str, option: str) -> bytes:
+    """The bytes of the regular file ``path``. Opened non-blocking and checked before reading:
+    a FIFO with no writer (or a device) would otherwise block the agent before its
+    --start-timeout can run."""
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+    try:
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):
+            raise DmpcError(f"{option}: {path} is not a regular file ({_file_kind(mode)})")
+        os.set_blocking(fd, True)
+        with os.fdopen(fd, "rb", closefd=False) as f:
+            return f.read()
+    finally:
+        os.close(fd)
+
+
+def _file_kind(mode: int) -> str:
+    kinds = ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"),
+             (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
+    return next((name for test, name in kinds if test(mode)), "not a file")
 
 
 def build_runner(spec: AgentSpec) -> AgentRunner:
