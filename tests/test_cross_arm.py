@@ -154,3 +154,24 @@ def test_missing_cross_compiler_is_a_clear_error(tmp_path, monkeypatch):
         generate_solvers(CONFIG, [("vertical", N)], tmp_path / "out",
                          targets=["arm-linux-gnueabihf"])
     assert not (tmp_path / "out").exists()
+
+
+def test_a_repeated_target_is_built_and_reported_once_with_a_note(tmp_path, monkeypatch):
+    """The CLI's part only (no toolchain needed): generate_solvers is replaced by a recorder."""
+    from click.testing import CliRunner
+
+    import dmpc_codegen.cli.generate as cli_generate
+    from dmpc_codegen.cli import main
+
+    calls = []
+    monkeypatch.setattr(cli_generate, "generate_solvers",
+                        lambda *args, **kwargs: calls.append(kwargs["targets"]) or [])
+    result = CliRunner().invoke(main, [
+        "generate", "--config", str(REPO / "configs" / "paper.yaml"), "--problem", "vertical",
+        "--out", str(tmp_path / "out"), "--target", "aarch64-linux-gnu",
+        "--target", "arm-linux-gnueabihf", "--target", "aarch64-linux-gnu"])
+    assert result.exit_code == 0, result.output
+    assert calls == [("aarch64-linux-gnu", "arm-linux-gnueabihf")]
+    assert "generate: --target aarch64-linux-gnu given 2 times; built once" in result.stderr
+    assert result.stdout.count("aarch64-linux-gnu: static libraries") == 1
+    assert result.stdout.count("arm-linux-gnueabihf: static libraries") == 1

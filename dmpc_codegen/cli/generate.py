@@ -23,6 +23,16 @@ def algorithm_solvers(algorithm: str, config: Config) -> list[tuple[str, int]]:
     return required_solvers(algorithm, config)
 
 
+def _unique_targets(targets: tuple[str, ...]) -> tuple[str, ...]:
+    """Each --target once, in the order given; a repeat is said, not built or printed twice."""
+    unique = tuple(dict.fromkeys(targets))
+    for triplet in unique:
+        if targets.count(triplet) > 1:
+            click.echo(f"generate: --target {triplet} given {targets.count(triplet)} times; "
+                       "built once", err=True)
+    return unique
+
+
 def _problem_names(values: tuple[str, ...]) -> list[str]:
     names: list[str] = []
     if values and not any(v.strip() for value in values for v in value.split(",")):
@@ -102,6 +112,7 @@ def generate(config_path: str, problems: tuple[str, ...], algorithms: tuple[str,
         for name in (ALGORITHMS if algorithm == "all" else (algorithm,)):
             requests += algorithm_solvers(name, resolved)
     requests = list(dict.fromkeys(requests))
+    targets = _unique_targets(targets)
     out = default_out_dir() if out_dir is None else out_dir
     start = time.perf_counter()
     try:
