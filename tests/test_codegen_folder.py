@@ -14,7 +14,7 @@ from click.testing import CliRunner
 
 from dmpc_codegen.cli import main
 from dmpc_codegen.codegen.manifest import read_manifest
-from dmpc_codegen.codegen.ownership import MARKER, owned_output_dir
+from dmpc_codegen.codegen.ownership import MARKER, MARKER_TEXT, owned_output_dir
 from dmpc_codegen.errors import ManifestMismatchError, OutputFolderError
 
 REPO = Path(__file__).resolve().parents[1]
@@ -45,13 +45,16 @@ def test_M7_new_or_empty_folder_is_claimed_with_a_marker(tmp_path):
         if folder.name == "empty":
             folder.mkdir()
         with owned_output_dir(folder):
-            assert (folder / MARKER).is_file()
-        with owned_output_dir(folder):  # owned now: reused
-            pass
+            assert (folder / MARKER).read_text() == MARKER_TEXT
+            assert [p.name for p in folder.iterdir()] == [MARKER]
+            (folder / "CMakeLists.txt").write_text("written by generate")
+        with owned_output_dir(folder):  # owned now: reused, and what generate wrote stays
+            assert (folder / MARKER).read_text() == MARKER_TEXT
+            assert (folder / "CMakeLists.txt").read_text() == "written by generate"
 
 
 def test_M7_default_generated_folder_is_owned_and_committed():
-    assert (REPO / "generated" / MARKER).is_file()
+    assert (REPO / "generated" / MARKER).read_text() == MARKER_TEXT
     tracked = subprocess.run(["git", "ls-files", "--error-unmatch", f"generated/{MARKER}"], cwd=REPO,
                              capture_output=True, text=True)
     assert tracked.returncode == 0, tracked.stderr

@@ -10,7 +10,7 @@ import pytest
 from dmpc_codegen.config import config_from_dict, load_config
 from dmpc_codegen.deploy.runner import config_digest
 from dmpc_codegen.deploy.vehicle import simulated_uav, simulated_usv
-from dmpc_codegen.record.columns import ROW_NAMES
+from dmpc_codegen.record.columns import ROW_NAMES, WORLD, unknown_columns
 from dmpc_codegen.sim.simulator import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -46,6 +46,21 @@ def test_world_scenarios_load_and_declare_their_columns(name):
     config = load_config(f"configs/scenarios/{name}.yaml")
     assert config.world.uav.model == "quadrotor"
     assert config.world.sensors.estimator == "kalman"
+    rows = simulate(config.with_overrides({"horizon": 20, "outer_horizon": 20, "inner_horizon": 10,
+                                           "duration_s": 0.5})).rows
+    assert unknown_columns(rows) == []
+    world = [c.name for c in WORLD]
+    assert all(set(world) <= set(row) for row in rows[:-1])
+    # The final row holds the final state; no agent measured it.
+    assert set(world) - set(rows[-1]) == {"uav_est_err", "usv_est_err"}
+    peak = {c: max(abs(row[c]) for row in rows[:-1]) for c in world}
+    # Each column carries the part of the world the scenario configures, and only that part.
+    assert peak["uav_roll"] > 0 and peak["uav_pitch"] > 0  # the quadrotor tilts to accelerate
+    assert peak["uav_est_err"] > 0 and peak["usv_est_err"] > 0  # sensors + Kalman filter
+    waves = config.world.sea.significant_wave_height_m > 0
+    assert (peak["pad_z"] > 0, peak["pad_vz"] > 0, peak["pad_tilt"] > 0) == (waves,) * 3
+    wind = any(config.world.wind.mean_mps) or config.world.wind.turbulence != "none"
+    assert (peak["wind_x"] > 0) == wind
 
 
 def test_wavy_run_is_deterministic_by_world_seed_and_reports_the_deck():
