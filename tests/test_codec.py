@@ -258,3 +258,45 @@ def test_H3_sent_step_travels_separately_from_the_plan_start():
     packet = trajectory_decoder().decode(Encoder("usv").encode(message), 16)
     assert packet.message.start_step == 10 and packet.message.sent_step == 15
     assert packet.header.iteration == 10 and packet.header.sent_step == 15
+
+
+def test_a_plan_exactly_max_age_old_is_admitted_and_one_step_older_is_stale():
+    enc, dec = Encoder("usv"), trajectory_decoder(max_age=N)
+    dec.decode(enc.encode(trajectory(start=10), sent_step=10), 10 + N)  # age == N
+    _reject(dec, enc.encode(trajectory(start=10), sent_step=10), 11 + N, "stale")
+
+
+def test_a_frame_exactly_max_lead_ahead_is_admitted_and_one_more_is_from_the_future():
+    enc, dec = Encoder("usv"), trajectory_decoder()
+    lead = dec.expect.max_lead_steps
+    dec.decode(enc.encode(trajectory(start=10), sent_step=10 + lead), 10)
+    _reject(dec, enc.encode(trajectory(start=10), sent_step=11 + lead), 10, "future")
+
+
+def test_the_replay_window_edge_is_exactly_the_window_behind_and_ahead():
+    """Unseen numbers are admitted in (highest − W, highest + W]: 63 behind yes, 64 behind no."""
+    enc, dec = Encoder("usv"), trajectory_decoder(max_age=10**6)
+    frames = [enc.encode(trajectory(start=0), sent_step=0) for _ in range(2 * REPLAY_WINDOW + 3)]
+    top = REPLAY_WINDOW + 1
+    dec.decode(frames[top], 0)
+    _reject(dec, frames[top - REPLAY_WINDOW], 0, "replay")
+    dec.decode(frames[top - REPLAY_WINDOW + 1], 0)
+    _reject(dec, frames[top + REPLAY_WINDOW + 1], 0, "beyond_window")
+    dec.decode(frames[top + REPLAY_WINDOW], 0)
+    _reject(dec, frames[top], 0, "replay")  # now exactly W behind the highest
+    assert dec.window.highest == top + REPLAY_WINDOW
+
+
+def test_two_copies_of_one_forged_number_after_a_silence_do_not_resync():
+    """A resync needs a second frame *above* the first: the same forgery sent twice after a
+    silence must not re-anchor the window (which would reject the real frames as replays)."""
+    enc, dec = Encoder("usv"), trajectory_decoder(max_age=10**6)
+    frames = [enc.encode(trajectory(start=k), sent_step=k) for k in range(120)]
+    for k in range(10):
+        dec.decode(frames[k], k)
+    forged = _with_seq(frames[50], 0xFFFFFFF0)
+    _reject(dec, forged, 50, "resync_candidate")  # after a 40-step silence (> RESYNC_STEPS)
+    _reject(dec, forged, 51, "resync_candidate")
+    assert dec.window.resyncs == 0
+    assert all(dec.accept(frames[k], k) is not None for k in range(52, 80))
+    assert dec.window.highest == enc_seq(frames[79]) and dec.window.resyncs == 0

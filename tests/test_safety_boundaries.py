@@ -1,0 +1,126 @@
+"""The safety and trust rules exactly at their limits: where `>` and `>=`, or d_l and d_s, differ.
+
+Each case sits on (or one unit beside) a boundary that a plausible slip in the code would move;
+the expected side follows from the rule's documented statement, not from the code.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from dmpc_codegen.agents import StepOutput, UAVMeasurement
+from dmpc_codegen.agents.guard import StaleGuard
+from dmpc_codegen.backends import solver_factory
+from dmpc_codegen.backends.warm_start import shift_iterate
+from dmpc_codegen.config import SafetyParams, config_from_dict
+from dmpc_codegen.config.world import TouchdownParams
+from dmpc_codegen.problems import build_problem
+from dmpc_codegen.record.summary import summarize
+from dmpc_codegen.safety import planned_min_height
+from dmpc_codegen.world.touchdown import Touchdown, classify
+
+CONFIG = config_from_dict({"horizon": 20, "outer_horizon": 20, "inner_horizon": 10})
+LIMITS = TouchdownParams(max_relative_speed_mps=0.5, max_pad_tilt_deg=10.0)
+
+
+def rows_ending(final: dict, margins=(0.5, 0.3)) -> list[dict]:
+    """A short run's rows: the given margins, then ``final`` (the touchdown row)."""
+    rows = [{"t": 0.05 * k, "step": k, "uav_h": 2.0, "d": 3.0, "uav_w": -0.2, "margin": m}
+            for k, m in enumerate(margins)]
+    k = len(rows)
+    return rows + [{"t": 0.05 * k, "step": k, "uav_h": 0.0, "uav_w": -0.2, "margin": 0.0, **final}]
+
+
+def summary_of(rows: list[dict]):
+    return summarize(CONFIG, "distributed", "python", rows, {}, None)
+
+
+# ── touchdown: where on the pad, how fast, how tilted ──────────────────────────────────────
+
+@pytest.mark.parametrize("d, outcome", [
+    (0.5 * (CONFIG.safety.d_l + CONFIG.safety.d_s), "off_pad"),  # beyond the landing disc
+    (CONFIG.safety.d_l, "off_pad"),  # the disc is d < d_l
+    (0.99 * CONFIG.safety.d_l, "landed"),
+])
+def test_a_summary_touchdown_outside_the_landing_disc_is_off_pad(d, outcome):
+    assert CONFIG.safety.d_l < 0.5 * (CONFIG.safety.d_l + CONFIG.safety.d_s) < CONFIG.safety.d_s
+    summary = summary_of(rows_ending({"d": d}))
+    assert summary.touched_down and summary.touchdown_outcome == outcome
+    assert summary.landed == (outcome == "landed")
+    assert summary.landing_time_s == (summary.simulated_s if outcome == "landed" else None)
+
+
+@pytest.mark.parametrize("speed, tilt, outcome", [
+    (0.5, 3.0, "landed"),  # exactly at the closing-speed limit: within it
+    (np.nextafter(0.5, 1.0), 3.0, "hard_landing"),
+    (0.2, 10.0, "landed"),  # exactly at the tilt limit: within it
+    (0.2, np.nextafter(10.0, 11.0), "tilted_deck"),
+])
+def test_touchdown_exactly_at_a_limit_is_within_it(speed, tilt, outcome):
+    assert classify(Touchdown(0.3, speed, tilt, 0.0), 1.0, LIMITS) == outcome
+
+
+# ── the safety region's tolerance ─────────────────────────────────────────────────────────
+
+def test_a_one_millimetre_violation_is_counted_and_solver_noise_is_not():
+    summary = summary_of(rows_ending({"d": 0.3}, margins=(0.4, -1e-3, -5e-7, 0.0)))
+    assert summary.safety_violation_steps == 1
+    assert summary.min_safety_margin_m == -1e-3
+    assert summary_of(rows_ending({"d": 0.3}, margins=(0.4, -5e-7))).safety_violation_steps == 0
+
+
+# ── the stale-plan guard ──────────────────────────────────────────────────────────────────
+
+def test_the_guard_holds_off_until_the_usv_is_more_than_after_steps_silent():
+    guard = StaleGuard(CONFIG, solver_factory("python", CONFIG), "distributed", after_steps=20)
+    low = UAVMeasurement(np.zeros(4), np.array([2.0, -0.5]))
+    descend = StepOutput(np.array([0.1, 0.2, -1.0]), [], (0.0, 0.0), {})
+    out, active = guard(30, low, descend, last_contact_step=10)  # exactly after_steps old
+    assert not active and out is descend and guard.active_steps == 0
+    out, active = guard(31, low, descend, last_contact_step=10)
+    assert active and out.command[2] > 0 and guard.active_steps == 1
+
+
+# ── the shifted warm start ────────────────────────────────────────────────────────────────
+
+@pytest.mark.parametrize("n", [1, 2, 7])
+def test_the_shifted_dual_moves_each_constraint_rows_multiplier_n_stages_ahead(n):
+    """Against the QP's row layout (qp.py): [x_0 = x0 | x_{k+1} = A x_k + B u_k | stage rows of
+    w_k], each multiplier taken from the row that constrains the same quantity n stages later."""
+    N = 10
+    qp = build_problem("vertical", CONFIG, N)
+    nx, nw = qp.spec.nx, qp.spec.nw
+    stage_rows = (qp.m - (N + 1) * nx) // (N + 1)
+    z, y = np.arange(qp.n, dtype=float), 1000.0 + np.arange(qp.m, dtype=float)
+    z1, y1 = shift_iterate(qp, z, y, n)
+
+    def dynamics(k):  # rows of x_{k+1} = A x_k + B u_k
+        return y[nx + k * nx: nx + (k + 1) * nx]
+
+    def stage(k):
+        start = (N + 1) * nx + k * stage_rows
+        return y[start:start + stage_rows]
+
+    expected = [dynamics(n - 1)]  # the row that fixed x_n now fixes x_0
+    expected += [dynamics(min(k + n, N - 1)) for k in range(N)]
+    expected += [stage(min(k + n, N)) for k in range(N + 1)]
+    np.testing.assert_array_equal(y1, np.concatenate(expected))
+    np.testing.assert_array_equal(
+        z1, np.concatenate([z[min(k + n, N) * nw:(min(k + n, N) + 1) * nw] for k in range(N + 1)]))
+
+
+# ── the planned floor of problems (2) and (4) ─────────────────────────────────────────────
+
+@pytest.mark.parametrize("d", [0.0, 0.5, np.nextafter(1.0, 0.0), 1.0, 1.25, 1.5, 2.0, 3.0])
+def test_planned_floor_adds_the_backoff_from_the_landing_disc_edge_on(d):
+    """h_min(d) + backoff where d ≥ d_l, h_min(d) = 0 inside the disc; numeric and CasADi alike."""
+    safety = SafetyParams(h_s=4.0, d_s=2.0, d_l=1.0, backoff_m=0.1)
+    ramp = min(max((d - 1.0) / (2.0 - 1.0), 0.0), 1.0)
+    expected = 4.0 * ramp + (0.1 if d >= 1.0 else 0.0)
+    assert float(planned_min_height(d, safety)) == pytest.approx(expected, abs=1e-12)
+    symbol = ca.SX.sym("d")
+    f = ca.Function("floor", [symbol], [planned_min_height(symbol, safety)])
+    assert float(f(d)) == pytest.approx(expected, abs=1e-12)
+    np.testing.assert_allclose(planned_min_height(np.array([d, d]), safety), [expected] * 2)
