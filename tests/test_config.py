@@ -184,6 +184,35 @@ def test_with_overrides_takes_numpy_values():
     assert type(config.seed) is int and type(config.initial.usv.position[0]) is float
 
 
+def test_config_modules_import_one_way():
+    """No import cycle inside the config package, not even through a function-level import:
+    the loader and overrides handle plain data, the root model validates it."""
+    import ast
+
+    package = Path("dmpc_codegen/config")
+    graph = {}
+    for path in package.glob("*.py"):
+        if path.stem == "__init__":
+            continue
+        graph[path.stem] = {node.module.split(".")[0] for node in ast.walk(ast.parse(path.read_text()))
+                            if isinstance(node, ast.ImportFrom) and node.level == 1 and node.module}
+    done, path = set(), []
+
+    def visit(module):
+        assert module not in path, f"import cycle: {' -> '.join(path + [module])}"
+        if module in done:
+            return
+        path.append(module)
+        for imported in graph.get(module, ()):
+            visit(imported)
+        path.pop()
+        done.add(module)
+
+    for module in graph:
+        visit(module)
+    assert "loader" in graph and not graph["loader"] and not graph["overrides"]
+
+
 def test_new_fields_for_backoff_and_relaxation(tmp_path):
     assert (Config().safety.backoff_m, Config().plan_relaxation) == (0.1, 1.0)  # agents: defaults
     assert load_config(write(tmp_path, "plan_relaxation: 0.5\n")).plan_relaxation == 0.5

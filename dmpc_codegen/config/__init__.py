@@ -13,10 +13,14 @@ Modules, by role:
 - ``problem``   sections ``cost``, ``inner``, ``safety``, ``solver`` (they shape the QPs)
 - ``scenario``  sections ``initial`` and ``comms``
 - ``world``     section ``world`` (the simulated world's physics)
-- ``root``      :class:`Config`: top-level keys, the sections, rules across sections, hash
-- ``loader``    YAML reading (1.2 floats, duplicate keys, binary files) and ``extends:``
+- ``root``      :class:`Config`: top-level keys, the sections, rules across sections, hash;
+                ``Config.from_data`` validates data, ``load_config`` reads and validates a file
+- ``loader``    YAML reading (1.2 floats, duplicate keys, binary files) and ``extends:``, to data
 - ``messages``  pydantic errors ──► one-line ``path.to.key: message``
-- ``overrides`` ``with_overrides`` key paths; ``jsonschema``: ``dmpc-codegen schema``
+- ``overrides`` ``with_overrides`` key paths set on data; ``jsonschema``: ``dmpc-codegen schema``
+
+Imports run one way: ``root`` ──► ``loader``, ``overrides``, ``messages`` (plain data and
+errors, no models) and the section modules.
 
 Adding keys to a section is a change of its module only. Each field is an annotated type
 with a default and a docstring (the docstring is the field's description in the JSON
@@ -30,10 +34,10 @@ new section elsewhere: a ``ConfigModel`` in a module of its role plus one field 
 
 from .fields import MAX_HORIZON, MAX_STEPS, ConfigModel, RuleError
 from .jsonschema import json_schema
-from .loader import config_from_dict, load_config, read_yaml
+from .loader import read_yaml
 from .problem import CostParams, InnerParams, SafetyParams, SolverParams, TrackingWeights
-from .root import (ALGORITHMS, PROBLEM_SECTIONS, Config, config_hash, guard_message,
-                   minimum_guard_steps)
+from .root import (ALGORITHMS, PROBLEM_SECTIONS, Config, config_from_dict, config_hash,
+                   guard_message, load_config, minimum_guard_steps)
 from .scenario import CommsParams, Dropout, InitialParams, UAVInitial, USVInitial
 from .vehicles import UAVParams, USVParams, VerticalParams
 from .world import WorldParams

@@ -45,7 +45,7 @@ class RuleError(ValueError):
 class ConfigModel(BaseModel):
     """Base of every section: strict types, unknown keys rejected, frozen after validation.
 
-    Build configs with :func:`~.loader.config_from_dict` or ``with_overrides`` (ConfigError);
+    Build configs with :meth:`~.root.Config.from_data` or ``with_overrides`` (ConfigError);
     calling a model directly raises pydantic's ValidationError. (No ``__init__`` override:
     pydantic would then call it for every nested section and lose the key path.)"""
 

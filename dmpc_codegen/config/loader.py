@@ -1,5 +1,6 @@
-"""Loading: file bytes ──► YAML (1.2 floats, no duplicate keys) ──► merged dict (``extends:``)
-──► validated :class:`~.root.Config`."""
+"""Reading: file bytes ──► YAML (1.2 floats, no duplicate keys) ──► merged dict (``extends:``).
+
+Plain data only; :meth:`~.root.Config.from_data` validates it."""
 
 from __future__ import annotations
 
@@ -8,11 +9,8 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from pydantic import ValidationError
 
 from ..errors import ConfigError
-from .messages import config_error
-from .root import Config
 
 
 class ConfigLoader(yaml.SafeLoader):
@@ -46,25 +44,9 @@ ConfigLoader.add_implicit_resolver(
     list("-+0123456789."))
 
 
-def load_config(path: str | Path | None = None) -> Config:
-    """Load, merge (``extends:``) and validate a YAML config; ``None`` gives the defaults."""
-    if path is None:
-        return config_from_dict({})
-    path = Path(path)
-    try:
-        return config_from_dict(_load_merged(path, ()))
-    except ConfigError as exc:
-        raise ConfigError(f"{path}: {exc}") from None
-
-
-def config_from_dict(data: Any) -> Config:
-    """Build and validate a :class:`Config` from already-parsed data."""
-    if not isinstance(data, dict):
-        raise ConfigError(f"config: must be a mapping, got {data!r}")
-    try:
-        return Config.model_validate(data)
-    except ValidationError as exc:
-        raise config_error(exc, Config) from None
+def load_data(path: Path) -> dict[str, Any]:
+    """The data of the YAML file ``path`` with its ``extends:`` chain merged in (not validated)."""
+    return _load_merged(path, ())
 
 
 def read_yaml(path: Path) -> dict[str, Any]:

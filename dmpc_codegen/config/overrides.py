@@ -1,7 +1,10 @@
-"""``Config.with_overrides``: dotted key paths set on a copy of the data, then revalidated."""
+"""Dotted key paths (``"comms.dropouts[0].start_s"``) set on a copy of plain config data.
+
+Data in, data out: :meth:`~.root.Config.with_overrides` validates the result."""
 
 from __future__ import annotations
 
+import copy
 import re
 from typing import Any
 
@@ -14,15 +17,12 @@ _PATH = re.compile(r"[A-Za-z_]\w*(\.[A-Za-z_]\w*|\[\d+\])*")
 _PART = re.compile(r"([A-Za-z_]\w*)|\[(\d+)\]")
 
 
-def apply_overrides(config: BaseModel, overrides: dict[str, Any]) -> Any:
-    """``config`` with every ``"a.b[0].c": value`` of ``overrides`` set, validated again."""
-    # Import cycle: the loader imports the root model, which imports this module.
-    from .loader import config_from_dict
-
-    data = config.to_dict()
+def apply_overrides(data: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
+    """A deep copy of ``data`` with every ``"a.b[0].c": value`` of ``overrides`` set."""
+    data = copy.deepcopy(data)
     for path, value in overrides.items():
         _set(data, path, _plain(value))
-    return config_from_dict(data)
+    return data
 
 
 def parse_path(path: str) -> list[str | int]:

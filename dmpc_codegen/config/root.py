@@ -4,11 +4,16 @@ from __future__ import annotations
 
 import hashlib
 import json
+from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, ValidationError, model_validator
 
+from ..errors import ConfigError
 from .fields import MAX_STEPS, ConfigModel, Horizon, Range, RuleError
+from .loader import load_data
+from .messages import config_error
+from .overrides import apply_overrides
 from .problem import CostParams, InnerParams, SafetyParams, SolverParams
 from .scenario import CommsParams, InitialParams
 from .vehicles import UAVParams, USVParams
@@ -111,6 +116,16 @@ class Config(ConfigModel):
             return self.outer_horizon or self.horizon
         return self.horizon
 
+    @classmethod
+    def from_data(cls, data: Any) -> Config:
+        """Build and validate a config from already-parsed data (one-line ConfigError)."""
+        if not isinstance(data, dict):
+            raise ConfigError(f"config: must be a mapping, got {data!r}")
+        try:
+            return cls.model_validate(data)
+        except ValidationError as exc:
+            raise config_error(exc, cls) from None
+
     def to_dict(self) -> dict[str, Any]:
         """The resolved configuration as plain data (what ``check`` prints; lists, not tuples)."""
         return self.model_dump(mode="json")
@@ -118,10 +133,22 @@ class Config(ConfigModel):
     def with_overrides(self, overrides: dict[str, Any]) -> Config:
         """A new, revalidated config with ``{"a.b": value, "comms.dropouts[0].start_s": 3.0}``
         applied; raises :class:`~dmpc_codegen.errors.ConfigError` naming the key."""
-        # Import cycle: overrides builds a Config through the loader, which imports this.
-        from .overrides import apply_overrides
+        return Config.from_data(apply_overrides(self.to_dict(), overrides))
 
-        return apply_overrides(self, overrides)
+
+config_from_dict = Config.from_data
+"""Same as :meth:`Config.from_data`."""
+
+
+def load_config(path: str | Path | None = None) -> Config:
+    """Load, merge (``extends:``) and validate a YAML config; ``None`` gives the defaults."""
+    if path is None:
+        return Config.from_data({})
+    path = Path(path)
+    try:
+        return Config.from_data(load_data(path))
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
 
 
 def minimum_guard_steps(config: Config, algorithm: str) -> int:
