@@ -16,6 +16,19 @@ class ConfigError(DmpcError):
     """
 
 
+class OptionError(DmpcError):
+    """A value given for a named option of a caller's spec (not a config key) is refused.
+
+    ``option`` is the field's name (``start_timeout_s``) and the message ``option: reason``;
+    the CLI shows it under the flag that sets the field (``--start-timeout: reason``).
+    """
+
+    def __init__(self, option: str, reason: str):
+        super().__init__(f"{option}: {reason}")
+        self.option = option
+        self.reason = reason
+
+
 class ProblemError(DmpcError):
     """A problem was requested with invalid arguments (unknown name, horizon < 2, ...)."""
 

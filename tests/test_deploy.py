@@ -235,6 +235,20 @@ def test_L10_start_timeout_must_be_positive_and_finite(tmp_path, value):
     one_line_error(result, "--start-timeout")
 
 
+@pytest.mark.parametrize("args, flag, reason", [
+    (["--vehicle", "bogus"], "--vehicle", "expected sim or mavlink:CONNECTION, got 'bogus'"),
+    (["--seed", "-1"], "--seed", "must be in [0, 2**64), got -1"),
+    (["--key-file", "short.key"], "--key-file", "short.key holds 5 bytes"),
+])
+def test_refused_agent_options_are_named_by_their_flags(tmp_path, args, flag, reason):
+    (tmp_path / "short.key").write_text("short")
+    args = [str(tmp_path / a) if a.endswith(".key") else a for a in args]
+    result = run_agent(tmp_path, "uav", "--config", scenario(tmp_path), "--backend", "python",
+                       "--listen", f"tcp/127.0.0.1:{free_port()}", *args)
+    one_line_error(result, f"{flag}: ")
+    assert reason in result.stderr
+
+
 @pytest.mark.parametrize("value", ["", "a//b", "/dmpc", "dmpc/*", "a?b"])
 def test_L11_bad_prefix_is_a_one_line_error(tmp_path, value):
     result = run_agent(tmp_path, "uav", "--config", scenario(tmp_path), "--backend", "python",

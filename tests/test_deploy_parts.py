@@ -5,11 +5,14 @@ import threading
 import time
 from collections import deque
 
+import click
 import numpy as np
 import pytest
+from click.testing import CliRunner
 
 from dmpc_codegen.agents import StepOutput, UAVMeasurement
 from dmpc_codegen.backends import solver_factory
+from dmpc_codegen.cli.common import options_named_by_flags
 from dmpc_codegen.config import config_from_dict
 from dmpc_codegen.agents.guard import StaleGuard
 from dmpc_codegen.agents.messages import TrajectoryMessage
@@ -21,7 +24,7 @@ from dmpc_codegen.deploy.merge import read_log
 from dmpc_codegen.deploy.runner import LOG_FORMAT, config_digest
 from dmpc_codegen.deploy.transport import FaultInjector, check_endpoint, parse_drop_window
 from dmpc_codegen.deploy.vehicle import simulated_uav, simulated_usv
-from dmpc_codegen.errors import ConfigError, DmpcError
+from dmpc_codegen.errors import ConfigError, DmpcError, OptionError
 from dmpc_codegen.plants import UAVPlant, USVPlant
 
 CONFIG = config_from_dict({"horizon": 20, "outer_horizon": 20, "inner_horizon": 10})
@@ -105,14 +108,26 @@ def test_a_log_cut_mid_line_is_still_readable(tmp_path):
 
 def test_L13_guard_threshold_errors_name_their_source():
     solvers = solver_factory("python", CONFIG)
-    with pytest.raises(DmpcError, match=r"^--guard-after: must cover at least 2 steps") as info:
-        StaleGuard(CONFIG, solvers, "distributed", 1, "--guard-after")
+    with pytest.raises(OptionError, match=r"^guard_after_steps: must cover at least 2 steps") as info:
+        StaleGuard(CONFIG, solvers, "distributed", 1, "guard_after_steps")
     assert not isinstance(info.value, ConfigError)
     # Long enough for the config's algorithm (distributed), too short for the cascade's c.
     short = config_from_dict({"horizon": 20, "outer_horizon": 20, "inner_horizon": 10,
                               "safety": {"stale_guard_s": 0.1}})
     with pytest.raises(ConfigError, match=r"^safety\.stale_guard_s: must cover"):
         StaleGuard(short, solver_factory("python", short), "cascade")
+
+
+def test_the_cli_names_a_refused_field_by_its_flag():
+    @click.command()
+    @click.option("--start-timeout", "start_timeout_s", type=float)
+    def command(start_timeout_s):
+        with options_named_by_flags():
+            raise OptionError("start_timeout_s", f"must be positive, got {start_timeout_s}")
+
+    result = CliRunner().invoke(command, ["--start-timeout", "-1"])
+    assert isinstance(result.exception, DmpcError)
+    assert str(result.exception) == "--start-timeout: must be positive, got -1.0"
 
 
 def test_link_key_file_and_environment(tmp_path, monkeypatch):
@@ -124,9 +139,9 @@ def test_link_key_file_and_environment(tmp_path, monkeypatch):
     monkeypatch.setenv(KEY_FILE_ENV, str(key))
     assert read_link_key(None) == b"00112233445566778899aabbccddeeff"
     key.write_text("short")
-    with pytest.raises(DmpcError, match=r"^--key-file: .* holds 5 bytes"):
+    with pytest.raises(OptionError, match=r"^key_file: .* holds 5 bytes"):
         read_link_key(str(key))
-    with pytest.raises(DmpcError, match=r"^--key-file: cannot read"):
+    with pytest.raises(OptionError, match=r"^key_file: cannot read"):
         read_link_key(str(tmp_path / "missing.key"))
 
 

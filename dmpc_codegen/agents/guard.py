@@ -15,7 +15,7 @@ enough at long horizons: a boat whose computer died coasts (zero input), and by 
 a 5 s plan (N = 100) it is ~3 m behind it, while the UAV descends towards the plan (measured:
 USV killed 3 s into the landing, 119 violation steps with N, none with 1 s). The price is
 that a UAV whose link breaks for longer than 1 s climbs instead of continuing to land on the
-old plan, as the paper's distributed algorithm does; ``--guard-after`` sets the trade-off.
+old plan, as the paper's distributed algorithm does; ``after_steps`` sets the trade-off.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..config import Config, guard_message, minimum_guard_steps
-from ..errors import ConfigError, DmpcError
+from ..errors import ConfigError, OptionError
 from .base import StepOutput, UAVMeasurement
 from .commands import attitude_commands
 from .planner import Planner
@@ -33,11 +33,11 @@ GUARD_AFTER_S = 1.0
 
 
 class StaleGuard:
-    """``after_steps`` (e.g. ``--guard-after``) overrides the config; ``source`` names it in
-    errors."""
+    """``after_steps`` overrides the config; ``source`` is the caller's name for it, which a
+    too short value's :class:`OptionError` names."""
 
     def __init__(self, config: Config, solvers, algorithm: str, after_steps: int | None = None,
-                 source: str = "--guard-after"):
+                 source: str = "after_steps"):
         self.config = config
         self.horizon = config.plan_horizon(algorithm)
         if after_steps is None:
@@ -48,10 +48,12 @@ class StaleGuard:
             after_steps = min(self.horizon, int(round(GUARD_AFTER_S / config.sample_time)))
         self.after_steps = int(after_steps)
         # A shorter threshold would fire with a perfect link (the config checks its own
-        # algorithm; simulate and --guard-after may choose another or another threshold).
+        # algorithm; a caller may choose another algorithm or another threshold).
         if self.after_steps < minimum_guard_steps(config, algorithm):
-            error = ConfigError if source.startswith("safety.") else DmpcError
-            raise error(f"{source}: " + guard_message(config, algorithm, self.after_steps))
+            reason = guard_message(config, algorithm, self.after_steps)
+            if source == "safety.stale_guard_s":
+                raise ConfigError(f"{source}: {reason}")
+            raise OptionError(source, reason)
         self.vertical = Planner(solvers("vertical", self.horizon))
         far = config.safety.d_s + 1.0
         self.d = np.full(self.horizon + 1, far)

@@ -7,9 +7,10 @@ import sys
 
 import click
 
-from dmpc_codegen.backends import BACKENDS
 from dmpc_codegen.config import ALGORITHMS
+from dmpc_codegen.deploy.handshake import START_TIMEOUT_S
 
+from .common import backend_options, options_named_by_flags
 from .live import agent_foxglove_options, start_agent_view
 
 
@@ -20,11 +21,7 @@ def _options(f):
                      help="Scenario YAML; both agents must use the same one."),
         click.option("--algorithm", type=click.Choice(ALGORITHMS), default=None,
                      help="Override the scenario's algorithm."),
-        click.option("--backend", type=click.Choice(BACKENDS), default="compiled",
-                     show_default=True, help="QP solver backend."),
-        click.option("--solver-dir", "--solvers", "solver_dir", default="generated",
-                     show_default=True,
-                     help="Folder of generated solvers (compiled backend); --solvers is an alias."),
+        backend_options(default="compiled"),
         click.option("--listen", multiple=True, metavar="ENDPOINT",
                      help="Zenoh endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeatable)."),
         click.option("--peer", multiple=True, metavar="ENDPOINT",
@@ -38,7 +35,7 @@ def _options(f):
                      help="Probability that a sent message is dropped [default: the "
                           "scenario's comms.loss_probability]."),
         click.option("--seed", type=int, default=None, help="Seed of --loss [default: config seed]."),
-        click.option("--start-timeout", "start_timeout_s", type=float, default=30.0,
+        click.option("--start-timeout", "start_timeout_s", type=float, default=START_TIMEOUT_S,
                      show_default=True, help="Seconds to wait for the other agent."),
         click.option("--silence-timeout", "silence_timeout_s", type=float, default=None,
                      help="USV: stop after this many silent seconds [default: 5 + longest "
@@ -114,7 +111,8 @@ def _serve(role: str, **kwargs) -> None:
         from dmpc_codegen.config import load_config
         view, feed = start_agent_view(load_config(kwargs["config_path"]), role, foxglove_port)
     try:
-        runner = build_runner(AgentSpec(role=role, **kwargs))
+        with options_named_by_flags():
+            runner = build_runner(AgentSpec(role=role, **kwargs))
     except BaseException:
         if view is not None:
             view.close()

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import click
 
-from dmpc_codegen.errors import DmpcError
+from dmpc_codegen.errors import DmpcError, OptionError
 
 EXIT_INTERRUPTED = 130
 """128 + SIGINT, what a shell reports for a command stopped by Ctrl-C."""
@@ -44,11 +46,29 @@ config_option = click.option(
     help="YAML config (a scenario file or the paper defaults).")
 
 
-def config_file_or_option(positional: str | None, option: str | None) -> str:
-    """The config path of a command taking ``--config FILE`` and a positional alias."""
+def config_file_or_option(positional: str | None, option: str | None, what: str = "CONFIG_FILE",
+                          default: str | None = DEFAULT_CONFIG) -> str:
+    """The config path of a command taking ``--config FILE`` and the positional alias ``what``
+    (not two different ones); without either, ``default`` (None: the config is required)."""
     if positional and option and positional != option:
-        raise click.UsageError(f"two configs given: {positional} and --config {option}")
-    return positional or option or DEFAULT_CONFIG
+        raise click.UsageError(f"two configs given: {what} {positional!r} and --config "
+                               f"{option!r}; give the config once")
+    path = option or positional or default
+    if not path:
+        raise click.UsageError(f"give the config: --config FILE (or {what})")
+    return path
+
+
+@contextmanager
+def options_named_by_flags() -> Iterator[None]:
+    """Show an :class:`OptionError` raised inside under the current command's flag for the
+    field (``start_timeout_s`` ──► ``--start-timeout``): the library names fields, not flags."""
+    command = click.get_current_context().command
+    try:
+        yield
+    except OptionError as exc:
+        flags = {p.name: p.opts[0] for p in command.params if isinstance(p, click.Option)}
+        raise DmpcError(f"{flags.get(exc.option, exc.option)}: {exc.reason}") from None
 
 
 def int_list(ctx: click.Context, param: click.Parameter, value: str) -> list[int]:
@@ -74,13 +94,16 @@ def algorithm_list(ctx: click.Context, param: click.Parameter, value: str) -> li
 
 
 
-def backend_options(command):
-    """``--backend`` (any registered backend; python by default) and ``--solver-dir`` (alias
-    ``--solvers``) of the commands that fly landings."""
+def backend_options(command=None, *, default: str = "python"):
+    """``--backend`` (any registered backend; ``default`` unless given) and ``--solver-dir``
+    (alias ``--solvers``) of the commands that fly landings; ``@backend_options`` or
+    ``@backend_options(default="compiled")``."""
     from dmpc_codegen.backends import BACKENDS  # the CLI's start-up imports only click
 
+    if command is None:
+        return lambda command: backend_options(command, default=default)
     command = click.option("--solver-dir", "--solvers", "solver_dir", default="generated",
                            show_default=True, help="Folder of generated solvers (compiled "
                            "backend); --solvers is an alias.")(command)
-    return click.option("--backend", type=click.Choice(BACKENDS), default="python",
+    return click.option("--backend", type=click.Choice(BACKENDS), default=default,
                         show_default=True, help="QP solver backend.")(command)

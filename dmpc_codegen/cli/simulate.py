@@ -12,7 +12,7 @@ from dmpc_codegen.sim.output import check_run_dir, read_run, write_run
 from dmpc_codegen.sim.plots import plot_run
 from dmpc_codegen.sim.simulator import simulate as run_simulation, single_threaded_blas
 
-from .common import backend_options
+from .common import backend_options, config_file_or_option
 from .live import foxglove_options, plot_deployed, start_live
 
 SUMMARY_LINES = ("algorithm", "backend", "horizon", "landed", "landing_time_s",
@@ -62,17 +62,6 @@ def exit_if_strict(strict: bool, summary: RunSummary) -> None:
         sys.exit(EXIT_STRICT)
 
 
-def config_file(positional: str | None, option: str | None, what: str = "SCENARIO") -> str:
-    """The config named by ``--config FILE`` or by the positional alias (not both)."""
-    if positional and option and positional != option:
-        raise click.UsageError(f"give the config once: {what} {positional!r} or --config "
-                               f"{option!r}")
-    path = option or positional
-    if not path:
-        raise click.UsageError(f"give the config: --config FILE (or {what})")
-    return path
-
-
 def _default_run_dir(scenario: str, algorithm: str) -> str:
     stem = scenario.replace("\\", "/").rsplit("/", 1)[-1].rsplit(".", 1)[0]
     return f"runs/{stem}_{algorithm}"
@@ -99,7 +88,7 @@ def simulate(scenario: str | None, config_path: str | None, algorithm: str | Non
 
     Ctrl-C stops the run and exits 130 without writing the run directory.
     """
-    scenario = config_file(scenario, config_path)
+    scenario = config_file_or_option(scenario, config_path, "SCENARIO", default=None)
     config = load_config(scenario)
     algorithm = algorithm or config.algorithm
     out_dir = out_dir or _default_run_dir(scenario, algorithm)

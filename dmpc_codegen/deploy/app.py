@@ -11,8 +11,9 @@ from ..agents import make_agent
 from ..agents.guard import StaleGuard
 from ..backends import SolverFactory, solver_factory
 from ..config import load_config
-from ..errors import DmpcError
+from ..errors import OptionError
 from .codec import MIN_KEY_BYTES
+from .handshake import START_TIMEOUT_S
 from .runner import AgentRunner, RunOptions
 from .transport import FaultInjector, ZenohTransport, check_prefix, parse_drop_window
 from .vehicle import simulated_vehicle
@@ -23,6 +24,9 @@ KEY_FILE_ENV = "DMPC_LINK_KEY_FILE"
 
 @dataclass
 class AgentSpec:
+    """What one deployed agent runs with. A refused field raises :class:`OptionError` naming
+    the field; the CLI shows it under its flag."""
+
     role: str
     config_path: str
     algorithm: str | None = None
@@ -34,7 +38,7 @@ class AgentSpec:
     drop_windows: list[str] = field(default_factory=list)
     loss_probability: float | None = None
     seed: int | None = None
-    start_timeout_s: float = 30.0
+    start_timeout_s: float = START_TIMEOUT_S
     silence_timeout_s: float | None = None
     guard_after_steps: int | None = None
     no_guard: bool = False
@@ -48,22 +52,22 @@ class AgentSpec:
     deck_height_m: float = 0.0
 
     def __post_init__(self):
-        """Options the runner cannot honour are refused here, each naming its option."""
-        _positive_seconds("--start-timeout", self.start_timeout_s)
+        """Fields the runner cannot honour are refused here, each naming its field."""
+        _positive_seconds("start_timeout_s", self.start_timeout_s)
         if self.silence_timeout_s is not None:
-            _positive_seconds("--silence-timeout", self.silence_timeout_s)
+            _positive_seconds("silence_timeout_s", self.silence_timeout_s)
         if self.seed is not None and not 0 <= self.seed < 2**64:
-            raise DmpcError(f"--seed: must be in [0, 2**64), got {self.seed}")
+            raise OptionError("seed", f"must be in [0, 2**64), got {self.seed}")
         check_prefix(self.prefix)
         if self.vehicle != "sim" and not self.vehicle.startswith("mavlink:"):
-            raise DmpcError(f"--vehicle: expected sim or mavlink:CONNECTION, got {self.vehicle!r}")
+            raise OptionError("vehicle", f"expected sim or mavlink:CONNECTION, got {self.vehicle!r}")
         if self.vehicle == "mavlink:":
-            raise DmpcError("--vehicle: mavlink: needs a connection, e.g. mavlink:udpin:0.0.0.0:14540")
+            raise OptionError("vehicle", "mavlink: needs a connection, e.g. mavlink:udpin:0.0.0.0:14540")
 
 
 def _positive_seconds(option: str, value: float) -> None:
     if not (math.isfinite(value) and value > 0):
-        raise DmpcError(f"{option}: must be a positive, finite number of seconds, got {value}")
+        raise OptionError(option, f"must be a positive, finite number of seconds, got {value}")
 
 
 def read_link_key(path: str | None) -> bytes | None:
@@ -74,10 +78,10 @@ def read_link_key(path: str | None) -> bytes | None:
     try:
         key = Path(path).read_bytes().strip()
     except OSError as exc:
-        raise DmpcError(f"--key-file: cannot read {path}: {exc.strerror or exc}") from None
+        raise OptionError("key_file", f"cannot read {path}: {exc.strerror or exc}") from None
     if len(key) < MIN_KEY_BYTES:
-        raise DmpcError(f"--key-file: {path} holds {len(key)} bytes; a link key needs at "
-                        f"least {MIN_KEY_BYTES} (e.g. `openssl rand -hex 32 > {path}`)")
+        raise OptionError("key_file", f"{path} holds {len(key)} bytes; a link key needs at "
+                          f"least {MIN_KEY_BYTES} (e.g. `openssl rand -hex 32 > {path}`)")
     return key
 
 
@@ -95,7 +99,8 @@ def build_runner(spec: AgentSpec) -> AgentRunner:
     agent = make_agent(spec.role, config, solvers, algorithm, realtime=True)
     guard = None
     if spec.role == "uav" and not spec.no_guard:
-        guard = StaleGuard(config, solvers, algorithm, spec.guard_after_steps, "--guard-after")
+        guard = StaleGuard(config, solvers, algorithm, spec.guard_after_steps,
+                           "guard_after_steps")
     silence = spec.silence_timeout_s
     if silence is None:  # a configured break must not look like a dead UAV
         silence = 5.0 + max((d for _, d in windows), default=0.0)
@@ -140,8 +145,9 @@ def _origin(text: str | None) -> tuple[float, float, float] | None:
     try:
         lat, lon, alt = (float(v) for v in text.split(","))
     except ValueError:
-        raise DmpcError(f"--origin: expected LAT,LON,ALT (degrees, degrees, metres), got {text!r}") from None
+        raise OptionError("origin", f"expected LAT,LON,ALT (degrees, degrees, metres), got "
+                          f"{text!r}") from None
     if not (-90 <= lat <= 90 and -180 <= lon <= 180 and math.isfinite(alt)):
-        raise DmpcError(f"--origin: latitude, longitude or altitude out of range in {text!r}")
+        raise OptionError("origin", f"latitude, longitude or altitude out of range in {text!r}")
     return lat, lon, alt
 

@@ -59,9 +59,13 @@ class Session:
     """The peer's vehicle state as it reported it (UAV x_h or USV x_b)."""
 
 
+START_TIMEOUT_S = 30.0
+"""Default wait (s) for the peer agent (and, deployed on MAVLink, for the autopilot)."""
+
+
 @dataclass
 class HandshakeOptions:
-    start_timeout_s: float = 30.0
+    start_timeout_s: float = START_TIMEOUT_S
     """Give up when the peer is not heard within this long."""
     start_delay_s: float = 0.5
     """UAV: start this long after admitting the USV."""
