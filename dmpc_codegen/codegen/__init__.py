@@ -6,7 +6,7 @@ command line; :class:`dmpc_codegen.backends.compiled.CompiledSolver` loads the r
 
 from .folder import default_out_dir, folder_name, symbol_prefix
 from .multi import multi_solver_test
-from .pipeline import GeneratedSolver, generate_solver, generate_solvers, wanted_manifest
+from .pipeline import SolverBuild, generate_solver, generate_solvers, wanted_manifest
 
-__all__ = ["GeneratedSolver", "default_out_dir", "folder_name", "generate_solver",
+__all__ = ["SolverBuild", "default_out_dir", "folder_name", "generate_solver",
            "generate_solvers", "multi_solver_test", "symbol_prefix", "wanted_manifest"]

@@ -46,8 +46,8 @@ _NOT_COMPARED = ("config_hash", "artifacts", "targets")
 
 
 @dataclass
-class GeneratedSolver:
-    """One generated folder and what it took."""
+class SolverBuild:
+    """One solver build job: the generated folder, its manifest and what each step took."""
 
     problem: str
     horizon: int
@@ -127,7 +127,7 @@ def compile_solver(folder: Path, *, jobs: int = 1, cancel: BuildCancel | None = 
 def generate_solver(qp, settings, out_dir: Path | None = None, *, use_float: bool = False,
                     parameters: str = "auto", force: bool = False, jobs: int = 1,
                     config_hash_: str | None = None,
-                    report: Report = lambda line: None) -> GeneratedSolver:
+                    report: Report = lambda line: None) -> SolverBuild:
     """Generate, compile and record one solver in ``out_dir/<problem>_N<N>/``."""
     with owned_output_dir(Path(out_dir or default_out_dir())) as out:
         job = _prepare(qp, settings, out, use_float, parameters, force, config_hash_)
@@ -138,12 +138,12 @@ def generate_solver(qp, settings, out_dir: Path | None = None, *, use_float: boo
 
 
 def _prepare(qp, settings, out_dir: Path, use_float: bool, parameters: str, force: bool,
-             config_hash_: str | None) -> GeneratedSolver:
+             config_hash_: str | None) -> SolverBuild:
     # Set up the folder; skip it when its manifest is what we would write now.
     folder = out_dir / folder_name(qp.name, qp.horizon)
     wanted = wanted_manifest(qp, settings, use_float=use_float, parameters=parameters,
                              config_hash_=config_hash_)
-    job = GeneratedSolver(qp.name, int(qp.horizon), folder, wanted, skipped=False)
+    job = SolverBuild(qp.name, int(qp.horizon), folder, wanted, skipped=False)
     found = None if force else read_manifest(folder)
     intact = _build_intact(folder, found)
     if intact and is_current(found, wanted, ignore=_NOT_COMPARED):
@@ -169,7 +169,7 @@ def _prepare(qp, settings, out_dir: Path, use_float: bool, parameters: str, forc
     return job
 
 
-def _finish(job: GeneratedSolver, jobs: int, cancel: BuildCancel | None = None) -> None:
+def _finish(job: SolverBuild, jobs: int, cancel: BuildCancel | None = None) -> None:
     job.build_s = compile_solver(job.folder, jobs=jobs, cancel=cancel)
     extension = build_stage.extension_path(job.folder, job.manifest["python_module"])
     built = host_artifacts(job.folder, job.manifest, extension)
@@ -177,7 +177,7 @@ def _finish(job: GeneratedSolver, jobs: int, cancel: BuildCancel | None = None) 
     write_manifest(job.folder, job.manifest)
 
 
-def _describe(job: GeneratedSolver) -> str:
+def _describe(job: SolverBuild) -> str:
     name = job.folder.name
     if job.skipped:
         text = f"{name}: up to date (manifest unchanged), skipped; use --force to regenerate"
@@ -190,7 +190,7 @@ def _describe(job: GeneratedSolver) -> str:
     return text
 
 
-def _cross_build(job: GeneratedSolver, triplet: str, jobs: int,
+def _cross_build(job: SolverBuild, triplet: str, jobs: int,
                  cancel: BuildCancel | None = None) -> None:
     """Stage 7b: static library + C test program for ``triplet`` in ``build-<triplet>/``,
     recorded under the manifest's ``targets``; kept when the sources and it are unchanged."""
@@ -219,7 +219,7 @@ def generate_solvers(config: Config, requests: Iterable[tuple[str, int]],
                      out_dir: Path | None = None, *, use_float: bool = False,
                      parameters: str = "auto", force: bool = False, jobs: int = 1,
                      c_test: bool = True, targets: Iterable[str] = (),
-                     report: Report = lambda line: None) -> list[GeneratedSolver]:
+                     report: Report = lambda line: None) -> list[SolverBuild]:
     """Run the pipeline for each (problem, horizon); compile up to ``jobs`` in parallel.
 
     ``targets``: GNU triplets (see :mod:`.cross`) to cross-compile each folder's static
@@ -246,7 +246,7 @@ def generate_solvers(config: Config, requests: Iterable[tuple[str, int]],
 
 
 def _generate_all(config: Config, requests: list[tuple[str, int]], out_dir: Path,
-                  options: dict, jobs: int, report: Report) -> list[GeneratedSolver]:
+                  options: dict, jobs: int, report: Report) -> list[SolverBuild]:
     total = len(requests)
     concurrency = max(1, min(jobs, total))
     per_build = max(1, jobs // concurrency)
@@ -254,14 +254,14 @@ def _generate_all(config: Config, requests: list[tuple[str, int]], out_dir: Path
     lock = threading.Lock()
     done = [0]
     cancel = BuildCancel()
-    results: list[GeneratedSolver] = []
+    results: list[SolverBuild] = []
 
-    def finished(job: GeneratedSolver) -> None:
+    def finished(job: SolverBuild) -> None:
         with lock:
             done[0] += 1
             report(f"[{done[0]}/{total}] {_describe(job)}")
 
-    def compile_job(job: GeneratedSolver) -> GeneratedSolver:
+    def compile_job(job: SolverBuild) -> SolverBuild:
         if not job.skipped:
             _finish(job, per_build, cancel)
         for triplet in options["targets"]:

@@ -15,6 +15,7 @@ import numpy as np
 
 from ..agents.messages import TrajectoryMessage
 from ..errors import DmpcError
+from ..record.stats import sample_stats
 from .admission import Decoder, Expectation
 from .codec import Encoder, Kind
 from .transport import ZenohTransport
@@ -53,10 +54,9 @@ def ping(transport: ZenohTransport, horizon: int, count: int, period_s: float,
     if not rtt:
         raise DmpcError("no echo received within "
                         f"{timeout_s:g} s (is `dmpc-codegen bench zenoh echo` running?)")
-    one_way = np.array(rtt) / 2 * 1e3
-    return {"horizon": horizon, "bytes": size, "round_trips": int(one_way.size),
-            "median_ms": float(np.median(one_way)), "p99_ms": float(np.percentile(one_way, 99)),
-            "max_ms": float(one_way.max())}
+    one_way = sample_stats(np.array(rtt) / 2 * 1e3, ("count", "median", "p99", "max"))
+    return {"horizon": horizon, "bytes": size, "round_trips": one_way.pop("count")} | \
+        {f"{name}_ms": value for name, value in one_way.items()}
 
 
 def loopback(port: int, horizons: list[int], count: int, period_s: float) -> list[dict]:
