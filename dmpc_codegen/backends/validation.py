@@ -1,4 +1,4 @@
-"""The QP data a backend may load: what every backend checks before it solves (issue 9 H1).
+"""The QP data a backend may load: what every backend checks before it solves.
 
 OSQP reads a bound at ±INFINITY (1e30) as absent and rejects l > u, but its Python wrapper
 only prints that rejection and then solves the data it had before: a θ beyond the range the

@@ -14,7 +14,7 @@ from typing import Annotated, Any
 from pydantic import BaseModel, BeforeValidator, ConfigDict
 from pydantic_core import core_schema
 
-# What the code can honour (issue 9, H1/M3): beyond these the models overflow, OSQP rejects
+# What the code can honour: beyond these the models overflow, OSQP rejects
 # the data (|value| > 1e30 is its infinity) or a run does not fit in memory and time.
 MAX_POSITION_M = 1e4
 """|p| bound (m) on each position component of the initial states."""

@@ -57,7 +57,7 @@ def _message(error: dict[str, Any], root: type[BaseModel], loc: tuple) -> str:
 
 
 def _string_hint(kind: str, value: Any) -> str:
-    """For a number written so that YAML reads a string: how to write it (issue 9, L6)."""
+    """For a number written so that YAML reads a string: how to write it."""
     if kind not in ("float_type", "int_type") or not isinstance(value, str):
         return ""
     try:
