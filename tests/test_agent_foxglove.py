@@ -29,8 +29,8 @@ from dmpc_codegen.export.live import AgentFeed, LiveView
 from dmpc_codegen.export.mcap_file import export_mcap
 from dmpc_codegen.export.probe import Probe
 
-from .memory_link import MemoryLink
-from .test_live import connect, free_port
+from .helpers.memory_link import MemoryLink
+from .helpers.net import connect, free_port
 
 ROOT = Path(__file__).resolve().parents[1]
 ROLES = ("uav", "usv")

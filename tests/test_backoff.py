@@ -14,7 +14,7 @@ from dmpc_codegen.problems import build_problem
 from dmpc_codegen.safety import min_height
 from dmpc_codegen.sim.simulator import simulate
 
-from .test_simulation import true_margins
+from .helpers.safety import true_margins
 
 NOMINAL = "configs/scenarios/nominal.yaml"
 PRECISE = SolverParams(eps_abs=1e-7, eps_rel=1e-7, max_iter=20000, polish=True)
@@ -84,10 +84,10 @@ def test_cascade_enters_danger_region_after_early_dropout_regression():
     descended ~2 steps early and the inner loop followed it: −8.8 cm for 2 steps."""
     result = simulate(early_dropout_case(backoff=0.0), "cascade")
     assert result.summary["landed"]
-    assert true_margins(result).min() > -2e-3  # solver tolerance only, without back-off
+    assert true_margins(result.rows, result.config.safety).min() > -2e-3  # solver tolerance only, without back-off
     result = simulate(early_dropout_case(), "cascade")  # the default back-off
     assert result.summary["landed"] and result.summary["safety_violation_steps"] == 0
-    assert true_margins(result).min() >= 0.0
+    assert true_margins(result.rows, result.config.safety).min() >= 0.0
 
 
 def random_landing(seed: int):
@@ -124,6 +124,6 @@ def test_randomized_landings_keep_true_margins_with_default_backoff(algorithm):
     for seed in range(50):
         result = simulate(random_landing(seed), algorithm)
         assert result.summary["landed"], (seed, result.summary)
-        margins[seed] = true_margins(result).min()
+        margins[seed] = true_margins(result.rows, result.config.safety).min()
     worst = min(margins, key=margins.get)
     assert margins[worst] >= 0.0, (worst, margins[worst])

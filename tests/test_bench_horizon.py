@@ -13,8 +13,8 @@ from dmpc_codegen.cli import main
 from dmpc_codegen.config import SolverParams
 from dmpc_codegen.problems import PROBLEM_NAMES, build_problem
 
-from .reference import solve_reference
-from .test_problems import CONFIG, PRECISE, random_theta
+from .helpers.problems import CONFIG, PRECISE, random_theta
+from .helpers.reference import solve_reference
 
 
 class FakeClock:

@@ -9,7 +9,6 @@ The bad-option tests start no landing.
 import json
 import os
 import signal
-import socket
 import struct
 import subprocess
 import sys
@@ -23,6 +22,9 @@ import pytest
 from dmpc_codegen.deploy.merge import merge_logs
 from dmpc_codegen.sim.simulator import simulate
 
+from .helpers.net import free_port
+from .helpers.safety import true_margins
+
 ROOT = Path(__file__).resolve().parents[1]
 CLI = [sys.executable, "-m", "dmpc_codegen.cli"]
 SCENARIO = """\
@@ -32,12 +34,6 @@ outer_horizon: 20
 inner_horizon: 10
 duration_s: {duration}
 """
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def scenario(tmp_path, duration=20.0) -> str:
@@ -100,14 +96,6 @@ def pairs():
     yield start
     for pair in started:
         pair.close()
-
-
-def true_margins(rows, safety):
-    d = np.array([np.hypot(r["uav_x"] - r["usv_x"], r["uav_y"] - r["usv_y"]) for r in rows])
-    h = np.array([r["uav_h"] for r in rows])
-    bound = np.where(d >= safety.d_s, safety.h_s,
-                     np.where(d >= safety.d_l, safety.h_s * (d - safety.d_l) / (safety.d_s - safety.d_l), 0))
-    return h - bound
 
 
 def check_exit(outputs):

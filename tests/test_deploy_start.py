@@ -19,20 +19,14 @@ import pytest
 from dmpc_codegen.agents import make_agent
 from dmpc_codegen.agents.planner import Planner
 from dmpc_codegen.backends import solver_factory
-from dmpc_codegen.backends.base import failed_result
-from dmpc_codegen.config import config_from_dict
 from dmpc_codegen.deploy.runner import AgentRunner, RunOptions
 from dmpc_codegen.deploy.vehicle import SimulatedVehicle, simulated_uav, simulated_usv
 from dmpc_codegen.plants import UAVPlant, USVPlant
 from dmpc_codegen.plants.usv import USVState
 from dmpc_codegen.record.columns import UAV_COMMAND_NAMES
 
-from .memory_link import MemoryLink
-
-N = 10
-CONFIG = config_from_dict({"horizon": N, "outer_horizon": N, "inner_horizon": 5,
-                           "duration_s": 2.0})
-
+from .helpers.forced_failure import CONFIG, N, FailingAfter
+from .helpers.memory_link import MemoryLink
 
 @dataclass
 class Run:
@@ -124,23 +118,6 @@ def test_the_uav_plans_its_first_step_against_where_the_usv_really_starts(tmp_pa
     # the start delay later), up to its first command.
     first_apply = usv.calls.index("apply")
     assert usv.calls[first_apply - 1] == "standby" and "start_state" in usv.calls[:first_apply]
-
-
-class FailingAfter:
-    """A Solver that solves ``good`` times, then reports FAILED for ever (a forced failure)."""
-
-    def __init__(self, solver, good: int):
-        self.solver, self.qp, self.good = solver, solver.qp, good
-        self.calls = 0
-
-    def solve(self, theta):
-        self.calls += 1
-        if self.calls > self.good:
-            return failed_result("forced failure (test)", 0.0)
-        return self.solver.solve(theta)
-
-    def shift_warm_start(self, n: int) -> None:
-        self.solver.shift_warm_start(n)
 
 
 def test_a_failed_solve_with_no_plan_left_holds_the_vehicle_logs_and_counts_it(tmp_path):

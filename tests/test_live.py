@@ -1,7 +1,6 @@
 """The live Foxglove WebSocket view: a client on loopback receives the run's messages."""
 
 import json
-import socket
 import subprocess
 import sys
 import time
@@ -15,6 +14,8 @@ from dmpc_codegen.export.channels import STATIC_REPEAT_STEPS, step_ns, topics
 from dmpc_codegen.export.live import LiveView, RealTimeFeed
 from dmpc_codegen.export.probe import Probe
 from dmpc_codegen.sim.output import read_run
+
+from .helpers.net import connect, free_port
 
 ROOT = Path(__file__).resolve().parents[1]
 NOMINAL = "configs/scenarios/nominal.yaml"
@@ -109,24 +110,6 @@ def test_real_time_feed_paces_the_loop_to_the_sample_period(view):
 def test_a_port_in_use_is_a_one_line_error(view):
     with pytest.raises(DmpcError, match="--foxglove-port: cannot serve on 127.0.0.1:"):
         LiveView(view.config, port=view.port, plans=False)
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def connect(port: int, topics: set[str], timeout: float = 30.0) -> Probe:
-    """A probe on the server of a starting process (retried until it listens)."""
-    deadline = time.monotonic() + timeout
-    while True:
-        try:
-            return Probe(port, topics)
-        except (RuntimeError, OSError):
-            if time.monotonic() > deadline:
-                raise
-            time.sleep(0.1)
 
 
 @pytest.mark.realtime

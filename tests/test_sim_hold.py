@@ -9,7 +9,7 @@ import numpy as np
 from dmpc_codegen.backends import solver_factory
 from dmpc_codegen.sim.simulator import simulate
 
-from .test_deploy_start import CONFIG, N, FailingAfter
+from .helpers.forced_failure import CONFIG, N, FailingAfter
 
 
 def test_R5_simulate_holds_and_ends_when_a_solve_fails_with_no_plan_left():

@@ -4,11 +4,12 @@ import json
 import subprocess
 import sys
 
-import numpy as np
 import pytest
 
 from dmpc_codegen.config import load_config
 from dmpc_codegen.sim.simulator import simulate
+
+from .helpers.safety import true_margins
 
 NOMINAL = "configs/scenarios/nominal.yaml"
 COMM_LOSS = "configs/scenarios/comm_loss.yaml"
@@ -29,15 +30,6 @@ def runs():
     return run
 
 
-def true_margins(result):
-    """Recompute the safety margin from the logged true states, independently of the run."""
-    s = result.config.safety
-    d = np.array([np.hypot(r["uav_x"] - r["usv_x"], r["uav_y"] - r["usv_y"]) for r in result.rows])
-    h = np.array([r["uav_h"] for r in result.rows])
-    bound = np.where(d >= s.d_s, s.h_s, np.where(d >= s.d_l, s.h_s * (d - s.d_l) / (s.d_s - s.d_l), 0))
-    return h - bound
-
-
 @pytest.mark.parametrize("algorithm", ["centralized", "distributed", "cascade"])
 def test_nominal_landing_is_safe(runs, algorithm):
     result = runs(NOMINAL, algorithm)
@@ -47,7 +39,7 @@ def test_nominal_landing_is_safe(runs, algorithm):
     assert summary["touchdown_distance_m"] < result.config.safety.d_l
     assert 0 <= summary["touchdown_vertical_speed_mps"] <= 0.3 + 0.05
     assert summary["safety_violation_steps"] == 0
-    assert true_margins(result).min() >= -1e-6
+    assert true_margins(result.rows, result.config.safety).min() >= -1e-6
     assert summary["messages_lost"] == 0 and summary["messages_sent"] > 0
     assert summary["qp_failures"] == {"uav": 0, "usv": 0}
 
@@ -59,15 +51,16 @@ def test_distributed_algorithms_stay_safe_through_the_break(runs, algorithm):
     down = [r["t"] for r in result.rows if r["link_down"]]
     assert down[0] == pytest.approx(4.0) and down[-1] == pytest.approx(6.45)
     assert result.summary["safety_violation_steps"] == 0
-    assert true_margins(result).min() >= -1e-6
+    assert true_margins(result.rows, result.config.safety).min() >= -1e-6
     assert result.summary["landed"]
 
 
 def test_centralized_under_the_break_is_reported(runs):
     """The paper saw Algorithm 1 violate the region; we report what it does, not force it."""
-    summary = runs(COMM_LOSS, "centralized").summary
+    comm_loss = runs(COMM_LOSS, "centralized")
+    summary = comm_loss.summary
     assert summary["messages_lost"] == 100  # 50 steps × both directions
-    assert summary["min_safety_margin_m"] == pytest.approx(true_margins(runs(COMM_LOSS, "centralized")).min())
+    assert summary["min_safety_margin_m"] == pytest.approx(true_margins(comm_loss.rows, comm_loss.config.safety).min())
 
 
 def test_centralized_usv_applies_nothing_without_commands(runs):
@@ -143,7 +136,8 @@ def test_stale_plan_guard_in_simulation():
     assert unguarded.summary["guard_steps"] == 0
     assert unguarded.summary["safety_violation_steps"] > 0  # the phantom boat of a padded plan
     assert guarded.summary["guard_steps"] > 0 and guarded.summary["landed"]
-    assert guarded.summary["safety_violation_steps"] == 0 and true_margins(guarded).min() >= -1e-6
+    assert guarded.summary["safety_violation_steps"] == 0 and \
+        true_margins(guarded.rows, guarded.config.safety).min() >= -1e-6
     held = [r["uav_h"] for r in guarded.rows if r.get("guard") == 1]
     assert min(held) > 2.0  # it held up high while blind
 
