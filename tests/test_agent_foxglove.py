@@ -29,7 +29,7 @@ from dmpc_codegen.export.live import AgentFeed, LiveView
 from dmpc_codegen.export.mcap_file import export_mcap
 from dmpc_codegen.export.probe import Probe
 
-from .helpers.memory_link import MemoryLink
+from .helpers.memory_transport import MemoryTransport
 from .helpers.net import connect, free_port
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -42,7 +42,7 @@ def run_pair(tmp_path, algorithm="distributed", observers=None) -> dict:
     config = config_from_dict(SETTINGS)
     solvers = solver_factory("python", config)
     up, down = deque(), deque()
-    links = {"uav": MemoryLink("uav", down, up), "usv": MemoryLink("usv", up, down)}
+    links = {"uav": MemoryTransport("uav", down, up), "usv": MemoryTransport("usv", up, down)}
     logs = {role: tmp_path / f"{role}.jsonl" for role in ROLES}
     runners = {role: AgentRunner(role, config, algorithm, "python",
                                  make_agent(role, config, solvers, algorithm, realtime=True),

@@ -9,7 +9,7 @@ from dmpc_codegen.agents.distributed import DistributedUAV
 from dmpc_codegen.agents.messages import OtherPlan, TrajectoryMessage, shift_trajectory
 from dmpc_codegen.backends import SolveResult, SolveStatus, solver_factory
 from dmpc_codegen.config import CommsParams, Dropout, VerticalParams, load_config
-from dmpc_codegen.sim.channel import Link
+from dmpc_codegen.sim.channel import SimulatedChannel
 
 
 def test_shift_formula():
@@ -31,12 +31,12 @@ def test_other_plan_shifts_by_elapsed_iterations_and_ignores_old():
 
 def test_link_dropout_loss_and_delay():
     comms = CommsParams(dropouts=[Dropout(start_s=1.0, duration_s=0.5)], loss_probability=0.0, delay_steps=2)
-    link = Link(comms, 0.05, np.random.default_rng(0))
+    link = SimulatedChannel(comms, 0.05, np.random.default_rng(0))
     link.send("a", 0)
     assert link.receive(2) == [] and link.receive(3) == ["a"]
     assert not link.send("b", 20) and not link.send("c", 29) and link.send("d", 30)
     assert (link.counters.sent, link.counters.lost) == (4, 2)
-    lossy = Link(CommsParams(loss_probability=0.3), 0.05, np.random.default_rng(5))
+    lossy = SimulatedChannel(CommsParams(loss_probability=0.3), 0.05, np.random.default_rng(5))
     lost = sum(not lossy.send(i, i) for i in range(4000))
     assert 0.27 < lost / 4000 < 0.33
 

@@ -145,7 +145,7 @@ def test_link_key_file_and_environment(tmp_path, monkeypatch):
         read_link_key(str(tmp_path / "missing.key"))
 
 
-class _Link:
+class _QueueTransport:
     """One direction-pair of in-memory queues standing in for the Zenoh transport."""
 
     def __init__(self, role, inbox, outbox):
@@ -177,8 +177,8 @@ def test_handshake_agrees_on_the_uav_session_and_start_and_exchanges_the_start_s
     x_h, x_b = np.array([-30.0, 12.5, 1.0, -0.5]), np.array([4.0, -3.0, 0.25, 0.75])
     # A 1 s start delay: the USV's t0 must be the UAV's (the remaining delay it was sent),
     # not 1 s early or late, whatever the delivery took on a loaded machine.
-    uav = _handshake("uav", _Link("uav", up, down), 0x1111, state=x_h, start_delay=1.0)
-    usv = _handshake("usv", _Link("usv", down, up), 0x2222, state=x_b, start_delay=1.0)
+    uav = _handshake("uav", _QueueTransport("uav", up, down), 0x1111, state=x_h, start_delay=1.0)
+    usv = _handshake("usv", _QueueTransport("usv", down, up), 0x2222, state=x_b, start_delay=1.0)
     results = {}
     threads = [threading.Thread(target=lambda h=h, r=r: results.__setitem__(r, h.run()))
                for r, h in (("uav", uav), ("usv", usv))]
@@ -232,13 +232,13 @@ def test_review_a_peer_whose_start_state_is_refused_is_named_not_called_unheard(
     inbox = deque([(0.0, usv)] * 3)
     with pytest.raises(HandshakeError, match=rf"^the USV agent's start state is refused "
                                              rf"\({reason}, 3 frame\(s\)\): its vehicle reports"):
-        _handshake("uav", _Link("uav", inbox, deque()), 0x3333, timeout=0.5).run()
+        _handshake("uav", _QueueTransport("uav", inbox, deque()), 0x3333, timeout=0.5).run()
 
 
 def test_H3_a_restarted_uav_finds_the_usv_in_another_session():
     inbox = deque([(0.0, Encoder("usv", session=0x1111).encode(
         TrajectoryMessage("usv", 40, np.zeros((21, 4)))))])
-    restarted = _handshake("uav", _Link("uav", inbox, deque()), 0x3333)
+    restarted = _handshake("uav", _QueueTransport("uav", inbox, deque()), 0x3333)
     with pytest.raises(HandshakeError, match="already in another session .0x00001111."):
         restarted.run()
 
@@ -247,10 +247,10 @@ def test_H3_a_restarted_usv_finds_the_uav_in_another_session():
     running = Encoder("uav", session=0x1111)
     data = deque([(0.0, running.encode(TrajectoryMessage("uav", 40, np.zeros((21, 4)))))])
     with pytest.raises(HandshakeError, match="already in another session"):
-        _handshake("usv", _Link("usv", data, deque()), 0x4444).run()
+        _handshake("usv", _QueueTransport("usv", data, deque()), 0x4444).run()
     start = deque([(0.0, running.control(Start(0.2, 0x2222, (0.0,) * 4)))])
     with pytest.raises(HandshakeError, match="admitted another USV agent"):
-        _handshake("usv", _Link("usv", start, deque()), 0x4444).run()
+        _handshake("usv", _QueueTransport("usv", start, deque()), 0x4444).run()
 
 
 def test_L15_the_agent_that_sees_another_config_tells_its_peer():
@@ -258,9 +258,9 @@ def test_L15_the_agent_that_sees_another_config_tells_its_peer():
     other = config_from_dict({"horizon": 30, "outer_horizon": 20, "inner_horizon": 10})
     hello = Encoder("usv").control(Hello(config_digest(other, "distributed"), "distributed", 7,
                                          (0.0,) * 4))
-    uav = _handshake("uav", _Link("uav", deque([(0.0, hello)]), to_usv), 0x1111)
+    uav = _handshake("uav", _QueueTransport("uav", deque([(0.0, hello)]), to_usv), 0x1111)
     with pytest.raises(HandshakeError, match="^config differs: the USV agent runs another"):
         uav.run()
-    usv = _handshake("usv", _Link("usv", to_usv, deque()), 0x2222, config=other)
+    usv = _handshake("usv", _QueueTransport("usv", to_usv, deque()), 0x2222, config=other)
     with pytest.raises(HandshakeError, match="^config differs: the UAV agent runs another"):
         usv.run()

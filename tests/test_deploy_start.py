@@ -26,7 +26,7 @@ from dmpc_codegen.plants.usv import USVState
 from dmpc_codegen.record.columns import UAV_COMMAND_NAMES
 
 from .helpers.forced_failure import CONFIG, N, FailingAfter
-from .helpers.memory_link import MemoryLink
+from .helpers.memory_transport import MemoryTransport
 
 @dataclass
 class Run:
@@ -44,8 +44,8 @@ def run_pair(tmp_path, vehicles: dict, solvers: dict | None = None) -> Run:
     step-0 plan is lost, so the UAV's step 0 surely ran on the handshake's start state (an
     in-memory link could otherwise deliver it within the same tick)."""
     up, down = deque(), deque()
-    links = {"uav": MemoryLink("uav", up, down),
-             "usv": MemoryLink("usv", down, up, drop_steps={0})}
+    links = {"uav": MemoryTransport("uav", up, down),
+             "usv": MemoryTransport("usv", down, up, drop_steps={0})}
     options = RunOptions(start_timeout_s=60.0, start_delay_s=1.0, silence_timeout_s=10.0,
                          live_start_states=True)
     runners, footers, errors = {}, {}, []

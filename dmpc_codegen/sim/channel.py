@@ -1,4 +1,4 @@
-"""The simulated link, one per direction: dropout windows, Bernoulli loss, fixed delay."""
+"""The simulated channel, one per direction: dropout windows, Bernoulli loss, fixed delay."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from ..dropouts import config_windows, in_window
 
 
 @dataclass
-class LinkCounters:
+class ChannelCounters:
     sent: int = 0
     lost: int = 0
     delivered: int = 0
@@ -19,7 +19,7 @@ class LinkCounters:
     """Of ``lost``: sent before the last step but still queued when the run ended."""
 
 
-class Link:
+class SimulatedChannel:
     """Messages sent at step k arrive at step k + 1 + delay_steps, unless lost.
 
     A message sent inside a dropout window is lost (nothing goes either way), otherwise it is
@@ -33,7 +33,7 @@ class Link:
         self.rng = rng
         self.queue: list[tuple[int, int, int, object]] = []
         """(due step, sequence number, sent step, message)"""
-        self.counters = LinkCounters()
+        self.counters = ChannelCounters()
         self.windows = config_windows(comms.dropouts)
 
     def in_dropout(self, step: int) -> bool:

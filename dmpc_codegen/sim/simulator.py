@@ -25,7 +25,7 @@ from ..record.columns import (estimation_error_fields, safety_fields, time_field
                               uav_command_fields, uav_state_fields, usv_command_fields,
                               usv_state_fields, world_fields)
 from ..record.summary import RunSummary, summarize
-from .channel import Link
+from .channel import SimulatedChannel
 
 
 def single_threaded_blas():
@@ -73,7 +73,7 @@ class ClosedLoop:
         self.last_contact = 0
         self.uav, self.usv = UAVPlant(config), USVPlant(config)
         rng = np.random.default_rng(config.seed)
-        self.up, self.down = (Link(config.comms, config.sample_time, r) for r in rng.spawn(2))
+        self.up, self.down = (SimulatedChannel(config.comms, config.sample_time, r) for r in rng.spawn(2))
         self.no_plan_holds = {"uav": 0, "usv": 0}
         """Agents whose solve failed with no plan left: as deployed, the vehicle holds and the
         run ends (``simulate`` stops after that step)."""

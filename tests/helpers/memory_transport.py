@@ -10,8 +10,8 @@ from dmpc_codegen.deploy.transport import TransportCounters
 ROLES = ("uav", "usv")
 
 
-class MemoryLink:
-    """One agent's end of an in-memory link; data frames sent at a step in ``drop_steps`` are
+class MemoryTransport:
+    """One agent's end of an in-memory transport; data frames sent at a step in ``drop_steps`` are
     lost (counted as the fault injector would)."""
 
     def __init__(self, role: str, inbox: deque, outbox: deque, drop_steps=()):
