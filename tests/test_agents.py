@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 
 from dmpc_codegen.agents import UAVMeasurement
-from dmpc_codegen.agents.commands import GRAVITY, attitude_commands
 from dmpc_codegen.agents.distributed import DistributedUAV
 from dmpc_codegen.agents.messages import OtherPlan, TrajectoryMessage, shift_trajectory
 from dmpc_codegen.backends import SolveResult, SolveStatus, solver_factory
 from dmpc_codegen.config import CommsParams, Dropout, VerticalParams, load_config
+from dmpc_codegen.models import GRAVITY, attitude_commands
 from dmpc_codegen.sim.channel import SimulatedChannel
 
 

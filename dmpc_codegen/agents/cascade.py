@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..config import Config
+from ..models import attitude_commands
 from .base import SolverFactory, StepOutput, UAVMeasurement
-from .commands import attitude_commands, horizontal_distances, plan_points
+from .commands import horizontal_distances, plan_points
 from .distributed import desired_velocity, vertical_theta
 from .messages import TrajectoryMessage, shift_trajectory
 from .outer_loop import OuterLoop

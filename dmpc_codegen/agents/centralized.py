@@ -13,10 +13,10 @@ from __future__ import annotations
 import numpy as np
 
 from ..config import Config
-from ..models import usv
+from ..models import attitude_commands, usv
 from ..safety import landing_allowed
 from .base import SolverFactory, StepOutput, UAVMeasurement
-from .commands import attitude_commands, horizontal_distances
+from .commands import horizontal_distances
 from .distributed import desired_velocity
 from .messages import InputMessage, StateMessage
 from .planner import Planner

@@ -1,10 +1,10 @@
-"""Low-level commands from the QP solutions (the roll/pitch map lives in models)."""
+"""Geometry of the agents' plans: distances between trajectories, the UAV's 3-D plan points.
+
+(The roll/pitch commands of a solution are :func:`dmpc_codegen.models.attitude_commands`.)"""
 
 from __future__ import annotations
 
 import numpy as np
-
-from ..models import GRAVITY, attitude_commands  # noqa: F401  (re-exported)
 
 
 def horizontal_distances(x_h: np.ndarray, x_b: np.ndarray) -> np.ndarray:

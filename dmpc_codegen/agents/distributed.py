@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 from ..config import Config
+from ..models import attitude_commands
 from ..safety import landing_allowed
 from .base import SolverFactory, StepOutput, UAVMeasurement
-from .commands import attitude_commands, horizontal_distances, plan_points
+from .commands import horizontal_distances, plan_points
 from .messages import TrajectoryMessage
 from .planner import Planner
 from .relaxation import RelaxedOtherPlan

@@ -24,8 +24,8 @@ import numpy as np
 
 from ..config import Config, guard_message, minimum_guard_steps
 from ..errors import ConfigError, OptionError
+from ..models import attitude_commands
 from .base import StepOutput, UAVMeasurement
-from .commands import attitude_commands
 from .planner import Planner
 
 GUARD_AFTER_S = 1.0
