@@ -159,14 +159,14 @@ def test_failed_iterate_is_never_the_next_warm_start(backend, solver_for):
     ([1.0, float("nan")], "theta.x0: entries must be finite, got nan at index 1"),
     ([1.0, 2.0, 3.0], "theta.x0: expected shape (2,), got (3,)"),
 ])
-def test_L18_pack_theta_raises_theta_error(x0, message):
+def test_pack_theta_raises_theta_error(x0, message):
     qp = build_problem("vertical", CONFIG, N)
     with pytest.raises(ThetaError) as error:
         qp.pack_theta(x0=x0, d=np.zeros(N + 1), b=np.ones(N + 1))
     assert str(error.value) == message
 
 
-def test_L18_unpack_of_a_wrong_size_vector_raises_theta_error():
+def test_unpack_of_a_wrong_size_vector_raises_theta_error():
     qp = build_problem("vertical", CONFIG, N)
     with pytest.raises(ThetaError, match=f"vertical: a solution z has {qp.n} entries, got"):
         qp.unpack(np.zeros(qp.n + 1))
@@ -178,7 +178,7 @@ def test_L18_unpack_of_a_wrong_size_vector_raises_theta_error():
 
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("position", [1.0e31, -1.0e31, INFINITY, -INFINITY])
-def test_H1_rejected_update_reports_failed(backend, position, solver_for):
+def test_rejected_update_reports_failed(backend, position, solver_for):
     """initial.usv.position: [1.0e+31, 0.0] reaches the USV's QP as x₀ (l = u = 1e31)."""
     qp = build_problem("distributed_usv", CONFIG, N)
     solver = solver_for(backend, qp)
@@ -199,7 +199,7 @@ def test_H1_rejected_update_reports_failed(backend, position, solver_for):
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
-def test_H1_non_convex_P_update_reports_failed(backend, solver_for):
+def test_non_convex_P_update_reports_failed(backend, solver_for):
     """b̄ enters P in problem (2): b̄ = −1000 makes P indefinite, which OSQP refuses to load."""
     qp = build_problem("vertical", CONFIG, N)
     solver = solver_for(backend, qp)
@@ -225,15 +225,15 @@ def _data(q=(0.0, 0.0), l=(-1.0, 0.0), u=(1.0, 0.0), Px=None) -> QPData:
     (_data(l=(2.0, 0.0)), "l[0] = 2.0 > u[0] = 1.0"),
     (_data(l=(-1.0, INFINITY), u=(1.0, INFINITY)), "row 1 is fixed at 1e+30"),
 ])
-def test_H1_invalid_qp_data_is_named(data, message):
+def test_invalid_qp_data_is_named(data, message):
     assert message in invalid_data(data)
 
 
-def test_H1_infinite_bounds_and_equalities_are_valid():
+def test_infinite_bounds_and_equalities_are_valid():
     assert invalid_data(_data(l=(-INFINITY, 3.0), u=(INFINITY, 3.0), Px=(1.0, 2.0))) is None
 
 
-def test_H1_project_infinity_is_osqps():
+def test_project_infinity_is_osqps():
     import osqp
 
     assert osqp.OSQP().constant("OSQP_INFTY") == INFINITY
@@ -250,7 +250,7 @@ def _escaped_validation(config, usv_position):
     return config
 
 
-def test_H1_unrepresentable_boat_is_never_landed_on():
+def test_unrepresentable_boat_is_never_landed_on():
     """Before the fix the UAV descended onto the nominal θ's boat (min margin −3.95 m)."""
     from dmpc_codegen.sim.simulator import simulate
 

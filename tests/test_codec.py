@@ -160,7 +160,7 @@ def _with_seq(frame: bytes, seq: int) -> bytes:
     return _resealed(bytes(body))
 
 
-def test_H3_forged_sequence_number_costs_at_most_one_message():
+def test_forged_sequence_number_costs_at_most_one_message():
     """One frame with sequence number 0xFFFFFFF0 (valid header and CRC) used to make the
     decoder reject every later real frame as out of order."""
     enc, dec = Encoder("usv"), trajectory_decoder()
@@ -174,7 +174,7 @@ def test_H3_forged_sequence_number_costs_at_most_one_message():
     assert accepted == 125  # every real frame after the forgery
 
 
-def test_H3_forgery_inside_the_window_costs_exactly_the_frame_it_collides_with():
+def test_forgery_inside_the_window_costs_exactly_the_frame_it_collides_with():
     enc, dec = Encoder("usv"), trajectory_decoder()
     real = [enc.encode(trajectory(start=k), sent_step=k) for k in range(40)]
     for k in range(5):
@@ -184,7 +184,7 @@ def test_H3_forgery_inside_the_window_costs_exactly_the_frame_it_collides_with()
     assert lost == [12]
 
 
-def test_H3_replayed_frames_are_rejected():
+def test_replayed_frames_are_rejected():
     enc, dec = Encoder("usv"), trajectory_decoder(max_age=10**6)
     real = [enc.encode(trajectory(start=k), sent_step=k) for k in range(REPLAY_WINDOW + 10)]
     for k, frame in enumerate(real):
@@ -193,7 +193,7 @@ def test_H3_replayed_frames_are_rejected():
     _reject(dec, real[0], len(real), "replay")
 
 
-def test_H3_frames_of_another_session_are_rejected_as_such():
+def test_frames_of_another_session_are_rejected_as_such():
     dec = trajectory_decoder()
     dec.lock(0x1234)
     ours, other = Encoder("usv", session=0x1234), Encoder("usv", session=0x9999)
@@ -204,7 +204,7 @@ def test_H3_frames_of_another_session_are_rejected_as_such():
     assert dec.counters == {"accepted": 1, "session": 1}
 
 
-def test_H3_a_gap_longer_than_the_window_resynchronizes_after_silence():
+def test_a_gap_longer_than_the_window_resynchronizes_after_silence():
     """A sender that kept counting through a long outage is re-admitted, not locked out."""
     enc, dec = Encoder("usv"), trajectory_decoder(max_age=10**6)
     frames = [enc.encode(trajectory(start=k), sent_step=k) for k in range(400)]
@@ -220,7 +220,7 @@ def test_H3_a_gap_longer_than_the_window_resynchronizes_after_silence():
     assert RESYNC_STEPS < REPLAY_WINDOW
 
 
-def test_H3_a_forgery_right_after_a_silence_costs_at_most_one_real_frame():
+def test_a_forgery_right_after_a_silence_costs_at_most_one_real_frame():
     """Review finding: after ≥ RESYNC_STEPS silent steps one forged frame far ahead re-anchored
     the window and the next 17 real frames were rejected as replays."""
     enc, dec = Encoder("usv"), trajectory_decoder(max_age=10**6)
@@ -238,7 +238,7 @@ def enc_seq(frame: bytes) -> int:
     return struct.unpack_from("<I", frame, 10)[0]
 
 
-def test_H3_hmac_key_required_and_checked():
+def test_hmac_key_required_and_checked():
     key = b"0123456789abcdef"
     dec = Decoder(Expectation("usv", {Kind.TRAJECTORY: (N, 4)}, {Kind.TRAJECTORY: N}), key=key)
     good = Encoder("usv", key=key).encode(trajectory(start=3))
@@ -252,7 +252,7 @@ def test_H3_hmac_key_required_and_checked():
         Encoder("usv", key=b"short")
 
 
-def test_H3_sent_step_travels_separately_from_the_plan_start():
+def test_sent_step_travels_separately_from_the_plan_start():
     """A resent cascade reference: the shift uses start_step, the age uses sent_step."""
     message = TrajectoryMessage("usv", 10, np.zeros((N + 1, 4)), sent_step=15)
     packet = trajectory_decoder().decode(Encoder("usv").encode(message), 16)

@@ -358,7 +358,7 @@ def load_in_subprocess(name: str, out: Path) -> subprocess.CompletedProcess:
                            name, str(N), str(out)], capture_output=True, text=True, timeout=120)
 
 
-def test_H2_truncated_extension_is_refused_then_rebuilt(generated, tmp_path):
+def test_truncated_extension_is_refused_then_rebuilt(generated, tmp_path):
     out = copy_solvers(generated, tmp_path, ["inner_v"])
     folder = out / f"inner_v_N{N}"
     extension = extension_of(folder)
@@ -381,7 +381,7 @@ def test_H2_truncated_extension_is_refused_then_rebuilt(generated, tmp_path):
     assert load_in_subprocess("inner_v", out).stdout.strip() == "loaded"
 
 
-def test_H2_other_solvers_extension_is_refused(generated, tmp_path):
+def test_other_solvers_extension_is_refused(generated, tmp_path):
     out = copy_solvers(generated, tmp_path, ["inner_v", "inner_b"])
     target = extension_of(out / f"inner_v_N{N}")
     target.write_bytes(extension_of(out / f"inner_b_N{N}").read_bytes())
@@ -400,7 +400,7 @@ def test_H2_other_solvers_extension_is_refused(generated, tmp_path):
         CompiledSolver(build_problem("inner_b", CONFIG, N), CONFIG.solver, generated_dir=out)
 
 
-def test_H2_simulate_with_damaged_solver_is_a_one_line_error(generated, tmp_path):
+def test_simulate_with_damaged_solver_is_a_one_line_error(generated, tmp_path):
     out = copy_solvers(generated, tmp_path, ["distributed_uav", "distributed_usv", "vertical"])
     extension = extension_of(out / f"vertical_N{N}")
     extension.write_bytes(extension.read_bytes()[:4096])
@@ -417,7 +417,7 @@ def test_H2_simulate_with_damaged_solver_is_a_one_line_error(generated, tmp_path
     assert "generate --force" in run.stderr
 
 
-def test_H2_force_rebuilds_from_clean(generated, tmp_path):
+def test_force_rebuilds_from_clean(generated, tmp_path):
     out = copy_solvers(generated, tmp_path, ["inner_h"])
     folder = out / f"inner_h_N{N}"
     before = json.loads((folder / "manifest.json").read_text())["artifacts"]
@@ -429,7 +429,7 @@ def test_H2_force_rebuilds_from_clean(generated, tmp_path):
     assert json.loads((folder / "manifest.json").read_text())["artifacts"] == before
 
 
-def test_L5_unreadable_manifest_suggests_force(generated, tmp_path):
+def test_unreadable_manifest_suggests_force(generated, tmp_path):
     out = copy_solvers(generated, tmp_path, ["inner_b"])
     manifest = out / f"inner_b_N{N}" / "manifest.json"
     qp = build_problem("inner_b", CONFIG, N)
@@ -457,7 +457,7 @@ def _processes_mentioning(text: str) -> list[str]:
     return found
 
 
-def test_L4_ctrl_c_stops_queued_builds(tmp_path):
+def test_ctrl_c_stops_queued_builds(tmp_path):
     out = tmp_path / "out"
     proc = subprocess.Popen(
         [sys.executable, "-m", "dmpc_codegen.cli", "generate", "--config",

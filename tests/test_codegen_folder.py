@@ -25,7 +25,7 @@ def generate(*args: str):
     return CliRunner().invoke(main, ["generate", "--config", CONFIG, *args])
 
 
-def test_M7_refuses_a_folder_it_does_not_own(tmp_path):
+def test_refuses_a_folder_it_does_not_own(tmp_path):
     user = tmp_path / "project"
     user.mkdir()
     (user / "CMakeLists.txt").write_text("project(mine C)\n")
@@ -40,7 +40,7 @@ def test_M7_refuses_a_folder_it_does_not_own(tmp_path):
     assert sorted(p.name for p in user.iterdir()) == ["CMakeLists.txt", "build"]
 
 
-def test_M7_new_or_empty_folder_is_claimed_with_a_marker(tmp_path):
+def test_new_or_empty_folder_is_claimed_with_a_marker(tmp_path):
     for folder in (tmp_path / "new" / "deeper", tmp_path / "empty"):
         if folder.name == "empty":
             folder.mkdir()
@@ -50,14 +50,14 @@ def test_M7_new_or_empty_folder_is_claimed_with_a_marker(tmp_path):
             pass
 
 
-def test_M7_default_generated_folder_is_owned_and_committed():
+def test_default_generated_folder_is_owned_and_committed():
     assert (REPO / "generated" / MARKER).is_file()
     tracked = subprocess.run(["git", "ls-files", "--error-unmatch", f"generated/{MARKER}"], cwd=REPO,
                              capture_output=True, text=True)
     assert tracked.returncode == 0, tracked.stderr
 
 
-def test_L16_concurrent_generate_into_one_folder_is_refused(tmp_path):
+def test_concurrent_generate_into_one_folder_is_refused(tmp_path):
     out = tmp_path / "out"
     with owned_output_dir(out):  # another generate is writing here
         result = generate("--problem", "inner_v", "--inner-horizon", "8", "--out", str(out))
@@ -72,7 +72,7 @@ def test_L16_concurrent_generate_into_one_folder_is_refused(tmp_path):
         pass
 
 
-def test_L17_empty_problem_list_is_an_error(tmp_path):
+def test_empty_problem_list_is_an_error(tmp_path):
     out = tmp_path / "out"
     for value in (",", " , ,"):
         result = generate("--problem", value, "--out", str(out))
@@ -81,7 +81,7 @@ def test_L17_empty_problem_list_is_an_error(tmp_path):
     assert not out.exists()
 
 
-def test_L17_failed_run_leaves_no_empty_output_folder(tmp_path):
+def test_failed_run_leaves_no_empty_output_folder(tmp_path):
     out = tmp_path / "a" / "b"
     result = generate("--problem", "vertical", "--horizon", "1", "--out", str(out))
     assert result.exit_code == 2 and "horizon: must be an integer of at least 2" in result.output
@@ -91,7 +91,7 @@ def test_L17_failed_run_leaves_no_empty_output_folder(tmp_path):
     assert result.exit_code == 2 and list(out.iterdir()) == []
 
 
-def test_L5_manifest_holding_a_list_or_truncated_is_a_clear_error(tmp_path):
+def test_manifest_holding_a_list_or_truncated_is_a_clear_error(tmp_path):
     folder = tmp_path / "vertical_N100"
     folder.mkdir()
     good = json.dumps({"problem": "vertical", "horizon": 100, "format": 2})

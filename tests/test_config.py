@@ -272,7 +272,7 @@ def assert_refused(tmp_path, text: str, message: str) -> None:
     ("usv: {desired_velocity: [0.0, 500]}",
      "usv.desired_velocity[1]: must be in [-100, 100], got 500.0"),
 ])
-def test_H1_positions_and_velocities_are_bounded(tmp_path, text, message):
+def test_positions_and_velocities_are_bounded(tmp_path, text, message):
     assert_refused(tmp_path, text + "\n", message)
 
 
@@ -289,29 +289,29 @@ def test_H1_positions_and_velocities_are_bounded(tmp_path, text, message):
     ("solver: {max_iter: 100000000}", "solver.max_iter: must be in (0, 10000000], got 100000000"),
     ("cost: {slack_weight: 1.0e+300}", "cost.slack_weight: must be in [0, 1000000000], got 1e+300"),
 ])
-def test_M3_numbers_are_bounded_to_what_the_code_can_honour(tmp_path, text, message):
+def test_numbers_are_bounded_to_what_the_code_can_honour(tmp_path, text, message):
     assert_refused(tmp_path, text + "\n", message)
 
 
-def test_M3_large_seeds_and_horizons_at_the_limits_are_accepted(tmp_path):
+def test_large_seeds_and_horizons_at_the_limits_are_accepted(tmp_path):
     config = load_config(write(tmp_path, f"seed: {2**64 - 1}\nhorizon: 20000\n"))
     assert config.seed == 2**64 - 1 and MAX_HORIZON >= 20000  # bench horizon --max-n
     assert config.with_overrides({"duration_s": 10000.0}).steps() == 200000
 
 
-def test_M3_check_refuses_a_huge_horizon_at_once(tmp_path):
+def test_check_refuses_a_huge_horizon_at_once(tmp_path):
     result = run_cli("check", str(write(tmp_path, "horizon: 10000000\n")))
     assert result.returncode == 2 and result.stderr.count("\n") == 1
     assert "horizon: must be in [2, 50000], got 10000000" in result.stderr
 
 
-def test_L3_landing_tolerance_is_bounded(tmp_path):
+def test_landing_tolerance_is_bounded(tmp_path):
     assert_refused(tmp_path, "landing_tolerance_m: 100\n",
                    "landing_tolerance_m: must be in (0, 0.5], got 100.0")
     assert load_config(write(tmp_path, "landing_tolerance_m: 0.5\n")).landing_tolerance_m == 0.5
 
 
-def test_L6_yaml_1_2_floats_are_numbers(tmp_path):
+def test_yaml_1_2_floats_are_numbers(tmp_path):
     config = load_config(write(tmp_path, "duration_s: 1e1\nsample_time: 5E-2\n"
                                          "landing_tolerance_m: 1.0e-1\n"))
     assert (config.duration_s, config.sample_time, config.landing_tolerance_m) == (10.0, 0.05, 0.1)
@@ -328,13 +328,13 @@ def test_L6_yaml_1_2_floats_are_numbers(tmp_path):
     ("horizon: '100'", "horizon: must be an integer: '100' is a string; write 100"),
     ("uav: {max_speed: fast}", "uav.max_speed: must be a number, got 'fast'"),
 ])
-def test_L6_numeric_looking_strings_say_how_to_write_the_number(tmp_path, text, message):
+def test_numeric_looking_strings_say_how_to_write_the_number(tmp_path, text, message):
     assert_refused(tmp_path, text + "\n", message)
 
 
 @pytest.mark.parametrize("text,key", [("duration_s: 12:30", "duration_s"),
                                       ("seed: 0x10", "seed"), ("horizon: 1_00", "horizon")])
-def test_L6_yaml_1_1_number_forms_are_not_read_silently(tmp_path, text, key):
+def test_yaml_1_1_number_forms_are_not_read_silently(tmp_path, text, key):
     """Review finding: PyYAML read 12:30 as 750, 0x10 as 16 and 1_00 as 100 without a word."""
     with pytest.raises(ConfigError, match=rf"{key}: "):
         path = tmp_path / "c.yaml"
@@ -342,14 +342,14 @@ def test_L6_yaml_1_1_number_forms_are_not_read_silently(tmp_path, text, key):
         load_config(path)
 
 
-def test_L7_duplicate_keys_are_refused_naming_key_and_line(tmp_path):
+def test_duplicate_keys_are_refused_naming_key_and_line(tmp_path):
     assert_refused(tmp_path, "horizon: 10\nseed: 1\nhorizon: 20\n",
                    "line 3: duplicate key 'horizon' (first at line 1)")
     assert_refused(tmp_path, "safety:\n  h_s: 3.0\n  d_s: 2.5\n  h_s: 4.0\n",
                    "line 4: duplicate key 'h_s' (first at line 2)")
 
 
-def test_L8_binary_config_file_is_a_one_line_error(tmp_path):
+def test_binary_config_file_is_a_one_line_error(tmp_path):
     png = tmp_path / "c.yaml"
     png.write_bytes(b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR")
     with pytest.raises(ConfigError, match=r"c\.yaml: not a YAML text file \(byte 0 is not "
@@ -364,12 +364,12 @@ def test_L8_binary_config_file_is_a_one_line_error(tmp_path):
     assert "Traceback" not in result.stderr and "not a YAML text file" in result.stderr
 
 
-def test_L9_delay_steps_are_bounded(tmp_path):
+def test_delay_steps_are_bounded(tmp_path):
     assert_refused(tmp_path, "comms: {delay_steps: 1000000000000}\n",
                    "comms.delay_steps: must be in [0, 1000], got 1000000000000")
 
 
-def test_L14_too_small_stale_guard_is_refused_by_check(tmp_path):
+def test_too_small_stale_guard_is_refused_by_check(tmp_path):
     assert_refused(tmp_path, "safety: {stale_guard_s: 0.05}\n",
                    "safety.stale_guard_s: must cover at least 2 steps (0.1 s: message period + "
                    "delivery) for distributed, got 1 steps")
@@ -384,12 +384,12 @@ def test_L14_too_small_stale_guard_is_refused_by_check(tmp_path):
 
 
 @pytest.mark.parametrize("text", ["", "\n\n", "# only a comment\n", "---\n"])
-def test_L19_empty_config_file_is_refused(tmp_path, text):
+def test_empty_config_file_is_refused(tmp_path, text):
     assert_refused(tmp_path, text, "the file is empty; write {} (or extends: paper.yaml) to run "
                                    "with the paper's defaults")
 
 
-def test_L19_explicit_empty_mapping_is_the_paper_defaults(tmp_path):
+def test_explicit_empty_mapping_is_the_paper_defaults(tmp_path):
     assert load_config(write(tmp_path, "{}\n")) == load_config("configs/paper.yaml") == Config()
 
 

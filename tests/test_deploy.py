@@ -203,7 +203,7 @@ def one_line_error(result, option):
     assert len(errors) == 1 and errors[0].startswith(f"Error: {option}"), result.stderr
 
 
-def test_M2_a_failed_start_keeps_the_previous_log(tmp_path):
+def test_a_failed_start_keeps_the_previous_log(tmp_path):
     log = tmp_path / "usv.jsonl"
     log.write_text('{"type": "header", "format": "previous run"}\n')
     alone = run_agent(tmp_path, "usv", "--config", scenario(tmp_path), "--backend", "python",
@@ -217,7 +217,7 @@ def test_M2_a_failed_start_keeps_the_previous_log(tmp_path):
 
 
 @pytest.mark.parametrize("value", ["nan", "-1", "0", "inf"])
-def test_L10_start_timeout_must_be_positive_and_finite(tmp_path, value):
+def test_start_timeout_must_be_positive_and_finite(tmp_path, value):
     result = run_agent(tmp_path, "uav", "--config", scenario(tmp_path), "--backend", "python",
                        "--listen", f"tcp/127.0.0.1:{free_port()}", "--start-timeout", value)
     one_line_error(result, "--start-timeout")
@@ -238,14 +238,14 @@ def test_refused_agent_options_are_named_by_their_flags(tmp_path, args, flag, re
 
 
 @pytest.mark.parametrize("value", ["", "a//b", "/dmpc", "dmpc/*", "a?b"])
-def test_L11_bad_prefix_is_a_one_line_error(tmp_path, value):
+def test_bad_prefix_is_a_one_line_error(tmp_path, value):
     result = run_agent(tmp_path, "uav", "--config", scenario(tmp_path), "--backend", "python",
                        "--listen", f"tcp/127.0.0.1:{free_port()}", "--prefix", value)
     one_line_error(result, "--prefix")
 
 
 @pytest.mark.parametrize("signum, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
-def test_L12_an_interrupted_agent_exits_128_plus_the_signal(tmp_path, signum, status):
+def test_an_interrupted_agent_exits_128_plus_the_signal(tmp_path, signum, status):
     proc = subprocess.Popen([*CLI, "agent", "usv", "--config", scenario(tmp_path), "--backend",
                              "python", "--listen", f"tcp/127.0.0.1:{free_port()}",
                              "--log", str(tmp_path / "usv.jsonl")],
@@ -264,7 +264,7 @@ def test_L12_an_interrupted_agent_exits_128_plus_the_signal(tmp_path, signum, st
         proc.communicate()
 
 
-def test_L13_guard_after_is_reported_under_its_own_name(tmp_path):
+def test_guard_after_is_reported_under_its_own_name(tmp_path):
     result = run_agent(tmp_path, "uav", "--config", scenario(tmp_path), "--backend", "python",
                        "--listen", f"tcp/127.0.0.1:{free_port()}", "--guard-after", "1")
     one_line_error(result, "--guard-after")
@@ -272,7 +272,7 @@ def test_L13_guard_after_is_reported_under_its_own_name(tmp_path):
 
 
 @pytest.mark.realtime
-def test_L15_config_mismatch_says_config_differs(tmp_path):
+def test_config_mismatch_says_config_differs(tmp_path):
     port = free_port()
     other = tmp_path / "other.yaml"
     other.write_text(SCENARIO.format(root=ROOT, duration=20.0).replace("horizon: 20\n", "horizon: 30\n", 1))
@@ -333,7 +333,7 @@ def _uav_header(pair) -> dict:
 
 
 @pytest.mark.realtime
-def test_H3_forged_frames_and_a_restarted_usv_cost_no_real_message(pairs, tmp_path):
+def test_forged_frames_and_a_restarted_usv_cost_no_real_message(pairs, tmp_path):
     """Mid-landing: a frame of the right session with sequence number 0xFFFFFFF0, a frame of
     another session, and a second USV agent (a restarted one). The landing goes on with no
     real message lost; the second USV stops with a one-line error and keeps its old log."""

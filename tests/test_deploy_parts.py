@@ -106,7 +106,7 @@ def test_a_log_cut_mid_line_is_still_readable(tmp_path):
         read_log(tmp_path / "empty.jsonl")
 
 
-def test_L13_guard_threshold_errors_name_their_source():
+def test_guard_threshold_errors_name_their_source():
     solvers = solver_factory("python", CONFIG)
     with pytest.raises(OptionError, match=r"^guard_after_steps: must cover at least 2 steps") as info:
         StaleGuard(CONFIG, solvers, "distributed", 1, "guard_after_steps")
@@ -235,7 +235,7 @@ def test_review_a_peer_whose_start_state_is_refused_is_named_not_called_unheard(
         _handshake("uav", _QueueTransport("uav", inbox, deque()), 0x3333, timeout=0.5).run()
 
 
-def test_H3_a_restarted_uav_finds_the_usv_in_another_session():
+def test_a_restarted_uav_finds_the_usv_in_another_session():
     inbox = deque([(0.0, Encoder("usv", session=0x1111).encode(
         TrajectoryMessage("usv", 40, np.zeros((21, 4)))))])
     restarted = _handshake("uav", _QueueTransport("uav", inbox, deque()), 0x3333)
@@ -243,7 +243,7 @@ def test_H3_a_restarted_uav_finds_the_usv_in_another_session():
         restarted.run()
 
 
-def test_H3_a_restarted_usv_finds_the_uav_in_another_session():
+def test_a_restarted_usv_finds_the_uav_in_another_session():
     running = Encoder("uav", session=0x1111)
     data = deque([(0.0, running.encode(TrajectoryMessage("uav", 40, np.zeros((21, 4)))))])
     with pytest.raises(HandshakeError, match="already in another session"):
@@ -253,7 +253,7 @@ def test_H3_a_restarted_usv_finds_the_uav_in_another_session():
         _handshake("usv", _QueueTransport("usv", start, deque()), 0x4444).run()
 
 
-def test_L15_the_agent_that_sees_another_config_tells_its_peer():
+def test_the_agent_that_sees_another_config_tells_its_peer():
     to_usv = deque()
     other = config_from_dict({"horizon": 30, "outer_horizon": 20, "inner_horizon": 10})
     hello = Encoder("usv").control(Hello(config_digest(other, "distributed"), "distributed", 7,

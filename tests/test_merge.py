@@ -60,7 +60,7 @@ def test_merged_logs_of_a_simulated_landing_give_its_margins(tmp_path, landing):
     assert summary["landed"] and summary["safety_violation_steps"] == 0
 
 
-def test_L1_merged_summary_counts_the_guard_steps(tmp_path, landing):
+def test_merged_summary_counts_the_guard_steps(tmp_path, landing):
     held = range(40, 128)  # 88 steps, as in the report
 
     def guard(records):
@@ -72,7 +72,7 @@ def test_L1_merged_summary_counts_the_guard_steps(tmp_path, landing):
     assert summary["guard_steps"] == 88
 
 
-def test_L2_merge_refuses_logs_of_two_different_runs(tmp_path, landing):
+def test_merge_refuses_logs_of_two_different_runs(tmp_path, landing):
     other = load_config(NOMINAL).with_overrides({"horizon": 40})
 
     def other_config(records):
@@ -90,7 +90,7 @@ def test_L2_merge_refuses_logs_of_two_different_runs(tmp_path, landing):
         merge_logs(uav, usv)
 
 
-def test_L19_nan_heights_in_a_merged_log_are_violations_not_nan(tmp_path, landing):
+def test_nan_heights_in_a_merged_log_are_violations_not_nan(tmp_path, landing):
     blind = (10, 11, 12)
 
     def nan_heights(records):
@@ -135,7 +135,7 @@ def _set_key(key, value, step=5):
     ("guard_as_text", "step 5: 'guard' is not a number ('yes')"),
     ("step_far_ahead", "steps must increase and stay within"),
 ])
-def test_M4_plot_merge_of_damaged_logs_is_a_one_line_error(tmp_path, landing, damage, message):
+def test_plot_merge_of_damaged_logs_is_a_one_line_error(tmp_path, landing, damage, message):
     uav_edit = usv_edit = None
     if damage == "uav_row_without_height":
         uav_edit = _drop_key("uav_h")

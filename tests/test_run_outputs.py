@@ -65,7 +65,7 @@ def _damaged(tmp_path, run_dir, name, content):
     ("config.yaml", lambda b: b"horizon: -3\n", "horizon"),
     ("config.yaml", lambda b: b"\x00\x01\x02", "not a text file"),
 ])
-def test_M4_plot_of_a_damaged_run_directory_is_a_one_line_error(tmp_path, run_dir, name,
+def test_plot_of_a_damaged_run_directory_is_a_one_line_error(tmp_path, run_dir, name,
                                                                  content, message):
     damaged = _damaged(tmp_path, run_dir, name, content)
     code, output = run_cli("plot", damaged)
@@ -95,7 +95,7 @@ def full_disk(budget_bytes):
     return open_
 
 
-def test_M5_a_full_disk_leaves_the_previous_run_intact(tmp_path, monkeypatch, run_dir, short):
+def test_a_full_disk_leaves_the_previous_run_intact(tmp_path, monkeypatch, run_dir, short):
     out = tmp_path / "run"
     shutil.copytree(run_dir, out)
     before = {p.name: p.read_bytes() for p in out.iterdir()}
@@ -109,7 +109,7 @@ def test_M5_a_full_disk_leaves_the_previous_run_intact(tmp_path, monkeypatch, ru
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]  # no staging left behind
 
 
-def test_M5_no_plots_removes_the_previous_plots(tmp_path, short):
+def test_no_plots_removes_the_previous_plots(tmp_path, short):
     out = tmp_path / "run"
     code, output = run_cli("simulate", short, "--algorithm", "centralized", "--out", out)
     assert code == 0 and len(list(out.glob("*.png"))) == 4, output  # 3 + the 3-D view
@@ -119,7 +119,7 @@ def test_M5_no_plots_removes_the_previous_plots(tmp_path, short):
     assert not list(out.glob("*.png")) and {p.name for p in out.iterdir()} >= RUN_FILES
 
 
-def test_M5_a_directory_that_is_not_a_run_is_never_replaced(tmp_path, short):
+def test_a_directory_that_is_not_a_run_is_never_replaced(tmp_path, short):
     out = tmp_path / "mine"
     out.mkdir()
     (out / "notes.txt").write_text("keep me")
@@ -128,7 +128,7 @@ def test_M5_a_directory_that_is_not_a_run_is_never_replaced(tmp_path, short):
     assert (out / "notes.txt").read_text() == "keep me"
 
 
-def test_M5_a_user_file_in_a_previous_run_directory_is_never_deleted(tmp_path, short):
+def test_a_user_file_in_a_previous_run_directory_is_never_deleted(tmp_path, short):
     """Review finding: a marked run directory holding a user's file was replaced, file and all."""
     out = tmp_path / "run"
     code, output = run_cli("simulate", short, "--out", out, "--no-plots")
@@ -139,7 +139,7 @@ def test_M5_a_user_file_in_a_previous_run_directory_is_never_deleted(tmp_path, s
     assert (out / "mynotes.txt").read_text() == "keep me"
 
 
-def test_M6_failed_solves_and_fallbacks_show_and_strict_exits_1(tmp_path, short):
+def test_failed_solves_and_fallbacks_show_and_strict_exits_1(tmp_path, short):
     starved = tmp_path / "starved.yaml"
     starved.write_text(f"extends: {short}\nduration_s: 2.0\nsolver: {{max_iter: 5}}\n")
     code, output = run_cli("simulate", starved, "--out", tmp_path / "a", "--no-plots")
@@ -158,7 +158,7 @@ def test_M6_failed_solves_and_fallbacks_show_and_strict_exits_1(tmp_path, short)
 
 
 @pytest.mark.slow
-def test_M1_ctrl_c_during_simulate_stops_it_with_exit_130(tmp_path):
+def test_ctrl_c_during_simulate_stops_it_with_exit_130(tmp_path):
     """OSQP catches SIGINT during a solve; the run must stop anyway, and write nothing."""
     long = tmp_path / "long.yaml"
     # Far enough that the landing takes minutes of N = 300 solves, however fast the machine
@@ -206,7 +206,7 @@ main(sys.argv[1:], prog_name="dmpc-codegen")
 """
 
 
-def test_M1_ctrl_c_during_start_up_imports_is_interrupted_exit_130(tmp_path):
+def test_ctrl_c_during_start_up_imports_is_interrupted_exit_130(tmp_path):
     """Was: a KeyboardInterrupt traceback through the imports, exit by SIGINT (or a
     "Fatal Python error … finalizing" abort)."""
     out = tmp_path / "run"

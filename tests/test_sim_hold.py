@@ -12,7 +12,7 @@ from dmpc_codegen.sim.simulator import simulate
 from .helpers.forced_failure import CONFIG, N, FailingAfter
 
 
-def test_R5_simulate_holds_and_ends_when_a_solve_fails_with_no_plan_left():
+def test_simulate_holds_and_ends_when_a_solve_fails_with_no_plan_left():
     good = 5
     python = solver_factory("python", CONFIG)
 
@@ -35,7 +35,7 @@ def test_R5_simulate_holds_and_ends_when_a_solve_fails_with_no_plan_left():
     assert not np.allclose([before["usv_a_x"], before["usv_a_y"]], expected)
 
 
-def test_R5_a_run_without_failures_never_holds():
+def test_a_run_without_failures_never_holds():
     result = simulate(CONFIG, "distributed", backend="python")
     assert result.summary.no_plan_holds == 0
     assert result.summary.steps == len(result.rows) - 1

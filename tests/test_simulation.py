@@ -163,7 +163,7 @@ def test_unwritable_output_is_a_one_line_error(tmp_path):
     assert result.stderr.count("\n") == 1 and "Traceback" not in result.stderr
 
 
-def test_L9_undelivered_messages_count_as_lost():
+def test_undelivered_messages_count_as_lost():
     """A delay longer than the run delivers nothing: every message but those of the last
     step (which had no later step to arrive in) is lost."""
     config = load_config(NOMINAL).with_overrides({"duration_s": 2.0, "comms.delay_steps": 1000})
