@@ -132,7 +132,7 @@ def test_required_solvers_are_the_solvers_each_agent_builds(algorithm, role):
     assert set(asked) <= set(required_solvers(algorithm, CONFIG))
 
 
-# ── warm start after a failed solve (issue 9, "Also") ───────────────────────────────────
+# ── warm start after a failed solve ─────────────────────────────────────────────────────
 
 @pytest.mark.parametrize("backend", WARM_STARTED)
 def test_failed_iterate_is_never_the_next_warm_start(backend, solver_for):
@@ -150,7 +150,7 @@ def test_failed_iterate_is_never_the_next_warm_start(backend, solver_for):
     np.testing.assert_allclose(again.z, expected.z, atol=10 * PLAIN_RHO.eps_abs)
 
 
-# ── θ packing (issue 9 L18) ─────────────────────────────────────────────────────────────
+# ── θ packing ───────────────────────────────────────────────────────────────────────────
 
 @pytest.mark.parametrize("x0, message", [
     ("high", "theta.x0: expected numbers of shape (2,), got str 'high'"),
@@ -174,7 +174,7 @@ def test_unpack_of_a_wrong_size_vector_raises_theta_error():
         qp.theta_layout.unpack(np.zeros(3))
 
 
-# ── H1: a rejected update is a failed solve ─────────────────────────────────────────────
+# ── a rejected update is a failed solve ─────────────────────────────────────────────────
 
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("position", [1.0e31, -1.0e31, INFINITY, -INFINITY])
@@ -240,8 +240,8 @@ def test_project_infinity_is_osqps():
 
 
 def _escaped_validation(config, usv_position):
-    """The config with a USV position its schema should refuse (issue 9 H1 asks configs to
-    bound positions): the solvers must refuse it on their own, whatever the config allows."""
+    """The config with a USV position its schema refuses (configs bound
+    positions): the solvers must refuse it on their own, whatever the config allows."""
     config = copy.deepcopy(config)
     usv = config.initial.usv
     object.__setattr__(usv, "position", type(usv.position)(usv_position))
@@ -263,7 +263,7 @@ def test_unrepresentable_boat_is_never_landed_on():
     assert summary["safety_violation_steps"] == 0 and not summary["landed"]
 
 
-# ── PIQP: a second library behind the same contract (issue 10 item 2) ───────────────────
+# ── PIQP: a second library behind the same contract───────────────────────────────────
 
 TIGHT = SolverParams(eps_abs=1e-8, eps_rel=1e-8, max_iter=200000, polish=True)
 

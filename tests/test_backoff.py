@@ -1,4 +1,4 @@
-"""Constraint back-off (safety.backoff_m) and the cascade's inner safety rows (issue 9, Also)."""
+"""Constraint back-off (safety.backoff_m) and the cascade's inner safety rows ."""
 
 
 import numpy as np

@@ -161,7 +161,7 @@ def _with_seq(frame: bytes, seq: int) -> bytes:
 
 
 def test_forged_sequence_number_costs_at_most_one_message():
-    """One frame with sequence number 0xFFFFFFF0 (valid header and CRC) used to make the
+    """One frame with sequence number 0xFFFFFFF0 (valid header and CRC) must not make the
     decoder reject every later real frame as out of order."""
     enc, dec = Encoder("usv"), trajectory_decoder()
     real = [enc.encode(trajectory(start=k), sent_step=k) for k in range(130)]

@@ -319,7 +319,7 @@ def test_cli_generate(generated):
     assert short.exit_code == 2 and "horizon: must be an integer of at least 2" in short.output
 
 
-# ── issue 9 regressions: damaged builds (H2), Ctrl-C (L4), unreadable manifests (L5) ──────
+# ── damaged builds, Ctrl-C, unreadable manifests ────────────────────────────────────────
 
 def copy_solvers(generated, tmp_path, names) -> Path:
     """An owned output folder holding copies of the fixture's built solver folders."""
@@ -484,7 +484,7 @@ def test_ctrl_c_stops_queued_builds(tmp_path):
     assert _processes_mentioning(str(out)) == []
 
 
-# ── issue 10: the C side's contracts ────────────────────────────────────────────────────
+# ── the C side's contracts ──────────────────────────────────────────────────────────────
 
 def test_status_codes_come_from_osqp(generated):
     import osqp

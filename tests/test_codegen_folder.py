@@ -1,4 +1,4 @@
-"""generate's output folder: ownership (M7), lock (L16), bad requests (L17), manifests (L5).
+"""generate's output folder: ownership, lock, bad requests, manifests.
 
 None of these compiles a solver: each refusal happens before any build starts.
 """

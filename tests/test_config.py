@@ -113,7 +113,7 @@ def test_cli_check_missing_file():
     assert result.returncode == 2 and "no such file" in result.stderr
 
 
-# ── the pydantic schema: immutability, with_overrides, JSON Schema (issue 10, item 3) ──────
+# ── the pydantic schema: immutability, with_overrides, JSON Schema ──────────────────────────
 
 def test_lone_dependent_key_is_checked_against_the_default(tmp_path):
     """Cross-field rules run on defaults too: a lone d_l above the default d_s must fail."""
@@ -249,7 +249,7 @@ def test_cli_schema_prints_the_json_schema():
     assert (drag["type"], drag["minItems"], drag["maxItems"]) == ("array", 2, 2)
 
 
-# ── issue 9: bad input that used to pass `check` ──────────────────────────────────────────
+# ── bad input `check` refuses: bounds, YAML 1.2 numbers, duplicate keys, binary files ─────
 
 def assert_refused(tmp_path, text: str, message: str) -> None:
     path = write(tmp_path, text)

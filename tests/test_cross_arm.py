@@ -1,4 +1,4 @@
-"""ARM builds of the generated solvers (issue 13): cross-compiled with the Debian cross
+"""ARM builds of the generated solvers: cross-compiled with the Debian cross
 compilers, run here under qemu-user, and compared with the host build's solution.
 
 Emulated runs check the solution only; their timings say nothing about ARM speed.

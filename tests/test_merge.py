@@ -177,7 +177,7 @@ def _realistic_link(records, receiver_misses=()):
 
 def test_a_late_senders_last_message_is_not_counted_lost(tmp_path, landing):
     """On a loaded machine the USV ran its step L - 1 after the UAV's last tick L: that
-    message found the UAV stopped (it was counted as lost: the CI flake of test_H3)."""
+    message found the UAV stopped; it is not lost, the receiver had ended."""
     last = landing.rows[-1]["step"]
     _, _, summary = merge_logs(*write_logs(
         tmp_path, landing, uav_edit=lambda r: _realistic_link(r, receiver_misses={last}),

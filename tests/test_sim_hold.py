@@ -1,8 +1,6 @@
-"""R5 (review): ``simulate`` holds like the deployed agents when a solve fails with no plan left.
-
-Before, the simulator applied the exhausted plan's fallback for the rest of the run (75 steps
-in this case) and counted it as fallbacks; campaigns, which run ``simulate``, scored landings
-that a deployed pair would have aborted."""
+"""``simulate`` holds like the deployed agents when a solve fails with no plan left: the
+vehicle brakes and the run ends, rather than flying the exhausted plan's fallback (campaigns,
+which run ``simulate``, must not score landings that a deployed pair would abort)."""
 
 import numpy as np
 

@@ -1,4 +1,4 @@
-"""The simulation's fast paths compute exactly what the plain ones do (issue 11's speed target).
+"""The simulation's fast paths, taken for speed, compute exactly what the plain ones do.
 
 Each shortcut taken for speed — the SX expansion of the QP data function, one-pass θ packing
 and data validation, the deck kept per step, the quadrotor's buffered RK4 call — is checked
