@@ -8,11 +8,14 @@ import threading
 import time
 from collections import deque
 
+import click
 import numpy as np
 import pytest
+from click.testing import CliRunner
 
 from dmpc_codegen.agents import StepOutput, UAVMeasurement
 from dmpc_codegen.backends import solver_factory
+from dmpc_codegen.cli.common import options_named_by_flags
 from dmpc_codegen.config import config_from_dict
 from dmpc_codegen.agents.guard import StaleGuard
 from dmpc_codegen.agents.messages import TrajectoryMessage
@@ -24,7 +27,7 @@ from dmpc_codegen.deploy.merge import read_log
 from dmpc_codegen.deploy.runner import LOG_FORMAT, config_digest
 from dmpc_codegen.deploy.transport import FaultInjector, check_endpoint, parse_drop_window
 from dmpc_codegen.deploy.vehicle import simulated_uav, simulated_usv
-from dmpc_codegen.errors import ConfigError, DmpcError
+from dmpc_codegen.errors import ConfigError, DmpcError, OptionError
 from dmpc_codegen.plants import UAVPlant, USVPlant
 
 CONFIG = config_from_dict({"horizon": 20, "outer_horizon": 20, "inner_horizon": 10})
@@ -106,16 +109,28 @@ def test_a_log_cut_mid_line_is_still_readable(tmp_path):
         read_log(tmp_path / "empty.jsonl")
 
 
-def test_L13_guard_threshold_errors_name_their_source():
+def test_guard_threshold_errors_name_their_source():
     solvers = solver_factory("python", CONFIG)
-    with pytest.raises(DmpcError, match=r"^--guard-after: must cover at least 2 steps") as info:
-        StaleGuard(CONFIG, solvers, "distributed", 1, "--guard-after")
+    with pytest.raises(OptionError, match=r"^guard_after_steps: must cover at least 2 steps") as info:
+        StaleGuard(CONFIG, solvers, "distributed", 1, "guard_after_steps")
     assert not isinstance(info.value, ConfigError)
     # Long enough for the config's algorithm (distributed), too short for the cascade's c.
     short = config_from_dict({"horizon": 20, "outer_horizon": 20, "inner_horizon": 10,
                               "safety": {"stale_guard_s": 0.1}})
     with pytest.raises(ConfigError, match=r"^safety\.stale_guard_s: must cover"):
         StaleGuard(short, solver_factory("python", short), "cascade")
+
+
+def test_the_cli_names_a_refused_field_by_its_flag():
+    @click.command()
+    @click.option("--start-timeout", "start_timeout_s", type=float)
+    def command(start_timeout_s):
+        with options_named_by_flags():
+            raise OptionError("start_timeout_s", f"must be positive, got {start_timeout_s}")
+
+    result = CliRunner().invoke(command, ["--start-timeout", "-1"])
+    assert isinstance(result.exception, DmpcError)
+    assert str(result.exception) == "--start-timeout: must be positive, got -1.0"
 
 
 def test_link_key_file_and_environment(tmp_path, monkeypatch):
@@ -127,9 +142,9 @@ def test_link_key_file_and_environment(tmp_path, monkeypatch):
     monkeypatch.setenv(KEY_FILE_ENV, str(key))
     assert read_link_key(None) == b"00112233445566778899aabbccddeeff"
     key.write_text("short")
-    with pytest.raises(DmpcError, match=r"^--key-file: .* holds 5 bytes"):
+    with pytest.raises(OptionError, match=r"^key_file: .* holds 5 bytes"):
         read_link_key(str(key))
-    with pytest.raises(DmpcError, match=r"^--key-file: cannot read"):
+    with pytest.raises(OptionError, match=r"^key_file: cannot read"):
         read_link_key(str(tmp_path / "missing.key"))
 
 
@@ -149,12 +164,12 @@ def test_a_key_file_that_is_not_a_regular_file_is_refused_at_once(tmp_path):
     except subprocess.TimeoutExpired:
         pytest.fail("reading a FIFO key file blocked")
     assert result.stdout.splitlines() == [
-        f"--key-file: {fifo} is not a regular file (a FIFO)",
-        f"--key-file: {tmp_path} is not a regular file (a directory)",
-        "--key-file: /dev/zero is not a regular file (a character device)"], result.stderr
+        f"key_file: {fifo} is not a regular file (a FIFO)",
+        f"key_file: {tmp_path} is not a regular file (a directory)",
+        "key_file: /dev/zero is not a regular file (a character device)"], result.stderr
 
 
-class _Link:
+class _QueueTransport:
     """One direction-pair of in-memory queues standing in for the Zenoh transport."""
 
     def __init__(self, role, inbox, outbox):
@@ -186,8 +201,8 @@ def test_handshake_agrees_on_the_uav_session_and_start_and_exchanges_the_start_s
     x_h, x_b = np.array([-30.0, 12.5, 1.0, -0.5]), np.array([4.0, -3.0, 0.25, 0.75])
     # A 1 s start delay: the USV's t0 must be the UAV's (the remaining delay it was sent),
     # not 1 s early or late, whatever the delivery took on a loaded machine.
-    uav = _handshake("uav", _Link("uav", up, down), 0x1111, state=x_h, start_delay=1.0)
-    usv = _handshake("usv", _Link("usv", down, up), 0x2222, state=x_b, start_delay=1.0)
+    uav = _handshake("uav", _QueueTransport("uav", up, down), 0x1111, state=x_h, start_delay=1.0)
+    usv = _handshake("usv", _QueueTransport("usv", down, up), 0x2222, state=x_b, start_delay=1.0)
     results = {}
     threads = [threading.Thread(target=lambda h=h, r=r: results.__setitem__(r, h.run()))
                for r, h in (("uav", uav), ("usv", usv))]
@@ -241,35 +256,35 @@ def test_review_a_peer_whose_start_state_is_refused_is_named_not_called_unheard(
     inbox = deque([(0.0, usv)] * 3)
     with pytest.raises(HandshakeError, match=rf"^the USV agent's start state is refused "
                                              rf"\({reason}, 3 frame\(s\)\): its vehicle reports"):
-        _handshake("uav", _Link("uav", inbox, deque()), 0x3333, timeout=0.5).run()
+        _handshake("uav", _QueueTransport("uav", inbox, deque()), 0x3333, timeout=0.5).run()
 
 
-def test_H3_a_restarted_uav_finds_the_usv_in_another_session():
+def test_a_restarted_uav_finds_the_usv_in_another_session():
     inbox = deque([(0.0, Encoder("usv", session=0x1111).encode(
         TrajectoryMessage("usv", 40, np.zeros((21, 4)))))])
-    restarted = _handshake("uav", _Link("uav", inbox, deque()), 0x3333)
+    restarted = _handshake("uav", _QueueTransport("uav", inbox, deque()), 0x3333)
     with pytest.raises(HandshakeError, match="already in another session .0x00001111."):
         restarted.run()
 
 
-def test_H3_a_restarted_usv_finds_the_uav_in_another_session():
+def test_a_restarted_usv_finds_the_uav_in_another_session():
     running = Encoder("uav", session=0x1111)
     data = deque([(0.0, running.encode(TrajectoryMessage("uav", 40, np.zeros((21, 4)))))])
     with pytest.raises(HandshakeError, match="already in another session"):
-        _handshake("usv", _Link("usv", data, deque()), 0x4444).run()
+        _handshake("usv", _QueueTransport("usv", data, deque()), 0x4444).run()
     start = deque([(0.0, running.control(Start(0.2, 0x2222, (0.0,) * 4)))])
     with pytest.raises(HandshakeError, match="admitted another USV agent"):
-        _handshake("usv", _Link("usv", start, deque()), 0x4444).run()
+        _handshake("usv", _QueueTransport("usv", start, deque()), 0x4444).run()
 
 
-def test_L15_the_agent_that_sees_another_config_tells_its_peer():
+def test_the_agent_that_sees_another_config_tells_its_peer():
     to_usv = deque()
     other = config_from_dict({"horizon": 30, "outer_horizon": 20, "inner_horizon": 10})
     hello = Encoder("usv").control(Hello(config_digest(other, "distributed"), "distributed", 7,
                                          (0.0,) * 4))
-    uav = _handshake("uav", _Link("uav", deque([(0.0, hello)]), to_usv), 0x1111)
+    uav = _handshake("uav", _QueueTransport("uav", deque([(0.0, hello)]), to_usv), 0x1111)
     with pytest.raises(HandshakeError, match="^config differs: the USV agent runs another"):
         uav.run()
-    usv = _handshake("usv", _Link("usv", to_usv, deque()), 0x2222, config=other)
+    usv = _handshake("usv", _QueueTransport("usv", to_usv, deque()), 0x2222, config=other)
     with pytest.raises(HandshakeError, match="^config differs: the UAV agent runs another"):
         usv.run()

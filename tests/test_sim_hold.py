@@ -1,18 +1,16 @@
-"""R5 (review): ``simulate`` holds like the deployed agents when a solve fails with no plan left.
-
-Before, the simulator applied the exhausted plan's fallback for the rest of the run (75 steps
-in this case) and counted it as fallbacks; campaigns, which run ``simulate``, scored landings
-that a deployed pair would have aborted."""
+"""``simulate`` holds like the deployed agents when a solve fails with no plan left: the
+vehicle brakes and the run ends, rather than flying the exhausted plan's fallback (campaigns,
+which run ``simulate``, must not score landings that a deployed pair would abort)."""
 
 import numpy as np
 
 from dmpc_codegen.backends import solver_factory
 from dmpc_codegen.sim.simulator import simulate
 
-from .test_deploy_start import CONFIG, N, FailingAfter
+from .helpers.forced_failure import CONFIG, N, FailingAfter
 
 
-def test_R5_simulate_holds_and_ends_when_a_solve_fails_with_no_plan_left():
+def test_simulate_holds_and_ends_when_a_solve_fails_with_no_plan_left():
     good = 5
     python = solver_factory("python", CONFIG)
 
@@ -35,7 +33,7 @@ def test_R5_simulate_holds_and_ends_when_a_solve_fails_with_no_plan_left():
     assert not np.allclose([before["usv_a_x"], before["usv_a_y"]], expected)
 
 
-def test_R5_a_run_without_failures_never_holds():
+def test_a_run_without_failures_never_holds():
     result = simulate(CONFIG, "distributed", backend="python")
     assert result.summary.no_plan_holds == 0
     assert result.summary.steps == len(result.rows) - 1
