@@ -33,6 +33,7 @@ import numpy as np
 from ..config import Config
 from ..record.stats import timing_stats
 from ..sim.simulator import simulate
+from .pacing import Pacer
 
 OUTER_UAV_PROBLEMS = ("distributed_uav", "vertical")
 
@@ -159,29 +160,18 @@ class _Monitor:
         self.Ts = config.sample_time
         self.c = config.outer_period
         self.limit = steps_needed(target, config, settings)
-        self.pace = target.algorithm == "cascade"
-        self.next_start: float | None = None
+        self.pace = Pacer(self.Ts) if target.algorithm == "cascade" else None
         self.decided: str | None = None
         self.uav_ms: list[float] = []
 
     def __call__(self, row: dict) -> bool:
         self.uav_ms.append(row["uav_ms"])
         if self.pace:
-            self._sleep(row)
+            self.pace((row["uav_ms"] + row["usv_ms"]) / 1e3)
         if row["step"] + 1 >= self.limit:
             return True
         self.decided = self._decided()
         return self.decided is not None
-
-    def _sleep(self, row: dict) -> None:
-        now = time.perf_counter()
-        if self.next_start is None:
-            self.next_start = now - (row["uav_ms"] + row["usv_ms"]) / 1e3
-        self.next_start += self.Ts
-        if self.next_start > now:
-            time.sleep(self.next_start - now)
-        else:
-            self.next_start = now  # overran: start the next iteration at once, no catch-up
 
     def _decided(self) -> str | None:
         """A reason when the criterion is already certain to fail."""

@@ -234,3 +234,29 @@ def bench_codegen(config_path: str, problems: str, horizons: list[int], solves: 
                                          lambda row: click.echo(f"  {row['problem']} N={row['N']}"
                                                                 " done", err=True))
     click.echo(codegen_bench.format_markdown(rows))
+
+
+@bench.command("step")
+@click.option("--config", "config_paths", multiple=True, metavar="FILE",
+              default=("configs/scenarios/nominal.yaml", "configs/scenarios/sea_state_3.yaml"),
+              show_default=True, help="Scenario YAML (its horizons are flown); repeat for several.")
+@click.option("--algorithms", default="centralized,distributed,cascade", show_default=True,
+              callback=algorithm_list, help="Comma-separated algorithms.")
+@click.option("--backends", default="python,compiled", show_default=True,
+              callback=_backend_list, help="Comma-separated backends, side by side.")
+@click.option("--landings", type=click.IntRange(min=1), default=20, show_default=True,
+              help="Landings per scenario, algorithm and backend (seeds 0..L-1).")
+@click.option("--solver-dir", "--solvers", "solver_dir", default="runs/bench-step/solvers",
+              show_default=True, type=click.Path(file_okay=False),
+              help="Root of the compiled solver sets (ROOT/<set key>/, reused when current).")
+def bench_step(config_paths: tuple[str, ...], algorithms: list[str], backends: tuple[str, ...],
+               landings: int, solver_dir: str) -> None:
+    """UAV and USV step time (median / p99 / max, step 0 apart) over landings at the
+    scenarios' own horizons, per algorithm and backend, runs interleaved."""
+    from dmpc_codegen.bench import step_times
+
+    total = len(config_paths) * len(algorithms) * len(backends) * landings
+    with click.progressbar(length=total, label="landings", file=sys.stderr) as bar:
+        runs = step_times.step_runs(config_paths, algorithms, backends, landings, solver_dir,
+                                    lambda: bar.update(1), lambda line: click.echo(line, err=True))
+    click.echo(step_times.format_markdown(step_times.step_rows(runs)))
