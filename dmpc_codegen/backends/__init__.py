@@ -63,13 +63,17 @@ def make_solver(name: str, qp: ParametricQP, settings: SolverParams | None = Non
 def solver_factory(name: str, config, solver_dir=None) -> SolverFactory:
     """(problem name, N) ──► a new solver of backend ``name``: what the agents are given.
 
-    ``solver_dir`` is where a generated backend finds ``<problem>_N<N>/`` folders.
+    A problem whose ``solver.problems.<problem>.backend`` is set gets that backend, and
+    every problem its own settings (``config.solver.for_problem``). ``solver_dir`` is where
+    a generated backend finds ``<problem>_N<N>/`` folders.
     """
-    chosen = backend(name)
-    options = {"generated_dir": solver_dir or "generated"} if chosen.generated else {}
+    backend(name)
 
     def make(problem: str, horizon: int) -> Solver:
-        return chosen.make(build_problem(problem, config, horizon), config.solver, **options)
+        chosen = backend(config.solver.backend_for(problem) or name)
+        options = {"generated_dir": solver_dir or "generated"} if chosen.generated else {}
+        return chosen.make(build_problem(problem, config, horizon),
+                           config.solver.for_problem(problem), **options)
 
     return make
 

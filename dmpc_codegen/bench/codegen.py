@@ -25,8 +25,9 @@ def compare_backends(name: str, horizon: int, config: Config, solver_dir: Path,
                      solves: int) -> dict:
     """Median solve time per backend, median iterations and the largest |z_py − z_c|."""
     qp = build_problem(name, config, horizon)
-    solvers = {"python": make_solver("python", qp, config.solver),
-               "compiled": make_solver("compiled", qp, config.solver, generated_dir=solver_dir)}
+    settings = config.solver.for_problem(name)
+    solvers = {"python": make_solver("python", qp, settings),
+               "compiled": make_solver("compiled", qp, settings, generated_dir=solver_dir)}
     times: dict[str, list[float]] = {b: [] for b in BACKENDS}
     iterations, diff = [], 0.0
     for theta in perturbed_thetas(qp, solves):

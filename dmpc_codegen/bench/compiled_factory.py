@@ -22,7 +22,8 @@ def generating_factory(config: Config, solver_dir=None):
 
     def make(name: str, horizon: int):
         qp = build_problem(name, config, horizon)
-        generate_solver(qp, config.solver, out_dir)
-        return CompiledSolver(qp, config.solver, generated_dir=out_dir)
+        settings = config.solver.for_problem(name)
+        generate_solver(qp, settings, out_dir)
+        return CompiledSolver(qp, settings, generated_dir=out_dir)
 
     return make

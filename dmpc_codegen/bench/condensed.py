@@ -163,6 +163,7 @@ class CondensedSolver:
 def condensed_factory(config: Config, settings: SolverParams | None = None):
     """(problem name, N) ──► a CondensedSolver: the baseline's counterpart of solver_factory."""
     def make(name: str, horizon: int) -> CondensedSolver:
-        return CondensedSolver(build_problem(name, config, horizon), settings or config.solver)
+        return CondensedSolver(build_problem(name, config, horizon),
+                               settings or config.solver.for_problem(name))
 
     return make

@@ -58,7 +58,7 @@ class BackendRun:
 
 
 def run_backend(backend: str, qp: ParametricQP, config: Config, thetas, **options) -> BackendRun:
-    solver = make_solver(backend, qp, config.solver, **options)
+    solver = make_solver(backend, qp, config.solver.for_problem(qp.name), **options)
     run = BackendRun(backend)
     for theta in thetas:
         result = solver.solve(theta)

@@ -99,6 +99,10 @@ def set_key(config: Config, pairs: Iterable[tuple[str, int]]) -> str:
     data = {"solver_settings": solver_settings(config.solver),
             "qps": [[problem, horizon, qp_fingerprint(build_problem(problem, config, horizon))]
                     for problem, horizon in pairs]}
+    per_problem = {p: solver_settings(config.solver.for_problem(p)) for p, _ in pairs
+                   if config.solver.problems.overrides(p)}
+    if per_problem:  # only then: the keys of sets without per-problem settings stay as they were
+        data["problem_solver_settings"] = per_problem
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 
 

@@ -274,7 +274,7 @@ def _generate_all(config: Config, requests: list[tuple[str, int]], out_dir: Path
         try:
             for name, horizon in requests:
                 qp = build_problem(name, config, horizon)                   # build problem
-                job = _prepare(qp, config.solver, out_dir, options["use_float"],
+                job = _prepare(qp, config.solver.for_problem(name), out_dir, options["use_float"],
                                options["parameters"], options["force"], chash)
                 results.append(job)
                 if job.skipped and not options["targets"]:

@@ -31,7 +31,8 @@ new section elsewhere: a ``ConfigModel`` in a module of its role plus one field 
 from .fields import MAX_HORIZON, MAX_STEPS, ConfigModel, RuleError
 from .jsonschema import json_schema
 from .loader import config_from_dict, load_config, read_yaml
-from .problem import CostParams, InnerParams, SafetyParams, SolverParams, TrackingWeights
+from .problem import (CostParams, InnerParams, ProblemSolverParams, SafetyParams, SolverParams,
+                      TrackingWeights)
 from .root import (ALGORITHMS, PROBLEM_SECTIONS, Config, config_hash, guard_message,
                    minimum_guard_steps)
 from .scenario import CommsParams, Dropout, InitialParams, UAVInitial, USVInitial
@@ -41,7 +42,7 @@ from .world import WorldParams
 __all__ = [
     "ALGORITHMS", "MAX_HORIZON", "MAX_STEPS", "PROBLEM_SECTIONS", "CommsParams", "Config",
     "ConfigModel", "CostParams", "Dropout", "InitialParams", "InnerParams", "RuleError",
-    "SafetyParams", "SolverParams", "TrackingWeights", "UAVInitial", "UAVParams", "USVInitial",
+    "ProblemSolverParams", "SafetyParams", "SolverParams", "TrackingWeights", "UAVInitial", "UAVParams", "USVInitial",
     "USVParams", "VerticalParams", "WorldParams", "config_from_dict", "config_hash",
     "guard_message", "json_schema", "load_config", "minimum_guard_steps", "read_yaml",
 ]

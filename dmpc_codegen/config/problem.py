@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import model_validator
 
@@ -89,16 +89,83 @@ class SafetyParams(ConfigModel):
                             f"got {self.d_s}")
         return self
 
+Tolerance = Annotated[float, Range(gt=0, le=1.0)]
+MaxIter = Annotated[int, Range(gt=0, le=10_000_000)]
+Rho = Annotated[float, Range(gt=0, le=1e6)]
+Sigma = Annotated[float, Range(gt=0, le=1e6)]
+Alpha = Annotated[float, Range(gt=0, lt=2.0)]
+Interval = Annotated[int, Range(ge=0, le=10_000_000)]
+CheckInterval = Annotated[int, Range(gt=0, le=10_000_000)]
+ScalingIterations = Annotated[int, Range(ge=0, le=100)]
+
+_OPTIONAL_OSQP = ("sigma", "alpha", "adaptive_rho_interval", "scaling")
+"""OSQP settings left out of ``osqp_settings`` while null (OSQP's defaults apply), so the
+generated solvers' manifests of configs that do not set them stay as they were."""
+
+
+class ProblemSolverParams(ConfigModel):
+    """Solver choice and settings of one problem (``solver.problems.<name>``); every null
+    key inherits the ``solver:`` section's value (or the command's ``--backend``)."""
+
+    backend: Literal["python", "compiled", "piqp"] | None = None
+    """Backend of this problem's solver, whatever the command's ``--backend`` (null: that)."""
+    rho: Rho | None = None
+    """Initial ADMM step size ρ."""
+    sigma: Sigma | None = None
+    """OSQP's σ (regularization of P in the KKT system)."""
+    alpha: Alpha | None = None
+    """OSQP's relaxation parameter α ∈ (0, 2)."""
+    adaptive_rho: bool | None = None
+    """Adapt ρ during the solve."""
+    adaptive_rho_interval: Interval | None = None
+    """ADMM iterations between ρ updates (0: OSQP chooses)."""
+    check_termination: CheckInterval | None = None
+    """Check the termination criterion every this many iterations."""
+    scaling: ScalingIterations | None = None
+    """Ruiz scaling iterations of the problem data (0: no scaling)."""
+    eps_abs: Tolerance | None = None
+    """Absolute tolerance."""
+    eps_rel: Tolerance | None = None
+    """Relative tolerance."""
+    max_iter: MaxIter | None = None
+    """Maximum number of ADMM iterations."""
+
+
+class ProblemSolvers(ConfigModel):
+    """``solver.problems``: per-problem solver choice and settings, by problem name."""
+
+    centralized: ProblemSolverParams | None = None
+    """Problem (1)."""
+    vertical: ProblemSolverParams | None = None
+    """Problem (2)."""
+    distributed_uav: ProblemSolverParams | None = None
+    """Problem (3), UAV side."""
+    distributed_usv: ProblemSolverParams | None = None
+    """Problem (3), USV side."""
+    inner_h: ProblemSolverParams | None = None
+    """Problem (4), UAV horizontal."""
+    inner_b: ProblemSolverParams | None = None
+    """Problem (4), USV."""
+    inner_v: ProblemSolverParams | None = None
+    """Problem (4), UAV vertical."""
+
+    def overrides(self, problem: str) -> dict[str, Any]:
+        """The keys set for ``problem`` (none for a problem without an entry)."""
+        entry = getattr(self, problem, None)
+        return {} if entry is None else {k: v for k, v in entry.model_dump().items()
+                                         if v is not None}
+
+
 class SolverParams(ConfigModel):
     """OSQP settings shared by the interpreted and the generated solvers."""
 
-    eps_abs: Annotated[float, Range(gt=0, le=1.0)] = 1e-3
+    eps_abs: Tolerance = 1e-3
     """Absolute tolerance of OSQP's termination criterion."""
-    eps_rel: Annotated[float, Range(gt=0, le=1.0)] = 1e-3
+    eps_rel: Tolerance = 1e-3
     """Relative tolerance of OSQP's termination criterion."""
-    max_iter: Annotated[int, Range(gt=0, le=10_000_000)] = 4000
+    max_iter: MaxIter = 4000
     """Maximum number of ADMM iterations; reaching it is reported as MAX_ITER (a failure)."""
-    rho: Annotated[float, Range(gt=0, le=1e6)] = 0.1
+    rho: Rho = 0.1
     """Initial ADMM step size ρ."""
     adaptive_rho: bool = True
     """Adapt ρ during the solve (compiled out of generated 'vectors' solvers)."""
@@ -106,17 +173,43 @@ class SolverParams(ConfigModel):
     """Run OSQP's solution polishing."""
     warm_start: bool = True
     """Start each solve from the previous solution."""
-    check_termination: Annotated[int, Range(gt=0, le=10_000_000)] = 5
+    check_termination: CheckInterval = 5
     """Check the termination criterion every this many iterations."""
     shift_warm_start: bool = True
     """Warm-start each solve from the previous iterate moved along the horizon by the steps
     elapsed (same optimum; problem (2) needs ~10 instead of ~50–70 ADMM iterations and the
     horizon benchmark's max N grows 1.2–1.8×); false: OSQP's plain warm start."""
+    sigma: Sigma | None = None
+    """OSQP's σ; null: OSQP's default (1e-6)."""
+    alpha: Alpha | None = None
+    """OSQP's relaxation parameter α ∈ (0, 2); null: OSQP's default (1.6)."""
+    adaptive_rho_interval: Interval | None = None
+    """ADMM iterations between ρ updates; null: OSQP's default (0, its own choice)."""
+    scaling: ScalingIterations | None = None
+    """Ruiz scaling iterations; null: OSQP's default (10)."""
+    problems: ProblemSolvers = ProblemSolvers()
+    """Per-problem backend and settings (``solver.problems.vertical.rho: 1.0``, ...); a key
+    not set there is this section's value for every problem."""
+
+    def for_problem(self, problem: str) -> SolverParams:
+        """The settings problem ``problem`` is solved with: this section, overridden by
+        ``problems.<problem>`` (its backend aside, see :meth:`backend_for`)."""
+        overrides = self.problems.overrides(problem)
+        overrides.pop("backend", None)
+        return self.model_copy(update={**overrides, "problems": ProblemSolvers()})
+
+    def backend_for(self, problem: str) -> str | None:
+        """``problems.<problem>.backend``: the backend the config requires, None if any."""
+        return self.problems.overrides(problem).get("backend")
 
     def osqp_settings(self) -> dict[str, Any]:
         """The settings as keyword arguments of ``osqp.OSQP.setup`` (OSQP 1.x names)."""
         settings = self.model_dump()
         del settings["shift_warm_start"]  # ours, not OSQP's (see backends/warm_start.py)
+        del settings["problems"]  # resolved by for_problem before a solver is made
+        for key in _OPTIONAL_OSQP:
+            if settings[key] is None:
+                del settings[key]
         settings["polishing"] = settings.pop("polish")
         settings["warm_starting"] = settings.pop("warm_start")
         return settings

@@ -145,4 +145,9 @@ PROBLEM_SECTIONS = ("sample_time", "uav", "usv", "cost", "inner", "safety", "sol
 def config_hash(config: Config) -> str:
     """SHA-256 of the parts of ``config`` that define the QPs and their solver settings."""
     data = {key: config.to_dict()[key] for key in PROBLEM_SECTIONS}
+    # Solver keys left null (per-problem entries, OSQP defaults) change nothing: the hash of
+    # a config that does not set them is the hash it had before they existed.
+    solver = {k: v for k, v in data["solver"].items() if v is not None and k != "problems"}
+    problems = {k: v for k, v in data["solver"]["problems"].items() if v is not None}
+    data["solver"] = solver | ({"problems": problems} if problems else {})
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
