@@ -107,3 +107,21 @@ def attitude_commands(a: np.ndarray, w_cmd: float, w: float, vertical: VerticalP
     """
     thrust = GRAVITY + (vertical.k_w * w_cmd - w) / vertical.tau_w
     return float(np.arctan(-a[1] / thrust)), float(np.arctan(a[0] / thrust))
+
+
+VELOCITY_STATES = {"h": (2, 3), "b": (2, 3), "v": (1,)}
+"""Indices of the velocity states of each model: where an acceleration disturbance enters."""
+
+
+def disturbance_matrix(model: LinearModel) -> np.ndarray:
+    """E (n_x × n_d): x[k+1] = A x[k] + B u[k] + E d for a constant acceleration d (m/s²)
+    on each velocity state over the step (exact ZOH, like A and B)."""
+    nx, velocities = model.nx, VELOCITY_STATES[model.name]
+    x, u = ca.SX.sym("x", nx), ca.SX.sym("u", model.nu)
+    a_c = np.array(ca.Function("a_c", [x, u], [ca.jacobian(model.ode(x, u), x)])(
+        np.zeros(nx), np.zeros(model.nu)))
+    e_c = np.zeros((nx, len(velocities)))
+    e_c[list(velocities), range(len(velocities))] = 1.0
+    block = np.zeros((nx + e_c.shape[1],) * 2)
+    block[:nx, :nx], block[:nx, nx:] = a_c, e_c
+    return scipy.linalg.expm(block * model.sample_time)[:nx, nx:]

@@ -6,7 +6,7 @@ The decision vector is stage-major, z = [w_0, w_1, …, w_N] with w_k = [x_k; u_
 (state, input, slacks). The paper's constraints range over k = 0…N for inputs too, so every
 stage has the same layout; u_N only carries its input cost and bounds. Rows are
 
-    [x_0 = x0 (n_x) | dynamics x_{k+1} = A x_k + B u_k, k < N | stage rows of w_k, k ≤ N].
+    [x_0 = x0 (n_x) | dynamics x_{k+1} = A x_k + B u_k (+ c_k), k < N | stage rows, k ≤ N].
 
 The first two blocks are equalities at every θ (``ParametricQP.equality_rows``: a backend
 whose library separates equalities, like PIQP, reads them from there), the stage rows are
@@ -160,6 +160,9 @@ class StageSpec:
     blocks: dict[str, tuple[int, int]] = field(default_factory=dict)
     """Named slices (start, stop) of w_k, e.g. {'x': (0, 4), 'u': (4, 6)}; names starting
     with 'u' are inputs and are unpacked for k < N only."""
+    drift: Callable[[dict[str, ca.MX], int], ca.MX] | None = None
+    """(θ fields as MX, N) ↦ c (n_x × N): the dynamics become x_{k+1} = A x_k + B u_k + c_k
+    (an estimated disturbance, a predicted deck motion); None: c = 0, the paper's models."""
 
     @property
     def nx(self) -> int:
@@ -332,8 +335,8 @@ def _data_function(spec: StageSpec, stage: ca.Function, layout: ThetaLayout, N: 
         fields[f.name] = ca.reshape(block, f.shape[1], f.shape[0]) if len(f.shape) == 2 else block
     x0, stage_params = spec.assemble(fields, N)
     q_k, l_k, u_k, px_k = stage.map(N + 1, "serial")(stage_params)
-    zeros = ca.MX.zeros(N * spec.nx)
-    outputs = [ca.vec(q_k), ca.vertcat(x0, zeros, ca.vec(l_k)), ca.vertcat(x0, zeros, ca.vec(u_k))]
+    drift = ca.MX.zeros(N * spec.nx) if spec.drift is None else ca.vec(spec.drift(fields, N))
+    outputs = [ca.vec(q_k), ca.vertcat(x0, drift, ca.vec(l_k)), ca.vertcat(x0, drift, ca.vec(u_k))]
     names = ["q", "l", "u"]
     if p_depends:
         outputs.append(ca.vec(px_k))

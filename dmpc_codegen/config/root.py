@@ -9,6 +9,7 @@ from typing import Annotated, Any, Literal
 from pydantic import Field, model_validator
 
 from .fields import MAX_STEPS, ConfigModel, Horizon, Range, RuleError
+from .estimation import EstimationParams
 from .problem import CostParams, InnerParams, SafetyParams, SolverParams
 from .scenario import CommsParams, InitialParams
 from .vehicles import UAVParams, USVParams
@@ -64,6 +65,8 @@ class Config(ConfigModel):
     """Communication link."""
     world: WorldParams = Field(default_factory=WorldParams)
     """Physics of the simulated world."""
+    estimation: EstimationParams = Field(default_factory=EstimationParams)
+    """Disturbance estimation (offset-free MPC); off by default."""
 
     @model_validator(mode="after")
     def _horizons_fit_together(self) -> Config:
@@ -141,8 +144,17 @@ def guard_message(config: Config, algorithm: str, given: int) -> str:
 # Sections that change the QPs; the scenario (initial states, comms, ...) does not.
 PROBLEM_SECTIONS = ("sample_time", "uav", "usv", "cost", "inner", "safety", "solver")
 
+OPTIONAL_PROBLEM_SECTIONS = ("estimation",)
+"""Sections that change the QPs only when set: hashed only when they differ from their
+defaults, so the hash (and the solver folders named by it) of a config without them stays."""
+
 
 def config_hash(config: Config) -> str:
     """SHA-256 of the parts of ``config`` that define the QPs and their solver settings."""
-    data = {key: config.to_dict()[key] for key in PROBLEM_SECTIONS}
+    resolved = config.to_dict()
+    data = {key: resolved[key] for key in PROBLEM_SECTIONS}
+    for key in OPTIONAL_PROBLEM_SECTIONS:
+        default = Config.model_fields[key].default_factory().model_dump(mode="json")
+        if resolved[key] != default:
+            data[key] = resolved[key]
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()

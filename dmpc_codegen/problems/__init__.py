@@ -5,6 +5,7 @@ from __future__ import annotations
 from ..config import Config
 from ..errors import ProblemError
 from ..qp import ParametricQP, StageSpec, build_parametric_qp
+from .disturbance import with_disturbance
 from .horizontal import centralized, distributed
 from .inner import inner
 from .vertical import vertical
@@ -30,7 +31,8 @@ def stage_spec(name: str, config: Config) -> StageSpec:
     if name not in _SPECS:
         raise ProblemError(f"problem: unknown name {name!r}; valid names are: "
                            f"{', '.join(PROBLEM_NAMES)}")
-    return _SPECS[name](config)
+    spec = _SPECS[name](config)
+    return with_disturbance(spec, config) if config.estimation.disturbance == "on" else spec
 
 
 def build_problem(name: str, config: Config, horizon: int) -> ParametricQP:

@@ -1,0 +1,60 @@
+"""Offset-free prediction: an estimated acceleration disturbance d̂ in a problem's dynamics.
+
+With ``estimation.disturbance: on`` every problem's θ gains the field ``disturbance`` (one
+acceleration, m/s², per velocity state of its models; the centralized problem's is
+[UAV x, y, USV x, y]) and its dynamics become x[k+1] = A x[k] + B u[k] + E d̂ λᵏ, with E
+the exact ZOH of the acceleration on the velocity states and λ = exp(−T_s/τ) (λ = 1: held
+constant over the horizon, the standard offset-free construction).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import casadi as ca
+import numpy as np
+import scipy.linalg
+
+from ..config import Config
+from ..models import disturbance_matrix, model_for
+from ..qp import StageSpec
+
+DISTURBANCE_MODELS = {
+    "centralized": ("h", "b"), "distributed_uav": ("h",), "distributed_usv": ("b",),
+    "vertical": ("v",), "inner_h": ("h",), "inner_b": ("b",), "inner_v": ("v",),
+}
+"""Which models' velocity states each problem's ``disturbance`` field covers, in order."""
+
+
+def disturbance_size(name: str) -> int:
+    """Entries of problem ``name``'s θ field ``disturbance``."""
+    return sum(2 if sigma in ("h", "b") else 1 for sigma in DISTURBANCE_MODELS[name])
+
+
+def decay_factor(config: Config) -> float:
+    """λ per step of the predicted disturbance (1: constant)."""
+    tau = config.estimation.disturbance_time_constant_s
+    return 1.0 if tau is None else float(np.exp(-config.sample_time / tau))
+
+
+def with_disturbance(spec: StageSpec, config: Config) -> StageSpec:
+    """``spec`` with the θ field ``disturbance`` entering its dynamics affinely."""
+    E = scipy.linalg.block_diag(*[disturbance_matrix(model_for(sigma, config))
+                                  for sigma in DISTURBANCE_MODELS[spec.name]])
+    if E.shape[0] != spec.nx:
+        raise AssertionError(f"{spec.name}: disturbance rows {E.shape[0]} != n_x {spec.nx}")
+    decay, size = decay_factor(config), E.shape[1]
+    shapes, nominal = spec.theta_shapes, spec.nominal
+
+    def theta_shapes(N):
+        return shapes(N) + [("disturbance", (size,))]
+
+    def drift(fields, N):
+        powers = ca.DM(decay ** np.arange(N)).T
+        return ca.mtimes(ca.DM(E), fields["disturbance"]) @ powers
+
+    def nominal_with(N):
+        return nominal(N) | {"disturbance": np.zeros(size)}
+
+    return dataclasses.replace(spec, theta_shapes=theta_shapes, nominal=nominal_with,
+                               drift=drift)

@@ -1,0 +1,120 @@
+"""Offset-free estimation: the observer, the θ field in every problem, and closed-loop tracking."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.linalg
+import scipy.stats
+
+from dmpc_codegen.backends import make_solver
+from dmpc_codegen.config import config_hash, load_config
+from dmpc_codegen.estimation.disturbance import (MEASUREMENT_SIGMA, MODEL_SIGMA_MPS2,
+                                                 DisturbanceObserver, observer_model)
+from dmpc_codegen.models import disturbance_matrix, uav_horizontal, uav_vertical, usv
+from dmpc_codegen.problems import PROBLEM_NAMES, build_problem
+from dmpc_codegen.problems.disturbance import DISTURBANCE_MODELS, disturbance_size
+
+PAPER = load_config("configs/paper.yaml")
+ON = PAPER.with_overrides({"estimation.disturbance": "on"})
+
+
+def test_default_problems_have_no_disturbance_field_and_keep_their_hash():
+    on_hash = config_hash(ON)
+    assert config_hash(PAPER) != on_hash
+    assert config_hash(PAPER) == config_hash(PAPER.with_overrides({"estimation.disturbance_sigma_mps2": 0.2}))
+    for name in PROBLEM_NAMES:
+        assert "disturbance" not in build_problem(name, PAPER, horizon=5).theta_layout.names
+
+
+@pytest.mark.parametrize("name", PROBLEM_NAMES)
+def test_disturbance_field_enters_every_problems_dynamics_affinely(name):
+    qp = build_problem(name, ON, horizon=6)
+    off = build_problem(name, PAPER, horizon=6)
+    assert qp.theta_layout.names[-1] == "disturbance"
+    assert qp.theta_layout["disturbance"].shape == (disturbance_size(name),)
+    d = np.linspace(0.3, -0.4, disturbance_size(name))
+    nominal = qp.spec.nominal(6)
+    with_d = qp.evaluate(qp.pack_theta(**(nominal | {"disturbance": d})))
+    nominal.pop("disturbance")
+    without = off.evaluate(off.pack_theta(**nominal))
+    # Only the dynamics rows' bounds move, by E d each step: the same c_k in l and u.
+    rows = qp.equality_rows
+    nx = qp.spec.nx
+    c = with_d.l[nx:rows.stop].reshape(6, nx)
+    models = {"h": uav_horizontal, "b": usv, "v": uav_vertical}
+    E = scipy.linalg.block_diag(*[disturbance_matrix(models[s](ON)) for s in DISTURBANCE_MODELS[name]])
+    np.testing.assert_allclose(c, np.tile(E @ d, (6, 1)), atol=1e-12)
+    np.testing.assert_array_equal(with_d.l[:nx], without.l[:nx])
+    np.testing.assert_array_equal(with_d.l[rows.stop:], without.l[rows.stop:])
+    np.testing.assert_array_equal(with_d.u[nx:rows.stop], with_d.l[nx:rows.stop])
+    np.testing.assert_array_equal(with_d.q, without.q)
+
+
+def test_a_decaying_disturbance_is_predicted_with_its_time_constant():
+    config = ON.with_overrides({"estimation.disturbance_time_constant_s": 0.5})
+    qp = build_problem("distributed_uav", config, horizon=8)
+    theta = qp.nominal_theta()
+    theta[qp.theta_layout["disturbance"].offset:] = [1.0, 0.0]
+    data = qp.evaluate(theta)
+    c = data.l[4:qp.equality_rows.stop].reshape(8, 4)[:, 2]
+    decay = np.exp(-config.sample_time / 0.5)
+    np.testing.assert_allclose(c / c[0], decay ** np.arange(8), rtol=1e-12)
+
+
+def test_planned_trajectory_obeys_the_disturbed_model():
+    qp = build_problem("distributed_uav", ON, horizon=20)
+    solver = make_solver("python", qp, ON.solver)
+    other = np.zeros((21, 4))
+    other[:, :2] = [-6.0, 6.0]
+    d = np.array([0.8, -0.5])
+    plan = qp.unpack(solver.solve(qp.pack_theta(x0=np.zeros(4), x_other=other, disturbance=d)).z)
+    model = uav_horizontal(ON)
+    predicted = plan["x"][:-1] @ model.A.T + plan["u"] @ model.B.T + disturbance_matrix(model) @ d
+    np.testing.assert_allclose(plan["x"][1:], predicted, atol=1e-3)
+
+
+def test_observer_estimates_a_constant_disturbance_without_offset():
+    model = usv(PAPER)
+    E = disturbance_matrix(model)
+    truth = np.array([0.3, -0.2])
+    observer = DisturbanceObserver(model, 0.2, np.zeros(4))
+    x, rng = np.zeros(4), np.random.default_rng(1)
+    for _ in range(1200):
+        observer.update(x)
+        u = rng.uniform(-0.5, 0.5, 2)
+        observer.applied(u)
+        x = model.A @ x + model.B @ u + E @ truth
+    np.testing.assert_allclose(observer.update(x), truth, atol=1e-6)
+
+
+def test_observer_nees_lies_in_the_chi_square_band_on_its_own_model():
+    """The filter's own model plus a constant disturbance: the averaged NEES of ξ = [x; d]
+    over Monte Carlo runs lies within the two-sided 95 % χ² band at (nearly) every step
+    (Bar-Shalom's test)."""
+    model, sigma = uav_horizontal(PAPER), 0.2
+    om = observer_model(model, sigma)
+    n = om.phi.shape[0]
+    runs, steps = 60, 200
+    rng = np.random.default_rng(7)
+    E, t = disturbance_matrix(model), model.sample_time
+    nees = np.zeros(steps)
+    for _ in range(runs):
+        xi = np.concatenate([np.zeros(4), rng.normal(0, 0.5, 2)])
+        observer = DisturbanceObserver(model, sigma, np.zeros(4))
+        observer.xi[:] = xi + rng.multivariate_normal(np.zeros(n), om.covariance)
+        for k in range(steps):
+            y = xi[:4] + rng.normal(0, MEASUREMENT_SIGMA, 4)
+            observer.update(y)
+            error = observer.xi - xi
+            nees[k] += error @ np.linalg.solve(om.covariance, error)
+            u = rng.uniform(-1, 1, 2)
+            observer.applied(u)
+            w = np.concatenate([E @ rng.normal(0, MODEL_SIGMA_MPS2 / np.sqrt(t), 2),
+                                rng.normal(0, sigma * np.sqrt(t), 2)])
+            xi = om.phi @ xi + om.gamma @ u + w
+    per_step = nees[20:] / runs  # each ~ χ²(n·runs)/runs when the filter is consistent
+    low, high = scipy.stats.chi2.ppf([0.025, 0.975], n * runs) / runs
+    inside = np.mean((per_step >= low) & (per_step <= high))
+    assert inside >= 0.9, (inside, per_step.min(), per_step.max(), low, high)
+    assert low <= per_step.mean() <= high
