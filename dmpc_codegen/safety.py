@@ -48,3 +48,11 @@ def landing_allowed(d, safety: SafetyParams):
     if _is_symbolic(d):
         return ca.if_else(d < safety.d_s, 1.0, 0.0)
     return (np.asarray(d) < safety.d_s).astype(float)
+
+
+def distances_to_plan_with(d, usv_heard: bool, safety: SafetyParams):
+    """d̄ as problems (2) and (4) take it: with ``safety.require_usv_plan`` and nothing heard
+    from the USV yet, at least d_s everywhere (no descent on an assumed boat), else d̄."""
+    if usv_heard or not safety.require_usv_plan:
+        return d
+    return np.maximum(d, safety.d_s)

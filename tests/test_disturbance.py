@@ -19,10 +19,8 @@ PAPER = load_config("configs/paper.yaml")
 ON = PAPER.with_overrides({"estimation.disturbance": "on"})
 
 
-def test_default_problems_have_no_disturbance_field_and_keep_their_hash():
-    on_hash = config_hash(ON)
-    assert config_hash(PAPER) != on_hash
-    assert config_hash(PAPER) == config_hash(PAPER.with_overrides({"estimation.disturbance_sigma_mps2": 0.2}))
+def test_default_problems_have_no_disturbance_field_and_the_option_changes_the_hash():
+    assert config_hash(PAPER) != config_hash(ON)
     for name in PROBLEM_NAMES:
         assert "disturbance" not in build_problem(name, PAPER, horizon=5).theta_layout.names
 

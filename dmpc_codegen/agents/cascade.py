@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..config import Config
+from ..safety import distances_to_plan_with
 from .base import SolverFactory, StepOutput, UAVMeasurement
 from .commands import attitude_commands, horizontal_distances, plan_points
 from .distributed import desired_velocity, vertical_theta
@@ -44,7 +45,8 @@ class CascadeUAV:
     def _solve_outer(self, start: int, x_h0, x_v0, x_b, x_h_ref=None):
         plan_h = self.outer_h.solve(start, x0=x_h0, x_other=x_b)
         # d̄ from the current reference (line 9), or from the new plan when there is none yet.
-        theta_v = vertical_theta(self.config, x_v0, plan_h.x if x_h_ref is None else x_h_ref, x_b)
+        theta_v = vertical_theta(self.config, x_v0, plan_h.x if x_h_ref is None else x_h_ref, x_b,
+                                 self.usv_plan.received > 0)
         return plan_h, self.outer_v.solve(start, **theta_v)
 
     def step(self, step: int, measured: UAVMeasurement, inbox: list) -> StepOutput:
@@ -65,7 +67,9 @@ class CascadeUAV:
         inner_h = track(self.inner_h, step, measured.x_h, self.ref_h, self.N_in)
         # d̄ of the inner vertical problem: the inner horizontal plan against the newest USV
         # plan, so the safety region holds even where the outer reference is out of date.
-        d_in = horizontal_distances(inner_h.x, self.usv_plan.predict(step, self.N_in + 1))
+        d_in = distances_to_plan_with(
+            horizontal_distances(inner_h.x, self.usv_plan.predict(step, self.N_in + 1)),
+            self.usv_plan.received > 0, self.config.safety)
         inner_v = track(self.inner_v, step, measured.x_v, self.ref_v, self.N_in, d=d_in)
         if step % self.c == 0:
             start = step + self.c

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..config import Config
 from ..models import usv
-from ..safety import landing_allowed
+from ..safety import distances_to_plan_with, landing_allowed
 from .base import SolverFactory, StepOutput, UAVMeasurement
 from .commands import attitude_commands, horizontal_distances
 from .distributed import desired_velocity
@@ -35,6 +35,8 @@ class CentralizedUAV:
         self.vertical = Planner(solvers("vertical", N))
         self.usv_model = usv(config)
         self.usv_state, self.usv_state_step = config.initial.x_b(), 0
+        self.usv_heard = False
+        """A state the USV sent has arrived (else x̂_b is the assumed start state)."""
         self.inputs_sent: dict[int, np.ndarray] = {}
         """u_b sent for each step at which the USV applies it."""
         self.v_des = desired_velocity(config)
@@ -53,10 +55,12 @@ class CentralizedUAV:
             newest = max(states, key=lambda m: m.step)
             if newest.step >= self.usv_state_step:
                 self.usv_state, self.usv_state_step = newest.state, newest.step
+                self.usv_heard = True
                 self.inputs_sent = {k: u for k, u in self.inputs_sent.items() if k >= newest.step}
         plan = self.horizontal.solve(step, x0_h=measured.x_h,
                                      x0_b=self.predicted_usv_state(step), v_des=self.v_des)
-        d = horizontal_distances(plan.x, plan.extra["x_b"])
+        d = distances_to_plan_with(horizontal_distances(plan.x, plan.extra["x_b"]),
+                                   self.usv_heard, self.config.safety)
         b = landing_allowed(d, self.config.safety)
         vertical = self.vertical.solve(step, x0=measured.x_v, d=d, b=b)
         a, w_cmd = plan.u[0], vertical.u[0, 0]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..config import Config
-from ..safety import landing_allowed
+from ..safety import distances_to_plan_with, landing_allowed
 from .base import SolverFactory, StepOutput, UAVMeasurement
 from .commands import attitude_commands, horizontal_distances, plan_points
 from .messages import TrajectoryMessage
@@ -18,9 +18,11 @@ def desired_velocity(config: Config) -> np.ndarray:
     return np.zeros(2) if v_des is None else np.array(v_des, dtype=float)
 
 
-def vertical_theta(config: Config, x_v: np.ndarray, x_h: np.ndarray, x_b: np.ndarray) -> dict:
-    """θ of problem (2): d̄ and b̄ from the UAV plan x̄_h and the USV prediction x̂_b."""
-    d = horizontal_distances(x_h, x_b)
+def vertical_theta(config: Config, x_v: np.ndarray, x_h: np.ndarray, x_b: np.ndarray,
+                   usv_heard: bool = True) -> dict:
+    """θ of problem (2): d̄ and b̄ from the UAV plan x̄_h and the USV prediction x̂_b
+    (``usv_heard``: x̂_b comes from a plan the USV sent, not from its assumed start)."""
+    d = distances_to_plan_with(horizontal_distances(x_h, x_b), usv_heard, config.safety)
     return {"x0": x_v, "d": d, "b": landing_allowed(d, config.safety)}
 
 
@@ -41,7 +43,8 @@ class DistributedUAV:
         self.usv_plan.update(inbox)
         x_b = self.usv_plan.predict(step, self.N + 1)
         plan = self.horizontal.solve(step, x0=measured.x_h, x_other=x_b)
-        theta_v = vertical_theta(self.config, measured.x_v, plan.x, x_b)
+        theta_v = vertical_theta(self.config, measured.x_v, plan.x, x_b,
+                                 self.usv_plan.received > 0)
         vertical = self.vertical.solve(step, **theta_v)
         a, w_cmd = plan.u[0], vertical.u[0, 0]
         attitude = attitude_commands(a, w_cmd, measured.x_v[1], self.config.uav.vertical)

@@ -80,6 +80,10 @@ class SafetyParams(ConfigModel):
     region where d ≥ d_l, h ≥ h_min(d) + backoff_m (none inside the landing disc, where h ≥ 0
     must stay reachable); 0: the paper's constraint. 0.1 m: 30× the solver's grazing, and
     the prediction error of early plans after a break (README: Safety margin)."""
+    require_usv_plan: bool = False
+    """true: until the UAV holds a plan (centralized: a state) that the USV sent in this
+    session, problems (2) and (4) plan with d̄ ≥ d_s — the UAV holds at or climbs to h_s
+    instead of descending on the USV's assumed start state; false: the paper's algorithms."""
 
     @model_validator(mode="after")
     def _landing_disc_inside_descent_disc(self) -> SafetyParams:

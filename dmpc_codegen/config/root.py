@@ -142,19 +142,11 @@ def guard_message(config: Config, algorithm: str, given: int) -> str:
 
 
 # Sections that change the QPs; the scenario (initial states, comms, ...) does not.
-PROBLEM_SECTIONS = ("sample_time", "uav", "usv", "cost", "inner", "safety", "solver")
-
-OPTIONAL_PROBLEM_SECTIONS = ("estimation",)
-"""Sections that change the QPs only when set: hashed only when they differ from their
-defaults, so the hash (and the solver folders named by it) of a config without them stays."""
+PROBLEM_SECTIONS = ("sample_time", "uav", "usv", "cost", "inner", "safety", "solver",
+                    "estimation")
 
 
 def config_hash(config: Config) -> str:
     """SHA-256 of the parts of ``config`` that define the QPs and their solver settings."""
-    resolved = config.to_dict()
-    data = {key: resolved[key] for key in PROBLEM_SECTIONS}
-    for key in OPTIONAL_PROBLEM_SECTIONS:
-        default = Config.model_fields[key].default_factory().model_dump(mode="json")
-        if resolved[key] != default:
-            data[key] = resolved[key]
+    data = {key: config.to_dict()[key] for key in PROBLEM_SECTIONS}
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()

@@ -88,6 +88,12 @@ class SeaParams(ConfigModel):
     """r_pad = (x_p, y_p, z_p) (m): pad centre from the boat's centre of motion, body frame
     (x forward, y left, z up). It belongs to the world: the USV's messages keep its
     centre-of-motion position, what the MPC aims at."""
+    current_mps: vector(2, Annotated[float, Range(ge=-5.0, le=5.0)]) = (0.0, 0.0)
+    """[vx, vy] (m/s): the surface current, |c| ≤ 5 m/s per axis. The boat's drag acts on
+    its speed through the water, v − c: an acceleration k_d·c the USV's model does not know."""
+    wave_drift_mps2_per_m2: Annotated[float, Range(ge=0, le=1.0)] = 0.0
+    """Mean second-order wave drift on the boat (m/s² per m² of H_s²), along
+    ``direction_deg``: a slowly varying push the USV's model does not know (0: none)."""
 
 
 class WindParams(ConfigModel):

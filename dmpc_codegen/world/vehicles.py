@@ -139,6 +139,15 @@ class UAVWorld:
         return self.sensors[0].value.copy(), self.sensors[1].value.copy()
 
 
+def sea_push(config, sea) -> np.ndarray:
+    """The sea's constant acceleration on the boat (m/s²): k_d·c from the current c (drag acts
+    on the speed through the water) plus the mean wave drift along the waves' direction."""
+    push = np.asarray(config.usv.drag, dtype=float) * np.asarray(sea.current_mps, dtype=float)
+    heading = np.deg2rad(sea.direction_deg)
+    drift = sea.wave_drift_mps2_per_m2 * sea.significant_wave_height_m**2
+    return push + drift * np.array([np.cos(heading), np.sin(heading)])
+
+
 @dataclass(frozen=True)
 class USVTruth:
     x_b: np.ndarray
@@ -161,6 +170,7 @@ class USVWorld:
         self.sea, heading = run_sea(config, world)
         self._offset = self.sea.pad_offset(heading)
         self.x_b = np.array(x_b, dtype=float)
+        self.push = sea_push(config, world.sea)
         self.sensor, = _estimators(config, world, (self.model,), (self.x_b,), "sensors.usv")
         self.sensor.observe(self.steps, self.x_b)
 
@@ -172,7 +182,8 @@ class USVWorld:
     def step(self, command: np.ndarray) -> None:
         command = np.asarray(command, dtype=float)
         self.sensor.applied(self.steps, command)
-        self.x_b = self.model.step(self.x_b, command)
+        applied = command if not self.push.any() else command + self.push
+        self.x_b = self.model.step(self.x_b, applied)
         self.steps += 1
         self.sensor.observe(self.steps, self.x_b)
 
