@@ -46,7 +46,15 @@ def test_disturbance_field_enters_every_problems_dynamics_affinely(name):
     np.testing.assert_array_equal(with_d.l[:nx], without.l[:nx])
     np.testing.assert_array_equal(with_d.l[rows.stop:], without.l[rows.stop:])
     np.testing.assert_array_equal(with_d.u[nx:rows.stop], with_d.l[nx:rows.stop])
-    np.testing.assert_array_equal(with_d.q, without.q)
+    # The input cost moves to u − u_s (u_s = −B⁺E d) in (1)–(3): q changes at inputs only.
+    stage = qp.spec.nw
+    inputs = np.zeros(stage, bool)
+    inputs[nx:nx + qp.spec.nu] = True
+    changed = (with_d.q != without.q).reshape(-1, stage)
+    if name.startswith("inner_"):
+        assert not changed.any()
+    else:
+        assert changed[:, inputs].any() and not changed[:, ~inputs].any()
 
 
 def test_a_decaying_disturbance_is_predicted_with_its_time_constant():
@@ -116,3 +124,30 @@ def test_observer_nees_lies_in_the_chi_square_band_on_its_own_model():
     inside = np.mean((per_step >= low) & (per_step <= high))
     assert inside >= 0.9, (inside, per_step.min(), per_step.max(), low, high)
     assert low <= per_step.mean() <= high
+
+
+def _hover_offset(config, steps=300) -> float:
+    """Closed loop of problem (3) on its own model pushed by a constant 0.6 m/s² (a 6 m/s wind
+    on k_d = 0.1): the steady-state distance to a fixed target."""
+    from dmpc_codegen.agents.disturbance import OwnDisturbance
+
+    qp = build_problem("distributed_uav", config, horizon=30)
+    solver = make_solver("python", qp, config.solver)
+    model = uav_horizontal(config)
+    push = disturbance_matrix(model) @ np.array([0.6, -0.4])
+    target = np.zeros((31, 4))
+    target[:, :2] = [3.0, -2.0]
+    estimate = OwnDisturbance(config, ("h",))
+    x = np.zeros(4)
+    for _ in range(steps):
+        estimate.update({"h": x})
+        result = solver.solve(qp.pack_theta(x0=x, x_other=target, **estimate.theta("h")))
+        u = qp.unpack(result.z)["u"][0]
+        estimate.applied(u)
+        x = model.A @ x + model.B @ u + push
+    return float(np.hypot(*(x[:2] - target[0, :2])))
+
+
+def test_offset_free_control_tracks_under_a_constant_disturbance_without_offset():
+    assert _hover_offset(PAPER) > 0.2  # the paper's model settles off target
+    assert _hover_offset(ON) < 5e-3

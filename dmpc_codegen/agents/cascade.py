@@ -9,6 +9,7 @@ from ..safety import distances_to_plan_with
 from .base import SolverFactory, StepOutput, UAVMeasurement
 from .commands import attitude_commands, horizontal_distances, plan_points
 from .distributed import desired_velocity, vertical_theta
+from .disturbance import OwnDisturbance
 from .messages import TrajectoryMessage, shift_trajectory
 from .outer_loop import OuterLoop
 from .planner import Plan, Planner
@@ -41,21 +42,28 @@ class CascadeUAV:
         self.outer = OuterLoop(self._solve_outer, self.c, config.sample_time, realtime)
         self.ref_h: Plan | None = None
         self.ref_v: Plan | None = None
+        self.disturbance = OwnDisturbance(config, ("h", "v"))
 
-    def _solve_outer(self, start: int, x_h0, x_v0, x_b, x_h_ref=None):
-        plan_h = self.outer_h.solve(start, x0=x_h0, x_other=x_b)
+    def _solve_outer(self, start: int, x_h0, x_v0, x_b, x_h_ref=None, usv_heard=True,
+                     d_h=None, d_v=None):
+        """(3) and (2) from the states at ``start``; d_h, d_v: the disturbance θ (or {})."""
+        plan_h = self.outer_h.solve(start, x0=x_h0, x_other=x_b, **(d_h or {}))
         # d̄ from the current reference (line 9), or from the new plan when there is none yet.
         theta_v = vertical_theta(self.config, x_v0, plan_h.x if x_h_ref is None else x_h_ref, x_b,
-                                 self.usv_plan.received > 0)
-        return plan_h, self.outer_v.solve(start, **theta_v)
+                                 usv_heard)
+        return plan_h, self.outer_v.solve(start, **theta_v, **(d_v or {}))
 
     def step(self, step: int, measured: UAVMeasurement, inbox: list) -> StepOutput:
         self.usv_plan.update(inbox)
+        self.disturbance.update({"h": measured.x_h, "v": measured.x_v})
+        d_h, d_v = self.disturbance.theta("h"), self.disturbance.theta("v")
+        heard = self.usv_plan.received > 0
         outbox, info = [], {}
         if step % self.c == 0:
             if self.ref_h is None:
                 x_b = self.usv_plan.predict(step, self.N + 1)
-                self.ref_h, self.ref_v = self._solve_outer(step, measured.x_h, measured.x_v, x_b)
+                self.ref_h, self.ref_v = self._solve_outer(step, measured.x_h, measured.x_v, x_b,
+                                                           None, heard, d_h, d_v)
             else:
                 result = self.outer.collect(step)
                 if result is not None:
@@ -64,23 +72,28 @@ class CascadeUAV:
                                              sent_step=step))
             info = {"plan_start": self.ref_h.start_step,
                     "plan_xyz": plan_points(self.ref_h.x, self.ref_v.x)}
-        inner_h = track(self.inner_h, step, measured.x_h, self.ref_h, self.N_in)
+        inner_h = track(self.inner_h, step, measured.x_h, self.ref_h, self.N_in, **d_h)
         # d̄ of the inner vertical problem: the inner horizontal plan against the newest USV
         # plan, so the safety region holds even where the outer reference is out of date.
         d_in = distances_to_plan_with(
             horizontal_distances(inner_h.x, self.usv_plan.predict(step, self.N_in + 1)),
-            self.usv_plan.received > 0, self.config.safety)
-        inner_v = track(self.inner_v, step, measured.x_v, self.ref_v, self.N_in, d=d_in)
+            heard, self.config.safety)
+        inner_v = track(self.inner_v, step, measured.x_v, self.ref_v, self.N_in, d=d_in, **d_v)
         if step % self.c == 0:
             start = step + self.c
             self.outer.submit(start, start, inner_h.x[self.c], inner_v.x[self.c],
                               self.usv_plan.predict(start, self.N + 1),
                               shift_trajectory(self.ref_h.x, start - self.ref_h.start_step,
-                                               self.N + 1))
+                                               self.N + 1), heard, d_h, d_v)
         a, w_cmd = inner_h.u[0], inner_v.u[0, 0]
         attitude = attitude_commands(a, w_cmd, measured.x_v[1], self.config.uav.vertical)
-        return StepOutput(np.array([a[0], a[1], w_cmd]), outbox, attitude, info,
+        return StepOutput(np.array([a[0], a[1], w_cmd]), outbox, attitude,
+                          info | self.disturbance.info(),
                           self.inner_h.exhausted or self.inner_v.exhausted)
+
+    def applied(self, command: np.ndarray) -> None:
+        """The command the vehicle applied over this step (for the disturbance estimate)."""
+        self.disturbance.applied(command)
 
     def assume_other_state(self, state: np.ndarray) -> None:
         self.usv_plan.assume(state)
@@ -109,25 +122,34 @@ class CascadeUSV:
         self.v_des = desired_velocity(config)
         self.outer = OuterLoop(self._solve_outer, self.c, config.sample_time, realtime)
         self.ref: Plan | None = None
+        self.disturbance = OwnDisturbance(config, ("b",))
 
-    def _solve_outer(self, start: int, x0, x_h):
-        return self.outer_b.solve(start, x0=x0, x_other=x_h, v_des=self.v_des)
+    def _solve_outer(self, start: int, x0, x_h, d_b=None):
+        return self.outer_b.solve(start, x0=x0, x_other=x_h, v_des=self.v_des, **(d_b or {}))
 
     def step(self, step: int, measured: np.ndarray, inbox: list) -> StepOutput:
         self.uav_plan.update(inbox)
+        self.disturbance.update({"b": measured})
+        d_b = self.disturbance.theta("b")
         outbox = []
         if step % self.c == 0:
             if self.ref is None:
-                self.ref = self._solve_outer(step, measured, self.uav_plan.predict(step, self.N + 1))
+                self.ref = self._solve_outer(step, measured, self.uav_plan.predict(step, self.N + 1),
+                                             d_b)
             else:
                 self.ref = self.outer.collect(step) or self.ref
             outbox.append(TrajectoryMessage("usv", self.ref.start_step, self.ref.x.copy(),
                                              sent_step=step))
-        inner = track(self.inner_b, step, measured, self.ref, self.N_in)
+        inner = track(self.inner_b, step, measured, self.ref, self.N_in, **d_b)
         if step % self.c == 0:
             start = step + self.c
-            self.outer.submit(start, start, inner.x[self.c], self.uav_plan.predict(start, self.N + 1))
-        return StepOutput(inner.u[0].copy(), outbox, no_plan=self.inner_b.exhausted)
+            self.outer.submit(start, start, inner.x[self.c], self.uav_plan.predict(start, self.N + 1),
+                              d_b)
+        return StepOutput(inner.u[0].copy(), outbox, info=self.disturbance.info(),
+                          no_plan=self.inner_b.exhausted)
+
+    def applied(self, command: np.ndarray) -> None:
+        self.disturbance.applied(command)
 
     def assume_other_state(self, state: np.ndarray) -> None:
         self.uav_plan.assume(state)

@@ -18,6 +18,7 @@ from ..safety import distances_to_plan_with, landing_allowed
 from .base import SolverFactory, StepOutput, UAVMeasurement
 from .commands import attitude_commands, horizontal_distances
 from .distributed import desired_velocity
+from .disturbance import OwnDisturbance
 from .messages import InputMessage, StateMessage
 from .planner import Planner
 
@@ -40,6 +41,14 @@ class CentralizedUAV:
         self.inputs_sent: dict[int, np.ndarray] = {}
         """u_b sent for each step at which the USV applies it."""
         self.v_des = desired_velocity(config)
+        self.disturbance = OwnDisturbance(config, ("h", "v"))
+
+    def _horizontal_disturbance(self) -> dict:
+        """θ ``disturbance`` of (1): the UAV's d̂_h and, unestimated here, 0 for the USV."""
+        theta = self.disturbance.theta("h")
+        if theta:
+            theta["disturbance"] = np.concatenate([theta["disturbance"], np.zeros(2)])
+        return theta
 
     def predicted_usv_state(self, step: int) -> np.ndarray:
         """x̂_b[step]: the last received state moved on with the inputs sent since."""
@@ -57,19 +66,26 @@ class CentralizedUAV:
                 self.usv_state, self.usv_state_step = newest.state, newest.step
                 self.usv_heard = True
                 self.inputs_sent = {k: u for k, u in self.inputs_sent.items() if k >= newest.step}
+        self.disturbance.update({"h": measured.x_h, "v": measured.x_v})
         plan = self.horizontal.solve(step, x0_h=measured.x_h,
-                                     x0_b=self.predicted_usv_state(step), v_des=self.v_des)
+                                     x0_b=self.predicted_usv_state(step), v_des=self.v_des,
+                                     **self._horizontal_disturbance())
         d = distances_to_plan_with(horizontal_distances(plan.x, plan.extra["x_b"]),
                                    self.usv_heard, self.config.safety)
         b = landing_allowed(d, self.config.safety)
-        vertical = self.vertical.solve(step, x0=measured.x_v, d=d, b=b)
+        vertical = self.vertical.solve(step, x0=measured.x_v, d=d, b=b,
+                                       **self.disturbance.theta("v"))
         a, w_cmd = plan.u[0], vertical.u[0, 0]
         attitude = attitude_commands(a, w_cmd, measured.x_v[1], self.config.uav.vertical)
         u_b = plan.extra["u_b"][1]
         self.inputs_sent[step + 1] = u_b
         return StepOutput(np.array([a[0], a[1], w_cmd]), [InputMessage("uav", step + 1, u_b)],
-                          attitude, {"d": d, "b": b},
+                          attitude, {"d": d, "b": b, **self.disturbance.info()},
                           self.horizontal.exhausted or self.vertical.exhausted)
+
+    def applied(self, command: np.ndarray) -> None:
+        """The command the vehicle applied over this step (for the disturbance estimate)."""
+        self.disturbance.applied(command)
 
     def assume_other_state(self, state: np.ndarray) -> None:
         """x_b at step 0 until the USV's first state message."""
@@ -99,6 +115,9 @@ class CentralizedUSV:
 
     def assume_other_state(self, state: np.ndarray) -> None:
         """Nothing to assume: the USV applies the UAV's inputs and sends its own state."""
+
+    def applied(self, command: np.ndarray) -> None:
+        """Nothing to estimate: the UAV plans the USV's inputs."""
 
     def counters(self) -> dict:
         return {"qp_failures": 0}

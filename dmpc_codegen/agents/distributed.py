@@ -8,6 +8,7 @@ from ..config import Config
 from ..safety import distances_to_plan_with, landing_allowed
 from .base import SolverFactory, StepOutput, UAVMeasurement
 from .commands import attitude_commands, horizontal_distances, plan_points
+from .disturbance import OwnDisturbance
 from .messages import TrajectoryMessage
 from .planner import Planner
 from .relaxation import RelaxedOtherPlan
@@ -38,21 +39,29 @@ class DistributedUAV:
         self.horizontal = Planner(solvers("distributed_uav", self.N))
         self.vertical = Planner(solvers("vertical", self.N))
         self.usv_plan = RelaxedOtherPlan(config.initial.x_b(), config.plan_relaxation)
+        self.disturbance = OwnDisturbance(config, ("h", "v"))
 
     def step(self, step: int, measured: UAVMeasurement, inbox: list) -> StepOutput:
         self.usv_plan.update(inbox)
+        self.disturbance.update({"h": measured.x_h, "v": measured.x_v})
         x_b = self.usv_plan.predict(step, self.N + 1)
-        plan = self.horizontal.solve(step, x0=measured.x_h, x_other=x_b)
+        plan = self.horizontal.solve(step, x0=measured.x_h, x_other=x_b,
+                                     **self.disturbance.theta("h"))
         theta_v = vertical_theta(self.config, measured.x_v, plan.x, x_b,
                                  self.usv_plan.received > 0)
-        vertical = self.vertical.solve(step, **theta_v)
+        vertical = self.vertical.solve(step, **theta_v, **self.disturbance.theta("v"))
         a, w_cmd = plan.u[0], vertical.u[0, 0]
         attitude = attitude_commands(a, w_cmd, measured.x_v[1], self.config.uav.vertical)
         outbox = [TrajectoryMessage("uav", step, plan.x.copy())]
         return StepOutput(np.array([a[0], a[1], w_cmd]), outbox, attitude,
                           {"d": theta_v["d"], "b": theta_v["b"], "plan_start": step,
-                           "plan_xyz": plan_points(plan.x, vertical.x)},
+                           "plan_xyz": plan_points(plan.x, vertical.x),
+                           **self.disturbance.info()},
                           self.horizontal.exhausted or self.vertical.exhausted)
+
+    def applied(self, command: np.ndarray) -> None:
+        """The command the vehicle applied over this step (for the disturbance estimate)."""
+        self.disturbance.applied(command)
 
     def assume_other_state(self, state: np.ndarray) -> None:
         self.usv_plan.assume(state)
@@ -74,13 +83,19 @@ class DistributedUSV:
         self.horizontal = Planner(solvers("distributed_usv", self.N))
         self.uav_plan = RelaxedOtherPlan(config.initial.x_h(), config.plan_relaxation)
         self.v_des = desired_velocity(config)
+        self.disturbance = OwnDisturbance(config, ("b",))
 
     def step(self, step: int, measured: np.ndarray, inbox: list) -> StepOutput:
         self.uav_plan.update(inbox)
+        self.disturbance.update({"b": measured})
         x_h = self.uav_plan.predict(step, self.N + 1)
-        plan = self.horizontal.solve(step, x0=measured, x_other=x_h, v_des=self.v_des)
+        plan = self.horizontal.solve(step, x0=measured, x_other=x_h, v_des=self.v_des,
+                                     **self.disturbance.theta("b"))
         return StepOutput(plan.u[0].copy(), [TrajectoryMessage("usv", step, plan.x.copy())],
-                          no_plan=self.horizontal.exhausted)
+                          info=self.disturbance.info(), no_plan=self.horizontal.exhausted)
+
+    def applied(self, command: np.ndarray) -> None:
+        self.disturbance.applied(command)
 
     def assume_other_state(self, state: np.ndarray) -> None:
         self.uav_plan.assume(state)

@@ -66,7 +66,10 @@ class StaleGuard:
         if not self.stale(step, last_contact_step):
             return out, False
         self.active_steps += 1
-        plan = self.vertical.solve(step, x0=measured.x_v, d=self.d, b=self.b)
+        # The agent's vertical disturbance estimate, when it keeps one (estimation.disturbance).
+        disturbance = ({"disturbance": out.info["disturbance_v"]}
+                       if "disturbance_v" in out.info else {})
+        plan = self.vertical.solve(step, x0=measured.x_v, d=self.d, b=self.b, **disturbance)
         command = np.array(out.command, dtype=float)
         command[2] = plan.u[0, 0]
         attitude = attitude_commands(command[:2], command[2], measured.x_v[1],

@@ -19,9 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from ..config import Config
-from ..models import (LinearModel, VELOCITY_STATES, disturbance_matrix, uav_horizontal,
-                      uav_vertical, usv)
+from ..models import LinearModel, VELOCITY_STATES, disturbance_matrix
 
 MODEL_SIGMA_MPS2 = 0.5
 """σ (m/s²) of the white acceleration the observer allows for what the linear model misses
@@ -65,10 +63,15 @@ def observer_model(model: LinearModel, disturbance_sigma: float) -> ObserverMode
 class DisturbanceObserver:
     """d̂ of one controller model ('h', 'b' or 'v') from measured states and applied inputs."""
 
-    def __init__(self, model: LinearModel, disturbance_sigma: float, initial: np.ndarray):
+    def __init__(self, model: LinearModel, disturbance_sigma: float,
+                 initial: np.ndarray | None = None):
+        """``initial``: x̂ to start from; None starts from the first measured state."""
         self.model = observer_model(model, disturbance_sigma)
-        self.xi = np.concatenate([np.asarray(initial, float),
-                                  np.zeros(len(VELOCITY_STATES[model.name]))])
+        nd = len(VELOCITY_STATES[model.name])
+        self.xi = np.zeros(model.nx + nd)
+        self._started = initial is not None
+        if initial is not None:
+            self.xi[:model.nx] = initial
         self._applied: np.ndarray | None = None
 
     @property
@@ -80,6 +83,8 @@ class DisturbanceObserver:
         """Correct with this step's measured state (after predicting with the last applied
         command, if any) and return d̂."""
         m = self.model
+        if not self._started:
+            self.xi[:m.nx], self._started = measured, True
         if self._applied is not None:
             self.xi = m.phi @ self.xi + m.gamma @ self._applied
             self._applied = None
@@ -90,15 +95,3 @@ class DisturbanceObserver:
     def applied(self, command: np.ndarray) -> None:
         """The command the vehicle really applied over this step (the hold, when it held)."""
         self._applied = np.asarray(command, float).copy()
-
-
-def uav_observers(config: Config, x_h0: np.ndarray, x_v0: np.ndarray):
-    """(horizontal, vertical) observers of the UAV's models."""
-    sigma = config.estimation.disturbance_sigma_mps2
-    return (DisturbanceObserver(uav_horizontal(config), sigma, x_h0),
-            DisturbanceObserver(uav_vertical(config), sigma, x_v0))
-
-
-def usv_observer(config: Config, x_b0: np.ndarray) -> DisturbanceObserver:
-    """The observer of the USV's model (current, wave drift)."""
-    return DisturbanceObserver(usv(config), config.estimation.disturbance_sigma_mps2, x_b0)

@@ -99,6 +99,8 @@ class ClosedLoop:
         out_usv = self.usv_agent.step(k, usv_measured, self.up.receive(k))
         row["usv_ms"] = (time.perf_counter() - start) * 1e3
         uav_command, usv_command = self._applied(out_uav), self._applied(out_usv, usv=True)
+        self.uav_agent.applied(uav_command)
+        self.usv_agent.applied(usv_command)
         row.update(uav_command_fields(uav_command, out_uav.attitude))
         row.update(usv_command_fields(usv_command))
         self.plans.record("uav", k, out_uav.outbox, out_uav.info)
