@@ -11,6 +11,7 @@ from pydantic import Field, ValidationError, model_validator
 
 from ..errors import ConfigError
 from .fields import MAX_STEPS, ConfigModel, Horizon, Range, RuleError
+from .estimation import EstimationParams
 from .loader import load_data
 from .messages import config_error
 from .overrides import apply_overrides
@@ -69,6 +70,8 @@ class Config(ConfigModel):
     """Communication link."""
     world: WorldParams = Field(default_factory=WorldParams)
     """Physics of the simulated world."""
+    estimation: EstimationParams = Field(default_factory=EstimationParams)
+    """Disturbance estimation (offset-free MPC); off by default."""
 
     @model_validator(mode="after")
     def _horizons_fit_together(self) -> Config:
@@ -166,7 +169,8 @@ def guard_message(config: Config, algorithm: str, given: int) -> str:
 
 
 # Sections that change the QPs; the scenario (initial states, comms, ...) does not.
-PROBLEM_SECTIONS = ("sample_time", "uav", "usv", "cost", "inner", "safety", "solver")
+PROBLEM_SECTIONS = ("sample_time", "uav", "usv", "cost", "inner", "safety", "solver",
+                    "estimation")
 
 
 def config_hash(config: Config) -> str:
