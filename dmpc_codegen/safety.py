@@ -50,9 +50,7 @@ def landing_allowed(d, safety: SafetyParams):
     return (np.asarray(d) < safety.d_s).astype(float)
 
 
-def distances_to_plan_with(d, usv_heard: bool, safety: SafetyParams):
-    """d̄ as problems (2) and (4) take it: with ``safety.require_usv_plan`` and nothing heard
-    from the USV yet, at least d_s everywhere (no descent on an assumed boat), else d̄."""
-    if usv_heard or not safety.require_usv_plan:
-        return d
-    return np.maximum(d, safety.d_s)
+def distances_to_plan_with(d, may_descend: bool, safety: SafetyParams):
+    """d̄ as problems (2) and (4) take it: at least d_s everywhere when the UAV may not
+    descend (nothing heard from the USV yet, wind over the limit), else d̄ itself."""
+    return d if may_descend else np.maximum(d, safety.d_s)

@@ -151,3 +151,25 @@ def _hover_offset(config, steps=300) -> float:
 def test_offset_free_control_tracks_under_a_constant_disturbance_without_offset():
     assert _hover_offset(PAPER) > 0.2  # the paper's model settles off target
     assert _hover_offset(ON) < 5e-3
+
+
+def test_wind_limit_needs_the_disturbance_estimate():
+    from dmpc_codegen.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"^safety\.max_wind_mps: needs estimation\.disturbance: on"):
+        PAPER.with_overrides({"safety.max_wind_mps": 8.0})
+
+
+@pytest.mark.parametrize("wind,lands", [(3.0, True), (10.0, False)])
+def test_uav_holds_at_h_s_while_the_estimated_wind_exceeds_the_limit(wind, lands):
+    from dmpc_codegen.sim.simulator import simulate
+
+    config = load_config("configs/scenarios/nominal.yaml").with_overrides({
+        "horizon": 40, "duration_s": 15.0, "world.wind.mean_mps": [wind * 0.6, wind * 0.8],
+        "estimation.disturbance": "on", "safety.max_wind_mps": 6.0})
+    result = simulate(config, "distributed")
+    assert result.summary["landed"] is lands
+    assert result.summary["safety_violation_steps"] == 0
+    if not lands:  # it held up high once the estimate had converged (well within 3 s)
+        late = [r["uav_h"] for r in result.rows if r["t"] > 3.0]
+        assert min(late) >= config.safety.h_s - 0.3

@@ -10,7 +10,7 @@ from ..safety import distances_to_plan_with
 from .base import SolverFactory, StepOutput, UAVMeasurement
 from .commands import horizontal_distances, plan_points
 from .distributed import desired_velocity, vertical_theta
-from .disturbance import OwnDisturbance
+from .disturbance import OwnDisturbance, may_descend
 from .messages import TrajectoryMessage, shift_trajectory
 from .outer_loop import OuterLoop
 from .planner import Plan, Planner
@@ -45,26 +45,26 @@ class CascadeUAV:
         self.ref_v: Plan | None = None
         self.disturbance = OwnDisturbance(config, ("h", "v"))
 
-    def _solve_outer(self, start: int, x_h0, x_v0, x_b, x_h_ref=None, usv_heard=True,
+    def _solve_outer(self, start: int, x_h0, x_v0, x_b, x_h_ref=None, descend=True,
                      d_h=None, d_v=None):
         """(3) and (2) from the states at ``start``; d_h, d_v: the disturbance θ (or {})."""
         plan_h = self.outer_h.solve(start, x0=x_h0, x_other=x_b, **(d_h or {}))
         # d̄ from the current reference (line 9), or from the new plan when there is none yet.
         theta_v = vertical_theta(self.config, x_v0, plan_h.x if x_h_ref is None else x_h_ref, x_b,
-                                 usv_heard)
+                                 descend)
         return plan_h, self.outer_v.solve(start, **theta_v, **(d_v or {}))
 
     def step(self, step: int, measured: UAVMeasurement, inbox: list) -> StepOutput:
         self.usv_plan.update(inbox)
         self.disturbance.update({"h": measured.x_h, "v": measured.x_v})
         d_h, d_v = self.disturbance.theta("h"), self.disturbance.theta("v")
-        heard = self.usv_plan.received > 0
+        descend = may_descend(self.config, self.usv_plan.received > 0, self.disturbance)
         outbox, info = [], {}
         if step % self.c == 0:
             if self.ref_h is None:
                 x_b = self.usv_plan.predict(step, self.N + 1)
                 self.ref_h, self.ref_v = self._solve_outer(step, measured.x_h, measured.x_v, x_b,
-                                                           None, heard, d_h, d_v)
+                                                           None, descend, d_h, d_v)
             else:
                 result = self.outer.collect(step)
                 if result is not None:
@@ -78,14 +78,14 @@ class CascadeUAV:
         # plan, so the safety region holds even where the outer reference is out of date.
         d_in = distances_to_plan_with(
             horizontal_distances(inner_h.x, self.usv_plan.predict(step, self.N_in + 1)),
-            heard, self.config.safety)
+            descend, self.config.safety)
         inner_v = track(self.inner_v, step, measured.x_v, self.ref_v, self.N_in, d=d_in, **d_v)
         if step % self.c == 0:
             start = step + self.c
             self.outer.submit(start, start, inner_h.x[self.c], inner_v.x[self.c],
                               self.usv_plan.predict(start, self.N + 1),
                               shift_trajectory(self.ref_h.x, start - self.ref_h.start_step,
-                                               self.N + 1), heard, d_h, d_v)
+                                               self.N + 1), descend, d_h, d_v)
         a, w_cmd = inner_h.u[0], inner_v.u[0, 0]
         attitude = attitude_commands(a, w_cmd, measured.x_v[1], self.config.uav.vertical)
         return StepOutput(np.array([a[0], a[1], w_cmd]), outbox, attitude,

@@ -18,7 +18,7 @@ from ..safety import distances_to_plan_with, landing_allowed
 from .base import SolverFactory, StepOutput, UAVMeasurement
 from .commands import horizontal_distances
 from .distributed import desired_velocity
-from .disturbance import OwnDisturbance
+from .disturbance import OwnDisturbance, may_descend
 from .messages import InputMessage, StateMessage
 from .planner import Planner
 
@@ -71,7 +71,8 @@ class CentralizedUAV:
                                      x0_b=self.predicted_usv_state(step), v_des=self.v_des,
                                      **self._horizontal_disturbance())
         d = distances_to_plan_with(horizontal_distances(plan.x, plan.extra["x_b"]),
-                                   self.usv_heard, self.config.safety)
+                                   may_descend(self.config, self.usv_heard, self.disturbance),
+                                   self.config.safety)
         b = landing_allowed(d, self.config.safety)
         vertical = self.vertical.solve(step, x0=measured.x_v, d=d, b=b,
                                        **self.disturbance.theta("v"))

@@ -9,7 +9,7 @@ from ..models import attitude_commands
 from ..safety import distances_to_plan_with, landing_allowed
 from .base import SolverFactory, StepOutput, UAVMeasurement
 from .commands import horizontal_distances, plan_points
-from .disturbance import OwnDisturbance
+from .disturbance import OwnDisturbance, may_descend
 from .messages import TrajectoryMessage
 from .planner import Planner
 from .relaxation import RelaxedOtherPlan
@@ -21,10 +21,10 @@ def desired_velocity(config: Config) -> np.ndarray:
 
 
 def vertical_theta(config: Config, x_v: np.ndarray, x_h: np.ndarray, x_b: np.ndarray,
-                   usv_heard: bool = True) -> dict:
+                   descend: bool = True) -> dict:
     """θ of problem (2): d̄ and b̄ from the UAV plan x̄_h and the USV prediction x̂_b
-    (``usv_heard``: x̂_b comes from a plan the USV sent, not from its assumed start)."""
-    d = distances_to_plan_with(horizontal_distances(x_h, x_b), usv_heard, config.safety)
+    (``descend``: see :func:`~.disturbance.may_descend`; False plans with d̄ ≥ d_s)."""
+    d = distances_to_plan_with(horizontal_distances(x_h, x_b), descend, config.safety)
     return {"x0": x_v, "d": d, "b": landing_allowed(d, config.safety)}
 
 
@@ -49,7 +49,8 @@ class DistributedUAV:
         plan = self.horizontal.solve(step, x0=measured.x_h, x_other=x_b,
                                      **self.disturbance.theta("h"))
         theta_v = vertical_theta(self.config, measured.x_v, plan.x, x_b,
-                                 self.usv_plan.received > 0)
+                                 may_descend(self.config, self.usv_plan.received > 0,
+                                             self.disturbance))
         vertical = self.vertical.solve(step, **theta_v, **self.disturbance.theta("v"))
         a, w_cmd = plan.u[0], vertical.u[0, 0]
         attitude = attitude_commands(a, w_cmd, measured.x_v[1], self.config.uav.vertical)

@@ -48,3 +48,20 @@ class OwnDisturbance:
     def info(self) -> dict:
         """Per-step diagnostics: d̂ per model (empty when off)."""
         return {f"disturbance_{n}": v.copy() for n, v in self.value.items()} if self.on else {}
+
+    def wind_speed(self, config: Config) -> float:
+        """|ŵ| (m/s): the wind that explains d̂_h through the UAV's drag, d̂ = k_d ŵ (0 when
+        off)."""
+        if not self.on or "h" not in self.value:
+            return 0.0
+        return float(np.hypot(*(self.value["h"] / np.asarray(config.uav.drag, dtype=float))))
+
+
+def may_descend(config: Config, usv_heard: bool, disturbance: OwnDisturbance) -> bool:
+    """Whether problems (2) and (4) may plan a descent: the USV has been heard when
+    ``safety.require_usv_plan`` asks for it, and the estimated wind is within
+    ``safety.max_wind_mps``."""
+    safety = config.safety
+    if safety.require_usv_plan and not usv_heard:
+        return False
+    return safety.max_wind_mps is None or disturbance.wind_speed(config) <= safety.max_wind_mps

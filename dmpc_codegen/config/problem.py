@@ -84,6 +84,11 @@ class SafetyParams(ConfigModel):
     """true: until the UAV holds a plan (centralized: a state) that the USV sent in this
     session, problems (2) and (4) plan with d̄ ≥ d_s — the UAV holds at or climbs to h_s
     instead of descending on the USV's assumed start state; false: the paper's algorithms."""
+    max_wind_mps: Annotated[float, Range(gt=0, le=100.0)] | None = None
+    """Operating limit: while the UAV's estimated wind (|d̂_h| / k_d, needs
+    ``estimation.disturbance: on``) exceeds this (m/s), problems (2) and (4) plan with
+    d̄ ≥ d_s — the UAV holds at h_s instead of starting or continuing its final descent;
+    null: no limit."""
 
     @model_validator(mode="after")
     def _landing_disc_inside_descent_disc(self) -> SafetyParams:

@@ -103,6 +103,15 @@ class Config(ConfigModel):
         return self
 
     @model_validator(mode="after")
+    def _wind_limit_has_an_estimate(self) -> Config:
+        if self.safety.max_wind_mps is not None and self.estimation.disturbance != "on":
+            # The limit is checked against the estimated wind; without one it would never act.
+            raise RuleError("safety.max_wind_mps", "needs estimation.disturbance: on (the "
+                            "wind is estimated from the disturbance), got estimation."
+                            f"disturbance: {self.estimation.disturbance}")
+        return self
+
+    @model_validator(mode="after")
     def _world_fits_the_sample_period(self) -> Config:
         rule = world_rule(self.world, self.uav, self.sample_time)
         if rule is not None:
