@@ -238,6 +238,20 @@ def test_H3_a_restarted_usv_finds_the_uav_in_another_session():
         _handshake("usv", _Link("usv", start, deque()), 0x4444).run()
 
 
+@pytest.mark.parametrize("other", [{"world": {"seed": 5}}, {"seed": 5}])
+def test_a_peer_flying_another_world_seed_is_told_the_world_differs(other):
+    """Both agents must see one sea: a world seed (world.seed, or seed when it is null) is
+    in the digest, so the message names the world and its seed among what differs."""
+    theirs = config_from_dict({**CONFIG.to_dict(), **other})
+    assert config_digest(theirs, "distributed") != config_digest(CONFIG, "distributed")
+    hello = Encoder("usv").control(Hello(config_digest(theirs, "distributed"), "distributed", 7,
+                                         (0.0,) * 4))
+    uav = _handshake("uav", _Link("uav", deque([(0.0, hello)]), deque()), 0x1111)
+    with pytest.raises(HandshakeError, match="^config differs: .*the world — its settings or "
+                                             "its seed, world.seed or seed when world.seed"):
+        uav.run()
+
+
 def test_L15_the_agent_that_sees_another_config_tells_its_peer():
     to_usv = deque()
     other = config_from_dict({"horizon": 30, "outer_horizon": 20, "inner_horizon": 10})

@@ -70,7 +70,10 @@ class HandshakeOptions:
 
 
 _DIFFERS = {"config_differs": "config differs: the {peer} agent runs another configuration "
-                              "(vehicles, costs, safety, horizons or initial states differ)",
+                              "(one of: horizons and sample time, vehicles, costs, inner loop, "
+                              "safety, solver, initial states, or the world — its settings or "
+                              "its seed, world.seed or seed when world.seed is null); comms, "
+                              "duration_s and seed alone may differ",
             "algorithm_differs": "algorithm differs: the {peer} agent runs another algorithm"}
 
 
