@@ -7,12 +7,14 @@ import itertools
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
@@ -500,8 +502,19 @@ def test_replay_reproduces_the_recorded_summary_and_report_lists_it(tmp_path):
                 "messages_lost", "touchdown_distance_m"):
         assert summary[key] == row[key], key
     report = write_report(runner.open_campaign(tmp_path / "out")).read_text()
-    assert "campaign replay" in report and "## Paired comparison" in report
-    assert (tmp_path / "out" / "plots" / "distributions.png").stat().st_size > 0
+    assert "## Paired comparison" in report
+    for algorithm in ("distributed", "cascade"):  # the table's rates, from the rows
+        runs = [r for r in recorded.values() if r["algorithm"] == algorithm]
+        landed = sum(bool(r["landed"]) for r in runs)
+        unsafe = sum(r["safety_violation_steps"] > 0 for r in runs)
+        assert f"| {algorithm} | 2 | {wilson(landed, 2)} | {wilson(unsafe, 2)} | 0 |" in report
+    for run in recorded:
+        assert f"`dmpc-codegen campaign replay {tmp_path / 'out'} {run}`" in report
+    plots = re.findall(r"\]\((plots/[^)]+\.png)\)", report)
+    assert plots[-1] == "plots/distributions.png" and len(plots) == 5  # + one per drawn column
+    for plot in plots:  # every linked figure is a real image with something drawn in it
+        image = plt.imread(tmp_path / "out" / plot)
+        assert image.ndim == 3 and len(np.unique(image.reshape(-1, image.shape[2]), axis=0)) > 2
 
 
 def _sigint_default() -> None:
