@@ -186,7 +186,7 @@ def compact(out_dir: Path, spec: CampaignSpec) -> pa.Table:
     schema = table_schema(spec, metrics)
     columns = {f.name: [_cell(r.get(f.name), f.type) for r in records] for f in schema}
     table = pa.Table.from_pydict(columns, schema=schema)
-    tmp = out_dir / (RESULTS + ".tmp")
+    tmp = out_dir / f"{RESULTS}.{os.getpid()}.tmp"  # report may rebuild while a run compacts
     pq.write_table(table, tmp)
     os.replace(tmp, out_dir / RESULTS)
     return table
