@@ -23,7 +23,7 @@ from .. import __version__
 from ..backends import backend as backend_named
 from ..config import Config, config_from_dict, load_config
 from ..errors import DmpcError
-from .draws import Progress, RunTask, Tasks, validate_draws
+from .draws import Progress, RunTask, Tasks, check_compared, validate_draws
 from .spec import CampaignSpec, SpecError, load_spec, parse_spec
 from .store import compact, read_runs, write_record
 from .solvers import (SOLVERS_DIR, SolverPlace, SolverSet, generate_sets, set_folders,
@@ -104,6 +104,7 @@ def _load(spec_path: str | Path, limit: int | None, progress: Progress
           ) -> tuple[CampaignSpec, Path, Config, Tasks]:
     spec, base_path = load_spec(spec_path)
     base = load_config(base_path)
+    check_compared(base, spec)
     tasks = Tasks(spec)[:limit]
     validate_draws(base, tasks, progress)
     return spec, base_path, base, tasks
@@ -142,7 +143,9 @@ def _record_campaign(out_dir: Path, spec: CampaignSpec, base: Config, resume: bo
             raise SpecError(f"{out_dir}: holds a campaign already; pass --resume to finish it "
                             "or choose another --out")
         flown = _read_meta(path)
-        if flown["spec"] != meta["spec"]:
+        # Compared as parsed: a folder recorded before a spec key existed (its record
+        # lacks the key's default) is still the same spec.
+        if _spec_of(flown, path) != spec:
             raise SpecError(f"{out_dir}: was started from a different spec; --resume needs the "
                             "same one")
         if flown.get("base_digest", base_digest(flown["base_config"])) != meta["base_digest"]:
@@ -155,6 +158,13 @@ def _record_campaign(out_dir: Path, spec: CampaignSpec, base: Config, resume: bo
     tmp = path.with_suffix(".tmp")
     tmp.write_text(json.dumps(meta, indent=1) + "\n")  # the spec's key order: the columns'
     os.replace(tmp, path)
+
+
+def _spec_of(meta: dict, path: Path) -> CampaignSpec:
+    try:
+        return parse_spec(meta["spec"], str(path))
+    except SpecError as exc:
+        raise SpecError(f"{path}: damaged ({exc})") from None
 
 
 def base_digest(base_config: dict) -> str:
@@ -181,8 +191,8 @@ def open_campaign(out_dir: str | Path) -> Campaign:
     if not path.is_file():
         raise SpecError(f"{out_dir}: not a campaign folder (no {CAMPAIGN})")
     meta = _read_meta(path)
+    spec = _spec_of(meta, path)
     try:
-        spec = parse_spec(meta["spec"], str(path))
         base = config_from_dict(meta["base_config"])
     except DmpcError as exc:
         raise SpecError(f"{path}: damaged ({exc})") from None

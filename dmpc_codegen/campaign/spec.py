@@ -11,10 +11,14 @@ A spec is YAML validated like a config (one-line ``key: message`` errors, :class
       comms.dropouts[0].start_s: {uniform: [0.5, 8.0]}
       comms.delay_steps: {choice: [0, 1, 2]}
       comms.loss_probability: {grid: [0.0, 0.1, 0.3]}
+      world.wind.mean_mps: {polar: {speed: [0, 12], direction_deg: [0, 360]}}
+    compare:                               # optional, one key: every draw flown with each
+      estimation.disturbance: [off, on]    # value too, so the values are paired like algorithms
 """
 
 from __future__ import annotations
 
+import json
 import math
 import re
 from pathlib import Path
@@ -82,16 +86,41 @@ class Choice(_Strict):
     choice: list[Any] = Field(min_length=1)
 
 
+class PolarParams(_Strict):
+    speed: list[float] = Field(min_length=2, max_length=2)
+    """[low, high] of the vector's length, drawn uniformly (0 ≤ low ≤ high)."""
+    direction_deg: list[float] = Field(default=[0.0, 360.0], min_length=2, max_length=2)
+    """[low, high] of its direction (deg, counter-clockwise from +x), drawn uniformly."""
+
+    @model_validator(mode="after")
+    def _ordered(self) -> PolarParams:
+        (s0, s1), (d0, d1) = self.speed, self.direction_deg
+        if not all(map(math.isfinite, (s0, s1, d0, d1))) or not 0 <= s0 <= s1 or not d0 <= d1:
+            raise ValueError(f"need finite 0 <= speed low <= high and direction low <= high, "
+                             f"got speed {self.speed} and direction_deg {self.direction_deg}")
+        return self
+
+
+class Polar(_Strict):
+    """``polar: {speed: [low, high], direction_deg: [low, high]}``: a 2-vector
+    [s cos θ, s sin θ] with its length s and direction θ each uniform (a wind or current
+    "0–12 m/s from every direction"; uniform per axis would favour the diagonals)."""
+
+    polar: PolarParams
+
+
 class Grid(_Strict):
     """``grid: [values…]``: every value; the grid keys form a full factorial."""
 
     grid: list[Any] = Field(min_length=1)
 
 
-Distribution = Uniform | Normal | Choice | Grid
+Distribution = Uniform | Normal | Choice | Polar | Grid
 RESERVED = ("algorithm", "seed")
 """Config keys every run's own: ``algorithm`` from ``algorithms:``, ``seed`` from the draw."""
-_KINDS = {"uniform": Uniform, "normal": Normal, "choice": Choice, "grid": Grid}
+_KINDS = {"uniform": Uniform, "normal": Normal, "choice": Choice, "polar": Polar, "grid": Grid}
+LABEL = re.compile(r"[A-Za-z0-9_.+]+")
+"""A compared value that is written like this names its runs (``cascade-on-000017``)."""
 
 
 class CampaignSpec(_Strict):
@@ -107,6 +136,10 @@ class CampaignSpec(_Strict):
     """Campaign seed: draw i's values and run seed derive from it (numpy SeedSequence)."""
     vary: dict[str, Distribution] = Field(default_factory=dict)
     """Config key path (list elements by index: ``comms.dropouts[0].start_s``) ──► distribution."""
+    compare: dict[str, list[Any]] = Field(default_factory=dict)
+    """One config key path ──► its values (at least two, distinct): every draw is flown by
+    every algorithm with each value (same draw values and run seed), so runs are paired
+    across the values as across algorithms; empty: no compared factor."""
 
     @model_validator(mode="before")
     @classmethod
@@ -133,6 +166,45 @@ class CampaignSpec(_Strict):
                              "from the campaign seed:)")
         return self
 
+    @model_validator(mode="after")
+    def _compared_key(self) -> CampaignSpec:
+        if len(self.compare) > 1:
+            raise ValueError(f"compare: one key only (a paired factor), got {list(self.compare)}")
+        for key, values in self.compare.items():
+            if re.split(r"[.\[]", key)[0] in RESERVED:
+                raise ValueError(f"compare: {key} cannot be compared: the campaign sets "
+                                 "algorithm (list them in algorithms:) and seed")
+            overlap = [v for v in self.vary if _nested(v, key) or _nested(key, v)]
+            if overlap:
+                raise ValueError(f"compare: {key} is also varied ({overlap[0]}); a key is "
+                                 "either drawn or compared")
+            shown = [_json(v) for v in values]
+            if len(values) < 2 or len(set(shown)) != len(shown):
+                raise ValueError(f"compare.{key}: needs at least two distinct values, got "
+                                 f"{values}")
+        return self
+
+    @property
+    def compared_key(self) -> str | None:
+        """The compared config key, or None."""
+        return next(iter(self.compare), None)
+
+    @property
+    def compared_values(self) -> list[Any]:
+        """The compared key's values; ``[None]`` (one value, no key) without one."""
+        return self.compare[self.compared_key] if self.compare else [None]
+
+    @property
+    def compared_labels(self) -> list[str]:
+        """How each compared value names its runs: the value itself when it is a plain word or
+        number (``off``, ``on``, ``0.5``), else ``c0``, ``c1``, … by position."""
+        if not self.compare:
+            return [""]
+        labels = [v if isinstance(v, str) else _json(v) for v in self.compared_values]
+        if all(LABEL.fullmatch(label) for label in labels) and len(set(labels)) == len(labels):
+            return labels
+        return [f"c{j}" for j in range(len(labels))]
+
     @property
     def grid_keys(self) -> list[str]:
         return [key for key, dist in self.vary.items() if isinstance(dist, Grid)]
@@ -140,6 +212,16 @@ class CampaignSpec(_Strict):
     @property
     def cells(self) -> int:
         return math.prod(len(self.vary[key].grid) for key in self.grid_keys)
+
+
+def _nested(inner: str, outer: str) -> bool:
+    """Whether key path ``inner`` is ``outer`` or inside it (``world.sea.current_mps`` in
+    ``world.sea``)."""
+    return inner == outer or (inner.startswith(outer) and inner[len(outer)] in ".[")
+
+
+def _json(value: Any) -> str:
+    return json.dumps(value, sort_keys=True)
 
 
 def _distribution(key: str, value: Any) -> Any:

@@ -17,8 +17,8 @@ from collections.abc import Callable, Iterable
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from .draws import RunTask
-from .spec import CampaignSpec, Choice, Grid, SpecError, Uniform
+from .draws import RunTask, compared_cell
+from .spec import CampaignSpec, Choice, Grid, Polar, SpecError, Uniform
 
 RUNS_DIR, RESULTS = "runs", "results.parquet"
 
@@ -68,7 +68,21 @@ def drawn_columns(task: RunTask) -> dict[str, Any]:
             columns[key] = json.dumps(value, sort_keys=True)
         else:
             columns[key] = value
-    return columns
+    return {**columns, **task.draw.derived}
+
+
+def compared_columns(task: RunTask) -> dict[str, Any]:
+    """The run's compared value in a column named after the compared key."""
+    return {key: compared_cell(value) for key, value in task.compared.items()}
+
+
+def compared_schema(spec: CampaignSpec) -> list[tuple[str, pa.DataType]]:
+    """The compared key's column: bool, int, float or string; JSON text for vectors."""
+    if not spec.compare:
+        return []
+    key = spec.compared_key
+    fields = _choice_fields(key, spec.compared_values)
+    return fields if [name for name, _ in fields] == [key] else [(key, pa.string())]
 
 
 def drawn_schema(spec: CampaignSpec) -> list[tuple[str, pa.DataType]]:
@@ -78,6 +92,9 @@ def drawn_schema(spec: CampaignSpec) -> list[tuple[str, pa.DataType]]:
             fields += [(f"{key}[{i}]", pa.float64()) for i in range(len(dist.uniform[0]))]
         elif isinstance(dist, (Choice, Grid)):
             fields += _choice_fields(key, dist.choice if isinstance(dist, Choice) else dist.grid)
+        elif isinstance(dist, Polar):
+            fields += [(name, pa.float64()) for name in
+                       (f"{key}[0]", f"{key}[1]", f"{key}.speed", f"{key}.direction_deg")]
         else:
             fields.append((key, pa.float64()))
     return fields
@@ -113,11 +130,13 @@ def _int_type(values: list[int]) -> pa.DataType:
 
 
 def table_schema(spec: CampaignSpec, metric_names: Iterable[str]) -> pa.Schema:
-    """The one schema of a campaign's table: fixed, drawn, then metric columns (sorted)."""
-    taken = {name for name, _ in FIXED} | {name for name, _ in drawn_schema(spec)}
+    """The one schema of a campaign's table: fixed, compared, drawn, then metric columns
+    (sorted)."""
+    inputs = compared_schema(spec) + drawn_schema(spec)
+    taken = {name for name, _ in FIXED} | {name for name, _ in inputs}
     metrics = [(m, METRICS.get(m, pa.float64())) for m in sorted(set(metric_names) - taken)
                if m != "algorithm"]
-    return pa.schema(FIXED + drawn_schema(spec) + metrics)
+    return pa.schema(FIXED + inputs + metrics)
 
 
 def record_path(out_dir: Path, run: str) -> Path:

@@ -17,7 +17,7 @@ from ..config import Config
 from ..sim.simulator import simulate
 from .draws import RunTask, config_for
 from .solvers import SolverPlace, check_solvers
-from .store import drawn_columns, flatten
+from .store import compared_columns, drawn_columns, flatten
 
 
 def resolved_config_hash(config: Config) -> str:
@@ -33,7 +33,7 @@ def run_one(base: Config, task: RunTask, backend: str = "python",
     start = time.perf_counter()
     record = {"run_id": task.run_id, "algorithm": task.algorithm, "draw": task.draw.index,
               "seed": task.draw.seed, "version": __version__, "error": None,
-              "config_hash": None, **drawn_columns(task)}
+              "config_hash": None, **compared_columns(task), **drawn_columns(task)}
     try:
         with threadpool_limits(1):
             config = config_for(base, task)

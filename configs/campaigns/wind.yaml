@@ -1,0 +1,27 @@
+# Landings in wind, current and waves, with and without the offset-free disturbance estimate:
+# mean wind 0–12 m/s from every direction (speed and direction each uniform) with Dryden
+# turbulence none / light / moderate, a surface current 0–1 m/s from every direction, sea
+# states 0–3 as a grid (H_s / T_p as in sea-states.yaml), random RTK-class sensor noise through the Kalman
+# filter and random geometry, on the quadrotor plant; the UAV never descends on an assumed boat
+# (safety.require_usv_plan). Every draw is flown by each algorithm with estimation.disturbance
+# off and on (a paired factor: same draw values, same seed, same world streams).
+# Run: dmpc-codegen campaign run configs/campaigns/wind.yaml --out runs/wind --workers 2
+base: ../scenarios/wind_quadrotor_rtk.yaml
+algorithms: [distributed, cascade]
+runs: 75                 # draws per sea state: 4 × 75 = 300 draws per algorithm and value
+seed: 2027
+compare:
+  estimation.disturbance: ["off", "on"]   # quoted: YAML reads bare off/on as booleans
+vary:
+  world.wind.mean_mps: {polar: {speed: [0.0, 12.0], direction_deg: [0.0, 360.0]}}
+  world.wind.turbulence: {choice: [none, light, moderate]}
+  world.sea:
+    grid:
+      - {significant_wave_height_m: 0.0, peak_period_s: 4.0, direction_deg: 45.0}   # 0: calm
+      - {significant_wave_height_m: 0.1, peak_period_s: 1.4, direction_deg: 45.0}   # 1: rippled
+      - {significant_wave_height_m: 0.3, peak_period_s: 2.3, direction_deg: 45.0}   # 2: wavelets
+      - {significant_wave_height_m: 0.9, peak_period_s: 4.0, direction_deg: 45.0}   # 3: slight
+  world.sea.current_mps: {polar: {speed: [0.0, 1.0], direction_deg: [0.0, 360.0]}}
+  world.sensors.position_sigma_m: {uniform: [[0.005, 0.01], [0.05, 0.08]]}
+  world.sensors.velocity_sigma_mps: {uniform: [0.02, 0.15]}
+  initial.usv.position: {uniform: [[-15.0, -15.0], [15.0, 15.0]]}
