@@ -22,8 +22,8 @@ from click.testing import CliRunner
 from scipy.stats import binomtest
 
 from dmpc_codegen.campaign import runner
-from dmpc_codegen.campaign.draws import (Tasks, config_for, make_draws, make_tasks,
-                                         validate_draws)
+from dmpc_codegen.campaign.draws import (Tasks, check_compared, config_for, make_draws,
+                                         make_tasks, validate_draws)
 from dmpc_codegen.campaign.replay import replay
 from dmpc_codegen.campaign.report import factor_bins, listed_levels, write_report
 from dmpc_codegen.campaign.spec import SpecError, load_spec, parse_spec
@@ -34,6 +34,7 @@ from dmpc_codegen.campaign.worker import run_one
 from dmpc_codegen.cli import main
 from dmpc_codegen.codegen.manifest import qp_fingerprint
 from dmpc_codegen.config import config_hash, load_config
+from dmpc_codegen.errors import ConfigError
 from dmpc_codegen.problems import build_problem
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -243,27 +244,77 @@ def test_lazily_made_tasks_are_the_spawned_draws_in_grid_order():
     assert tasks.find("cascade-000012") is None and tasks.find("x-000001") is None
 
 
-@pytest.mark.parametrize("name", ["paper-comms.yaml", "sea-states.yaml"])
-def test_shipped_campaign_validates_every_draw(name):
+def has_config_key(key: str, value) -> bool:
+    try:
+        load_config().with_overrides({key: value})
+    except ConfigError:
+        return False
+    return True
+
+
+def shipped_spec(name: str):
+    """A shipped spec and its base. sea-states.yaml compares landing.deck, which arrives with
+    the deck predictor: until it does, the spec must be refused naming exactly that key, and
+    its draws are checked without it."""
     spec, base_path = load_spec(ROOT / "configs" / "campaigns" / name)
     base = load_config(base_path)
+    key = spec.compared_key
+    if key == "landing.deck" and not has_config_key(key, "predicted"):
+        with pytest.raises(SpecError, match=r"^compare\.landing\.deck: value 'fixed' makes an "
+                                            r"invalid config on draw 0: landing: unknown key"):
+            check_compared(base, spec)
+        spec = spec.model_copy(update={"compare": {}})
+    return spec, base
+
+
+@pytest.mark.parametrize("name", ["paper-comms.yaml", "sea-states.yaml", "wind.yaml"])
+def test_shipped_campaign_validates_every_draw(name):
+    spec, base = shipped_spec(name)
+    check_compared(base, spec)
     tasks = make_tasks(spec, make_draws(spec))
     validate_draws(base, tasks)
-    assert len(tasks) == spec.runs * spec.cells * len(spec.algorithms)
-    assert spec.algorithms == ["centralized", "distributed", "cascade"]
+    assert len(tasks) == spec.runs * spec.cells * len(spec.algorithms) * len(spec.compared_values)
 
 
-def test_sea_states_campaign_flies_the_shipped_sea_state_scenarios():
-    spec, base_path = load_spec(ROOT / "configs" / "campaigns" / "sea-states.yaml")
-    base = load_config(base_path)
+def test_sea_states_campaign_flies_the_shipped_sea_state_scenarios_and_sea_state_5():
+    spec, base = shipped_spec("sea-states.yaml")
+    assert spec.algorithms == ["centralized", "distributed", "cascade"] and spec.runs >= 60
     seas = {}
     for task in make_tasks(spec, make_draws(spec)):
         sea = config_for(base, task).world.sea
         seas[sea.significant_wave_height_m] = sea
-    assert sorted(seas) == [0.0, 0.1, 0.3, 0.9, 1.9]  # sea states 0–4
+    assert sorted(seas) == [0.0, 0.1, 0.3, 0.9, 1.9, 3.25]  # sea states 0–5
     for state, height in ((2, 0.3), (3, 0.9), (4, 1.9)):
         shipped = load_config(ROOT / "configs" / "scenarios" / f"sea_state_{state}.yaml")
         assert seas[height] == shipped.world.sea, state
+    assert seas[3.25].peak_period_s == pytest.approx(4.3 * math.sqrt(3.25), abs=0.05)
+    assert load_spec(ROOT / "configs" / "campaigns" / "sea-states.yaml")[0].compare == {
+        "landing.deck": ["fixed", "predicted"]}
+
+
+def test_wind_campaign_draws_every_direction_turbulence_current_and_sea_state_0_to_3():
+    spec, base = shipped_spec("wind.yaml")
+    sea_states, _ = shipped_spec("sea-states.yaml")
+    assert spec.compare == {"estimation.disturbance": ["off", "on"]}
+    assert spec.algorithms == ["distributed", "cascade"] and spec.runs * spec.cells >= 300
+    assert base.safety.require_usv_plan and base.world.uav.model == "quadrotor"
+    assert base.world.sensors.estimator == "kalman"
+    draws = make_draws(spec)
+    wind = np.array([d.values["world.wind.mean_mps"] for d in draws])
+    current = np.array([d.values["world.sea.current_mps"] for d in draws])
+    speed = np.hypot(wind[:, 0], wind[:, 1])
+    assert speed.max() <= 12.0 and speed.max() > 11.5 and speed.min() < 0.5
+    angles = np.degrees(np.arctan2(wind[:, 1], wind[:, 0])) % 360
+    assert np.histogram(angles, bins=8, range=(0, 360))[0].min() > 10  # from every direction
+    assert np.hypot(current[:, 0], current[:, 1]).max() <= 1.0
+    assert {d.values["world.wind.turbulence"] for d in draws} == {"none", "light", "moderate"}
+    seas = [json.dumps(d.values["world.sea"], sort_keys=True) for d in draws]
+    expected = [json.dumps(v, sort_keys=True) for v in sea_states.vary["world.sea"].grid[:4]]
+    assert sorted(set(seas)) == sorted(expected)  # sea states 0–3 as in sea-states.yaml
+    task = make_tasks(spec, draws[:1])[1]
+    config = config_for(base, task)
+    assert config.estimation.disturbance == "on" and tuple(config.world.sea.current_mps) == \
+        tuple(task.draw.values["world.sea.current_mps"])
 
 
 # ── running ───────────────────────────────────────────────────────────────────────────────

@@ -1,14 +1,15 @@
 # Landings in wind, current and waves, with and without the offset-free disturbance estimate:
 # mean wind 0–12 m/s from every direction (speed and direction each uniform) with Dryden
 # turbulence none / light / moderate, a surface current 0–1 m/s from every direction, sea
-# states 0–3 as a grid (H_s / T_p as in sea-states.yaml), random RTK-class sensor noise through the Kalman
-# filter and random geometry, on the quadrotor plant; the UAV never descends on an assumed boat
-# (safety.require_usv_plan). Every draw is flown by each algorithm with estimation.disturbance
-# off and on (a paired factor: same draw values, same seed, same world streams).
+# states 0–3 equally likely (H_s / T_p as in sea-states.yaml), random RTK-class sensor noise
+# through the Kalman filter and random geometry, on the quadrotor plant; the UAV never descends
+# on an assumed boat (safety.require_usv_plan, set in the base). Every draw is flown by each
+# algorithm with estimation.disturbance off and on: a paired factor (same draw values, same
+# seed, same world streams), reported with McNemar between the two.
 # Run: dmpc-codegen campaign run configs/campaigns/wind.yaml --out runs/wind --workers 2
 base: ../scenarios/wind_quadrotor_rtk.yaml
 algorithms: [distributed, cascade]
-runs: 75                 # draws per sea state: 4 × 75 = 300 draws per algorithm and value
+runs: 300                # draws; each flown by every algorithm with each compared value
 seed: 2027
 compare:
   estimation.disturbance: ["off", "on"]   # quoted: YAML reads bare off/on as booleans
@@ -16,7 +17,7 @@ vary:
   world.wind.mean_mps: {polar: {speed: [0.0, 12.0], direction_deg: [0.0, 360.0]}}
   world.wind.turbulence: {choice: [none, light, moderate]}
   world.sea:
-    grid:
+    choice:
       - {significant_wave_height_m: 0.0, peak_period_s: 4.0, direction_deg: 45.0}   # 0: calm
       - {significant_wave_height_m: 0.1, peak_period_s: 1.4, direction_deg: 45.0}   # 1: rippled
       - {significant_wave_height_m: 0.3, peak_period_s: 2.3, direction_deg: 45.0}   # 2: wavelets
