@@ -733,3 +733,14 @@ def test_discrete_factor_bins_follow_the_spec_order():
         "world.sea": {"grid": [{"significant_wave_height_m": 1.9}, {"significant_wave_height_m": 0.0}]}}})
     assert listed_levels(spec, "world.sea") == ['{"significant_wave_height_m": 1.9}',
                                                  '{"significant_wave_height_m": 0.0}']
+
+
+def test_a_resumed_campaign_progress_bar_counts_the_finished_runs_and_ends_full(tmp_path):
+    spec = write_spec(tmp_path, runs=3, algorithms=("distributed",), base=TINY_BASE)
+    assert campaign_run(spec, tmp_path / "out", "--limit", "1").exit_code == 0
+    result = CliRunner().invoke(main, ["campaign", "run", str(spec), "--out",
+                                       str(tmp_path / "out"), "--workers", "0", "--resume"])
+    assert result.exit_code == 0, result.output
+    bars = re.findall(r"(\d+)/3 \[", result.stderr if hasattr(result, "stderr") else
+                      result.output)
+    assert bars[-1] == "3"  # the one finished before counts: 3 of 3, not 2 of 3

@@ -215,8 +215,10 @@ def _read_meta(path: Path) -> dict:
 def run(campaign: Campaign, executor: Executor | None, backend: str = "python",
         solver_dir: str | None = None,
         on_done: Callable[[dict], None] = lambda record: None, jobs: int = 1,
-        report: Callable[[str], None] = lambda line: None) -> Outcome:
-    """Run every unfinished task (``executor`` None: serially, in this process).
+        report: Callable[[str], None] = lambda line: None,
+        on_skipped: Callable[[int], None] = lambda count: None) -> Outcome:
+    """Run every unfinished task (``executor`` None: serially, in this process);
+    ``on_skipped`` is told how many are finished already (a resume's progress starts there).
 
     A generated backend (``compiled``) first gets each distinct solver set of the pending
     runs (runs with the same QPs share one) under ``solver_dir`` (default ``OUT/solvers``),
@@ -228,6 +230,7 @@ def run(campaign: Campaign, executor: Executor | None, backend: str = "python",
     tasks = campaign.tasks  # the finished ones are skipped without drawing them
     pending = [tasks[k] for k in range(len(tasks)) if tasks.run_id_at(k) not in done]
     outcome = Outcome(0, len(campaign.tasks) - len(pending), 0, 0, 0)
+    on_skipped(outcome.skipped)
     place = None
     if backend_named(backend).generated and pending:
         report(f"{backend} backend: fingerprinting the QPs of {len(pending)} runs")

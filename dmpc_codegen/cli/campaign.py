@@ -51,7 +51,8 @@ def run_command(spec_path: str, out_dir: str, workers: int | None, scheduler: st
     try:
         with executor as pool, _Bar(len(prepared.tasks)) as bar:
             outcome = runner.run(prepared, pool, backend, solver_dir, on_done=bar.record,
-                                 jobs=max(1, workers), report=bar.write)
+                                 jobs=max(1, workers), report=bar.write,
+                                 on_skipped=bar.skipped)
     except KeyboardInterrupt:
         click.echo(f"\nInterrupted: finished runs are kept in {out_dir}; continue with --resume.",
                    err=True)
@@ -90,6 +91,12 @@ class _Bar:
         self.counts["errors"] += record["error"] is not None
         self.bar.set_postfix(self.counts, refresh=False)
         self.bar.update()
+
+    def skipped(self, count: int) -> None:
+        """Runs a resume finds finished: counted done, so the bar's rate and ETA are the
+        pending runs'."""
+        self.bar.initial = self.bar.n = self.bar.last_print_n = count  # as tqdm(initial=…)
+        self.bar.refresh()
 
     def write(self, line: str) -> None:
         self.bar.write(line, file=sys.stderr)
