@@ -42,18 +42,24 @@ class Arm:
     algorithm: str
     value: Any = None
     """The compared value as its column holds it."""
+    compared: bool = False
+    """Whether the spec compares a key (a compared value may be None: ``null``)."""
+
+    @property
+    def value_label(self) -> str:
+        return "null" if self.value is None else str(self.value)
 
     @property
     def label(self) -> str:
         """``cascade``, or ``cascade/on`` with a compared value."""
-        return self.algorithm if self.value is None else f"{self.algorithm}/{self.value}"
+        return f"{self.algorithm}/{self.value_label}" if self.compared else self.algorithm
 
 
 def arms_of(spec: CampaignSpec, rows: list[dict]) -> list[Arm]:
     """Every (algorithm, compared value) with a recorded run, in the spec's order."""
     values = [compared_cell(v) for v in spec.compared_values] if spec.compare else [None]
     key = spec.compared_key
-    return [Arm(a, v) for a in spec.algorithms for v in values
+    return [Arm(a, v, key is not None) for a in spec.algorithms for v in values
             if any(r["algorithm"] == a and (key is None or r.get(key) == v) for r in rows)]
 
 
@@ -192,7 +198,7 @@ def _quality_section(runs: dict[Arm, list[dict]], key: str | None) -> str:
     for algorithm in dict.fromkeys(arm.algorithm for arm in runs):
         mine = {arm: done for arm, done in runs.items() if arm.algorithm == algorithm}
         lines += [f"### {algorithm}", "", f"| `{key}` " + QUALITY_HEADER, rule]
-        lines += [_quality_line(f"{arm.value}", done) for arm, done in mine.items()]
+        lines += [_quality_line(arm.value_label, done) for arm, done in mine.items()]
         lines += ["", _paired_table(mine, list(itertools.combinations(mine, 2)),
                                     f"McNemar's exact test between the values ({algorithm}, "
                                     "same draws):"), ""]
