@@ -37,7 +37,7 @@ class HostileAutopilot:
     COMMAND_LONG it received as (command, target_system, param1, param2, param3)."""
 
     def __init__(self, port: int, hostility: str | None = None, *, height_m: float = 7.0,
-                 descent_mps: float = 0.0, hostile_after_s: float = 3.0,
+                 descent_mps: float = 0.0, hostile_after_s: float | None = 3.0,
                  key: bytes | None = None, sysid: int = 1):
         assert hostility is None or hostility in HOSTILITIES, hostility
         self.hostility, self.height_m, self.descent_mps = hostility, height_m, descent_mps
@@ -54,6 +54,8 @@ class HostileAutopilot:
         self.offboard_at: float | None = None
         self.boot = time.monotonic()
         self.done = threading.Event()
+        self.turn_hostile = threading.Event()
+        """With ``hostile_after_s=None`` it turns hostile when the test sets this."""
         self.thread = threading.Thread(target=self._run, daemon=True)
 
     def __enter__(self) -> HostileAutopilot:
@@ -69,6 +71,8 @@ class HostileAutopilot:
     # ── what it does ────────────────────────────────────────────────────────────────────
 
     def hostile(self, now: float) -> bool:
+        if self.hostile_after_s is None:
+            return self.turn_hostile.is_set()
         return self.offboard_at is not None and now - self.offboard_at >= self.hostile_after_s
 
     def height(self, now: float) -> float:

@@ -9,10 +9,14 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import json
 import math
 import os
 import socket
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -280,3 +284,72 @@ def test_a_signing_passphrase_file_is_checked_naming_the_option(tmp_path):
     good = tmp_path / "good"
     good.write_text("  a passphrase of at least sixteen bytes\n")
     assert read_signing_key(str(good), "--mavlink-key-file") == KEY
+
+
+# ── the deployed agents, end to end ──────────────────────────────────────────────────────
+
+ROOT = Path(__file__).resolve().parents[1]
+CLI = [sys.executable, "-m", "dmpc_codegen.cli"]
+SCENARIO = """extends: {root}/configs/scenarios/nominal.yaml
+horizon: 20
+outer_horizon: 20
+inner_horizon: 10
+duration_s: 12.0
+"""
+
+
+def footer(log: Path) -> dict:
+    return json.loads(log.read_text().splitlines()[-1])
+
+
+@pytest.mark.realtime
+@pytest.mark.slow
+@pytest.mark.parametrize("hostility", ["nan_fix", "huge_fix"])
+def test_the_running_uav_agent_survives_a_hostile_fix_and_holds_instead_of_landing(
+        tmp_path, hostility):
+    """Was: a NaN fix crashed the agent ("theta.x0: entries must be finite", exit 2) and a
+    1e30 fix read as "landed" at 7 m; both commanded LAND on the way out."""
+    config = tmp_path / "n20.yaml"
+    config.write_text(SCENARIO.format(root=ROOT))
+    uav_port, usv_port, zenoh = free_port(), free_port(), free_tcp_port()
+    logs = {role: tmp_path / f"{role}.jsonl" for role in ("uav", "usv")}
+    common = ["--config", str(config), "--backend", "python", "--start-timeout", "60"]
+    procs = {
+        "sim_usv": [*CLI, "vehicle-sim", "usv", "--mavlink", f"udpout:127.0.0.1:{usv_port}",
+                    "--config", str(config), "--duration", "120", "--offboard-loss", "0.5"],
+        "uav": [*CLI, "agent", "uav", *common, "--vehicle", f"mavlink:udpin:127.0.0.1:{uav_port}",
+                "--log", str(logs["uav"]), "--listen", f"tcp/127.0.0.1:{zenoh}"],
+        "usv": [*CLI, "agent", "usv", *common, "--vehicle", f"mavlink:udpin:127.0.0.1:{usv_port}",
+                "--log", str(logs["usv"]), "--peer", f"tcp/127.0.0.1:{zenoh}"],
+    }
+    with HostileAutopilot(uav_port, hostility, hostile_after_s=None) as autopilot:
+        running = {name: subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE,
+                                          stderr=subprocess.STDOUT, text=True)
+                   for name, cmd in procs.items()}
+        try:
+            # Hostile once the landing is under way (20 steps logged), not during the start.
+            assert wait_for(lambda: logs["uav"].exists()
+                            and logs["uav"].read_text().count('"step"') > 20, 120)
+            autopilot.turn_hostile.set()
+            out, _ = running["uav"].communicate(timeout=120)
+            running["usv"].communicate(timeout=60)
+        finally:
+            for proc in running.values():
+                if proc.poll() is None:
+                    proc.kill()
+                proc.communicate()
+        assert running["uav"].returncode == 0, out
+        end = footer(logs["uav"])
+        assert end["stop_reason"] == "duration", (end["stop_reason"], out)
+        vehicle = end["vehicle"]
+        assert vehicle["failsafes"] == 1 and any("position data stale" in e
+                                                 for e in vehicle["events"]), vehicle
+        assert sum(n for k, n in vehicle["rejected"].items()
+                   if k.startswith("LOCAL_POSITION_NED")) > 0
+        assert holds_sent(autopilot) and not autopilot.received(mavlink.MAV_CMD_NAV_LAND)
+
+
+def free_tcp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
