@@ -29,7 +29,11 @@ HOSTILITIES = {
     "stranger_heartbeat": "its own heartbeats stop; system 42 (ArduPilot) heartbeats at 10 Hz",
     "stranger_position": "system 42 streams LOCAL_POSITION_NED 20 m up at 40 Hz",
     "unsigned": "unsigned LOCAL_POSITION_NED 20 m up from its own system id (signing on)",
+    "range_to_pad": "the downward DISTANCE_SENSOR jumps from height_m to 3 cm in one reading",
+    "range_invalid": "the DISTANCE_SENSOR reads 3 cm with min_distance 5 cm (MAVLink: invalid)",
 }
+RANGE_CM = (2, 4000)
+"""The rangefinder's [min_distance, max_distance] (with ``rangefinder=True``)."""
 
 
 class HostileAutopilot:
@@ -38,10 +42,10 @@ class HostileAutopilot:
 
     def __init__(self, port: int, hostility: str | None = None, *, height_m: float = 7.0,
                  descent_mps: float = 0.0, hostile_after_s: float | None = 3.0,
-                 key: bytes | None = None, sysid: int = 1):
+                 key: bytes | None = None, sysid: int = 1, rangefinder: bool = False):
         assert hostility is None or hostility in HOSTILITIES, hostility
         self.hostility, self.height_m, self.descent_mps = hostility, height_m, descent_mps
-        self.hostile_after_s = hostile_after_s
+        self.hostile_after_s, self.rangefinder = hostile_after_s, rangefinder
         url = f"udpout:127.0.0.1:{port}"
         self.conn = open_connection(url, key, source_system=sysid, source_component=1)
         self.stranger = open_connection(url, key, source_system=STRANGER_SYSID,
@@ -114,6 +118,15 @@ class HostileAutopilot:
             fix = self._hostile_fix(fix, t_ms)
         if fix is not None:
             self.conn.mav.local_position_ned_send(t_ms, *fix)
+        if self.rangefinder:
+            self._range(now, t_ms, h)
+
+    def _range(self, now: float, t_ms: int, h: float) -> None:
+        low, high, reading = *RANGE_CM, int(h * 100)
+        if self.hostile(now) and self.hostility in ("range_to_pad", "range_invalid"):
+            reading, low = 3, (5 if self.hostility == "range_invalid" else low)
+        self.conn.mav.distance_sensor_send(t_ms, low, high, reading, 0, 0,
+                                           mavlink.MAV_SENSOR_ROTATION_PITCH_270, 0)
 
     def _hostile_fix(self, fix: list, t_ms: int) -> list | None:
         nan, up20 = float("nan"), [0.0, 0.0, -20.0, 0.0, 0.0, 0.0]

@@ -24,7 +24,8 @@ from pymavlink import mavutil
 
 from dmpc_codegen.config import load_config
 from dmpc_codegen.mavlink.link import MavlinkError, MavlinkLink, mavlink, read_signing_key
-from dmpc_codegen.mavlink.plausibility import JUMP_SLACK_M, ContinuityGate, Reject
+from dmpc_codegen.mavlink.plausibility import (JUMP_SLACK_M, ContinuityGate, Reject,
+                                               plausible_range_m)
 from dmpc_codegen.mavlink.vehicle import MavlinkOptions, MavlinkVehicle
 
 from tests.hostile_autopilot import HostileAutopilot
@@ -147,6 +148,29 @@ def test_a_plausible_descent_to_the_pad_is_accepted_fix_by_fix():
         heights = [s.x_v[0] for s in states]
         assert max(heights) > 1.0 and np.all(np.diff(heights) <= 0)
         vehicle.link.close()
+
+
+@pytest.mark.realtime
+@pytest.mark.parametrize("hostility, reason", [("range_to_pad", "jump"),
+                                               ("range_invalid", "invalid")])
+def test_a_rangefinder_reading_the_pad_in_one_jump_or_outside_its_range_is_not_a_height(
+        hostility, reason):
+    port = free_port()
+    with HostileAutopilot(port, hostility, rangefinder=True, hostile_after_s=0.0):
+        vehicle = started(port)
+        assert vehicle.telemetry.range_m == pytest.approx(7.0)  # the rangefinder was taken
+        states = fly(vehicle, lambda v: v.counters()["rejected"].get(
+            f"DISTANCE_SENSOR: {reason}", 0) > 80)
+        assert min(s.x_v[0] for s in states) > 6.0  # the range said 3 cm
+        assert not vehicle.failed_safe and not vehicle.touched_down()
+        vehicle.link.close()
+
+
+def test_a_distance_sensor_reading_is_valid_only_within_its_own_limits():
+    assert plausible_range_m(700, 10, 4000) == 7.0
+    assert plausible_range_m(10, 10, 4000) == 0.1 and plausible_range_m(4000, 10, 4000) == 40.0
+    assert plausible_range_m(9, 10, 4000) is None and plausible_range_m(4001, 10, 4000) is None
+    assert plausible_range_m(0, 0, 0) is None  # a sensor that reports no limits
 
 
 # ── strangers on the link ────────────────────────────────────────────────────────────────
