@@ -14,9 +14,9 @@ from collections.abc import Callable
 from pathlib import Path
 
 from pymavlink import mavutil
-from pymavlink.dialects.v20 import all as mavlink2
 
 from ..errors import DmpcError
+from .plausibility import count_rejection
 
 mavlink = mavutil.mavlink
 
@@ -81,6 +81,7 @@ def open_connection(connection: str, key: bytes | None = None, **kwargs):
     master = mavutil.mavlink_connection(connection, **kwargs)
     if key is not None:
         # MAVLink 2 on this connection only (the MAVLINK20 variable would switch the process).
+        from pymavlink.dialects.v20 import all as mavlink2
         master.mav = mavlink2.MAVLink(master, srcSystem=master.source_system,
                                       srcComponent=master.source_component)
         master.mav.robust_parsing = master.robust_parsing
@@ -129,9 +130,7 @@ class LinkState:
     """A line on the first message dropped for each reason."""
 
     def reject(self, reason: str, detail: str) -> None:
-        if reason not in self.rejected:
-            self.first_rejections.append(f"rejected {reason}: {detail}")
-        self.rejected[reason] = self.rejected.get(reason, 0) + 1
+        count_rejection(self.rejected, self.first_rejections, reason, detail)
 
 
 class MavlinkLink:

@@ -34,6 +34,14 @@ class Reject:
     JUMP = "jump"
 
 
+def count_rejection(counts: dict[str, int], log: list[str], what: str, detail: str) -> None:
+    """Count one refused message under ``what``; log the first of each kind only (a 40 Hz
+    stream of them keeps the log short)."""
+    if what not in counts:
+        log.append(f"rejected {what}: {detail}")
+    counts[what] = counts.get(what, 0) + 1
+
+
 @dataclass
 class ContinuityGate:
     """Accepts a stream of samples ``[positions..., velocities...]`` (m, m/s) that stay finite,

@@ -28,7 +28,7 @@ from ..config import Config
 from ..models import usv as usv_model
 from .frames import swap_enu_ned
 from .link import ARDUCOPTER, ARDUROVER, MavlinkError, MavlinkLink, mavlink, px4_custom_mode
-from .plausibility import ContinuityGate, plausible_range_m
+from .plausibility import ContinuityGate, count_rejection, plausible_range_m
 from .setpoints import uav_setpoint, usv_setpoint
 
 DOWNWARD = mavlink.MAV_SENSOR_ROTATION_PITCH_270
@@ -69,10 +69,7 @@ class BridgeCounters:
     """"message: reason" ──► how many of the autopilot's messages were refused."""
 
     def reject(self, what: str, detail: str) -> None:
-        """Count a refused message; log the first of each kind (a 40 Hz flood stays short)."""
-        if what not in self.rejected:
-            self.events.append(f"rejected {what}: {detail}")
-        self.rejected[what] = self.rejected.get(what, 0) + 1
+        count_rejection(self.rejected, self.events, what, detail)
 
 
 class MavlinkVehicle:
@@ -144,7 +141,8 @@ class MavlinkVehicle:
 
     def _range(self, msg, now: float) -> None:
         reading = plausible_range_m(msg.current_distance, msg.min_distance, msg.max_distance)
-        why = "invalid" if reading is None else self._range_gate.check([reading], msg.time_boot_ms, now)
+        why = ("invalid" if reading is None
+               else self._range_gate.check([reading], msg.time_boot_ms, now))
         if why is not None:
             self._counts.reject(f"DISTANCE_SENSOR: {why}", f"{msg.current_distance} cm in "
                                 f"[{msg.min_distance}, {msg.max_distance}]")
@@ -239,6 +237,9 @@ class MavlinkVehicle:
         self.failed_safe = reason
         self._counts.failsafes += 1
         self._counts.events.append(f"failsafe: {reason}")
+        self._command_hold()
+
+    def _command_hold(self) -> None:
         hold = ARDUCOPTER["BRAKE"] if self.role == "uav" else ARDUROVER["HOLD"]
         self.link.set_mode(("AUTO", "LOITER"), hold)
 
@@ -260,8 +261,7 @@ class MavlinkVehicle:
                 self.link.command(mavlink.MAV_CMD_NAV_LAND)
                 self._counts.events.append("LAND commanded (touchdown)")
             else:
-                self.link.set_mode(("AUTO", "LOITER"), ARDUCOPTER["BRAKE"] if self.role == "uav"
-                                   else ARDUROVER["HOLD"])
+                self._command_hold()
                 self._counts.events.append(f"hold commanded at stop ({reason})")
         self.failed_safe = self.failed_safe or "closed"
         self.link.poll()
