@@ -171,3 +171,31 @@ def test_a_non_finite_plant_is_recorded_by_a_campaign_worker_naming_the_world(
                               tmp_path / "out")
     record = run_one(campaign.base, campaign.tasks[0], "python")
     assert record["error"].startswith("WorldError: world: the simulated UAV's true state")
+
+
+def _description(schema: dict, model: str, field: str) -> str:
+    return " ".join(schema["$defs"][model]["properties"][field]["description"].split())
+
+
+@pytest.mark.parametrize("model, field, phrase", [
+    ("SeaParams", "band", "Must satisfy 0 < low < high"),
+    ("SensorParams", "rate_hz", "whole number of sample periods (``sample_time``), so at most "
+                                "1/sample_time"),
+    ("SensorParams", "latency_s", "at the first step at or after its arrival"),
+    ("SeaParams", "significant_wave_height_m", "At most λ_p/7 = g T_p²/(14π)"),
+    ("SeaParams", "peak_period_s", "H_s ≤ λ_p/7"),
+    ("QuadrotorParams", "integration_step_s", "at most 1000 of them, and RK4 must be stable"),
+])
+def test_the_schema_states_the_world_rules_between_keys(model, field, phrase):
+    """JSON Schema compares no two values of a config, so `schema` accepts what these rules
+    refuse (band [3, 0.5], rate_hz 1000 at T_s 0.05): each key's description states its rule."""
+    from dmpc_codegen.config.jsonschema import json_schema
+    assert phrase in _description(json_schema(), model, field)
+
+
+@pytest.mark.parametrize("world, key", [
+    ({"sea": {"band": [3.0, 0.5]}}, "world.sea.band"),
+    ({"sensors": {"rate_hz": 1000.0}}, "world.sensors.rate_hz"),
+])
+def test_what_the_schema_describes_check_refuses(world, key):
+    assert world_error(world).startswith(f"{key}: ")

@@ -81,7 +81,8 @@ class SeaParams(ConfigModel):
 
     significant_wave_height_m: Annotated[float, Range(ge=0, le=20.0)] = 0.0
     """H_s (m); 0: calm water (no deck motion). Sea states (WMO): 2 0.1–0.5, 3 0.5–1.25,
-    4 1.25–2.5."""
+    4 1.25–2.5. At most λ_p/7 = g T_p²/(14π) with T_p = ``peak_period_s`` (steeper waves
+    break; a rule between two keys, enforced by ``check``)."""
     peak_period_s: Annotated[float, Range(ge=MIN_PEAK_PERIOD_S, le=30.0)] = 4.0
     """T_p (s): peak period, ω_p = 2π/T_p (wind sea: 3.6–5 √H_s). With H_s it must make a
     sea that exists: H_s ≤ λ_p/7, λ_p = g T_p²/2π (e.g. H_s 0.9 m needs T_p ≥ 2.0 s)."""
@@ -95,7 +96,8 @@ class SeaParams(ConfigModel):
                     AfterValidator(_band_ordered)] = (0.5, 3.0)
     """[low, high] frequency band (units of ω_p) of the components; roll and pitch follow the
     wave slope of these components, so their size grows with the upper edge (sea state 3:
-    slope ≈ 0.10 rad at 3 ω_p, 0.15 rad at 10 ω_p)."""
+    slope ≈ 0.10 rad at 3 ω_p, 0.15 rad at 10 ω_p). Must satisfy 0 < low < high: a rule
+    between the two entries, which JSON Schema cannot state (``check`` enforces it)."""
     roll_gain: Gain = 1.0
     """Roll RAO: roll = gain × wave slope across the hull (small catamarans roll more)."""
     pitch_gain: Gain = 1.0
@@ -139,7 +141,9 @@ class SensorParams(ConfigModel):
     velocity_sigma_mps: Sigma = 0.0
     """σ (m/s) of every velocity component of a fix (RTK ≈ 0.05)."""
     rate_hz: Annotated[float, Range(gt=0, le=1000.0)] | None = None
-    """Fix rate (Hz); its period must be a whole number of sample periods; null: every step."""
+    """Fix rate (Hz); its period 1/rate_hz must be a whole number of sample periods
+    (``sample_time``), so at most 1/sample_time (at 0.05 s: 20, 10, 6.67, 5, … Hz; 1000 Hz is
+    refused; a rule between two keys, enforced by ``check``); null: every step."""
     latency_s: Annotated[float, Range(ge=0, le=10.0)] = 0.0
     """Age of a fix when it arrives (s), any value: the agent gets it at the first step at or
     after its arrival (0.06 s at T_s 0.05 s: 2 steps late); a Kalman filter corrects at the
