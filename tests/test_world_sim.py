@@ -156,3 +156,20 @@ def test_cli_bench_landings_over_seeds(tmp_path):
                           "--config", str(scenario), "--seeds", "0"],
                          capture_output=True, text=True, cwd=ROOT)
     assert bad.returncode == 2 and "--seeds" in bad.stderr
+
+
+def test_the_console_summary_shows_the_touchdown_outcome_and_closing_speed(capsys):
+    """In waves the figures a user needs first: how the touchdown went and the closing speed
+    to the pad (the UAV's own vertical speed alone says 0.014 m/s on a 0.43 m/s landing)."""
+    import dataclasses
+
+    from dmpc_codegen.cli.simulate import echo_summary
+    summary = simulate(_short(NOMINAL, duration_s=0.5), "distributed").summary
+    wavy = dataclasses.replace(summary, touched_down=True, touchdown_outcome="hard_landing",
+                               touchdown_relative_speed_mps=0.4321,
+                               touchdown_vertical_speed_mps=0.0141)
+    echo_summary(wavy)
+    lines = {line.split()[0]: line.split()[1] for line in capsys.readouterr().out.splitlines()}
+    assert lines["touchdown_outcome"] == "hard_landing"
+    assert lines["touchdown_relative_speed_mps"] == "0.432"
+    assert lines["touchdown_vertical_speed_mps"] == "0.014"

@@ -15,8 +15,9 @@ from dmpc_codegen.sim.simulator import simulate as run_simulation, single_thread
 from .common import backend_options
 from .live import foxglove_options, plot_deployed, start_live
 
-SUMMARY_LINES = ("algorithm", "backend", "horizon", "landed", "landing_time_s",
-                 "touchdown_distance_m", "touchdown_vertical_speed_mps",
+SUMMARY_LINES = ("algorithm", "backend", "horizon", "landed", "touchdown_outcome",
+                 "landing_time_s", "touchdown_distance_m", "touchdown_relative_speed_mps",
+                 "touchdown_vertical_speed_mps",
                  "safety_violation_steps", "min_safety_margin_m", "deadline_misses",
                  "guard_steps", "messages_sent", "messages_lost", "realtime_factor")
 EXIT_STRICT = 1
