@@ -48,3 +48,9 @@ def landing_allowed(d, safety: SafetyParams):
     if _is_symbolic(d):
         return ca.if_else(d < safety.d_s, 1.0, 0.0)
     return (np.asarray(d) < safety.d_s).astype(float)
+
+
+def distances_to_plan_with(d, may_descend: bool, safety: SafetyParams):
+    """d̄ as problems (2) and (4) take it: at least d_s everywhere when the UAV may not
+    descend (nothing heard from the USV yet, wind over the limit), else d̄ itself."""
+    return d if may_descend else np.maximum(d, safety.d_s)

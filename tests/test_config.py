@@ -51,7 +51,8 @@ def test_extends_overrides_key_by_key(tmp_path):
      "uav.vertical.speed_bounds: lower bound 1.0 is greater than upper bound -1.0"),
     ("uav: {drag: [0.1]}", "uav.drag: must have 2 entries, got 1"),
     ("algorithm: greedy", "algorithm: must be one of centralized, distributed, cascade, got 'greedy'"),
-    ("safety: {h_z: 1}", "safety.h_z: unknown key; valid keys are: h_s, d_s, d_l, stale_guard_s, backoff_m"),
+    ("safety: {h_z: 1}", "safety.h_z: unknown key; valid keys are: h_s, d_s, d_l, stale_guard_s, "
+                         "backoff_m, require_usv_plan, max_wind_mps"),
     ("comms: {loss_probability: 1.5}", "comms.loss_probability: must be in [0, 1], got 1.5"),
     ("comms: {dropouts: [{start_s: 4.0}]}", "comms.dropouts[0].duration_s: required key is missing"),
     ("safety: [1, 2]", "safety: must be a mapping, got [1, 2]"),
@@ -113,7 +114,7 @@ def test_cli_check_missing_file():
     assert result.returncode == 2 and "no such file" in result.stderr
 
 
-# ── the pydantic schema: immutability, with_overrides, JSON Schema (issue 10, item 3) ──────
+# ── the pydantic schema: immutability, with_overrides, JSON Schema ──────────────────────────
 
 def test_lone_dependent_key_is_checked_against_the_default(tmp_path):
     """Cross-field rules run on defaults too: a lone d_l above the default d_s must fail."""
@@ -156,7 +157,7 @@ def test_with_overrides_sets_keys_and_revalidates():
     ({"comms.dropouts": [{"start_s": 1.0}]},
      "comms.dropouts[0].duration_s: required key is missing"),
     ({"safety.h_z": 1.0}, "safety.h_z: unknown key; valid keys are: h_s, d_s, d_l, "
-                          "stale_guard_s, backoff_m"),
+                          "stale_guard_s, backoff_m, require_usv_plan, max_wind_mps"),
     ({"solvers.rho": 1.0}, "solvers: unknown key; valid keys are: sample_time, algorithm"),
     ({"horizon.n": 1}, "horizon.n: horizon is not a mapping"),
     ({"comms.dropouts[0].start_s": 1.0},
@@ -182,6 +183,35 @@ def test_with_overrides_takes_numpy_values():
                                       "initial.usv.position": np.array([1.0, -2.0])})
     assert (config.seed, config.horizon, config.initial.usv.position) == (2**63, 30, (1.0, -2.0))
     assert type(config.seed) is int and type(config.initial.usv.position[0]) is float
+
+
+def test_config_modules_import_one_way():
+    """No import cycle inside the config package, not even through a function-level import:
+    the loader and overrides handle plain data, the root model validates it."""
+    import ast
+
+    package = Path("dmpc_codegen/config")
+    graph = {}
+    for path in package.glob("*.py"):
+        if path.stem == "__init__":
+            continue
+        graph[path.stem] = {node.module.split(".")[0] for node in ast.walk(ast.parse(path.read_text()))
+                            if isinstance(node, ast.ImportFrom) and node.level == 1 and node.module}
+    done, path = set(), []
+
+    def visit(module):
+        assert module not in path, f"import cycle: {' -> '.join(path + [module])}"
+        if module in done:
+            return
+        path.append(module)
+        for imported in graph.get(module, ()):
+            visit(imported)
+        path.pop()
+        done.add(module)
+
+    for module in graph:
+        visit(module)
+    assert "loader" in graph and not graph["loader"] and not graph["overrides"]
 
 
 def test_new_fields_for_backoff_and_relaxation(tmp_path):
@@ -220,7 +250,7 @@ def test_cli_schema_prints_the_json_schema():
     assert (drag["type"], drag["minItems"], drag["maxItems"]) == ("array", 2, 2)
 
 
-# ── issue 9: bad input that used to pass `check` ──────────────────────────────────────────
+# ── bad input `check` refuses: bounds, YAML 1.2 numbers, duplicate keys, binary files ─────
 
 def assert_refused(tmp_path, text: str, message: str) -> None:
     path = write(tmp_path, text)
@@ -243,7 +273,7 @@ def assert_refused(tmp_path, text: str, message: str) -> None:
     ("usv: {desired_velocity: [0.0, 500]}",
      "usv.desired_velocity[1]: must be in [-100, 100], got 500.0"),
 ])
-def test_H1_positions_and_velocities_are_bounded(tmp_path, text, message):
+def test_positions_and_velocities_are_bounded(tmp_path, text, message):
     assert_refused(tmp_path, text + "\n", message)
 
 
@@ -253,6 +283,7 @@ def test_H1_positions_and_velocities_are_bounded(tmp_path, text, message):
     ("sample_time: 1.0e-300", "sample_time: must be at least 0.0001, got 1e-300"),
     ("seed: -1", "seed: must be non-negative, got -1"),
     (f"seed: {2**64}", f"seed: must be in [0, {2**64}), got {2**64}"),
+    (f"world: {{seed: {2**64}}}", f"world.seed: must be in [0, {2**64}), got {2**64}"),
     ("horizon: 10000000", "horizon: must be in [2, 50000], got 10000000"),
     ("inner_horizon: 60000", "inner_horizon: must be in [2, 50000], got 60000"),
     ("duration_s: 86400", "duration_s: must be at most 200000 sample periods (10000 s at "
@@ -260,29 +291,30 @@ def test_H1_positions_and_velocities_are_bounded(tmp_path, text, message):
     ("solver: {max_iter: 100000000}", "solver.max_iter: must be in (0, 10000000], got 100000000"),
     ("cost: {slack_weight: 1.0e+300}", "cost.slack_weight: must be in [0, 1000000000], got 1e+300"),
 ])
-def test_M3_numbers_are_bounded_to_what_the_code_can_honour(tmp_path, text, message):
+def test_numbers_are_bounded_to_what_the_code_can_honour(tmp_path, text, message):
     assert_refused(tmp_path, text + "\n", message)
 
 
-def test_M3_large_seeds_and_horizons_at_the_limits_are_accepted(tmp_path):
+def test_large_seeds_and_horizons_at_the_limits_are_accepted(tmp_path):
     config = load_config(write(tmp_path, f"seed: {2**64 - 1}\nhorizon: 20000\n"))
     assert config.seed == 2**64 - 1 and MAX_HORIZON >= 20000  # bench horizon --max-n
+    assert config.with_overrides({"world.seed": 2**64 - 1}).world.seed == 2**64 - 1
     assert config.with_overrides({"duration_s": 10000.0}).steps() == 200000
 
 
-def test_M3_check_refuses_a_huge_horizon_at_once(tmp_path):
+def test_check_refuses_a_huge_horizon_at_once(tmp_path):
     result = run_cli("check", str(write(tmp_path, "horizon: 10000000\n")))
     assert result.returncode == 2 and result.stderr.count("\n") == 1
     assert "horizon: must be in [2, 50000], got 10000000" in result.stderr
 
 
-def test_L3_landing_tolerance_is_bounded(tmp_path):
+def test_landing_tolerance_is_bounded(tmp_path):
     assert_refused(tmp_path, "landing_tolerance_m: 100\n",
                    "landing_tolerance_m: must be in (0, 0.5], got 100.0")
     assert load_config(write(tmp_path, "landing_tolerance_m: 0.5\n")).landing_tolerance_m == 0.5
 
 
-def test_L6_yaml_1_2_floats_are_numbers(tmp_path):
+def test_yaml_1_2_floats_are_numbers(tmp_path):
     config = load_config(write(tmp_path, "duration_s: 1e1\nsample_time: 5E-2\n"
                                          "landing_tolerance_m: 1.0e-1\n"))
     assert (config.duration_s, config.sample_time, config.landing_tolerance_m) == (10.0, 0.05, 0.1)
@@ -299,13 +331,13 @@ def test_L6_yaml_1_2_floats_are_numbers(tmp_path):
     ("horizon: '100'", "horizon: must be an integer: '100' is a string; write 100"),
     ("uav: {max_speed: fast}", "uav.max_speed: must be a number, got 'fast'"),
 ])
-def test_L6_numeric_looking_strings_say_how_to_write_the_number(tmp_path, text, message):
+def test_numeric_looking_strings_say_how_to_write_the_number(tmp_path, text, message):
     assert_refused(tmp_path, text + "\n", message)
 
 
 @pytest.mark.parametrize("text,key", [("duration_s: 12:30", "duration_s"),
                                       ("seed: 0x10", "seed"), ("horizon: 1_00", "horizon")])
-def test_L6_yaml_1_1_number_forms_are_not_read_silently(tmp_path, text, key):
+def test_yaml_1_1_number_forms_are_not_read_silently(tmp_path, text, key):
     """Review finding: PyYAML read 12:30 as 750, 0x10 as 16 and 1_00 as 100 without a word."""
     with pytest.raises(ConfigError, match=rf"{key}: "):
         path = tmp_path / "c.yaml"
@@ -313,14 +345,14 @@ def test_L6_yaml_1_1_number_forms_are_not_read_silently(tmp_path, text, key):
         load_config(path)
 
 
-def test_L7_duplicate_keys_are_refused_naming_key_and_line(tmp_path):
+def test_duplicate_keys_are_refused_naming_key_and_line(tmp_path):
     assert_refused(tmp_path, "horizon: 10\nseed: 1\nhorizon: 20\n",
                    "line 3: duplicate key 'horizon' (first at line 1)")
     assert_refused(tmp_path, "safety:\n  h_s: 3.0\n  d_s: 2.5\n  h_s: 4.0\n",
                    "line 4: duplicate key 'h_s' (first at line 2)")
 
 
-def test_L8_binary_config_file_is_a_one_line_error(tmp_path):
+def test_binary_config_file_is_a_one_line_error(tmp_path):
     png = tmp_path / "c.yaml"
     png.write_bytes(b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR")
     with pytest.raises(ConfigError, match=r"c\.yaml: not a YAML text file \(byte 0 is not "
@@ -335,12 +367,12 @@ def test_L8_binary_config_file_is_a_one_line_error(tmp_path):
     assert "Traceback" not in result.stderr and "not a YAML text file" in result.stderr
 
 
-def test_L9_delay_steps_are_bounded(tmp_path):
+def test_delay_steps_are_bounded(tmp_path):
     assert_refused(tmp_path, "comms: {delay_steps: 1000000000000}\n",
                    "comms.delay_steps: must be in [0, 1000], got 1000000000000")
 
 
-def test_L14_too_small_stale_guard_is_refused_by_check(tmp_path):
+def test_too_small_stale_guard_is_refused_by_check(tmp_path):
     assert_refused(tmp_path, "safety: {stale_guard_s: 0.05}\n",
                    "safety.stale_guard_s: must cover at least 2 steps (0.1 s: message period + "
                    "delivery) for distributed, got 1 steps")
@@ -355,12 +387,12 @@ def test_L14_too_small_stale_guard_is_refused_by_check(tmp_path):
 
 
 @pytest.mark.parametrize("text", ["", "\n\n", "# only a comment\n", "---\n"])
-def test_L19_empty_config_file_is_refused(tmp_path, text):
+def test_empty_config_file_is_refused(tmp_path, text):
     assert_refused(tmp_path, text, "the file is empty; write {} (or extends: paper.yaml) to run "
                                    "with the paper's defaults")
 
 
-def test_L19_explicit_empty_mapping_is_the_paper_defaults(tmp_path):
+def test_explicit_empty_mapping_is_the_paper_defaults(tmp_path):
     assert load_config(write(tmp_path, "{}\n")) == load_config("configs/paper.yaml") == Config()
 
 

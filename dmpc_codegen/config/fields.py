@@ -14,7 +14,7 @@ from typing import Annotated, Any
 from pydantic import BaseModel, BeforeValidator, ConfigDict
 from pydantic_core import core_schema
 
-# What the code can honour (issue 9, H1/M3): beyond these the models overflow, OSQP rejects
+# What the code can honour: beyond these the models overflow, OSQP rejects
 # the data (|value| > 1e30 is its infinity) or a run does not fit in memory and time.
 MAX_POSITION_M = 1e4
 """|p| bound (m) on each position component of the initial states."""
@@ -45,7 +45,7 @@ class RuleError(ValueError):
 class ConfigModel(BaseModel):
     """Base of every section: strict types, unknown keys rejected, frozen after validation.
 
-    Build configs with :func:`~.loader.config_from_dict` or ``with_overrides`` (ConfigError);
+    Build configs with :meth:`~.root.Config.from_data` or ``with_overrides`` (ConfigError);
     calling a model directly raises pydantic's ValidationError. (No ``__init__`` override:
     pydantic would then call it for every nested section and lose the key path.)"""
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import stat
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -11,8 +12,9 @@ from ..agents import make_agent
 from ..agents.guard import StaleGuard
 from ..backends import SolverFactory, solver_factory
 from ..config import load_config
-from ..errors import DmpcError
+from ..errors import OptionError
 from .codec import MIN_KEY_BYTES
+from .handshake import START_TIMEOUT_S
 from .runner import AgentRunner, RunOptions
 from .transport import FaultInjector, ZenohTransport, check_prefix, parse_drop_window
 from .vehicle import simulated_vehicle
@@ -23,6 +25,9 @@ KEY_FILE_ENV = "DMPC_LINK_KEY_FILE"
 
 @dataclass
 class AgentSpec:
+    """What one deployed agent runs with. A refused field raises :class:`OptionError` naming
+    the field; the CLI shows it under its flag."""
+
     role: str
     config_path: str
     algorithm: str | None = None
@@ -34,7 +39,7 @@ class AgentSpec:
     drop_windows: list[str] = field(default_factory=list)
     loss_probability: float | None = None
     seed: int | None = None
-    start_timeout_s: float = 30.0
+    start_timeout_s: float = START_TIMEOUT_S
     silence_timeout_s: float | None = None
     guard_after_steps: int | None = None
     no_guard: bool = False
@@ -46,24 +51,32 @@ class AgentSpec:
     origin: str | None = None
     """``LAT,LON,ALT`` sent to the autopilot as SET_GPS_GLOBAL_ORIGIN (MAVLink vehicles)."""
     deck_height_m: float = 0.0
+    autopilot_sysid: int | None = None
+    """MAVLink: lock onto this system id's autopilot only (default: the first autopilot)."""
+    mavlink_key_file: str | None = None
+    """MAVLink 2 signing passphrase file: sign, and refuse unsigned messages."""
 
     def __post_init__(self):
-        """Options the runner cannot honour are refused here, each naming its option."""
-        _positive_seconds("--start-timeout", self.start_timeout_s)
+        """Fields the runner cannot honour are refused here, each naming its field."""
+        _positive_seconds("start_timeout_s", self.start_timeout_s)
         if self.silence_timeout_s is not None:
-            _positive_seconds("--silence-timeout", self.silence_timeout_s)
+            _positive_seconds("silence_timeout_s", self.silence_timeout_s)
         if self.seed is not None and not 0 <= self.seed < 2**64:
-            raise DmpcError(f"--seed: must be in [0, 2**64), got {self.seed}")
+            raise OptionError("seed", f"must be in [0, 2**64), got {self.seed}")
         check_prefix(self.prefix)
         if self.vehicle != "sim" and not self.vehicle.startswith("mavlink:"):
-            raise DmpcError(f"--vehicle: expected sim or mavlink:CONNECTION, got {self.vehicle!r}")
+            raise OptionError("vehicle", f"expected sim or mavlink:CONNECTION, got {self.vehicle!r}")
         if self.vehicle == "mavlink:":
-            raise DmpcError("--vehicle: mavlink: needs a connection, e.g. mavlink:udpin:0.0.0.0:14540")
+            raise OptionError("vehicle", "mavlink: needs a connection, e.g. mavlink:udpin:0.0.0.0:14540")
+        if self.vehicle.startswith("mavlink:"):  # before the solvers are built
+            from ..mavlink.link import check_connection, read_signing_key
+            check_connection(self.vehicle[len("mavlink:"):], "--vehicle mavlink:")
+            read_signing_key(self.mavlink_key_file, "--mavlink-key-file")
 
 
 def _positive_seconds(option: str, value: float) -> None:
     if not (math.isfinite(value) and value > 0):
-        raise DmpcError(f"{option}: must be a positive, finite number of seconds, got {value}")
+        raise OptionError(option, f"must be a positive, finite number of seconds, got {value}")
 
 
 def read_link_key(path: str | None) -> bytes | None:
@@ -72,13 +85,35 @@ def read_link_key(path: str | None) -> bytes | None:
     if path is None:
         return None
     try:
-        key = Path(path).read_bytes().strip()
+        key = _read_regular_file(path, "key_file").strip()
     except OSError as exc:
-        raise DmpcError(f"--key-file: cannot read {path}: {exc.strerror or exc}") from None
+        raise OptionError("key_file", f"cannot read {path}: {exc.strerror or exc}") from None
     if len(key) < MIN_KEY_BYTES:
-        raise DmpcError(f"--key-file: {path} holds {len(key)} bytes; a link key needs at "
-                        f"least {MIN_KEY_BYTES} (e.g. `openssl rand -hex 32 > {path}`)")
+        raise OptionError("key_file", f"{path} holds {len(key)} bytes; a link key needs at "
+                          f"least {MIN_KEY_BYTES} (e.g. `openssl rand -hex 32 > {path}`)")
     return key
+
+
+def _read_regular_file(path: str, option: str) -> bytes:
+    """The bytes of the regular file ``path``. Opened non-blocking and checked before reading:
+    a FIFO with no writer (or a device) would otherwise block the agent before its
+    --start-timeout can run."""
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+    try:
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):
+            raise OptionError(option, f"{path} is not a regular file ({_file_kind(mode)})")
+        os.set_blocking(fd, True)
+        with os.fdopen(fd, "rb", closefd=False) as f:
+            return f.read()
+    finally:
+        os.close(fd)
+
+
+def _file_kind(mode: int) -> str:
+    kinds = ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"),
+             (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
+    return next((name for test, name in kinds if test(mode)), "not a file")
 
 
 def build_runner(spec: AgentSpec) -> AgentRunner:
@@ -95,7 +130,8 @@ def build_runner(spec: AgentSpec) -> AgentRunner:
     agent = make_agent(spec.role, config, solvers, algorithm, realtime=True)
     guard = None
     if spec.role == "uav" and not spec.no_guard:
-        guard = StaleGuard(config, solvers, algorithm, spec.guard_after_steps, "--guard-after")
+        guard = StaleGuard(config, solvers, algorithm, spec.guard_after_steps,
+                           "guard_after_steps")
     silence = spec.silence_timeout_s
     if silence is None:  # a configured break must not look like a dead UAV
         silence = 5.0 + max((d for _, d in windows), default=0.0)
@@ -120,12 +156,14 @@ def make_vehicle(spec: AgentSpec, config):
     """The agent's vehicle; a MAVLink one is taken over (OFFBOARD) before the handshake."""
     if spec.vehicle == "sim":
         return simulated_vehicle(spec.role, config)
-    from ..mavlink.link import MavlinkLink
+    from ..mavlink.link import MavlinkLink, read_signing_key
     from ..mavlink.vehicle import MavlinkOptions, MavlinkVehicle
     options = MavlinkOptions(start_timeout_s=spec.start_timeout_s,
                              deck_height_m=spec.deck_height_m, origin=_origin(spec.origin))
-    vehicle = MavlinkVehicle(spec.role, config, MavlinkLink(spec.vehicle[len("mavlink:"):],
-                                                            spec.baud), options)
+    link = MavlinkLink(spec.vehicle[len("mavlink:"):], spec.baud,
+                       autopilot_sysid=spec.autopilot_sysid,
+                       signing_key=read_signing_key(spec.mavlink_key_file, "--mavlink-key-file"))
+    vehicle = MavlinkVehicle(spec.role, config, link, options)
     try:
         vehicle.start()
     except BaseException:
@@ -140,8 +178,9 @@ def _origin(text: str | None) -> tuple[float, float, float] | None:
     try:
         lat, lon, alt = (float(v) for v in text.split(","))
     except ValueError:
-        raise DmpcError(f"--origin: expected LAT,LON,ALT (degrees, degrees, metres), got {text!r}") from None
+        raise OptionError("origin", f"expected LAT,LON,ALT (degrees, degrees, metres), got "
+                          f"{text!r}") from None
     if not (-90 <= lat <= 90 and -180 <= lon <= 180 and math.isfinite(alt)):
-        raise DmpcError(f"--origin: latitude, longitude or altitude out of range in {text!r}")
+        raise OptionError("origin", f"latitude, longitude or altitude out of range in {text!r}")
     return lat, lon, alt
 

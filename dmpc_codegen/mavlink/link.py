@@ -6,11 +6,15 @@ arrived and sends this side's 1 Hz HEARTBEAT when it is due.
 
 from __future__ import annotations
 
+import hashlib
+import socket
 import time
 from dataclasses import dataclass, field
 from collections.abc import Callable
+from pathlib import Path
 
 from pymavlink import mavutil
+from pymavlink.dialects.v20 import all as mavlink2
 
 from ..errors import DmpcError
 
@@ -22,6 +26,67 @@ HEARTBEAT_PERIOD_S = 1.0
 
 class MavlinkError(DmpcError):
     """The autopilot could not be reached, or refused what the agent needs."""
+
+
+MIN_PASSPHRASE_BYTES = 16
+NETWORK_SCHEMES = {"udp": False, "udpin": False, "udpout": True, "udpbcast": True,
+                   "tcp": True, "tcpin": False}
+"""pymavlink's network connections ──► whether HOST is a destination to resolve."""
+
+
+def check_connection(connection: str, option: str) -> None:
+    """``option`` (``--mavlink `` or ``--vehicle mavlink:``) ``connection``: a network
+    connection string's port is 1…65535 and a destination host resolves
+    (pymavlink would fail on the first send, or drop every packet silently); serial devices
+    are checked by opening them."""
+    scheme, _, address = connection.partition(":")
+    if scheme not in NETWORK_SCHEMES:
+        return
+    host, colon, port = address.rpartition(":")
+    if not colon or not host or not port.isdigit() or not 0 < int(port) <= 65535:
+        raise MavlinkError(f"{option}{connection}: expected {scheme}:HOST:PORT with a port "
+                           "in 1..65535")
+    if NETWORK_SCHEMES[scheme]:
+        try:
+            socket.getaddrinfo(host, int(port))
+        except (OSError, UnicodeError) as exc:
+            raise MavlinkError(f"{option}{connection}: cannot resolve host {host!r} "
+                               f"({exc})") from None
+
+
+def read_signing_key(path: str | None, option: str) -> bytes | None:
+    """The MAVLink 2 signing key of a passphrase file: SHA-256 of its bytes (surrounding
+    whitespace stripped), as MAVProxy's ``signing setup PASSPHRASE`` derives it, so the
+    autopilot can be given the same key with MAVProxy. None without a file."""
+    if path is None:
+        return None
+    file = Path(path)
+    if not file.is_file():  # a FIFO or a device would block the start
+        raise MavlinkError(f"{option}: {path} is not a readable regular file")
+    try:
+        passphrase = file.read_bytes().strip()
+    except OSError as exc:
+        raise MavlinkError(f"{option}: cannot read {path}: {exc.strerror or exc}") from None
+    if len(passphrase) < MIN_PASSPHRASE_BYTES:
+        raise MavlinkError(f"{option}: {path} holds {len(passphrase)} bytes; a signing "
+                           f"passphrase needs at least {MIN_PASSPHRASE_BYTES} (e.g. "
+                           f"`openssl rand -hex 32 > {path}`)")
+    return hashlib.sha256(passphrase).digest()
+
+
+def open_connection(connection: str, key: bytes | None = None, **kwargs):
+    """``mavutil.mavlink_connection(connection, **kwargs)``; with a 32-byte ``key`` it speaks
+    MAVLink 2, signs what it sends and refuses every message without a valid signature
+    (pymavlink hands those back as BAD_DATA "Invalid signature")."""
+    master = mavutil.mavlink_connection(connection, **kwargs)
+    if key is not None:
+        # MAVLink 2 on this connection only (the MAVLINK20 variable would switch the process).
+        master.mav = mavlink2.MAVLink(master, srcSystem=master.source_system,
+                                      srcComponent=master.source_component)
+        master.mav.robust_parsing = master.robust_parsing
+        master.WIRE_PROTOCOL_VERSION = "2.0"
+        master.setup_signing(key, sign_outgoing=True, allow_unsigned_callback=None)
+    return master
 
 
 # Hold / land / offboard per autopilot, as DO_SET_MODE (base mode flag, custom mode numbers).
@@ -50,24 +115,50 @@ class LinkState:
 
     autopilot: int | None = None
     """HEARTBEAT.autopilot: MAV_AUTOPILOT_PX4 (12) or MAV_AUTOPILOT_ARDUPILOTMEGA (3)."""
+    locked: tuple[int, int] | None = None
+    """(system id, component id) of the autopilot, fixed by its first HEARTBEAT."""
     custom_mode: int = 0
     last_heartbeat: float | None = None
     acks: dict[int, int] = field(default_factory=dict)
     """command id ──► last COMMAND_ACK result."""
+    rejected: dict[str, int] = field(default_factory=dict)
+    """reason ──► messages dropped: ``stranger`` (not the locked autopilot), ``unsigned``
+    (no valid signature with signing on), ``bad_data``, ``autopilot_changed`` (a heartbeat
+    of the locked id claiming another autopilot family)."""
+    first_rejections: list[str] = field(default_factory=list)
+    """A line on the first message dropped for each reason."""
+
+    def reject(self, reason: str, detail: str) -> None:
+        if reason not in self.rejected:
+            self.first_rejections.append(f"rejected {reason}: {detail}")
+        self.rejected[reason] = self.rejected.get(reason, 0) + 1
 
 
 class MavlinkLink:
-    """A pymavlink connection (``udpin:0.0.0.0:14540``, ``/dev/ttyUSB0`` with ``baud``...)."""
+    """A pymavlink connection (``udpin:0.0.0.0:14540``, ``/dev/ttyUSB0`` with ``baud``...).
+
+    It locks onto the autopilot: the first HEARTBEAT of an autopilot (not a GCS, not a
+    companion computer; of system ``autopilot_sysid`` when given) fixes its system and
+    component id, its family (PX4 / ArduPilot) and the set-points' target for the rest of the
+    connection. Every message from another sender is dropped and counted
+    (``state.rejected``): a stranger's heartbeat neither re-targets the link nor keeps its
+    heartbeat fail-safe alive, a stranger's position never becomes the vehicle's. With a
+    ``signing_key`` (32 bytes) the link speaks MAVLink 2, signs what it sends and drops
+    every message without a valid signature.
+    """
 
     def __init__(self, connection: str, baud: int = 921600, source_system: int = 245,
-                 clock: Callable[[], float] = time.monotonic):
+                 clock: Callable[[], float] = time.monotonic, autopilot_sysid: int | None = None,
+                 signing_key: bytes | None = None):
+        check_connection(connection, "--vehicle mavlink:")
         try:
-            self.master = mavutil.mavlink_connection(connection, baud=baud,
-                                                     source_system=source_system,
-                                                     source_component=ONBOARD_COMPUTER)
+            self.master = open_connection(connection, signing_key, baud=baud,
+                                          source_system=source_system,
+                                          source_component=ONBOARD_COMPUTER)
         except (OSError, ValueError) as exc:
             raise MavlinkError(f"--vehicle mavlink:{connection}: cannot open ({exc})") from None
         self.connection, self.clock = connection, clock
+        self.autopilot_sysid = autopilot_sysid
         self.state = LinkState()
         self._next_heartbeat = 0.0
 
@@ -94,20 +185,40 @@ class MavlinkLink:
             self._next_heartbeat = now + HEARTBEAT_PERIOD_S
         messages = []
         while (msg := self.master.recv_match(blocking=False)) is not None:
-            self._note(msg, now)
-            messages.append(msg)
+            if self._note(msg, now):
+                messages.append(msg)
         return messages
 
-    def _note(self, msg, now: float) -> None:
-        kind = msg.get_type()
-        if kind == "HEARTBEAT" and msg.get_srcComponent() != ONBOARD_COMPUTER \
-                and msg.type != mavlink.MAV_TYPE_GCS:
-            self.state.autopilot, self.state.custom_mode = msg.autopilot, msg.custom_mode
-            self.state.last_heartbeat = now
-            self.master.target_system = msg.get_srcSystem()
-            self.master.target_component = msg.get_srcComponent()
+    def _note(self, msg, now: float) -> bool:
+        """Whether ``msg`` is the locked autopilot's (taking its heartbeat and acks)."""
+        kind, origin = msg.get_type(), (msg.get_srcSystem(), msg.get_srcComponent())
+        if kind == "BAD_DATA":
+            signature = "signature" in str(getattr(msg, "reason", ""))
+            self.state.reject("unsigned" if signature else "bad_data", str(msg.reason))
+            return False
+        if self.state.locked is None and kind == "HEARTBEAT" and self._is_autopilot(msg):
+            self._lock(msg)
+        if origin != self.state.locked:
+            self.state.reject("stranger", f"{kind} from system {origin[0]} component {origin[1]}")
+            return False
+        if kind == "HEARTBEAT":
+            if msg.autopilot != self.state.autopilot:
+                self.state.reject("autopilot_changed", f"HEARTBEAT.autopilot {msg.autopilot}")
+                return False
+            self.state.custom_mode, self.state.last_heartbeat = msg.custom_mode, now
         elif kind == "COMMAND_ACK":
             self.state.acks[msg.command] = msg.result
+        return True
+
+    def _is_autopilot(self, msg) -> bool:
+        return (msg.get_srcComponent() != ONBOARD_COMPUTER and msg.type != mavlink.MAV_TYPE_GCS
+                and msg.autopilot != mavlink.MAV_AUTOPILOT_INVALID
+                and self.autopilot_sysid in (None, msg.get_srcSystem()))
+
+    def _lock(self, msg) -> None:
+        self.state.locked = (msg.get_srcSystem(), msg.get_srcComponent())
+        self.state.autopilot = msg.autopilot
+        self.master.target_system, self.master.target_component = self.state.locked
 
     def heartbeat_age(self) -> float:
         last = self.state.last_heartbeat

@@ -1,0 +1,279 @@
+"""The MAVLink bridge against an autopilot that lies, and against strangers on its link.
+
+The autopilot is ``tests/hostile_autopilot.py`` on UDP loopback; the bridge is the agents'
+:class:`MavlinkVehicle`, flown step by step as the deployed runner does (read_state, apply).
+Every wait is a condition with a deadline, so a loaded machine only makes the tests slower.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import math
+import os
+import socket
+import time
+
+import numpy as np
+import pytest
+from pymavlink import mavutil
+
+from dmpc_codegen.config import load_config
+from dmpc_codegen.mavlink.link import MavlinkError, MavlinkLink, mavlink, read_signing_key
+from dmpc_codegen.mavlink.plausibility import JUMP_SLACK_M, ContinuityGate, Reject
+from dmpc_codegen.mavlink.vehicle import MavlinkOptions, MavlinkVehicle
+
+from tests.hostile_autopilot import HostileAutopilot
+from tests.test_mavlink_bridge import Autopilot
+
+CONFIG = load_config("configs/scenarios/nominal.yaml")
+PX4_HOLD = (mavlink.MAV_CMD_DO_SET_MODE, 4.0, 3.0)  # AUTO.LOITER: (command, main, sub)
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def fly(vehicle: MavlinkVehicle, until, timeout_s: float = 20.0) -> list:
+    """Steps of the deployed runner (read, apply a gentle descent) until ``until(vehicle)``
+    or the deadline; returns every state read."""
+    states, deadline, k = [], time.monotonic() + timeout_s, 0
+    while not until(vehicle):
+        assert time.monotonic() < deadline, f"not reached in {timeout_s} s: {vehicle.counters()}"
+        states.append(vehicle.read_state(k))
+        vehicle.apply(k, np.array([0.0, 0.0, -0.2]))
+        k += 1
+        time.sleep(CONFIG.sample_time)
+    return states
+
+
+def wait_for(predicate, timeout_s: float = 10.0) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.02)
+    return True
+
+
+def holds_sent(autopilot: HostileAutopilot) -> list:
+    return [c for c in autopilot.commands if (c[0], c[3], c[4]) == PX4_HOLD]
+
+
+def started(port: int, **options) -> MavlinkVehicle:
+    vehicle = MavlinkVehicle("uav", CONFIG, MavlinkLink(f"udpin:127.0.0.1:{port}"),
+                             MavlinkOptions(**options))
+    vehicle.start()
+    return vehicle
+
+
+# ── the plausibility gate, on exact cases ────────────────────────────────────────────────
+
+def test_a_position_may_move_at_most_the_speed_bound_times_the_time_between_fixes():
+    gate = ContinuityGate(1)
+    assert gate.check([7.0], boot_ms=1000, now=10.0) is None
+    # 25 ms later: 100 m/s × 0.025 s + slack = 2.5 m + 1 m.
+    limit = 100.0 * 0.025 + JUMP_SLACK_M
+    assert gate.check([7.0 - limit - 1e-6], boot_ms=1025, now=10.025) == Reject.JUMP
+    # A stream of refused fixes never re-anchors: each is judged over one fix period from
+    # the last accepted position, however long ago that was.
+    for k in range(2, 40):
+        assert gate.check([0.01], boot_ms=1000 + 25 * k, now=10 + 0.025 * k) == Reject.JUMP
+    assert gate.check([7.0 - limit + 1e-6], boot_ms=2025, now=11.025) is None
+
+
+def test_a_lying_autopilot_clock_cannot_stretch_the_allowed_jump():
+    gate = ContinuityGate(1, max_gap_s=0.5)
+    assert gate.check([7.0], boot_ms=2**32 - 10, now=10.0) is None
+    # time_boot_ms wrapped: 20 ms, not −4.3e9 ms.
+    assert gate.check([7.5], boot_ms=10, now=10.02) is None
+    # It claims 1000 s passed in 0.02 s of receipt: at most 0.02 + 0.5 s count (51 m + slack).
+    assert gate.check([7.5 + 60.0], boot_ms=1_000_010, now=10.04) == Reject.JUMP
+
+
+@pytest.mark.parametrize("values, reason", [
+    ([math.nan, 0.0, -7.0, 0.0, 0.0, 0.0], Reject.NON_FINITE),
+    ([0.0, 0.0, -7.0, 0.0, 0.0, math.inf], Reject.NON_FINITE),
+    ([0.0, 0.0, -1e4 - 1.0, 0.0, 0.0, 0.0], Reject.OUT_OF_RANGE),
+    ([0.0, 0.0, -7.0, 0.0, 0.0, 100.5], Reject.OUT_OF_RANGE),
+    ([0.0, 0.0, -1e4, 0.0, 0.0, -100.0], None),
+])
+def test_a_first_fix_must_be_finite_with_positions_and_speeds_within_the_config_bounds(
+        values, reason):
+    assert ContinuityGate(3).check(values, boot_ms=0, now=0.0) == reason
+
+
+# ── the bridge against a lying autopilot ─────────────────────────────────────────────────
+
+@pytest.mark.realtime
+@pytest.mark.parametrize("hostility", ["nan_fix", "nan_vz", "huge_fix", "jump_to_pad"])
+def test_an_implausible_fix_is_refused_counted_and_ends_in_the_stale_position_hold(hostility):
+    port = free_port()
+    with HostileAutopilot(port, hostility, height_m=7.0) as autopilot:
+        vehicle = started(port)
+        states = fly(vehicle, lambda v: v.failed_safe, timeout_s=30)
+        assert vehicle.failed_safe.startswith("position data stale"), vehicle.failed_safe
+        heights = [s.x_v[0] for s in states]
+        # What the agent read stayed the last plausible state: finite, never a touchdown.
+        assert all(np.all(np.isfinite(np.r_[s.x_h, s.x_v])) for s in states)
+        assert min(heights) > 6.0, min(heights)
+        rejected = vehicle.counters()["rejected"]
+        reason = {"nan_fix": "non_finite", "nan_vz": "non_finite", "huge_fix": "out_of_range",
+                  "jump_to_pad": "jump"}[hostility]
+        assert rejected.get(f"LOCAL_POSITION_NED: {reason}", 0) > 0, rejected
+        assert any(e.startswith(f"rejected LOCAL_POSITION_NED: {reason}")
+                   for e in vehicle.counters()["events"])
+        # The hold reached the autopilot (PX4 AUTO.LOITER, DO_SET_MODE 4/3).
+        assert fly(vehicle, lambda v: holds_sent(autopilot), timeout_s=10) is not None
+        vehicle.link.close()
+
+
+@pytest.mark.realtime
+def test_a_plausible_descent_to_the_pad_is_accepted_fix_by_fix():
+    port = free_port()
+    with HostileAutopilot(port, None, height_m=4.0, descent_mps=1.0):
+        vehicle = started(port)
+        states = fly(vehicle, lambda v: v.telemetry.position[2] >= -CONFIG.landing_tolerance_m)
+        assert not vehicle.failed_safe and vehicle.counters()["rejected"] == {}
+        heights = [s.x_v[0] for s in states]
+        assert max(heights) > 1.0 and np.all(np.diff(heights) <= 0)
+        vehicle.link.close()
+
+
+# ── strangers on the link ────────────────────────────────────────────────────────────────
+
+@pytest.mark.realtime
+def test_a_strangers_heartbeat_neither_retargets_the_link_nor_keeps_a_dead_autopilot_alive():
+    port = free_port()
+    with HostileAutopilot(port, "stranger_heartbeat") as autopilot:
+        vehicle = started(port, heartbeat_timeout_s=1.5)
+        assert vehicle.link.state.locked == (1, 1)
+        fly(vehicle, lambda v: v.failed_safe, timeout_s=30)
+        # The autopilot went silent while system 42 (ArduPilot) heartbeat at 10 Hz: the
+        # heartbeat fail-safe still fired, and the link still speaks PX4 to system 1.
+        assert vehicle.failed_safe.startswith("autopilot heartbeat lost"), vehicle.failed_safe
+        assert vehicle.link.is_px4 and vehicle.link.master.target_system == 1
+        assert vehicle.counters()["rejected"].get("stranger", 0) > 0
+        assert vehicle.counters()["autopilot"] == [1, 1]
+        fly(vehicle, lambda v: holds_sent(autopilot), timeout_s=10)
+        assert {c[1] for c in autopilot.commands} == {1}  # every command addressed to it
+        # No ArduPilot mode number went out: DO_SET_MODE carried PX4 main modes only.
+        assert {c[3] for c in autopilot.received(mavlink.MAV_CMD_DO_SET_MODE)} <= {4.0, 6.0}
+        vehicle.link.close()
+
+
+@pytest.mark.realtime
+def test_a_strangers_position_never_becomes_the_vehicles_state():
+    port = free_port()
+    with HostileAutopilot(port, "stranger_position", hostile_after_s=0.0):
+        vehicle = started(port)
+        states = fly(vehicle, lambda v: v.counters()["rejected"].get("stranger", 0) > 80)
+        assert max(s.x_v[0] for s in states) < 7.5  # the stranger says 20 m
+        assert not vehicle.failed_safe
+        vehicle.link.close()
+
+
+@pytest.mark.realtime
+def test_an_explicit_autopilot_sysid_ignores_every_other_autopilot():
+    port = free_port()
+    with HostileAutopilot(port, None, sysid=7):
+        link = MavlinkLink(f"udpin:127.0.0.1:{port}", autopilot_sysid=8)
+        with pytest.raises(MavlinkError, match="no autopilot HEARTBEAT within 2 s"):
+            link.wait_heartbeat(2.0)
+        assert link.state.locked is None and link.state.rejected["stranger"] > 0
+        link.close()
+
+
+# ── the end of a flight ──────────────────────────────────────────────────────────────────
+
+@pytest.mark.realtime
+def test_land_is_commanded_after_a_plausible_touchdown():
+    port = free_port()
+    with HostileAutopilot(port, None, height_m=3.0, descent_mps=1.5) as autopilot:
+        vehicle = started(port)
+        fly(vehicle, lambda v: v.touched_down())
+        vehicle.close("landed")
+        assert wait_for(lambda: autopilot.received(mavlink.MAV_CMD_NAV_LAND))
+        assert not holds_sent(autopilot)
+        assert "LAND commanded (touchdown)" in vehicle.counters()["events"]
+
+
+@pytest.mark.realtime
+@pytest.mark.parametrize("hostility, reason", [("jump_to_pad", "landed"), (None, "error")])
+def test_a_stop_without_a_real_touchdown_holds_instead_of_landing(hostility, reason):
+    """A false "landed" (the fix jumped to the pad) and an error at 7 m both end in the hold."""
+    port = free_port()
+    with HostileAutopilot(port, hostility, hostile_after_s=0.0) as autopilot:
+        vehicle = started(port)
+        fly(vehicle, lambda v: v.counters()["setpoints"] > 10)
+        assert not vehicle.touched_down()
+        vehicle.close(reason)
+        assert wait_for(lambda: holds_sent(autopilot))
+        assert not autopilot.received(mavlink.MAV_CMD_NAV_LAND)
+        assert f"hold commanded at stop ({reason})" in vehicle.counters()["events"]
+
+
+# ── MAVLink 2 signing ────────────────────────────────────────────────────────────────────
+
+KEY = hashlib.sha256(b"a passphrase of at least sixteen bytes").digest()
+
+
+@pytest.mark.realtime
+def test_with_signing_an_unsigned_message_in_the_autopilots_name_is_refused():
+    port = free_port()
+    with HostileAutopilot(port, "unsigned", hostile_after_s=0.0, key=KEY):
+        vehicle = MavlinkVehicle("uav", CONFIG, MavlinkLink(f"udpin:127.0.0.1:{port}",
+                                                            signing_key=KEY))
+        vehicle.start()  # the signed heartbeats and fixes are taken
+        states = fly(vehicle, lambda v: v.counters()["rejected"].get("unsigned", 0) > 80)
+        assert max(s.x_v[0] for s in states) < 7.5  # the unsigned fixes say 20 m
+        assert not vehicle.failed_safe and "stranger" not in vehicle.counters()["rejected"]
+        vehicle.link.close()
+
+
+@pytest.mark.realtime
+def test_vehicle_sim_signs_and_refuses_an_unsigned_agent():
+    port = free_port()
+    with Autopilot("uav", port, signing_key=KEY) as sim:
+        vehicle = MavlinkVehicle("uav", CONFIG, MavlinkLink(f"udpin:127.0.0.1:{port}",
+                                                            signing_key=KEY))
+        vehicle.start()  # OFFBOARD granted: both ends sign and accept each other
+        assert sim.stats.rejected == 0 and "unsigned" not in vehicle.counters()["rejected"]
+        vehicle.link.close()
+    port = free_port()
+    with Autopilot("uav", port, signing_key=KEY) as sim, process_wide_mavlink_version():
+        link = MavlinkLink(f"udpin:127.0.0.1:{port}")  # no key: heard, but not obeyed
+        link.wait_heartbeat(10)
+        assert wait_for(lambda: link.poll() is not None and sim.stats.rejected >= 3)
+        link.set_mode(("OFFBOARD", None), 0)
+        assert wait_for(lambda: sim.stats.rejected >= 4)
+        assert mavlink.MAV_CMD_DO_SET_MODE not in link.state.acks
+        link.close()
+
+
+@contextlib.contextmanager
+def process_wide_mavlink_version():
+    """An unsigned pymavlink link that hears MAVLink 2 switches the whole process to it
+    (MAVLINK20 and the dialect module); undo that for the tests after this one."""
+    before = "MAVLINK20" in os.environ
+    try:
+        yield
+    finally:
+        if not before and os.environ.pop("MAVLINK20", None) is not None:
+            mavutil.set_dialect(mavutil.current_dialect)
+
+
+def test_a_signing_passphrase_file_is_checked_naming_the_option(tmp_path):
+    short, fifo = tmp_path / "short", tmp_path / "fifo"
+    short.write_text("too short\n")
+    os.mkfifo(fifo)  # no writer: reading it would block the start
+    for path, message in [(tmp_path / "missing", "is not a readable regular file"),
+                          (fifo, "is not a readable regular file"),
+                          (short, "holds 9 bytes; a signing passphrase needs at least 16")]:
+        with pytest.raises(MavlinkError, match=f"^--mavlink-key-file: {path} {message}"):
+            read_signing_key(str(path), "--mavlink-key-file")
+    good = tmp_path / "good"
+    good.write_text("  a passphrase of at least sixteen bytes\n")
+    assert read_signing_key(str(good), "--mavlink-key-file") == KEY
