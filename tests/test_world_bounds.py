@@ -19,8 +19,6 @@ from dmpc_codegen.world import vehicles
 from dmpc_codegen.world.quadrotor import QuadrotorPlant, rk4_step, quadrotor_rhs
 from dmpc_codegen.world.vehicles import UAVWorld
 
-from .test_campaign import write_spec
-
 G = 9.81
 SMALL = {"horizon": 20, "outer_horizon": 20, "inner_horizon": 10, "duration_s": 2.0}
 QUAD = {"model": "quadrotor", "quadratic_drag": 0.0}
@@ -167,8 +165,12 @@ def test_a_non_finite_plant_stops_a_deployed_simulated_vehicle(diverging_uav, mo
 
 def test_a_non_finite_plant_is_recorded_by_a_campaign_worker_naming_the_world(
         tmp_path, diverging_uav):
-    campaign = runner.prepare(write_spec(tmp_path, runs=1, algorithms=("distributed",)),
-                              tmp_path / "out")
+    (tmp_path / "base.yaml").write_text("horizon: 20\nouter_horizon: 20\ninner_horizon: 10\n"
+                                        "duration_s: 1.0\n")
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("base: base.yaml\nalgorithms: [distributed]\nruns: 1\nseed: 7\nvary:\n"
+                    "  comms.delay_steps: {choice: [0, 1]}\n")
+    campaign = runner.prepare(spec, tmp_path / "out")
     record = run_one(campaign.base, campaign.tasks[0], "python")
     assert record["error"].startswith("WorldError: world: the simulated UAV's true state")
 
