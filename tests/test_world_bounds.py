@@ -201,3 +201,20 @@ def test_the_schema_states_the_world_rules_between_keys(model, field, phrase):
 ])
 def test_what_the_schema_describes_check_refuses(world, key):
     assert world_error(world).startswith(f"{key}: ")
+
+
+def test_a_non_finite_plant_stops_vehicle_sim_with_one_line_naming_the_world(
+        tmp_path, diverging_uav):
+    from click.testing import CliRunner
+
+    from dmpc_codegen.cli import main
+
+    from .helpers.net import free_port
+    config = tmp_path / "short.yaml"
+    config.write_text("duration_s: 1.0\n")
+    result = CliRunner().invoke(main, ["vehicle-sim", "uav", "--mavlink",
+                                       f"udpout:127.0.0.1:{free_port()}", "--config",
+                                       str(config), "--duration", "1.0"])
+    assert result.exit_code == 2, result.output
+    errors = [line for line in result.output.splitlines() if line.startswith("Error")]
+    assert len(errors) == 1 and "world: the simulated UAV's true state is not finite" in errors[0]

@@ -14,6 +14,7 @@ import numpy as np
 from pydantic import AfterValidator, model_validator
 
 from .fields import ConfigModel, Positive, Range, RuleError, vector
+from .vehicles import UAVParams
 
 KNOT_MPS = 1852.0 / 3600.0
 """One knot in m/s."""
@@ -224,7 +225,7 @@ TURBULENCE_SIGMAS = 4.0
 """Gusts counted in the largest airspeed: 4 σ_u of the Dryden turbulence."""
 
 
-def largest_airspeed(world: WorldParams, uav) -> float:
+def largest_airspeed(world: WorldParams, uav: UAVParams) -> float:
     """V (m/s) bounding the UAV's airspeed: its speed limits (``uav.max_speed`` per horizontal
     component, ``uav.vertical.speed_bounds``) plus the mean wind and 4 σ_u of the turbulence
     (σ_u ≤ 0.1 W₂₀ / 0.177^0.4, the Dryden intensity at its lowest altitude)."""
@@ -233,7 +234,8 @@ def largest_airspeed(world: WorldParams, uav) -> float:
     return vehicle + math.hypot(*wind.mean_mps) + TURBULENCE_SIGMAS * 0.1 * w20 / 0.177**0.4
 
 
-def quadrotor_modes(params: QuadrotorParams, uav, airspeed: float) -> list[tuple[str, complex]]:
+def quadrotor_modes(params: QuadrotorParams, uav: UAVParams,
+                    airspeed: float) -> list[tuple[str, complex]]:
     """(what, λ) of the quadrotor's fastest modes, linearised: the drag −K_lin − 2 c_q V per
     axis (the Jacobian of c_q ‖v‖ v has largest eigenvalue 2 c_q ‖v‖), the roll and pitch
     loops −1/τ, and the vertical-speed loop with the motor lag (the tilt's 1/(cos φ cos θ)
@@ -257,7 +259,7 @@ def _rk4_stable(z: complex) -> bool:
     return abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24) <= 1.0
 
 
-def quadrotor_stability_rule(world: WorldParams, uav, sample_time: float):
+def quadrotor_stability_rule(world: WorldParams, uav: UAVParams, sample_time: float):
     """(key, message) when RK4 at ``integration_step_s`` is not stable (with margin) on the
     quadrotor's linearised modes or takes more than MAX_SUBSTEPS per sample period; else None."""
     step = world.uav.integration_step_s
@@ -277,7 +279,8 @@ def quadrotor_stability_rule(world: WorldParams, uav, sample_time: float):
     return None
 
 
-def world_rule(world: WorldParams, uav, sample_time: float) -> tuple[str, str] | None:
+def world_rule(world: WorldParams, uav: UAVParams,
+               sample_time: float) -> tuple[str, str] | None:
     """(key, message) of the first world rule the config breaks (timing, RK4), or None."""
     return (quadrotor_stability_rule(world, uav, sample_time)
             or world_timing_rule(world, sample_time))
