@@ -29,8 +29,8 @@ from dmpc_codegen.deploy.runner import AgentRunner, RunOptions
 from dmpc_codegen.deploy.vehicle import simulated_vehicle
 from dmpc_codegen.world.vehicles import run_sea
 
-from .memory_link import MemoryLink
-from .test_deploy import free_port
+from .helpers.memory_transport import MemoryTransport
+from .helpers.net import free_port
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = sorted(p.stem for p in (ROOT / "configs" / "scenarios").glob("*.yaml"))
@@ -49,7 +49,7 @@ def fly_in_memory(config, logs: dict) -> None:
     """Both agents' runners in threads over in-memory links, as the two processes run."""
     solvers = solver_factory("python", config)
     up, down = deque(), deque()
-    links = {"uav": MemoryLink("uav", down, up), "usv": MemoryLink("usv", up, down)}
+    links = {"uav": MemoryTransport("uav", down, up), "usv": MemoryTransport("usv", up, down)}
     runners = [AgentRunner(role, config, config.algorithm, "python",
                            make_agent(role, config, solvers, config.algorithm, realtime=True),
                            simulated_vehicle(role, config), links[role], logs[role],

@@ -8,8 +8,8 @@ from dmpc_codegen.config import SolverParams, config_hash, config_from_dict
 from dmpc_codegen.errors import ConfigError
 from dmpc_codegen.problems import build_problem
 
-from .reference import solve_reference
-from .test_problems import CONFIG, N, random_theta
+from .helpers.problems import CONFIG, N, random_theta
+from .helpers.reference import solve_reference
 
 
 def _config(problems: dict, solver: dict | None = None):
