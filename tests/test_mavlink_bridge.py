@@ -5,19 +5,19 @@ from __future__ import annotations
 import socket
 import subprocess
 import sys
-import threading
 import time
 
 import numpy as np
 import pytest
 
 from dmpc_codegen.config import load_config
-from dmpc_codegen.mavlink.autopilot_sim import SimAutopilot
 from dmpc_codegen.mavlink.frames import swap_enu_ned
 from dmpc_codegen.mavlink.link import MavlinkError, MavlinkLink, mavlink, px4_custom_mode
 from dmpc_codegen.mavlink.setpoints import (UAV_ACCELERATION_MASK, USV_VELOCITY_MASK,
                                             uav_command, uav_setpoint, usv_setpoint)
 from dmpc_codegen.mavlink.vehicle import MavlinkOptions, MavlinkVehicle
+
+from .helpers.autopilot import Autopilot
 
 CONFIG = load_config("configs/scenarios/nominal.yaml")
 
@@ -26,25 +26,6 @@ def free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
-
-
-class Autopilot:
-    """A SimAutopilot running in a thread for the duration of a test."""
-
-    def __init__(self, role: str, port: int, **options):
-        self.sim = SimAutopilot(role, CONFIG, f"udpout:127.0.0.1:{port}", **options)
-        self.done = threading.Event()
-        self.thread = threading.Thread(target=self.sim.run, args=(60.0, self.done.is_set),
-                                       daemon=True)
-
-    def __enter__(self) -> SimAutopilot:
-        self.thread.start()
-        return self.sim
-
-    def __exit__(self, *exc) -> None:
-        self.done.set()
-        self.thread.join(5)
-        self.sim.close()
 
 
 def wait_for(predicate, timeout_s: float = 10.0) -> bool:

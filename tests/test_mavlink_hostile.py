@@ -1,6 +1,6 @@
 """The MAVLink bridge against an autopilot that lies, and against strangers on its link.
 
-The autopilot is ``tests/hostile_autopilot.py`` on UDP loopback; the bridge is the agents'
+The autopilot is ``tests/helpers/hostile_autopilot.py`` on UDP loopback; the bridge is the agents'
 :class:`MavlinkVehicle`, flown step by step as the deployed runner does (read_state, apply).
 Every wait is a condition with a deadline, so a loaded machine only makes the tests slower.
 """
@@ -23,8 +23,8 @@ from dmpc_codegen.mavlink.link import MavlinkError, MavlinkLink, mavlink, read_s
 from dmpc_codegen.mavlink.plausibility import JUMP_SLACK_M, ContinuityGate, Reject
 from dmpc_codegen.mavlink.vehicle import MavlinkOptions, MavlinkVehicle
 
-from tests.hostile_autopilot import HostileAutopilot
-from tests.test_mavlink_bridge import Autopilot
+from .helpers.autopilot import Autopilot
+from .helpers.hostile_autopilot import HostileAutopilot
 
 CONFIG = load_config("configs/scenarios/nominal.yaml")
 PX4_HOLD = (mavlink.MAV_CMD_DO_SET_MODE, 4.0, 3.0)  # AUTO.LOITER: (command, main, sub)

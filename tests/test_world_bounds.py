@@ -19,7 +19,7 @@ from dmpc_codegen.world import vehicles
 from dmpc_codegen.world.quadrotor import QuadrotorPlant, rk4_step, quadrotor_rhs
 from dmpc_codegen.world.vehicles import UAVWorld
 
-from .test_campaign import write_spec
+from .helpers.campaign import write_spec
 
 G = 9.81
 SMALL = {"horizon": 20, "outer_horizon": 20, "inner_horizon": 10, "duration_s": 2.0}
