@@ -25,6 +25,7 @@ from ..models import attitude_commands, usv
 from ..config import Config
 from ..deploy.vehicle import simulated_vehicle
 from ..plants.base import hold_acceleration
+from ..record.stats import sample_stats
 from .frames import swap_enu_ned
 from .link import (PX4_MAIN, PX4_SUB, MavlinkError, check_connection, open_connection,
                    px4_custom_mode, px4_mode_name)
@@ -47,9 +48,8 @@ class SimStats:
     """(time since start (s), text): mode changes, refusals, failsafes."""
 
     def to_dict(self) -> dict:
-        lat = np.asarray(self.latencies_ms, float)
-        stats = ({"median": float(np.median(lat)), "p99": float(np.percentile(lat, 99)),
-                  "max": float(lat.max())} if lat.size else None)
+        stats = (sample_stats(self.latencies_ms, ("median", "p99", "max"))
+                 if self.latencies_ms else None)
         return {"setpoints": self.setpoints, "rejected": self.rejected, "latency_ms": stats,
                 "events": self.events}
 
