@@ -260,3 +260,31 @@ def bench_step(config_paths: tuple[str, ...], algorithms: list[str], backends: t
         runs = step_times.step_runs(config_paths, algorithms, backends, landings, solver_dir,
                                     lambda: bar.update(1), lambda line: click.echo(line, err=True))
     click.echo(step_times.format_markdown(step_times.step_rows(runs)))
+
+
+@bench.command("replay")
+@click.option("--config", "config_paths", multiple=True, metavar="FILE",
+              default=("configs/scenarios/nominal.yaml", "configs/scenarios/sea_state_3.yaml"),
+              show_default=True, help="Scenario YAML whose landings are recorded; repeatable.")
+@click.option("--algorithm", type=click.Choice(ALGORITHMS), default=None,
+              help="Override the scenarios' algorithm.")
+@click.option("--problem", type=click.Choice(PROBLEM_NAMES), default="vertical",
+              show_default=True, help="The problem whose solves are replayed.")
+@click.option("--seeds", type=click.IntRange(min=1), default=3, show_default=True,
+              help="Landings recorded per scenario (seeds 0..K-1).")
+@click.option("--variant", "variants", multiple=True, metavar="LABEL:KEY=VALUE,...",
+              help="An entry of solver.problems.<problem> (e.g. 'rho 1:rho=1.0', "
+                   "'piqp:backend=piqp'); repeatable, the first is the ratios' reference "
+                   "[default: the vertical levers, 'default:' first].")
+def bench_replay(config_paths, algorithm, problem, seeds, variants) -> None:
+    """One problem's closed-loop solves replayed through solver variants side by side:
+    iterations, time, × the first variant and the first input's error."""
+    from dmpc_codegen.bench import problem_replay
+
+    chosen = [problem_replay.parse_variant(v)
+              for v in (variants or problem_replay.VERTICAL_VARIANTS)]
+    with click.progressbar(length=len(config_paths) * seeds, label="landings",
+                           file=sys.stderr) as bar:
+        rows = problem_replay.replay_rows(config_paths, algorithm, problem, seeds, chosen,
+                                          lambda: bar.update(1))
+    click.echo(problem_replay.format_markdown(rows))

@@ -129,6 +129,23 @@ class ProblemSolverParams(ConfigModel):
     """Relative tolerance."""
     max_iter: MaxIter | None = None
     """Maximum number of ADMM iterations."""
+    relax_initial_rows: bool | None = None
+    """Give the stage-0 rows on the state alone (soft speed, safety, touchdown) bounds that
+    never bind: exact for the plan (x_0 is fixed), and no slack forced by a measured x_0
+    outside a soft bound (problems/formulations.py). Null/false: the paper's rows."""
+
+
+class VerticalSolverParams(ProblemSolverParams):
+    """``solver.problems.vertical``: problem (2)'s entry, with its own reformulation key."""
+
+    height_gate: Literal["cost", "bounds"] | None = None
+    """How b̄ gates the height cost: 'cost' (null), the paper's b[k]·Q_v·h² (P depends on b̄:
+    a change of b̄ refactors the KKT system); 'bounds', Q_v·e² with e ≥ h where b[k] = 1 (P,
+    A and the KKT system independent of θ; same optimum, problems/formulations.py)."""
+
+
+FORMULATION_KEYS = ("backend", "relax_initial_rows", "height_gate")
+"""Keys of a problem entry that choose the QP or the backend, not OSQP settings."""
 
 
 class ProblemSolvers(ConfigModel):
@@ -136,7 +153,7 @@ class ProblemSolvers(ConfigModel):
 
     centralized: ProblemSolverParams | None = None
     """Problem (1)."""
-    vertical: ProblemSolverParams | None = None
+    vertical: VerticalSolverParams | None = None
     """Problem (2)."""
     distributed_uav: ProblemSolverParams | None = None
     """Problem (3), UAV side."""
@@ -195,7 +212,8 @@ class SolverParams(ConfigModel):
         """The settings problem ``problem`` is solved with: this section, overridden by
         ``problems.<problem>`` (its backend aside, see :meth:`backend_for`)."""
         overrides = self.problems.overrides(problem)
-        overrides.pop("backend", None)
+        for key in FORMULATION_KEYS:
+            overrides.pop(key, None)
         return self.model_copy(update={**overrides, "problems": ProblemSolvers()})
 
     def backend_for(self, problem: str) -> str | None:

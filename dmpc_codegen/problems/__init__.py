@@ -5,6 +5,7 @@ from __future__ import annotations
 from ..config import Config
 from ..errors import ProblemError
 from ..qp import ParametricQP, StageSpec, build_parametric_qp
+from .formulations import gate_by_bounds, relax_initial_rows
 from .horizontal import centralized, distributed
 from .inner import inner
 from .vertical import vertical
@@ -34,8 +35,15 @@ def stage_spec(name: str, config: Config) -> StageSpec:
 
 
 def build_problem(name: str, config: Config, horizon: int) -> ParametricQP:
-    """The ParametricQP of problem ``name`` at horizon N = ``horizon``."""
-    return build_parametric_qp(stage_spec(name, config), horizon)
+    """The ParametricQP of problem ``name`` at horizon N = ``horizon``, reformulated as its
+    ``solver.problems.<name>`` entry asks (problems/formulations.py; none by default)."""
+    spec = stage_spec(name, config)
+    chosen = config.solver.problems.overrides(name)
+    if chosen.get("height_gate") == "bounds":
+        spec = gate_by_bounds(spec, config.cost.height_weight)
+    if chosen.get("relax_initial_rows"):
+        spec = relax_initial_rows(spec)
+    return build_parametric_qp(spec, horizon)
 
 
 def default_horizon(name: str, config: Config) -> int:

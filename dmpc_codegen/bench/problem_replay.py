@@ -1,0 +1,167 @@
+"""One problem's solves from closed-loop landings, replayed through solver variants side by side.
+
+A landing is flown once per scenario and seed with the config as given (python backend);
+every solve of ``problem`` (its θ) and every shift of its warm start is recorded. The
+sequence is then replayed through each variant — an entry of ``solver.problems.<problem>``
+(OSQP settings, a reformulation, another backend) — one θ at a time across all variants,
+so they share the machine's load and each keeps its own warm-start chain. The same θ
+sequence for every variant isolates the solver from the closed loop (the landing a variant
+would fly itself is ``bench landings`` with that config).
+
+Accuracy is measured against an independent precise solve of each θ (PIQP, eps 1e-9, on
+the paper's formulation): |u_0 − u_0*|, the first input, which is what the vehicle applies.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from ..backends import make_solver, solver_factory
+from ..config import Config, SolverParams, load_config
+from ..errors import ConfigError
+from ..problems import build_problem
+from ..record.stats import sample_stats
+from ..sim.simulator import simulate, single_threaded_blas
+
+VERTICAL_VARIANTS = (
+    "default:", "rho 1:rho=1.0", "rho 0.03:rho=0.03", "alpha 1.0:alpha=1.0", "alpha 1.8:alpha=1.8",
+    "sigma 1e-4:sigma=1.0e-4", "scaling 0:scaling=0", "adaptive rho every 10:adaptive_rho_interval=10",
+    "check every 1:check_termination=1", "eps 1e-4:eps_abs=1.0e-4,eps_rel=1.0e-4",
+    "relaxed stage-0 rows:relax_initial_rows=true", "gate by bounds:height_gate=bounds",
+    "gate by bounds + relaxed:height_gate=bounds,relax_initial_rows=true", "piqp:backend=piqp")
+"""The levers of issue 21 on problem (2), what ``bench replay`` runs without ``--variant``."""
+PRECISE = SolverParams(eps_abs=1e-9, eps_rel=1e-9)
+STATS = ("mean", "p99", "max")
+COLUMNS = ("variant", "solves", "failed", "iterations mean / p99 / max",
+           "time mean / p99 / max (ms)", "× default time mean / p99", "|u0 − u0*| p99 / max")
+
+
+@dataclass
+class Sequence:
+    """One landing's solves of the problem: ('solve', θ) and ('shift', n) in order."""
+
+    label: str
+    config: Config
+    horizon: int
+    events: list[tuple[str, object]] = field(default_factory=list)
+
+
+def parse_variant(text: str) -> tuple[str, dict]:
+    """'label:key=value,key=value' ──► (label, entry); values are YAML scalars."""
+    label, _, body = text.partition(":")
+    entry = {}
+    for item in filter(None, (part.strip() for part in body.split(","))):
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ConfigError(f"--variant {text!r}: expected key=value, got {item!r}")
+        entry[key.strip()] = yaml.safe_load(value)
+    return label.strip() or "default", entry
+
+
+def record(scenario: str, algorithm: str | None, problem: str, seed: int) -> Sequence:
+    """Fly one landing and keep every solve and shift of ``problem``."""
+    config = load_config(scenario).with_overrides({"seed": seed})
+    base = solver_factory("python", config)
+    sequence = Sequence(f"{Path(scenario).stem} seed {seed}", config, 0)
+
+    def factory(name: str, horizon: int):
+        solver = base(name, horizon)
+        if name != problem:
+            return solver
+        sequence.horizon = horizon
+        solve, shift = solver.solve, solver.shift_warm_start
+
+        def recorded_solve(theta):
+            sequence.events.append(("solve", np.array(theta, dtype=float)))
+            return solve(theta)
+
+        def recorded_shift(steps):
+            sequence.events.append(("shift", steps))
+            return shift(steps)
+
+        solver.solve, solver.shift_warm_start = recorded_solve, recorded_shift
+        return solver
+
+    with single_threaded_blas():
+        simulate(config, algorithm, solvers=factory)
+    return sequence
+
+
+def _variant_solver(sequence: Sequence, problem: str, entry: dict):
+    config = sequence.config.with_overrides({f"solver.problems.{problem}": entry}) \
+        if entry else sequence.config
+    qp = build_problem(problem, config, sequence.horizon)
+    chosen = config.solver.backend_for(problem) or "python"
+    return qp, make_solver(chosen, qp, config.solver.for_problem(problem))
+
+
+def _first_input(qp, result) -> float:
+    return float(qp.unpack(result.z)["u"][0, 0]) if result.ok else float("nan")
+
+
+def replay(sequence: Sequence, problem: str, variants: list[tuple[str, dict]]) -> dict:
+    """label ──► {'iterations', 'ms', 'u0_error', 'failed'} over the sequence's solves."""
+    solvers = {label: _variant_solver(sequence, problem, entry) for label, entry in variants}
+    truth_qp = build_problem(problem, sequence.config, sequence.horizon)
+    truth = make_solver("piqp", truth_qp, PRECISE)
+    out = {label: {"iterations": [], "ms": [], "u0_error": [], "failed": 0} for label in solvers}
+    for kind, value in sequence.events:
+        if kind == "shift":
+            for _, solver in solvers.values():
+                solver.shift_warm_start(value)
+            continue
+        reference = _first_input(truth_qp, truth.solve(value))
+        for label, (qp, solver) in solvers.items():
+            result = solver.solve(value)
+            run = out[label]
+            run["iterations"].append(result.iterations)
+            run["ms"].append(result.solve_time_s * 1e3)
+            run["u0_error"].append(abs(_first_input(qp, result) - reference))
+            run["failed"] += not result.ok
+    return out
+
+
+def replay_rows(scenarios: Iterable[str], algorithm: str | None, problem: str, seeds: int,
+                variants: list[tuple[str, dict]], progress: Callable = lambda: None) -> list[dict]:
+    """One row per variant, pooled over every scenario and seed."""
+    scenarios = list(scenarios)
+    for _, entry in variants:  # a bad entry is an error before any landing is flown
+        load_config(scenarios[0]).with_overrides({f"solver.problems.{problem}": entry})
+    pooled = {label: {"iterations": [], "ms": [], "u0_error": [], "failed": 0}
+              for label, _ in variants}
+    for scenario in scenarios:
+        for seed in range(seeds):
+            runs = replay(record(scenario, algorithm, problem, seed), problem, variants)
+            for label, run in runs.items():
+                for key in ("iterations", "ms", "u0_error"):
+                    pooled[label][key] += run[key]
+                pooled[label]["failed"] += run["failed"]
+            progress()
+    first = variants[0][0]
+    base = sample_stats(pooled[first]["ms"], STATS)
+    rows = []
+    for label, run in pooled.items():
+        ms = sample_stats(run["ms"], STATS)
+        rows.append({"variant": label, "solves": len(run["ms"]), "failed": run["failed"],
+                     "iterations": sample_stats(run["iterations"], STATS), "ms": ms,
+                     "ratio": (ms["mean"] / base["mean"], ms["p99"] / base["p99"]),
+                     "u0_error": sample_stats(run["u0_error"], ("p99", "max"))})
+    return rows
+
+
+def format_markdown(rows: list[dict]) -> str:
+    lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
+    for r in rows:
+        it, ms, err = r["iterations"], r["ms"], r["u0_error"]
+        cells = [r["variant"], str(r["solves"]), str(r["failed"]),
+                 f"{it['mean']:.1f} / {it['p99']:.0f} / {it['max']:.0f}",
+                 " / ".join(f"{ms[k]:.2f}" for k in STATS),
+                 f"{r['ratio'][0]:.2f} / {r['ratio'][1]:.2f}",
+                 f"{err['p99']:.1e} / {err['max']:.1e}"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
