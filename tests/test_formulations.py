@@ -9,7 +9,7 @@ from dmpc_codegen.backends import InterpretedSolver
 from dmpc_codegen.problems import build_problem
 from dmpc_codegen.problems.formulations import RELAXED_BOUND
 
-from .reference import solve_reference
+from .helpers.reference import solve_reference
 from .test_problems import CONFIG, N, PRECISE, random_theta
 
 ENTRIES = {"relaxed": {"relax_initial_rows": True}, "gated": {"height_gate": "bounds"},
