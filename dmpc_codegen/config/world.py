@@ -274,8 +274,9 @@ def quadrotor_stability_rule(world: WorldParams, uav: UAVParams, sample_time: fl
         if not _rk4_stable(step * lam / RK4_MARGIN):
             limit = RK4_MARGIN * RK4_REAL_LIMIT / abs(lam)
             return key, (f"RK4 is unstable on the {what}: |λ| = {abs(lam):.4g} 1/s, "
-                         f"step·|λ| = {step * abs(lam):.3g} > {RK4_MARGIN:g}·{RK4_REAL_LIMIT} "
-                         f"(use a step ≤ {limit:.3g} s), got {step:g}")
+                         f"step·|λ| = {step * abs(lam):.3g}, beyond {RK4_MARGIN:g} of RK4's "
+                         f"stability region (real-axis limit {RK4_REAL_LIMIT}; try a step "
+                         f"≤ {limit:.3g} s), got {step:g}")
     return None
 
 
