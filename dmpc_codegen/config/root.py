@@ -9,6 +9,7 @@ from typing import Annotated, Any, Literal
 from pydantic import Field, model_validator
 
 from .fields import MAX_STEPS, ConfigModel, Horizon, Range, RuleError
+from .landing import LandingParams
 from .problem import CostParams, InnerParams, SafetyParams, SolverParams
 from .scenario import CommsParams, InitialParams
 from .vehicles import UAVParams, USVParams
@@ -64,6 +65,8 @@ class Config(ConfigModel):
     """Communication link."""
     world: WorldParams = Field(default_factory=WorldParams)
     """Physics of the simulated world."""
+    landing: LandingParams = Field(default_factory=LandingParams)
+    """The deck the UAV plans against: fixed (the paper) or predicted by the USV."""
 
     @model_validator(mode="after")
     def _horizons_fit_together(self) -> Config:

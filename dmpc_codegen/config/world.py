@@ -102,6 +102,28 @@ class WindParams(ConfigModel):
     """Lowest speed V (m/s) advecting the frozen turbulence (a hovering vehicle)."""
 
 
+class DeckSensorParams(ConfigModel):
+    """The USV's measurement of its own deck (RTK + IMU/AHRS class): the pad's height and
+    vertical speed, the boat's roll and pitch, sampled on the sensor's own clock (t_j =
+    j / rate_hz) and delivered at the first control step at or after t_j + latency_s, so
+    neither the period nor the latency has to be whole sample periods. Only the USV gets it;
+    the defaults are assumed class values (WORLD.md, "Sensing and predicting the deck")."""
+
+    rate_hz: Annotated[float, Range(gt=0, le=1000.0)] = 50.0
+    """Sample rate (Hz): INS/AHRS outputs 50–100 Hz."""
+    heave_sigma_m: Sigma = 0.02
+    """σ (m) of the pad height: RTK vertical σ 0.02–0.03 m (u-blox ZED-F9P class) fused with
+    the IMU's vertical acceleration (heave estimation: RMSE ≤ max(5 cm, 5 % of the
+    significant heave), arXiv 2606.02771)."""
+    vertical_speed_sigma_mps: Sigma = 0.05
+    """σ (m/s) of the pad's vertical speed: RTK velocity σ ≈ 0.05 m/s."""
+    attitude_sigma_deg: Annotated[float, Range(ge=0, le=90.0)] = 0.2
+    """σ (deg) of roll and pitch: AHRS 0.1–0.3°."""
+    latency_s: Annotated[float, Range(ge=0, le=10.0)] = 0.06
+    """Age (s) of a sample when the USV gets it: RTK 50–100 ms (0.06 s is common); any value,
+    not only whole sample periods."""
+
+
 class SensorParams(ConfigModel):
     """What the agents measure: noisy, delayed fixes at a rate, optionally Kalman-filtered."""
 
@@ -119,6 +141,8 @@ class SensorParams(ConfigModel):
     vehicle on the controller's own model fills in between fixes and bridges the latency."""
     process_sigma_mps2: Annotated[float, Range(gt=0, le=100.0)] = 2.0
     """σ (m/s²) of the white acceleration the Kalman filter assumes (its process noise)."""
+    deck: DeckSensorParams = DeckSensorParams()
+    """The USV's deck sensor (pad height, vertical speed, roll, pitch)."""
 
 
 class TouchdownParams(ConfigModel):

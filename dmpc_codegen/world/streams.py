@@ -13,7 +13,7 @@ import zlib
 
 import numpy as np
 
-STREAMS = ("sea", "wind", "sensors.uav", "sensors.usv")
+STREAMS = ("sea", "wind", "sensors.uav", "sensors.usv", "sensors.deck")
 _KEY_OFFSET = 1 << 32
 
 

@@ -1,0 +1,238 @@
+"""Deck-motion prediction: what the USV knows of its pad now and over the next N steps.
+
+The USV's deck sensor (``world.sensors.deck``) delivers :class:`DeckMeasurement` samples —
+pad height and vertical speed, roll and pitch, each taken at a known time and delivered a
+latency later. :class:`DeckPredictor` runs one :class:`~.oscillators.OscillatorBank` per
+degree of freedom (pad height with its rate, roll, pitch). Every ``reidentify_every_s`` of
+measurement time it re-identifies each bank's lines from the periodogram of the last
+``window_s`` of samples (:mod:`.spectrum`, where the choice of method is argued), resets the
+bank to the new model and replays the window through it, so the filter's state is always
+that of the current model on the same data. Everything is a function of the measurements
+delivered so far and their times, never of the query times: the predictor is causal and two
+processes fed the same samples agree.
+
+Before the first identification (``warmup_s`` of samples) the forecast holds the latest
+sample, its band is √2 × the sample standard deviation so far, and ``converged`` is False.
+A missed sample advances the model without a correction (the steady-state covariance then
+understates the band; the simulated sensor never misses one).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from ..config.landing import DeckPredictorParams
+from ..config.world import DeckSensorParams
+from .oscillators import BankStack, OscillatorBank
+from .spectrum import Lines, identify_lines
+
+CHANNELS = ("pad_height", "pad_vertical_speed", "roll", "pitch")
+"""Columns of the measurement buffer (m, m/s, rad, rad)."""
+MIN_WIDTH_RESOLUTIONS = 0.05
+"""Narrowest line half-width ζ, in frequency resolutions 2π/window."""
+
+
+@dataclass(frozen=True)
+class DeckMeasurement:
+    """One deck sample, taken at ``time`` (s of the run's clock)."""
+
+    time: float
+    pad_height: float
+    """z_pad (m)."""
+    pad_vertical_speed: float
+    """ż_pad (m/s)."""
+    roll: float
+    """φ_b (rad), positive lifting the left side."""
+    pitch: float
+    """θ_b (rad), positive lowering the bow."""
+
+    def values(self) -> tuple[float, float, float, float]:
+        return self.pad_height, self.pad_vertical_speed, self.roll, self.pitch
+
+
+@dataclass(frozen=True)
+class DeckForecast:
+    """The pad over steps k = 0..N from step ``valid_from_step``: the record the USV sends
+    and the UAV's problems take as θ (``pad_height``, ``pad_vertical_speed``, ``pad_margin``).
+    Field names are a contract of the wire format: add fields, do not rename them."""
+
+    height: np.ndarray
+    """ẑ_pad[k] (m): pad height at t₀ + k·dt, t₀ the time of step ``valid_from_step``."""
+    vertical_speed: np.ndarray
+    """ż̂_pad[k] (m/s)."""
+    tilt_deg: np.ndarray
+    """Pad tilt from the vertical (deg), arccos(cos φ̂ cos θ̂)."""
+    sigma_height: np.ndarray
+    """1-σ (m) of the height error."""
+    sigma_vertical_speed: np.ndarray
+    """1-σ (m/s) of the vertical-speed error."""
+    sigma_tilt_deg: np.ndarray
+    """√(σ_φ² + σ_θ²) (deg): the RMS of the roll–pitch error vector, which bounds the tilt's
+    RMS error (|‖a‖ − ‖b‖| ≤ ‖a − b‖), also where the tilt is near 0."""
+    dt: float
+    """Spacing (s) of the entries: the receiver's sample time."""
+    converged: bool
+    """True once the predictor identified its model; False: a held sample (warm-up)."""
+    valid_from_step: int
+    """Control step of entry k = 0 (a receiver ``j`` steps later uses entries j..N)."""
+
+    def __post_init__(self):
+        arrays = [f.name for f in fields(self) if f.name not in ("dt", "converged",
+                                                                  "valid_from_step")]
+        sizes = {np.asarray(getattr(self, name)).shape for name in arrays}
+        if len(sizes) != 1 or len(next(iter(sizes))) != 1 or not next(iter(sizes))[0]:
+            raise ValueError(f"DeckForecast: arrays must be 1-D of one length, got {sizes}")
+        for name in arrays:
+            value = np.asarray(getattr(self, name), dtype=float)
+            if not np.isfinite(value).all() or (name.startswith("sigma") and (value < 0).any()):
+                raise ValueError(f"DeckForecast.{name}: must be finite"
+                                 f"{' and non-negative' if name.startswith('sigma') else ''}")
+        if not (np.isfinite(self.dt) and self.dt > 0):
+            raise ValueError(f"DeckForecast.dt: must be positive, got {self.dt}")
+
+    @property
+    def horizon(self) -> int:
+        """N."""
+        return len(self.height) - 1
+
+
+def tilt_deg(roll, pitch) -> np.ndarray:
+    """Tilt from the vertical (deg) of a deck at roll φ and pitch θ (rad)."""
+    return np.rad2deg(np.arccos(np.clip(np.cos(roll) * np.cos(pitch), -1.0, 1.0)))
+
+
+class _Buffer:
+    """The last ``capacity`` samples, oldest first: a fixed-size ring."""
+
+    def __init__(self, capacity: int):
+        self.times = np.zeros(capacity)
+        self.values = np.zeros((capacity, len(CHANNELS)))
+        self.capacity, self.count, self.head = capacity, 0, 0
+
+    def push(self, time: float, values) -> None:
+        self.times[self.head], self.values[self.head] = time, values
+        self.head = (self.head + 1) % self.capacity
+        self.count = min(self.count + 1, self.capacity)
+
+    def ordered(self) -> tuple[np.ndarray, np.ndarray]:
+        idx = (self.head - self.count + np.arange(self.count)) % self.capacity
+        return self.times[idx], self.values[idx]
+
+    def span(self) -> float:
+        """Time (s) from the oldest to the newest sample."""
+        first = self.times[(self.head - self.count) % self.capacity]
+        return float(self.times[self.head - 1] - first) if self.count > 1 else 0.0
+
+
+class DeckPredictor:
+    """Kalman filter over oscillator banks for pad height, roll and pitch (module docstring)."""
+
+    def __init__(self, params: DeckPredictorParams, sensor: DeckSensorParams):
+        self.params, self.sensor = params, sensor
+        self.period = 1.0 / sensor.rate_hz
+        capacity = int(np.ceil(params.window_s * sensor.rate_hz)) + 1
+        self._buffer = _Buffer(capacity)
+        attitude = np.deg2rad(sensor.attitude_sigma_deg)
+        self._noise = np.array([sensor.heave_sigma_m, sensor.vertical_speed_sigma_mps,
+                                attitude, attitude])
+        m, bias = params.oscillators, params.bias_sigma
+        self.banks = (
+            OscillatorBank(m, 2, self.period, self._noise[:2], bias),   # height, ż
+            OscillatorBank(m, 1, self.period, self._noise[2:3], bias),  # roll
+            OscillatorBank(m, 1, self.period, self._noise[3:4], bias),  # pitch
+        )
+        self._columns = ((0, 1), (2,), (3,))
+        self._stack = BankStack(self.banks)
+        self.identified_at: float | None = None
+        """Measurement time (s) of the last identification; None while warming up."""
+        self._next_identification = float("-inf")
+        self._latest: DeckMeasurement | None = None
+
+    @property
+    def converged(self) -> bool:
+        """True once the banks have been identified (``warmup_s`` of samples)."""
+        return self.identified_at is not None
+
+    @property
+    def latest(self) -> DeckMeasurement | None:
+        """The newest sample delivered."""
+        return self._latest
+
+    def update(self, samples: Iterable[DeckMeasurement]) -> None:
+        """Take delivered samples (in order of time; each newer than the last)."""
+        for sample in samples:
+            self._add(sample)
+
+    def _add(self, sample: DeckMeasurement) -> None:
+        values = np.array(sample.values(), dtype=float)
+        if not (np.isfinite(sample.time) and np.isfinite(values).all()):
+            raise ValueError(f"deck sample at t = {sample.time}: values must be finite")
+        last = self._latest
+        if last is not None and sample.time <= last.time:
+            raise ValueError(f"deck sample at t = {sample.time:g} s is not newer than the "
+                             f"last one ({last.time:g} s)")
+        self._buffer.push(sample.time, values)
+        self._latest = sample
+        if self.converged:
+            missed = int(round((sample.time - last.time) / self.period)) - 1
+            self._correct(values, missed)
+        due = self._buffer.span() >= self.params.warmup_s - 1e-9
+        if due and sample.time >= self._next_identification - 1e-9:
+            self._identify()
+            self._next_identification = sample.time + self.params.reidentify_every_s
+
+    def _correct(self, values: np.ndarray, missed: int = 0) -> None:
+        for _ in range(max(missed, 0)):
+            self._stack.predict_only()
+        self._stack.update(values)
+
+    def _identify(self) -> None:
+        times, values = self._buffer.ordered()
+        scale = self.params.process_noise_scale
+        # A line's memory 1/ζ is at most ~3 windows: a pure tone is trusted, not forever.
+        min_width = MIN_WIDTH_RESOLUTIONS * 2 * np.pi / max(times[-1] - times[0], self.period)
+        for bank, cols in zip(self.banks, self._columns):
+            x = values[:, cols[0]]
+            lines = identify_lines(x, self.sensor.rate_hz, self.params.oscillators,
+                                   self._noise[cols[0]] ** 2, min_width)
+            bank.configure(Lines(lines.omega, lines.power, lines.width * scale), float(x.mean()))
+        self._stack.assemble()
+        for k in range(1, len(times)):
+            missed = int(round((times[k] - times[k - 1]) / self.period)) - 1
+            self._correct(values[k], missed)
+        self.identified_at = float(times[-1])
+
+    def forecast(self, step: int, time: float, horizon: int, dt: float) -> DeckForecast | None:
+        """The pad at ``time`` + k·dt, k = 0..horizon (``time`` the clock of ``step``);
+        None before the first sample arrived."""
+        if self._latest is None:
+            return None
+        lead = time - self._latest.time + dt * np.arange(horizon + 1)
+        if not self.converged:
+            return self._held(step, horizon, dt)
+        (height, speed), (var_h, var_v) = self.banks[0].forecast(lead)
+        (roll,), (var_r,) = self.banks[1].forecast(lead)
+        (pitch,), (var_p,) = self.banks[2].forecast(lead)
+        return DeckForecast(height, speed, tilt_deg(roll, pitch), np.sqrt(var_h),
+                            np.sqrt(var_v), np.rad2deg(np.sqrt(var_r + var_p)), dt, True, step)
+
+    def _held(self, step: int, horizon: int, dt: float) -> DeckForecast:
+        _, values = self._buffer.ordered()
+        spread = np.sqrt(2.0) * (values.std(axis=0) if len(values) > 1 else self._noise)
+        sigma = np.maximum(spread, self._noise)
+        ones = np.ones(horizon + 1)
+        h, w, roll, pitch = self._latest.values()
+        return DeckForecast(h * ones, w * ones, tilt_deg(roll, pitch) * ones, sigma[0] * ones,
+                            sigma[1] * ones, np.rad2deg(np.hypot(sigma[2], sigma[3])) * ones,
+                            dt, False, step)
+
+
+def held_forecast(sample: DeckMeasurement, step: int, horizon: int, dt: float) -> DeckForecast:
+    """The naive prediction: the deck holds the state of ``sample`` (zero bands)."""
+    ones, zeros = np.ones(horizon + 1), np.zeros(horizon + 1)
+    return DeckForecast(sample.pad_height * ones, sample.pad_vertical_speed * ones,
+                        tilt_deg(sample.roll, sample.pitch) * ones, zeros, zeros, zeros, dt,
+                        False, step)
