@@ -234,3 +234,49 @@ def bench_codegen(config_path: str, problems: str, horizons: list[int], solves: 
                                          lambda row: click.echo(f"  {row['problem']} N={row['N']}"
                                                                 " done", err=True))
     click.echo(codegen_bench.format_markdown(rows))
+
+
+def _sea_states(ctx: click.Context, param: click.Parameter, value: str) -> list[int]:
+    from dmpc_codegen.bench.deck_prediction import SEA_STATES
+
+    states = int_list(ctx, param, value)
+    unknown = [s for s in states if s not in SEA_STATES]
+    if unknown:
+        raise click.BadParameter(f"unknown sea states {unknown}; choose from "
+                                 f"{', '.join(map(str, SEA_STATES))}")
+    return states
+
+
+@bench.command("deck-prediction")
+@click.option("--config", "config_path", default="configs/scenarios/calm_quadrotor_rtk.yaml",
+              show_default=True, help="Base YAML (boat course, deck sensor, landing."
+                                      "deck_predictor); the sea is set per sea state.")
+@click.option("--sea-states", default="1,2,3,4,5", show_default=True, callback=_sea_states,
+              help="Comma-separated sea states (1–5).")
+@click.option("--seeds", type=click.IntRange(min=1), default=3, show_default=True,
+              help="Runs per sea state (world seeds 0..K-1).")
+@click.option("--duration", "duration_s", type=click.FloatRange(min=1.0), default=180.0,
+              show_default=True, help="Seconds of deck motion per run.")
+@click.option("--start", "start_s", type=click.FloatRange(min=0.0), default=60.0,
+              show_default=True, help="First forecast scored (s; after the warm-up).")
+@click.option("--every", "every_s", type=click.FloatRange(min=0.0, min_open=True), default=0.5,
+              show_default=True, help="Seconds between scored forecasts.")
+def bench_deck_prediction(config_path: str, sea_states: list[int], seeds: int,
+                          duration_s: float, start_s: float, every_s: float) -> None:
+    """RMS error of the USV's deck prediction (pad height, vertical speed, tilt) 0.5–5 s
+    ahead per sea state: predictor / naive "deck holds" (linear oracle)."""
+    from dmpc_codegen.bench import deck_prediction as deck
+
+    if start_s >= duration_s:
+        raise click.BadParameter(f"must be below --duration ({duration_s:g}), got {start_s:g}",
+                                 param_hint="--start")
+    config = load_config(config_path)
+    results = {}
+    with click.progressbar(length=len(sea_states) * seeds, label="predicting",
+                           file=sys.stderr) as bar:
+        for state in sea_states:
+            results[state] = deck.sea_state_errors(config, state, seeds, duration_s, start_s,
+                                                   every_s, progress=lambda: bar.update(1))
+    click.echo(deck.format_table(results))
+    click.echo()
+    click.echo(deck.target_summary(results))
