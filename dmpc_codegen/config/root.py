@@ -15,6 +15,7 @@ from .estimation import EstimationParams
 from .loader import load_data
 from .messages import config_error
 from .overrides import apply_overrides
+from .landing import LandingParams
 from .problem import CostParams, InnerParams, SafetyParams, SolverParams
 from .scenario import CommsParams, InitialParams
 from .vehicles import UAVParams, USVParams
@@ -72,6 +73,8 @@ class Config(ConfigModel):
     """Physics of the simulated world."""
     estimation: EstimationParams = Field(default_factory=EstimationParams)
     """Disturbance estimation (offset-free MPC); off by default."""
+    landing: LandingParams = Field(default_factory=LandingParams)
+    """The deck the UAV plans against: fixed (the paper) or predicted by the USV."""
 
     @model_validator(mode="after")
     def _horizons_fit_together(self) -> Config:
