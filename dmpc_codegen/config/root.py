@@ -12,6 +12,7 @@ from pydantic import Field, ValidationError, model_validator
 from ..errors import ConfigError
 from .fields import MAX_STEPS, ConfigModel, Horizon, Range, RuleError
 from .estimation import EstimationParams
+from .landing import LandingParams
 from .loader import load_data
 from .messages import config_error
 from .overrides import apply_overrides
@@ -72,6 +73,8 @@ class Config(ConfigModel):
     """Physics of the simulated world."""
     estimation: EstimationParams = Field(default_factory=EstimationParams)
     """Disturbance estimation (offset-free MPC); off by default."""
+    landing: LandingParams = Field(default_factory=LandingParams)
+    """The deck the UAV plans against: fixed (the paper) or predicted by the USV."""
 
     @model_validator(mode="after")
     def _horizons_fit_together(self) -> Config:
@@ -179,7 +182,7 @@ def guard_message(config: Config, algorithm: str, given: int) -> str:
 
 # Sections that change the QPs; the scenario (initial states, comms, ...) does not.
 PROBLEM_SECTIONS = ("sample_time", "uav", "usv", "cost", "inner", "safety", "solver",
-                    "estimation")
+                    "estimation", "landing")
 
 
 def config_hash(config: Config) -> str:

@@ -57,9 +57,12 @@ def with_disturbance(spec: StageSpec, config: Config) -> StageSpec:
     def theta_shapes(N):
         return shapes(N) + [("disturbance", (size,))]
 
+    own_drift = spec.drift
+
     def drift(fields, N):
         powers = ca.DM(decay ** np.arange(N)).T
-        return ca.mtimes(ca.DM(E), fields["disturbance"]) @ powers
+        pushed = ca.mtimes(ca.DM(E), fields["disturbance"]) @ powers
+        return pushed if own_drift is None else own_drift(fields, N) + pushed
 
     def nominal_with(N):
         return nominal(N) | {"disturbance": np.zeros(size)}

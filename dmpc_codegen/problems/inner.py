@@ -22,6 +22,8 @@ from ..models import model_for
 from ..qp import StageSpec
 from ..safety import planned_min_height
 from . import rows as R
+from .deck import (deck_drift, deck_nominal, deck_predicted, deck_shapes, deck_stage_rows,
+                   safe_height)
 
 
 def _input_bounds(config: Config, sigma: str) -> tuple[float, float]:
@@ -72,26 +74,32 @@ def inner_vertical(config: Config) -> StageSpec:
     weights, c = config.inner.v, config.cost
     Q, Rw = np.array(weights.state_weights), np.array(weights.input_weights)
     lower, upper = _input_bounds(config, "v")
+    deck = deck_predicted(config)
 
     def cost(w, p):
         return (ca.dot(ca.DM(Q), (w[:2] - p[:2]) ** 2) + Rw[0] * (w[2] - p[2]) ** 2
                 + R.slack_cost(w[3], c.safety_slack_weight, c.slack_quadratic_weight))
 
     def constraints(w, p):
-        return R.combine(([w[2]], [lower], [upper]),
-                         R.soft_lower(w[0], w[3], planned_min_height(p[3], config.safety)),
+        bound = (safe_height(p[3], p[4], p[5], config) if deck
+                 else planned_min_height(p[3], config.safety))
+        return R.combine(([w[2]], [lower], [upper]), R.soft_lower(w[0], w[3], bound),
                          R.nonnegative(w[3]))
 
     def theta_shapes(N):
-        return [("x0", (2,)), ("x_ref", (N + 1, 2)), ("u_ref", (N, 1)), ("d", (N + 1,))]
+        shapes = [("x0", (2,)), ("x_ref", (N + 1, 2)), ("u_ref", (N, 1)), ("d", (N + 1,))]
+        return shapes + (deck_shapes(N) if deck else [])
 
     def assemble(fields, N):
         u_ref = ca.horzcat(fields["u_ref"], fields["u_ref"][:, -1])
-        return fields["x0"], ca.vertcat(fields["x_ref"], u_ref, fields["d"].T)
+        params = ca.vertcat(fields["x_ref"], u_ref, fields["d"].T)
+        return fields["x0"], ca.vertcat(params, deck_stage_rows(fields)) if deck else params
 
     def nominal(N):
-        return {"x0": np.zeros(2), "x_ref": np.ones((N + 1, 2)), "u_ref": np.zeros((N, 1)),
-                "d": np.zeros(N + 1)}
+        values = {"x0": np.zeros(2), "x_ref": np.ones((N + 1, 2)), "u_ref": np.zeros((N, 1)),
+                  "d": np.zeros(N + 1)}
+        return values | deck_nominal(N) if deck else values
 
-    return StageSpec("inner_v", model.A, model.B, 1, 4, cost, constraints, theta_shapes,
-                     assemble, nominal, {"x": (0, 2), "u": (2, 3), "s": (3, 4)})
+    return StageSpec("inner_v", model.A, model.B, 1, 6 if deck else 4, cost, constraints,
+                     theta_shapes, assemble, nominal, {"x": (0, 2), "u": (2, 3), "s": (3, 4)},
+                     drift=deck_drift(model.A) if deck else None)

@@ -16,11 +16,14 @@ from ..models import uav_vertical
 from ..qp import StageSpec
 from ..safety import planned_min_height
 from . import rows as R
+from .deck import (deck_drift, deck_nominal, deck_predicted, deck_shapes, deck_stage_rows,
+                   safe_height)
 
 
 def vertical(config: Config) -> StageSpec:
     model = uav_vertical(config)
     v, c = config.uav.vertical, config.cost
+    deck = deck_predicted(config)
     w_min, w_max = v.speed_bounds
 
     def cost(w, p):
@@ -34,18 +37,22 @@ def vertical(config: Config) -> StageSpec:
         return R.combine(
             ([w_cmd], [w_min], [w_max]),
             R.soft_box(speed, s[0], w_min, w_max),
-            R.soft_lower(h, s[1], planned_min_height(p[0], config.safety)),
+            R.soft_lower(h, s[1], safe_height(p[0], p[2], p[3], config) if deck
+                         else planned_min_height(p[0], config.safety)),
             R.soft_lower(speed + v.k_l * h, s[2], v.w_min_land),
             R.nonnegative(s))
 
     def theta_shapes(N):
-        return [("x0", (2,)), ("d", (N + 1,)), ("b", (N + 1,))]
+        return [("x0", (2,)), ("d", (N + 1,)), ("b", (N + 1,))] + (deck_shapes(N) if deck else [])
 
     def assemble(fields, N):
-        return fields["x0"], ca.horzcat(fields["d"], fields["b"]).T
+        params = ca.horzcat(fields["d"], fields["b"]).T
+        return fields["x0"], ca.vertcat(params, deck_stage_rows(fields)) if deck else params
 
     def nominal(N):
-        return {"x0": np.array([1.0, 0.0]), "d": np.zeros(N + 1), "b": np.ones(N + 1)}
+        values = {"x0": np.array([1.0, 0.0]), "d": np.zeros(N + 1), "b": np.ones(N + 1)}
+        return values | deck_nominal(N) if deck else values
 
-    return StageSpec("vertical", model.A, model.B, 3, 2, cost, constraints, theta_shapes,
-                     assemble, nominal, {"x": (0, 2), "u": (2, 3), "s": (3, 6)})
+    return StageSpec("vertical", model.A, model.B, 3, 4 if deck else 2, cost, constraints,
+                     theta_shapes, assemble, nominal, {"x": (0, 2), "u": (2, 3), "s": (3, 6)},
+                     drift=deck_drift(model.A) if deck else None)

@@ -1,0 +1,92 @@
+"""Schema section ``landing:``: how the UAV treats the deck it lands on.
+
+``deck: fixed`` is the paper (problem (2) plans the height above a pad that does not move);
+``deck: predicted`` is a USV that predicts its pad's motion from its own deck sensor
+(``world.sensors.deck``) with :mod:`dmpc_codegen.estimation.deck`. The predictor's settings
+are here so that the same values serve simulation and the deployed USV agent.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import model_validator
+
+from .fields import ConfigModel, Range, RuleError
+
+Seconds = Annotated[float, Range(gt=0, le=600.0)]
+
+
+class DeckPredictorParams(ConfigModel):
+    """Kalman filter over a bank of damped harmonic oscillators per degree of freedom (pad
+    heave, roll, pitch), frequencies re-identified from the periodogram of a recent window."""
+
+    oscillators: Annotated[int, Range(ge=1, le=32)] = 6
+    """Oscillators per degree of freedom (the largest periodogram peaks of the window)."""
+    window_s: Seconds = 60.0
+    """Length (s) of the window of measurements the frequencies are identified from (its
+    frequency resolution is 2π/window_s rad/s; WORLD.md: 30–60 s)."""
+    reidentify_every_s: Seconds = 5.0
+    """Period (s) of the re-identification, in measurement time."""
+    warmup_s: Seconds = 20.0
+    """Measurements (s) needed before the first identification; until then the forecast
+    holds the latest measurement and says it has not converged."""
+    process_noise_scale: Annotated[float, Range(gt=0, le=100.0)] = 1.0
+    """Scales every oscillator's line width ζ_i (rad/s) and with it its process noise
+    q_i = 2 ζ_i P_i: above 1 the filter forgets faster and trusts the model less."""
+    bias_sigma: Annotated[float, Range(ge=0, le=10.0)] = 0.005
+    """σ of the random walk of each degree of freedom's mean (unit/√s: m/√s for the pad
+    height, rad/√s for roll and pitch)."""
+
+    @model_validator(mode="after")
+    def _warmup_fits_the_window(self) -> DeckPredictorParams:
+        if self.warmup_s > self.window_s:
+            raise RuleError("warmup_s", f"must be at most {{prefix}}window_s "
+                            f"({self.window_s:g}), got {self.warmup_s:g}")
+        return self
+
+
+class LandingParams(ConfigModel):
+    """The deck the UAV's problems plan against."""
+
+    deck: Literal["fixed", "predicted"] = "fixed"
+    """``fixed``: the paper, the pad does not move in the UAV's problems; ``predicted``: the
+    USV predicts its pad's height, vertical speed and tilt and sends the forecast."""
+    deck_predictor: DeckPredictorParams = DeckPredictorParams()
+    """Settings of the USV's deck-motion predictor (used with ``deck: predicted``)."""
+    decision_height_m: Annotated[float, Range(gt=0, le=10.0)] = 0.8
+    """``predicted``: the height above the predicted pad (m) the UAV holds, tracking the
+    deck's heave, until the forecast shows a touchdown window; it climbs back to it after a
+    go-around, and never goes below it without a fresh, converged forecast."""
+    max_closing_speed_mps: Annotated[float, Range(gt=0, le=5.0)] = 0.35
+    """A window: the predicted closing speed at contact (the UAV's descent plus the pad's
+    rise, its 1-σ band added) at most this (m/s)."""
+    max_tilt_deg: Annotated[float, Range(gt=0, le=45.0)] = 5.0
+    """A window: the predicted pad tilt at contact (plus its band) at most this (deg)."""
+    band_sigmas: Annotated[float, Range(ge=0, le=10.0)] = 2.0
+    """κ: the forecast's 1-σ bands count κ times — in the window test and as the margin the
+    safety row keeps above h_min(d) outside the landing disc."""
+    abort_below_m: Annotated[float, Range(ge=0, le=10.0)] = 0.15
+    """Below this height above the pad a closing window no longer triggers a go-around
+    (there is no time to climb away): the descent completes."""
+    max_wait_s: Annotated[float, Range(gt=0, le=600.0)] = 15.0
+    """After this long waiting at the decision height, the window limits widen to
+    ``late_closing_speed_mps`` / ``late_tilt_deg`` (waiting is bounded)."""
+    late_closing_speed_mps: Annotated[float, Range(gt=0, le=5.0)] = 0.5
+    """The closing-speed limit of a window after ``max_wait_s``."""
+    late_tilt_deg: Annotated[float, Range(gt=0, le=45.0)] = 8.0
+    """The tilt limit of a window after ``max_wait_s``."""
+
+    @model_validator(mode="after")
+    def _late_limits_are_wider(self) -> LandingParams:
+        if self.late_closing_speed_mps < self.max_closing_speed_mps:
+            raise RuleError("late_closing_speed_mps", f"must be at least {{prefix}}"
+                            f"max_closing_speed_mps ({self.max_closing_speed_mps:g}), got "
+                            f"{self.late_closing_speed_mps:g}")
+        if self.late_tilt_deg < self.max_tilt_deg:
+            raise RuleError("late_tilt_deg", f"must be at least {{prefix}}max_tilt_deg "
+                            f"({self.max_tilt_deg:g}), got {self.late_tilt_deg:g}")
+        if self.abort_below_m >= self.decision_height_m:
+            raise RuleError("abort_below_m", f"must be below {{prefix}}decision_height_m "
+                            f"({self.decision_height_m:g}), got {self.abort_below_m:g}")
+        return self
