@@ -10,7 +10,8 @@ then limits the closing speed, and the cost pulls the height above the moving pa
 θ gains ``pad`` (N+1 × 2: [ẑ_pad, ż̂_pad], any common height offset), ``pad_margin`` (N+1:
 κσ of the forecast's height, kept above h_min(d) outside the landing disc) and ``floor``
 (N+1: a lower bound on h, the decision height while the UAV waits for a window, 0 after it
-commits); the safety row becomes h ≥ max(h_min(d) + backoff + margin [d ≥ d_l], floor).
+commits); the safety row becomes h ≥ max(h_min(d) + backoff + margin [d ≥ d_l], floor), and
+the soft speed bound stays on the UAV's own speed, w_min ≤ ḣ + ż̂_pad ≤ w_max.
 """
 
 from __future__ import annotations
@@ -37,9 +38,19 @@ def deck_nominal(N: int) -> dict[str, np.ndarray]:
     return {"pad": np.zeros((N + 1, 2)), "pad_margin": np.zeros(N + 1), "floor": np.zeros(N + 1)}
 
 
+DECK_STAGE_PARAMS = 3
+"""Rows the deck adds to the stage parameter: [margin, floor, ż̂_pad]."""
+
+
 def deck_stage_rows(fields: dict) -> ca.MX:
-    """The stage parameter rows [margin; floor] (2 × (N+1))."""
-    return ca.vertcat(fields["pad_margin"].T, fields["floor"].T)
+    """The stage parameter rows [margin; floor; ż̂_pad] (3 × (N+1))."""
+    return ca.vertcat(fields["pad_margin"].T, fields["floor"].T, fields["pad"][1, :])
+
+
+def own_speed_bounds(pad_speed, w_min: float, w_max: float):
+    """The bounds on the closing speed ḣ that keep the UAV's own w = ḣ + ż̂_pad in
+    [w_min, w_max]."""
+    return w_min - pad_speed, w_max - pad_speed
 
 
 def deck_drift(A: np.ndarray):

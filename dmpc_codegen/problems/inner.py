@@ -22,8 +22,8 @@ from ..models import model_for
 from ..qp import StageSpec
 from ..safety import planned_min_height
 from . import rows as R
-from .deck import (deck_drift, deck_nominal, deck_predicted, deck_shapes, deck_stage_rows,
-                   safe_height)
+from .deck import (DECK_STAGE_PARAMS, deck_drift, deck_nominal, deck_predicted, deck_shapes,
+                   deck_stage_rows, safe_height)
 
 
 def _input_bounds(config: Config, sigma: str) -> tuple[float, float]:
@@ -100,6 +100,6 @@ def inner_vertical(config: Config) -> StageSpec:
                   "d": np.zeros(N + 1)}
         return values | deck_nominal(N) if deck else values
 
-    return StageSpec("inner_v", model.A, model.B, 1, 6 if deck else 4, cost, constraints,
+    return StageSpec("inner_v", model.A, model.B, 1, 4 + DECK_STAGE_PARAMS * deck, cost, constraints,
                      theta_shapes, assemble, nominal, {"x": (0, 2), "u": (2, 3), "s": (3, 4)},
                      drift=deck_drift(model.A) if deck else None)

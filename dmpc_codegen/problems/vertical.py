@@ -16,8 +16,8 @@ from ..models import uav_vertical
 from ..qp import StageSpec
 from ..safety import planned_min_height
 from . import rows as R
-from .deck import (deck_drift, deck_nominal, deck_predicted, deck_shapes, deck_stage_rows,
-                   safe_height)
+from .deck import (DECK_STAGE_PARAMS, deck_drift, deck_nominal, deck_predicted, deck_shapes,
+                   deck_stage_rows, own_speed_bounds, safe_height)
 
 
 def vertical(config: Config) -> StageSpec:
@@ -36,7 +36,8 @@ def vertical(config: Config) -> StageSpec:
         h, speed, w_cmd, s = w[0], w[1], w[2], w[3:6]
         return R.combine(
             ([w_cmd], [w_min], [w_max]),
-            R.soft_box(speed, s[0], w_min, w_max),
+            R.soft_box(speed, s[0], *(own_speed_bounds(p[4], w_min, w_max) if deck
+                                     else (w_min, w_max))),
             R.soft_lower(h, s[1], safe_height(p[0], p[2], p[3], config) if deck
                          else planned_min_height(p[0], config.safety)),
             R.soft_lower(speed + v.k_l * h, s[2], v.w_min_land),
@@ -53,6 +54,6 @@ def vertical(config: Config) -> StageSpec:
         values = {"x0": np.array([1.0, 0.0]), "d": np.zeros(N + 1), "b": np.ones(N + 1)}
         return values | deck_nominal(N) if deck else values
 
-    return StageSpec("vertical", model.A, model.B, 3, 4 if deck else 2, cost, constraints,
+    return StageSpec("vertical", model.A, model.B, 3, 2 + DECK_STAGE_PARAMS * deck, cost, constraints,
                      theta_shapes, assemble, nominal, {"x": (0, 2), "u": (2, 3), "s": (3, 6)},
                      drift=deck_drift(model.A) if deck else None)
