@@ -1,0 +1,97 @@
+"""Timing the touchdown on a moving deck: decision height, windows, go-arounds, bounded waits."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from dmpc_codegen.agents.touchdown_window import TouchdownTiming, contact_time
+from dmpc_codegen.config import load_config
+
+CONFIG = load_config("configs/paper.yaml").with_overrides({"landing.deck": "predicted"})
+L = CONFIG.landing
+M = 200  # forecast entries
+
+
+def forecast(tilt=1.0, sigma_w=0.0, start=0, converged=True, tilt_from=None):
+    tilt_deg = np.full(M, float(tilt))
+    if tilt_from is not None:
+        tilt_deg[tilt_from:] = 9.0
+    return SimpleNamespace(height=np.zeros(M), vertical_speed=np.zeros(M), tilt_deg=tilt_deg,
+                           sigma_height=np.full(M, 0.05), sigma_vertical_speed=np.full(M, sigma_w),
+                           sigma_tilt_deg=np.zeros(M), dt=CONFIG.sample_time,
+                           converged=converged, valid_from_step=start)
+
+
+def test_contact_time_is_the_descent_the_touchdown_row_allows():
+    v = CONFIG.uav.vertical
+    for h0 in (0.2, 0.8, 2.0):
+        hit = solve_ivp(lambda t, h: [-(v.k_l * h[0] - v.w_min_land)], [0, 30], [h0],
+                        events=lambda t, h: h[0], rtol=1e-10, atol=1e-12)
+        assert contact_time(h0, CONFIG) == pytest.approx(hit.t_events[0][0], rel=1e-6)
+
+
+def test_without_a_converged_forecast_the_uav_never_goes_below_the_decision_height():
+    timing = TouchdownTiming(CONFIG)
+    for step, f in enumerate([None, forecast(converged=False)]):
+        theta = timing.theta(step, L.decision_height_m, 0.1, f, 41)
+        assert np.all(theta["floor"] == L.decision_height_m) and not timing.committed
+        assert np.all(theta["pad"] == 0)
+
+
+def test_a_calm_window_over_the_pad_commits_and_lifts_the_floor():
+    timing = TouchdownTiming(CONFIG)
+    far = timing.theta(0, L.decision_height_m, 3.0, forecast(), 41)  # not over the pad yet
+    assert np.all(far["floor"] == L.decision_height_m)
+    theta = timing.theta(1, L.decision_height_m, 0.2, forecast(), 41)
+    assert timing.committed and np.all(theta["floor"] == 0.0)
+    np.testing.assert_allclose(theta["pad_margin"], L.band_sigmas * 0.05)
+    assert timing.counters.commits == 1 and timing.counters.go_arounds == 0
+
+
+def test_a_window_that_closes_after_commit_is_a_go_around_above_the_abort_height():
+    timing = TouchdownTiming(CONFIG)
+    timing.theta(0, L.decision_height_m, 0.2, forecast(), 41)
+    assert timing.committed
+    revised = forecast(tilt_from=0)  # the revised forecast: a steep deck from now on
+    theta = timing.theta(1, 0.5, 0.2, revised, 41)
+    assert not timing.committed and timing.counters.go_arounds == 1
+    assert np.all(theta["floor"] == L.decision_height_m)
+
+
+def test_below_the_abort_height_the_descent_completes():
+    timing = TouchdownTiming(CONFIG)
+    timing.theta(0, L.decision_height_m, 0.2, forecast(), 41)
+    timing.theta(1, L.abort_below_m / 2, 0.2, forecast(tilt_from=0), 41)
+    assert timing.committed and timing.counters.go_arounds == 0
+
+
+def test_waiting_is_bounded_the_late_limits_apply_after_max_wait():
+    timing = TouchdownTiming(CONFIG)
+    between = forecast(tilt=(L.max_tilt_deg + L.late_tilt_deg) / 2)
+    wait = int(np.ceil(L.max_wait_s / CONFIG.sample_time))
+    for step in range(wait):
+        timing.theta(step, L.decision_height_m, 0.2, between.__class__(**{**vars(between), "valid_from_step": step}), 41)
+        assert not timing.committed
+    timing.theta(wait + 1, L.decision_height_m, 0.2,
+                 between.__class__(**{**vars(between), "valid_from_step": wait + 1}), 41)
+    assert timing.committed
+
+
+def test_an_old_forecast_is_not_used_to_commit():
+    timing = TouchdownTiming(CONFIG)
+    old = int(1.5 / CONFIG.sample_time)
+    timing.theta(old, L.decision_height_m, 0.2, forecast(start=0), 41)
+    assert not timing.committed
+
+
+def test_the_vertical_speed_band_closes_the_window():
+    timing = TouchdownTiming(CONFIG)
+    sigma = (L.max_closing_speed_mps + CONFIG.uav.vertical.w_min_land) / L.band_sigmas
+    timing.theta(0, L.decision_height_m, 0.2, forecast(sigma_w=sigma * 1.01), 41)
+    assert not timing.committed
+    timing.theta(1, L.decision_height_m, 0.2, forecast(sigma_w=sigma * 0.99, start=1), 41)
+    assert timing.committed
