@@ -55,3 +55,39 @@ class LandingParams(ConfigModel):
     USV predicts its pad's height, vertical speed and tilt and sends the forecast."""
     deck_predictor: DeckPredictorParams = DeckPredictorParams()
     """Settings of the USV's deck-motion predictor (used with ``deck: predicted``)."""
+    decision_height_m: Annotated[float, Range(gt=0, le=10.0)] = 0.8
+    """``predicted``: the height above the predicted pad (m) the UAV holds, tracking the
+    deck's heave, until the forecast shows a touchdown window; it climbs back to it after a
+    go-around, and never goes below it without a fresh, converged forecast."""
+    max_closing_speed_mps: Annotated[float, Range(gt=0, le=5.0)] = 0.35
+    """A window: the predicted closing speed at contact (the UAV's descent plus the pad's
+    rise, its 1-σ band added) at most this (m/s)."""
+    max_tilt_deg: Annotated[float, Range(gt=0, le=45.0)] = 5.0
+    """A window: the predicted pad tilt at contact (plus its band) at most this (deg)."""
+    band_sigmas: Annotated[float, Range(ge=0, le=10.0)] = 2.0
+    """κ: the forecast's 1-σ bands count κ times — in the window test and as the margin the
+    safety row keeps above h_min(d) outside the landing disc."""
+    abort_below_m: Annotated[float, Range(ge=0, le=10.0)] = 0.15
+    """Below this height above the pad a closing window no longer triggers a go-around
+    (there is no time to climb away): the descent completes."""
+    max_wait_s: Annotated[float, Range(gt=0, le=600.0)] = 15.0
+    """After this long waiting at the decision height, the window limits widen to
+    ``late_closing_speed_mps`` / ``late_tilt_deg`` (waiting is bounded)."""
+    late_closing_speed_mps: Annotated[float, Range(gt=0, le=5.0)] = 0.5
+    """The closing-speed limit of a window after ``max_wait_s``."""
+    late_tilt_deg: Annotated[float, Range(gt=0, le=45.0)] = 8.0
+    """The tilt limit of a window after ``max_wait_s``."""
+
+    @model_validator(mode="after")
+    def _late_limits_are_wider(self) -> LandingParams:
+        if self.late_closing_speed_mps < self.max_closing_speed_mps:
+            raise RuleError("late_closing_speed_mps", f"must be at least {{prefix}}"
+                            f"max_closing_speed_mps ({self.max_closing_speed_mps:g}), got "
+                            f"{self.late_closing_speed_mps:g}")
+        if self.late_tilt_deg < self.max_tilt_deg:
+            raise RuleError("late_tilt_deg", f"must be at least {{prefix}}max_tilt_deg "
+                            f"({self.max_tilt_deg:g}), got {self.late_tilt_deg:g}")
+        if self.abort_below_m >= self.decision_height_m:
+            raise RuleError("abort_below_m", f"must be below {{prefix}}decision_height_m "
+                            f"({self.decision_height_m:g}), got {self.abort_below_m:g}")
+        return self

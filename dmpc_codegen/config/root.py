@@ -182,7 +182,7 @@ def guard_message(config: Config, algorithm: str, given: int) -> str:
 
 # Sections that change the QPs; the scenario (initial states, comms, ...) does not.
 PROBLEM_SECTIONS = ("sample_time", "uav", "usv", "cost", "inner", "safety", "solver",
-                    "estimation")
+                    "estimation", "landing")
 
 
 def config_hash(config: Config) -> str:
