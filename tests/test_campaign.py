@@ -34,17 +34,14 @@ from dmpc_codegen.campaign.worker import run_one
 from dmpc_codegen.cli import main
 from dmpc_codegen.codegen.manifest import qp_fingerprint
 from dmpc_codegen.config import config_hash, load_config
-from dmpc_codegen.errors import ConfigError
 from dmpc_codegen.problems import build_problem
 
-from .helpers.campaign import SMALL_BASE, write_spec
+from .helpers.campaign import (SMALL_BASE, TINY_BASE, campaign_run, landing_columns,
+                               one_line_error, write_spec)
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def landing_columns(table) -> dict:
-    return {name: table.column(name).to_pylist() for name in table.column_names
-            if not is_timing(name)}
 
 
 # ── statistics against their formulas ─────────────────────────────────────────────────────
@@ -93,19 +90,6 @@ def test_draws_are_paired_reproducible_and_inside_their_distributions():
     assert len({d.seed for d in draws}) == 150
     tasks = make_tasks(spec, draws)
     assert [t.draw for t in tasks[:2]] == [draws[0], draws[0]]  # both algorithms, one draw
-
-
-def campaign_run(spec: Path, out: Path, *extra: str):
-    return CliRunner().invoke(main, ["campaign", "run", str(spec), "--out", str(out),
-                                     "--workers", "0", *extra])
-
-
-def one_line_error(result) -> str:
-    """The single line a refused command prints (exit 2)."""
-    assert result.exit_code == 2, result.output
-    lines = result.output.strip().splitlines()
-    assert len(lines) == 1, result.output
-    return lines[0]
 
 
 @pytest.mark.parametrize("params,where", [("{mean: .nan, std: 0.1}", "mean"),
@@ -223,27 +207,9 @@ def test_lazily_made_tasks_are_the_spawned_draws_in_grid_order():
     assert tasks.find("cascade-000012") is None and tasks.find("x-000001") is None
 
 
-def has_config_key(key: str, value) -> bool:
-    try:
-        load_config().with_overrides({key: value})
-    except ConfigError:
-        return False
-    return True
-
-
 def shipped_spec(name: str):
-    """A shipped spec and its base. sea-states.yaml compares landing.deck, which arrives with
-    the deck predictor: until it does, the spec must be refused naming exactly that key, and
-    its draws are checked without it."""
     spec, base_path = load_spec(ROOT / "configs" / "campaigns" / name)
-    base = load_config(base_path)
-    key = spec.compared_key
-    if key == "landing.deck" and not has_config_key(key, "predicted"):
-        with pytest.raises(SpecError, match=r"^compare\.landing\.deck: value 'fixed' makes an "
-                                            r"invalid config on draw 0: landing: unknown key"):
-            check_compared(base, spec)
-        spec = spec.model_copy(update={"compare": {}})
-    return spec, base
+    return spec, load_config(base_path)
 
 
 @pytest.mark.parametrize("name", ["paper-comms.yaml", "sea-states.yaml", "wind.yaml"])
@@ -376,7 +342,6 @@ def test_rerun_without_resume_is_refused(tmp_path):
     assert resumed.exit_code == 0 and "0 runs finished, 1 already done" in resumed.output
 
 
-TINY_BASE = SMALL_BASE.replace("duration_s: 4.0", "duration_s: 0.3")  # bookkeeping only
 
 
 def test_world_seeds_beyond_int64_are_stored_exactly_as_uint64(tmp_path):

@@ -20,8 +20,8 @@ from dmpc_codegen.campaign.spec import parse_spec
 from dmpc_codegen.campaign.store import RESULTS, write_record
 from dmpc_codegen.campaign.worker import run_one
 
-from .test_campaign import (TINY_BASE, campaign_run, landing_columns, one_line_error,
-                            write_spec)
+from .helpers.campaign import (TINY_BASE, campaign_run, landing_columns, one_line_error,
+                               write_spec)
 
 KEY = "estimation.disturbance"
 COMPARE = '\ncompare:\n  estimation.disturbance: ["off", "on"]\n'

@@ -1,8 +1,13 @@
-"""Small campaign specs for the campaign tests and the world-bounds tests that run one."""
+"""Small campaign specs and CLI helpers for the campaign tests and the world-bounds tests."""
 
 from __future__ import annotations
 
 from pathlib import Path
+
+from click.testing import CliRunner
+
+from dmpc_codegen.campaign.store import is_timing
+from dmpc_codegen.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIO = ROOT / "configs" / "scenarios" / "comm_loss.yaml"
@@ -15,6 +20,7 @@ outer_horizon: 24
 inner_horizon: 12
 duration_s: 4.0
 """
+TINY_BASE = SMALL_BASE.replace("duration_s: 4.0", "duration_s: 0.3")  # bookkeeping only
 
 
 def write_spec(tmp_path: Path, runs: int = 2, algorithms=("distributed", "cascade"),
@@ -28,3 +34,21 @@ def write_spec(tmp_path: Path, runs: int = 2, algorithms=("distributed", "cascad
     spec.write_text(f"base: base.yaml\nalgorithms: [{', '.join(algorithms)}]\nruns: {runs}\n"
                     f"seed: 7\nvary:{vary}\n")
     return spec
+
+
+def landing_columns(table) -> dict:
+    return {name: table.column(name).to_pylist() for name in table.column_names
+            if not is_timing(name)}
+
+
+def campaign_run(spec: Path, out: Path, *extra: str):
+    return CliRunner().invoke(main, ["campaign", "run", str(spec), "--out", str(out),
+                                     "--workers", "0", *extra])
+
+
+def one_line_error(result) -> str:
+    """The single line a refused command prints (exit 2)."""
+    assert result.exit_code == 2, result.output
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1, result.output
+    return lines[0]
