@@ -405,3 +405,15 @@ def test_explicit_empty_mapping_is_the_paper_defaults(tmp_path):
 ])
 def test_outer_horizon_below_inner_horizon_is_refused(tmp_path, text, message):
     assert_refused(tmp_path, text, message)
+
+
+def test_yaml_1_2_booleans_only_true_and_false_on_and_off_are_words(tmp_path):
+    from dmpc_codegen.config import load_config
+
+    path = tmp_path / "c.yaml"
+    path.write_text("estimation: {disturbance: on}\nsafety: {require_usv_plan: true}\n")
+    config = load_config(path)
+    assert config.estimation.disturbance == "on" and config.safety.require_usv_plan is True
+    path.write_text("safety: {require_usv_plan: yes}\n")
+    with pytest.raises(ConfigError, match=r"^.*safety\.require_usv_plan: "):
+        load_config(path)

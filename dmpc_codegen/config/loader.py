@@ -31,10 +31,15 @@ class ConfigLoader(yaml.SafeLoader):
 # Numbers as YAML 1.2 (core schema) reads them. PyYAML's YAML 1.1 resolvers need a dot and a
 # signed exponent for floats (1e7 would be a string) and silently read 12:30 as 750, 0x10 as
 # 16 and 1_00 as 100; those stay strings here, so the schema refuses them by name.
-_YAML11_NUMBERS = ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float")
+# Booleans likewise: YAML 1.1 reads yes/no/on/off as booleans, YAML 1.2 only true/false (so
+# ``estimation: {disturbance: on}`` is the word the schema expects).
+_YAML11_SCALARS = ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float", "tag:yaml.org,2002:bool")
 ConfigLoader.yaml_implicit_resolvers = {
-    first: [(tag, rx) for tag, rx in resolvers if tag not in _YAML11_NUMBERS]
+    first: [(tag, rx) for tag, rx in resolvers if tag not in _YAML11_SCALARS]
     for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+ConfigLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:bool", re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"),
+    list("tTfF"))
 ConfigLoader.add_implicit_resolver(
     "tag:yaml.org,2002:int", re.compile(r"^[-+]?[0-9]+$"), list("-+0123456789"))
 ConfigLoader.add_implicit_resolver(
