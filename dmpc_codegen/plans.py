@@ -26,9 +26,9 @@ import numpy as np
 
 from .agents.messages import TrajectoryMessage
 from .errors import DmpcError
+from .roles import ROLES
 
 PLANS = "plans.npz"
-ROLES = ("uav", "usv")
 
 
 def own_plan(outbox: list, info: dict | None = None) -> tuple[int, np.ndarray] | None:
@@ -79,8 +79,8 @@ class PlanRecorder:
     def __init__(self):
         self.series = {role: PlanSeries() for role in ROLES}
 
-    def record(self, role: str, step: int, outbox: list, info: dict | None = None) -> None:
-        plan = own_plan(outbox, info)
+    def record(self, role: str, step: int, plan: tuple[int, np.ndarray] | None) -> None:
+        """The plan (own_plan's (start, points), or None: none emitted) of ``role`` at ``step``."""
         if plan is not None:
             self.series[role].add(step, *plan)
 

@@ -22,7 +22,7 @@ from dmpc_codegen.config import config_from_dict
 from dmpc_codegen.deploy.log import plan_of_record, plan_record
 from dmpc_codegen.deploy.merge import MergeError, read_log
 from dmpc_codegen.deploy.runner import LOG_FORMAT, AgentRunner, RunOptions
-from dmpc_codegen.deploy.vehicle import simulated_vehicle
+from dmpc_codegen.plants import simulated_vehicle
 from dmpc_codegen.export.channels import step_ns
 from dmpc_codegen.export.deployed import load_deployed
 from dmpc_codegen.export.live import AgentFeed, LiveView

@@ -20,7 +20,7 @@ from dmpc_codegen.deploy.handshake import Handshake, HandshakeError, HandshakeOp
 from dmpc_codegen.deploy.merge import read_log
 from dmpc_codegen.deploy.runner import LOG_FORMAT, config_digest
 from dmpc_codegen.deploy.transport import FaultInjector, check_endpoint, parse_drop_window
-from dmpc_codegen.deploy.vehicle import simulated_uav, simulated_usv
+from dmpc_codegen.plants import simulated_uav, simulated_usv
 from dmpc_codegen.errors import ConfigError, DmpcError
 from dmpc_codegen.plants import UAVPlant, USVPlant
 

@@ -22,7 +22,7 @@ from dmpc_codegen.backends import solver_factory
 from dmpc_codegen.backends.base import failed_result
 from dmpc_codegen.config import config_from_dict
 from dmpc_codegen.deploy.runner import AgentRunner, RunOptions
-from dmpc_codegen.deploy.vehicle import SimulatedVehicle, simulated_uav, simulated_usv
+from dmpc_codegen.plants import SimulatedVehicle, simulated_uav, simulated_usv
 from dmpc_codegen.plants import UAVPlant, USVPlant
 from dmpc_codegen.plants.usv import USVState
 from dmpc_codegen.record.columns import UAV_COMMAND_NAMES

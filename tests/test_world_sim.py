@@ -9,7 +9,7 @@ import pytest
 
 from dmpc_codegen.config import config_from_dict, load_config
 from dmpc_codegen.deploy.runner import config_digest
-from dmpc_codegen.deploy.vehicle import simulated_uav, simulated_usv
+from dmpc_codegen.plants import simulated_uav, simulated_usv
 from dmpc_codegen.record.columns import ROW_NAMES
 from dmpc_codegen.sim.simulator import simulate
 
@@ -117,7 +117,7 @@ def test_world_keys_are_validated():
 
 def test_merge_uses_the_logged_truth_and_the_pad():
     from dmpc_codegen.deploy.merge import merged_rows
-    from dmpc_codegen.deploy.runner import _state_fields, _truth_fields
+    from dmpc_codegen.roles import Role
     config = load_config("configs/scenarios/sea_state_3.yaml").with_overrides(
         {"world": {"sea": {"significant_wave_height_m": 0.9, "peak_period_s": 4.0,
                            "pad_lever_arm_m": [1.0, 0.0, 0.0]},
@@ -125,8 +125,8 @@ def test_merge_uses_the_logged_truth_and_the_pad():
     uav, usv = simulated_uav(config), simulated_usv(config)
     logs = {}
     for role, vehicle in (("uav", uav), ("usv", usv)):
-        rows = [{"step": k, **_state_fields(role, vehicle.read_state(k)),
-                 **_truth_fields(role, vehicle)} for k in range(3)]
+        rows = [{"step": k, **Role(role).state_fields(vehicle.read_state(k)),
+                 "truth": Role(role).truth_fields(vehicle.true_state())} for k in range(3)]
         logs[role] = {"rows": rows, "path": f"{role}.jsonl"}
     merged = merged_rows(logs["uav"], logs["usv"], config)
     for row, u, b in zip(merged, logs["uav"]["rows"], logs["usv"]["rows"]):

@@ -8,16 +8,9 @@ from typing import Protocol
 import numpy as np
 
 from ..backends.base import SolverFactory
+from ..measurement import UAVMeasurement
 
 __all__ = ["Agent", "SolverFactory", "StepOutput", "UAVMeasurement"]
-
-
-@dataclass
-class UAVMeasurement:
-    """Measured UAV state: x_h = [p_x, p_y, u, v], x_v = [h, w]."""
-
-    x_h: np.ndarray
-    x_v: np.ndarray
 
 
 @dataclass

@@ -15,7 +15,7 @@ from ..errors import DmpcError
 from .codec import MIN_KEY_BYTES
 from .runner import AgentRunner, RunOptions
 from .transport import FaultInjector, ZenohTransport, check_prefix, parse_drop_window
-from .vehicle import simulated_vehicle
+from ..plants import simulated_vehicle
 
 KEY_FILE_ENV = "DMPC_LINK_KEY_FILE"
 """Environment variable naming the shared link key file (``--key-file`` overrides it)."""

@@ -79,11 +79,12 @@ class Handshake:
 
     def __init__(self, role: str, digest: bytes, algorithm: str, transport, encoder: Encoder,
                  decoder: Decoder, instance: int, options: HandshakeOptions,
-                 own_state: Callable[[], np.ndarray], clock=time.monotonic):
+                 own_state: Callable[[], np.ndarray], clock=time.monotonic,
+                 sleep=time.sleep):
         self.role, self.digest, self.algorithm = role, digest, algorithm
         self.own_state = own_state
         self.transport, self.encoder, self.decoder = transport, encoder, decoder
-        self.instance, self.options, self.clock = instance, options, clock
+        self.instance, self.options, self.clock, self.sleep = instance, options, clock, sleep
         self.peer = transport.peer.upper()
         self.peer_instance: int | None = None
         self.peer_state: np.ndarray | None = None
@@ -107,7 +108,7 @@ class Handshake:
                 packet = self.decoder.accept(data)
                 if packet is not None:
                     self._handle(packet)
-            time.sleep(0.005)
+            self.sleep(0.005)
 
     def _announcement(self, now: float) -> bytes:
         state = tuple(float(v) for v in self.own_state())
@@ -158,7 +159,7 @@ class Handshake:
         """Tell the peer why (so both agents name the mismatch), then fail."""
         for _ in range(self.options.bye_repeats):
             self.transport.send_control(self.encoder.control(Bye(reason)))
-            time.sleep(0.02)
+            self.sleep(0.02)
         raise HandshakeError(message, told_peer=True)
 
     def _peer_stopped(self, reason: str) -> None:

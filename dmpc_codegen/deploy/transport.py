@@ -1,5 +1,9 @@
-"""The network transport between the agents: Eclipse Zenoh, peer to peer, one key per direction.
+"""The transport between the agents: a :class:`Transport` moves frames, with fault injection.
 
+Two transports: :class:`ZenohTransport` (the network) and :class:`MemoryTransport` (two agents
+in one process: tests, and the equivalence of a deployed pair with ``simulate``).
+
+Zenoh: peer to peer, one key per direction.
 Each agent opens a Zenoh session in peer mode with scouting (multicast and gossip) off and
 explicit endpoints: it listens on ``--listen`` endpoints and connects to ``--peer`` endpoints
 (``tcp/HOST:PORT``); one side listening and the other connecting is enough. It publishes on
@@ -14,16 +18,18 @@ probability is never put on the wire. Control messages (handshake, stop) bypass 
 from __future__ import annotations
 
 import json
+import threading
 import time
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 
 from ..dropouts import in_window
 from ..errors import DmpcError
-
-ROLES = ("uav", "usv")
+from ..roles import ROLES, Role
 
 
 class TransportError(DmpcError):
@@ -101,6 +107,40 @@ class TransportCounters:
     """Messages that arrived from the peer (accepted or not)."""
 
 
+class Transport(Protocol):
+    """One agent's end of the link to its peer."""
+
+    role: Role
+    peer: Role
+    faults: FaultInjector | None
+    counters: TransportCounters
+
+    def send(self, data: bytes, step: int | None) -> bool:
+        """Send a data frame of ``step`` through fault injection; False if it was dropped."""
+        ...
+
+    def send_control(self, data: bytes) -> None:
+        """Handshake and stop frames: never fault-injected."""
+        ...
+
+    def receive(self) -> list[tuple[float, bytes]]:
+        """Everything that arrived since the last call: (arrival time, bytes), oldest first."""
+        ...
+
+    def close(self) -> None: ...
+
+
+def _inject(counters: TransportCounters, faults: FaultInjector | None, step: int | None) -> bool:
+    """Count a data frame to send; False when fault injection drops it (counted why)."""
+    counters.sent += 1
+    verdict = faults.verdict(step) if faults and step is not None else None
+    if verdict is None:
+        return True
+    counters.lost += 1
+    setattr(counters, f"dropped_{verdict}", getattr(counters, f"dropped_{verdict}") + 1)
+    return False
+
+
 def zenoh_config(listen: list[str], peers: list[str]):
     import zenoh  # only the deployed agents need it: not on every import of deploy
 
@@ -120,8 +160,7 @@ class ZenohTransport:
                  faults: FaultInjector | None = None, prefix: str = "dmpc"):
         import zenoh  # as in zenoh_config
 
-        if role not in ROLES:
-            raise DmpcError(f"role must be one of {ROLES}, got {role!r}")
+        role = Role.parse(role)
         if not listen and not peers:
             raise DmpcError("give at least one --listen or --peer endpoint")
         for e in listen:
@@ -129,8 +168,7 @@ class ZenohTransport:
         for e in peers:
             check_endpoint(e, "--peer")
         check_prefix(prefix)
-        self.role = role
-        self.peer = ROLES[1 - ROLES.index(role)]
+        self.role, self.peer = role, role.peer
         self.faults = faults
         self.counters = TransportCounters()
         self.queue: deque[tuple[float, bytes]] = deque()
@@ -150,11 +188,7 @@ class ZenohTransport:
 
     def send(self, data: bytes, step: int | None) -> bool:
         """Send a data message of ``step`` through fault injection; False if dropped."""
-        self.counters.sent += 1
-        verdict = self.faults.verdict(step) if self.faults and step is not None else None
-        if verdict is not None:
-            self.counters.lost += 1
-            setattr(self.counters, f"dropped_{verdict}", getattr(self.counters, f"dropped_{verdict}") + 1)
+        if not _inject(self.counters, self.faults, step):
             return False
         self._put(data)
         return True
@@ -184,3 +218,64 @@ class ZenohTransport:
             self.session.close()
         except Exception:  # closing twice, or after the peer died, is fine
             pass
+
+
+class MemoryTransport:
+    """One agent's end of an in-process link; :func:`memory_pair` makes both ends.
+
+    Frames are stamped with ``clock()`` when sent and handed out by :meth:`receive` once they
+    are older than their delivery time: ``latency_s`` for data frames, any time at all for
+    control frames. With a fake clock shared by two agents this is the simulator's link: a
+    frame sent in step k is seen in step k + 1 (latency below T_s minus the agents' start
+    offset, which the handshake keeps to one poll period)."""
+
+    def __init__(self, role: Role | str, inbox: deque, outbox: deque,
+                 faults: FaultInjector | None = None, clock: Callable[[], float] = time.time,
+                 latency_s: float = 0.0, lock: threading.Lock | None = None):
+        self.role = Role.parse(role)
+        self.lock = lock or threading.Lock()
+        """Shared by both ends: each may run in its own thread."""
+        self.peer = self.role.peer
+        self.inbox, self.outbox, self.faults = inbox, outbox, faults
+        self.clock, self.latency_s = clock, latency_s
+        self.counters = TransportCounters()
+
+    def send(self, data: bytes, step: int | None) -> bool:
+        if not _inject(self.counters, self.faults, step):
+            return False
+        self._put(data, self.latency_s)
+        return True
+
+    def send_control(self, data: bytes) -> None:
+        self._put(data, 0.0)
+
+    def _put(self, data: bytes, latency: float) -> None:
+        with self.lock:
+            self.outbox.append((self.clock() + latency, data))
+        self.counters.on_wire += 1
+        self.counters.bytes_on_wire += len(data)
+
+    def receive(self) -> list[tuple[float, bytes]]:
+        now = self.clock()
+        with self.lock:
+            items = [item for item in self.inbox if item[0] < now]
+            if items:
+                kept = [item for item in self.inbox if item[0] >= now]
+                self.inbox.clear()
+                self.inbox.extend(kept)
+        self.counters.received += len(items)
+        return items
+
+    def close(self) -> None:
+        pass
+
+
+def memory_pair(faults: dict | None = None, clock: Callable[[], float] = time.time,
+                latency_s: float = 0.0) -> dict[Role, MemoryTransport]:
+    """Both ends of one in-process link: {role: its transport}; ``faults``: {role: the
+    FaultInjector of what that role sends}."""
+    up, down, lock = deque(), deque(), threading.Lock()
+    faults = faults or {}
+    queues = {Role.UAV: (down, up), Role.USV: (up, down)}
+    return {role: MemoryTransport(role, *queues[role], faults.get(role), clock, latency_s, lock)
+            for role in ROLES}

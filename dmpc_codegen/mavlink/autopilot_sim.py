@@ -23,7 +23,7 @@ from pymavlink import mavutil
 
 from ..models import attitude_commands, usv
 from ..config import Config
-from ..deploy.vehicle import simulated_vehicle
+from ..plants import simulated_vehicle
 from ..plants.base import hold_acceleration
 from .frames import swap_enu_ned
 from .link import PX4_MAIN, PX4_SUB, MavlinkError, px4_custom_mode, px4_mode_name

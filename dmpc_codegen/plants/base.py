@@ -11,6 +11,8 @@ import numpy as np
 class Plant(Protocol):
     """One vehicle's world: true state, a step of T_s under a held command, sensor readings."""
 
+    NU: int
+    """Command size."""
     sample_time: float
     """T_s: the duration of one :meth:`step`."""
     steps: int
@@ -22,6 +24,9 @@ class Plant(Protocol):
 
     def step(self, command: np.ndarray) -> None:
         """Advance one sample period with ``command`` held constant (zero-order hold)."""
+
+    def exchanged_state(self) -> np.ndarray:
+        """The true state the agents exchange: UAV x_h, USV x_b."""
 
     def measure(self):
         """What the vehicle's sensors read now, in the form its agent takes as measurement."""

@@ -8,33 +8,11 @@ through the wind above the moving pad and measures through noisy, delayed fixes.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 
-from ..agents import UAVMeasurement
 from ..config import Config
-from ..world.vehicles import UAVWorld
-
-
-@dataclass
-class UAVState:
-    x_h: np.ndarray
-    """Horizontal [p_x, p_y, u, v]."""
-    x_v: np.ndarray
-    """Vertical [h, ḣ]: height above the pad and its rate (ḣ = w in calm water)."""
-    altitude: float | None = None
-    """z (m) above the calm water line (None: not known, e.g. a state read from a log)."""
-    vertical_speed: float | None = None
-    """w (m/s): the UAV's own vertical speed."""
-    attitude: tuple[float, float] = (0.0, 0.0)
-    """(φ, θ) (rad) of the quadrotor; (0, 0) for the linear model."""
-    wind: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    """Wind velocity (m/s) over the last step."""
-
-    def copy(self) -> UAVState:
-        return UAVState(self.x_h.copy(), self.x_v.copy(), self.altitude, self.vertical_speed,
-                        self.attitude, self.wind.copy())
+from ..measurement import UAVMeasurement
+from ..world.vehicles import UAVState, UAVWorld
 
 
 class UAVPlant:
@@ -54,8 +32,11 @@ class UAVPlant:
 
     @property
     def state(self) -> UAVState:
-        t = self.world.truth
-        return UAVState(t.x_h, t.x_v, t.altitude, t.vertical_speed, t.attitude, t.wind)
+        return self.world.truth
+
+    def exchanged_state(self) -> np.ndarray:
+        """The true x_h: the state the agents exchange (a simulated vehicle's start state)."""
+        return self.world.truth.x_h
 
     def step(self, command: np.ndarray) -> None:
         self.world.step(command)

@@ -8,27 +8,10 @@ sensors (exact at the world's defaults).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from ..config import Config
-from ..world.sea import DeckState
-from ..world.vehicles import USVWorld
-
-
-@dataclass
-class USVState:
-    x_b: np.ndarray
-    """Centre of motion [p_x, p_y, v_x, v_y]."""
-    pad_xy: np.ndarray | None = None
-    """Pad centre, horizontal (m); None: at the centre of motion."""
-    deck: DeckState | None = None
-    """Heave, roll, pitch and the pad's height and vertical speed; None: calm."""
-
-    def copy(self) -> USVState:
-        pad = None if self.pad_xy is None else self.pad_xy.copy()
-        return USVState(self.x_b.copy(), pad, self.deck)
+from ..world.vehicles import USVState, USVWorld
 
 
 class USVPlant:
@@ -48,8 +31,11 @@ class USVPlant:
 
     @property
     def state(self) -> USVState:
-        t = self.world.truth
-        return USVState(t.x_b, t.pad_xy, t.deck)
+        return self.world.truth
+
+    def exchanged_state(self) -> np.ndarray:
+        """The true x_b: the state the agents exchange (a simulated vehicle's start state)."""
+        return self.world.truth.x_b
 
     def step(self, command: np.ndarray) -> None:
         self.world.step(command)

@@ -1,4 +1,5 @@
-"""The fixed-step closed loop: agents ──► links ──► plants, with the safety check each step.
+"""The fixed-step closed loop: two agent turns (:mod:`dmpc_codegen.turn`) over simulated
+vehicles ──► links, with the safety check each step.
 
 Safe to call from worker threads: no signal handlers, no global state. A caller that wants
 to stop a run early (Ctrl-C in the CLI, a campaign's deadline) passes ``stop``.
@@ -15,16 +16,15 @@ from threadpoolctl import threadpool_limits
 
 from ..agents import make_agents
 from ..agents.guard import StaleGuard
-from ..agents.messages import message_step
 from ..backends import solver_factory
 from ..config import Config
 from ..plans import PlanRecorder, PlanSeries
-from ..plants import UAVPlant, USVPlant
-from ..plants.base import hold_acceleration
+from ..plants import simulated_vehicle
 from ..record.columns import (estimation_error_fields, safety_fields, time_fields,
-                              uav_command_fields, uav_state_fields, usv_command_fields,
-                              usv_state_fields, world_fields)
+                              uav_state_fields, usv_state_fields, world_fields)
 from ..record.summary import RunSummary, summarize
+from ..roles import ROLES, Role
+from ..turn import AgentTurn, Reading, StopReason
 from .channel import Link
 
 
@@ -51,96 +51,82 @@ class RunResult:
     """Each agent's plans, as emitted (plans.npz)."""
 
 
-def state_row(step: int, config: Config, uav: UAVPlant, usv: USVPlant, link_down: bool) -> dict:
-    """The row of step ``step`` before any command: true states, safety margin, link."""
-    s, b = uav.state, usv.state
-    row = {**time_fields(step, config.sample_time), **uav_state_fields(s.x_h, s.x_v),
-           **usv_state_fields(b.x_b), **world_fields(s, b)}
+def state_row(step: int, config: Config, uav, usv, link_down: bool) -> dict:
+    """The row of step ``step`` before any command: true states (``uav``, ``usv``: the plants'
+    states), safety margin, link."""
+    row = {**time_fields(step, config.sample_time), **uav_state_fields(uav.x_h, uav.x_v),
+           **usv_state_fields(usv.x_b), **world_fields(uav, usv)}
     row.update(safety_fields(row, config.safety))
     row["link_down"] = int(link_down)
     return row
 
 
 class ClosedLoop:
-    """Both agents, the stale-plan guard, both plants and both links of one run."""
+    """Both agent turns over their simulated vehicles, and both links of one run.
+
+    Each step: read both vehicles (the turns' stop rule), then each agent acts on what its
+    link delivered; what it sends goes on its link for the peer's next steps."""
 
     def __init__(self, config: Config, algorithm: str, solvers, plans: PlanRecorder | None = None):
         self.config = config
         self.plans = plans or PlanRecorder()
-        self.uav_agent, self.usv_agent = make_agents(config, solvers, algorithm)
-        self.guard = (StaleGuard(config, solvers, algorithm)
-                      if config.safety.stale_guard_s is not None else None)
-        self.last_contact = 0
-        self.uav, self.usv = UAVPlant(config), USVPlant(config)
+        agents = make_agents(config, solvers, algorithm)
+        guard = (StaleGuard(config, solvers, algorithm)
+                 if config.safety.stale_guard_s is not None else None)
+        self.vehicles = {role: simulated_vehicle(role, config) for role in ROLES}
+        self.turns = {role: AgentTurn(role, config, agent, self.vehicles[role],
+                                      guard if role.lands else None, self.plans)
+                      for role, agent in zip(ROLES, agents)}
         rng = np.random.default_rng(config.seed)
         self.up, self.down = (Link(config.comms, config.sample_time, r) for r in rng.spawn(2))
-        self.no_plan_holds = {"uav": 0, "usv": 0}
-        """Agents whose solve failed with no plan left: as deployed, the vehicle holds and the
-        run ends (``simulate`` stops after that step)."""
+        self.links = {Role.UAV: (self.down, self.up), Role.USV: (self.up, self.down)}
+        """role ──► (the link it receives on, the link it sends on)."""
+        self.guard = guard
+
+    def read(self, k: int) -> dict[Role, Reading]:
+        """Both vehicles at the start of step ``k`` (the plants advance to it)."""
+        return {role: turn.read(k) for role, turn in self.turns.items()}
+
+    @staticmethod
+    def stop_reason(readings: dict[Role, Reading]) -> StopReason | None:
+        return next((r.stop for r in readings.values() if r.stop is not None), None)
 
     def row(self, k: int) -> dict:
-        return state_row(k, self.config, self.uav, self.usv, self.up.in_dropout(k))
+        uav, usv = (self.vehicles[role].true_state() for role in ROLES)
+        return state_row(k, self.config, uav, usv, self.up.in_dropout(k))
 
-    def step(self, k: int) -> dict:
-        """One iteration: measure, run both agents, exchange messages, advance the plants."""
+    def step(self, k: int, readings: dict[Role, Reading]) -> dict:
+        """One iteration after ``read(k)``: both agents act, their messages go on the links."""
         row = self.row(k)
-        measured, usv_measured = self.uav.measure(), self.usv.measure()
-        row.update(estimation_error_fields(self.uav.state, measured, self.usv.state,
-                                           usv_measured))
-        start = time.perf_counter()
-        inbox = self.down.receive(k)
-        self.last_contact = max([self.last_contact] + [message_step(m) for m in inbox])
-        out_uav = self.uav_agent.step(k, measured, inbox)
-        if self.guard is not None:
-            out_uav, guarded = self.guard(k, measured, out_uav, self.last_contact)
-            row["guard"] = int(guarded)
-        row["uav_ms"] = (time.perf_counter() - start) * 1e3
-        start = time.perf_counter()
-        out_usv = self.usv_agent.step(k, usv_measured, self.up.receive(k))
-        row["usv_ms"] = (time.perf_counter() - start) * 1e3
-        uav_command, usv_command = self._applied(out_uav), self._applied(out_usv, usv=True)
-        row.update(uav_command_fields(uav_command, out_uav.attitude))
-        row.update(usv_command_fields(usv_command))
-        self.plans.record("uav", k, out_uav.outbox, out_uav.info)
-        self.plans.record("usv", k, out_usv.outbox, out_usv.info)
-        for message in out_uav.outbox:
-            self.up.send(message, k)
-        for message in out_usv.outbox:
-            self.down.send(message, k)
-        self.uav.step(uav_command)
-        self.usv.step(usv_command)
+        uav, usv = (self.vehicles[role].true_state() for role in ROLES)
+        row.update(estimation_error_fields(uav, readings[Role.UAV].measured, usv,
+                                           readings[Role.USV].measured))
+        outputs = {}
+        for role, turn in self.turns.items():
+            start = time.perf_counter()
+            receive, _ = self.links[role]
+            outputs[role] = turn.act(readings[role], receive.receive(k))
+            row[f"{role}_ms"] = (time.perf_counter() - start) * 1e3
+        for role in ROLES:
+            row.update(outputs[role].fields)
+            _, send = self.links[role]
+            for message in outputs[role].outbox:
+                send.send(message, k)
         return row
-
-    def _applied(self, out, usv: bool = False) -> np.ndarray:
-        """The agent's command, or the vehicle's hold when its agent has no plan left (a failed
-        solve is never applied): a = −k v, the UAV's w_cmd 0 — what a deployed simulated
-        vehicle does when told to hold."""
-        if not out.no_plan:
-            return out.command
-        role, plant = ("usv", self.usv) if usv else ("uav", self.uav)
-        self.no_plan_holds[role] += 1
-        velocity = plant.state.x_b[2:4] if usv else plant.state.x_h[2:4]
-        limit = (self.config.usv if usv else self.config.uav).max_acceleration
-        hold = np.zeros(len(out.command))
-        hold[:2] = hold_acceleration(velocity, limit)
-        return hold
-
-    @property
-    def held(self) -> bool:
-        return any(self.no_plan_holds.values())
 
     def close(self, last_step: int) -> dict:
         """Release the agents; the run's counters."""
         try:
-            self.uav_agent.close()
+            self.turns[Role.UAV].close()
         finally:
-            self.usv_agent.close()
+            self.turns[Role.USV].close()
         self.up.close(last_step)
         self.down.close(last_step)
         guard_steps = self.guard.active_steps if self.guard else 0
-        return {"uav": self.uav_agent.counters() | {"guard_steps": guard_steps,
-                                                    "no_plan_holds": self.no_plan_holds["uav"]},
-                "usv": self.usv_agent.counters() | {"no_plan_holds": self.no_plan_holds["usv"]},
+        uav, usv = self.turns[Role.UAV], self.turns[Role.USV]
+        return {"uav": uav.agent.counters() | {"guard_steps": guard_steps,
+                                               "no_plan_holds": uav.holds},
+                "usv": usv.agent.counters() | {"no_plan_holds": usv.holds},
                 "uav_to_usv": vars(self.up.counters), "usv_to_uav": vars(self.down.counters)}
 
 
@@ -148,7 +134,8 @@ def simulate(config: Config, algorithm: str | None = None, backend: str = "pytho
              solver_dir=None, progress: Callable[[int, int], None] | None = None,
              solvers=None, stop: Callable[[dict], bool] | None = None,
              plans: PlanRecorder | None = None) -> RunResult:
-    """Run one landing; stops at touchdown (height ≤ landing tolerance) or after duration_s.
+    """Run one landing; stops at touchdown or after duration_s (the turns' stop rule,
+    :mod:`dmpc_codegen.turn`: the UAV's reported height, or a hold with no plan left).
 
     ``solvers`` replaces the backend's solver factory (e.g. a benchmark baseline), and
     ``stop(row)``, called after each step with its time-series row (``uav_ms``, ``usv_ms``…),
@@ -162,14 +149,16 @@ def simulate(config: Config, algorithm: str | None = None, backend: str = "pytho
     rows: list[dict] = []
     wall = time.perf_counter()
     try:
-        for k in range(steps):
-            rows.append(loop.step(k))
+        k, readings = 0, loop.read(0)
+        while True:
+            rows.append(loop.step(k, readings))
             if progress:
                 progress(k + 1, steps)
-            if (loop.uav.state.x_v[0] <= config.landing_tolerance_m or loop.held
-                    or (stop and stop(rows[-1]))):
+            k += 1
+            readings = loop.read(k)
+            if k >= steps or loop.stop_reason(readings) or (stop and stop(rows[-1])):
                 break
-        final = loop.row(len(rows))
+        final = loop.row(k)
     finally:
         counters = loop.close(last_step=len(rows) - 1)
     rows.append(final)

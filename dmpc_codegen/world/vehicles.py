@@ -38,7 +38,7 @@ def run_sea(config, world: WorldParams) -> tuple[Sea, float]:
 
 
 @dataclass(frozen=True)
-class UAVTruth:
+class UAVState:
     x_h: np.ndarray
     """[p_x, p_y, u, v]."""
     x_v: np.ndarray
@@ -52,8 +52,8 @@ class UAVTruth:
     wind: np.ndarray
     """Wind velocity (m/s) over the last step."""
 
-    def copy(self) -> UAVTruth:
-        return UAVTruth(self.x_h.copy(), self.x_v.copy(), self.altitude, self.vertical_speed,
+    def copy(self) -> UAVState:
+        return UAVState(self.x_h.copy(), self.x_v.copy(), self.altitude, self.vertical_speed,
                         self.attitude, self.wind.copy())
 
 
@@ -112,11 +112,11 @@ class UAVWorld:
         return self.sea.deck_at(step * self.ts)
 
     @property
-    def truth(self) -> UAVTruth:
+    def truth(self) -> UAVState:
         x_h, z, w, attitude = self.body.read()
         deck = self.pad(self.steps)
         x_v = np.array([z - float(deck.pad_height), w - float(deck.pad_vertical_speed)])
-        return UAVTruth(x_h, x_v, z, w, attitude, self.last_wind.copy())
+        return UAVState(x_h, x_v, z, w, attitude, self.last_wind.copy())
 
     def step(self, command: np.ndarray) -> None:
         command = np.asarray(command, dtype=float)
@@ -140,16 +140,18 @@ class UAVWorld:
 
 
 @dataclass(frozen=True)
-class USVTruth:
+class USVState:
     x_b: np.ndarray
     """Centre of motion [p_x, p_y, v_x, v_y] (what the MPC aims at)."""
-    pad_xy: np.ndarray
-    """Pad centre, horizontal (m): the centre of motion plus the rotated lever arm."""
-    deck: DeckState
-    """Heave, roll, pitch, pad height and vertical speed now."""
+    pad_xy: np.ndarray | None = None
+    """Pad centre, horizontal (m): the centre of motion plus the rotated lever arm (None: a
+    state read from a log, the pad at the centre of motion)."""
+    deck: DeckState | None = None
+    """Heave, roll, pitch, pad height and vertical speed now (None: calm)."""
 
-    def copy(self) -> USVTruth:
-        return USVTruth(self.x_b.copy(), self.pad_xy.copy(), self.deck)
+    def copy(self) -> USVState:
+        pad = None if self.pad_xy is None else self.pad_xy.copy()
+        return USVState(self.x_b.copy(), pad, self.deck)
 
 
 class USVWorld:
@@ -165,9 +167,9 @@ class USVWorld:
         self.sensor.observe(self.steps, self.x_b)
 
     @property
-    def truth(self) -> USVTruth:
+    def truth(self) -> USVState:
         deck = self.sea.deck_at(self.steps * self.ts)
-        return USVTruth(self.x_b.copy(), self.x_b[:2] + self._offset, deck)
+        return USVState(self.x_b.copy(), self.x_b[:2] + self._offset, deck)
 
     def step(self, command: np.ndarray) -> None:
         command = np.asarray(command, dtype=float)

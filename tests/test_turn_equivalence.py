@@ -1,0 +1,105 @@
+"""A deployed pair and ``simulate`` run the same agent turn: their rows are identical.
+
+Both deployed agents (``AgentRunner``, the handshake, the wire codec, fault injection at the
+sender) run over an in-memory transport on a fake clock that lets them take turns, so each
+sees the other's step-k frames at step k + 1, as the simulator's links deliver them. Every
+row field both write (state, command, guard, link) must be equal, bit for bit, at every step;
+so must the plans, to the log's precision, and the message counts.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from dmpc_codegen.agents import make_agent
+from dmpc_codegen.agents.guard import StaleGuard
+from dmpc_codegen.backends import solver_factory
+from dmpc_codegen.config import load_config
+from dmpc_codegen.deploy.log import PLAN_DECIMALS
+from dmpc_codegen.deploy.runner import AgentRunner, RunOptions
+from dmpc_codegen.deploy.transport import FaultInjector, memory_pair
+from dmpc_codegen.plants import StopReason, simulated_vehicle
+from dmpc_codegen.roles import ROLES, Role
+from dmpc_codegen.sim.simulator import simulate
+
+from .lockstep import LockstepClock
+
+SMALL = {"horizon": 20, "outer_horizon": 20, "inner_horizon": 10, "duration_s": 15.0}
+DROPOUT = {"comms": {"dropouts": [{"start_s": 2.0, "duration_s": 1.5}]},
+           "safety": {"stale_guard_s": 0.5}}
+
+
+def _config(dropout: bool):
+    return load_config("configs/scenarios/nominal.yaml").with_overrides(
+        {**SMALL, **(DROPOUT if dropout else {})})
+
+
+def _deployed(config, algorithm: str, tmp_path) -> dict:
+    """Both agents to the end; {role: (step rows by step, plan records, footer)}."""
+    clock = LockstepClock()
+    windows = [(d.start_s, d.duration_s) for d in config.comms.dropouts]
+    faults = {role: FaultInjector(config.sample_time, windows) for role in ROLES}
+    links = memory_pair(faults, clock, latency_s=config.sample_time / 2)
+    solvers = solver_factory("python", config)
+    options = RunOptions(start_timeout_s=5.0, silence_timeout_s=5.0)
+    runners = []
+    for role in ROLES:
+        guard = (StaleGuard(config, solvers, algorithm)
+                 if role.lands and config.safety.stale_guard_s is not None else None)
+        runners.append(AgentRunner(role, config, algorithm, "python",
+                                   make_agent(role, config, solvers, algorithm),
+                                   simulated_vehicle(role, config), links[role],
+                                   tmp_path / f"{role}.jsonl", options, guard, clock=clock,
+                                   sleep=clock.sleep))
+    results = clock.run([runner.run for runner in runners])
+    errors = [r for r in results if isinstance(r, BaseException)]
+    assert not errors, errors
+    logs = {}
+    for role in ROLES:
+        records = [json.loads(line) for line in (tmp_path / f"{role}.jsonl").read_text().splitlines()]
+        rows = {r["step"]: r for r in records if r["type"] == "step"}
+        logs[role] = (rows, [r for r in records if r["type"] == "plan"], records[-1])
+    return logs
+
+
+def _fields(role: Role, guarded: bool) -> tuple[str, ...]:
+    return role.spec.command_names + (("guard",) if guarded else ()) + ("t", "link_down")
+
+
+@pytest.mark.parametrize("dropout", [False, True], ids=["nominal", "dropout"])
+@pytest.mark.parametrize("algorithm", ["centralized", "distributed", "cascade"])
+def test_a_deployed_pair_writes_the_rows_of_the_simulation(tmp_path, algorithm, dropout):
+    config = _config(dropout)
+    sim = simulate(config, algorithm)
+    logs = _deployed(config, algorithm, tmp_path)
+    last = len(sim.rows) - 1  # the final row: the state the run ended in, no command
+    assert sim.summary["landed"]
+    for role in ROLES:
+        rows, plans, footer = logs[role]
+        guarded = role.lands and dropout
+        for k, expected in enumerate(sim.rows):
+            got = rows[k]
+            names = role.spec.state_names + (_fields(role, guarded) if k < last else ())
+            assert {n: got[n] for n in names} == {n: expected[n] for n in names}, (role, k)
+        # The UAV stops where the simulation did, on the same touchdown; the USV on its BYE.
+        if role.lands:
+            assert max(rows) == last and footer["stop_reason"] == StopReason.LANDED
+        else:
+            assert max(rows) <= last + 1 and footer["stop_reason"] == StopReason.PEER_LANDED
+        sent = sum(rows[k].get("tx", 0) for k in range(last))
+        link = sim.counters["uav_to_usv" if role.lands else "usv_to_uav"]
+        assert sent == link["sent"] - link["lost"]
+        assert footer["no_plan_holds"] == 0 and footer["guard_steps"] == (
+            sim.counters["uav"]["guard_steps"] if role.lands else 0)
+        series = (sim.plans or {}).get(role)
+        steps = [p["step"] for p in plans if p["step"] < last]
+        assert steps == (series.step if series else [])
+        for p, points in zip(plans, series.points if series else []):
+            logged = np.array([[np.nan if v is None else v for v in q] for q in p["xyz"]])
+            assert np.allclose(logged, points, atol=10.0 ** -PLAN_DECIMALS, equal_nan=True)
+    if dropout:  # the break was felt: the guard held the UAV up
+        assert sim.counters["uav"]["guard_steps"] > 0
+        assert sim.counters["uav_to_usv"]["lost"] > 0
