@@ -46,7 +46,12 @@ class RoleSpec:
     command_fields: Callable
     """(command, attitude) ──► the row's command columns."""
     lands: bool
-    """The vehicle that lands: it stops on touchdown; the stale-plan guard is its own."""
+    """The vehicle that lands: it stops on touchdown; the stale-plan guard is its own; the
+    other vehicle stops with it (on its BYE or its silence)."""
+    leads: bool
+    """Leads the handshake: picks the session id (its instance nonce) and sends START."""
+    tracks_desired_velocity: bool
+    """Its problem (3) carries the secondary objective m_b (``usv.desired_velocity``)."""
     setpoint_mask: int
     """SET_POSITION_TARGET_LOCAL_NED type_mask: the UAV streams accelerations, the USV
     velocities (what ArduPilot Rover accepts in GUIDED)."""
@@ -73,9 +78,10 @@ def _usv_command(command, attitude=None) -> dict:
 _SPECS = {
     "uav": RoleSpec(0, 3, 4, UAV_STATE_NAMES, UAV_COMMAND_NAMES, _uav_state, _uav_exchanged,
                     uav_truth_fields,
-                    uav_command_fields, True, UAV_ACCELERATION_MASK, 1),
+                    uav_command_fields, True, True, False, UAV_ACCELERATION_MASK, 1),
     "usv": RoleSpec(1, 2, 4, USV_STATE_NAMES, USV_COMMAND_NAMES, usv_state_fields,
-                    _usv_exchanged, usv_truth_fields, _usv_command, False, USV_VELOCITY_MASK, 2),
+                    _usv_exchanged, usv_truth_fields, _usv_command, False, False, True,
+                    USV_VELOCITY_MASK, 2),
 }
 
 
@@ -113,6 +119,10 @@ class Role(enum.StrEnum):
     @property
     def lands(self) -> bool:
         return self.spec.lands
+
+    @property
+    def leads(self) -> bool:
+        return self.spec.leads
 
     def params(self, config):
         """The role's vehicle section of a config (``config.uav`` or ``config.usv``)."""

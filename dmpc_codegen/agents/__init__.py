@@ -5,29 +5,28 @@ from __future__ import annotations
 from ..config import Config
 from ..errors import ConfigError
 from ..problems import PROBLEM_NAMES
+from ..roles import ROLES, Role
 from .base import Agent, SolverFactory, StepOutput, UAVMeasurement
 from .cascade import CascadeUAV, CascadeUSV
 from .centralized import CentralizedUAV, CentralizedUSV
 from .distributed import DistributedUAV, DistributedUSV
 
-AGENTS = {"centralized": (CentralizedUAV, CentralizedUSV),
-          "distributed": (DistributedUAV, DistributedUSV),
-          "cascade": (CascadeUAV, CascadeUSV)}
-"""algorithm ──► (UAV agent class, USV agent class); each declares ``required_solvers``."""
-
-ROLES = ("uav", "usv")
+AGENTS = {"centralized": {Role.UAV: CentralizedUAV, Role.USV: CentralizedUSV},
+          "distributed": {Role.UAV: DistributedUAV, Role.USV: DistributedUSV},
+          "cascade": {Role.UAV: CascadeUAV, Role.USV: CascadeUSV}}
+"""algorithm ──► {role: its agent class}; each class declares ``required_solvers``."""
 
 
-def agent_class(role: str, algorithm: str) -> type:
+def agent_class(role: Role | str, algorithm: str) -> type:
     if algorithm not in AGENTS:
         raise ConfigError(f"algorithm: must be one of {', '.join(AGENTS)}, got {algorithm!r}")
     if role not in ROLES:
         raise ConfigError(f"role: must be one of {', '.join(ROLES)}, got {role!r}")
-    return AGENTS[algorithm][role == "usv"]
+    return AGENTS[algorithm][Role(role)]
 
 
 def required_solvers(algorithm: str, config: Config,
-                     roles: tuple[str, ...] = ROLES) -> list[tuple[str, int]]:
+                     roles: tuple[Role, ...] = ROLES) -> list[tuple[str, int]]:
     """The (problem, N) solvers the agents of ``algorithm`` build, in the order of
     PROBLEM_NAMES, without repeats: the one declaration `generate --algorithm` and `check`
     use (each class's ``required_solvers``)."""
@@ -36,7 +35,7 @@ def required_solvers(algorithm: str, config: Config,
     return sorted(pairs, key=lambda pair: (PROBLEM_NAMES.index(pair[0]), pair[1]))
 
 
-def make_agent(role: str, config: Config, solvers: SolverFactory, algorithm: str | None = None,
+def make_agent(role: Role | str, config: Config, solvers: SolverFactory, algorithm: str | None = None,
                realtime: bool = False) -> Agent:
     """The agent of ``role`` ('uav' or 'usv'); only its own solvers are built."""
     algorithm = algorithm or config.algorithm

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..roles import Role
 from .codec import DATA_KINDS, DecodeError, Frame, Header, Kind, control_record, data_message, \
     parse_frame, payload_values
 
@@ -33,7 +34,7 @@ class Expectation:
     step may be.
     """
 
-    sender: str
+    sender: Role
     shapes: dict[Kind, tuple[int, int]]
     max_age_steps: dict[Kind, int]
     max_lead_steps: int = 5
@@ -204,11 +205,17 @@ class Decoder:
                                         f"{h.sent_step - step} steps ahead of {step}")
 
 
+_CENTRALIZED = {Role.UAV: (Kind.STATE, Role.USV.spec.start_state_dim),
+                Role.USV: (Kind.INPUT, Role.USV.nu)}
+"""Algorithm 1: what each role receives — the UAV the USV's state x_b, the USV its input."""
+
+
 def expectation_for(role: str, config, algorithm: str) -> Expectation:
     """What ``role`` (the receiver) accepts from the other agent under ``algorithm``."""
-    peer = "usv" if role == "uav" else "uav"
+    role = Role.parse(role)
+    peer = role.peer
     if algorithm == "centralized":
-        kind, dim = (Kind.STATE, 4) if role == "uav" else (Kind.INPUT, 2)
+        kind, dim = _CENTRALIZED[role]
         # A state or input older than a few sample periods is no longer a measurement.
         return Expectation(peer, {kind: (0, dim)}, {kind: 5})
     N = config.plan_horizon(algorithm)

@@ -12,6 +12,7 @@ from ..agents.guard import StaleGuard
 from ..backends import SolverFactory, solver_factory
 from ..config import load_config
 from ..errors import DmpcError
+from ..roles import Role
 from .codec import MIN_KEY_BYTES
 from .runner import AgentRunner, RunOptions
 from .transport import FaultInjector, ZenohTransport, check_prefix, parse_drop_window
@@ -90,11 +91,12 @@ def build_runner(spec: AgentSpec) -> AgentRunner:
     loss = config.comms.loss_probability if spec.loss_probability is None else spec.loss_probability
     seed = config.seed if spec.seed is None else spec.seed
     # Different streams per role, so the two agents' losses are independent.
-    faults = FaultInjector(config.sample_time, windows, loss, seed * 2 + (spec.role == "usv"))
+    role = Role.parse(spec.role, "--role")
+    faults = FaultInjector(config.sample_time, windows, loss, seed * 2 + role.index)
     solvers: SolverFactory = solver_factory(spec.backend, config, spec.solver_dir)
     agent = make_agent(spec.role, config, solvers, algorithm, realtime=True)
     guard = None
-    if spec.role == "uav" and not spec.no_guard:
+    if role.lands and not spec.no_guard:
         guard = StaleGuard(config, solvers, algorithm, spec.guard_after_steps, "--guard-after")
     silence = spec.silence_timeout_s
     if silence is None:  # a configured break must not look like a dead UAV

@@ -48,6 +48,7 @@ import numpy as np
 
 from ..agents.messages import InputMessage, StateMessage, TrajectoryMessage, message_step
 from ..config.fields import MAX_POSITION_M, MAX_SPEED_MS
+from ..roles import ROLES, Role
 
 MAGIC = b"DM"
 VERSION = 3
@@ -57,7 +58,6 @@ TAG_BYTES = 16
 OVERHEAD = HEADER.size + CRC.size
 FLAG_FLOAT32 = 0x01
 FLAG_HMAC = 0x02
-SENDERS = ("uav", "usv")
 CONFIG_DIGEST_BYTES = 8
 MIN_KEY_BYTES = 16
 START_STATE_DIM = 4
@@ -125,7 +125,7 @@ class Bye:
 @dataclass(frozen=True)
 class Header:
     kind: Kind
-    sender: str
+    sender: Role
     flags: int
     session: int
     seq: int
@@ -167,11 +167,11 @@ class Encoder:
     """Encodes one sender's frames with consecutive sequence numbers (2³² frames: 6.8 years
     at 20 Hz, so they never wrap within a session)."""
 
-    def __init__(self, sender: str, float32: bool = False, session: int = 0,
+    def __init__(self, sender: Role | str, float32: bool = False, session: int = 0,
                  key: bytes | None = None):
-        if sender not in SENDERS:
-            raise ValueError(f"sender must be one of {SENDERS}, got {sender!r}")
-        self.sender, self.session, self.key = sender, session, check_key(key)
+        if sender not in ROLES:
+            raise ValueError(f"sender must be one of {', '.join(ROLES)}, got {sender!r}")
+        self.sender, self.session, self.key = Role(sender), session, check_key(key)
         self.dtype = np.dtype("<f4" if float32 else "<f8")
         self.flags = (FLAG_FLOAT32 if float32 else 0) | (FLAG_HMAC if key else 0)
         self.seq = 0
@@ -179,7 +179,7 @@ class Encoder:
     def _frame(self, kind: Kind, iteration: int, sent_step: int, horizon: int, dim: int,
                payload: bytes, send_time: float | None) -> bytes:
         seq, self.seq = self.seq, self.seq + 1
-        body = HEADER.pack(MAGIC, VERSION, int(kind), SENDERS.index(self.sender), self.flags,
+        body = HEADER.pack(MAGIC, VERSION, int(kind), self.sender.spec.wire_id, self.flags,
                            self.session, seq & 0xFFFFFFFF,
                            time.time() if send_time is None else send_time,
                            iteration, sent_step, horizon, dim) + payload
@@ -262,11 +262,11 @@ def parse_frame(data: bytes, key: bytes | None = None) -> Frame:
         kind = Kind(kind)
     except ValueError:
         raise DecodeError("malformed", f"unknown kind {kind}") from None
-    if sender >= len(SENDERS):
+    if sender >= len(ROLES):
         raise DecodeError("sender", f"sender {sender}")
     if not np.isfinite(sent):
         raise DecodeError("non_finite", "send time is not finite")
-    header = Header(kind, SENDERS[sender], flags, session, seq, sent, iteration, sent_step,
+    header = Header(kind, ROLES[sender], flags, session, seq, sent, iteration, sent_step,
                     horizon, dim)
     return Frame(header, data[HEADER.size:end], len(data))
 

@@ -32,6 +32,7 @@ import numpy as np
 
 from ..config.fields import MAX_POSITION_M, MAX_SPEED_MS
 from ..errors import DmpcError
+from ..roles import Role
 from .admission import Decoder, Packet
 from .codec import Bye, Encoder, Hello, Start
 
@@ -81,7 +82,8 @@ class Handshake:
                  decoder: Decoder, instance: int, options: HandshakeOptions,
                  own_state: Callable[[], np.ndarray], clock=time.monotonic,
                  sleep=time.sleep):
-        self.role, self.digest, self.algorithm = role, digest, algorithm
+        self.role, self.digest, self.algorithm = Role.parse(role), digest, algorithm
+        self.leads = self.role.leads
         self.own_state = own_state
         self.transport, self.encoder, self.decoder = transport, encoder, decoder
         self.instance, self.options, self.clock, self.sleep = instance, options, clock, sleep
@@ -89,7 +91,7 @@ class Handshake:
         self.peer_instance: int | None = None
         self.peer_state: np.ndarray | None = None
         self.t0: float | None = None
-        self.session: int | None = instance if role == "uav" else None
+        self.session: int | None = instance if self.leads else None
         self.next_send = 0.0
         self.starts_sent = 0
 
@@ -97,7 +99,7 @@ class Handshake:
         give_up = self.clock() + self.options.start_timeout_s
         while True:
             now = self.clock()
-            if self.t0 is not None and (self.role == "usv" or (now >= self.t0 and self.starts_sent)):
+            if self.t0 is not None and (not self.leads or (now >= self.t0 and self.starts_sent)):
                 return Session(self.t0, self.session, self.peer_instance, self.peer_state)
             if self.t0 is None and now > give_up:
                 raise HandshakeError(self._silence())
@@ -122,7 +124,7 @@ class Handshake:
         h, message = packet.header, packet.message
         if isinstance(message, Bye):
             self._peer_stopped(message.reason)
-        if self.role == "uav":
+        if self.leads:
             if h.session not in (0, self.session):
                 raise HandshakeError(self._busy(h.session))
             if isinstance(message, Hello):
@@ -147,11 +149,11 @@ class Handshake:
                                               f"{hello.algorithm}, this one {self.algorithm}")
         if hello.config_digest != self.digest[:len(hello.config_digest)]:
             self._refuse("config_differs", _DIFFERS["config_differs"].format(peer=self.peer))
-        if self.role == "uav" and self.t0 is None:
+        if self.leads and self.t0 is None:
             self.peer_instance = hello.instance
             self.t0 = self.clock() + self.options.start_delay_s
             self.next_send = 0.0  # START at once
-        if self.role == "uav" and hello.instance == self.peer_instance:
+        if self.leads and hello.instance == self.peer_instance:
             # The admitted USV's newest state: it says HELLO until the START reaches it.
             self.peer_state = np.array(hello.state, dtype=float)
 

@@ -128,8 +128,8 @@ class AgentRunner:
         self.clock, self.sleep = clock, sleep
         self.Ts = config.sample_time
         self.instance = new_instance()
-        # The UAV's instance nonce is the session id (:mod:`.handshake`).
-        self.encoder = Encoder(role, session=self.instance if role.lands else 0, key=key)
+        # The leader's instance nonce is the session id (:mod:`.handshake`).
+        self.encoder = Encoder(role, session=self.instance if role.leads else 0, key=key)
         self.decoder = Decoder(expectation_for(role, config, algorithm), key=key)
         self.log = JsonLinesLog(log_path)
         self.log.check_writable()

@@ -33,6 +33,7 @@ from foxglove import Channel, Context, Schema
 from foxglove.channels import FrameTransformsChannel, SceneUpdateChannel
 
 from ..config import Config
+from ..roles import Role
 from . import frames, scene
 
 NUMERIC = {
@@ -50,6 +51,8 @@ DEPLOY_FIELDS = ("latency_ms", "plan_age", "late_ms", "overrun", "rx", "rejected
                  "dropped")
 """Fields of /deploy/<role>: the deployed agent's own log row of a step."""
 STATIC_REPEAT_STEPS = 20
+_OWN_FRAMES = {Role.UAV: ("uav",), Role.USV: ("usv", "pad")}
+"""The frames a deployed agent's own log row places (the USV's carries the pad)."""
 """A live server repeats the static scene this often, for clients that join late."""
 
 
@@ -108,7 +111,7 @@ class RunChannels:
         """A deployed agent's own log row (``agent --foxglove``): its frames, the channels
         its fields fill, its plan in force (points (n, 3) or None) and /deploy/<role>."""
         ns = self.ns(int(log_row["step"]))
-        own = ("uav",) if role == "uav" else ("usv", "pad")
+        own = _OWN_FRAMES[Role(role)]
         transforms = scene.row_transforms(ns, log_row, self.heading(log_row), self.lever_arm, own)
         self._publish(ns, log_row, transforms, None if plan is None else {role: plan})
         self.publish_deploy(role, log_row)

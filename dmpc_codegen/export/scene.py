@@ -12,6 +12,7 @@ from foxglove.messages import (Color, CubePrimitive, CylinderPrimitive, FrameTra
                                Timestamp, TriangleListPrimitive, Vector3)
 
 from ..config import SafetyParams
+from ..roles import Role
 from . import frames
 
 SEGMENTS = 48
@@ -122,7 +123,7 @@ def plan_points(role: str, points: np.ndarray, row: dict) -> np.ndarray:
     horizontal plans only) the UAV's is drawn at its current height and the USV's on the
     deck."""
     points = np.array(points, dtype=float)
-    missing = frames.value(row, "uav_h") if role == "uav" else 0.0
+    missing = frames.value(row, "uav_h") if Role(role).lands else 0.0
     points[np.isnan(points[:, 2]), 2] = missing
     points[:, 2] += frames.pad_height(row)
     return points

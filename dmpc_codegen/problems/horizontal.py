@@ -13,7 +13,11 @@ import scipy.linalg
 from ..config import Config
 from ..models import LinearModel, uav_horizontal, usv
 from ..qp import StageSpec
+from ..roles import Role
 from . import rows as R
+
+_MODELS = {Role.UAV: uav_horizontal, Role.USV: usv}
+"""role ──► its horizontal model (the controller's own)."""
 
 
 def _desired_velocity_weight(config: Config) -> float:
@@ -43,9 +47,11 @@ def distributed(config: Config, side: str) -> StageSpec:
     θ = [x0 (4), x_other = x̂_other[0..N] (N+1 × 4)] (+ v_des (2) for the USV).
     Stage parameter p_k = [x̂_other[k] (4), v_des (2)].
     """
-    model: LinearModel = uav_horizontal(config) if side == "uav" else usv(config)
-    bounds = config.uav if side == "uav" else config.usv
-    weight = _desired_velocity_weight(config) if side == "usv" else 0.0
+    role = Role.parse(side, "side")
+    model: LinearModel = _MODELS[role](config)
+    bounds = role.params(config)
+    secondary = role.spec.tracks_desired_velocity
+    weight = _desired_velocity_weight(config) if secondary else 0.0
 
     def cost(w, p):
         x, u, s = w[0:4], w[4:6], w[6:8]
@@ -59,15 +65,15 @@ def distributed(config: Config, side: str) -> StageSpec:
 
     def theta_shapes(N):
         shapes = [("x0", (4,)), ("x_other", (N + 1, 4))]
-        return shapes + [("v_des", (2,))] if side == "usv" else shapes
+        return shapes + [("v_des", (2,))] if secondary else shapes
 
     def assemble(fields, N):
-        v_des = fields["v_des"] if side == "usv" else ca.MX.zeros(2)
+        v_des = fields["v_des"] if secondary else ca.MX.zeros(2)
         return fields["x0"], ca.vertcat(fields["x_other"], ca.repmat(v_des, 1, N + 1))
 
     def nominal(N):
         values = {"x0": np.zeros(4), "x_other": _nominal_x(N, [1.0, 1.0])}
-        return values | {"v_des": np.zeros(2)} if side == "usv" else values
+        return values | {"v_des": np.zeros(2)} if secondary else values
 
     return StageSpec(f"distributed_{side}", model.A, model.B, 2, 6, cost, constraints,
                      theta_shapes, assemble, nominal, {"x": (0, 4), "u": (4, 6), "s": (6, 8)})
