@@ -1,7 +1,8 @@
 """One agent's turn: the heart of the simulator and of a deployed agent alike.
 
     Vehicle.read_state ──► stop rule ──► agent.step(k, measured, inbox) ──► stale-plan guard
-        ──► hold or apply (Vehicle.apply | Vehicle.hold) ──► plan record ──► outbox, row fields
+        ──► hold or apply (Vehicle.apply | Vehicle.hold) ──► agent.applied(command)
+        ──► plan record ──► outbox, row fields
 
 :class:`AgentTurn` does all of it for one role; the simulator (``sim.ClosedLoop``) runs the two
 turns over simulated vehicles and links, a deployed agent (``deploy.AgentRunner``) runs one
@@ -135,6 +136,7 @@ class AgentTurn:
             self._hold(result, measured)
         else:
             self.vehicle.apply(k, out.command)
+        self.agent.applied(result.command)  # what the vehicle flies: the disturbance estimate's input
         result.fields = self.role.command_fields(result.command, out.attitude)
         if self.guard is not None:
             result.fields["guard"] = int(guarded)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import hashlib
+import itertools
 import json
 import math
 import os
@@ -18,10 +20,11 @@ from click.testing import CliRunner
 from scipy.stats import binomtest
 
 from dmpc_codegen.campaign import runner
-from dmpc_codegen.campaign.draws import config_for, make_draws, make_tasks, validate_draws
+from dmpc_codegen.campaign.draws import (Tasks, config_for, make_draws, make_tasks,
+                                         validate_draws)
 from dmpc_codegen.campaign.replay import replay
 from dmpc_codegen.campaign.report import factor_bins, listed_levels, write_report
-from dmpc_codegen.campaign.spec import load_spec, parse_spec
+from dmpc_codegen.campaign.spec import SpecError, load_spec, parse_spec
 from dmpc_codegen.campaign.stats import mcnemar_exact, wilson
 from dmpc_codegen.campaign.solvers import solver_sets
 from dmpc_codegen.campaign.store import RESULTS, is_timing
@@ -110,6 +113,59 @@ def test_draws_are_paired_reproducible_and_inside_their_distributions():
     assert [t.draw for t in tasks[:2]] == [draws[0], draws[0]]  # both algorithms, one draw
 
 
+def campaign_run(spec: Path, out: Path, *extra: str):
+    return CliRunner().invoke(main, ["campaign", "run", str(spec), "--out", str(out),
+                                     "--workers", "0", *extra])
+
+
+def one_line_error(result) -> str:
+    """The single line a refused command prints (exit 2)."""
+    assert result.exit_code == 2, result.output
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1, result.output
+    return lines[0]
+
+
+@pytest.mark.parametrize("params,where", [("{mean: .nan, std: 0.1}", "mean"),
+                                          ("{mean: 0.1, std: .inf}", "std"),
+                                          ("{mean: -.inf, std: 0.1, high: 0.3}", "mean")])
+def test_normal_with_a_non_finite_mean_or_std_is_refused_naming_the_key(tmp_path, params,
+                                                                       where):
+    spec = write_spec(tmp_path, vary=f"\n  comms.loss_probability: {{normal: {params}}}")
+    line = one_line_error(campaign_run(spec, tmp_path / "out"))
+    assert f"vary.comms.loss_probability.normal.{where}: Input should be a finite number" in line
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("key", ["algorithm", "seed"])
+def test_varying_a_key_the_campaign_sets_per_run_is_refused_naming_it(tmp_path, key):
+    values = "[centralized, cascade]" if key == "algorithm" else "[1, 2]"
+    spec = write_spec(tmp_path, vary=f"\n  {key}: {{choice: {values}}}\n"
+                                     "  comms.delay_steps: {choice: [0, 1]}")
+    line = one_line_error(campaign_run(spec, tmp_path / "out"))
+    assert f"vary: {key} cannot be varied" in line and "comms.delay_steps" not in line
+    assert not (tmp_path / "out").exists()
+
+
+def test_spec_numbers_are_read_as_in_configs_yaml_1_2(tmp_path):
+    spec = write_spec(tmp_path, vary="\n  comms.loss_probability: {uniform: [1e-3, 2E-2]}")
+    parsed, _ = load_spec(spec)
+    assert parsed.vary["comms.loss_probability"].uniform == [0.001, 0.02]
+    spec.write_text(spec.read_text().replace("runs: 2", "runs: 0x10"))
+    with pytest.raises(SpecError, match="runs: Input should be a valid integer"):
+        load_spec(spec)  # YAML 1.1 read 0x10 as 16
+
+
+def test_duplicate_key_in_a_spec_is_refused_naming_its_line(tmp_path):
+    spec = write_spec(tmp_path, vary="\n  comms.delay_steps: {choice: [0, 1]}"
+                                     "\n  comms.delay_steps: {choice: [2]}")
+    line = one_line_error(campaign_run(spec, tmp_path / "out"))
+    assert f"{spec}: line 7: duplicate key 'comms.delay_steps' (first at line 6)" in line
+    spec.write_text("runs: 1\n" + spec.read_text())
+    with pytest.raises(SpecError, match="line 4: duplicate key 'runs' \\(first at line 1\\)"):
+        load_spec(spec)
+
+
 @pytest.mark.parametrize("vary,fragment", [
     ("\n  comms.no_such_key: {uniform: [0.0, 1.0]}", "comms.no_such_key"),
     ("\n  comms.loss_probability: {beta: [1, 2]}", "vary.comms.loss_probability: expected one of"),
@@ -129,14 +185,60 @@ def test_bad_spec_exits_2_with_one_line(tmp_path, vary, fragment):
 
 def test_review_limit_still_validates_every_draw(tmp_path):
     """Review: only the first --limit runs were validated, so a try-out passed a spec whose
-    full run is refused. Draws 2 and 3 (the second grid cell) are invalid."""
-    spec = write_spec(tmp_path, vary="\n  comms.loss_probability: {grid: [0.1, 1.5]}")
-    result = CliRunner().invoke(main, ["campaign", "run", str(spec), "--out",
-                                       str(tmp_path / "out"), "--workers", "0", "--limit", "2"])
+    full run is refused. Draws 2 and 3 (the second grid cell) are invalid: the try-out flies
+    its two runs at once, then the other draws are checked and the command exits 2."""
+    spec = write_spec(tmp_path, base=TINY_BASE,
+                      vary="\n  comms.loss_probability: {grid: [0.1, 1.5]}")
+    result = campaign_run(spec, tmp_path / "out", "--limit", "2")
     assert result.exit_code == 2, result.output
-    lines = result.output.strip().splitlines()
-    assert len(lines) == 1 and "draw 2 (comms.loss_probability=1.5)" in lines[0], result.output
-    assert not (tmp_path / "out" / "runs").exists()
+    last = result.output.strip().splitlines()[-1]
+    assert last.startswith("Error: the try-out flew, but the full campaign is refused: draw 2 "
+                           "(comms.loss_probability=1.5) for distributed: "
+                           "comms.loss_probability: must be in [0, 1], got 1.5"), last
+    assert "2 runs finished, 0 already done, 0 raised" in result.output
+    assert sorted(p.stem for p in (tmp_path / "out" / "runs").iterdir()) == [
+        "cascade-000000", "distributed-000000"]
+
+
+def test_a_limited_try_out_draws_and_checks_only_its_own_runs_before_flying(tmp_path,
+                                                                            monkeypatch):
+    """`runs: 1000000` with --limit 1 ran nothing for minutes: every draw was made and
+    checked first. Now the try-out's runs are; the others are checked after it (progress)."""
+    import dmpc_codegen.campaign.draws as draws
+    checked, real = [], draws.config_for
+    monkeypatch.setattr(draws, "config_for", lambda base, task: checked.append(task.run_id)
+                        or real(base, task))
+    spec = write_spec(tmp_path, runs=3000, algorithms=("distributed",), base=TINY_BASE,
+                      vary="\n  comms.loss_probability: {uniform: [0.0, 0.3]}")
+    shown = []
+    campaign = runner.prepare(spec, tmp_path / "out", limit=1,
+                              progress=lambda tasks: shown.append(len(tasks)) or tasks)
+    assert checked == ["distributed-000000"] and shown == [1] and len(campaign.tasks) == 1
+    first = np.random.SeedSequence(7).spawn(1)[0].spawn(2)[1]  # child 0 of any spawn(n)
+    assert campaign.tasks[0].draw.seed == int(first.generate_state(1, np.uint64)[0])
+    runner.check_rest(campaign, progress=lambda tasks: shown.append(len(tasks)) or tasks)
+    assert shown == [1, 2999] and checked == [f"distributed-{i:06d}" for i in range(3000)]
+    campaign.close()
+
+
+def test_lazily_made_tasks_are_the_spawned_draws_in_grid_order():
+    spec = parse_spec({"base": "x", "algorithms": ["distributed", "cascade"], "runs": 3,
+                       "seed": 11, "vary": {"g": {"grid": [1, 2]}, "h": {"grid": ["a", "b"]},
+                                            "u": {"uniform": [0.0, 1.0]}}})
+    tasks = Tasks(spec)
+    seeds = [int(child.spawn(2)[1].generate_state(1, np.uint64)[0])
+             for child in np.random.SeedSequence(11).spawn(12)]  # as the README says
+    assert len(tasks) == 24
+    for k, task in enumerate(tasks):
+        index = k // 2
+        assert task.run_id == f"{('distributed', 'cascade')[k % 2]}-{index:06d}"
+        assert task.draw.seed == seeds[index]
+        cell = list(itertools.product([1, 2], ["a", "b"]))[index // 3]
+        assert (task.draw.values["g"], task.draw.values["h"]) == cell
+        assert tasks.find(task.run_id) == task
+    assert list(tasks[5:9]) == list(tasks)[5:9] and len(tasks[5:][2:3]) == 1
+    assert tasks[5:][2:3][0] == tasks[7]
+    assert tasks.find("cascade-000012") is None and tasks.find("x-000001") is None
 
 
 @pytest.mark.parametrize("name", ["paper-comms.yaml", "sea-states.yaml"])
@@ -240,6 +342,149 @@ def test_rerun_without_resume_is_refused(tmp_path):
     assert again.exit_code == 2 and "--resume" in again.output
     resumed = CliRunner().invoke(main, args + ["--resume"])
     assert resumed.exit_code == 0 and "0 runs finished, 1 already done" in resumed.output
+
+
+TINY_BASE = SMALL_BASE.replace("duration_s: 4.0", "duration_s: 0.3")  # bookkeeping only
+
+
+def test_world_seeds_beyond_int64_are_stored_exactly_as_uint64(tmp_path):
+    seeds = [2**63, 2**64 - 1]
+    spec = write_spec(tmp_path, runs=2, algorithms=("distributed",), base=TINY_BASE,
+                      vary=f"\n  world.seed: {{grid: {seeds}}}")
+    result = campaign_run(spec, tmp_path / "out")
+    assert result.exit_code == 0, result.output
+    table = pq.read_table(tmp_path / "out" / RESULTS)
+    assert table.column("error").to_pylist() == [None] * 4  # the world flies such seeds
+    assert str(table.schema.field("world.seed").type) == "uint64"
+    assert table.column("world.seed").to_pylist() == [seeds[0]] * 2 + [seeds[1]] * 2
+    assert str(table.schema.field("seed").type) == "uint64"
+    runs = {r["run_id"]: r for r in map(json.loads, map(Path.read_text,
+                                                        (tmp_path / "out" / "runs").iterdir()))}
+    assert table.column("seed").to_pylist() == [runs[i]["seed"] for i in
+                                                table.column("run_id").to_pylist()]
+
+
+def flown_campaign(tmp_path: Path, runs: int = 1) -> tuple[Path, Path]:
+    """(spec, folder) of a finished two-algorithm campaign of short landings."""
+    spec = write_spec(tmp_path, runs=runs, base=TINY_BASE)
+    out = tmp_path / "out"
+    result = campaign_run(spec, out)
+    assert result.exit_code == 0, result.output
+    return spec, out
+
+
+def landing_record(path: Path) -> dict:
+    return {k: v for k, v in json.loads(path.read_text()).items() if not is_timing(k)}
+
+
+def test_a_damaged_run_record_is_flown_again_on_resume_and_said_so(tmp_path):
+    spec, out = flown_campaign(tmp_path)
+    truncated, emptied = out / "runs" / "cascade-000000.json", out / "runs" / "distributed-000000.json"
+    before = landing_record(truncated)
+    truncated.write_text(truncated.read_text()[:40])
+    emptied.write_text("")
+    resumed = campaign_run(spec, out, "--resume")
+    assert resumed.exit_code == 0, resumed.output
+    for path in (truncated, emptied):
+        assert f"{path}: " in resumed.output
+    assert resumed.output.count("damaged run record, flying that run again") == 2
+    assert "2 runs finished, 0 already done, 0 raised" in resumed.output
+    assert landing_record(truncated) == before  # the same landing, flown again
+    rows = pq.read_table(out / RESULTS).to_pylist()
+    assert sorted(r["run_id"] for r in rows) == ["cascade-000000", "distributed-000000"]
+
+
+def report(out: Path):
+    return CliRunner().invoke(main, ["campaign", "report", str(out)])
+
+
+@pytest.mark.parametrize("damage", ["truncated", "missing"])
+def test_report_rebuilds_a_damaged_or_missing_results_table_from_the_run_records(tmp_path,
+                                                                                damage):
+    _, out = flown_campaign(tmp_path)
+    table = pq.read_table(out / RESULTS)
+    if damage == "truncated":
+        (out / RESULTS).write_bytes((out / RESULTS).read_bytes()[:100])
+    else:
+        (out / RESULTS).unlink()
+    made = report(out)
+    assert made.exit_code == 0, made.output
+    why = "is damaged (" if damage == "truncated" else "is missing:"
+    assert f"{out / RESULTS} {why}" in made.output
+    assert f"rebuilt from the 2 run records in {out / 'runs'}" in made.output
+    rebuilt = pq.read_table(out / RESULTS)
+    assert rebuilt.schema == table.schema  # NaN metrics: compare the rows as JSON text
+    assert json.dumps(rebuilt.to_pylist()) == json.dumps(table.to_pylist())
+    assert "2 runs recorded of the spec's 2" in (out / "report.md").read_text()
+
+
+def test_report_without_any_finished_run_says_why_and_how_to_fly_them(tmp_path):
+    spec = write_spec(tmp_path, runs=1)
+    runner.prepare(spec, tmp_path / "out").close()
+    line = one_line_error(report(tmp_path / "out"))
+    assert f"{RESULTS} is missing and runs/ holds no finished run" in line
+    assert f"campaign run SPEC.yaml --out {tmp_path / 'out'} --resume" in line
+
+
+@pytest.mark.parametrize("text", ["", '{"spec": {"base": "base.ya', "[1, 2]"])
+def test_a_damaged_campaign_record_is_a_one_line_error(tmp_path, text):
+    spec, out = flown_campaign(tmp_path)
+    (out / "campaign.json").write_text(text)
+    for result in (campaign_run(spec, out, "--resume"), report(out)):
+        line = one_line_error(result)
+        assert f"{out / 'campaign.json'}: damaged (" in line and "new --out" in line
+
+
+def test_resume_after_the_base_scenario_changed_is_refused_naming_the_file(tmp_path):
+    spec, out = flown_campaign(tmp_path)
+    meta = json.loads((out / "campaign.json").read_text())
+    assert meta["base_config"]["duration_s"] == 0.3 and meta["base_digest"] == hashlib.sha256(
+        json.dumps(meta["base_config"], sort_keys=True).encode()).hexdigest()
+    (out / "runs" / "cascade-000000.json").unlink()
+    base = tmp_path / "base.yaml"
+    base.write_text(TINY_BASE.replace("duration_s: 0.3", "duration_s: 0.35"))
+    line = one_line_error(campaign_run(spec, out, "--resume"))
+    assert f"the base scenario {base.resolve()} (or a file it extends) changed" in line
+    assert "(duration_s)" in line
+    assert sorted(p.name for p in (out / "runs").iterdir()) == ["distributed-000000.json"]
+    base.write_text(TINY_BASE)  # restored: the campaign goes on
+    assert campaign_run(spec, out, "--resume").exit_code == 0
+
+
+def test_replay_refuses_a_run_whose_record_flew_another_config(tmp_path):
+    """A folder resumed with an edited base before resumes were checked: a record of the
+    edited world next to the stored base. Replay must not fly the stored one as that run."""
+    spec, out = flown_campaign(tmp_path)
+    (tmp_path / "base.yaml").write_text(TINY_BASE.replace("duration_s: 0.3", "duration_s: 0.35"))
+    other = tmp_path / "other"
+    assert campaign_run(spec, other).exit_code == 0
+    mixed = out / "runs" / "cascade-000000.json"
+    mixed.write_bytes((other / "runs" / mixed.name).read_bytes())
+    with pytest.raises(SpecError, match="^cascade-000000: its record flew config .* replay "
+                                        "would not reproduce it"):
+        replay(runner.open_campaign(out), "cascade-000000", plots=False)
+    again, _ = replay(runner.open_campaign(out), "distributed-000000", plots=False)
+    assert again.summary["steps"] == landing_record(out / "runs" / "distributed-000000.json")[
+        "steps"]
+
+
+def test_a_second_campaign_process_on_a_folder_is_refused_naming_the_holder(tmp_path):
+    spec, out = flown_campaign(tmp_path)
+    holder = subprocess.Popen(
+        [sys.executable, "-c", "import sys, time\nfrom dmpc_codegen.campaign import runner\n"
+         "c = runner.prepare(sys.argv[1], sys.argv[2], resume=True)\nprint('locked', "
+         "flush=True)\ntime.sleep(120)", str(spec), str(out)],
+        stdout=subprocess.PIPE, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        line = one_line_error(campaign_run(spec, out, "--resume"))
+        assert line == (f"Error: {out}: in use by another campaign process (pid {holder.pid}); "
+                        "wait for it to end or stop it, then --resume")
+    finally:
+        holder.kill()
+        holder.wait()
+    resumed = campaign_run(spec, out, "--resume")  # a killed holder leaves no stale lock
+    assert "0 runs finished, 2 already done" in resumed.output
 
 
 def test_replay_reproduces_the_recorded_summary_and_report_lists_it(tmp_path):

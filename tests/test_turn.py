@@ -41,6 +41,9 @@ class FixedAgent:
     def step(self, k, measured, inbox):
         return StepOutput(np.array([0.5, 0.5, -0.3]), [], (0.01, 0.02), no_plan=self.no_plan)
 
+    def applied(self, command):
+        self.flown = np.array(command)
+
     def close(self):
         pass
 
@@ -90,6 +93,7 @@ def test_a_command_without_a_plan_is_never_applied_the_vehicle_holds_and_the_nex
     limit = CONFIG.uav.max_acceleration
     expected = known if vehicle_knows else [*hold_acceleration(vehicle.velocity, limit), 0.0]
     assert [out.fields[n] for n in ("a_x", "a_y", "w_cmd")] == pytest.approx(expected)
+    assert turn.agent.flown == pytest.approx(expected)  # the agent's estimator learns the hold
     assert turn.read(1).stop is StopReason.NO_PLAN_HOLD
 
 

@@ -1,5 +1,6 @@
-"""Loading: file bytes ──► YAML (1.2 floats, no duplicate keys) ──► merged dict (``extends:``)
-──► validated :class:`~.root.Config`."""
+"""Reading: file bytes ──► YAML (1.2 floats, no duplicate keys) ──► merged dict (``extends:``).
+
+Plain data only; :meth:`~.root.Config.from_data` validates it."""
 
 from __future__ import annotations
 
@@ -8,11 +9,8 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from pydantic import ValidationError
 
 from ..errors import ConfigError
-from .messages import config_error
-from .root import Config
 
 
 class ConfigLoader(yaml.SafeLoader):
@@ -46,39 +44,14 @@ ConfigLoader.add_implicit_resolver(
     list("-+0123456789."))
 
 
-def load_config(path: str | Path | None = None) -> Config:
-    """Load, merge (``extends:``) and validate a YAML config; ``None`` gives the defaults."""
-    if path is None:
-        return config_from_dict({})
-    path = Path(path)
-    try:
-        return config_from_dict(_load_merged(path, ()))
-    except ConfigError as exc:
-        raise ConfigError(f"{path}: {exc}") from None
-
-
-def config_from_dict(data: Any) -> Config:
-    """Build and validate a :class:`Config` from already-parsed data."""
-    if not isinstance(data, dict):
-        raise ConfigError(f"config: must be a mapping, got {data!r}")
-    try:
-        return Config.model_validate(data)
-    except ValidationError as exc:
-        raise config_error(exc, Config) from None
+def load_data(path: Path) -> dict[str, Any]:
+    """The data of the YAML file ``path`` with its ``extends:`` chain merged in (not validated)."""
+    return _load_merged(path, ())
 
 
 def read_yaml(path: Path) -> dict[str, Any]:
     """The top-level mapping of the YAML file ``path`` (one-line ConfigError otherwise)."""
-    text = _read_text(path)
-    try:
-        data = yaml.load(text, Loader=ConfigLoader)  # a SafeLoader subclass: no objects
-    except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark
-        problem = " ".join(str(exc.problem).split())
-        raise ConfigError(f"YAML syntax error at line {mark.line + 1}, column "
-                          f"{mark.column + 1}: {problem}") from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"YAML error: {' '.join(str(exc).split())}") from None
+    data = parse_yaml(_read_text(path))
     if data is None:
         # An empty file is more likely a truncated one than a request for the defaults.
         raise ConfigError("the file is empty; write {} (or extends: paper.yaml) to run with "
@@ -86,6 +59,20 @@ def read_yaml(path: Path) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise ConfigError(f"the top level must be a mapping, got {type(data).__name__}")
     return data
+
+
+def parse_yaml(text: str) -> Any:
+    """YAML text as the config files are read (1.2 numbers, duplicate keys refused), with a
+    one-line ConfigError naming the line of a syntax error."""
+    try:
+        return yaml.load(text, Loader=ConfigLoader)  # a SafeLoader subclass: no objects
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark
+        problem = " ".join(str(exc.problem).split())
+        raise ConfigError(f"YAML syntax error at line {mark.line + 1}, column "
+                          f"{mark.column + 1}: {problem}") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"YAML error: {' '.join(str(exc).split())}") from None
 
 
 def _read_text(path: Path) -> str:

@@ -4,15 +4,21 @@ from __future__ import annotations
 
 import hashlib
 import json
+from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, ValidationError, model_validator
 
+from ..errors import ConfigError
 from .fields import MAX_STEPS, ConfigModel, Horizon, Range, RuleError
+from .estimation import EstimationParams
+from .loader import load_data
+from .messages import config_error
+from .overrides import apply_overrides
 from .problem import CostParams, InnerParams, SafetyParams, SolverParams
 from .scenario import CommsParams, InitialParams
 from .vehicles import UAVParams, USVParams
-from .world import WorldParams, world_timing_rule
+from .world import WorldParams, world_rule
 
 ALGORITHMS = ("centralized", "distributed", "cascade")
 
@@ -64,6 +70,8 @@ class Config(ConfigModel):
     """Communication link."""
     world: WorldParams = Field(default_factory=WorldParams)
     """Physics of the simulated world."""
+    estimation: EstimationParams = Field(default_factory=EstimationParams)
+    """Disturbance estimation (offset-free MPC); off by default."""
 
     @model_validator(mode="after")
     def _horizons_fit_together(self) -> Config:
@@ -95,8 +103,17 @@ class Config(ConfigModel):
         return self
 
     @model_validator(mode="after")
+    def _wind_limit_has_an_estimate(self) -> Config:
+        if self.safety.max_wind_mps is not None and self.estimation.disturbance != "on":
+            # The limit is checked against the estimated wind; without one it would never act.
+            raise RuleError("safety.max_wind_mps", "needs estimation.disturbance: on (the "
+                            "wind is estimated from the disturbance), got estimation."
+                            f"disturbance: {self.estimation.disturbance}")
+        return self
+
+    @model_validator(mode="after")
     def _world_fits_the_sample_period(self) -> Config:
-        rule = world_timing_rule(self.world, self.sample_time)
+        rule = world_rule(self.world, self.uav, self.sample_time)
         if rule is not None:
             raise RuleError(*rule)
         return self
@@ -111,6 +128,16 @@ class Config(ConfigModel):
             return self.outer_horizon or self.horizon
         return self.horizon
 
+    @classmethod
+    def from_data(cls, data: Any) -> Config:
+        """Build and validate a config from already-parsed data (one-line ConfigError)."""
+        if not isinstance(data, dict):
+            raise ConfigError(f"config: must be a mapping, got {data!r}")
+        try:
+            return cls.model_validate(data)
+        except ValidationError as exc:
+            raise config_error(exc, cls) from None
+
     def to_dict(self) -> dict[str, Any]:
         """The resolved configuration as plain data (what ``check`` prints; lists, not tuples)."""
         return self.model_dump(mode="json")
@@ -118,10 +145,22 @@ class Config(ConfigModel):
     def with_overrides(self, overrides: dict[str, Any]) -> Config:
         """A new, revalidated config with ``{"a.b": value, "comms.dropouts[0].start_s": 3.0}``
         applied; raises :class:`~dmpc_codegen.errors.ConfigError` naming the key."""
-        # Import cycle: overrides builds a Config through the loader, which imports this.
-        from .overrides import apply_overrides
+        return Config.from_data(apply_overrides(self.to_dict(), overrides))
 
-        return apply_overrides(self, overrides)
+
+config_from_dict = Config.from_data
+"""Same as :meth:`Config.from_data`."""
+
+
+def load_config(path: str | Path | None = None) -> Config:
+    """Load, merge (``extends:``) and validate a YAML config; ``None`` gives the defaults."""
+    if path is None:
+        return Config.from_data({})
+    path = Path(path)
+    try:
+        return Config.from_data(load_data(path))
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
 
 
 def minimum_guard_steps(config: Config, algorithm: str) -> int:
@@ -139,10 +178,16 @@ def guard_message(config: Config, algorithm: str, given: int) -> str:
 
 
 # Sections that change the QPs; the scenario (initial states, comms, ...) does not.
-PROBLEM_SECTIONS = ("sample_time", "uav", "usv", "cost", "inner", "safety", "solver")
+PROBLEM_SECTIONS = ("sample_time", "uav", "usv", "cost", "inner", "safety", "solver",
+                    "estimation")
 
 
 def config_hash(config: Config) -> str:
     """SHA-256 of the parts of ``config`` that define the QPs and their solver settings."""
     data = {key: config.to_dict()[key] for key in PROBLEM_SECTIONS}
+    # Solver keys left null (per-problem entries, OSQP defaults) change nothing: the hash of
+    # a config that does not set them is the hash it had before they existed.
+    solver = {k: v for k, v in data["solver"].items() if v is not None and k != "problems"}
+    problems = {k: v for k, v in data["solver"]["problems"].items() if v is not None}
+    data["solver"] = solver | ({"problems": problems} if problems else {})
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()

@@ -18,7 +18,6 @@ probability is never put on the wire. Control messages (handshake, stop) bypass 
 from __future__ import annotations
 
 import json
-import threading
 import time
 from collections import deque
 from collections.abc import Callable
@@ -231,10 +230,8 @@ class MemoryTransport:
 
     def __init__(self, role: Role | str, inbox: deque, outbox: deque,
                  faults: FaultInjector | None = None, clock: Callable[[], float] = time.time,
-                 latency_s: float = 0.0, lock: threading.Lock | None = None):
+                 latency_s: float = 0.0):
         self.role = Role.parse(role)
-        self.lock = lock or threading.Lock()
-        """Shared by both ends: each may run in its own thread."""
         self.peer = self.role.peer
         self.inbox, self.outbox, self.faults = inbox, outbox, faults
         self.clock, self.latency_s = clock, latency_s
@@ -250,19 +247,18 @@ class MemoryTransport:
         self._put(data, 0.0)
 
     def _put(self, data: bytes, latency: float) -> None:
-        with self.lock:
-            self.outbox.append((self.clock() + latency, data))
+        self.outbox.append((self.clock() + latency, data))
         self.counters.on_wire += 1
         self.counters.bytes_on_wire += len(data)
 
     def receive(self) -> list[tuple[float, bytes]]:
-        now = self.clock()
-        with self.lock:
-            items = [item for item in self.inbox if item[0] < now]
-            if items:
-                kept = [item for item in self.inbox if item[0] >= now]
-                self.inbox.clear()
-                self.inbox.extend(kept)
+        # Each end may run in its own thread: only the deque's atomic operations are used, and
+        # frames not yet due go back in front of any the peer appended meanwhile.
+        now, items, early = self.clock(), [], []
+        while self.inbox:
+            item = self.inbox.popleft()
+            (items if item[0] < now else early).append(item)
+        self.inbox.extendleft(reversed(early))
         self.counters.received += len(items)
         return items
 
@@ -274,8 +270,8 @@ def memory_pair(faults: dict | None = None, clock: Callable[[], float] = time.ti
                 latency_s: float = 0.0) -> dict[Role, MemoryTransport]:
     """Both ends of one in-process link: {role: its transport}; ``faults``: {role: the
     FaultInjector of what that role sends}."""
-    up, down, lock = deque(), deque(), threading.Lock()
+    up, down = deque(), deque()
     faults = faults or {}
     queues = {Role.UAV: (down, up), Role.USV: (up, down)}
-    return {role: MemoryTransport(role, *queues[role], faults.get(role), clock, latency_s, lock)
+    return {role: MemoryTransport(role, *queues[role], faults.get(role), clock, latency_s)
             for role in ROLES}

@@ -14,12 +14,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..roles import Role
 from .frames import swap_enu_ned
 
-# POSITION_TARGET_TYPEMASK bits: 1,2,4 position; 8,16,32 velocity; 64,128,256 acceleration;
-# 512 force; 1024 yaw; 2048 yaw rate. A set bit means "ignore this field".
-UAV_ACCELERATION_MASK = 1 + 2 + 4 + 8 + 16 + 32 + 1024 + 2048  # 3135
-USV_VELOCITY_MASK = 1 + 2 + 4 + 32 + 64 + 128 + 256 + 1024 + 2048  # 3559
+UAV_ACCELERATION_MASK = Role.UAV.spec.setpoint_mask  # 3135
+USV_VELOCITY_MASK = Role.USV.spec.setpoint_mask  # 3559
 
 
 @dataclass(frozen=True)

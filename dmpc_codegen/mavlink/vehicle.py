@@ -4,8 +4,9 @@ Per control step: ``read_state`` drains the link and returns the latest LOCAL_PO
 the project's ENU frame; ``apply`` streams one SET_POSITION_TARGET_LOCAL_NED. The agent takes
 over in flight: after set-points have streamed for ``engage_after_s`` (PX4 needs > 2 Hz for
 ≥ 1 s) it requests OFFBOARD (PX4) or GUIDED (ArduPilot), again every second until the
-autopilot reports it. ``close`` ends the agent's flight: the UAV commands LAND, the USV a
-hold, and the set-points stop.
+autopilot reports it. ``close(reason)`` ends the agent's flight: the UAV commands LAND after a
+touchdown (stop reason ``landed`` and its own fresh fix on the pad), else — and the USV always
+— the autopilot's hold; the set-points stop.
 
 Fail-safe: stale position data, a lost autopilot heartbeat or ``hold(reason)`` (a failed
 solve with no plan left) stop the MPC set-points for good and command the autopilot's hold
@@ -19,14 +20,18 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
-from ..agents import UAVMeasurement
 from ..config import Config
+from ..measurement import UAVMeasurement
 from ..models import usv as usv_model
+from ..plants import StopReason
+from ..roles import Role
 from .frames import swap_enu_ned
 from .link import ARDUCOPTER, ARDUROVER, MavlinkError, MavlinkLink, mavlink, px4_custom_mode
+from .plausibility import ContinuityGate, plausible_range_m
 from .setpoints import uav_setpoint, usv_setpoint
 
 DOWNWARD = mavlink.MAV_SENSOR_ROTATION_PITCH_270
@@ -63,14 +68,28 @@ class BridgeCounters:
     offboard_requests: int = 0
     failsafes: int = 0
     events: list = field(default_factory=list)
+    rejected: dict = field(default_factory=dict)
+    """"message: reason" ──► how many of the autopilot's messages were refused."""
+
+    def reject(self, what: str, detail: str) -> None:
+        """Count a refused message; log the first of each kind (a 40 Hz flood stays short)."""
+        if what not in self.rejected:
+            self.events.append(f"rejected {what}: {detail}")
+        self.rejected[what] = self.rejected.get(what, 0) + 1
+
+
+_ARDUPILOT_MODES = {Role.UAV: (ARDUCOPTER["GUIDED"], ARDUCOPTER["BRAKE"]),
+                    Role.USV: (ARDUROVER["GUIDED"], ARDUROVER["HOLD"])}
+"""role ──► (ArduPilot's mode for external set-points, its hold mode): ArduCopter, Rover."""
 
 
 class MavlinkVehicle:
     """``uav`` or ``usv`` on an autopilot; command UAV [a_x, a_y, w_cmd], USV [a_x, a_y]."""
 
-    def __init__(self, role: str, config: Config, link: MavlinkLink,
+    def __init__(self, role: Role | str, config: Config, link: MavlinkLink,
                  options: MavlinkOptions | None = None):
-        self.role, self.config, self.link = role, config, link
+        self.role, self.config, self.link = Role.parse(role), config, link
+        self._guided, self._hold_mode = _ARDUPILOT_MODES[self.role]
         self.options = options or MavlinkOptions()
         self.telemetry = Telemetry()
         self._counts = BridgeCounters()
@@ -78,7 +97,9 @@ class MavlinkVehicle:
         self.streaming_since: float | None = None
         self.engaged = False
         self._next_request = 0.0
-        self._usv_model = usv_model(config) if role == "usv" else None
+        stale = self.options.stale_s
+        self._fix_gate = ContinuityGate(3, max_gap_s=stale)
+        self._range_gate = ContinuityGate(1, max_gap_s=stale)
 
     # ── start ──────────────────────────────────────────────────────────────────────────────
 
@@ -105,7 +126,7 @@ class MavlinkVehicle:
     def _take_over(self) -> None:
         """Stream neutral set-points (a* = 0, w_cmd = 0) until the autopilot is in OFFBOARD."""
         deadline = self.link.clock() + self.options.start_timeout_s
-        neutral = np.zeros(3 if self.role == "uav" else 2)
+        neutral = np.zeros(self.role.nu)
         while not self._in_offboard():
             if self.link.clock() > deadline:
                 raise MavlinkError(f"mavlink:{self.link.connection}: the autopilot did not "
@@ -116,13 +137,27 @@ class MavlinkVehicle:
         self.engaged = True
 
     def _drain(self) -> None:
+        """Take what the autopilot sent; a fix or range that is not plausible is counted and
+        dropped (the state then ages into the stale-position fail-safe)."""
         for msg in self.link.poll():
             kind, now = msg.get_type(), self.link.clock()
             if kind == "LOCAL_POSITION_NED":
-                self.telemetry.position = np.array([msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz])
-                self.telemetry.position_time = now
+                fix = [msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz]
+                if (why := self._fix_gate.check(fix, msg.time_boot_ms, now)) is not None:
+                    self._counts.reject(f"LOCAL_POSITION_NED: {why}", _fields(fix))
+                    continue
+                self.telemetry.position, self.telemetry.position_time = np.array(fix), now
             elif kind == "DISTANCE_SENSOR" and msg.orientation == DOWNWARD:
-                self.telemetry.range_m, self.telemetry.range_time = msg.current_distance / 100, now
+                self._range(msg, now)
+
+    def _range(self, msg, now: float) -> None:
+        reading = plausible_range_m(msg.current_distance, msg.min_distance, msg.max_distance)
+        why = "invalid" if reading is None else self._range_gate.check([reading], msg.time_boot_ms, now)
+        if why is not None:
+            self._counts.reject(f"DISTANCE_SENSOR: {why}", f"{msg.current_distance} cm in "
+                                f"[{msg.min_distance}, {msg.max_distance}]")
+            return
+        self.telemetry.range_m, self.telemetry.range_time = reading, now
 
     # ── Vehicle ───────────────────────────────────────────────────────────────────────────
 
@@ -131,15 +166,15 @@ class MavlinkVehicle:
         self._drain()
         self._check_health()
         p, v = self._enu()
-        if self.role == "usv":
-            return np.array([p[0], p[1], v[0], v[1]])
-        return UAVMeasurement(np.array([p[0], p[1], v[0], v[1]]),
-                              np.array([self._height(p[2]), v[2]]))
+        x = np.array([p[0], p[1], v[0], v[1]])
+        if not self.role.lands:
+            return x
+        # The vehicle that lands also reports its height above the pad.
+        return UAVMeasurement(x, np.array([self._height(p[2]), v[2]]))
 
     def start_state(self) -> np.ndarray:
         """x_h (UAV) or x_b (USV) now, in ENU, for the handshake."""
-        state = self.read_state(-1)
-        return np.array(state.x_h if self.role == "uav" else state, dtype=float)
+        return self.role.exchanged_state(self.read_state(-1)).copy()
 
     def standby(self) -> None:
         """While the agent waits for its peer and the start: stream the take-over's neutral
@@ -147,7 +182,7 @@ class MavlinkVehicle:
         MPC command."""
         self._drain()
         self._check_health()
-        self.apply(-1, np.zeros(3 if self.role == "uav" else 2))
+        self.apply(-1, np.zeros(self.role.nu))
 
     def _height(self, altitude: float) -> float:
         t = self.telemetry
@@ -174,10 +209,21 @@ class MavlinkVehicle:
         self._engage(now)
 
     def _setpoint(self, command: np.ndarray):
-        if self.role == "uav":
-            v = self.config.uav.vertical
-            climb = -self.telemetry.position[5]
-            return uav_setpoint(command, climb, v.tau_w, v.k_w)
+        """The role's set-point (``role.spec.setpoint_mask``): accelerations for the UAV, the
+        next planned velocity for the USV."""
+        return {Role.UAV: self._acceleration_setpoint,
+                Role.USV: self._velocity_setpoint}[self.role](command)
+
+    def _acceleration_setpoint(self, command: np.ndarray):
+        v = self.config.uav.vertical
+        climb = -self.telemetry.position[5]
+        return uav_setpoint(command, climb, v.tau_w, v.k_w)
+
+    @cached_property
+    def _usv_model(self):
+        return usv_model(self.config)
+
+    def _velocity_setpoint(self, command: np.ndarray):
         p, v = self._enu()
         x_b = np.array([p[0], p[1], v[0], v[1]])
         return usv_setpoint(self._usv_model.step(x_b, np.asarray(command, float))[2:4])
@@ -193,8 +239,7 @@ class MavlinkVehicle:
             self.engaged = self._in_offboard()
             return
         if now >= self._next_request:
-            guided = ARDUCOPTER["GUIDED"] if self.role == "uav" else ARDUROVER["GUIDED"]
-            self.link.set_mode(("OFFBOARD", None), guided)
+            self.link.set_mode(("OFFBOARD", None), self._guided)
             self._counts.offboard_requests += 1
             self._next_request = now + 1.0
 
@@ -202,8 +247,7 @@ class MavlinkVehicle:
         mode = self.link.state.custom_mode
         if self.link.is_px4:
             return (mode & 0x00FF0000) == px4_custom_mode("OFFBOARD")
-        guided = ARDUCOPTER["GUIDED"] if self.role == "uav" else ARDUROVER["GUIDED"]
-        return mode == guided
+        return mode == self._guided
 
     def hold(self, reason: str) -> None:
         """Stop the MPC set-points for good and command the autopilot's hold; log it."""
@@ -212,21 +256,38 @@ class MavlinkVehicle:
         self.failed_safe = reason
         self._counts.failsafes += 1
         self._counts.events.append(f"failsafe: {reason}")
-        hold = ARDUCOPTER["BRAKE"] if self.role == "uav" else ARDUROVER["HOLD"]
-        self.link.set_mode(("AUTO", "LOITER"), hold)
+        self.link.set_mode(("AUTO", "LOITER"), self._hold_mode)
 
     def counters(self) -> dict:
         c = self._counts
+        link = self.link.state
         return {"setpoints": c.setpoints, "offboard_requests": c.offboard_requests,
-                "failsafes": c.failsafes, "events": list(c.events)}
+                "failsafes": c.failsafes, "rejected": {**link.rejected, **c.rejected},
+                "autopilot": None if link.locked is None else list(link.locked),
+                "events": [*link.first_rejections, *c.events]}
 
-    def close(self) -> None:
-        """The agent is done: the UAV lands (LAND), the USV holds; no more set-points."""
-        if self.role == "uav" and not self.failed_safe:
-            self.link.command(mavlink.MAV_CMD_NAV_LAND)
-            self._counts.events.append("LAND commanded")
-        elif not self.failed_safe:
-            self.link.set_mode(("AUTO", "LOITER"), ARDUROVER["HOLD"])
+    def close(self, reason: StopReason) -> None:
+        """The agent is done (``reason``: why the runner stopped, e.g. ``landed``): the UAV
+        gets LAND only after a real touchdown, else the autopilot's hold, like the USV; no
+        more set-points."""
+        if not self.failed_safe:
+            if self.role.lands and reason == StopReason.LANDED and self.touched_down():
+                self.link.command(mavlink.MAV_CMD_NAV_LAND)
+                self._counts.events.append("LAND commanded (touchdown)")
+            else:
+                self.link.set_mode(("AUTO", "LOITER"), self._hold_mode)
+                self._counts.events.append(f"hold commanded at stop ({reason})")
         self.failed_safe = self.failed_safe or "closed"
         self.link.poll()
         self.link.close()
+
+    def touched_down(self) -> bool:
+        """The vehicle's own last accepted fix, fresh, has the UAV on the pad (every fix before
+        it passed the continuity gate, so the descent to it was plausible)."""
+        t = self.telemetry
+        if t.position_time is None or self.link.clock() - t.position_time > self.options.stale_s:
+            return False
+        return self._height(-float(t.position[2])) <= self.config.landing_tolerance_m
+
+def _fields(values) -> str:
+    return "[" + ", ".join(f"{v:.6g}" for v in values) + "]"

@@ -89,7 +89,7 @@ class Vehicle(Protocol):
         own hold mode)."""
         ...
 
-    def close(self, reason: StopReason | None = None) -> None:
+    def close(self, reason: StopReason) -> None:
         """The agent is done, for ``reason``."""
         ...
 
@@ -153,7 +153,7 @@ class SimulatedVehicle:
         self.held = self.held or reason
         return self._hold_command()
 
-    def close(self, reason: StopReason | None = None) -> None:
+    def close(self, reason: StopReason) -> None:
         pass
 
     def counters(self) -> dict:

@@ -1,5 +1,5 @@
 """The fixed-step closed loop: two agent turns (:mod:`dmpc_codegen.turn`) over simulated
-vehicles ──► links, with the safety check each step.
+vehicles ──► channels, with the safety check each step.
 
 Safe to call from worker threads: no signal handlers, no global state. A caller that wants
 to stop a run early (Ctrl-C in the CLI, a campaign's deadline) passes ``stop``.
@@ -25,7 +25,7 @@ from ..record.columns import (estimation_error_fields, safety_fields, time_field
 from ..record.summary import RunSummary, summarize
 from ..roles import ROLES, Role
 from ..turn import AgentTurn, Reading, StopReason
-from .channel import Link
+from .channel import SimulatedChannel
 
 
 def single_threaded_blas():
@@ -62,7 +62,7 @@ def state_row(step: int, config: Config, uav, usv, link_down: bool) -> dict:
 
 
 class ClosedLoop:
-    """Both agent turns over their simulated vehicles, and both links of one run.
+    """Both agent turns over their simulated vehicles, and both channels of one run.
 
     Each step: read both vehicles (the turns' stop rule), then each agent acts on what its
     link delivered; what it sends goes on its link for the peer's next steps."""
@@ -78,9 +78,10 @@ class ClosedLoop:
                                       guard if role.lands else None, self.plans)
                       for role, agent in zip(ROLES, agents)}
         rng = np.random.default_rng(config.seed)
-        self.up, self.down = (Link(config.comms, config.sample_time, r) for r in rng.spawn(2))
-        self.links = {Role.UAV: (self.down, self.up), Role.USV: (self.up, self.down)}
-        """role ──► (the link it receives on, the link it sends on)."""
+        self.up, self.down = (SimulatedChannel(config.comms, config.sample_time, r)
+                          for r in rng.spawn(2))
+        self.channels = {Role.UAV: (self.down, self.up), Role.USV: (self.up, self.down)}
+        """role ──► (the channel it receives on, the channel it sends on)."""
         self.guard = guard
 
     def read(self, k: int) -> dict[Role, Reading]:
@@ -96,7 +97,7 @@ class ClosedLoop:
         return state_row(k, self.config, uav, usv, self.up.in_dropout(k))
 
     def step(self, k: int, readings: dict[Role, Reading]) -> dict:
-        """One iteration after ``read(k)``: both agents act, their messages go on the links."""
+        """One iteration after ``read(k)``: both agents act, their messages go on the channels."""
         row = self.row(k)
         uav, usv = (self.vehicles[role].true_state() for role in ROLES)
         row.update(estimation_error_fields(uav, readings[Role.UAV].measured, usv,
@@ -104,12 +105,12 @@ class ClosedLoop:
         outputs = {}
         for role, turn in self.turns.items():
             start = time.perf_counter()
-            receive, _ = self.links[role]
+            receive, _ = self.channels[role]
             outputs[role] = turn.act(readings[role], receive.receive(k))
             row[f"{role}_ms"] = (time.perf_counter() - start) * 1e3
         for role in ROLES:
             row.update(outputs[role].fields)
-            _, send = self.links[role]
+            _, send = self.channels[role]
             for message in outputs[role].outbox:
                 send.send(message, k)
         return row

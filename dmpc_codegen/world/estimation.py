@@ -6,7 +6,8 @@ import numpy as np
 
 from ..models import LinearModel
 from ..config.world import SensorParams
-from .sensors import FixSensor, KalmanFilter, LatestFix, white_acceleration_noise, whole_steps
+from .sensors import (FixSensor, KalmanFilter, LatestFix, delivery_steps,
+                      white_acceleration_noise, whole_steps)
 
 # (position, velocity) index pairs of each controller model's state.
 AXES = {"h": [(0, 2), (1, 3)], "b": [(0, 2), (1, 3)], "v": [(0, 1)]}
@@ -25,18 +26,18 @@ class StateEstimate:
     """Sensor + estimator for the state of one controller model (UAV h or v, or the USV)."""
 
     def __init__(self, model: LinearModel, params: SensorParams, initial: np.ndarray,
-                 rng: np.random.Generator):
+                 rng: np.random.Generator, first_step: int = 0):
         ts = model.sample_time
         period = 1 if params.rate_hz is None else whole_steps(1.0 / params.rate_hz, ts,
                                                               "rate_hz")
-        latency = whole_steps(params.latency_s, ts, "latency_s")
+        latency = delivery_steps(params.latency_s, ts)
         sigma = fix_sigma(model.name, params)
         self.sensor = FixSensor(sigma, period, latency, rng)
         if params.estimator == "kalman":
             q = white_acceleration_noise(model, AXES[model.name], params.process_sigma_mps2)
             initial_cov = np.diag(np.maximum(sigma, 1e-6) ** 2)
             self.filter = KalmanFilter(model, q, np.maximum(sigma, 1e-9), initial, initial_cov,
-                                       latency + period)
+                                       latency + period, first_step)
         else:
             self.filter = LatestFix(initial)
         self.value = np.asarray(initial, dtype=float).copy()

@@ -1,0 +1,67 @@
+"""An agent's estimate of its own vehicle's disturbance (``estimation.disturbance: on``).
+
+The UAV agent estimates an acceleration on its horizontal (h) and vertical (v) models, the
+USV agent one on its model (b), each with :class:`DisturbanceObserver` on the measured
+state and the command its vehicle really applied (reported by the turn through
+``applied``). The estimates enter the problems' θ field ``disturbance``; off, every method
+is a no-op and θ stays the paper's.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..config import Config
+from ..estimation.disturbance import DisturbanceObserver
+from ..models import model_for
+
+INPUTS = {"h": slice(0, 2), "v": slice(2, 3), "b": slice(0, 2)}
+"""Which entries of the agent's command drive each model."""
+
+
+class OwnDisturbance:
+    """d̂ of the models ``names`` ('h', 'v' for the UAV; 'b' for the USV)."""
+
+    def __init__(self, config: Config, names: tuple[str, ...]):
+        self.on = config.estimation.disturbance == "on"
+        sigma = config.estimation.disturbance_sigma_mps2
+        self.observers = ({n: DisturbanceObserver(model_for(n, config), sigma) for n in names}
+                          if self.on else {})
+        self.value = {n: np.zeros(2 if n != "v" else 1) for n in names}
+
+    def update(self, states: dict[str, np.ndarray]) -> None:
+        """This step's measured states, by model name."""
+        for name, observer in self.observers.items():
+            self.value[name] = observer.update(states[name])
+
+    def applied(self, command: np.ndarray) -> None:
+        """The command the vehicle applied over this step."""
+        for name, observer in self.observers.items():
+            observer.applied(np.asarray(command, float)[INPUTS[name]])
+
+    def theta(self, *names: str) -> dict:
+        """``{"disturbance": d̂ of names, concatenated}``, or {} when off."""
+        if not self.on:
+            return {}
+        return {"disturbance": np.concatenate([self.value[n] for n in names])}
+
+    def info(self) -> dict:
+        """Per-step diagnostics: d̂ per model (empty when off)."""
+        return {f"disturbance_{n}": v.copy() for n, v in self.value.items()} if self.on else {}
+
+    def wind_speed(self, config: Config) -> float:
+        """|ŵ| (m/s): the wind that explains d̂_h through the UAV's drag, d̂ = k_d ŵ (0 when
+        off)."""
+        if not self.on or "h" not in self.value:
+            return 0.0
+        return float(np.hypot(*(self.value["h"] / np.asarray(config.uav.drag, dtype=float))))
+
+
+def may_descend(config: Config, usv_heard: bool, disturbance: OwnDisturbance) -> bool:
+    """Whether problems (2) and (4) may plan a descent: the USV has been heard when
+    ``safety.require_usv_plan`` asks for it, and the estimated wind is within
+    ``safety.max_wind_mps``."""
+    safety = config.safety
+    if safety.require_usv_plan and not usv_heard:
+        return False
+    return safety.max_wind_mps is None or disturbance.wind_speed(config) <= safety.max_wind_mps
