@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from dmpc_codegen.deploy.app import AgentSpec, build_runner
-from dmpc_codegen.deploy.merge import read_log
+from dmpc_codegen.deploy.log import AgentLog
 from dmpc_codegen.export.channels import topics
 from dmpc_codegen.export.live import AgentFeed, LiveView
 from dmpc_codegen.export.probe import Probe
@@ -95,7 +95,7 @@ def run(args, folder: Path) -> tuple[Toggled, list[dict], int]:
         probe.close()
         usv.wait(60)
     received = sum(len(v) for v in probe.received.values())
-    return observer, read_log(folder / "uav.jsonl")["rows"], received
+    return observer, AgentLog.read(folder / "uav.jsonl").rows, received
 
 
 def table(observer: Toggled, rows: list[dict], block: int) -> None:

@@ -20,7 +20,7 @@ from dmpc_codegen.agents import make_agent
 from dmpc_codegen.backends import solver_factory
 from dmpc_codegen.config import config_from_dict
 from dmpc_codegen.deploy.log import plan_of_record, plan_record
-from dmpc_codegen.deploy.merge import MergeError, read_log
+from dmpc_codegen.deploy.log import AgentLog, LogError
 from dmpc_codegen.deploy.runner import LOG_FORMAT, AgentRunner, RunOptions
 from dmpc_codegen.plants import simulated_vehicle
 from dmpc_codegen.export.channels import step_ns
@@ -252,8 +252,8 @@ def test_a_damaged_plan_record_is_refused_naming_its_line(tmp_path, record, mess
     lines = [{"type": "header", "format": LOG_FORMAT, "role": "uav"},
              {"type": "step", "step": 0}, record, {"type": "step", "step": 1}]
     path.write_text("\n".join(map(json.dumps, lines)) + "\n")
-    with pytest.raises(MergeError, match=f"^{path}:3: plan record.*{message}"):
-        read_log(path)
+    with pytest.raises(LogError, match=f"^{path}:3: plan record.*{message}"):
+        AgentLog.read(path)
 
 
 def _plan(step, start, xyz=((0.0, 0.0, 1.0),)):
@@ -276,8 +276,8 @@ def test_review_plan_records_out_of_order_or_non_finite_are_refused(tmp_path, pl
     lines = [{"type": "header", "format": LOG_FORMAT, "role": "uav"},
              {"type": "step", "step": 0}, *plans, {"type": "step", "step": 1}]
     path.write_text("\n".join(map(json.dumps, lines)) + "\n")
-    with pytest.raises(MergeError, match=f"^{re.escape(str(path))}:{line}: plan record.*{message}"):
-        read_log(path)
+    with pytest.raises(LogError, match=f"^{re.escape(str(path))}:{line}: plan record.*{message}"):
+        AgentLog.read(path)
     usv_plan = _plan(0, 0, [(0.0, 0.0, None)])  # a USV plan has no heights: still valid
     path.write_text("\n".join(map(json.dumps, lines[:2] + [usv_plan] + lines[-1:])) + "\n")
-    assert np.isnan(read_log(path)["plans"][0][2][0, 2])
+    assert np.isnan(AgentLog.read(path).plans[0][2][0, 2])

@@ -24,7 +24,7 @@ from dmpc_codegen.agents import make_agent
 from dmpc_codegen.backends import solver_factory
 from dmpc_codegen.cli import main
 from dmpc_codegen.config import load_config
-from dmpc_codegen.deploy.merge import read_log
+from dmpc_codegen.deploy.log import AgentLog
 from dmpc_codegen.deploy.runner import AgentRunner, RunOptions
 from dmpc_codegen.plants import simulated_vehicle
 from dmpc_codegen.world.vehicles import run_sea
@@ -86,7 +86,7 @@ def review(logs: dict, out: Path) -> dict:
 
 def check_merged_world(config, logs: dict, out: Path, summary: dict) -> None:
     """The merged run has every UAV step and the world's pad where the sea puts it."""
-    uav_steps = [r["step"] for r in read_log(logs["uav"])["rows"]]
+    uav_steps = [r["step"] for r in AgentLog.read(logs["uav"]).rows]
     series = (out / "run" / "timeseries.csv").read_text().splitlines()
     header = series[0].split(",")
     rows = [dict(zip(header, line.split(","))) for line in series[1:]]

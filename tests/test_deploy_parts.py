@@ -23,7 +23,7 @@ from dmpc_codegen.deploy.admission import Decoder, expectation_for
 from dmpc_codegen.deploy.app import KEY_FILE_ENV, read_link_key
 from dmpc_codegen.deploy.codec import Encoder, Hello, Start
 from dmpc_codegen.deploy.handshake import Handshake, HandshakeError, HandshakeOptions
-from dmpc_codegen.deploy.merge import read_log
+from dmpc_codegen.deploy.log import AgentLog
 from dmpc_codegen.deploy.runner import LOG_FORMAT, config_digest
 from dmpc_codegen.deploy.transport import FaultInjector, check_endpoint, parse_drop_window
 from dmpc_codegen.plants import simulated_uav, simulated_usv
@@ -102,11 +102,11 @@ def test_a_log_cut_mid_line_is_still_readable(tmp_path):
     rows = [{"type": "step", "step": k} for k in range(3)]
     text = "\n".join(json.dumps(r) for r in [header, *rows]) + '\n{"type": "step", "st'
     path.write_text(text)
-    log = read_log(path)
-    assert [r["step"] for r in log["rows"]] == [0, 1, 2] and log["footer"] is None
+    log = AgentLog.read(path)
+    assert [r["step"] for r in log.rows] == [0, 1, 2] and log.footer is None
     (tmp_path / "empty.jsonl").write_text("")
     with pytest.raises(DmpcError, match="not an agent log"):
-        read_log(tmp_path / "empty.jsonl")
+        AgentLog.read(tmp_path / "empty.jsonl")
 
 
 def test_guard_threshold_errors_name_their_source():

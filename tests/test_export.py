@@ -382,11 +382,11 @@ def test_3d_view_draws_both_trajectories(run_dir):
 def test_deployment_plot_shows_latency_and_plan_age(run_dir, tmp_path):
     import matplotlib.pyplot as plt
 
-    from dmpc_codegen.deploy.merge import read_log
+    from dmpc_codegen.deploy.log import AgentLog
     from dmpc_codegen.export.plots import DEPLOYMENT, deployment, plot_deployment
 
     paths, steps = agent_logs(run_dir, tmp_path)
-    logs = {role: read_log(p)["rows"] for role, p in paths.items()}
+    logs = {role: AgentLog.read(p).rows for role, p in paths.items()}
     fig, (lat, age) = plt.subplots(2, 1)
     deployment(lat, age, logs, 0.05)
     uav_latency, _ = lat.lines

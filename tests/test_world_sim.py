@@ -132,6 +132,7 @@ def test_world_keys_are_validated():
 
 def test_merge_uses_the_logged_truth_and_the_pad():
     from dmpc_codegen.deploy.merge import merged_rows
+    from dmpc_codegen.deploy.log import AgentLog
     from dmpc_codegen.roles import Role
     config = load_config("configs/scenarios/sea_state_3.yaml").with_overrides(
         {"world": {"sea": {"significant_wave_height_m": 0.9, "peak_period_s": 4.0,
@@ -142,9 +143,9 @@ def test_merge_uses_the_logged_truth_and_the_pad():
     for role, vehicle in (("uav", uav), ("usv", usv)):
         rows = [{"step": k, **Role(role).state_fields(vehicle.read_state(k)),
                  "truth": Role(role).truth_fields(vehicle.true_state())} for k in range(3)]
-        logs[role] = {"rows": rows, "path": f"{role}.jsonl"}
+        logs[role] = AgentLog(Path(f"{role}.jsonl"), {}, rows, [], None)
     merged = merged_rows(logs["uav"], logs["usv"], config)
-    for row, u, b in zip(merged, logs["uav"]["rows"], logs["usv"]["rows"]):
+    for row, u, b in zip(merged, logs["uav"].rows, logs["usv"].rows):
         assert row["uav_h"] == u["truth"]["uav_h"] != u["uav_h"]  # truth, not the noisy fix
         assert row["pad_x"] == b["truth"]["pad_x"] == pytest.approx(b["truth"]["usv_x"] + 1.0)
         assert row["d"] == pytest.approx(np.hypot(row["uav_x"] - row["pad_x"],

@@ -39,8 +39,8 @@ def start_agent_view(config, role: str, port: int):
 
 def plot_deployed(run_dir, uav_log: str, usv_log: str, sample_time: float):
     """Message latency and plan age of both agents, from their logs."""
-    from dmpc_codegen.deploy.merge import read_log
+    from dmpc_codegen.deploy.log import AgentLog
     from dmpc_codegen.export.plots import plot_deployment
 
-    logs = {"uav": read_log(uav_log)["rows"], "usv": read_log(usv_log)["rows"]}
+    logs = {"uav": AgentLog.read(uav_log).rows, "usv": AgentLog.read(usv_log).rows}
     return plot_deployment(run_dir, logs, sample_time)

@@ -9,6 +9,7 @@ session), ``step`` (one per loop iteration, the simulator's row fields for this 
 
 The file is opened only once the handshake has succeeded, so a failed start never destroys
 the log of a previous run; that the path is writable is checked before the handshake.
+:class:`JsonLinesLog` writes a log, :meth:`AgentLog.read` reads one back.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -111,3 +113,78 @@ class JsonLinesLog:
     def close(self) -> None:
         if self.is_open:
             self.file.close()
+
+
+class LogError(DmpcError):
+    """A file that is not a readable agent log (its path and line in the message)."""
+
+
+def _records(path: Path) -> list[tuple[int, dict]]:
+    """(line number, record) of every JSON line; only the last line may be cut off."""
+    try:
+        lines = path.read_text().splitlines()
+    except UnicodeDecodeError:
+        raise LogError(f"{path}: not an agent log (not a text file)") from None
+    records = []
+    for number, line in enumerate(lines, 1):
+        try:
+            record = json.loads(line)
+        except json.JSONDecodeError:
+            if number == len(lines):
+                continue  # the process died while writing this line
+            raise LogError(f"{path}:{number}: not a JSON line") from None
+        if not isinstance(record, dict):
+            raise LogError(f"{path}:{number}: expected a JSON object")
+        records.append((number, record))
+    return records
+
+
+@dataclass(frozen=True)
+class AgentLog:
+    """One agent's log as read back (:meth:`read`)."""
+
+    path: Path
+    header: dict
+    rows: list[dict]
+    """The ``step`` records, in file order."""
+    plans: list[tuple[int, int, np.ndarray]]
+    """(step, start, points) of each ``plan`` record (:func:`plan_of_record`)."""
+    footer: dict | None
+    """None: the agent did not finish (killed)."""
+
+    @classmethod
+    def read(cls, path: str | Path) -> AgentLog:
+        """The log at ``path``; a truncated last line is ignored; LogError naming the file
+        (and line) when it is not an agent log."""
+        path = Path(path)
+        if not path.is_file():
+            raise LogError(f"{path}: no such agent log")
+        header, footer, rows, plans = None, None, [], []
+        for number, record in _records(path):
+            kind = record.get("type")
+            if kind == "header":
+                header = record
+            elif kind == "step":
+                if not isinstance(record.get("step"), int):
+                    raise LogError(f"{path}:{number}: step row without an integer 'step'")
+                rows.append(record)
+            elif kind == "plan":
+                plans.append(_plan(path, number, record, plans))
+            elif kind == "footer":
+                footer = record
+        if header is None or header.get("format") != LOG_FORMAT:
+            raise LogError(f"{path}: not an agent log (no {LOG_FORMAT} header; did the agent start?)")
+        if not rows:
+            raise LogError(f"{path}: the agent log has no steps")
+        return cls(path, header, rows, plans, footer)
+
+
+def _plan(path: Path, number: int, record: dict, plans: list) -> tuple[int, int, np.ndarray]:
+    try:
+        plan = plan_of_record(record)
+    except ValueError as exc:
+        raise LogError(f"{path}:{number}: {exc}") from None
+    if plans and plan[0] <= plans[-1][0]:
+        raise LogError(f"{path}:{number}: plan record of step {plan[0]} after one of step "
+                       f"{plans[-1][0]}: plan steps must increase")
+    return plan

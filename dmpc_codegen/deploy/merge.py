@@ -18,7 +18,6 @@ session id where the handshake recorded one, and start instants within
 from __future__ import annotations
 
 import dataclasses
-import json
 from pathlib import Path
 
 from ..config import config_from_dict
@@ -29,8 +28,8 @@ from ..record.columns import (UAV_COMMAND_NAMES, UAV_STATE_NAMES, USV_COMMAND_NA
                               USV_STATE_NAMES, safety_fields, time_fields, usv_command_of,
                               usv_state_of, usv_truth_fields)
 from ..record.summary import summarize
-from .log import plan_of_record
-from .runner import LOG_FORMAT, config_digest
+from .log import AgentLog
+from .runner import config_digest
 
 UAV_KEYS = UAV_STATE_NAMES + UAV_COMMAND_NAMES + ("uav_ms", "guard")
 USV_KEYS = USV_STATE_NAMES + USV_COMMAND_NAMES + ("usv_ms",)
@@ -46,73 +45,21 @@ class MergeError(DmpcError):
     """Two agent logs cannot be merged (damaged, or not of the same run)."""
 
 
-def _records(path: Path) -> list[tuple[int, dict]]:
-    """(line number, record) of every JSON line; only the last line may be cut off."""
-    try:
-        lines = path.read_text().splitlines()
-    except UnicodeDecodeError:
-        raise MergeError(f"{path}: not an agent log (not a text file)") from None
-    records = []
-    for number, line in enumerate(lines, 1):
-        try:
-            record = json.loads(line)
-        except json.JSONDecodeError:
-            if number == len(lines):
-                continue  # the process died while writing this line
-            raise MergeError(f"{path}:{number}: not a JSON line") from None
-        if not isinstance(record, dict):
-            raise MergeError(f"{path}:{number}: expected a JSON object")
-        records.append((number, record))
-    return records
-
-
-def read_log(path: str | Path) -> dict:
-    """{'header', 'rows', 'plans', 'footer', 'path'} of an agent log ('plans': (step, start,
-    points) of its plan records); a truncated last line is ignored."""
-    path = Path(path)
-    if not path.is_file():
-        raise MergeError(f"{path}: no such agent log")
-    header, footer, rows, plans = None, None, [], []
-    for number, record in _records(path):
-        kind = record.get("type")
-        if kind == "header":
-            header = record
-        elif kind == "step":
-            if not isinstance(record.get("step"), int):
-                raise MergeError(f"{path}:{number}: step row without an integer 'step'")
-            rows.append(record)
-        elif kind == "plan":
-            try:
-                plans.append(plan_of_record(record))
-            except ValueError as exc:
-                raise MergeError(f"{path}:{number}: {exc}") from None
-            if len(plans) > 1 and plans[-1][0] <= plans[-2][0]:
-                raise MergeError(f"{path}:{number}: plan record of step {plans[-1][0]} after "
-                                 f"one of step {plans[-2][0]}: plan steps must increase")
-        elif kind == "footer":
-            footer = record
-    if header is None or header.get("format") != LOG_FORMAT:
-        raise MergeError(f"{path}: not an agent log (no {LOG_FORMAT} header; did the agent start?)")
-    if not rows:
-        raise MergeError(f"{path}: the agent log has no steps")
-    return {"header": header, "rows": rows, "plans": plans, "footer": footer, "path": str(path)}
-
-
-def _check_log(log: dict, role: str) -> None:
+def _check_log(log: AgentLog, role: str) -> None:
     """The header names ``role`` and every step row has that role's state keys."""
-    header = log["header"]
+    header = log.header
     missing = [k for k in HEADER_KEYS if k not in header]
     if missing:
-        raise MergeError(f"{log['path']}: header has no {missing[0]!r}")
+        raise MergeError(f"{log.path}: header has no {missing[0]!r}")
     if header["role"] != role:
         raise MergeError(f"--merge: expected the UAV log then the USV log, got "
-                         f"{log['path']} of the {header['role']} for the {role}")
+                         f"{log.path} of the {header['role']} for the {role}")
     previous = -1
-    for row in log["rows"]:
+    for row in log.rows:
         absent = [k for k in REQUIRED[role] if k not in row]
         if absent:
-            raise MergeError(f"{log['path']}: step {row['step']} has no {absent[0]!r}")
-        _check_row_values(log["path"], row, role, previous)
+            raise MergeError(f"{log.path}: step {row['step']} has no {absent[0]!r}")
+        _check_row_values(log.path, row, role, previous)
         previous = row["step"]
 
 
@@ -132,9 +79,9 @@ def _check_row_values(path: str, row: dict, role: str, previous: int) -> None:
         raise MergeError(f"{path}: step {step}: {bad[0]!r} is not a number ({row[bad[0]]!r})")
 
 
-def _check_same_run(uav: dict, usv: dict):
+def _check_same_run(uav: AgentLog, usv: AgentLog):
     """The config of the run, after checking both logs belong to it."""
-    a, b = uav["header"], usv["header"]
+    a, b = uav.header, usv.header
     if a["algorithm"] != b["algorithm"]:
         raise MergeError(f"--merge: the logs are of different algorithms ({a['algorithm']}, "
                          f"{b['algorithm']})")
@@ -154,9 +101,9 @@ def _check_same_run(uav: dict, usv: dict):
     return configs[0]
 
 
-def _usv_track(uav_rows: list[dict], usv: dict, config) -> list[tuple[dict, int]]:
+def _usv_track(uav_rows: list[dict], usv: AgentLog, config) -> list[tuple[dict, int]]:
     """Per UAV row: (the USV's row fields at that step, 1 if extrapolated else 0)."""
-    by_step = {r["step"]: r for r in usv["rows"]}
+    by_step = {r["step"]: r for r in usv.rows}
     last_usv_step = max(by_step)
     plant, command, previous = None, None, None
     track = []
@@ -170,7 +117,7 @@ def _usv_track(uav_rows: list[dict], usv: dict, config) -> list[tuple[dict, int]
             track.append(({**{key: b[key] for key in USV_KEYS if key in b}, **truth,
                            **_estimation_error(b, truth, USV_STATE_NAMES[:2], "usv")}, 0))
         elif plant is None:
-            raise MergeError(f"{usv['path']}: no USV row at or before step {k}")
+            raise MergeError(f"{usv.path}: no USV row at or before step {k}")
         else:
             held = command if k <= last_usv_step else usv_command_of({})
             for _ in range(k - previous):
@@ -188,11 +135,11 @@ def _estimation_error(measured: dict, truth: dict, keys, role: str) -> dict:
     return {f"{role}_est_err": float(sum(e * e for e in error) ** 0.5)}
 
 
-def merged_rows(uav: dict, usv: dict, config) -> list[dict]:
+def merged_rows(uav: AgentLog, usv: AgentLog, config) -> list[dict]:
     """The run's time series: UAV rows joined with the USV's state, margins recomputed."""
-    by_step = {r["step"]: r for r in usv["rows"]}
+    by_step = {r["step"]: r for r in usv.rows}
     rows = []
-    for r, (boat, extrapolated) in zip(uav["rows"], _usv_track(uav["rows"], usv, config)):
+    for r, (boat, extrapolated) in zip(uav.rows, _usv_track(uav.rows, usv, config)):
         row = time_fields(r["step"], config.sample_time)
         row.update({key: r[key] for key in UAV_KEYS if key in r})
         truth = r.get("truth") or {}
@@ -223,10 +170,10 @@ def _link(sender: list[dict], receiver: list[dict]) -> dict:
             "delivered": rx, "after_receiver_stopped": tx - rx - lost}
 
 
-def _deployment(uav: dict, usv: dict, rows: list[dict], links: dict) -> dict:
-    footers = {"uav": uav["footer"] or {}, "usv": usv["footer"] or {}}
+def _deployment(uav: AgentLog, usv: AgentLog, rows: list[dict], links: dict) -> dict:
+    footers = {"uav": uav.footer or {}, "usv": usv.footer or {}}
     return {
-        "usv_deadline_misses": int(sum(r.get("overrun", 0) for r in usv["rows"])),
+        "usv_deadline_misses": int(sum(r.get("overrun", 0) for r in usv.rows)),
         "usv_extrapolated_steps": int(sum(r["usv_extrapolated"] for r in rows)),
         "usv_stop_reason": footers["usv"].get("stop_reason", "killed (no footer)"),
         "uav_stop_reason": footers["uav"].get("stop_reason", "killed (no footer)"),
@@ -235,36 +182,36 @@ def _deployment(uav: dict, usv: dict, rows: list[dict], links: dict) -> dict:
         **{f"{role}_{key}": footers[role].get(key) for role in ("uav", "usv")
            for key in ("latency_ms", "age_at_use_ms", "decoder", "skipped_steps",
                        "message_bytes")},
-        "logs": [uav["path"], usv["path"]],
+        "logs": [str(uav.path), str(usv.path)],
     }
 
 
-def _guard_steps(uav: dict) -> int:
+def _guard_steps(uav: AgentLog) -> int:
     """Steps the UAV's guard held it, counted from its rows (a killed agent has no footer)."""
-    return int(sum(r.get("guard", 0) for r in uav["rows"]))
+    return int(sum(r.get("guard", 0) for r in uav.rows))
 
 
-def _agent_counters(log: dict) -> dict:
+def _agent_counters(log: AgentLog) -> dict:
     """The footer's agent counters and its no-plan holds (counted by the runner)."""
-    footer = log["footer"] or {}
+    footer = log.footer or {}
     return {**footer.get("agent", {}), "no_plan_holds": footer.get("no_plan_holds", 0)}
 
 
 def merge_logs(uav_log: str | Path, usv_log: str | Path):
     """(config, rows, summary) of a deployed run from its two agent logs."""
-    uav, usv = read_log(uav_log), read_log(usv_log)
+    uav, usv = AgentLog.read(uav_log), AgentLog.read(usv_log)
     _check_log(uav, "uav")
     _check_log(usv, "usv")
     config = _check_same_run(uav, usv)
     rows = merged_rows(uav, usv, config)
-    links = {"uav_to_usv": _link(uav["rows"], usv["rows"]),
-             "usv_to_uav": _link(usv["rows"], uav["rows"])}
+    links = {"uav_to_usv": _link(uav.rows, usv.rows),
+             "usv_to_uav": _link(usv.rows, uav.rows)}
     counters = {"uav": {**_agent_counters(uav), "guard_steps": _guard_steps(uav)},
                 "usv": _agent_counters(usv), **links}
-    summary = summarize(config, uav["header"]["algorithm"], uav["header"]["backend"], rows,
-                        counters, (uav["footer"] or {}).get("wall_s"))
+    summary = summarize(config, uav.header["algorithm"], uav.header["backend"], rows,
+                        counters, (uav.footer or {}).get("wall_s"))
     # Deadline: the whole step (wake-up lateness + work) must end within T_s of its start.
     summary = dataclasses.replace(
-        summary, deadline_misses=int(sum(r.get("overrun", 0) for r in uav["rows"])),
+        summary, deadline_misses=int(sum(r.get("overrun", 0) for r in uav.rows)),
         deployment=_deployment(uav, usv, rows, links))
     return config, rows, summary

@@ -10,17 +10,18 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..deploy.merge import merge_logs, read_log
+from ..deploy.log import AgentLog
+from ..deploy.merge import merge_logs
 from .mcap_file import RunRecord
 from ..plans import PlanSeries, ROLES
 
 
 def load_deployed(uav_log: str | Path, usv_log: str | Path) -> RunRecord:
     config, rows, summary = merge_logs(uav_log, usv_log)
-    logs = dict(zip(ROLES, (read_log(uav_log), read_log(usv_log))))
-    plans = {role: _plans(log["plans"]) for role, log in logs.items() if log["plans"]}
+    logs = dict(zip(ROLES, (AgentLog.read(uav_log), AgentLog.read(usv_log))))
+    plans = {role: _plans(log.plans) for role, log in logs.items() if log.plans}
     return RunRecord(config, rows, dict(summary), plans or None,
-                     {role: log["rows"] for role, log in logs.items()})
+                     {role: log.rows for role, log in logs.items()})
 
 
 def _plans(records: list[tuple]) -> PlanSeries:
