@@ -25,7 +25,7 @@ from dmpc_codegen.plants import StopReason, simulated_vehicle
 from dmpc_codegen.roles import ROLES, Role
 from dmpc_codegen.sim.simulator import simulate
 
-from .lockstep import LockstepClock
+from .helpers.lockstep import LockstepClock
 
 SMALL = {"horizon": 20, "outer_horizon": 20, "inner_horizon": 10, "duration_s": 15.0}
 DROPOUT = {"comms": {"dropouts": [{"start_s": 2.0, "duration_s": 1.5}]},
