@@ -1,6 +1,6 @@
 """The MAVLink bridge against an autopilot that lies, and against strangers on its link.
 
-The autopilot is ``tests/hostile_autopilot.py`` on UDP loopback; the bridge is the agents'
+The autopilot is ``tests/helpers/hostile_autopilot.py`` on UDP loopback; the bridge is the agents'
 :class:`MavlinkVehicle`, flown step by step as the deployed runner does (read_state, apply).
 Every wait is a condition with a deadline, so a loaded machine only makes the tests slower.
 """
@@ -9,10 +9,14 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import json
 import math
 import os
 import socket
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,11 +24,12 @@ from pymavlink import mavutil
 
 from dmpc_codegen.config import load_config
 from dmpc_codegen.mavlink.link import MavlinkError, MavlinkLink, mavlink, read_signing_key
-from dmpc_codegen.mavlink.plausibility import JUMP_SLACK_M, ContinuityGate, Reject
+from dmpc_codegen.mavlink.plausibility import (JUMP_SLACK_M, ContinuityGate, Reject,
+                                               plausible_range_m)
 from dmpc_codegen.mavlink.vehicle import MavlinkOptions, MavlinkVehicle
 
-from tests.hostile_autopilot import HostileAutopilot
-from tests.test_mavlink_bridge import Autopilot
+from .helpers.autopilot import Autopilot
+from .helpers.hostile_autopilot import HostileAutopilot
 
 CONFIG = load_config("configs/scenarios/nominal.yaml")
 PX4_HOLD = (mavlink.MAV_CMD_DO_SET_MODE, 4.0, 3.0)  # AUTO.LOITER: (command, main, sub)
@@ -136,10 +141,36 @@ def test_a_plausible_descent_to_the_pad_is_accepted_fix_by_fix():
     with HostileAutopilot(port, None, height_m=4.0, descent_mps=1.0):
         vehicle = started(port)
         states = fly(vehicle, lambda v: v.telemetry.position[2] >= -CONFIG.landing_tolerance_m)
-        assert not vehicle.failed_safe and vehicle.counters()["rejected"] == {}
+        # (Only the gate's counts: on a shared machine another test's autopilot may send to
+        # this port; the link drops it as a stranger, which is not this test's concern.)
+        gate = [k for k in vehicle.counters()["rejected"] if k.startswith("LOCAL_POSITION")]
+        assert not vehicle.failed_safe and gate == [], vehicle.counters()
         heights = [s.x_v[0] for s in states]
         assert max(heights) > 1.0 and np.all(np.diff(heights) <= 0)
         vehicle.link.close()
+
+
+@pytest.mark.realtime
+@pytest.mark.parametrize("hostility, reason", [("range_to_pad", "jump"),
+                                               ("range_invalid", "invalid")])
+def test_a_rangefinder_reading_the_pad_in_one_jump_or_outside_its_range_is_not_a_height(
+        hostility, reason):
+    port = free_port()
+    with HostileAutopilot(port, hostility, rangefinder=True, hostile_after_s=0.0):
+        vehicle = started(port)
+        assert vehicle.telemetry.range_m == pytest.approx(7.0)  # the rangefinder was taken
+        states = fly(vehicle, lambda v: v.counters()["rejected"].get(
+            f"DISTANCE_SENSOR: {reason}", 0) > 80)
+        assert min(s.x_v[0] for s in states) > 6.0  # the range said 3 cm
+        assert not vehicle.failed_safe and not vehicle.touched_down()
+        vehicle.link.close()
+
+
+def test_a_distance_sensor_reading_is_valid_only_within_its_own_limits():
+    assert plausible_range_m(700, 10, 4000) == 7.0
+    assert plausible_range_m(10, 10, 4000) == 0.1 and plausible_range_m(4000, 10, 4000) == 40.0
+    assert plausible_range_m(9, 10, 4000) is None and plausible_range_m(4001, 10, 4000) is None
+    assert plausible_range_m(0, 0, 0) is None  # a sensor that reports no limits
 
 
 # ── strangers on the link ────────────────────────────────────────────────────────────────
@@ -229,7 +260,7 @@ def test_with_signing_an_unsigned_message_in_the_autopilots_name_is_refused():
         vehicle.start()  # the signed heartbeats and fixes are taken
         states = fly(vehicle, lambda v: v.counters()["rejected"].get("unsigned", 0) > 80)
         assert max(s.x_v[0] for s in states) < 7.5  # the unsigned fixes say 20 m
-        assert not vehicle.failed_safe and "stranger" not in vehicle.counters()["rejected"]
+        assert not vehicle.failed_safe
         vehicle.link.close()
 
 
@@ -277,3 +308,72 @@ def test_a_signing_passphrase_file_is_checked_naming_the_option(tmp_path):
     good = tmp_path / "good"
     good.write_text("  a passphrase of at least sixteen bytes\n")
     assert read_signing_key(str(good), "--mavlink-key-file") == KEY
+
+
+# ── the deployed agents, end to end ──────────────────────────────────────────────────────
+
+ROOT = Path(__file__).resolve().parents[1]
+CLI = [sys.executable, "-m", "dmpc_codegen.cli"]
+SCENARIO = """extends: {root}/configs/scenarios/nominal.yaml
+horizon: 20
+outer_horizon: 20
+inner_horizon: 10
+duration_s: 12.0
+"""
+
+
+def footer(log: Path) -> dict:
+    return json.loads(log.read_text().splitlines()[-1])
+
+
+@pytest.mark.realtime
+@pytest.mark.slow
+@pytest.mark.parametrize("hostility", ["nan_fix", "huge_fix"])
+def test_the_running_uav_agent_survives_a_hostile_fix_and_holds_instead_of_landing(
+        tmp_path, hostility):
+    """Was: a NaN fix crashed the agent ("theta.x0: entries must be finite", exit 2) and a
+    1e30 fix read as "landed" at 7 m; both commanded LAND on the way out."""
+    config = tmp_path / "n20.yaml"
+    config.write_text(SCENARIO.format(root=ROOT))
+    uav_port, usv_port, zenoh = free_port(), free_port(), free_tcp_port()
+    logs = {role: tmp_path / f"{role}.jsonl" for role in ("uav", "usv")}
+    common = ["--config", str(config), "--backend", "python", "--start-timeout", "60"]
+    procs = {
+        "sim_usv": [*CLI, "vehicle-sim", "usv", "--mavlink", f"udpout:127.0.0.1:{usv_port}",
+                    "--config", str(config), "--duration", "120", "--offboard-loss", "0.5"],
+        "uav": [*CLI, "agent", "uav", *common, "--vehicle", f"mavlink:udpin:127.0.0.1:{uav_port}",
+                "--log", str(logs["uav"]), "--listen", f"tcp/127.0.0.1:{zenoh}"],
+        "usv": [*CLI, "agent", "usv", *common, "--vehicle", f"mavlink:udpin:127.0.0.1:{usv_port}",
+                "--log", str(logs["usv"]), "--peer", f"tcp/127.0.0.1:{zenoh}"],
+    }
+    with HostileAutopilot(uav_port, hostility, hostile_after_s=None) as autopilot:
+        running = {name: subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE,
+                                          stderr=subprocess.STDOUT, text=True)
+                   for name, cmd in procs.items()}
+        try:
+            # Hostile once the landing is under way (20 steps logged), not during the start.
+            assert wait_for(lambda: logs["uav"].exists()
+                            and logs["uav"].read_text().count('"step"') > 20, 120)
+            autopilot.turn_hostile.set()
+            out, _ = running["uav"].communicate(timeout=120)
+            running["usv"].communicate(timeout=60)
+        finally:
+            for proc in running.values():
+                if proc.poll() is None:
+                    proc.kill()
+                proc.communicate()
+        assert running["uav"].returncode == 0, out
+        end = footer(logs["uav"])
+        assert end["stop_reason"] == "duration", (end["stop_reason"], out)
+        vehicle = end["vehicle"]
+        assert vehicle["failsafes"] == 1 and any("position data stale" in e
+                                                 for e in vehicle["events"]), vehicle
+        assert sum(n for k, n in vehicle["rejected"].items()
+                   if k.startswith("LOCAL_POSITION_NED")) > 0
+        assert holds_sent(autopilot) and not autopilot.received(mavlink.MAV_CMD_NAV_LAND)
+
+
+def free_tcp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]

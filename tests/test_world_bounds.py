@@ -19,8 +19,6 @@ from dmpc_codegen.world import vehicles
 from dmpc_codegen.world.quadrotor import QuadrotorPlant, rk4_step, quadrotor_rhs
 from dmpc_codegen.world.vehicles import UAVWorld
 
-from .test_campaign import write_spec
-
 G = 9.81
 SMALL = {"horizon": 20, "outer_horizon": 20, "inner_horizon": 10, "duration_s": 2.0}
 QUAD = {"model": "quadrotor", "quadratic_drag": 0.0}
@@ -167,7 +165,56 @@ def test_a_non_finite_plant_stops_a_deployed_simulated_vehicle(diverging_uav, mo
 
 def test_a_non_finite_plant_is_recorded_by_a_campaign_worker_naming_the_world(
         tmp_path, diverging_uav):
-    campaign = runner.prepare(write_spec(tmp_path, runs=1, algorithms=("distributed",)),
-                              tmp_path / "out")
+    (tmp_path / "base.yaml").write_text("horizon: 20\nouter_horizon: 20\ninner_horizon: 10\n"
+                                        "duration_s: 1.0\n")
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("base: base.yaml\nalgorithms: [distributed]\nruns: 1\nseed: 7\nvary:\n"
+                    "  comms.delay_steps: {choice: [0, 1]}\n")
+    campaign = runner.prepare(spec, tmp_path / "out")
     record = run_one(campaign.base, campaign.tasks[0], "python")
     assert record["error"].startswith("WorldError: world: the simulated UAV's true state")
+
+
+def _description(schema: dict, model: str, field: str) -> str:
+    return " ".join(schema["$defs"][model]["properties"][field]["description"].split())
+
+
+@pytest.mark.parametrize("model, field, phrase", [
+    ("SeaParams", "band", "Must satisfy 0 < low < high"),
+    ("SensorParams", "rate_hz", "whole number of sample periods (``sample_time``), so at most "
+                                "1/sample_time"),
+    ("SensorParams", "latency_s", "at the first step at or after its arrival"),
+    ("SeaParams", "significant_wave_height_m", "At most λ_p/7 = g T_p²/(14π)"),
+    ("SeaParams", "peak_period_s", "H_s ≤ λ_p/7"),
+    ("QuadrotorParams", "integration_step_s", "at most 1000 of them, and RK4 must be stable"),
+])
+def test_the_schema_states_the_world_rules_between_keys(model, field, phrase):
+    """JSON Schema compares no two values of a config, so `schema` accepts what these rules
+    refuse (band [3, 0.5], rate_hz 1000 at T_s 0.05): each key's description states its rule."""
+    from dmpc_codegen.config.jsonschema import json_schema
+    assert phrase in _description(json_schema(), model, field)
+
+
+@pytest.mark.parametrize("world, key", [
+    ({"sea": {"band": [3.0, 0.5]}}, "world.sea.band"),
+    ({"sensors": {"rate_hz": 1000.0}}, "world.sensors.rate_hz"),
+])
+def test_what_the_schema_describes_check_refuses(world, key):
+    assert world_error(world).startswith(f"{key}: ")
+
+
+def test_a_non_finite_plant_stops_vehicle_sim_with_one_line_naming_the_world(
+        tmp_path, diverging_uav):
+    from click.testing import CliRunner
+
+    from dmpc_codegen.cli import main
+
+    from .helpers.net import free_port
+    config = tmp_path / "short.yaml"
+    config.write_text("duration_s: 1.0\n")
+    result = CliRunner().invoke(main, ["vehicle-sim", "uav", "--mavlink",
+                                       f"udpout:127.0.0.1:{free_port()}", "--config",
+                                       str(config), "--duration", "1.0"])
+    assert result.exit_code == 2, result.output
+    errors = [line for line in result.output.splitlines() if line.startswith("Error")]
+    assert len(errors) == 1 and "world: the simulated UAV's true state is not finite" in errors[0]
