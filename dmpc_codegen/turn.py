@@ -12,15 +12,16 @@ log. Nothing here knows which of the two is calling.
 One stop rule, decided when the vehicle is read, before the agent acts:
 
 - a failed solve with no plan left held the vehicle at the previous turn ──► ``no_plan_hold``;
-- the UAV's **reported** height above the pad (``measured.x_v[0]``: what the vehicle's
-  sensors and estimator say, the only height a deployed UAV has) is at or below
-  ``landing_tolerance_m`` **and** the touchdown is plausible: the previous reading was at most
-  :data:`PLAUSIBLE_CLOSING_SPEED_MPS` · T_s higher (a height cannot fall from metres to zero
-  in one step; such a reading is a glitch, noted in :attr:`Reading.note`, and the UAV flies
-  on) ──► ``landed``.
+- the UAV's vehicle **reports** a touchdown (``Vehicle.touched_down``: a simulated plant in
+  contact, its true height within ``landing_tolerance_m``; a MAVLink UAV's own fresh fix on
+  the pad) **and** it is plausible: the height the vehicle reported at the previous turn was
+  at most :data:`PLAUSIBLE_CLOSING_SPEED_MPS` · T_s above the tolerance (a height cannot fall
+  from metres to the pad in one step; such a report is a glitch, noted in
+  :attr:`Reading.note`, and the UAV flies on) ──► ``landed``.
 
-The simulator used to stop on the true height and the deployed UAV on the measured one; both
-now stop on the reported one (identical in the default, exact-sensor world).
+Contact is the vehicle's to say, not the estimator's: a UAV whose filtered height reads a
+few centimetres low is not on the pad, and a deployed UAV on a simulated vehicle now stops
+where ``simulate`` does (it stopped on its estimate, the simulator on the truth).
 
 One hold law (``plants.base.hold_acceleration``): when the agent's command has no plan behind
 it (``StepOutput.no_plan``) it is never applied; the vehicle is told to hold and the row shows
@@ -110,15 +111,15 @@ class AgentTurn:
 
     def _touchdown(self, reading: Reading, height: float) -> None:
         previous, self._last_height = self._last_height, height
-        if height > self.config.landing_tolerance_m:
+        if not self.vehicle.touched_down():
             return
         reach = self.config.landing_tolerance_m + PLAUSIBLE_CLOSING_SPEED_MPS * self.config.sample_time
         if previous is not None and previous <= reach:
             reading.stop = StopReason.LANDED
         else:
-            reading.note = (f"implausible touchdown at step {reading.step}: height "
-                            f"{height:.3f} m after {previous if previous is None else round(previous, 3)}"
-                            " m; flying on")
+            before = "no reading" if previous is None else f"{previous:.3f} m"
+            reading.note = (f"implausible touchdown at step {reading.step}: height {height:.3f} m "
+                            f"after {before}; flying on")
 
     # ---------------------------------------------------------------- act
     def act(self, reading: Reading, inbox: list) -> TurnOutput:

@@ -16,15 +16,23 @@ CONFIG = config_from_dict({"horizon": 10})
 
 
 class ScriptedVehicle:
-    """Reports the given heights, one per step; records what it is told."""
+    """Reports the given heights, one per step, and a touchdown where its height is within the
+    tolerance (``contact``: its own say instead); records what it is told."""
 
-    def __init__(self, heights, velocity=(0.8, -0.4), hold_command=None):
+    def __init__(self, heights, velocity=(0.8, -0.4), hold_command=None, contact=None):
         self.heights, self.velocity = list(heights), np.array(velocity)
         self.applied, self.held, self.hold_command = [], None, hold_command
+        self.contact, self.step = contact, None
 
     def read_state(self, step):
+        self.step = step
         return UAVMeasurement(np.array([1.0, 2.0, *self.velocity]),
                               np.array([self.heights[step], -0.2]))
+
+    def touched_down(self):
+        if self.contact is not None:
+            return self.contact[self.step]
+        return self.heights[self.step] <= CONFIG.landing_tolerance_m
 
     def apply(self, step, command):
         self.applied.append((step, np.array(command)))
@@ -48,15 +56,22 @@ class FixedAgent:
         pass
 
 
-def _stops(heights) -> list:
-    turn = AgentTurn("uav", CONFIG, FixedAgent(), ScriptedVehicle(heights))
+def _stops(heights, contact=None) -> list:
+    turn = AgentTurn("uav", CONFIG, FixedAgent(), ScriptedVehicle(heights, contact=contact))
     return [turn.read(k) for k in range(len(heights))]
 
 
-def test_the_uav_stops_when_its_reported_height_reaches_the_tolerance_from_close_above():
+def test_the_uav_stops_when_its_vehicle_reports_touchdown_from_close_above():
     tol = CONFIG.landing_tolerance_m
     readings = _stops([0.3, 0.2, tol + 0.01, tol])
     assert [r.stop for r in readings] == [None, None, None, StopReason.LANDED]
+
+
+def test_contact_is_the_vehicles_to_say_not_the_measured_height():
+    # A filtered height that reads low (2 cm) while the plant is not in contact: fly on;
+    # contact reported with the estimate still 6 cm up: landed.
+    readings = _stops([0.3, 0.02, 0.06], contact=[False, False, True])
+    assert [r.stop for r in readings] == [None, None, StopReason.LANDED]
 
 
 def test_a_height_that_falls_from_metres_to_zero_in_one_step_is_no_touchdown():

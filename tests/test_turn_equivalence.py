@@ -69,6 +69,27 @@ def _fields(role: Role, guarded: bool) -> tuple[str, ...]:
     return role.spec.command_names + (("guard",) if guarded else ()) + ("t", "link_down")
 
 
+def test_in_a_noisy_world_a_deployed_pair_stops_on_contact_as_the_simulation(tmp_path):
+    # Sea state 3 with a Kalman-filtered RTK fix: the estimate is centimetres off the truth,
+    # so the deployed UAV used to stop where its estimate said touchdown, not on contact.
+    config = load_config("configs/scenarios/sea_state_3.yaml").with_overrides(SMALL)
+    sim = simulate(config, "distributed")
+    logs = _deployed(config, "distributed", tmp_path)
+    last = len(sim.rows) - 1
+    for role in ROLES:
+        rows = logs[role][0]
+        for k, expected in enumerate(sim.rows[:last]):
+            truth = rows[k]["truth"]
+            assert {n: truth[n] for n in role.spec.state_names} == \
+                {n: expected[n] for n in role.spec.state_names}, (role, k)
+            commands = role.spec.command_names
+            assert {n: rows[k][n] for n in commands} == {n: expected[n] for n in commands}
+    uav_rows, _, footer = logs[Role.UAV]
+    assert max(uav_rows) == last and footer["stop_reason"] == StopReason.LANDED
+    assert uav_rows[last]["truth"]["uav_h"] == sim.rows[last]["uav_h"] <= config.landing_tolerance_m
+    assert any(r["uav_h"] != r["truth"]["uav_h"] for r in uav_rows.values())  # noisy indeed
+
+
 @pytest.mark.parametrize("dropout", [False, True], ids=["nominal", "dropout"])
 @pytest.mark.parametrize("algorithm", ["centralized", "distributed", "cascade"])
 def test_a_deployed_pair_writes_the_rows_of_the_simulation(tmp_path, algorithm, dropout):

@@ -36,7 +36,7 @@ class StopReason(enum.StrEnum):
     """Why an agent stopped (a deployed log's footer ``stop_reason``)."""
 
     LANDED = "landed"
-    """The UAV reported a plausible touchdown (:mod:`dmpc_codegen.turn`)."""
+    """The UAV's vehicle reported a plausible touchdown (:mod:`dmpc_codegen.turn`)."""
     DURATION = "duration"
     NO_PLAN_HOLD = "no_plan_hold"
     """A solve failed with no plan left: the vehicle holds and the agent stops."""
@@ -64,10 +64,6 @@ class StopReason(enum.StrEnum):
         """The BYE reason that tells the peer: landed, duration or stopped."""
         return self.value if self in (StopReason.LANDED, StopReason.DURATION) else "stopped"
 
-    @property
-    def touched_down(self) -> bool:
-        return self is StopReason.LANDED
-
 
 class Vehicle(Protocol):
     def read_state(self, step: int): ...
@@ -82,6 +78,11 @@ class Vehicle(Protocol):
         ...
 
     def apply(self, step: int, command: np.ndarray) -> None: ...
+
+    def touched_down(self) -> bool:
+        """The vehicle that lands says it is on the pad now (after :meth:`read_state`): a
+        simulated plant in contact, a MAVLink UAV's own fresh fix on the pad."""
+        ...
 
     def hold(self, reason: str) -> np.ndarray | None:
         """Stop following commands for good and hold (the agent has no command left); the
@@ -106,11 +107,14 @@ class SimulatedVehicle:
     the altitude), whatever the agent applies.
     """
 
-    def __init__(self, plant: Plant, max_acceleration: float):
+    def __init__(self, plant: Plant, max_acceleration: float,
+                 landing_tolerance_m: float | None = None):
         self.plant = plant
         self.step = 0
         self.command = np.zeros(plant.NU)
         self.max_acceleration = max_acceleration
+        self.landing_tolerance_m = landing_tolerance_m
+        """The height above the pad at which the plant is in contact (None: it never lands)."""
         self.held: str | None = None
 
     def _advance_to(self, step: int) -> None:
@@ -140,6 +144,11 @@ class SimulatedVehicle:
         """The plant's true state (for logs beside the measurement)."""
         return self.plant.state
 
+    def touched_down(self) -> bool:
+        """Contact is physical, not estimated: the true height is within the tolerance."""
+        tolerance = self.landing_tolerance_m
+        return tolerance is not None and float(self.plant.state.x_v[0]) <= tolerance
+
     def apply(self, step: int, command: np.ndarray) -> None:
         self._advance_to(step)
         if not self.held:
@@ -165,8 +174,8 @@ def simulated_vehicle(role: Role | str, config: Config, plant: Plant | None = No
     """The plant of ``role`` (default: at ``initial.*``); command UAV [a_x, a_y, w_cmd],
     USV [a_x, a_y]; reads a UAVMeasurement or x_b."""
     role = Role.parse(role)
-    return SimulatedVehicle(plant or PLANTS[role](config),
-                            role.params(config).max_acceleration)
+    return SimulatedVehicle(plant or PLANTS[role](config), role.params(config).max_acceleration,
+                            config.landing_tolerance_m if role.lands else None)
 
 
 def simulated_uav(config: Config, plant: UAVPlant | None = None) -> SimulatedVehicle:
