@@ -12,7 +12,7 @@ from dmpc_codegen.campaign import runner
 from dmpc_codegen.campaign.worker import run_one
 from dmpc_codegen.config import config_from_dict, load_config
 from dmpc_codegen.config.world import QuadrotorParams
-from dmpc_codegen.deploy.vehicle import simulated_uav, simulated_usv
+from dmpc_codegen.plants import simulated_uav, simulated_usv
 from dmpc_codegen.errors import ConfigError, WorldError
 from dmpc_codegen.sim.simulator import simulate
 from dmpc_codegen.world import vehicles

@@ -13,11 +13,12 @@ from ..agents.guard import StaleGuard
 from ..backends import SolverFactory, solver_factory
 from ..config import load_config
 from ..errors import OptionError
+from ..roles import Role
 from .codec import MIN_KEY_BYTES
 from .handshake import START_TIMEOUT_S
 from .runner import AgentRunner, RunOptions
 from .transport import FaultInjector, ZenohTransport, check_prefix, parse_drop_window
-from .vehicle import simulated_vehicle
+from ..plants import simulated_vehicle
 
 KEY_FILE_ENV = "DMPC_LINK_KEY_FILE"
 """Environment variable naming the shared link key file (``--key-file`` overrides it)."""
@@ -125,11 +126,12 @@ def build_runner(spec: AgentSpec) -> AgentRunner:
     loss = config.comms.loss_probability if spec.loss_probability is None else spec.loss_probability
     seed = config.seed if spec.seed is None else spec.seed
     # Different streams per role, so the two agents' losses are independent.
-    faults = FaultInjector(config.sample_time, windows, loss, seed * 2 + (spec.role == "usv"))
+    role = Role(spec.role)
+    faults = FaultInjector(config.sample_time, windows, loss, seed * 2 + role.index)
     solvers: SolverFactory = solver_factory(spec.backend, config, spec.solver_dir)
     agent = make_agent(spec.role, config, solvers, algorithm, realtime=True)
     guard = None
-    if spec.role == "uav" and not spec.no_guard:
+    if role.lands and not spec.no_guard:
         guard = StaleGuard(config, solvers, algorithm, spec.guard_after_steps,
                            "guard_after_steps")
     silence = spec.silence_timeout_s

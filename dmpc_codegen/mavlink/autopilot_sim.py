@@ -23,15 +23,17 @@ from pymavlink import mavutil
 
 from ..models import attitude_commands, usv
 from ..config import Config
-from ..deploy.vehicle import simulated_vehicle
+from ..plants import simulated_vehicle
 from ..plants.base import hold_acceleration
 from ..record.stats import sample_stats
+from ..roles import Role
 from .frames import swap_enu_ned
 from .link import (PX4_MAIN, PX4_SUB, MavlinkError, check_connection, open_connection,
                    px4_custom_mode, px4_mode_name)
 from .setpoints import Setpoint, uav_command
 
 mavlink = mavutil.mavlink
+_MAV_TYPES = {Role.UAV: mavlink.MAV_TYPE_QUADROTOR, Role.USV: mavlink.MAV_TYPE_SURFACE_BOAT}
 DEFAULT_INTERVAL_S = 0.25
 LAND_SPEED_MPS = 0.5
 
@@ -60,6 +62,7 @@ class SimAutopilot:
     def __init__(self, role: str, config: Config, connection: str,
                  offboard_loss_s: float = 1.0, clock: Callable[[], float] = time.monotonic,
                  signing_key: bytes | None = None):
+        role = Role.parse(role)
         self.role, self.config, self.clock = role, config, clock
         self.vehicle = simulated_vehicle(role, config)
         self.usv_model = usv(config)
@@ -67,7 +70,7 @@ class SimAutopilot:
         check_connection(connection, "--mavlink ")
         try:
             self.master = open_connection(connection, signing_key,
-                                          source_system=1 if role == "uav" else 2,
+                                          source_system=role.spec.mav_system,
                                           source_component=1)
         except (OSError, ValueError) as exc:
             raise MavlinkError(f"--mavlink {connection}: cannot open ({exc})") from None
@@ -81,7 +84,7 @@ class SimAutopilot:
         self.stream_start: float | None = None
         self.stats = SimStats()
         self.boot = clock()
-        self.command = np.zeros(3 if role == "uav" else 2)
+        self.command = np.zeros(role.nu)
         self.landed = False
         self.next_heartbeat = self.boot
         self.send_heartbeats = True
@@ -114,7 +117,7 @@ class SimAutopilot:
         if now < self.next_heartbeat or not self.send_heartbeats:
             return
         self.master.mav.heartbeat_send(
-            mavlink.MAV_TYPE_QUADROTOR if self.role == "uav" else mavlink.MAV_TYPE_SURFACE_BOAT,
+            _MAV_TYPES[self.role],
             mavlink.MAV_AUTOPILOT_PX4, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
             | mavlink.MAV_MODE_FLAG_SAFETY_ARMED, self.mode, mavlink.MAV_STATE_ACTIVE)
         self.next_heartbeat = now + 1.0
@@ -200,7 +203,7 @@ class SimAutopilot:
 
     def _command(self, step: int) -> np.ndarray:
         state = self._state(step)
-        if self.role == "uav":
+        if self.role.lands:
             x_h, x_v = state.x_h, state.x_v
             if self.mode == px4_custom_mode("OFFBOARD") and self.setpoint is not None:
                 v = self.config.uav.vertical
@@ -235,7 +238,7 @@ class SimAutopilot:
                 self._send_attitude(t_ms, state)
 
     def _send_position(self, t_ms: int, state) -> None:
-        if self.role == "uav":
+        if self.role.lands:  # its height above the pad; the boat is on the water line
             p = swap_enu_ned([state.x_h[0], state.x_h[1], state.x_v[0]])
             v = swap_enu_ned([state.x_h[2], state.x_h[3], state.x_v[1]])
         else:
@@ -245,7 +248,7 @@ class SimAutopilot:
 
     def _send_attitude(self, t_ms: int, state) -> None:
         roll = pitch = 0.0
-        if self.role == "uav":
+        if self.role.lands:  # the quadrotor tilts to accelerate; the boat does not
             roll, pitch = attitude_commands(self.command[:2], self.command[2], state.x_v[1],
                                             self.config.uav.vertical)
         self.master.mav.attitude_send(t_ms, roll, pitch, 0.0, 0.0, 0.0, 0.0)

@@ -20,12 +20,15 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
-from ..agents import UAVMeasurement
 from ..config import Config
+from ..measurement import UAVMeasurement
 from ..models import usv as usv_model
+from ..plants import StopReason
+from ..roles import Role
 from .frames import swap_enu_ned
 from .link import ARDUCOPTER, ARDUROVER, MavlinkError, MavlinkLink, mavlink, px4_custom_mode
 from .plausibility import ContinuityGate, count_rejection, plausible_range_m
@@ -72,12 +75,18 @@ class BridgeCounters:
         count_rejection(self.rejected, self.events, what, detail)
 
 
+_ARDUPILOT_MODES = {Role.UAV: (ARDUCOPTER["GUIDED"], ARDUCOPTER["BRAKE"]),
+                    Role.USV: (ARDUROVER["GUIDED"], ARDUROVER["HOLD"])}
+"""role ──► (ArduPilot's mode for external set-points, its hold mode): ArduCopter, Rover."""
+
+
 class MavlinkVehicle:
     """``uav`` or ``usv`` on an autopilot; command UAV [a_x, a_y, w_cmd], USV [a_x, a_y]."""
 
-    def __init__(self, role: str, config: Config, link: MavlinkLink,
+    def __init__(self, role: Role | str, config: Config, link: MavlinkLink,
                  options: MavlinkOptions | None = None):
-        self.role, self.config, self.link = role, config, link
+        self.role, self.config, self.link = Role.parse(role), config, link
+        self._guided, self._hold_mode = _ARDUPILOT_MODES[self.role]
         self.options = options or MavlinkOptions()
         self.telemetry = Telemetry()
         self._counts = BridgeCounters()
@@ -85,7 +94,6 @@ class MavlinkVehicle:
         self.streaming_since: float | None = None
         self.engaged = False
         self._next_request = 0.0
-        self._usv_model = usv_model(config) if role == "usv" else None
         stale = self.options.stale_s
         self._fix_gate = ContinuityGate(3, max_gap_s=stale)
         self._range_gate = ContinuityGate(1, max_gap_s=stale)
@@ -115,7 +123,7 @@ class MavlinkVehicle:
     def _take_over(self) -> None:
         """Stream neutral set-points (a* = 0, w_cmd = 0) until the autopilot is in OFFBOARD."""
         deadline = self.link.clock() + self.options.start_timeout_s
-        neutral = np.zeros(3 if self.role == "uav" else 2)
+        neutral = np.zeros(self.role.nu)
         while not self._in_offboard():
             if self.link.clock() > deadline:
                 raise MavlinkError(f"mavlink:{self.link.connection}: the autopilot did not "
@@ -156,15 +164,15 @@ class MavlinkVehicle:
         self._drain()
         self._check_health()
         p, v = self._enu()
-        if self.role == "usv":
-            return np.array([p[0], p[1], v[0], v[1]])
-        return UAVMeasurement(np.array([p[0], p[1], v[0], v[1]]),
-                              np.array([self._height(p[2]), v[2]]))
+        x = np.array([p[0], p[1], v[0], v[1]])
+        if not self.role.lands:
+            return x
+        # The vehicle that lands also reports its height above the pad.
+        return UAVMeasurement(x, np.array([self._height(p[2]), v[2]]))
 
     def start_state(self) -> np.ndarray:
         """x_h (UAV) or x_b (USV) now, in ENU, for the handshake."""
-        state = self.read_state(-1)
-        return np.array(state.x_h if self.role == "uav" else state, dtype=float)
+        return self.role.exchanged_state(self.read_state(-1)).copy()
 
     def standby(self) -> None:
         """While the agent waits for its peer and the start: stream the take-over's neutral
@@ -172,7 +180,7 @@ class MavlinkVehicle:
         MPC command."""
         self._drain()
         self._check_health()
-        self.apply(-1, np.zeros(3 if self.role == "uav" else 2))
+        self.apply(-1, np.zeros(self.role.nu))
 
     def _height(self, altitude: float) -> float:
         t = self.telemetry
@@ -199,10 +207,21 @@ class MavlinkVehicle:
         self._engage(now)
 
     def _setpoint(self, command: np.ndarray):
-        if self.role == "uav":
-            v = self.config.uav.vertical
-            climb = -self.telemetry.position[5]
-            return uav_setpoint(command, climb, v.tau_w, v.k_w)
+        """The role's set-point (``role.spec.setpoint_mask``): accelerations for the UAV, the
+        next planned velocity for the USV."""
+        return {Role.UAV: self._acceleration_setpoint,
+                Role.USV: self._velocity_setpoint}[self.role](command)
+
+    def _acceleration_setpoint(self, command: np.ndarray):
+        v = self.config.uav.vertical
+        climb = -self.telemetry.position[5]
+        return uav_setpoint(command, climb, v.tau_w, v.k_w)
+
+    @cached_property
+    def _usv_model(self):
+        return usv_model(self.config)
+
+    def _velocity_setpoint(self, command: np.ndarray):
         p, v = self._enu()
         x_b = np.array([p[0], p[1], v[0], v[1]])
         return usv_setpoint(self._usv_model.step(x_b, np.asarray(command, float))[2:4])
@@ -218,8 +237,7 @@ class MavlinkVehicle:
             self.engaged = self._in_offboard()
             return
         if now >= self._next_request:
-            guided = ARDUCOPTER["GUIDED"] if self.role == "uav" else ARDUROVER["GUIDED"]
-            self.link.set_mode(("OFFBOARD", None), guided)
+            self.link.set_mode(("OFFBOARD", None), self._guided)
             self._counts.offboard_requests += 1
             self._next_request = now + 1.0
 
@@ -227,8 +245,7 @@ class MavlinkVehicle:
         mode = self.link.state.custom_mode
         if self.link.is_px4:
             return (mode & 0x00FF0000) == px4_custom_mode("OFFBOARD")
-        guided = ARDUCOPTER["GUIDED"] if self.role == "uav" else ARDUROVER["GUIDED"]
-        return mode == guided
+        return mode == self._guided
 
     def hold(self, reason: str) -> None:
         """Stop the MPC set-points for good and command the autopilot's hold; log it."""
@@ -240,8 +257,7 @@ class MavlinkVehicle:
         self._command_hold()
 
     def _command_hold(self) -> None:
-        hold = ARDUCOPTER["BRAKE"] if self.role == "uav" else ARDUROVER["HOLD"]
-        self.link.set_mode(("AUTO", "LOITER"), hold)
+        self.link.set_mode(("AUTO", "LOITER"), self._hold_mode)
 
     def counters(self) -> dict:
         c = self._counts
@@ -251,13 +267,12 @@ class MavlinkVehicle:
                 "autopilot": None if link.locked is None else list(link.locked),
                 "events": [*link.first_rejections, *c.events]}
 
-    def close(self, reason) -> None:
+    def close(self, reason: StopReason) -> None:
         """The agent is done (``reason``: why the runner stopped, e.g. ``landed``): the UAV
         gets LAND only after a real touchdown, else the autopilot's hold, like the USV; no
         more set-points."""
         if not self.failed_safe:
-            if self.role == "uav" and getattr(reason, "value", reason) == "landed" \
-                    and self.touched_down():
+            if self.role.lands and reason == StopReason.LANDED and self.touched_down():
                 self.link.command(mavlink.MAV_CMD_NAV_LAND)
                 self._counts.events.append("LAND commanded (touchdown)")
             else:
