@@ -16,6 +16,7 @@ from collections.abc import Callable
 import numpy as np
 
 from .errors import DmpcError
+from .measurement import usv_state
 from .record.columns import (UAV_COMMAND_NAMES, UAV_STATE_NAMES, USV_COMMAND_NAMES,
                              USV_STATE_NAMES, uav_command_fields, uav_state_fields,
                              uav_truth_fields, usv_command_fields, usv_state_fields,
@@ -68,7 +69,11 @@ def _uav_exchanged(measured) -> np.ndarray:
 
 
 def _usv_exchanged(measured) -> np.ndarray:
-    return np.asarray(measured, dtype=float)
+    return usv_state(measured)
+
+
+def _usv_state(measured) -> dict:
+    return usv_state_fields(usv_state(measured))
 
 
 def _usv_command(command, attitude=None) -> dict:
@@ -79,7 +84,7 @@ _SPECS = {
     "uav": RoleSpec(0, 3, 4, UAV_STATE_NAMES, UAV_COMMAND_NAMES, _uav_state, _uav_exchanged,
                     uav_truth_fields,
                     uav_command_fields, True, True, False, UAV_ACCELERATION_MASK, 1),
-    "usv": RoleSpec(1, 2, 4, USV_STATE_NAMES, USV_COMMAND_NAMES, usv_state_fields,
+    "usv": RoleSpec(1, 2, 4, USV_STATE_NAMES, USV_COMMAND_NAMES, _usv_state,
                     _usv_exchanged, usv_truth_fields, _usv_command, False, False, True,
                     USV_VELOCITY_MASK, 2),
 }

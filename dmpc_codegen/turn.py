@@ -39,6 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .agents.base import Agent, StepOutput
+from .agents.deck import DECK_ROW_FIELDS
 from .agents.messages import message_step
 from .config import Config
 from .plans import PlanRecorder, own_plan
@@ -139,6 +140,7 @@ class AgentTurn:
             self.vehicle.apply(k, out.command)
         self.agent.applied(result.command)  # what the vehicle flies: the disturbance estimate's input
         result.fields = self.role.command_fields(result.command, out.attitude)
+        result.fields.update({k: out.info[k] for k in DECK_ROW_FIELDS if k in out.info})
         if self.guard is not None:
             result.fields["guard"] = int(guarded)
         if result.held:

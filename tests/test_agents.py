@@ -10,6 +10,7 @@ from dmpc_codegen.backends import SolveResult, SolveStatus, solver_factory
 from dmpc_codegen.config import CommsParams, Dropout, VerticalParams, load_config
 from dmpc_codegen.models import GRAVITY, attitude_commands
 from dmpc_codegen.sim.channel import SimulatedChannel
+from .helpers.recording import recording_solvers
 
 
 def test_shift_formula():
@@ -136,31 +137,6 @@ def test_outer_loop_in_simulation_always_uses_the_result_and_counts_overruns():
         loop.close()
 
 
-class Recording:
-    """Wraps a solver and keeps every θ it was asked to solve."""
-
-    def __init__(self, solver):
-        self.solver, self.qp, self.thetas = solver, solver.qp, []
-
-    def solve(self, theta):
-        self.thetas.append(self.qp.theta_layout.unpack(theta.copy()))
-        return self.solver.solve(theta)
-
-    def shift_warm_start(self, steps):
-        self.solver.shift_warm_start(steps)
-
-
-def recording_solvers(config):
-    """A solver factory whose solvers record their θ, and the dict of them by problem."""
-    base = solver_factory("python", config)
-    recorders = {}
-
-    def make(name, n):
-        recorders[name] = Recording(base(name, n))
-        return recorders[name]
-    return make, recorders
-
-
 def test_distributed_uav_shifts_the_usv_plan_by_the_transport_delay():
     config = load_config("configs/scenarios/nominal.yaml").with_overrides({"horizon": 10})
     solvers, recorders = recording_solvers(config)
@@ -183,7 +159,7 @@ def test_centralized_uav_predicts_the_usv_with_the_inputs_it_sent():
     config = load_config("configs/scenarios/nominal.yaml").with_overrides({"horizon": 10})
     solvers, recorders = recording_solvers(config)
     uav = CentralizedUAV(config, solvers)
-    boat = CentralizedUSV()
+    boat = CentralizedUSV(config)
     x_b = np.array([-6.0, 6.0, 1.0, 0.0])
     measured = UAVMeasurement(np.zeros(4), np.array([7.0, 0.0]))
     out = uav.step(5, measured, [StateMessage("usv", 4, x_b)])

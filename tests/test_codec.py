@@ -300,3 +300,93 @@ def test_two_copies_of_one_forged_number_after_a_silence_do_not_resync():
     assert dec.window.resyncs == 0
     assert all(dec.accept(frames[k], k) is not None for k in range(52, 80))
     assert dec.window.highest == enc_seq(frames[79]) and dec.window.resyncs == 0
+
+
+def deck_forecast(step=3, entries=N + 5, seed=1):
+    from dmpc_codegen.estimation.deck import DeckForecast
+    rng = np.random.default_rng(seed)
+    return DeckForecast(rng.normal(size=entries), rng.normal(size=entries),
+                        rng.uniform(0, 8, entries), rng.uniform(0, 0.2, entries),
+                        rng.uniform(0, 0.3, entries), rng.uniform(0, 3, entries), 0.05, True, step)
+
+
+def _same_forecast(a, b):
+    from dataclasses import fields
+    for f in fields(a):
+        assert np.array_equal(getattr(a, f.name), getattr(b, f.name)), f.name
+
+
+@pytest.mark.parametrize("float32", [False, True])
+def test_a_deck_forecast_travels_exactly_on_trajectories_and_states(float32):
+    forecast = deck_forecast()
+    message = TrajectoryMessage("usv", 3, trajectory().trajectory, deck=forecast)
+    data = Encoder("usv", float32=float32).encode(message)
+    assert len(data) == codec.message_size(Kind.TRAJECTORY, N, 4, float32,
+                                           deck_entries=N + 5)
+    received = trajectory_decoder().decode(data, step=4).message
+    _same_forecast(received.deck, forecast)  # float64 whatever the payload's precision
+    assert trajectory_decoder().decode(Encoder("usv").encode(trajectory()), 4).message.deck is None
+    config = config_from_dict({"horizon": N})
+    state = Decoder(expectation_for("uav", config, "centralized")).decode(
+        Encoder("usv").encode(StateMessage("usv", 3, np.arange(4.0), forecast)), 3).message
+    _same_forecast(state.deck, forecast)
+    assert np.array_equal(state.state, np.arange(4.0))
+
+
+def test_a_forecast_from_another_step_than_the_message_is_not_encoded():
+    with pytest.raises(ValueError, match="deck forecast from step 2"):
+        Encoder("usv").encode(TrajectoryMessage("usv", 3, trajectory().trajectory,
+                                                deck=deck_forecast(step=2)))
+
+
+def _with_deck_block(message_bytes: bytes, block: bytes) -> bytes:
+    """A frame's bytes with its deck block (after the 4·(N+1) reals) replaced, resealed."""
+    body = message_bytes[:-4]
+    start = codec.HEADER.size + (N + 1) * 4 * 8
+    return _resealed(body[:start] + block)
+
+
+def test_a_bad_deck_block_is_refused_by_reason():
+    enc, dec = Encoder("usv"), trajectory_decoder()
+    good = enc.encode(TrajectoryMessage("usv", 3, trajectory().trajectory, deck=deck_forecast()))
+    block = good[codec.HEADER.size + (N + 1) * 32:-4]
+    _reject(dec, _with_deck_block(good, block[:-8]), 3, "wrong_size")  # one value short
+    _reject(dec, _with_deck_block(good, block[:5]), 3, "wrong_size")  # a cut head
+    values = np.frombuffer(block[codec.DECK_HEAD.size:], "<f8").copy()
+    head = block[:codec.DECK_HEAD.size]
+    for index, value, reason in ((0, np.nan, "non_finite"), (0, 1e6, "out_of_range"),
+                                 (3 * (N + 5), -0.1, "out_of_range")):  # a negative σ_z
+        bad = values.copy()
+        bad[index] = value
+        _reject(dec, _with_deck_block(good, head + bad.tobytes()), 3, reason)
+    assert dec.decode(good, 3).message.deck is not None  # and good frames still pass
+
+
+def test_a_version_3_peer_is_refused_naming_both_versions():
+    body = bytearray(Encoder("usv").encode(trajectory())[:-4])
+    body[2] = 3
+    dec = trajectory_decoder()
+    with pytest.raises(DecodeError, match="wire version 3, this agent version 4") as info:
+        dec.decode(_resealed(bytes(body)), 3)
+    assert info.value.reason == "version" and dec.peer_version == 3
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.data())
+def test_mutated_messages_with_a_deck_forecast_are_decoded_or_rejected_cleanly(data):
+    enc, dec = Encoder("usv"), trajectory_decoder()
+    message = TrajectoryMessage("usv", 5, trajectory().trajectory, deck=deck_forecast(step=5))
+    body = bytearray(enc.encode(message)[:-4])
+    for _ in range(data.draw(st.integers(1, 6))):
+        i = data.draw(st.integers(0, len(body) - 1))
+        body[i] = data.draw(st.integers(0, 255))
+    cut = data.draw(st.integers(0, len(body)))
+    mutated = _resealed(bytes(body[:cut] if data.draw(st.booleans()) else body))
+    try:
+        packet = dec.decode(mutated, data.draw(st.integers(-5, 100)))
+    except DecodeError:
+        return
+    deck = packet.message.deck
+    if deck is not None:
+        assert np.all(np.isfinite(deck.height)) and np.all(deck.sigma_height >= 0)
+        assert deck.valid_from_step == packet.header.sent_step

@@ -95,3 +95,49 @@ def test_the_vertical_speed_band_closes_the_window():
     assert not timing.committed
     timing.theta(1, L.decision_height_m, 0.2, forecast(sigma_w=sigma * 0.99, start=1), 41)
     assert timing.committed
+
+
+def test_a_steep_deck_just_after_the_predicted_contact_keeps_the_uav_waiting():
+    """The descent's duration is uncertain: the tilt must be within the limit over ± the
+    contact span around the predicted contact, not at that one instant."""
+    from dmpc_codegen.agents.touchdown_window import CONTACT_SPAN_S
+    ahead = contact_time(L.decision_height_m, CONFIG) / CONFIG.sample_time
+    spike = int(np.ceil(ahead + 0.5 * CONTACT_SPAN_S / CONFIG.sample_time))
+    steep = forecast()
+    steep.tilt_deg[spike:spike + 2] = L.late_tilt_deg + 1.0
+    timing = TouchdownTiming(CONFIG)
+    timing.theta(0, L.decision_height_m, 0.2, steep, 41)
+    assert not timing.committed
+    past = forecast()
+    past.tilt_deg[spike + int(CONTACT_SPAN_S / CONFIG.sample_time) + 2:] = L.late_tilt_deg + 1.0
+    timing.theta(1, L.decision_height_m, 0.2, past.__class__(**{**vars(past), "valid_from_step": 1}), 41)
+    assert timing.committed  # a steep deck well after the contact does not matter
+
+
+def test_the_closing_speed_band_is_the_one_of_the_next_replanning_not_of_the_contact():
+    """Problem (2) replans on every forecast: the pad-speed error that reaches the contact is
+    the one over one step, however wide the band is seconds ahead."""
+    growing = forecast()
+    growing.sigma_vertical_speed[:] = np.linspace(0.0, 1.0, M)
+    timing = TouchdownTiming(CONFIG)
+    timing.theta(0, L.decision_height_m, 0.2, growing, 41)
+    assert timing.committed
+
+
+def test_a_committed_uav_goes_around_only_beyond_the_late_limits():
+    timing = TouchdownTiming(CONFIG)
+    timing.theta(0, L.decision_height_m, 0.2, forecast(), 41)
+    between = forecast(tilt=(L.max_tilt_deg + L.late_tilt_deg) / 2, start=1)
+    timing.theta(1, 0.3, 0.2, between, 41)
+    assert timing.committed and timing.counters.go_arounds == 0
+    timing.theta(2, 0.3, 0.2, forecast(tilt=L.late_tilt_deg + 0.5, start=2), 41)
+    assert not timing.committed and timing.counters.go_arounds == 1
+
+
+def test_the_uav_does_not_commit_to_a_deck_falling_faster_than_it_may_follow():
+    v = CONFIG.uav.vertical
+    falling = forecast()
+    falling.vertical_speed[:] = v.speed_bounds[0] - v.w_min_land - 0.05
+    timing = TouchdownTiming(CONFIG)
+    timing.theta(0, L.decision_height_m, 0.2, falling, 41)
+    assert not timing.committed

@@ -42,7 +42,7 @@ def make_agent(role: Role | str, config: Config, solvers: SolverFactory, algorit
     cls = agent_class(role, algorithm)
     if algorithm == "cascade":
         return cls(config, solvers, realtime)
-    return cls() if cls is CentralizedUSV else cls(config, solvers)
+    return cls(config) if cls is CentralizedUSV else cls(config, solvers)
 
 
 def make_agents(config: Config, solvers: SolverFactory, algorithm: str | None = None,

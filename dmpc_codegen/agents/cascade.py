@@ -8,7 +8,9 @@ from ..config import Config
 from ..models import attitude_commands
 from ..safety import distances_to_plan_with
 from .base import SolverFactory, StepOutput, UAVMeasurement
+from ..measurement import usv_state
 from .commands import horizontal_distances, plan_points
+from .deck import OwnDeck, ReceivedDeck
 from .distributed import desired_velocity, vertical_theta
 from .disturbance import OwnDisturbance, may_descend
 from .messages import TrajectoryMessage, shift_trajectory
@@ -44,27 +46,33 @@ class CascadeUAV:
         self.ref_h: Plan | None = None
         self.ref_v: Plan | None = None
         self.disturbance = OwnDisturbance(config, ("h", "v"))
+        self.deck = ReceivedDeck(config)
 
     def _solve_outer(self, start: int, x_h0, x_v0, x_b, x_h_ref=None, descend=True,
-                     d_h=None, d_v=None):
-        """(3) and (2) from the states at ``start``; d_h, d_v: the disturbance θ (or {})."""
+                     d_h=None, d_v=None, deck=None):
+        """(3) and (2) from the states at ``start``; d_h, d_v: the disturbance θ (or {});
+        ``deck``: the deck θ of (2) from ``start`` (or {})."""
         plan_h = self.outer_h.solve(start, x0=x_h0, x_other=x_b, **(d_h or {}))
         # d̄ from the current reference (line 9), or from the new plan when there is none yet.
         theta_v = vertical_theta(self.config, x_v0, plan_h.x if x_h_ref is None else x_h_ref, x_b,
                                  descend)
-        return plan_h, self.outer_v.solve(start, **theta_v, **(d_v or {}))
+        return plan_h, self.outer_v.solve(start, **theta_v, **(d_v or {}), **(deck or {}))
 
     def step(self, step: int, measured: UAVMeasurement, inbox: list) -> StepOutput:
         self.usv_plan.update(inbox)
+        self.deck.receive(inbox)
         self.disturbance.update({"h": measured.x_h, "v": measured.x_v})
         d_h, d_v = self.disturbance.theta("h"), self.disturbance.theta("v")
         descend = may_descend(self.config, self.usv_plan.received > 0, self.disturbance)
+        self.deck.update(step, measured.x_v[0], horizontal_distances(
+            measured.x_h[None, :], self.usv_plan.predict(step, 1))[0])
         outbox, info = [], {}
         if step % self.c == 0:
             if self.ref_h is None:
                 x_b = self.usv_plan.predict(step, self.N + 1)
                 self.ref_h, self.ref_v = self._solve_outer(step, measured.x_h, measured.x_v, x_b,
-                                                           None, descend, d_h, d_v)
+                                                           None, descend, d_h, d_v,
+                                                           self.deck.theta(step, self.N + 1))
             else:
                 result = self.outer.collect(step)
                 if result is not None:
@@ -79,17 +87,19 @@ class CascadeUAV:
         d_in = distances_to_plan_with(
             horizontal_distances(inner_h.x, self.usv_plan.predict(step, self.N_in + 1)),
             descend, self.config.safety)
-        inner_v = track(self.inner_v, step, measured.x_v, self.ref_v, self.N_in, d=d_in, **d_v)
+        inner_v = track(self.inner_v, step, measured.x_v, self.ref_v, self.N_in, d=d_in, **d_v,
+                        **self.deck.theta(step, self.N_in + 1))
         if step % self.c == 0:
             start = step + self.c
             self.outer.submit(start, start, inner_h.x[self.c], inner_v.x[self.c],
                               self.usv_plan.predict(start, self.N + 1),
                               shift_trajectory(self.ref_h.x, start - self.ref_h.start_step,
-                                               self.N + 1), descend, d_h, d_v)
+                                               self.N + 1), descend, d_h, d_v,
+                              self.deck.theta(start, self.N + 1))
         a, w_cmd = inner_h.u[0], inner_v.u[0, 0]
         attitude = attitude_commands(a, w_cmd, measured.x_v[1], self.config.uav.vertical)
         return StepOutput(np.array([a[0], a[1], w_cmd]), outbox, attitude,
-                          info | self.disturbance.info(),
+                          info | self.disturbance.info() | self.deck.info(step, self.N),
                           self.inner_h.exhausted or self.inner_v.exhausted)
 
     def applied(self, command: np.ndarray) -> None:
@@ -103,7 +113,7 @@ class CascadeUAV:
         planners = (self.outer_h, self.outer_v, self.inner_h, self.inner_v)
         return {"qp_failures": sum(p.failures for p in planners),
                 "outer_budget_misses": self.outer.budget_misses,
-                "outer_compute_s": list(self.outer.compute_s)}
+                "outer_compute_s": list(self.outer.compute_s), **self.deck.counters()}
 
     def close(self) -> None:
         self.outer.close()
@@ -124,12 +134,15 @@ class CascadeUSV:
         self.outer = OuterLoop(self._solve_outer, self.c, config.sample_time, realtime)
         self.ref: Plan | None = None
         self.disturbance = OwnDisturbance(config, ("b",))
+        self.deck = OwnDeck(config, "cascade")
 
     def _solve_outer(self, start: int, x0, x_h, d_b=None):
         return self.outer_b.solve(start, x0=x0, x_other=x_h, v_des=self.v_des, **(d_b or {}))
 
-    def step(self, step: int, measured: np.ndarray, inbox: list) -> StepOutput:
+    def step(self, step: int, measured, inbox: list) -> StepOutput:
         self.uav_plan.update(inbox)
+        deck = self.deck.update(step, measured)
+        measured = usv_state(measured)
         self.disturbance.update({"b": measured})
         d_b = self.disturbance.theta("b")
         outbox = []
@@ -140,7 +153,7 @@ class CascadeUSV:
             else:
                 self.ref = self.outer.collect(step) or self.ref
             outbox.append(TrajectoryMessage("usv", self.ref.start_step, self.ref.x.copy(),
-                                             sent_step=step))
+                                             sent_step=step, deck=deck))
         inner = track(self.inner_b, step, measured, self.ref, self.N_in, **d_b)
         if step % self.c == 0:
             start = step + self.c

@@ -16,7 +16,9 @@ from ..config import Config
 from ..models import attitude_commands, usv
 from ..safety import distances_to_plan_with, landing_allowed
 from .base import SolverFactory, StepOutput, UAVMeasurement
+from ..measurement import usv_state
 from .commands import horizontal_distances
+from .deck import DECK_THETA, OwnDeck, ReceivedDeck
 from .distributed import desired_velocity
 from .disturbance import OwnDisturbance, may_descend
 from .messages import InputMessage, StateMessage
@@ -42,6 +44,7 @@ class CentralizedUAV:
         """u_b sent for each step at which the USV applies it."""
         self.v_des = desired_velocity(config)
         self.disturbance = OwnDisturbance(config, ("h", "v"))
+        self.deck = ReceivedDeck(config)
 
     def _horizontal_disturbance(self) -> dict:
         """θ ``disturbance`` of (1): the UAV's d̂_h and, unestimated here, 0 for the USV."""
@@ -66,6 +69,7 @@ class CentralizedUAV:
                 self.usv_state, self.usv_state_step = newest.state, newest.step
                 self.usv_heard = True
                 self.inputs_sent = {k: u for k, u in self.inputs_sent.items() if k >= newest.step}
+        self.deck.receive(inbox)
         self.disturbance.update({"h": measured.x_h, "v": measured.x_v})
         plan = self.horizontal.solve(step, x0_h=measured.x_h,
                                      x0_b=self.predicted_usv_state(step), v_des=self.v_des,
@@ -74,14 +78,17 @@ class CentralizedUAV:
                                    may_descend(self.config, self.usv_heard, self.disturbance),
                                    self.config.safety)
         b = landing_allowed(d, self.config.safety)
+        self.deck.update(step, measured.x_v[0],
+                         horizontal_distances(plan.x[:1], plan.extra["x_b"][:1])[0])
+        deck = self.deck.info(step, self.config.horizon)
         vertical = self.vertical.solve(step, x0=measured.x_v, d=d, b=b,
-                                       **self.disturbance.theta("v"))
+                                       **self.disturbance.theta("v"), **deck.get(DECK_THETA, {}))
         a, w_cmd = plan.u[0], vertical.u[0, 0]
         attitude = attitude_commands(a, w_cmd, measured.x_v[1], self.config.uav.vertical)
         u_b = plan.extra["u_b"][1]
         self.inputs_sent[step + 1] = u_b
         return StepOutput(np.array([a[0], a[1], w_cmd]), [InputMessage("uav", step + 1, u_b)],
-                          attitude, {"d": d, "b": b, **self.disturbance.info()},
+                          attitude, {"d": d, "b": b, **self.disturbance.info(), **deck},
                           self.horizontal.exhausted or self.vertical.exhausted)
 
     def applied(self, command: np.ndarray) -> None:
@@ -95,24 +102,30 @@ class CentralizedUAV:
         self.usv_state = np.asarray(state, dtype=float).ravel().copy()
 
     def counters(self) -> dict:
-        return {"qp_failures": self.horizontal.failures + self.vertical.failures}
+        return {"qp_failures": self.horizontal.failures + self.vertical.failures,
+                **self.deck.counters()}
 
     def close(self) -> None:
         pass
 
 
 class CentralizedUSV:
-    """Sends its measured state each step; applies the newest input, or none at all."""
+    """Sends its measured state (and its deck forecast) each step; applies the newest input,
+    or none at all."""
 
     @classmethod
     def required_solvers(cls, config: Config) -> list[tuple[str, int]]:
         return []
 
-    def step(self, step: int, measured: np.ndarray, inbox: list) -> StepOutput:
+    def __init__(self, config: Config):
+        self.deck = OwnDeck(config, "centralized")
+
+    def step(self, step: int, measured, inbox: list) -> StepOutput:
         inputs = [m for m in inbox if isinstance(m, InputMessage) and m.step <= step]
         command = max(inputs, key=lambda m: m.step).input if inputs else np.zeros(2)
+        state = np.array(usv_state(measured), dtype=float)
         return StepOutput(np.array(command, dtype=float),
-                          [StateMessage("usv", step, np.array(measured, dtype=float))])
+                          [StateMessage("usv", step, state, self.deck.update(step, measured))])
 
     def assume_other_state(self, state: np.ndarray) -> None:
         """Nothing to assume: the USV applies the UAV's inputs and sends its own state."""

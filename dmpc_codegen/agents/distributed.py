@@ -8,7 +8,9 @@ from ..config import Config
 from ..models import attitude_commands
 from ..safety import distances_to_plan_with, landing_allowed
 from .base import SolverFactory, StepOutput, UAVMeasurement
+from ..measurement import usv_state
 from .commands import horizontal_distances, plan_points
+from .deck import OwnDeck, ReceivedDeck
 from .disturbance import OwnDisturbance, may_descend
 from .messages import TrajectoryMessage
 from .planner import Planner
@@ -41,9 +43,11 @@ class DistributedUAV:
         self.vertical = Planner(solvers("vertical", self.N))
         self.usv_plan = RelaxedOtherPlan(config.initial.x_b(), config.plan_relaxation)
         self.disturbance = OwnDisturbance(config, ("h", "v"))
+        self.deck = ReceivedDeck(config)
 
     def step(self, step: int, measured: UAVMeasurement, inbox: list) -> StepOutput:
         self.usv_plan.update(inbox)
+        self.deck.receive(inbox)
         self.disturbance.update({"h": measured.x_h, "v": measured.x_v})
         x_b = self.usv_plan.predict(step, self.N + 1)
         plan = self.horizontal.solve(step, x0=measured.x_h, x_other=x_b,
@@ -51,14 +55,16 @@ class DistributedUAV:
         theta_v = vertical_theta(self.config, measured.x_v, plan.x, x_b,
                                  may_descend(self.config, self.usv_plan.received > 0,
                                              self.disturbance))
-        vertical = self.vertical.solve(step, **theta_v, **self.disturbance.theta("v"))
+        self.deck.update(step, measured.x_v[0], horizontal_distances(plan.x[:1], x_b[:1])[0])
+        vertical = self.vertical.solve(step, **theta_v, **self.disturbance.theta("v"),
+                                       **self.deck.theta(step, self.N + 1))
         a, w_cmd = plan.u[0], vertical.u[0, 0]
         attitude = attitude_commands(a, w_cmd, measured.x_v[1], self.config.uav.vertical)
         outbox = [TrajectoryMessage("uav", step, plan.x.copy())]
         return StepOutput(np.array([a[0], a[1], w_cmd]), outbox, attitude,
                           {"d": theta_v["d"], "b": theta_v["b"], "plan_start": step,
                            "plan_xyz": plan_points(plan.x, vertical.x),
-                           **self.disturbance.info()},
+                           **self.disturbance.info(), **self.deck.info(step, self.N)},
                           self.horizontal.exhausted or self.vertical.exhausted)
 
     def applied(self, command: np.ndarray) -> None:
@@ -69,7 +75,8 @@ class DistributedUAV:
         self.usv_plan.assume(state)
 
     def counters(self) -> dict:
-        return {"qp_failures": self.horizontal.failures + self.vertical.failures}
+        return {"qp_failures": self.horizontal.failures + self.vertical.failures,
+                **self.deck.counters()}
 
     def close(self) -> None:
         pass
@@ -86,15 +93,19 @@ class DistributedUSV:
         self.uav_plan = RelaxedOtherPlan(config.initial.x_h(), config.plan_relaxation)
         self.v_des = desired_velocity(config)
         self.disturbance = OwnDisturbance(config, ("b",))
+        self.deck = OwnDeck(config, "distributed")
 
-    def step(self, step: int, measured: np.ndarray, inbox: list) -> StepOutput:
+    def step(self, step: int, measured, inbox: list) -> StepOutput:
         self.uav_plan.update(inbox)
-        self.disturbance.update({"b": measured})
+        x_b = usv_state(measured)
+        self.disturbance.update({"b": x_b})
         x_h = self.uav_plan.predict(step, self.N + 1)
-        plan = self.horizontal.solve(step, x0=measured, x_other=x_h, v_des=self.v_des,
+        plan = self.horizontal.solve(step, x0=x_b, x_other=x_h, v_des=self.v_des,
                                      **self.disturbance.theta("b"))
-        return StepOutput(plan.u[0].copy(), [TrajectoryMessage("usv", step, plan.x.copy())],
-                          info=self.disturbance.info(), no_plan=self.horizontal.exhausted)
+        message = TrajectoryMessage("usv", step, plan.x.copy(),
+                                    deck=self.deck.update(step, measured))
+        return StepOutput(plan.u[0].copy(), [message], info=self.disturbance.info(),
+                          no_plan=self.horizontal.exhausted)
 
     def applied(self, command: np.ndarray) -> None:
         self.disturbance.applied(command)

@@ -26,6 +26,7 @@ from ..config import Config, guard_message, minimum_guard_steps
 from ..errors import ConfigError, OptionError
 from ..models import attitude_commands
 from .base import StepOutput, UAVMeasurement
+from .deck import DECK_THETA
 from .planner import Planner
 
 GUARD_AFTER_S = 1.0
@@ -71,7 +72,10 @@ class StaleGuard:
         # The agent's vertical disturbance estimate, when it keeps one (estimation.disturbance).
         disturbance = ({"disturbance": out.info["disturbance_v"]}
                        if "disturbance_v" in out.info else {})
-        plan = self.vertical.solve(step, x0=measured.x_v, d=self.d, b=self.b, **disturbance)
+        # And its deck θ over the plan horizon (landing.deck: predicted).
+        deck = out.info.get(DECK_THETA, {})
+        plan = self.vertical.solve(step, x0=measured.x_v, d=self.d, b=self.b, **disturbance,
+                                   **deck)
         command = np.array(out.command, dtype=float)
         command[2] = plan.u[0, 0]
         attitude = attitude_commands(command[:2], command[2], measured.x_v[1],

@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..estimation.deck import DeckForecast
+
 
 @dataclass(frozen=True)
 class TrajectoryMessage:
@@ -14,12 +16,14 @@ class TrajectoryMessage:
     ``start_step`` is what the receiver shifts the plan by; ``sent_step`` is the step the
     message was sent at, what its age is measured from (the cascade resends a reference that
     started earlier; default: ``start_step``, as the distributed agents send a fresh plan).
+    ``deck``: the USV's forecast of its pad (``landing.deck: predicted``; None otherwise).
     """
 
     sender: str
     start_step: int
     trajectory: np.ndarray
     sent_step: int | None = None
+    deck: DeckForecast | None = None
 
     def __post_init__(self):
         if self.sent_step is None:
@@ -28,11 +32,13 @@ class TrajectoryMessage:
 
 @dataclass(frozen=True)
 class StateMessage:
-    """Algorithm 1, USV ──► UAV: the USV's measured state x_b at ``step``."""
+    """Algorithm 1, USV ──► UAV: the USV's measured state x_b at ``step`` (and, with
+    ``landing.deck: predicted``, its forecast of the pad)."""
 
     sender: str
     step: int
     state: np.ndarray
+    deck: DeckForecast | None = None
 
 
 @dataclass(frozen=True)

@@ -24,6 +24,8 @@ from ..config import Config
 
 FORECAST_MAX_AGE_S = 1.0
 """A forecast older than this (its entry 0 this long ago) is not used to commit."""
+CONTACT_SPAN_S = 0.5
+"""The tilt window must hold this long (s) either side of the predicted contact."""
 SETTLED_M = 0.25
 """The UAV commits only within this of h_dec (it has reached the decision height)."""
 
@@ -52,14 +54,19 @@ class TouchdownTiming:
         self.config, self.landing = config, config.landing
         self.committed = False
         self.counters = TimingCounters()
+        self._usable_at: int | None = None
+        """The step of the last :meth:`update` if the forecast was usable then."""
 
     def theta(self, step: int, h: float, d_now: float, forecast, length: int) -> dict:
         """The deck θ fields over ``length`` entries from ``step``; ``forecast`` may be None."""
+        self.update(step, h, d_now, forecast)
+        return self.fields(step, forecast, length)
+
+    def update(self, step: int, h: float, d_now: float, forecast) -> None:
+        """This step's decision: commit, go around, or keep waiting (once per step)."""
         usable = self._usable(step, forecast)
-        pad, sigma = self._pad(step, forecast, length) if usable else (np.zeros((length, 2)),
-                                                                       np.zeros(length))
         over_pad = d_now < self.config.safety.d_l
-        self.counters.wait_steps += over_pad and not self.committed
+        self.counters.wait_steps += int(over_pad and not self.committed)
         window = usable and over_pad and self._window(step, h, forecast)
         if self.committed and not window and h > self.landing.abort_below_m:
             self.committed = False
@@ -67,6 +74,14 @@ class TouchdownTiming:
         elif not self.committed and window and h <= self.landing.decision_height_m + SETTLED_M:
             self.committed = True
             self.counters.commits += 1
+        self._usable_at = step if usable else None
+
+    def fields(self, start: int, forecast, length: int) -> dict:
+        """The θ fields over ``length`` entries from step ``start`` after :meth:`update`:
+        the pad where the forecast is usable (else a pad at rest), the floor of the decision."""
+        usable = forecast is not None and self._usable_at is not None
+        pad, sigma = self._pad(start, forecast, length) if usable else (np.zeros((length, 2)),
+                                                                        np.zeros(length))
         floor = 0.0 if self.committed else self.landing.decision_height_m
         return {"pad": pad, "pad_margin": self.landing.band_sigmas * sigma,
                 "floor": np.full(length, floor)}
@@ -80,25 +95,43 @@ class TouchdownTiming:
         """Indices of the forecast's entries for steps step … step + length − 1 (the last one
         repeated past its end)."""
         j = step - forecast.valid_from_step
-        return np.minimum(np.arange(j, j + length), len(forecast.height) - 1)
+        return np.clip(np.arange(j, j + length), 0, len(forecast.height) - 1)
 
     def _pad(self, step: int, forecast, length: int):
         k = self._entries(step, forecast, length)
         pad = np.column_stack([forecast.height[k], forecast.vertical_speed[k]])
         return pad, np.asarray(forecast.sigma_height)[k]
 
-    def _limits(self) -> tuple[float, float]:
-        late = self.counters.wait_steps * self.config.sample_time > self.landing.max_wait_s
+    def _limits(self, late: bool = False) -> tuple[float, float]:
+        """The window's limits: the ``late_*`` ones after ``max_wait_s`` and, as hysteresis,
+        for a UAV that has committed (it commits within the strict limits and goes around only
+        beyond the wide ones: a forecast revised by a fraction of its band does not turn every
+        descent into a go-around)."""
+        late = late or self.counters.wait_steps * self.config.sample_time > self.landing.max_wait_s
         if late:
             return self.landing.late_closing_speed_mps, self.landing.late_tilt_deg
         return self.landing.max_closing_speed_mps, self.landing.max_tilt_deg
 
     def _window(self, step: int, h: float, forecast) -> bool:
-        """The forecast at the predicted contact: closing speed and tilt within limits."""
-        ahead = int(round(contact_time(h, self.config) / self.config.sample_time))
-        k = self._entries(step + ahead, forecast, 1)[0]
+        """The forecast around the predicted contact: closing speed and tilt within limits.
+
+        Tilt: over ± ``CONTACT_SPAN_S`` around the contact time predicted from ``h`` (the
+        descent's duration is uncertain: the UAV's vertical lag, the forecast revised on the
+        way down), each entry with κ times its band. Closing speed: the vertical problems
+        replan every step on the newest forecast relative to the pad, so its error at contact
+        is the pad-speed error over one replanning, the band of the next step's entry — not
+        the band seconds ahead. And the UAV must be able to follow the deck down meanwhile:
+        the pad's predicted fall plus the closing speed within the UAV's own w_min."""
+        dt, v = self.config.sample_time, self.config.uav.vertical
+        t_c = contact_time(h, self.config)
+        first = int(np.floor(max(t_c - CONTACT_SPAN_S, 0.0) / dt))
+        last = int(np.ceil((t_c + CONTACT_SPAN_S) / dt))
+        span = self._entries(step + first, forecast, last - first + 1)
         kappa = self.landing.band_sigmas
-        closing = -self.config.uav.vertical.w_min_land + kappa * forecast.sigma_vertical_speed[k]
-        tilt = forecast.tilt_deg[k] + kappa * forecast.sigma_tilt_deg[k]
-        max_closing, max_tilt = self._limits()
-        return bool(closing <= max_closing and tilt <= max_tilt)
+        tilt = float(np.max(forecast.tilt_deg[span] + kappa * forecast.sigma_tilt_deg[span]))
+        fresh = self._entries(step + 1, forecast, 1)[0]
+        closing = -v.w_min_land + kappa * forecast.sigma_vertical_speed[fresh]
+        descent = self._entries(step, forecast, last + 1)
+        follows = float(np.min(forecast.vertical_speed[descent])) + v.w_min_land >= v.speed_bounds[0]
+        max_closing, max_tilt = self._limits(late=self.committed)
+        return bool(closing <= max_closing and tilt <= max_tilt and follows)

@@ -159,6 +159,10 @@ class DeckSensorParams(ConfigModel):
     latency_s: Annotated[float, Range(ge=0, le=10.0)] = 0.06
     """Age (s) of a sample when the USV gets it: RTK 50–100 ms (0.06 s is common); any value,
     not only whole sample periods."""
+    history_s: Annotated[float, Range(ge=0, le=600.0)] = 0.0
+    """How long (s) the sensor has been sampling when the run starts: samples from t = −history_s
+    on, all delivered at the first reading (a boat measures its deck before the UAV arrives;
+    0: it starts with the run, and the deck predictor warms up during the approach)."""
 
 
 class SensorParams(ConfigModel):

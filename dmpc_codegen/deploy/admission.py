@@ -131,6 +131,8 @@ class Decoder:
     session: int | None = None
     window: ReplayWindow = field(default_factory=ReplayWindow)
     counters: Counter = field(default_factory=Counter)
+    peer_version: int | None = None
+    """The wire version of the last frame refused for its version (None: none was)."""
 
     def lock(self, session: int) -> None:
         """From now on admit only frames of ``session``, with a fresh replay window."""
@@ -143,6 +145,7 @@ class Decoder:
             packet = self._admit(parse_frame(data, self.key), step)
         except DecodeError as exc:
             self.counters[exc.reason] += 1
+            self.peer_version = getattr(exc, "version", self.peer_version)
             raise
         except Exception as exc:  # no input may crash the agent: counted, then refused
             self.counters["malformed"] += 1

@@ -4,10 +4,11 @@ One frame is a 34-byte header, a payload, an optional authentication tag and a C
 
     offset size field
     0      2    magic b"DM"
-    2      1    version (3)
+    2      1    version (4)
     3      1    kind (Kind)
     4      1    sender (0 = uav, 1 = usv)
-    5      1    flags (bit 0: payload is float32 instead of float64; bit 1: HMAC tag present)
+    5      1    flags (bit 0: payload is float32 instead of float64; bit 1: HMAC tag present;
+                bit 2: a deck forecast follows the payload)
     6      4    session id, u32, chosen by the UAV in the handshake (0: none yet)
     10     4    sequence number, u32, per sender and process, starting at 0
     14     8    send time, f64 (Unix seconds, the sender's wall clock)
@@ -16,6 +17,9 @@ One frame is a 34-byte header, a payload, an optional authentication tag and a C
     30     2    horizon length N, u16 (a trajectory has N + 1 rows; 0 for state/input)
     32     2    state dimension, u16 (columns of the payload; byte count for control kinds)
     34     ...  payload: (N + 1)·dim (trajectory) or dim (state/input) reals, row-major
+    ...    ...  deck forecast (flag bit 2; a USV trajectory or state only): converged (u8),
+                dt (f64, s), entries M (u16), then M f64 each of ẑ_pad, ż̂_pad, tilt (deg),
+                σ_z, σ_ż, σ_tilt; entry 0 is the pad at the sent step
     ...    16   HMAC-SHA256 of everything before it, truncated (only with a shared key)
     -4     4    CRC-32 (zlib) of everything before it
 
@@ -28,7 +32,9 @@ code (u8), instance nonce (u32), start state (4 × f64); START = delay (f64, s),
 instance (u32), start state (4 × f64); BYE = reason code (u8). The start state is the
 sender's vehicle as it reads now — UAV x_h = [p_x, p_y, u, v], USV x_b = [p_x, p_y, v_x, v_y]
 (ENU, m and m/s) — what the peer assumes until the sender's first data frame (version 3
-added it; version 2 assumed ``initial.*`` of the config).
+added it; version 2 assumed ``initial.*`` of the config). Version 4 added the deck forecast
+(``landing.deck: predicted``); a frame of another version is refused as ``version``, naming
+both.
 
 This module only packs and parses frames (layout, magic, CRC, tag, version,
 kind, flags, payload length); what a receiver admits is :mod:`.admission`.
@@ -47,17 +53,28 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..agents.messages import InputMessage, StateMessage, TrajectoryMessage, message_step
+from ..estimation.deck import DeckForecast
 from ..config.fields import MAX_POSITION_M, MAX_SPEED_MS
 from ..roles import ROLES, Role
 
 MAGIC = b"DM"
-VERSION = 3
+VERSION = 4
 HEADER = struct.Struct("<2sBBBBIIdiiHH")
 CRC = struct.Struct("<I")
 TAG_BYTES = 16
 OVERHEAD = HEADER.size + CRC.size
 FLAG_FLOAT32 = 0x01
 FLAG_HMAC = 0x02
+FLAG_DECK = 0x04
+FLAGS = FLAG_FLOAT32 | FLAG_HMAC | FLAG_DECK
+DECK_HEAD = struct.Struct("<BdH")
+"""converged, dt, entries M of a deck forecast block."""
+DECK_ARRAYS = ("height", "vertical_speed", "tilt_deg", "sigma_height", "sigma_vertical_speed",
+               "sigma_tilt_deg")
+"""The DeckForecast fields of the block, in order (M float64 each)."""
+DECK_LIMITS = {"height": 100.0, "vertical_speed": 50.0, "tilt_deg": 90.0, "sigma_height": 100.0,
+               "sigma_vertical_speed": 50.0, "sigma_tilt_deg": 90.0}
+"""|value| bounds of a received forecast (m, m/s, deg): beyond them it is no deck's motion."""
 CONFIG_DIGEST_BYTES = 8
 MIN_KEY_BYTES = 16
 START_STATE_DIM = 4
@@ -92,6 +109,20 @@ class DecodeError(Exception):
     def __init__(self, reason: str, detail: str, frame: Frame | None = None):
         super().__init__(f"{reason}: {detail}")
         self.reason, self.frame = reason, frame
+
+
+class VersionError(DecodeError):
+    """A frame of another wire version (``version``: the peer's)."""
+
+    def __init__(self, version: int):
+        super().__init__("version", version_message(version))
+        self.version = version
+
+
+def version_message(version: int) -> str:
+    """The one line that names both versions of a refused peer."""
+    return (f"the peer speaks wire version {version}, this agent version {VERSION} "
+            f"(version 4 carries the USV's deck forecast); run the same release on both")
 
 
 # --------------------------------------------------------------------------------------
@@ -177,9 +208,9 @@ class Encoder:
         self.seq = 0
 
     def _frame(self, kind: Kind, iteration: int, sent_step: int, horizon: int, dim: int,
-               payload: bytes, send_time: float | None) -> bytes:
+               payload: bytes, send_time: float | None, flags: int = 0) -> bytes:
         seq, self.seq = self.seq, self.seq + 1
-        body = HEADER.pack(MAGIC, VERSION, int(kind), self.sender.spec.wire_id, self.flags,
+        body = HEADER.pack(MAGIC, VERSION, int(kind), self.sender.spec.wire_id, self.flags | flags,
                            self.session, seq & 0xFFFFFFFF,
                            time.time() if send_time is None else send_time,
                            iteration, sent_step, horizon, dim) + payload
@@ -195,13 +226,16 @@ class Encoder:
             x = np.ascontiguousarray(message.trajectory, dtype=self.dtype)
             if x.ndim != 2 or x.shape[0] < 1:
                 raise ValueError(f"a trajectory must be 2-D with rows, got shape {x.shape}")
+            deck, flags = _deck_block(message.deck, sent)
             return self._frame(Kind.TRAJECTORY, message.start_step, sent, x.shape[0] - 1,
-                               x.shape[1], x.tobytes(), send_time)
+                               x.shape[1], x.tobytes() + deck, send_time, flags)
         if isinstance(message, (StateMessage, InputMessage)):
             kind = Kind.STATE if isinstance(message, StateMessage) else Kind.INPUT
             v = np.ascontiguousarray(message.state if kind == Kind.STATE else message.input,
                                      dtype=self.dtype).ravel()
-            return self._frame(kind, message.step, sent, 0, v.size, v.tobytes(), send_time)
+            deck, flags = _deck_block(getattr(message, "deck", None), sent)
+            return self._frame(kind, message.step, sent, 0, v.size, v.tobytes() + deck,
+                               send_time, flags)
         raise TypeError(f"cannot encode {type(message).__name__}")
 
     def control(self, record, step: int = 0) -> bytes:
@@ -220,6 +254,21 @@ class Encoder:
         return self._frame(kind, step, step, 0, len(payload), payload, None)
 
 
+def _deck_block(forecast: DeckForecast | None, sent_step: int) -> tuple[bytes, int]:
+    """(bytes, flag) of a message's deck forecast; (b"", 0) without one. Entry 0 is the pad
+    at the sent step (what the receiver takes as ``valid_from_step``)."""
+    if forecast is None:
+        return b"", 0
+    if forecast.valid_from_step != sent_step:
+        raise ValueError(f"a deck forecast from step {forecast.valid_from_step} on a message "
+                         f"sent at step {sent_step}")
+    if len(forecast.height) > 0xFFFF:
+        raise ValueError(f"a deck forecast of {len(forecast.height)} entries (at most 65535)")
+    arrays = np.concatenate([np.asarray(getattr(forecast, n), dtype="<f8") for n in DECK_ARRAYS])
+    head = DECK_HEAD.pack(int(forecast.converged), float(forecast.dt), len(forecast.height))
+    return head + arrays.tobytes(), FLAG_DECK
+
+
 def _start_state(state) -> tuple[float, ...]:
     values = tuple(float(v) for v in np.ravel(state))
     if len(values) != START_STATE_DIM:
@@ -228,10 +277,13 @@ def _start_state(state) -> tuple[float, ...]:
 
 
 def message_size(kind: Kind, horizon: int, dim: int, float32: bool = False,
-                 authenticated: bool = False) -> int:
-    """Bytes on the wire of one data frame (before the transport's own framing)."""
+                 authenticated: bool = False, deck_entries: int = 0) -> int:
+    """Bytes on the wire of one data frame (before the transport's own framing), with a deck
+    forecast of ``deck_entries`` entries (0: none)."""
     rows = horizon + 1 if kind == Kind.TRAJECTORY else 1
-    return OVERHEAD + rows * dim * (4 if float32 else 8) + (TAG_BYTES if authenticated else 0)
+    deck = DECK_HEAD.size + 8 * len(DECK_ARRAYS) * deck_entries if deck_entries else 0
+    return (OVERHEAD + rows * dim * (4 if float32 else 8) + deck
+            + (TAG_BYTES if authenticated else 0))
 
 
 # --------------------------------------------------------------------------------------
@@ -251,8 +303,8 @@ def parse_frame(data: bytes, key: bytes | None = None) -> Frame:
     if (crc := CRC.unpack_from(data, len(data) - CRC.size)[0]) != zlib.crc32(data[:-CRC.size]):
         raise DecodeError("malformed", f"CRC mismatch ({crc:#010x})")
     if version != VERSION:
-        raise DecodeError("version", f"version {version}, expected {VERSION}")
-    if flags & ~(FLAG_FLOAT32 | FLAG_HMAC):
+        raise VersionError(version)
+    if flags & ~FLAGS:
         raise DecodeError("malformed", f"unknown flags {flags:#x}")
     end = len(data) - CRC.size
     if flags & FLAG_HMAC:
@@ -266,6 +318,8 @@ def parse_frame(data: bytes, key: bytes | None = None) -> Frame:
         raise DecodeError("sender", f"sender {sender}")
     if not np.isfinite(sent):
         raise DecodeError("non_finite", "send time is not finite")
+    if flags & FLAG_DECK and kind not in (Kind.TRAJECTORY, Kind.STATE):
+        raise DecodeError("malformed", f"a deck forecast on a {kind.name.lower()} frame")
     header = Header(kind, ROLES[sender], flags, session, seq, sent, iteration, sent_step,
                     horizon, dim)
     return Frame(header, data[HEADER.size:end], len(data))
@@ -289,19 +343,49 @@ def payload_values(frame: Frame) -> np.ndarray:
     h = frame.header
     dtype = np.dtype("<f4" if h.flags & FLAG_FLOAT32 else "<f8")
     rows = h.horizon + 1 if h.kind == Kind.TRAJECTORY else 1
-    if len(frame.payload) != rows * h.dim * dtype.itemsize:
+    size = rows * h.dim * dtype.itemsize
+    if len(frame.payload) != size and not (h.flags & FLAG_DECK and len(frame.payload) > size):
         raise DecodeError("wrong_size", f"payload of {len(frame.payload)} bytes, expected "
-                                        f"{rows * h.dim * dtype.itemsize}", frame)
-    return np.frombuffer(frame.payload, dtype).astype(float).reshape(rows, h.dim)
+                                        f"{size}", frame)
+    return np.frombuffer(frame.payload[:size], dtype).astype(float).reshape(rows, h.dim)
+
+
+def deck_forecast(frame: Frame) -> DeckForecast | None:
+    """The deck forecast after a data frame's payload (None without the flag), checked for
+    length, finiteness and range."""
+    h = frame.header
+    if not h.flags & FLAG_DECK:
+        return None
+    dtype_size = 4 if h.flags & FLAG_FLOAT32 else 8
+    block = frame.payload[(h.horizon + 1 if h.kind == Kind.TRAJECTORY else 1) * h.dim * dtype_size:]
+    if len(block) < DECK_HEAD.size:
+        raise DecodeError("wrong_size", f"deck forecast of {len(block)} bytes", frame)
+    converged, dt, entries = DECK_HEAD.unpack_from(block)
+    expected = DECK_HEAD.size + 8 * len(DECK_ARRAYS) * entries
+    if not entries or len(block) != expected or converged > 1:
+        raise DecodeError("wrong_size", f"deck forecast of {len(block)} bytes, {entries} "
+                                        f"entries (expected {expected} bytes, converged 0/1)", frame)
+    arrays = np.frombuffer(block[DECK_HEAD.size:], "<f8").astype(float).reshape(-1, entries)
+    if not (np.isfinite(arrays).all() and np.isfinite(dt)):
+        raise DecodeError("non_finite", "deck forecast values are not finite", frame)
+    for name, values in zip(DECK_ARRAYS, arrays):
+        low = 0.0 if name.startswith("sigma") or name == "tilt_deg" else -DECK_LIMITS[name]
+        if values.min() < low or values.max() > DECK_LIMITS[name]:
+            raise DecodeError("out_of_range", f"deck forecast {name} outside [{low:g}, "
+                                              f"{DECK_LIMITS[name]:g}]", frame)
+    if not 0 < dt <= 10.0:
+        raise DecodeError("out_of_range", f"deck forecast dt {dt} s outside (0, 10]", frame)
+    return DeckForecast(*arrays, dt=dt, converged=bool(converged), valid_from_step=h.sent_step)
 
 
 def data_message(frame: Frame, values: np.ndarray):
-    """The agents' message object of a data frame."""
+    """The agents' message object of a data frame (with its deck forecast, if it has one)."""
     h = frame.header
     if h.kind == Kind.TRAJECTORY:
-        return TrajectoryMessage(h.sender, h.iteration, values, sent_step=h.sent_step)
+        return TrajectoryMessage(h.sender, h.iteration, values, sent_step=h.sent_step,
+                                 deck=deck_forecast(frame))
     if h.kind == Kind.STATE:
-        return StateMessage(h.sender, h.iteration, values.ravel())
+        return StateMessage(h.sender, h.iteration, values.ravel(), deck_forecast(frame))
     return InputMessage(h.sender, h.iteration, values.ravel())
 
 

@@ -34,7 +34,7 @@ from ..config.fields import MAX_POSITION_M, MAX_SPEED_MS
 from ..errors import DmpcError
 from ..roles import Role
 from .admission import Decoder, Packet
-from .codec import Bye, Encoder, Hello, Start
+from .codec import Bye, Encoder, Hello, Start, version_message
 
 
 class HandshakeError(DmpcError):
@@ -187,7 +187,7 @@ class Handshake:
             return (f"frames from the {self.peer} agent fail authentication ({counts['auth']}); "
                     "give both agents the same --key-file")
         if counts["version"]:
-            return f"the {self.peer} agent speaks another wire version; run the same release on both"
+            return f"the {self.peer} agent: {version_message(self.decoder.peer_version)}"
         refused = {r: counts[r] for r in ("non_finite", "out_of_range") if counts[r]}
         if refused:
             return (f"the {self.peer} agent's start state is refused ("

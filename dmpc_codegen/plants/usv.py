@@ -3,7 +3,8 @@
 Command [a_x, a_y]. The centre of motion x_b = [p_x, p_y, v_x, v_y] is what the USV's
 messages carry and what the MPC aims at; the deck (heave, roll, pitch and the pad at its lever
 arm, ``config.world.sea``) belongs to the world. The measurement is x_b through the boat's
-sensors (exact at the world's defaults).
+sensors (exact at the world's defaults), with ``landing.deck: predicted`` also the samples the
+USV's deck sensor (``world.sensors.deck``) delivered by the time of the reading.
 """
 
 from __future__ import annotations
@@ -11,6 +12,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..config import Config
+from ..measurement import USVMeasurement
+from ..world.deck_sensor import run_deck_sensor
 from ..world.vehicles import USVState, USVWorld
 
 
@@ -24,6 +27,10 @@ class USVPlant:
         x_b = state.x_b if state else config.initial.x_b()
         self.world = USVWorld(config, config.world, x_b, steps)
         self.model = self.world.model
+        # Only a USV that predicts its deck samples it (50 Hz of sea evaluations otherwise
+        # wasted); its noise has its own stream, so the other sensors are untouched.
+        self.deck_sensor = (run_deck_sensor(config, config.world)
+                            if config.landing.deck == "predicted" else None)
 
     @property
     def steps(self) -> int:
@@ -40,5 +47,7 @@ class USVPlant:
     def step(self, command: np.ndarray) -> None:
         self.world.step(command)
 
-    def measure(self) -> np.ndarray:
-        return self.world.estimate()
+    def measure(self) -> USVMeasurement:
+        deck = () if self.deck_sensor is None else tuple(
+            self.deck_sensor.read(self.steps * self.sample_time))
+        return USVMeasurement(self.world.estimate(), deck)

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import SafetyParams
+from ..measurement import usv_state
 from ..safety import min_height
 
 
@@ -63,10 +64,16 @@ WORLD = _columns(
     ("uav_est_err", "m", "‖measured − true‖ of the UAV's [p_x, p_y, h] as its agent got it"),
     ("usv_est_err", "m", "‖measured − true‖ of the USV's [p_x, p_y] as its agent got it"))
 """The world's quantities (see :mod:`dmpc_codegen.world`); calm and exact at its defaults."""
+DECK = _columns(
+    ("deck_floor", "m", "landing.deck: predicted: the UAV's floor above the predicted pad "
+     "(the decision height while it waits for a window, 0 after it commits)"),
+    ("deck_pad_z", "m", "landing.deck: predicted: the forecast pad height now, as the UAV "
+     "got it (0 without a usable forecast)"))
+"""The UAV's touchdown timing (:mod:`dmpc_codegen.agents.deck`); absent with ``fixed``."""
 MERGE = _columns(("usv_extrapolated", "", "1 where the merge propagated the USV model "
                   "(no USV log row for this step)"),)
 ROW_COLUMNS = (TIME + UAV_STATE + USV_STATE + SAFETY + STATUS + UAV_COMMAND + USV_COMMAND
-               + WORLD + MERGE)
+               + WORLD + DECK + MERGE)
 """Every column of timeseries.csv, in file order."""
 
 LOG_COLUMNS = _columns(
@@ -158,7 +165,7 @@ def estimation_error_fields(uav_true, uav_measured, usv_true, usv_measured) -> d
     """uav_est_err, usv_est_err: how far the agents' view is from the truth."""
     uav = np.append(uav_measured.x_h[:2] - uav_true.x_h[:2],
                     uav_measured.x_v[0] - uav_true.x_v[0])  # np.r_ costs ~10× more per step
-    usv = np.asarray(usv_measured)[:2] - usv_true.x_b[:2]
+    usv = usv_state(usv_measured)[:2] - usv_true.x_b[:2]
     return {"uav_est_err": float(np.linalg.norm(uav)), "usv_est_err": float(np.linalg.norm(usv))}
 
 

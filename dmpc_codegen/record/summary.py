@@ -77,6 +77,13 @@ class RunSummary(Mapping):
     """Pad height z_pad (m) at touchdown."""
     touchdown_outcome: str | None = None
     """landed, off_pad, hard_landing or tilted_deck; None without a touchdown."""
+    go_arounds: int | None = None
+    """``landing.deck: predicted``: descents the UAV broke off (the window closed after it
+    committed) and climbed back to the decision height; None with ``fixed``."""
+    deck_wait_s: float | None = None
+    """``predicted``: time (s) over the pad (d < d_l) waiting for a window."""
+    deck_commits: int | None = None
+    """``predicted``: final descents begun (commits)."""
     estimation_error_m: dict = field(default_factory=dict)
     """Per agent ({uav, usv}): mean, p95, max of ‖measured − true‖ position (m)."""
     world: dict = field(default_factory=dict)
@@ -141,6 +148,15 @@ def _margin_stats(rows: list[dict]) -> tuple[int, int, float | None]:
     return violations, int(nan.sum()), float(margins[~nan].min()) if (~nan).any() else None
 
 
+def _deck_summary(config: Config, uav: dict) -> dict:
+    """go_arounds, deck_wait_s, deck_commits from the UAV agent's timing counters (none with
+    ``landing.deck: fixed``)."""
+    if "go_arounds" not in uav:
+        return {}
+    return {"go_arounds": int(uav["go_arounds"]), "deck_commits": int(uav["deck_commits"]),
+            "deck_wait_s": float(uav["deck_wait_steps"] * config.sample_time)}
+
+
 def summarize(config: Config, algorithm: str, backend: str, rows: list[dict], counters: dict,
               wall_s: float | None) -> RunSummary:
     final = rows[-1]
@@ -177,4 +193,4 @@ def summarize(config: Config, algorithm: str, backend: str, rows: list[dict], co
         messages_lost=sum(_counter(link, "lost") for link in links),
         steps=len(rows) - 1, simulated_s=simulated_s, wall_s=wall_s,
         realtime_factor=float(simulated_s / wall_s) if wall_s else None, seed=config.seed,
-        **world)
+        **_deck_summary(config, uav), **world)

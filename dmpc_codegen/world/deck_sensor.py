@@ -1,7 +1,7 @@
 """The USV's sensor of its own deck: noisy, late samples of the pad's motion (RTK + IMU/AHRS).
 
-Sample j is taken at t_j = j / rate_hz on the sensor's own clock — pad height and vertical
-speed, roll and pitch from the sea model plus Gaussian noise of ``world.sensors.deck`` σ —
+Sample j is taken at t_j = j / rate_hz on the sensor's own clock, from t = −``history_s`` on —
+pad height and vertical speed, roll and pitch from the sea model plus Gaussian noise of ``world.sensors.deck`` σ —
 and delivered by :meth:`DeckSensor.read` at the first query time at or after t_j + latency_s.
 Neither the period nor the latency needs to be a whole number of control steps. The noise
 comes from its own stream (``sensors.deck``), drawn in sample order, so the samples are the
@@ -39,7 +39,7 @@ class DeckSensor:
         attitude = np.deg2rad(params.attitude_sigma_deg)
         self.sigma = np.array([params.heave_sigma_m, params.vertical_speed_sigma_mps,
                                attitude, attitude])
-        self._next = 0
+        self._next = -int(np.floor(params.history_s * params.rate_hz + ARRIVAL_TOLERANCE_S))
         """Index of the next sample to deliver."""
 
     def read(self, time: float) -> list[DeckMeasurement]:
