@@ -110,3 +110,15 @@ def test_the_stale_plan_guard_solves_with_the_agents_deck_fields():
     guarded, active = guard(10, measured, out, 0)
     assert active and not guarded.no_plan
     assert guarded.command[2] > 0  # climbs towards the safe height h_s
+
+
+@pytest.mark.slow
+def test_a_sea_state_3_landing_with_the_predicted_deck_is_soft_and_safe():
+    from dmpc_codegen.sim.simulator import simulate
+    config = load_config("configs/scenarios/sea_state_3.yaml").with_overrides(
+        {"horizon": 40, "landing.deck": "predicted", "world.sensors.deck.history_s": 30.0})
+    summary = simulate(config, "distributed").summary
+    assert summary["landed"] and summary["touchdown_outcome"] == "landed"
+    assert summary["touchdown_relative_speed_mps"] <= 0.5
+    assert summary["safety_violation_steps"] == 0
+    assert summary["deck_commits"] >= 1 and summary["go_arounds"] is not None

@@ -124,3 +124,20 @@ def test_a_deployed_pair_writes_the_rows_of_the_simulation(tmp_path, algorithm, 
     if dropout:  # the break was felt: the guard held the UAV up
         assert sim.counters["uav"]["guard_steps"] > 0
         assert sim.counters["uav_to_usv"]["lost"] > 0
+
+
+@pytest.mark.slow
+def test_a_deployed_pair_with_the_predicted_deck_flies_the_rows_of_the_simulation(tmp_path):
+    """The USV's forecast travels in the wire's float64 deck block: the deployed UAV times
+    its touchdown on the very forecast the simulated one got."""
+    config = load_config("configs/scenarios/sea_state_3.yaml").with_overrides(
+        {**SMALL, "landing.deck": "predicted", "world.sensors.deck.history_s": 30.0})
+    sim = simulate(config, "distributed")
+    logs = _deployed(config, "distributed", tmp_path)
+    rows = logs[Role.UAV][0]
+    last = len(sim.rows) - 1
+    assert any(r["deck_pad_z"] != 0.0 for r in sim.rows[:last])  # a usable forecast arrived
+    for k, expected in enumerate(sim.rows[:last]):
+        names = Role.UAV.spec.command_names + ("deck_floor", "deck_pad_z")
+        assert {n: rows[k][n] for n in names} == {n: expected[n] for n in names}, k
+    assert max(rows) == last  # the UAV stops where the simulation did
