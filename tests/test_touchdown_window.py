@@ -19,7 +19,7 @@ M = 200  # forecast entries
 def forecast(tilt=1.0, sigma_w=0.0, start=0, converged=True, tilt_from=None):
     tilt_deg = np.full(M, float(tilt))
     if tilt_from is not None:
-        tilt_deg[tilt_from:] = 9.0
+        tilt_deg[tilt_from:] = L.late_tilt_deg + 1.0  # steep beyond even the late limit
     return SimpleNamespace(height=np.zeros(M), vertical_speed=np.zeros(M), tilt_deg=tilt_deg,
                            sigma_height=np.full(M, 0.05), sigma_vertical_speed=np.full(M, sigma_w),
                            sigma_tilt_deg=np.zeros(M), dt=CONFIG.sample_time,
@@ -141,3 +141,24 @@ def test_the_uav_does_not_commit_to_a_deck_falling_faster_than_it_may_follow():
     timing = TouchdownTiming(CONFIG)
     timing.theta(0, L.decision_height_m, 0.2, falling, 41)
     assert not timing.committed
+
+
+def test_the_closing_band_does_not_flicker_with_the_forecasts_age_nor_abort_a_descent():
+    """The cascade's USV sends a forecast every c steps: the band that gates the commit is
+    the one c + 1 entries after the forecast's start, whatever its age, and a committed UAV
+    does not go around on it (it is the forecast's, not the deck's phase)."""
+    c = CONFIG.outer_period
+    growing = forecast()
+    growing.sigma_vertical_speed[:] = np.linspace(0.0, 0.5, M)
+    limit = L.max_closing_speed_mps + CONFIG.uav.vertical.w_min_land
+    growing.sigma_vertical_speed[c + 1] = 0.9 * limit / L.band_sigmas
+    decisions = []
+    for age in range(c):
+        timing = TouchdownTiming(CONFIG, period_steps=c)
+        timing.theta(age, L.decision_height_m, 0.2, growing, 41)
+        decisions.append(timing.committed)
+    assert decisions == [True] * c
+    wide = forecast()
+    wide.sigma_vertical_speed[:] = 10.0  # a band no commit passes
+    timing.theta(c + 1, 0.3, 0.2, wide.__class__(**{**vars(wide), "valid_from_step": c}), 41)
+    assert timing.committed and timing.counters.go_arounds == 0

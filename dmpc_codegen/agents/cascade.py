@@ -46,7 +46,9 @@ class CascadeUAV:
         self.ref_h: Plan | None = None
         self.ref_v: Plan | None = None
         self.disturbance = OwnDisturbance(config, ("h", "v"))
-        self.deck = ReceivedDeck(config)
+        # A commit reaches the inner loop with the outer reference that carries it: submitted
+        # at the next multiple of c, used c steps later. The USV's forecasts come every c steps.
+        self.deck = ReceivedDeck(config, 2 * self.c, self.c)
 
     def _solve_outer(self, start: int, x_h0, x_v0, x_b, x_h_ref=None, descend=True,
                      d_h=None, d_v=None, deck=None):

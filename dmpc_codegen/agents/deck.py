@@ -63,11 +63,11 @@ class OwnDeck:
 class ReceivedDeck:
     """The UAV's newest deck forecast and its touchdown timing (no-ops when off)."""
 
-    def __init__(self, config: Config):
+    def __init__(self, config: Config, lag_steps: int = 0, period_steps: int = 1):
         self.on = deck_predicted(config)
         self.config = config
         self.forecast: DeckForecast | None = None
-        self.timing = TouchdownTiming(config)
+        self.timing = TouchdownTiming(config, lag_steps, period_steps)
 
     def receive(self, inbox: list) -> None:
         """Keep the newest forecast of the messages in ``inbox``."""

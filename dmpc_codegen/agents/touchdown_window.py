@@ -50,8 +50,14 @@ class TimingCounters:
 class TouchdownTiming:
     """θ ``pad``, ``pad_margin`` and ``floor`` of the vertical problems, step by step."""
 
-    def __init__(self, config: Config):
+    def __init__(self, config: Config, lag_steps: int = 0, period_steps: int = 1):
         self.config, self.landing = config, config.landing
+        self.lag_steps, self.period_steps = lag_steps, period_steps
+        """``period_steps``: steps between the forecasts the UAV receives (the cascade's USV
+        sends every c steps)."""
+        """Steps from a commit until the UAV's descent can begin (the cascade: its outer
+        reference, planned with the old floor, is replaced only 2c steps later)."""
+        self.committed_at: int | None = None
         self.committed = False
         self.counters = TimingCounters()
         self._usable_at: int | None = None
@@ -69,10 +75,10 @@ class TouchdownTiming:
         self.counters.wait_steps += int(over_pad and not self.committed)
         window = usable and over_pad and self._window(step, h, forecast)
         if self.committed and not window and h > self.landing.abort_below_m:
-            self.committed = False
+            self.committed, self.committed_at = False, None
             self.counters.go_arounds += 1
         elif not self.committed and window and h <= self.landing.decision_height_m + SETTLED_M:
-            self.committed = True
+            self.committed, self.committed_at = True, step
             self.counters.commits += 1
         self._usable_at = step if usable else None
 
@@ -115,22 +121,30 @@ class TouchdownTiming:
     def _window(self, step: int, h: float, forecast) -> bool:
         """The forecast around the predicted contact: closing speed and tilt within limits.
 
-        Tilt: over ± ``CONTACT_SPAN_S`` around the contact time predicted from ``h`` (the
-        descent's duration is uncertain: the UAV's vertical lag, the forecast revised on the
-        way down), each entry with κ times its band. Closing speed: the vertical problems
-        replan every step on the newest forecast relative to the pad, so its error at contact
-        is the pad-speed error over one replanning, the band of the next step's entry — not
-        the band seconds ahead. And the UAV must be able to follow the deck down meanwhile:
+        Tilt: to commit, over ± ``CONTACT_SPAN_S`` around the contact time predicted from
+        ``h`` (the descent's duration is uncertain: the UAV's vertical lag, the forecast
+        revised on the way down), each entry with κ times its band; committed, at the
+        predicted contact only. Closing speed: the vertical problems
+        replan on every forecast relative to the pad, so its error at contact is the pad-speed
+        error until the next forecast: the band of the entry one forecast period and one step
+        after the forecast's start (whatever its age, or the check would flicker with it) —
+        not the band seconds ahead. It gates the commit only. And the UAV must be able to follow the deck down meanwhile:
         the pad's predicted fall plus the closing speed within the UAV's own w_min."""
         dt, v = self.config.sample_time, self.config.uav.vertical
-        t_c = contact_time(h, self.config)
-        first = int(np.floor(max(t_c - CONTACT_SPAN_S, 0.0) / dt))
-        last = int(np.ceil((t_c + CONTACT_SPAN_S) / dt))
+        since = 0 if self.committed_at is None else step - self.committed_at
+        t_c = max(self.lag_steps - since, 0) * dt + contact_time(h, self.config)
+        # Committed, the UAV goes around only when the contact itself turns steep: a span
+        # seconds ahead, re-forecast every message, would close on every revision of its band.
+        span_s = 0.0 if self.committed else CONTACT_SPAN_S
+        first = int(np.floor(max(t_c - span_s, 0.0) / dt))
+        last = int(np.ceil((t_c + span_s) / dt))
         span = self._entries(step + first, forecast, last - first + 1)
         kappa = self.landing.band_sigmas
         tilt = float(np.max(forecast.tilt_deg[span] + kappa * forecast.sigma_tilt_deg[span]))
-        fresh = self._entries(step + 1, forecast, 1)[0]
+        fresh = min(self.period_steps + 1, len(forecast.height) - 1)
         closing = -v.w_min_land + kappa * forecast.sigma_vertical_speed[fresh]
+        if self.committed:
+            closing = 0.0  # the band is the forecast's, not the deck's phase: no reason to abort
         descent = self._entries(step, forecast, last + 1)
         follows = float(np.min(forecast.vertical_speed[descent])) + v.w_min_land >= v.speed_bounds[0]
         max_closing, max_tilt = self._limits(late=self.committed)

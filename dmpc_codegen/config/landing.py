@@ -55,14 +55,14 @@ class LandingParams(ConfigModel):
     USV predicts its pad's height, vertical speed and tilt and sends the forecast."""
     deck_predictor: DeckPredictorParams = DeckPredictorParams()
     """Settings of the USV's deck-motion predictor (used with ``deck: predicted``)."""
-    decision_height_m: Annotated[float, Range(gt=0, le=10.0)] = 0.4
+    decision_height_m: Annotated[float, Range(gt=0, le=10.0)] = 0.5
     """``predicted``: the height above the predicted pad (m) the UAV holds, tracking the
     deck's heave, until the forecast shows a touchdown window; it climbs back to it after a
     go-around, and never goes below it without a fresh, converged forecast."""
-    max_closing_speed_mps: Annotated[float, Range(gt=0, le=5.0)] = 0.35
+    max_closing_speed_mps: Annotated[float, Range(gt=0, le=5.0)] = 0.5
     """A window: the predicted closing speed at contact (the UAV's descent plus the pad's
     rise, its 1-σ band added) at most this (m/s)."""
-    max_tilt_deg: Annotated[float, Range(gt=0, le=45.0)] = 6.0
+    max_tilt_deg: Annotated[float, Range(gt=0, le=45.0)] = 7.0
     """A window: the predicted pad tilt at contact (plus its band) at most this (deg)."""
     band_sigmas: Annotated[float, Range(ge=0, le=10.0)] = 1.0
     """κ: the forecast's 1-σ bands count κ times — in the window test and as the margin the
@@ -70,12 +70,12 @@ class LandingParams(ConfigModel):
     abort_below_m: Annotated[float, Range(ge=0, le=10.0)] = 0.1
     """Below this height above the pad a closing window no longer triggers a go-around
     (there is no time to climb away): the descent completes."""
-    max_wait_s: Annotated[float, Range(gt=0, le=600.0)] = 15.0
+    max_wait_s: Annotated[float, Range(gt=0, le=600.0)] = 8.0
     """After this long waiting at the decision height, the window limits widen to
     ``late_closing_speed_mps`` / ``late_tilt_deg`` (waiting is bounded)."""
-    late_closing_speed_mps: Annotated[float, Range(gt=0, le=5.0)] = 0.5
+    late_closing_speed_mps: Annotated[float, Range(gt=0, le=5.0)] = 0.7
     """The closing-speed limit of a window after ``max_wait_s``."""
-    late_tilt_deg: Annotated[float, Range(gt=0, le=45.0)] = 8.0
+    late_tilt_deg: Annotated[float, Range(gt=0, le=45.0)] = 9.0
     """The tilt limit of a window after ``max_wait_s``."""
 
     @model_validator(mode="after")
