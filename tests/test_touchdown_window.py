@@ -162,3 +162,16 @@ def test_the_closing_band_does_not_flicker_with_the_forecasts_age_nor_abort_a_de
     wide.sigma_vertical_speed[:] = 10.0  # a band no commit passes
     timing.theta(c + 1, 0.3, 0.2, wide.__class__(**{**vars(wide), "valid_from_step": c}), 41)
     assert timing.committed and timing.counters.go_arounds == 0
+
+
+def test_a_waiting_uav_drifting_out_of_the_landing_disc_keeps_the_safety_height_of_its_distance():
+    from dmpc_codegen.agents.touchdown_window import DRIFT_ALLOWANCE_M
+    from dmpc_codegen.safety import planned_min_height
+    timing = TouchdownTiming(CONFIG)
+    steep = forecast(tilt=L.late_tilt_deg + 1.0)  # no window: it waits
+    assert timing.theta(0, L.decision_height_m, 0.2, steep, 41)["floor"][0] == L.decision_height_m
+    d = CONFIG.safety.d_l + 0.1  # a gust carried it out of the disc
+    floor = timing.theta(1, L.decision_height_m, d, steep.__class__(**{**vars(steep), "valid_from_step": 1}), 41)["floor"]
+    expected = planned_min_height(d + DRIFT_ALLOWANCE_M, CONFIG.safety)
+    assert expected > L.decision_height_m
+    np.testing.assert_allclose(floor, expected)

@@ -21,11 +21,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import Config
+from ..safety import planned_min_height
 
 FORECAST_MAX_AGE_S = 1.0
 """A forecast older than this (its entry 0 this long ago) is not used to commit."""
 CONTACT_SPAN_S = 0.5
 """The tilt window must hold this long (s) either side of the predicted contact."""
+DRIFT_ALLOWANCE_M = 0.25
+"""A waiting UAV keeps h_min of its current distance plus this above the pad: the planned
+distances assume it stays over the pad, and a gust can carry it out of the landing disc
+(measured: 1.1 → 1.5 m in 3 s at a ~10 m/s gusting wind, holding 0.5 m: 62 violation
+steps)."""
 SETTLED_M = 0.25
 """The UAV commits only within this of h_dec (it has reached the decision height)."""
 
@@ -61,6 +67,7 @@ class TouchdownTiming:
         self.committed = False
         self.counters = TimingCounters()
         self._usable_at: int | None = None
+        self._floor = self.landing.decision_height_m
         """The step of the last :meth:`update` if the forecast was usable then."""
 
     def theta(self, step: int, h: float, d_now: float, forecast, length: int) -> dict:
@@ -81,6 +88,16 @@ class TouchdownTiming:
             self.committed, self.committed_at = True, step
             self.counters.commits += 1
         self._usable_at = step if usable else None
+        self._floor = 0.0 if self.committed else self._waiting_floor(d_now)
+
+    def _waiting_floor(self, d_now: float) -> float:
+        """The decision height, and once the UAV has waited over the pad, at least h_min of
+        its current distance plus the drift allowance."""
+        floor = self.landing.decision_height_m
+        if self.counters.wait_steps:
+            drifted = planned_min_height(d_now + DRIFT_ALLOWANCE_M, self.config.safety)
+            floor = max(floor, float(drifted))
+        return floor
 
     def fields(self, start: int, forecast, length: int) -> dict:
         """The θ fields over ``length`` entries from step ``start`` after :meth:`update`:
@@ -88,9 +105,8 @@ class TouchdownTiming:
         usable = forecast is not None and self._usable_at is not None
         pad, sigma = self._pad(start, forecast, length) if usable else (np.zeros((length, 2)),
                                                                         np.zeros(length))
-        floor = 0.0 if self.committed else self.landing.decision_height_m
         return {"pad": pad, "pad_margin": self.landing.band_sigmas * sigma,
-                "floor": np.full(length, floor)}
+                "floor": np.full(length, self._floor)}
 
     def _usable(self, step: int, forecast) -> bool:
         if forecast is None or not forecast.converged:
