@@ -3,17 +3,17 @@
 Per step k, at wall time t0 + k·T_s: drain and decode what arrived, run the agent's turn
 (:mod:`dmpc_codegen.turn`, the simulator's own: read the vehicle, stop rule, agent step, guard,
 hold or apply, plan), send its outbox, and log. The runner adds only the clock, the
-transport, the handshake and the log.
-A step whose work ends later than T_s after its start time is an overrun (counted, logged);
+transport, the handshake and the log. A step whose work ends later than T_s after its start time is an overrun (counted, logged);
 ticks that have already passed are skipped (the vehicle holds its command through them), so
 the iteration index always means the same instant on both agents.
 
 Start: :mod:`.handshake` (nothing heard within the start timeout is an error). Stop
 (:class:`~dmpc_codegen.plants.StopReason`): the UAV stops when the turn's stop rule says it
 has landed (or at duration_s) and says BYE; the USV stops on BYE, at duration_s, or when the
-UAV has been silent for the silence timeout; either stops at the step after a hold. Log: :mod:`.log` (each
-step's row, and the agent's own plan whenever its step emitted one). ``observer``: called
-with (row, plan or None) after each logged row (``agent --foxglove``; it must not block).
+UAV has been silent for the silence timeout; either stops at the step after a hold. Log:
+:mod:`.log` (each step's row, and the agent's own plan whenever its step emitted one).
+``observer``: called with (row, plan or None) after each logged row (``agent --foxglove``;
+it must not block).
 
 Start states: each agent assumes the other where the other's vehicle said it was in the
 handshake (:mod:`.handshake`), logged as ``peer_start_state`` in the header.

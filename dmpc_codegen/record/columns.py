@@ -41,6 +41,8 @@ SAFETY = _columns(("d", "m", "horizontal distance between the vehicles"),
                   ("margin", "m", "h − h_min(d); negative inside the danger region"))
 STATUS = _columns(("link_down", "", "1 inside a configured dropout window"),
                   ("guard", "", "1 when the stale-plan guard replaced the UAV command"),
+                  ("no_plan", "", "1 when an agent had no plan left: its command was not "
+                   "applied, the vehicle held (the command columns show the hold)"),
                   ("uav_ms", "ms", "UAV agent iteration time"),
                   ("usv_ms", "ms", "USV agent iteration time"))
 UAV_COMMAND = _columns(("a_x", "m/s²", "UAV commanded acceleration a*_x"),

@@ -157,7 +157,8 @@ def simulate(config: Config, algorithm: str | None = None, backend: str = "pytho
                 progress(k + 1, steps)
             k += 1
             readings = loop.read(k)
-            if k >= steps or loop.stop_reason(readings) or (stop and stop(rows[-1])):
+            # As before the turns: ``stop`` sees every row but the touchdown's (or hold's).
+            if loop.stop_reason(readings) or (stop and stop(rows[-1])) or k >= steps:
                 break
         final = loop.row(k)
     finally:
