@@ -43,6 +43,7 @@ from .agents.messages import message_step
 from .config import Config
 from .plans import PlanRecorder, own_plan
 from .plants.base import hold_acceleration
+from .record.columns import disturbance_fields
 from .plants.vehicle import StopReason, Vehicle
 from .roles import Role
 
@@ -139,6 +140,7 @@ class AgentTurn:
             self.vehicle.apply(k, out.command)
         self.agent.applied(result.command)  # what the vehicle flies: the disturbance estimate's input
         result.fields = self.role.command_fields(result.command, out.attitude)
+        result.fields.update(disturbance_fields(out.info))
         if self.guard is not None:
             result.fields["guard"] = int(guarded)
         if result.held:

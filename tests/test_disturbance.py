@@ -173,3 +173,21 @@ def test_uav_holds_at_h_s_while_the_estimated_wind_exceeds_the_limit(wind, lands
     if not lands:  # it held up high once the estimate had converged (well within 3 s)
         late = [r["uav_h"] for r in result.rows if r["t"] > 3.0]
         assert min(late) >= config.safety.h_s - 0.3
+
+
+def test_the_estimated_disturbance_is_in_the_rows_and_the_summary_only_when_on():
+    from dmpc_codegen.sim.simulator import simulate
+
+    config = load_config("configs/scenarios/nominal.yaml").with_overrides({
+        "horizon": 40, "duration_s": 15.0, "world.wind.mean_mps": [4.0, -3.0],
+        "usv.desired_velocity": None})
+    off = simulate(config, "distributed")
+    assert "uav_dist_x" not in off.rows[0] and "disturbance_estimate" not in off.summary.to_dict()
+    on = simulate(config.with_overrides({"estimation.disturbance": "on"}), "distributed")
+    # The linear world's wind acts through the model's own drag: d = k_d·w exactly.
+    expected = np.asarray(config.uav.drag) * [4.0, -3.0]
+    last = on.rows[-2]
+    np.testing.assert_allclose([last["uav_dist_x"], last["uav_dist_y"]], expected, atol=0.02)
+    estimate = on.summary.to_dict()["disturbance_estimate"]
+    np.testing.assert_allclose(estimate["uav"]["final"][:2], expected, atol=0.02)
+    np.testing.assert_allclose(estimate["usv"]["final"], [0.0, 0.0], atol=1e-6)

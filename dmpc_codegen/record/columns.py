@@ -63,10 +63,17 @@ WORLD = _columns(
     ("uav_est_err", "m", "‖measured − true‖ of the UAV's [p_x, p_y, h] as its agent got it"),
     ("usv_est_err", "m", "‖measured − true‖ of the USV's [p_x, p_y] as its agent got it"))
 """The world's quantities (see :mod:`dmpc_codegen.world`); calm and exact at its defaults."""
+DISTURBANCE = _columns(
+    ("uav_dist_x", "m/s²", "UAV agent's estimated acceleration disturbance, x (wind)"),
+    ("uav_dist_y", "m/s²", "UAV agent's estimated acceleration disturbance, y"),
+    ("uav_dist_z", "m/s²", "UAV agent's estimated disturbance of its vertical loop"),
+    ("usv_dist_x", "m/s²", "USV agent's estimated acceleration disturbance, x (current, drift)"),
+    ("usv_dist_y", "m/s²", "USV agent's estimated acceleration disturbance, y"))
+"""The agents' offset-free estimates (``estimation.disturbance: on``; absent otherwise)."""
 MERGE = _columns(("usv_extrapolated", "", "1 where the merge propagated the USV model "
                   "(no USV log row for this step)"),)
 ROW_COLUMNS = (TIME + UAV_STATE + USV_STATE + SAFETY + STATUS + UAV_COMMAND + USV_COMMAND
-               + WORLD + MERGE)
+               + WORLD + DISTURBANCE + MERGE)
 """Every column of timeseries.csv, in file order."""
 
 LOG_COLUMNS = _columns(
@@ -123,6 +130,18 @@ def usv_command_fields(command) -> dict:
 def usv_command_of(row: dict) -> np.ndarray:
     """The USV command of a row; zero where none was applied (a state-only row)."""
     return np.array([row.get(name, 0.0) for name in USV_COMMAND_NAMES], dtype=float)
+
+
+_DISTURBANCE_INFO = {"disturbance_h": ("uav_dist_x", "uav_dist_y"),
+                     "disturbance_v": ("uav_dist_z",),
+                     "disturbance_b": ("usv_dist_x", "usv_dist_y")}
+
+
+def disturbance_fields(info: dict) -> dict:
+    """An agent step's disturbance estimates (``StepOutput.info``) ──► the DISTURBANCE columns
+    (none when the agent keeps no estimate)."""
+    return {name: float(value) for key, names in _DISTURBANCE_INFO.items() if key in info
+            for name, value in zip(names, info[key])}
 
 
 def uav_world_fields(uav) -> dict:

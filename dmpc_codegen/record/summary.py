@@ -83,12 +83,16 @@ class RunSummary(Mapping):
     """The world's settings (config ``world:``)."""
     deployment: dict | None = None
     """Merged agent logs only: stop reasons, per-agent counters, link statistics."""
+    disturbance_estimate: dict | None = None
+    """``estimation.disturbance: on`` only: per agent ({uav, usv}) the estimated acceleration
+    disturbance (m/s²) at the end of the run (``final``) and its mean over the run."""
 
     def to_dict(self) -> dict:
-        """The summary.json object (``deployment`` only when present)."""
+        """The summary.json object (``deployment``, ``disturbance_estimate`` only when present)."""
         data = dataclasses.asdict(self)
-        if data["deployment"] is None:
-            del data["deployment"]
+        for key in _OPTIONAL:
+            if data[key] is None:
+                del data[key]
         return data
 
     def __getitem__(self, key: str):
@@ -104,7 +108,7 @@ class RunSummary(Mapping):
 
     def _keys(self) -> tuple[str, ...]:
         return tuple(f.name for f in dataclasses.fields(self)
-                     if not (f.name == "deployment" and self.deployment is None))
+                     if not (f.name in _OPTIONAL and getattr(self, f.name) is None))
 
     @classmethod
     def from_dict(cls, data, source: str = "summary.json") -> RunSummary:
@@ -127,6 +131,22 @@ class RunSummary(Mapping):
             if not isinstance(data[name], bool):
                 raise SummaryError(f"{source}: {name}: expected true or false")
         return cls(**data)
+
+
+_OPTIONAL = ("deployment", "disturbance_estimate")
+"""Summary keys written only when the run has them."""
+
+
+def disturbance_summary(rows: list[dict]) -> dict | None:
+    """Per agent: the last and the mean estimated disturbance over the rows that carry it."""
+    groups = {"uav": ("uav_dist_x", "uav_dist_y", "uav_dist_z"),
+              "usv": ("usv_dist_x", "usv_dist_y")}
+    summary = {}
+    for role, names in groups.items():
+        values = np.array([[r[n] for n in names] for r in rows if names[0] in r], dtype=float)
+        if values.size:
+            summary[role] = {"final": values[-1].tolist(), "mean": values.mean(axis=0).tolist()}
+    return summary or None
 
 
 def _counter(counters: dict, key: str) -> int:
@@ -177,4 +197,4 @@ def summarize(config: Config, algorithm: str, backend: str, rows: list[dict], co
         messages_lost=sum(_counter(link, "lost") for link in links),
         steps=len(rows) - 1, simulated_s=simulated_s, wall_s=wall_s,
         realtime_factor=float(simulated_s / wall_s) if wall_s else None, seed=config.seed,
-        **world)
+        disturbance_estimate=disturbance_summary(rows), **world)
