@@ -238,3 +238,33 @@ def test_landing_deck_defaults_to_fixed_and_bad_keys_name_themselves():
         config_from_dict({"landing": {"deck_predictor": {"window_s": 30.0, "warmup_s": 40.0}}})
     with pytest.raises(ConfigError, match="world.sensors.deck.latency_s"):
         config_from_dict({"world": {"sensors": {"deck": {"latency_s": -0.1}}}})
+
+
+def test_bench_naive_error_of_a_tone_is_the_formula():
+    from dmpc_codegen.bench.deck_prediction import LEADS_S, squared_errors
+
+    config = _config(SMALL, deck={"rate_hz": 20.0, "latency_s": 0.0, "heave_sigma_m": 0.0,
+                                  "vertical_speed_sigma_mps": 0.0, "attitude_sigma_deg": 0.0})
+    source = MultiSine([1.0], [0.4], [0.0])
+    sensor = DeckSensor(config.world.sensors.deck, source, np.random.default_rng(0))
+    _, naive, count = squared_errors(config, sensor, source, 130.0, 30.0, 0.5)
+    lead = np.asarray(LEADS_S)
+    # Holding a tone A cos(ωt + φ) for τ: E[(x(t+τ) − x(t))²] = A² (1 − cos ωτ).
+    assert np.sqrt(naive[0] / count) == pytest.approx(0.4 * np.sqrt(1 - np.cos(lead)), rel=0.03)
+    assert np.sqrt(naive[1] / count) == pytest.approx(0.4 * np.sqrt(1 - np.cos(lead)), rel=0.03)
+
+
+def test_cli_bench_deck_prediction_prints_the_table_and_the_targets():
+    from click.testing import CliRunner
+
+    from dmpc_codegen.cli import main
+
+    result = CliRunner().invoke(main, ["bench", "deck-prediction", "--sea-states", "3",
+                                       "--seeds", "1", "--duration", "50", "--start", "30"])
+    assert result.exit_code == 0, result.output
+    rows = [line for line in result.output.splitlines() if line.startswith("| 3 |")]
+    assert [row.split("|")[4].strip() for row in rows] == [
+        "height (m)", "vertical_speed (m/s)", "tilt_deg (deg)"]
+    assert "better than naive at every horizon" in result.output
+    bad = CliRunner().invoke(main, ["bench", "deck-prediction", "--sea-states", "7"])
+    assert bad.exit_code == 2 and "unknown sea states [7]" in bad.output

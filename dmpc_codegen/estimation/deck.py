@@ -196,8 +196,10 @@ class DeckPredictor:
         min_width = MIN_WIDTH_RESOLUTIONS * 2 * np.pi / max(times[-1] - times[0], self.period)
         for bank, cols in zip(self.banks, self._columns):
             x = values[:, cols[0]]
+            rate = values[:, cols[1]] if len(cols) > 1 else None
             lines = identify_lines(x, self.sensor.rate_hz, self.params.oscillators,
-                                   self._noise[cols[0]] ** 2, min_width)
+                                   self._noise[cols[0]] ** 2, min_width, rate,
+                                   self._noise[cols[-1]] ** 2)
             bank.configure(Lines(lines.omega, lines.power, lines.width * scale), float(x.mean()))
         self._stack.assemble()
         for k in range(1, len(times)):
