@@ -19,8 +19,8 @@ failure mode); the periodogram deconvolved by spectral CLEAN then quantized 0.23
 alone 0.236. Deconvolution fits this window's realization of an unresolvable spectrum; the
 window-smoothed periodogram is the better estimate of the spectrum the next seconds share. The
 price is paid on pure tones: a tone's Hann lobe (±2 resolutions) spreads over several lines, so
-a known multi-sine is predicted 2 s ahead to ≈ 0.08 m where CLEAN gets 0.01 m
-(tests/test_deck_prediction.py states the bound).
+a known three-tone deck is predicted 2 s ahead to ≈ 0.08 m, where CLEAN's sharp lines got
+≈ 0.01–0.02 m in a 30 s-window trial (tests/test_deck_prediction.py states the bound).
 
 Method: Hann window, zero-padded to 4× the window, one-sided PSD in units²·s/rad with the
 known white measurement-noise floor subtracted (for the pad height, above σ_ż/σ_z rad/s the
