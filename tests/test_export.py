@@ -404,3 +404,20 @@ def test_algorithm_1_exchanges_no_plans_and_records_none(tmp_path):
     out = write_run(tmp_path / "run", result.config, result.rows, result.summary, plots=False,
                     plans=result.plans)
     assert not (out / "plans.npz").exists() and load_run(out).plans is None
+
+
+def test_the_disturbance_estimates_get_a_channel_when_estimated(tmp_path):
+    config = load_config(ROOT / "configs/scenarios/nominal.yaml").with_overrides({
+        "horizon": 20, "duration_s": 3.0, "estimation.disturbance": "on",
+        "world.wind.mean_mps": [4.0, 0.0]})
+    result = simulate(config, "distributed")
+    run = tmp_path / "run"
+    write_run(run, result.config, result.rows, result.summary, plots=False)
+    out = tmp_path / "run.mcap"
+    export_mcap(load_run(run), out)
+    summary, _, raw = read_mcap(out)
+    assert "/disturbance" in {c.topic for c in summary.channels.values()}
+    estimates = [json.loads(data) for topic, _, data in raw if topic == "/disturbance"]
+    assert len(estimates) == len(result.rows) - 1
+    assert estimates[-1]["uav_x"] == pytest.approx(result.rows[-2]["uav_dist_x"])
+    assert set(estimates[-1]) == {"uav_x", "uav_y", "uav_z", "usv_x", "usv_y"}

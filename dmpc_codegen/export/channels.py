@@ -18,6 +18,7 @@ topic              schema                     messages
 /usv/command       dmpc.USVCommand            steps
 /timing            dmpc.Timing                steps
 /status            dmpc.Status                steps + 1 (guard: steps, when configured)
+/disturbance       dmpc.Disturbance           steps (only with estimation.disturbance: on)
 /deploy/uav, /usv  dmpc.DeployStep            one per logged step of that agent
 =================  =========================  ==========================================
 
@@ -47,6 +48,10 @@ NUMERIC = {
     "/status": ("dmpc.Status", {"link_down": "link_down", "guard": "guard"}),
 }
 """topic: (schema name, {message field: time-series column})."""
+DISTURBANCE = {"/disturbance": ("dmpc.Disturbance", {
+    "uav_x": "uav_dist_x", "uav_y": "uav_dist_y", "uav_z": "uav_dist_z",
+    "usv_x": "usv_dist_x", "usv_y": "usv_dist_y"})}
+"""The agents' disturbance estimates: a channel only with ``estimation.disturbance: on``."""
 DEPLOY_FIELDS = ("latency_ms", "plan_age", "late_ms", "overrun", "rx", "rejected", "tx",
                  "dropped")
 """Fields of /deploy/<role>: the deployed agent's own log row of a step."""
@@ -86,9 +91,10 @@ class RunChannels:
         self.scene = SceneUpdateChannel("/scene", context=context)
         self.plans = ({role: SceneUpdateChannel(f"/plan/{role}", context=context)
                        for role in ("uav", "usv")} if plans else {})
+        numeric = NUMERIC | (DISTURBANCE if config.estimation.disturbance == "on" else {})
         self.numeric = {topic: (Channel(topic, schema=_schema(name, mapping),
                                         message_encoding="json", context=context), mapping)
-                        for topic, (name, mapping) in NUMERIC.items()}
+                        for topic, (name, mapping) in numeric.items()}
         schema = _schema("dmpc.DeployStep", DEPLOY_FIELDS)
         self.deploy = ({role: Channel(f"/deploy/{role}", schema=schema, message_encoding="json",
                                       context=context) for role in ("uav", "usv")}
@@ -133,7 +139,8 @@ class RunChannels:
             self.deploy[role].log(message, log_time=self.ns(int(log_row["step"])))
 
 
-def topics(plans: bool = True, deploy: bool = False) -> list[str]:
+def topics(plans: bool = True, deploy: bool = False, disturbance: bool = False) -> list[str]:
     """Every topic :class:`RunChannels` publishes with these options."""
     names = ["/tf", "/scene"] + (["/plan/uav", "/plan/usv"] if plans else []) + list(NUMERIC)
+    names += list(DISTURBANCE) if disturbance else []
     return names + (["/deploy/uav", "/deploy/usv"] if deploy else [])
