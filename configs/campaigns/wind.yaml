@@ -12,7 +12,7 @@ algorithms: [distributed, cascade]
 runs: 300                # draws; each flown by every algorithm with each compared value
 seed: 2027
 compare:
-  estimation.disturbance: ["off", "on"]   # quoted: YAML reads bare off/on as booleans
+  estimation.disturbance: ["off", "on"]
 vary:
   world.wind.mean_mps: {polar: {speed: [0.0, 12.0], direction_deg: [0.0, 360.0]}}
   world.wind.turbulence: {choice: [none, light, moderate]}
