@@ -39,8 +39,8 @@ def test_bench_replay_prints_a_row_per_variant_and_refuses_a_bad_key(tiny):
     args = ["bench", "replay", "--config", tiny, "--seeds", "1", "--algorithm", "distributed"]
     result = CliRunner().invoke(main, args + ["--variant", "default:", "--variant", "rho 1:rho=1.0"])
     assert result.exit_code == 0, result.output
-    rows = [line.split(" | ")[0] for line in result.stdout.splitlines() if line.startswith("| ")]
-    assert rows[1:] == ["| default", "| rho 1"]
+    rows = [line.split(" | ")[:2] for line in result.stdout.splitlines() if line.startswith("| ")]
+    assert rows[1:] == [["| tiny", "default"], ["| tiny", "rho 1"]]
     assert "| 1.00 / 1.00 |" in result.stdout.splitlines()[2]
     bad = CliRunner().invoke(main, args + ["--variant", "x:rho=-1"])
     assert bad.exit_code == 2 and "solver.problems.vertical.rho" in bad.output

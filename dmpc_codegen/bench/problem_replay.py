@@ -37,7 +37,7 @@ VERTICAL_VARIANTS = (
 """The levers of issue 21 on problem (2), what ``bench replay`` runs without ``--variant``."""
 PRECISE = SolverParams(eps_abs=1e-9, eps_rel=1e-9)
 STATS = ("mean", "p99", "max")
-COLUMNS = ("variant", "solves", "failed", "iterations mean / p99 / max",
+COLUMNS = ("scenario", "variant", "solves", "failed", "iterations mean / p99 / max",
            "time mean / p99 / max (ms)", "× default time mean / p99", "|u0 − u0*| p99 / max")
 
 
@@ -128,13 +128,14 @@ def replay(sequence: Sequence, problem: str, variants: list[tuple[str, dict]]) -
 
 def replay_rows(scenarios: Iterable[str], algorithm: str | None, problem: str, seeds: int,
                 variants: list[tuple[str, dict]], progress: Callable = lambda: None) -> list[dict]:
-    """One row per variant, pooled over every scenario and seed."""
+    """One row per scenario and variant, pooled over the scenario's seeds."""
     scenarios = list(scenarios)
     for _, entry in variants:  # a bad entry is an error before any landing is flown
         load_config(scenarios[0]).with_overrides({f"solver.problems.{problem}": entry})
-    pooled = {label: {"iterations": [], "ms": [], "u0_error": [], "failed": 0}
-              for label, _ in variants}
+    rows = []
     for scenario in scenarios:
+        pooled = {label: {"iterations": [], "ms": [], "u0_error": [], "failed": 0}
+                  for label, _ in variants}
         for seed in range(seeds):
             runs = replay(record(scenario, algorithm, problem, seed), problem, variants)
             for label, run in runs.items():
@@ -142,12 +143,17 @@ def replay_rows(scenarios: Iterable[str], algorithm: str | None, problem: str, s
                     pooled[label][key] += run[key]
                 pooled[label]["failed"] += run["failed"]
             progress()
-    first = variants[0][0]
-    base = sample_stats(pooled[first]["ms"], STATS)
+        rows += _scenario_rows(Path(scenario).stem, pooled)
+    return rows
+
+
+def _scenario_rows(scenario: str, pooled: dict) -> list[dict]:
+    base = sample_stats(next(iter(pooled.values()))["ms"], STATS)
     rows = []
     for label, run in pooled.items():
         ms = sample_stats(run["ms"], STATS)
-        rows.append({"variant": label, "solves": len(run["ms"]), "failed": run["failed"],
+        rows.append({"scenario": scenario, "variant": label, "solves": len(run["ms"]),
+                     "failed": run["failed"],
                      "iterations": sample_stats(run["iterations"], STATS), "ms": ms,
                      "ratio": (ms["mean"] / base["mean"], ms["p99"] / base["p99"]),
                      "u0_error": sample_stats(run["u0_error"], ("p99", "max"))})
@@ -158,7 +164,7 @@ def format_markdown(rows: list[dict]) -> str:
     lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
     for r in rows:
         it, ms, err = r["iterations"], r["ms"], r["u0_error"]
-        cells = [r["variant"], str(r["solves"]), str(r["failed"]),
+        cells = [r["scenario"], r["variant"], str(r["solves"]), str(r["failed"]),
                  f"{it['mean']:.1f} / {it['p99']:.0f} / {it['max']:.0f}",
                  " / ".join(f"{ms[k]:.2f}" for k in STATS),
                  f"{r['ratio'][0]:.2f} / {r['ratio'][1]:.2f}",
