@@ -129,6 +129,8 @@ class ProblemSolverParams(ConfigModel):
     """Relative tolerance."""
     max_iter: MaxIter | None = None
     """Maximum number of ADMM iterations."""
+    polish: bool | None = None
+    """Run OSQP's solution polishing."""
     relax_initial_rows: bool | None = None
     """Give the stage-0 rows on the state alone (soft speed, safety, touchdown) bounds that
     never bind: exact for the plan (x_0 is fixed), and no slack forced by a measured x_0
