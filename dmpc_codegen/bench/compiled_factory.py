@@ -14,6 +14,7 @@ from ..config import Config
 
 def generating_factory(config: Config, solver_dir=None):
     # The compiled backend needs the codegen stack (templates, CMake): loaded when used.
+    from ..backends import solver_factory
     from ..backends.compiled import CompiledSolver
     from ..codegen.pipeline import generate_solver
     from ..problems import build_problem
@@ -21,6 +22,9 @@ def generating_factory(config: Config, solver_dir=None):
     out_dir = Path(solver_dir or "generated")
 
     def make(name: str, horizon: int):
+        chosen = config.solver.backend_for(name)
+        if chosen not in (None, "compiled"):  # solver.problems.<name>.backend: not generated
+            return solver_factory(chosen, config)(name, horizon)
         qp = build_problem(name, config, horizon)
         settings = config.solver.for_problem(name)
         generate_solver(qp, settings, out_dir)
