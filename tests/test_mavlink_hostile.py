@@ -21,9 +21,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 from pymavlink import mavutil
+from pymavlink.dialects.v20.all import MAVError as MAVError2
 
 from dmpc_codegen.config import load_config
-from dmpc_codegen.mavlink.link import MavlinkError, MavlinkLink, mavlink, read_signing_key
+from dmpc_codegen.mavlink.link import (MavlinkError, MavlinkLink, mavlink, open_connection,
+                                      read_signing_key)
 from dmpc_codegen.mavlink.plausibility import (JUMP_SLACK_M, ContinuityGate, Reject,
                                                plausible_range_m)
 from dmpc_codegen.mavlink.vehicle import MavlinkOptions, MavlinkVehicle
@@ -294,6 +296,40 @@ def process_wide_mavlink_version():
     finally:
         if not before and os.environ.pop("MAVLINK20", None) is not None:
             mavutil.set_dialect(mavutil.current_dialect)
+
+
+def signed_packets(port: int, key: bytes, count: int, timestamp: int | None = None) -> list:
+    """``count`` signed HEARTBEATs of system 1 component 1 on signing link 0."""
+    sender = open_connection(f"udpout:127.0.0.1:{port}", key, source_system=1,
+                             source_component=1)
+    sender.mav.signing.link_id = 0
+    if timestamp is not None:
+        sender.mav.signing.timestamp = timestamp
+    packets = [bytearray(sender.mav.heartbeat_encode(
+        mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_PX4, 0, 0, 0).pack(sender.mav))
+        for _ in range(count)]
+    sender.close()
+    return packets
+
+
+def test_a_forged_signature_cannot_make_the_autopilots_genuine_messages_look_replayed():
+    """One packet in the autopilot's name, signed with another key and stamped far in the
+    future, used to set pymavlink's replay window for that stream: every genuine message
+    after it was refused as old and the link fell into the stale-position hold."""
+    port = free_port()
+    receiver = open_connection(f"udpin:127.0.0.1:{port}", KEY)
+    first, second = signed_packets(port, KEY, 2)
+    forged, = signed_packets(port, hashlib.sha256(b"not the passphrase at all").digest(), 1,
+                             timestamp=2**48 - 10)
+    assert receiver.mav.decode(first).get_srcSystem() == 1
+    with pytest.raises(MAVError2, match="Invalid signature"):
+        receiver.mav.decode(forged)
+    assert receiver.mav.decode(second).get_srcSystem() == 1
+    # Replays stay refused: a stream's timestamps must increase.
+    for replayed in (first, second):
+        with pytest.raises(MAVError2, match="Invalid signature"):
+            receiver.mav.decode(replayed)
+    receiver.close()
 
 
 def test_a_signing_passphrase_file_is_checked_naming_the_option(tmp_path):

@@ -87,7 +87,30 @@ def open_connection(connection: str, key: bytes | None = None, **kwargs):
         master.mav.robust_parsing = master.robust_parsing
         master.WIRE_PROTOCOL_VERSION = "2.0"
         master.setup_signing(key, sign_outgoing=True, allow_unsigned_callback=None)
+        master.mav.check_signature = _verify_before_advancing(master.mav)
     return master
+
+
+def _verify_before_advancing(mav):
+    """pymavlink's ``check_signature`` with the replay window advanced only by a valid
+    signature: pymavlink (2.4.50) stores a message's timestamp for its (link id, system,
+    component) before checking the signature, so one forged packet with a future timestamp in
+    the autopilot's name made every genuine message after it "old" (a one-packet denial of
+    service); the replay rule (a stream's timestamps only increase) is unchanged."""
+    check, streams = mav.check_signature, mav.signing.stream_timestamps
+
+    def verified(msgbuf, src_system, src_component):
+        key = (msgbuf[-13], src_system, src_component)
+        before = streams.get(key)
+        if check(msgbuf, src_system, src_component):
+            return True
+        if before is None:
+            streams.pop(key, None)
+        else:
+            streams[key] = before
+        return False
+
+    return verified
 
 
 # Hold / land / offboard per autopilot, as DO_SET_MODE (base mode flag, custom mode numbers).
