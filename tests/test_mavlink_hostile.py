@@ -100,6 +100,17 @@ def test_a_lying_autopilot_clock_cannot_stretch_the_allowed_jump():
     assert gate.check([7.5 + 60.0], boot_ms=1_000_010, now=10.04) == Reject.JUMP
 
 
+def test_an_autopilot_clock_that_steps_back_grants_no_time_for_a_jump():
+    """time_boot_ms 1 ms earlier than the previous fix's (a reordered or lying message) wrapped
+    to 49 days, capped at the receipt gap + max_gap_s: a 40 m jump was allowed."""
+    gate = ContinuityGate(1, max_gap_s=0.5)
+    assert gate.check([7.0], boot_ms=1000, now=10.0) is None
+    assert gate.check([7.0 - 40.0], boot_ms=999, now=10.02) == Reject.JUMP
+    # No time passed on its clock: only the slack is allowed.
+    assert gate.check([7.0 - JUMP_SLACK_M - 1e-6], boot_ms=999, now=10.04) == Reject.JUMP
+    assert gate.check([7.0 - JUMP_SLACK_M + 1e-6], boot_ms=999, now=10.06) is None
+
+
 @pytest.mark.parametrize("values, reason", [
     ([math.nan, 0.0, -7.0, 0.0, 0.0, 0.0], Reject.NON_FINITE),
     ([0.0, 0.0, -7.0, 0.0, 0.0, math.inf], Reject.NON_FINITE),

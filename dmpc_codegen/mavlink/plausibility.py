@@ -78,10 +78,12 @@ class ContinuityGate:
         return None
 
     def _elapsed(self, boot_ms: int, now: float) -> float:
-        """Seconds since the previous sample (time_boot_ms wraps)."""
+        """Seconds since the previous sample (time_boot_ms wraps; a clock that went back —
+        a difference beyond half its range — counts as no time, not as 49 days)."""
         if self.previous_boot_ms is None:
             return 0.0
-        boot_s = ((int(boot_ms) - self.previous_boot_ms) % 2**32) / 1000.0
+        ticks = (int(boot_ms) - self.previous_boot_ms) % 2**32
+        boot_s = ticks / 1000.0 if ticks < 2**31 else 0.0
         return min(boot_s, now - self.previous_time + self.max_gap_s)
 
 
