@@ -179,6 +179,33 @@ def test_a_rangefinder_reading_the_pad_in_one_jump_or_outside_its_range_is_not_a
         vehicle.link.close()
 
 
+@pytest.mark.realtime
+def test_a_rangefinder_that_wakes_up_reading_the_pad_at_7_m_is_not_a_touchdown():
+    """Its first reading was taken whatever the height so far: 3 cm at 7 m read as landed and
+    the stop commanded LAND in the air."""
+    port = free_port()
+    with HostileAutopilot(port, "range_appears_at_pad", hostile_after_s=0.0) as autopilot:
+        vehicle = started(port)
+        states = fly(vehicle, lambda v: v.counters()["setpoints"] > 60)
+        assert min(s.x_v[0] for s in states) > 6.9 and not vehicle.touched_down()
+        assert vehicle.counters()["rejected"]["DISTANCE_SENSOR: jump"] > 20
+        vehicle.close("landed")
+        assert wait_for(lambda: holds_sent(autopilot))
+        assert not autopilot.received(mavlink.MAV_CMD_NAV_LAND)
+
+
+@pytest.mark.realtime
+def test_a_rangefinder_that_wakes_up_agreeing_with_the_altitude_becomes_the_height():
+    port = free_port()
+    with HostileAutopilot(port, "range_appears", hostile_after_s=0.0):
+        vehicle = started(port, deck_height_m=0.5)  # altitude − deck: 6.5 m; the range: 7 m
+        states = fly(vehicle, lambda v: v.counters()["setpoints"] > 60)
+        assert vehicle.telemetry.range_m == pytest.approx(7.0)
+        assert states[-1].x_v[0] == pytest.approx(7.0)
+        assert not vehicle.counters()["rejected"] and not vehicle.failed_safe
+        vehicle.link.close()
+
+
 def test_a_distance_sensor_reading_is_valid_only_within_its_own_limits():
     assert plausible_range_m(700, 10, 4000) == 7.0
     assert plausible_range_m(10, 10, 4000) == 0.1 and plausible_range_m(4000, 10, 4000) == 40.0

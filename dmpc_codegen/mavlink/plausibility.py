@@ -77,6 +77,12 @@ class ContinuityGate:
         self.last = sample
         return None
 
+    def anchor(self, values, boot_ms: int, now: float) -> None:
+        """Judge the next sample against ``values`` (another source's estimate of the same
+        quantity at ``boot_ms``, received at ``now``), as if it had been accepted."""
+        self.last = np.asarray(values, dtype=float)
+        self.previous_boot_ms, self.previous_time = int(boot_ms), now
+
     def _elapsed(self, boot_ms: int, now: float) -> float:
         """Seconds since the previous sample (time_boot_ms wraps; a clock that went back —
         a difference beyond half its range — counts as no time, not as 49 days)."""

@@ -55,6 +55,8 @@ class Telemetry:
     position: np.ndarray | None = None
     """NED position and velocity [x, y, z, vx, vy, vz] of the last LOCAL_POSITION_NED."""
     position_time: float | None = None
+    position_boot_ms: int = 0
+    """The autopilot's time_boot_ms of that fix."""
     range_m: float | None = None
     range_time: float | None = None
 
@@ -136,11 +138,19 @@ class MavlinkVehicle:
                     self._counts.reject(f"LOCAL_POSITION_NED: {why}", _fields(fix))
                     continue
                 self.telemetry.position, self.telemetry.position_time = np.array(fix), now
+                self.telemetry.position_boot_ms = msg.time_boot_ms
             elif kind == "DISTANCE_SENSOR" and msg.orientation == DOWNWARD:
                 self._range(msg, now)
 
     def _range(self, msg, now: float) -> None:
+        """A downward range becomes the height; a first reading, or the first after the range
+        went stale, must continue the height the bridge was using (altitude − deck height),
+        or a rangefinder that wakes up reading 3 cm at 7 m would be a touchdown."""
         reading = plausible_range_m(msg.current_distance, msg.min_distance, msg.max_distance)
+        t = self.telemetry
+        if not self._range_fresh() and t.position is not None:
+            self._range_gate.anchor([self._height(-float(t.position[2]))],
+                                    t.position_boot_ms, t.position_time)
         why = ("invalid" if reading is None
                else self._range_gate.check([reading], msg.time_boot_ms, now))
         if why is not None:
@@ -175,10 +185,13 @@ class MavlinkVehicle:
         self.apply(-1, np.zeros(3 if self.role == "uav" else 2))
 
     def _height(self, altitude: float) -> float:
-        t = self.telemetry
-        if t.range_time is not None and self.link.clock() - t.range_time <= self.options.stale_s:
-            return float(t.range_m)
+        if self._range_fresh():
+            return float(self.telemetry.range_m)
         return float(altitude - self.options.deck_height_m)
+
+    def _range_fresh(self) -> bool:
+        t = self.telemetry
+        return t.range_time is not None and self.link.clock() - t.range_time <= self.options.stale_s
 
     def _check_health(self) -> None:
         if self.failed_safe:

@@ -31,6 +31,8 @@ HOSTILITIES = {
     "unsigned": "unsigned LOCAL_POSITION_NED 20 m up from its own system id (signing on)",
     "range_to_pad": "the downward DISTANCE_SENSOR jumps from height_m to 3 cm in one reading",
     "range_invalid": "the DISTANCE_SENSOR reads 3 cm with min_distance 5 cm (MAVLink: invalid)",
+    "range_appears_at_pad": "a downward DISTANCE_SENSOR, silent till then, first reads 3 cm",
+    "range_appears": "a downward DISTANCE_SENSOR, silent till then, reads the true height",
 }
 RANGE_CM = (2, 4000)
 """The rangefinder's [min_distance, max_distance] (with ``rangefinder=True``)."""
@@ -118,12 +120,14 @@ class HostileAutopilot:
             fix = self._hostile_fix(fix, t_ms)
         if fix is not None:
             self.conn.mav.local_position_ned_send(t_ms, *fix)
-        if self.rangefinder:
+        appears = self.hostility in ("range_appears", "range_appears_at_pad")
+        if self.rangefinder or (appears and self.hostile(now)):
             self._range(now, t_ms, h)
 
     def _range(self, now: float, t_ms: int, h: float) -> None:
         low, high, reading = *RANGE_CM, int(h * 100)
-        if self.hostile(now) and self.hostility in ("range_to_pad", "range_invalid"):
+        if self.hostile(now) and self.hostility in ("range_to_pad", "range_invalid",
+                                                    "range_appears_at_pad"):
             reading, low = 3, (5 if self.hostility == "range_invalid" else low)
         self.conn.mav.distance_sensor_send(t_ms, low, high, reading, 0, 0,
                                            mavlink.MAV_SENSOR_ROTATION_PITCH_270, 0)
