@@ -21,9 +21,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 from pymavlink import mavutil
+from pymavlink.dialects.v20.all import MAVError as MAVError2
 
 from dmpc_codegen.config import load_config
-from dmpc_codegen.mavlink.link import MavlinkError, MavlinkLink, mavlink, read_signing_key
+from dmpc_codegen.mavlink.link import (MavlinkError, MavlinkLink, mavlink, open_connection,
+                                      read_signing_key)
 from dmpc_codegen.mavlink.plausibility import (JUMP_SLACK_M, ContinuityGate, Reject,
                                                plausible_range_m)
 from dmpc_codegen.mavlink.vehicle import MavlinkOptions, MavlinkVehicle
@@ -98,6 +100,17 @@ def test_a_lying_autopilot_clock_cannot_stretch_the_allowed_jump():
     assert gate.check([7.5 + 60.0], boot_ms=1_000_010, now=10.04) == Reject.JUMP
 
 
+def test_an_autopilot_clock_that_steps_back_grants_no_time_for_a_jump():
+    """time_boot_ms 1 ms earlier than the previous fix's (a reordered or lying message) wrapped
+    to 49 days, capped at the receipt gap + max_gap_s: a 40 m jump was allowed."""
+    gate = ContinuityGate(1, max_gap_s=0.5)
+    assert gate.check([7.0], boot_ms=1000, now=10.0) is None
+    assert gate.check([7.0 - 40.0], boot_ms=999, now=10.02) == Reject.JUMP
+    # No time passed on its clock: only the slack is allowed.
+    assert gate.check([7.0 - JUMP_SLACK_M - 1e-6], boot_ms=999, now=10.04) == Reject.JUMP
+    assert gate.check([7.0 - JUMP_SLACK_M + 1e-6], boot_ms=999, now=10.06) is None
+
+
 @pytest.mark.parametrize("values, reason", [
     ([math.nan, 0.0, -7.0, 0.0, 0.0, 0.0], Reject.NON_FINITE),
     ([0.0, 0.0, -7.0, 0.0, 0.0, math.inf], Reject.NON_FINITE),
@@ -163,6 +176,33 @@ def test_a_rangefinder_reading_the_pad_in_one_jump_or_outside_its_range_is_not_a
             f"DISTANCE_SENSOR: {reason}", 0) > 80)
         assert min(s.x_v[0] for s in states) > 6.0  # the range said 3 cm
         assert not vehicle.failed_safe and not vehicle.touched_down()
+        vehicle.link.close()
+
+
+@pytest.mark.realtime
+def test_a_rangefinder_that_wakes_up_reading_the_pad_at_7_m_is_not_a_touchdown():
+    """Its first reading was taken whatever the height so far: 3 cm at 7 m read as landed and
+    the stop commanded LAND in the air."""
+    port = free_port()
+    with HostileAutopilot(port, "range_appears_at_pad", hostile_after_s=0.0) as autopilot:
+        vehicle = started(port)
+        states = fly(vehicle, lambda v: v.counters()["setpoints"] > 60)
+        assert min(s.x_v[0] for s in states) > 6.9 and not vehicle.touched_down()
+        assert vehicle.counters()["rejected"]["DISTANCE_SENSOR: jump"] > 20
+        vehicle.close("landed")
+        assert wait_for(lambda: holds_sent(autopilot))
+        assert not autopilot.received(mavlink.MAV_CMD_NAV_LAND)
+
+
+@pytest.mark.realtime
+def test_a_rangefinder_that_wakes_up_agreeing_with_the_altitude_becomes_the_height():
+    port = free_port()
+    with HostileAutopilot(port, "range_appears", hostile_after_s=0.0):
+        vehicle = started(port, deck_height_m=0.5)  # altitude − deck: 6.5 m; the range: 7 m
+        states = fly(vehicle, lambda v: v.counters()["setpoints"] > 60)
+        assert vehicle.telemetry.range_m == pytest.approx(7.0)
+        assert states[-1].x_v[0] == pytest.approx(7.0)
+        assert not vehicle.counters()["rejected"] and not vehicle.failed_safe
         vehicle.link.close()
 
 
@@ -294,6 +334,40 @@ def process_wide_mavlink_version():
     finally:
         if not before and os.environ.pop("MAVLINK20", None) is not None:
             mavutil.set_dialect(mavutil.current_dialect)
+
+
+def signed_packets(port: int, key: bytes, count: int, timestamp: int | None = None) -> list:
+    """``count`` signed HEARTBEATs of system 1 component 1 on signing link 0."""
+    sender = open_connection(f"udpout:127.0.0.1:{port}", key, source_system=1,
+                             source_component=1)
+    sender.mav.signing.link_id = 0
+    if timestamp is not None:
+        sender.mav.signing.timestamp = timestamp
+    packets = [bytearray(sender.mav.heartbeat_encode(
+        mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_PX4, 0, 0, 0).pack(sender.mav))
+        for _ in range(count)]
+    sender.close()
+    return packets
+
+
+def test_a_forged_signature_cannot_make_the_autopilots_genuine_messages_look_replayed():
+    """One packet in the autopilot's name, signed with another key and stamped far in the
+    future, used to set pymavlink's replay window for that stream: every genuine message
+    after it was refused as old and the link fell into the stale-position hold."""
+    port = free_port()
+    receiver = open_connection(f"udpin:127.0.0.1:{port}", KEY)
+    first, second = signed_packets(port, KEY, 2)
+    forged, = signed_packets(port, hashlib.sha256(b"not the passphrase at all").digest(), 1,
+                             timestamp=2**48 - 10)
+    assert receiver.mav.decode(first).get_srcSystem() == 1
+    with pytest.raises(MAVError2, match="Invalid signature"):
+        receiver.mav.decode(forged)
+    assert receiver.mav.decode(second).get_srcSystem() == 1
+    # Replays stay refused: a stream's timestamps must increase.
+    for replayed in (first, second):
+        with pytest.raises(MAVError2, match="Invalid signature"):
+            receiver.mav.decode(replayed)
+    receiver.close()
 
 
 def test_a_signing_passphrase_file_is_checked_naming_the_option(tmp_path):

@@ -77,11 +77,19 @@ class ContinuityGate:
         self.last = sample
         return None
 
+    def anchor(self, values, boot_ms: int, now: float) -> None:
+        """Judge the next sample against ``values`` (another source's estimate of the same
+        quantity at ``boot_ms``, received at ``now``), as if it had been accepted."""
+        self.last = np.asarray(values, dtype=float)
+        self.previous_boot_ms, self.previous_time = int(boot_ms), now
+
     def _elapsed(self, boot_ms: int, now: float) -> float:
-        """Seconds since the previous sample (time_boot_ms wraps)."""
+        """Seconds since the previous sample (time_boot_ms wraps; a clock that went back —
+        a difference beyond half its range — counts as no time, not as 49 days)."""
         if self.previous_boot_ms is None:
             return 0.0
-        boot_s = ((int(boot_ms) - self.previous_boot_ms) % 2**32) / 1000.0
+        ticks = (int(boot_ms) - self.previous_boot_ms) % 2**32
+        boot_s = ticks / 1000.0 if ticks < 2**31 else 0.0
         return min(boot_s, now - self.previous_time + self.max_gap_s)
 
 
