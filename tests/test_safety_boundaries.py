@@ -13,12 +13,12 @@ import pytest
 from dmpc_codegen.agents import StepOutput, UAVMeasurement
 from dmpc_codegen.agents.guard import StaleGuard
 from dmpc_codegen.backends import solver_factory
-from dmpc_codegen.backends.warm_start import shift_iterate
+from dmpc_codegen.backends.warm_start import shift_iterate, shifting
 from dmpc_codegen.config import SafetyParams, config_from_dict
 from dmpc_codegen.config.world import TouchdownParams
 from dmpc_codegen.problems import build_problem
 from dmpc_codegen.record.summary import summarize
-from dmpc_codegen.safety import planned_min_height
+from dmpc_codegen.safety import landing_allowed, min_height, planned_min_height
 from dmpc_codegen.world.touchdown import Touchdown, classify
 
 CONFIG = config_from_dict({"horizon": 20, "outer_horizon": 20, "inner_horizon": 10})
@@ -62,6 +62,25 @@ def test_touchdown_exactly_at_a_limit_is_within_it(speed, tilt, outcome):
     assert classify(Touchdown(0.3, speed, tilt, 0.0), 1.0, LIMITS) == outcome
 
 
+def test_the_summary_takes_the_touchdown_from_the_final_row_and_the_view_error_from_the_steps():
+    rows = rows_ending({"d": 0.3, "uav_w": -0.6, "pad_tilt": 4.0, "pad_z": 0.25,
+                        "uav_est_err": 9.0, "usv_est_err": 9.0})  # no agent measured the final row
+    for row, uav, usv in zip(rows, (0.1, 0.3), (0.2, 0.6)):
+        row.update(uav_est_err=uav, usv_est_err=usv)
+    summary = summary_of(rows)
+    assert summary.touchdown_outcome == "hard_landing"  # descending at 0.6 m/s onto a still pad
+    assert (summary.touchdown_relative_speed_mps, summary.touchdown_pad_tilt_deg,
+            summary.touchdown_heave_m) == (0.6, 4.0, 0.25)
+    assert summary.estimation_error_m == {
+        role: {"mean": pytest.approx(np.mean(v)), "p95": pytest.approx(np.percentile(v, 95)),
+               "max": max(v)} for role, v in (("uav", [0.1, 0.3]), ("usv", [0.2, 0.6]))}
+    assert summary.world == CONFIG.world.model_dump(mode="json")
+    bare = summary_of(rows_ending({"d": 0.3}))  # rows without the deck's columns: a still pad
+    assert (bare.touchdown_pad_tilt_deg, bare.touchdown_heave_m) == (0.0, 0.0)
+    tilted = summary_of(rows_ending({"d": 0.3, "pad_tilt": 12.0}))
+    assert tilted.touchdown_outcome == "tilted_deck" and tilted.touchdown_pad_tilt_deg == 12.0
+
+
 # ── the safety region's tolerance ─────────────────────────────────────────────────────────
 
 def test_a_one_millimetre_violation_is_counted_and_solver_noise_is_not():
@@ -84,6 +103,13 @@ def test_the_guard_holds_off_until_the_usv_is_more_than_after_steps_silent():
 
 
 # ── the shifted warm start ────────────────────────────────────────────────────────────────
+
+@pytest.mark.parametrize("warm, shift", [(True, True), (True, False), (False, True), (False, False)])
+def test_the_warm_start_shifts_only_when_both_settings_are_on(warm, shift):
+    from dmpc_codegen.config import SolverParams
+
+    assert shifting(SolverParams(warm_start=warm, shift_warm_start=shift)) is (warm and shift)
+
 
 @pytest.mark.parametrize("n", [1, 2, 7])
 def test_the_shifted_dual_moves_each_constraint_rows_multiplier_n_stages_ahead(n):
@@ -124,3 +150,22 @@ def test_planned_floor_adds_the_backoff_from_the_landing_disc_edge_on(d):
     f = ca.Function("floor", [symbol], [planned_min_height(symbol, safety)])
     assert float(f(d)) == pytest.approx(expected, abs=1e-12)
     np.testing.assert_allclose(planned_min_height(np.array([d, d]), safety), [expected] * 2)
+
+
+def test_the_safety_ramp_is_scaled_by_the_ramp_width():
+    """d_s − d_l = 2 m (the other tests' 1 m cannot tell dividing by it from multiplying)."""
+    safety = SafetyParams(h_s=4.0, d_s=3.0, d_l=1.0)
+    assert float(min_height(2.0, safety)) == pytest.approx(2.0)
+    symbol = ca.SX.sym("d")
+    f = ca.Function("h_min", [symbol], [min_height(symbol, safety)])
+    assert float(f(2.5)) == pytest.approx(3.0)
+
+
+@pytest.mark.parametrize("d", [0.0, np.nextafter(2.0, 0.0), 2.0, 3.0])
+def test_landing_is_allowed_strictly_inside_d_s_numeric_and_casadi_alike(d):
+    safety = SafetyParams(h_s=4.0, d_s=2.0, d_l=1.0)
+    expected = 1.0 if d < 2.0 else 0.0
+    np.testing.assert_array_equal(landing_allowed(np.array([d]), safety), [expected])
+    symbol = ca.SX.sym("d")
+    f = ca.Function("b", [symbol], [landing_allowed(symbol, safety)])
+    assert float(f(d)) == expected
