@@ -202,7 +202,8 @@ def test_a_rangefinder_that_wakes_up_agreeing_with_the_altitude_becomes_the_heig
         states = fly(vehicle, lambda v: v.counters()["setpoints"] > 60)
         assert vehicle.telemetry.range_m == pytest.approx(7.0)
         assert states[-1].x_v[0] == pytest.approx(7.0)
-        assert not vehicle.counters()["rejected"] and not vehicle.failed_safe
+        assert not [k for k in vehicle.counters()["rejected"] if k.startswith("DISTANCE")]
+        assert not vehicle.failed_safe
         vehicle.link.close()
 
 
@@ -255,6 +256,34 @@ def test_an_explicit_autopilot_sysid_ignores_every_other_autopilot():
             link.wait_heartbeat(2.0)
         assert link.state.locked is None and link.state.rejected["stranger"] > 0
         link.close()
+
+
+def heartbeat_from(link: MavlinkLink, system: int, vehicle_type: int, autopilot: int):
+    """A HEARTBEAT of (system, component 1) as ``link`` would decode it off the wire."""
+    sender = mavlink.MAVLink(None, srcSystem=system, srcComponent=1)
+    packet = sender.heartbeat_encode(vehicle_type, autopilot, 0, 0, 0).pack(sender)
+    return link.master.mav.decode(bytearray(packet))
+
+
+@pytest.mark.parametrize("role, vehicle_type, autopilot", [
+    ("uav", mavlink.MAV_TYPE_SURFACE_BOAT, mavlink.MAV_AUTOPILOT_PX4),  # the USV's autopilot
+    ("usv", mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_PX4),  # the UAV's
+    ("uav", mavlink.MAV_TYPE_CAMERA, mavlink.MAV_AUTOPILOT_PX4),
+    ("uav", mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_GENERIC),  # neither PX4 nor AP
+])
+def test_the_link_locks_only_onto_an_autopilot_of_the_agents_vehicle_and_family(
+        role, vehicle_type, autopilot):
+    """Was: the first non-GCS heartbeat locked the link, so a UAV agent on a network that also
+    carries the boat's autopilot could take the boat as its vehicle, and a GENERIC autopilot
+    was driven with ArduPilot's mode numbers."""
+    link = MavlinkLink(f"udpin:127.0.0.1:{free_port()}")
+    MavlinkVehicle(role, CONFIG, link)
+    own = mavlink.MAV_TYPE_QUADROTOR if role == "uav" else mavlink.MAV_TYPE_SURFACE_BOAT
+    assert not link._note(heartbeat_from(link, 2, vehicle_type, autopilot), now=0.0)
+    assert link.state.locked is None and link.state.rejected["stranger"] == 1
+    assert link._note(heartbeat_from(link, 1, own, mavlink.MAV_AUTOPILOT_PX4), now=0.1)
+    assert link.state.locked == (1, 1) and link.is_px4
+    link.close()
 
 
 # ── the end of a flight ──────────────────────────────────────────────────────────────────

@@ -113,6 +113,18 @@ def _verify_before_advancing(mav):
     return verified
 
 
+FAMILIES = (mavlink.MAV_AUTOPILOT_PX4, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA)
+"""The autopilots the bridge speaks (their mode numbers below); others are never locked."""
+_TYPES = {"uav": ("QUADROTOR", "COAXIAL", "HELICOPTER", "HEXAROTOR", "OCTOROTOR", "TRICOPTER",
+                  "DODECAROTOR", "DECAROTOR", "GENERIC_MULTIROTOR", "VTOL_DUOROTOR",
+                  "VTOL_QUADROTOR", "VTOL_TILTROTOR"),
+          "usv": ("SURFACE_BOAT", "GROUND_ROVER")}
+VEHICLE_TYPES = {role: frozenset(getattr(mavlink, f"MAV_TYPE_{name}") for name in names)
+                 for role, names in _TYPES.items()}
+"""Agent role ──► HEARTBEAT.type of an autopilot it may take as its vehicle (a UAV agent
+must not lock onto the boat's autopilot on a shared network, nor onto a camera)."""
+
+
 # Hold / land / offboard per autopilot, as DO_SET_MODE (base mode flag, custom mode numbers).
 PX4_MAIN = {"POSCTL": 3, "AUTO": 4, "OFFBOARD": 6}
 PX4_SUB = {"LOITER": 3, "LAND": 6}
@@ -181,6 +193,8 @@ class MavlinkLink:
             raise MavlinkError(f"--vehicle mavlink:{connection}: cannot open ({exc})") from None
         self.connection, self.clock = connection, clock
         self.autopilot_sysid = autopilot_sysid
+        self.vehicle_types: frozenset[int] | None = None
+        """HEARTBEAT.type values it may lock onto (None: any vehicle but a GCS)."""
         self.state = LinkState()
         self._next_heartbeat = 0.0
 
@@ -233,8 +247,10 @@ class MavlinkLink:
         return True
 
     def _is_autopilot(self, msg) -> bool:
-        return (msg.get_srcComponent() != ONBOARD_COMPUTER and msg.type != mavlink.MAV_TYPE_GCS
-                and msg.autopilot != mavlink.MAV_AUTOPILOT_INVALID
+        vehicle = (msg.type != mavlink.MAV_TYPE_GCS if self.vehicle_types is None
+                   else msg.type in self.vehicle_types)
+        return (msg.get_srcComponent() != ONBOARD_COMPUTER and vehicle
+                and msg.autopilot in FAMILIES
                 and self.autopilot_sysid in (None, msg.get_srcSystem()))
 
     def _lock(self, msg) -> None:

@@ -27,7 +27,8 @@ from ..agents import UAVMeasurement
 from ..config import Config
 from ..models import usv as usv_model
 from .frames import swap_enu_ned
-from .link import ARDUCOPTER, ARDUROVER, MavlinkError, MavlinkLink, mavlink, px4_custom_mode
+from .link import (ARDUCOPTER, ARDUROVER, VEHICLE_TYPES, MavlinkError, MavlinkLink, mavlink,
+                   px4_custom_mode)
 from .plausibility import ContinuityGate, count_rejection, plausible_range_m
 from .setpoints import uav_setpoint, usv_setpoint
 
@@ -80,6 +81,7 @@ class MavlinkVehicle:
     def __init__(self, role: str, config: Config, link: MavlinkLink,
                  options: MavlinkOptions | None = None):
         self.role, self.config, self.link = role, config, link
+        link.vehicle_types = VEHICLE_TYPES[role]
         self.options = options or MavlinkOptions()
         self.telemetry = Telemetry()
         self._counts = BridgeCounters()
