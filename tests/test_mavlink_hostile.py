@@ -409,8 +409,22 @@ def test_a_signing_passphrase_file_is_checked_naming_the_option(tmp_path):
         with pytest.raises(MavlinkError, match=f"^--mavlink-key-file: {path} {message}"):
             read_signing_key(str(path), "--mavlink-key-file")
     good = tmp_path / "good"
-    good.write_text("  a passphrase of at least sixteen bytes\n")
-    assert read_signing_key(str(good), "--mavlink-key-file") == KEY
+    good.write_text("  3f9c2a7b1d4e8f6a0c5b\n")
+    assert read_signing_key(str(good), "--mavlink-key-file") == \
+        hashlib.sha256(b"3f9c2a7b1d4e8f6a0c5b").digest()
+
+
+@pytest.mark.parametrize("passphrase", [b"two words of sixteen bytes", b"\x00" * 17,
+                                        bytes(range(128, 160)), "pässphrase-über-16".encode()])
+def test_a_signing_passphrase_mavproxy_cannot_be_given_is_refused(tmp_path, passphrase):
+    """MAVProxy's `signing setup PASSPHRASE` hashes one ASCII word: a passphrase with a space,
+    NULs or other bytes was accepted and gave the agent a key no autopilot could be set up
+    with (the link then heard only "unsigned" messages)."""
+    path = tmp_path / "key"
+    path.write_bytes(passphrase)
+    with pytest.raises(MavlinkError, match=f"^--mavlink-key-file: {path} is not one word of "
+                                           "printable ASCII"):
+        read_signing_key(str(path), "--mavlink-key-file")
 
 
 # ── the deployed agents, end to end ──────────────────────────────────────────────────────

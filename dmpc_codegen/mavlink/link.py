@@ -71,6 +71,12 @@ def read_signing_key(path: str | None, option: str) -> bytes | None:
         raise MavlinkError(f"{option}: {path} holds {len(passphrase)} bytes; a signing "
                            f"passphrase needs at least {MIN_PASSPHRASE_BYTES} (e.g. "
                            f"`openssl rand -hex 32 > {path}`)")
+    # MAVProxy takes one word (``args[0]``) and encodes it as ASCII: anything else would give
+    # the autopilot another key, and the link would hear nothing but "unsigned" messages.
+    if not all(0x21 <= byte <= 0x7E for byte in passphrase):
+        raise MavlinkError(f"{option}: {path} is not one word of printable ASCII (what "
+                           f"MAVProxy's `signing setup PASSPHRASE` can be given; e.g. "
+                           f"`openssl rand -hex 32 > {path}`)")
     return hashlib.sha256(passphrase).digest()
 
 
