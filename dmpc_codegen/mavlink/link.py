@@ -71,6 +71,12 @@ def read_signing_key(path: str | None, option: str) -> bytes | None:
         raise MavlinkError(f"{option}: {path} holds {len(passphrase)} bytes; a signing "
                            f"passphrase needs at least {MIN_PASSPHRASE_BYTES} (e.g. "
                            f"`openssl rand -hex 32 > {path}`)")
+    # MAVProxy takes one word (``args[0]``) and encodes it as ASCII: anything else would give
+    # the autopilot another key, and the link would hear nothing but "unsigned" messages.
+    if not all(0x21 <= byte <= 0x7E for byte in passphrase):
+        raise MavlinkError(f"{option}: {path} is not one word of printable ASCII (what "
+                           f"MAVProxy's `signing setup PASSPHRASE` can be given; e.g. "
+                           f"`openssl rand -hex 32 > {path}`)")
     return hashlib.sha256(passphrase).digest()
 
 
@@ -111,6 +117,18 @@ def _verify_before_advancing(mav):
         return False
 
     return verified
+
+
+FAMILIES = (mavlink.MAV_AUTOPILOT_PX4, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA)
+"""The autopilots the bridge speaks (their mode numbers below); others are never locked."""
+_TYPES = {"uav": ("QUADROTOR", "COAXIAL", "HELICOPTER", "HEXAROTOR", "OCTOROTOR", "TRICOPTER",
+                  "DODECAROTOR", "DECAROTOR", "GENERIC_MULTIROTOR", "VTOL_DUOROTOR",
+                  "VTOL_QUADROTOR", "VTOL_TILTROTOR"),
+          "usv": ("SURFACE_BOAT", "GROUND_ROVER")}
+VEHICLE_TYPES = {role: frozenset(getattr(mavlink, f"MAV_TYPE_{name}") for name in names)
+                 for role, names in _TYPES.items()}
+"""Agent role ──► HEARTBEAT.type of an autopilot it may take as its vehicle (a UAV agent
+must not lock onto the boat's autopilot on a shared network, nor onto a camera)."""
 
 
 # Hold / land / offboard per autopilot, as DO_SET_MODE (base mode flag, custom mode numbers).
@@ -181,6 +199,8 @@ class MavlinkLink:
             raise MavlinkError(f"--vehicle mavlink:{connection}: cannot open ({exc})") from None
         self.connection, self.clock = connection, clock
         self.autopilot_sysid = autopilot_sysid
+        self.vehicle_types: frozenset[int] | None = None
+        """HEARTBEAT.type values it may lock onto (None: any vehicle but a GCS)."""
         self.state = LinkState()
         self._next_heartbeat = 0.0
 
@@ -233,8 +253,10 @@ class MavlinkLink:
         return True
 
     def _is_autopilot(self, msg) -> bool:
-        return (msg.get_srcComponent() != ONBOARD_COMPUTER and msg.type != mavlink.MAV_TYPE_GCS
-                and msg.autopilot != mavlink.MAV_AUTOPILOT_INVALID
+        vehicle = (msg.type != mavlink.MAV_TYPE_GCS if self.vehicle_types is None
+                   else msg.type in self.vehicle_types)
+        return (msg.get_srcComponent() != ONBOARD_COMPUTER and vehicle
+                and msg.autopilot in FAMILIES
                 and self.autopilot_sysid in (None, msg.get_srcSystem()))
 
     def _lock(self, msg) -> None:

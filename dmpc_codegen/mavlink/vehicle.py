@@ -30,7 +30,8 @@ from ..models import usv as usv_model
 from ..plants import StopReason
 from ..roles import Role
 from .frames import swap_enu_ned
-from .link import ARDUCOPTER, ARDUROVER, MavlinkError, MavlinkLink, mavlink, px4_custom_mode
+from .link import (ARDUCOPTER, ARDUROVER, VEHICLE_TYPES, MavlinkError, MavlinkLink, mavlink,
+                   px4_custom_mode)
 from .plausibility import ContinuityGate, count_rejection, plausible_range_m
 from .setpoints import uav_setpoint, usv_setpoint
 
@@ -89,6 +90,7 @@ class MavlinkVehicle:
                  options: MavlinkOptions | None = None):
         self.role, self.config, self.link = Role.parse(role), config, link
         self._guided, self._hold_mode = _ARDUPILOT_MODES[self.role]
+        link.vehicle_types = VEHICLE_TYPES[self.role]
         self.options = options or MavlinkOptions()
         self.telemetry = Telemetry()
         self._counts = BridgeCounters()
