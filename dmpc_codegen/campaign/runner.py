@@ -23,7 +23,7 @@ from .. import __version__
 from ..backends import backend as backend_named
 from ..config import Config, config_from_dict, load_config
 from ..errors import DmpcError
-from .draws import Progress, RunTask, Tasks, validate_draws
+from .draws import Progress, RunTask, Tasks, check_compared, validate_draws
 from .spec import CampaignSpec, SpecError, load_spec, parse_spec
 from .store import compact, read_runs, write_record
 from .solvers import (SOLVERS_DIR, SolverPlace, SolverSet, generate_sets, set_folders,
@@ -104,6 +104,7 @@ def _load(spec_path: str | Path, limit: int | None, progress: Progress
           ) -> tuple[CampaignSpec, Path, Config, Tasks]:
     spec, base_path = load_spec(spec_path)
     base = load_config(base_path)
+    check_compared(base, spec)
     tasks = Tasks(spec)[:limit]
     validate_draws(base, tasks, progress)
     return spec, base_path, base, tasks
@@ -142,7 +143,9 @@ def _record_campaign(out_dir: Path, spec: CampaignSpec, base: Config, resume: bo
             raise SpecError(f"{out_dir}: holds a campaign already; pass --resume to finish it "
                             "or choose another --out")
         flown = _read_meta(path)
-        if flown["spec"] != meta["spec"]:
+        # Compared as parsed: a folder recorded before a spec key existed (its record
+        # lacks the key's default) is still the same spec.
+        if _spec_of(flown, path) != spec:
             raise SpecError(f"{out_dir}: was started from a different spec; --resume needs the "
                             "same one")
         if flown.get("base_digest", base_digest(flown["base_config"])) != meta["base_digest"]:
@@ -155,6 +158,13 @@ def _record_campaign(out_dir: Path, spec: CampaignSpec, base: Config, resume: bo
     tmp = path.with_suffix(".tmp")
     tmp.write_text(json.dumps(meta, indent=1) + "\n")  # the spec's key order: the columns'
     os.replace(tmp, path)
+
+
+def _spec_of(meta: dict, path: Path) -> CampaignSpec:
+    try:
+        return parse_spec(meta["spec"], str(path))
+    except SpecError as exc:
+        raise SpecError(f"{path}: damaged ({exc})") from None
 
 
 def base_digest(base_config: dict) -> str:
@@ -181,8 +191,8 @@ def open_campaign(out_dir: str | Path) -> Campaign:
     if not path.is_file():
         raise SpecError(f"{out_dir}: not a campaign folder (no {CAMPAIGN})")
     meta = _read_meta(path)
+    spec = _spec_of(meta, path)
     try:
-        spec = parse_spec(meta["spec"], str(path))
         base = config_from_dict(meta["base_config"])
     except DmpcError as exc:
         raise SpecError(f"{path}: damaged ({exc})") from None
@@ -205,8 +215,10 @@ def _read_meta(path: Path) -> dict:
 def run(campaign: Campaign, executor: Executor | None, backend: str = "python",
         solver_dir: str | None = None,
         on_done: Callable[[dict], None] = lambda record: None, jobs: int = 1,
-        report: Callable[[str], None] = lambda line: None) -> Outcome:
-    """Run every unfinished task (``executor`` None: serially, in this process).
+        report: Callable[[str], None] = lambda line: None,
+        on_skipped: Callable[[int], None] = lambda count: None) -> Outcome:
+    """Run every unfinished task (``executor`` None: serially, in this process);
+    ``on_skipped`` is told how many are finished already (a resume's progress starts there).
 
     A generated backend (``compiled``) first gets each distinct solver set of the pending
     runs (runs with the same QPs share one) under ``solver_dir`` (default ``OUT/solvers``),
@@ -218,6 +230,7 @@ def run(campaign: Campaign, executor: Executor | None, backend: str = "python",
     tasks = campaign.tasks  # the finished ones are skipped without drawing them
     pending = [tasks[k] for k in range(len(tasks)) if tasks.run_id_at(k) not in done]
     outcome = Outcome(0, len(campaign.tasks) - len(pending), 0, 0, 0)
+    on_skipped(outcome.skipped)
     place = None
     if backend_named(backend).generated and pending:
         report(f"{backend} backend: fingerprinting the QPs of {len(pending)} runs")
