@@ -46,16 +46,24 @@ def is_timing(column: str) -> bool:
 
 
 def flatten(summary: dict, prefix: str = "") -> dict[str, Any]:
-    """Nested summary dicts become dotted columns (``iteration_ms.median``)."""
+    """Nested summary dicts become dotted columns (``iteration_ms.median``), lists of numbers
+    one column per entry (``disturbance_estimate.uav.final[0]``)."""
     flat: dict[str, Any] = {}
     for key, value in summary.items():
         if not prefix and key == "world":
             continue  # the world's settings are inputs (drawn columns), not metrics
         if isinstance(value, dict):
             flat.update(flatten(value, f"{prefix}{key}."))
+        elif _numbers(value):
+            flat.update({f"{prefix}{key}[{i}]": v for i, v in enumerate(value)})
         else:
             flat[f"{prefix}{key}"] = value
     return flat
+
+
+def _numbers(value: Any) -> bool:
+    return (isinstance(value, list) and bool(value)
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value))
 
 
 def drawn_columns(task: RunTask) -> dict[str, Any]:
@@ -200,7 +208,8 @@ def read_records(out_dir: Path) -> list[dict]:
 def compact(out_dir: Path, spec: CampaignSpec) -> pa.Table:
     """Rewrite ``results.parquet`` from every readable run record (atomically); returns the
     table."""
-    records = read_records(out_dir)
+    # Records written before lists were split into columns hold them whole: split them here.
+    records = [flatten(r) for r in read_records(out_dir)]
     metrics = {key for r in records for key in r} - {name for name, _ in FIXED}
     schema = table_schema(spec, metrics)
     columns = {f.name: [_cell(r.get(f.name), f.type) for r in records] for f in schema}
