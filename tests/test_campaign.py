@@ -688,3 +688,14 @@ def test_a_resumed_campaign_progress_bar_counts_the_finished_runs_and_ends_full(
     bars = re.findall(r"(\d+)/3 \[", result.stderr if hasattr(result, "stderr") else
                       result.output)
     assert bars[-1] == "3"  # the one finished before counts: 3 of 3, not 2 of 3
+
+
+def test_list_valued_summary_fields_become_one_column_per_entry():
+    from dmpc_codegen.campaign.store import flatten
+
+    flat = flatten({"disturbance_estimate": {"uav": {"final": [0.5, -0.25, 0.0]}},
+                    "landed": True, "iteration_ms": {"median": 1.0}, "world": {"seed": 3}})
+    assert flat == {"disturbance_estimate.uav.final[0]": 0.5,
+                    "disturbance_estimate.uav.final[1]": -0.25,
+                    "disturbance_estimate.uav.final[2]": 0.0, "landed": True,
+                    "iteration_ms.median": 1.0}
