@@ -104,3 +104,11 @@ def test_compiled_solvers_bake_in_their_problem_settings(tmp_path):
                            atol=1e-9)
     default = solver_factory("python", CONFIG)("vertical", N).solve(theta)
     assert default.iterations != python.iterations
+
+
+def test_a_campaign_solver_set_key_changes_with_a_problem_setting_only():
+    from dmpc_codegen.campaign.solvers import set_key
+
+    pairs = [("vertical", N), ("distributed_uav", N)]
+    assert set_key(_config({}), pairs) == set_key(CONFIG, pairs)
+    assert set_key(_config({"vertical": {"rho": 1.0}}), pairs) != set_key(CONFIG, pairs)
