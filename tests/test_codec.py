@@ -300,3 +300,15 @@ def test_two_copies_of_one_forged_number_after_a_silence_do_not_resync():
     assert dec.window.resyncs == 0
     assert all(dec.accept(frames[k], k) is not None for k in range(52, 80))
     assert dec.window.highest == enc_seq(frames[79]) and dec.window.resyncs == 0
+
+
+def test_a_silence_of_exactly_resync_steps_does_not_yet_open_a_resync():
+    """The window re-anchors only after more than RESYNC_STEPS steps without an admitted
+    frame: at exactly RESYNC_STEPS a number far ahead is still a forgery beyond the window."""
+    enc, dec = Encoder("usv"), trajectory_decoder(max_age=10**6)
+    frames = [enc.encode(trajectory(start=k), sent_step=k) for k in range(10)]
+    for k in range(10):
+        dec.decode(frames[k], k)  # the last admitted at step 9
+    far = _with_seq(frames[9], enc_seq(frames[9]) + 10 * REPLAY_WINDOW)
+    _reject(dec, far, 9 + RESYNC_STEPS, "beyond_window")
+    _reject(dec, far, 9 + RESYNC_STEPS + 1, "resync_candidate")
