@@ -149,6 +149,17 @@ def test_an_implausible_fix_is_refused_counted_and_ends_in_the_stale_position_ho
 
 
 @pytest.mark.realtime
+def test_a_start_with_only_implausible_fixes_says_they_were_refused():
+    """Was: "no LOCAL_POSITION_NED within 2 s" while 80 fixes had arrived, all NaN."""
+    port = free_port()
+    with HostileAutopilot(port, "nan_fix", hostile_after_s=None) as autopilot:
+        autopilot.turn_hostile.set()
+        with pytest.raises(MavlinkError, match=r"no plausible LOCAL_POSITION_NED within 2 s "
+                                               r"\(refused: \d+ LOCAL_POSITION_NED: non_finite\)"):
+            started(port, start_timeout_s=2.0)
+
+
+@pytest.mark.realtime
 def test_a_plausible_descent_to_the_pad_is_accepted_fix_by_fix():
     port = free_port()
     with HostileAutopilot(port, None, height_m=4.0, descent_mps=1.0):

@@ -111,8 +111,10 @@ class MavlinkVehicle:
         deadline = self.link.clock() + self.options.start_timeout_s
         while self.telemetry.position is None:
             if self.link.clock() > deadline:
-                raise MavlinkError(f"mavlink:{self.link.connection}: no LOCAL_POSITION_NED "
-                                   f"within {self.options.start_timeout_s:g} s")
+                refused = ", ".join(f"{n} {what}" for what, n in self._counts.rejected.items())
+                raise MavlinkError(f"mavlink:{self.link.connection}: no plausible "
+                                   f"LOCAL_POSITION_NED within {self.options.start_timeout_s:g} s"
+                                   + (f" (refused: {refused})" if refused else ""))
             self._drain()
         self._take_over()
 
