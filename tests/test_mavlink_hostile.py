@@ -25,7 +25,7 @@ from pymavlink.dialects.v20.all import MAVError as MAVError2
 
 from dmpc_codegen.config import load_config
 from dmpc_codegen.mavlink.link import (MavlinkError, MavlinkLink, mavlink, open_connection,
-                                      read_signing_key)
+                                      px4_custom_mode, read_signing_key)
 from dmpc_codegen.mavlink.plausibility import (JUMP_SLACK_M, ContinuityGate, Reject,
                                                plausible_range_m)
 from dmpc_codegen.mavlink.vehicle import MavlinkOptions, MavlinkVehicle
@@ -324,6 +324,29 @@ def test_a_stop_without_a_real_touchdown_holds_instead_of_landing(hostility, rea
         assert wait_for(lambda: holds_sent(autopilot))
         assert not autopilot.received(mavlink.MAV_CMD_NAV_LAND)
         assert f"hold commanded at stop ({reason})" in vehicle.counters()["events"]
+
+
+@pytest.mark.realtime
+def test_when_the_pilot_takes_back_control_the_agent_stops_and_never_requests_offboard_again():
+    """Was: after the take-over, a switch out of OFFBOARD (the pilot's, to POSCTL) was undone
+    within a second — the agent requested OFFBOARD again and the autopilot granted it."""
+    port = free_port()
+    with HostileAutopilot(port, None) as autopilot:
+        vehicle = started(port)
+        fly(vehicle, lambda v: v.counters()["setpoints"] > 30)
+        requested = len(autopilot.received(mavlink.MAV_CMD_DO_SET_MODE))
+        autopilot.mode = px4_custom_mode("POSCTL")
+        fly(vehicle, lambda v: v.failed_safe, timeout_s=10)
+        assert vehicle.failed_safe.startswith("autopilot left offboard control (now POSCTL)")
+        sent = vehicle.counters()["setpoints"]
+        deadline = time.monotonic() + 1.5  # the runner keeps stepping; nothing may go out
+        fly(vehicle, lambda v: time.monotonic() > deadline)
+        vehicle.close("duration")
+        time.sleep(0.3)
+        assert vehicle.counters()["setpoints"] == sent  # none after the release
+        assert len(autopilot.received(mavlink.MAV_CMD_DO_SET_MODE)) == requested
+        assert autopilot.mode == px4_custom_mode("POSCTL")
+        assert not autopilot.received(mavlink.MAV_CMD_NAV_LAND)
 
 
 # ── MAVLink 2 signing ────────────────────────────────────────────────────────────────────

@@ -28,7 +28,7 @@ from ..config import Config
 from ..models import usv as usv_model
 from .frames import swap_enu_ned
 from .link import (ARDUCOPTER, ARDUROVER, VEHICLE_TYPES, MavlinkError, MavlinkLink, mavlink,
-                   px4_custom_mode)
+                   px4_custom_mode, px4_mode_name)
 from .plausibility import ContinuityGate, count_rejection, plausible_range_m
 from .setpoints import uav_setpoint, usv_setpoint
 
@@ -200,6 +200,9 @@ class MavlinkVehicle:
     def _check_health(self) -> None:
         if self.failed_safe:
             return
+        if self.engaged and not self._in_offboard():
+            self._released()
+            return
         age = self.link.clock() - (self.telemetry.position_time or -np.inf)
         if self.link.heartbeat_age() > self.options.heartbeat_timeout_s:
             self.hold(f"autopilot heartbeat lost for {self.link.heartbeat_age():.1f} s")
@@ -230,9 +233,10 @@ class MavlinkVehicle:
         return swap_enu_ned(ned[:3]), swap_enu_ned(ned[3:])
 
     def _engage(self, now: float) -> None:
-        """Request OFFBOARD / GUIDED once set-points have streamed long enough, until granted."""
-        if self._in_offboard() or now - self.streaming_since < self.options.engage_after_s:
-            self.engaged = self._in_offboard()
+        """Request OFFBOARD / GUIDED once set-points have streamed long enough, until granted:
+        the take-over only — once granted, leaving it is the pilot's or the autopilot's call."""
+        if self.engaged or self._in_offboard() or \
+                now - self.streaming_since < self.options.engage_after_s:
             return
         if now >= self._next_request:
             guided = ARDUCOPTER["GUIDED"] if self.role == "uav" else ARDUROVER["GUIDED"]
@@ -255,6 +259,16 @@ class MavlinkVehicle:
         self._counts.failsafes += 1
         self._counts.events.append(f"failsafe: {reason}")
         self._command_hold()
+
+    def _released(self) -> None:
+        """The autopilot left OFFBOARD / GUIDED after the take-over (the pilot's mode switch,
+        or its own fail-safe): stop the set-points for good and command nothing — asking for
+        OFFBOARD again, or for the hold, would take the vehicle back from the pilot."""
+        mode = self.link.state.custom_mode
+        name = px4_mode_name(mode) if self.link.is_px4 else f"mode {mode}"
+        self.failed_safe = f"autopilot left offboard control (now {name}); no command sent"
+        self._counts.failsafes += 1
+        self._counts.events.append(f"failsafe: {self.failed_safe}")
 
     def _command_hold(self) -> None:
         hold = ARDUCOPTER["BRAKE"] if self.role == "uav" else ARDUROVER["HOLD"]
