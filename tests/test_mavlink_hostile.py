@@ -349,6 +349,26 @@ def test_when_the_pilot_takes_back_control_the_agent_stops_and_never_requests_of
         assert not autopilot.received(mavlink.MAV_CMD_NAV_LAND)
 
 
+@pytest.mark.realtime
+def test_an_unwritable_log_is_refused_before_the_autopilot_is_taken_over(tmp_path):
+    """Was: the agent took the autopilot into OFFBOARD, then failed on --log and exited
+    without a hold, leaving it to the autopilot's offboard-loss timeout."""
+    from dmpc_codegen.deploy.app import AgentSpec, build_runner
+    from dmpc_codegen.errors import DmpcError
+    not_a_folder = tmp_path / "file"
+    not_a_folder.write_text("")
+    port = free_port()
+    with HostileAutopilot(port, None) as autopilot:
+        spec = AgentSpec(role="uav", config_path="configs/scenarios/nominal.yaml",
+                         backend="python", vehicle=f"mavlink:udpin:127.0.0.1:{port}",
+                         log_path=str(not_a_folder / "uav.jsonl"), start_timeout_s=5.0,
+                         listen=[f"tcp/127.0.0.1:{free_tcp_port()}"])
+        with pytest.raises(DmpcError, match="^--log: cannot write to"):
+            build_runner(spec)
+        time.sleep(0.5)
+        assert autopilot.offboard_at is None and not autopilot.commands
+
+
 # ── MAVLink 2 signing ────────────────────────────────────────────────────────────────────
 
 KEY = hashlib.sha256(b"a passphrase of at least sixteen bytes").digest()

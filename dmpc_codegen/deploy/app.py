@@ -15,6 +15,7 @@ from ..config import load_config
 from ..errors import OptionError
 from .codec import MIN_KEY_BYTES
 from .handshake import START_TIMEOUT_S
+from .log import JsonLinesLog
 from .runner import AgentRunner, RunOptions
 from .transport import FaultInjector, ZenohTransport, check_prefix, parse_drop_window
 from .vehicle import simulated_vehicle
@@ -139,15 +140,21 @@ def build_runner(spec: AgentSpec) -> AgentRunner:
                          live_start_states=spec.vehicle != "sim")
     key = read_link_key(spec.key_file)
     log_path = spec.log_path or str(Path("runs") / f"agent_{spec.role}.jsonl")
+    # Before the take-over: a bad --log must not leave a MAVLink autopilot in OFFBOARD.
+    JsonLinesLog(log_path).check_writable()
     transport = ZenohTransport(spec.role, spec.listen, spec.peers, faults, spec.prefix)
     meta = {"config_path": spec.config_path, "listen": spec.listen, "peers": spec.peers,
             "drop_windows": windows, "loss_probability": loss,
             "guard_after_steps": guard.after_steps if guard else None}
+    vehicle = None
     try:
-        return AgentRunner(spec.role, config, algorithm, spec.backend, agent,
-                           make_vehicle(spec, config), transport, log_path, options,
-                           guard, meta=meta | {"vehicle": spec.vehicle}, key=key)
+        vehicle = make_vehicle(spec, config)
+        return AgentRunner(spec.role, config, algorithm, spec.backend, agent, vehicle,
+                           transport, log_path, options, guard,
+                           meta=meta | {"vehicle": spec.vehicle}, key=key)
     except BaseException:
+        if vehicle is not None:  # taken over, never run: the hold, not the autopilot's timeout
+            vehicle.close("error")
         transport.close()
         raise
 
