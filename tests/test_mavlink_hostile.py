@@ -24,8 +24,8 @@ from pymavlink import mavutil
 from pymavlink.dialects.v20.all import MAVError as MAVError2
 
 from dmpc_codegen.config import load_config
-from dmpc_codegen.mavlink.link import (MavlinkError, MavlinkLink, mavlink, open_connection,
-                                      px4_custom_mode, read_signing_key)
+from dmpc_codegen.mavlink.link import (MAX_MESSAGES_PER_POLL, MavlinkError, MavlinkLink, mavlink,
+                                      open_connection, px4_custom_mode, read_signing_key)
 from dmpc_codegen.mavlink.plausibility import (JUMP_SLACK_M, ContinuityGate, Reject,
                                                plausible_range_m)
 from dmpc_codegen.mavlink.vehicle import MavlinkOptions, MavlinkVehicle
@@ -294,6 +294,28 @@ def test_the_link_locks_only_onto_an_autopilot_of_the_agents_vehicle_and_family(
     assert link.state.locked is None and link.state.rejected["stranger"] == 1
     assert link._note(heartbeat_from(link, 1, own, mavlink.MAV_AUTOPILOT_PX4), now=0.1)
     assert link.state.locked == (1, 1) and link.is_px4
+    link.close()
+
+
+def test_a_flood_on_the_link_cannot_keep_a_poll_from_returning():
+    """Was: poll() drained until the socket was empty, so a sender faster than the parser
+    (anyone can send to a UDP port) kept the control loop inside one poll for good."""
+    link = MavlinkLink(f"udpin:127.0.0.1:{free_port()}")
+    MavlinkVehicle("uav", CONFIG, link)
+    endless = heartbeat_from(link, 42, mavlink.MAV_TYPE_SURFACE_BOAT, mavlink.MAV_AUTOPILOT_PX4)
+    real_master = link.master
+
+    class Flooded:  # the connection, with a stream of stranger messages that never ends
+        def __getattr__(self, name):
+            return getattr(real_master, name)
+
+        def recv_match(self, blocking=False):
+            return endless
+
+    link.master = Flooded()
+    assert link.poll() == [] and link.state.rejected["stranger"] == MAX_MESSAGES_PER_POLL
+    assert link.state.rejected["flood"] == 1
+    link.master = real_master
     link.close()
 
 

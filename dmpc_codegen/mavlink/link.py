@@ -22,6 +22,9 @@ mavlink = mavutil.mavlink
 
 ONBOARD_COMPUTER = mavlink.MAV_COMP_ID_ONBOARD_COMPUTER
 HEARTBEAT_PERIOD_S = 1.0
+MAX_MESSAGES_PER_POLL = 500
+"""An autopilot streams tens of messages per control step; a flood on the link (anyone can
+send to a UDP port) must not keep one poll, and so the control loop, from returning."""
 
 
 class MavlinkError(DmpcError):
@@ -226,9 +229,13 @@ class MavlinkLink:
                                     mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE)
             self._next_heartbeat = now + HEARTBEAT_PERIOD_S
         messages = []
-        while (msg := self.master.recv_match(blocking=False)) is not None:
+        for _ in range(MAX_MESSAGES_PER_POLL):
+            if (msg := self.master.recv_match(blocking=False)) is None:
+                return messages
             if self._note(msg, now):
                 messages.append(msg)
+        self.state.reject("flood", f"more than {MAX_MESSAGES_PER_POLL} messages in one poll "
+                                   "(the rest wait for the next)")
         return messages
 
     def _note(self, msg, now: float) -> bool:
