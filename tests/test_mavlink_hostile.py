@@ -24,8 +24,8 @@ from pymavlink import mavutil
 from pymavlink.dialects.v20.all import MAVError as MAVError2
 
 from dmpc_codegen.config import load_config
-from dmpc_codegen.mavlink.link import (MavlinkError, MavlinkLink, mavlink, open_connection,
-                                      read_signing_key)
+from dmpc_codegen.mavlink.link import (MAX_MESSAGES_PER_POLL, MavlinkError, MavlinkLink, mavlink,
+                                      open_connection, px4_custom_mode, read_signing_key)
 from dmpc_codegen.mavlink.plausibility import (JUMP_SLACK_M, ContinuityGate, Reject,
                                                plausible_range_m)
 from dmpc_codegen.mavlink.vehicle import MavlinkOptions, MavlinkVehicle
@@ -146,6 +146,17 @@ def test_an_implausible_fix_is_refused_counted_and_ends_in_the_stale_position_ho
         # The hold reached the autopilot (PX4 AUTO.LOITER, DO_SET_MODE 4/3).
         assert fly(vehicle, lambda v: holds_sent(autopilot), timeout_s=10) is not None
         vehicle.link.close()
+
+
+@pytest.mark.realtime
+def test_a_start_with_only_implausible_fixes_says_they_were_refused():
+    """Was: "no LOCAL_POSITION_NED within 2 s" while 80 fixes had arrived, all NaN."""
+    port = free_port()
+    with HostileAutopilot(port, "nan_fix", hostile_after_s=None) as autopilot:
+        autopilot.turn_hostile.set()
+        with pytest.raises(MavlinkError, match=r"no plausible LOCAL_POSITION_NED within 2 s "
+                                               r"\(refused: \d+ LOCAL_POSITION_NED: non_finite\)"):
+            started(port, start_timeout_s=2.0)
 
 
 @pytest.mark.realtime
@@ -286,6 +297,28 @@ def test_the_link_locks_only_onto_an_autopilot_of_the_agents_vehicle_and_family(
     link.close()
 
 
+def test_a_flood_on_the_link_cannot_keep_a_poll_from_returning():
+    """Was: poll() drained until the socket was empty, so a sender faster than the parser
+    (anyone can send to a UDP port) kept the control loop inside one poll for good."""
+    link = MavlinkLink(f"udpin:127.0.0.1:{free_port()}")
+    MavlinkVehicle("uav", CONFIG, link)
+    endless = heartbeat_from(link, 42, mavlink.MAV_TYPE_SURFACE_BOAT, mavlink.MAV_AUTOPILOT_PX4)
+    real_master = link.master
+
+    class Flooded:  # the connection, with a stream of stranger messages that never ends
+        def __getattr__(self, name):
+            return getattr(real_master, name)
+
+        def recv_match(self, blocking=False):
+            return endless
+
+    link.master = Flooded()
+    assert link.poll() == [] and link.state.rejected["stranger"] == MAX_MESSAGES_PER_POLL
+    assert link.state.rejected["flood"] == 1
+    link.master = real_master
+    link.close()
+
+
 # ── the end of a flight ──────────────────────────────────────────────────────────────────
 
 @pytest.mark.realtime
@@ -313,6 +346,49 @@ def test_a_stop_without_a_real_touchdown_holds_instead_of_landing(hostility, rea
         assert wait_for(lambda: holds_sent(autopilot))
         assert not autopilot.received(mavlink.MAV_CMD_NAV_LAND)
         assert f"hold commanded at stop ({reason})" in vehicle.counters()["events"]
+
+
+@pytest.mark.realtime
+def test_when_the_pilot_takes_back_control_the_agent_stops_and_never_requests_offboard_again():
+    """Was: after the take-over, a switch out of OFFBOARD (the pilot's, to POSCTL) was undone
+    within a second — the agent requested OFFBOARD again and the autopilot granted it."""
+    port = free_port()
+    with HostileAutopilot(port, None) as autopilot:
+        vehicle = started(port)
+        fly(vehicle, lambda v: v.counters()["setpoints"] > 30)
+        requested = len(autopilot.received(mavlink.MAV_CMD_DO_SET_MODE))
+        autopilot.mode = px4_custom_mode("POSCTL")
+        fly(vehicle, lambda v: v.failed_safe, timeout_s=10)
+        assert vehicle.failed_safe.startswith("autopilot left offboard control (now POSCTL)")
+        sent = vehicle.counters()["setpoints"]
+        deadline = time.monotonic() + 1.5  # the runner keeps stepping; nothing may go out
+        fly(vehicle, lambda v: time.monotonic() > deadline)
+        vehicle.close("duration")
+        time.sleep(0.3)
+        assert vehicle.counters()["setpoints"] == sent  # none after the release
+        assert len(autopilot.received(mavlink.MAV_CMD_DO_SET_MODE)) == requested
+        assert autopilot.mode == px4_custom_mode("POSCTL")
+        assert not autopilot.received(mavlink.MAV_CMD_NAV_LAND)
+
+
+@pytest.mark.realtime
+def test_an_unwritable_log_is_refused_before_the_autopilot_is_taken_over(tmp_path):
+    """Was: the agent took the autopilot into OFFBOARD, then failed on --log and exited
+    without a hold, leaving it to the autopilot's offboard-loss timeout."""
+    from dmpc_codegen.deploy.app import AgentSpec, build_runner
+    from dmpc_codegen.errors import DmpcError
+    not_a_folder = tmp_path / "file"
+    not_a_folder.write_text("")
+    port = free_port()
+    with HostileAutopilot(port, None) as autopilot:
+        spec = AgentSpec(role="uav", config_path="configs/scenarios/nominal.yaml",
+                         backend="python", vehicle=f"mavlink:udpin:127.0.0.1:{port}",
+                         log_path=str(not_a_folder / "uav.jsonl"), start_timeout_s=5.0,
+                         listen=[f"tcp/127.0.0.1:{free_tcp_port()}"])
+        with pytest.raises(DmpcError, match="^--log: cannot write to"):
+            build_runner(spec)
+        time.sleep(0.5)
+        assert autopilot.offboard_at is None and not autopilot.commands
 
 
 # ── MAVLink 2 signing ────────────────────────────────────────────────────────────────────
