@@ -44,6 +44,7 @@ from .agents.messages import message_step
 from .config import Config
 from .plans import PlanRecorder, own_plan
 from .plants.base import hold_acceleration
+from .record.columns import disturbance_fields
 from .plants.vehicle import StopReason, Vehicle
 from .roles import Role
 
@@ -140,6 +141,7 @@ class AgentTurn:
             self.vehicle.apply(k, out.command)
         self.agent.applied(result.command)  # what the vehicle flies: the disturbance estimate's input
         result.fields = self.role.command_fields(result.command, out.attitude)
+        result.fields.update(disturbance_fields(out.info))
         result.fields.update({k: out.info[k] for k in DECK_ROW_FIELDS if k in out.info})
         if self.guard is not None:
             result.fields["guard"] = int(guarded)

@@ -21,9 +21,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 from pymavlink import mavutil
+from pymavlink.dialects.v20.all import MAVError as MAVError2
 
 from dmpc_codegen.config import load_config
-from dmpc_codegen.mavlink.link import MavlinkError, MavlinkLink, mavlink, read_signing_key
+from dmpc_codegen.mavlink.link import (MAX_MESSAGES_PER_POLL, MavlinkError, MavlinkLink, mavlink,
+                                      open_connection, px4_custom_mode, read_signing_key)
 from dmpc_codegen.mavlink.plausibility import (JUMP_SLACK_M, ContinuityGate, Reject,
                                                plausible_range_m)
 from dmpc_codegen.mavlink.vehicle import MavlinkOptions, MavlinkVehicle
@@ -98,6 +100,17 @@ def test_a_lying_autopilot_clock_cannot_stretch_the_allowed_jump():
     assert gate.check([7.5 + 60.0], boot_ms=1_000_010, now=10.04) == Reject.JUMP
 
 
+def test_an_autopilot_clock_that_steps_back_grants_no_time_for_a_jump():
+    """time_boot_ms 1 ms earlier than the previous fix's (a reordered or lying message) wrapped
+    to 49 days, capped at the receipt gap + max_gap_s: a 40 m jump was allowed."""
+    gate = ContinuityGate(1, max_gap_s=0.5)
+    assert gate.check([7.0], boot_ms=1000, now=10.0) is None
+    assert gate.check([7.0 - 40.0], boot_ms=999, now=10.02) == Reject.JUMP
+    # No time passed on its clock: only the slack is allowed.
+    assert gate.check([7.0 - JUMP_SLACK_M - 1e-6], boot_ms=999, now=10.04) == Reject.JUMP
+    assert gate.check([7.0 - JUMP_SLACK_M + 1e-6], boot_ms=999, now=10.06) is None
+
+
 @pytest.mark.parametrize("values, reason", [
     ([math.nan, 0.0, -7.0, 0.0, 0.0, 0.0], Reject.NON_FINITE),
     ([0.0, 0.0, -7.0, 0.0, 0.0, math.inf], Reject.NON_FINITE),
@@ -136,6 +149,17 @@ def test_an_implausible_fix_is_refused_counted_and_ends_in_the_stale_position_ho
 
 
 @pytest.mark.realtime
+def test_a_start_with_only_implausible_fixes_says_they_were_refused():
+    """Was: "no LOCAL_POSITION_NED within 2 s" while 80 fixes had arrived, all NaN."""
+    port = free_port()
+    with HostileAutopilot(port, "nan_fix", hostile_after_s=None) as autopilot:
+        autopilot.turn_hostile.set()
+        with pytest.raises(MavlinkError, match=r"no plausible LOCAL_POSITION_NED within 2 s "
+                                               r"\(refused: \d+ LOCAL_POSITION_NED: non_finite\)"):
+            started(port, start_timeout_s=2.0)
+
+
+@pytest.mark.realtime
 def test_a_plausible_descent_to_the_pad_is_accepted_fix_by_fix():
     port = free_port()
     with HostileAutopilot(port, None, height_m=4.0, descent_mps=1.0):
@@ -163,6 +187,34 @@ def test_a_rangefinder_reading_the_pad_in_one_jump_or_outside_its_range_is_not_a
             f"DISTANCE_SENSOR: {reason}", 0) > 80)
         assert min(s.x_v[0] for s in states) > 6.0  # the range said 3 cm
         assert not vehicle.failed_safe and not vehicle.touched_down()
+        vehicle.link.close()
+
+
+@pytest.mark.realtime
+def test_a_rangefinder_that_wakes_up_reading_the_pad_at_7_m_is_not_a_touchdown():
+    """Its first reading was taken whatever the height so far: 3 cm at 7 m read as landed and
+    the stop commanded LAND in the air."""
+    port = free_port()
+    with HostileAutopilot(port, "range_appears_at_pad", hostile_after_s=0.0) as autopilot:
+        vehicle = started(port)
+        states = fly(vehicle, lambda v: v.counters()["setpoints"] > 60)
+        assert min(s.x_v[0] for s in states) > 6.9 and not vehicle.touched_down()
+        assert vehicle.counters()["rejected"]["DISTANCE_SENSOR: jump"] > 20
+        vehicle.close("landed")
+        assert wait_for(lambda: holds_sent(autopilot))
+        assert not autopilot.received(mavlink.MAV_CMD_NAV_LAND)
+
+
+@pytest.mark.realtime
+def test_a_rangefinder_that_wakes_up_agreeing_with_the_altitude_becomes_the_height():
+    port = free_port()
+    with HostileAutopilot(port, "range_appears", hostile_after_s=0.0):
+        vehicle = started(port, deck_height_m=0.5)  # altitude − deck: 6.5 m; the range: 7 m
+        states = fly(vehicle, lambda v: v.counters()["setpoints"] > 60)
+        assert vehicle.telemetry.range_m == pytest.approx(7.0)
+        assert states[-1].x_v[0] == pytest.approx(7.0)
+        assert not [k for k in vehicle.counters()["rejected"] if k.startswith("DISTANCE")]
+        assert not vehicle.failed_safe
         vehicle.link.close()
 
 
@@ -217,6 +269,56 @@ def test_an_explicit_autopilot_sysid_ignores_every_other_autopilot():
         link.close()
 
 
+def heartbeat_from(link: MavlinkLink, system: int, vehicle_type: int, autopilot: int):
+    """A HEARTBEAT of (system, component 1) as ``link`` would decode it off the wire."""
+    sender = mavlink.MAVLink(None, srcSystem=system, srcComponent=1)
+    packet = sender.heartbeat_encode(vehicle_type, autopilot, 0, 0, 0).pack(sender)
+    return link.master.mav.decode(bytearray(packet))
+
+
+@pytest.mark.parametrize("role, vehicle_type, autopilot", [
+    ("uav", mavlink.MAV_TYPE_SURFACE_BOAT, mavlink.MAV_AUTOPILOT_PX4),  # the USV's autopilot
+    ("usv", mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_PX4),  # the UAV's
+    ("uav", mavlink.MAV_TYPE_CAMERA, mavlink.MAV_AUTOPILOT_PX4),
+    ("uav", mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_GENERIC),  # neither PX4 nor AP
+])
+def test_the_link_locks_only_onto_an_autopilot_of_the_agents_vehicle_and_family(
+        role, vehicle_type, autopilot):
+    """Was: the first non-GCS heartbeat locked the link, so a UAV agent on a network that also
+    carries the boat's autopilot could take the boat as its vehicle, and a GENERIC autopilot
+    was driven with ArduPilot's mode numbers."""
+    link = MavlinkLink(f"udpin:127.0.0.1:{free_port()}")
+    MavlinkVehicle(role, CONFIG, link)
+    own = mavlink.MAV_TYPE_QUADROTOR if role == "uav" else mavlink.MAV_TYPE_SURFACE_BOAT
+    assert not link._note(heartbeat_from(link, 2, vehicle_type, autopilot), now=0.0)
+    assert link.state.locked is None and link.state.rejected["stranger"] == 1
+    assert link._note(heartbeat_from(link, 1, own, mavlink.MAV_AUTOPILOT_PX4), now=0.1)
+    assert link.state.locked == (1, 1) and link.is_px4
+    link.close()
+
+
+def test_a_flood_on_the_link_cannot_keep_a_poll_from_returning():
+    """Was: poll() drained until the socket was empty, so a sender faster than the parser
+    (anyone can send to a UDP port) kept the control loop inside one poll for good."""
+    link = MavlinkLink(f"udpin:127.0.0.1:{free_port()}")
+    MavlinkVehicle("uav", CONFIG, link)
+    endless = heartbeat_from(link, 42, mavlink.MAV_TYPE_SURFACE_BOAT, mavlink.MAV_AUTOPILOT_PX4)
+    real_master = link.master
+
+    class Flooded:  # the connection, with a stream of stranger messages that never ends
+        def __getattr__(self, name):
+            return getattr(real_master, name)
+
+        def recv_match(self, blocking=False):
+            return endless
+
+    link.master = Flooded()
+    assert link.poll() == [] and link.state.rejected["stranger"] == MAX_MESSAGES_PER_POLL
+    assert link.state.rejected["flood"] == 1
+    link.master = real_master
+    link.close()
+
+
 # ── the end of a flight ──────────────────────────────────────────────────────────────────
 
 @pytest.mark.realtime
@@ -244,6 +346,49 @@ def test_a_stop_without_a_real_touchdown_holds_instead_of_landing(hostility, rea
         assert wait_for(lambda: holds_sent(autopilot))
         assert not autopilot.received(mavlink.MAV_CMD_NAV_LAND)
         assert f"hold commanded at stop ({reason})" in vehicle.counters()["events"]
+
+
+@pytest.mark.realtime
+def test_when_the_pilot_takes_back_control_the_agent_stops_and_never_requests_offboard_again():
+    """Was: after the take-over, a switch out of OFFBOARD (the pilot's, to POSCTL) was undone
+    within a second — the agent requested OFFBOARD again and the autopilot granted it."""
+    port = free_port()
+    with HostileAutopilot(port, None) as autopilot:
+        vehicle = started(port)
+        fly(vehicle, lambda v: v.counters()["setpoints"] > 30)
+        requested = len(autopilot.received(mavlink.MAV_CMD_DO_SET_MODE))
+        autopilot.mode = px4_custom_mode("POSCTL")
+        fly(vehicle, lambda v: v.failed_safe, timeout_s=10)
+        assert vehicle.failed_safe.startswith("autopilot left offboard control (now POSCTL)")
+        sent = vehicle.counters()["setpoints"]
+        deadline = time.monotonic() + 1.5  # the runner keeps stepping; nothing may go out
+        fly(vehicle, lambda v: time.monotonic() > deadline)
+        vehicle.close("duration")
+        time.sleep(0.3)
+        assert vehicle.counters()["setpoints"] == sent  # none after the release
+        assert len(autopilot.received(mavlink.MAV_CMD_DO_SET_MODE)) == requested
+        assert autopilot.mode == px4_custom_mode("POSCTL")
+        assert not autopilot.received(mavlink.MAV_CMD_NAV_LAND)
+
+
+@pytest.mark.realtime
+def test_an_unwritable_log_is_refused_before_the_autopilot_is_taken_over(tmp_path):
+    """Was: the agent took the autopilot into OFFBOARD, then failed on --log and exited
+    without a hold, leaving it to the autopilot's offboard-loss timeout."""
+    from dmpc_codegen.deploy.app import AgentSpec, build_runner
+    from dmpc_codegen.errors import DmpcError
+    not_a_folder = tmp_path / "file"
+    not_a_folder.write_text("")
+    port = free_port()
+    with HostileAutopilot(port, None) as autopilot:
+        spec = AgentSpec(role="uav", config_path="configs/scenarios/nominal.yaml",
+                         backend="python", vehicle=f"mavlink:udpin:127.0.0.1:{port}",
+                         log_path=str(not_a_folder / "uav.jsonl"), start_timeout_s=5.0,
+                         listen=[f"tcp/127.0.0.1:{free_tcp_port()}"])
+        with pytest.raises(DmpcError, match="^--log: cannot write to"):
+            build_runner(spec)
+        time.sleep(0.5)
+        assert autopilot.offboard_at is None and not autopilot.commands
 
 
 # ── MAVLink 2 signing ────────────────────────────────────────────────────────────────────
@@ -296,6 +441,40 @@ def process_wide_mavlink_version():
             mavutil.set_dialect(mavutil.current_dialect)
 
 
+def signed_packets(port: int, key: bytes, count: int, timestamp: int | None = None) -> list:
+    """``count`` signed HEARTBEATs of system 1 component 1 on signing link 0."""
+    sender = open_connection(f"udpout:127.0.0.1:{port}", key, source_system=1,
+                             source_component=1)
+    sender.mav.signing.link_id = 0
+    if timestamp is not None:
+        sender.mav.signing.timestamp = timestamp
+    packets = [bytearray(sender.mav.heartbeat_encode(
+        mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_PX4, 0, 0, 0).pack(sender.mav))
+        for _ in range(count)]
+    sender.close()
+    return packets
+
+
+def test_a_forged_signature_cannot_make_the_autopilots_genuine_messages_look_replayed():
+    """One packet in the autopilot's name, signed with another key and stamped far in the
+    future, used to set pymavlink's replay window for that stream: every genuine message
+    after it was refused as old and the link fell into the stale-position hold."""
+    port = free_port()
+    receiver = open_connection(f"udpin:127.0.0.1:{port}", KEY)
+    first, second = signed_packets(port, KEY, 2)
+    forged, = signed_packets(port, hashlib.sha256(b"not the passphrase at all").digest(), 1,
+                             timestamp=2**48 - 10)
+    assert receiver.mav.decode(first).get_srcSystem() == 1
+    with pytest.raises(MAVError2, match="Invalid signature"):
+        receiver.mav.decode(forged)
+    assert receiver.mav.decode(second).get_srcSystem() == 1
+    # Replays stay refused: a stream's timestamps must increase.
+    for replayed in (first, second):
+        with pytest.raises(MAVError2, match="Invalid signature"):
+            receiver.mav.decode(replayed)
+    receiver.close()
+
+
 def test_a_signing_passphrase_file_is_checked_naming_the_option(tmp_path):
     short, fifo = tmp_path / "short", tmp_path / "fifo"
     short.write_text("too short\n")
@@ -306,8 +485,22 @@ def test_a_signing_passphrase_file_is_checked_naming_the_option(tmp_path):
         with pytest.raises(MavlinkError, match=f"^--mavlink-key-file: {path} {message}"):
             read_signing_key(str(path), "--mavlink-key-file")
     good = tmp_path / "good"
-    good.write_text("  a passphrase of at least sixteen bytes\n")
-    assert read_signing_key(str(good), "--mavlink-key-file") == KEY
+    good.write_text("  3f9c2a7b1d4e8f6a0c5b\n")
+    assert read_signing_key(str(good), "--mavlink-key-file") == \
+        hashlib.sha256(b"3f9c2a7b1d4e8f6a0c5b").digest()
+
+
+@pytest.mark.parametrize("passphrase", [b"two words of sixteen bytes", b"\x00" * 17,
+                                        bytes(range(128, 160)), "pässphrase-über-16".encode()])
+def test_a_signing_passphrase_mavproxy_cannot_be_given_is_refused(tmp_path, passphrase):
+    """MAVProxy's `signing setup PASSPHRASE` hashes one ASCII word: a passphrase with a space,
+    NULs or other bytes was accepted and gave the agent a key no autopilot could be set up
+    with (the link then heard only "unsigned" messages)."""
+    path = tmp_path / "key"
+    path.write_bytes(passphrase)
+    with pytest.raises(MavlinkError, match=f"^--mavlink-key-file: {path} is not one word of "
+                                           "printable ASCII"):
+        read_signing_key(str(path), "--mavlink-key-file")
 
 
 # ── the deployed agents, end to end ──────────────────────────────────────────────────────

@@ -22,6 +22,9 @@ mavlink = mavutil.mavlink
 
 ONBOARD_COMPUTER = mavlink.MAV_COMP_ID_ONBOARD_COMPUTER
 HEARTBEAT_PERIOD_S = 1.0
+MAX_MESSAGES_PER_POLL = 500
+"""An autopilot streams tens of messages per control step; a flood on the link (anyone can
+send to a UDP port) must not keep one poll, and so the control loop, from returning."""
 
 
 class MavlinkError(DmpcError):
@@ -71,6 +74,12 @@ def read_signing_key(path: str | None, option: str) -> bytes | None:
         raise MavlinkError(f"{option}: {path} holds {len(passphrase)} bytes; a signing "
                            f"passphrase needs at least {MIN_PASSPHRASE_BYTES} (e.g. "
                            f"`openssl rand -hex 32 > {path}`)")
+    # MAVProxy takes one word (``args[0]``) and encodes it as ASCII: anything else would give
+    # the autopilot another key, and the link would hear nothing but "unsigned" messages.
+    if not all(0x21 <= byte <= 0x7E for byte in passphrase):
+        raise MavlinkError(f"{option}: {path} is not one word of printable ASCII (what "
+                           f"MAVProxy's `signing setup PASSPHRASE` can be given; e.g. "
+                           f"`openssl rand -hex 32 > {path}`)")
     return hashlib.sha256(passphrase).digest()
 
 
@@ -87,7 +96,42 @@ def open_connection(connection: str, key: bytes | None = None, **kwargs):
         master.mav.robust_parsing = master.robust_parsing
         master.WIRE_PROTOCOL_VERSION = "2.0"
         master.setup_signing(key, sign_outgoing=True, allow_unsigned_callback=None)
+        master.mav.check_signature = _verify_before_advancing(master.mav)
     return master
+
+
+def _verify_before_advancing(mav):
+    """pymavlink's ``check_signature`` with the replay window advanced only by a valid
+    signature: pymavlink (2.4.50) stores a message's timestamp for its (link id, system,
+    component) before checking the signature, so one forged packet with a future timestamp in
+    the autopilot's name made every genuine message after it "old" (a one-packet denial of
+    service); the replay rule (a stream's timestamps only increase) is unchanged."""
+    check, streams = mav.check_signature, mav.signing.stream_timestamps
+
+    def verified(msgbuf, src_system, src_component):
+        key = (msgbuf[-13], src_system, src_component)
+        before = streams.get(key)
+        if check(msgbuf, src_system, src_component):
+            return True
+        if before is None:
+            streams.pop(key, None)
+        else:
+            streams[key] = before
+        return False
+
+    return verified
+
+
+FAMILIES = (mavlink.MAV_AUTOPILOT_PX4, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA)
+"""The autopilots the bridge speaks (their mode numbers below); others are never locked."""
+_TYPES = {"uav": ("QUADROTOR", "COAXIAL", "HELICOPTER", "HEXAROTOR", "OCTOROTOR", "TRICOPTER",
+                  "DODECAROTOR", "DECAROTOR", "GENERIC_MULTIROTOR", "VTOL_DUOROTOR",
+                  "VTOL_QUADROTOR", "VTOL_TILTROTOR"),
+          "usv": ("SURFACE_BOAT", "GROUND_ROVER")}
+VEHICLE_TYPES = {role: frozenset(getattr(mavlink, f"MAV_TYPE_{name}") for name in names)
+                 for role, names in _TYPES.items()}
+"""Agent role ──► HEARTBEAT.type of an autopilot it may take as its vehicle (a UAV agent
+must not lock onto the boat's autopilot on a shared network, nor onto a camera)."""
 
 
 # Hold / land / offboard per autopilot, as DO_SET_MODE (base mode flag, custom mode numbers).
@@ -158,6 +202,8 @@ class MavlinkLink:
             raise MavlinkError(f"--vehicle mavlink:{connection}: cannot open ({exc})") from None
         self.connection, self.clock = connection, clock
         self.autopilot_sysid = autopilot_sysid
+        self.vehicle_types: frozenset[int] | None = None
+        """HEARTBEAT.type values it may lock onto (None: any vehicle but a GCS)."""
         self.state = LinkState()
         self._next_heartbeat = 0.0
 
@@ -183,9 +229,13 @@ class MavlinkLink:
                                     mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE)
             self._next_heartbeat = now + HEARTBEAT_PERIOD_S
         messages = []
-        while (msg := self.master.recv_match(blocking=False)) is not None:
+        for _ in range(MAX_MESSAGES_PER_POLL):
+            if (msg := self.master.recv_match(blocking=False)) is None:
+                return messages
             if self._note(msg, now):
                 messages.append(msg)
+        self.state.reject("flood", f"more than {MAX_MESSAGES_PER_POLL} messages in one poll "
+                                   "(the rest wait for the next)")
         return messages
 
     def _note(self, msg, now: float) -> bool:
@@ -210,8 +260,10 @@ class MavlinkLink:
         return True
 
     def _is_autopilot(self, msg) -> bool:
-        return (msg.get_srcComponent() != ONBOARD_COMPUTER and msg.type != mavlink.MAV_TYPE_GCS
-                and msg.autopilot != mavlink.MAV_AUTOPILOT_INVALID
+        vehicle = (msg.type != mavlink.MAV_TYPE_GCS if self.vehicle_types is None
+                   else msg.type in self.vehicle_types)
+        return (msg.get_srcComponent() != ONBOARD_COMPUTER and vehicle
+                and msg.autopilot in FAMILIES
                 and self.autopilot_sysid in (None, msg.get_srcSystem()))
 
     def _lock(self, msg) -> None:

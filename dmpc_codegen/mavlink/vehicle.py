@@ -30,7 +30,8 @@ from ..models import usv as usv_model
 from ..plants import StopReason
 from ..roles import Role
 from .frames import swap_enu_ned
-from .link import ARDUCOPTER, ARDUROVER, MavlinkError, MavlinkLink, mavlink, px4_custom_mode
+from .link import (ARDUCOPTER, ARDUROVER, VEHICLE_TYPES, MavlinkError, MavlinkLink, mavlink,
+                   px4_custom_mode, px4_mode_name)
 from .plausibility import ContinuityGate, count_rejection, plausible_range_m
 from .setpoints import uav_setpoint, usv_setpoint
 
@@ -58,6 +59,8 @@ class Telemetry:
     position: np.ndarray | None = None
     """NED position and velocity [x, y, z, vx, vy, vz] of the last LOCAL_POSITION_NED."""
     position_time: float | None = None
+    position_boot_ms: int = 0
+    """The autopilot's time_boot_ms of that fix."""
     range_m: float | None = None
     range_time: float | None = None
 
@@ -87,6 +90,7 @@ class MavlinkVehicle:
                  options: MavlinkOptions | None = None):
         self.role, self.config, self.link = Role.parse(role), config, link
         self._guided, self._hold_mode = _ARDUPILOT_MODES[self.role]
+        link.vehicle_types = VEHICLE_TYPES[self.role]
         self.options = options or MavlinkOptions()
         self.telemetry = Telemetry()
         self._counts = BridgeCounters()
@@ -115,8 +119,10 @@ class MavlinkVehicle:
         deadline = self.link.clock() + self.options.start_timeout_s
         while self.telemetry.position is None:
             if self.link.clock() > deadline:
-                raise MavlinkError(f"mavlink:{self.link.connection}: no LOCAL_POSITION_NED "
-                                   f"within {self.options.start_timeout_s:g} s")
+                refused = ", ".join(f"{n} {what}" for what, n in self._counts.rejected.items())
+                raise MavlinkError(f"mavlink:{self.link.connection}: no plausible "
+                                   f"LOCAL_POSITION_NED within {self.options.start_timeout_s:g} s"
+                                   + (f" (refused: {refused})" if refused else ""))
             self._drain()
         self._take_over()
 
@@ -144,11 +150,19 @@ class MavlinkVehicle:
                     self._counts.reject(f"LOCAL_POSITION_NED: {why}", _fields(fix))
                     continue
                 self.telemetry.position, self.telemetry.position_time = np.array(fix), now
+                self.telemetry.position_boot_ms = msg.time_boot_ms
             elif kind == "DISTANCE_SENSOR" and msg.orientation == DOWNWARD:
                 self._range(msg, now)
 
     def _range(self, msg, now: float) -> None:
+        """A downward range becomes the height; a first reading, or the first after the range
+        went stale, must continue the height the bridge was using (altitude − deck height),
+        or a rangefinder that wakes up reading 3 cm at 7 m would be a touchdown."""
         reading = plausible_range_m(msg.current_distance, msg.min_distance, msg.max_distance)
+        t = self.telemetry
+        if not self._range_fresh() and t.position is not None:
+            self._range_gate.anchor([self._height(-float(t.position[2]))],
+                                    t.position_boot_ms, t.position_time)
         why = ("invalid" if reading is None
                else self._range_gate.check([reading], msg.time_boot_ms, now))
         if why is not None:
@@ -183,13 +197,19 @@ class MavlinkVehicle:
         self.apply(-1, np.zeros(self.role.nu))
 
     def _height(self, altitude: float) -> float:
-        t = self.telemetry
-        if t.range_time is not None and self.link.clock() - t.range_time <= self.options.stale_s:
-            return float(t.range_m)
+        if self._range_fresh():
+            return float(self.telemetry.range_m)
         return float(altitude - self.options.deck_height_m)
+
+    def _range_fresh(self) -> bool:
+        t = self.telemetry
+        return t.range_time is not None and self.link.clock() - t.range_time <= self.options.stale_s
 
     def _check_health(self) -> None:
         if self.failed_safe:
+            return
+        if self.engaged and not self._in_offboard():
+            self._released()
             return
         age = self.link.clock() - (self.telemetry.position_time or -np.inf)
         if self.link.heartbeat_age() > self.options.heartbeat_timeout_s:
@@ -232,9 +252,10 @@ class MavlinkVehicle:
         return swap_enu_ned(ned[:3]), swap_enu_ned(ned[3:])
 
     def _engage(self, now: float) -> None:
-        """Request OFFBOARD / GUIDED once set-points have streamed long enough, until granted."""
-        if self._in_offboard() or now - self.streaming_since < self.options.engage_after_s:
-            self.engaged = self._in_offboard()
+        """Request OFFBOARD / GUIDED once set-points have streamed long enough, until granted:
+        the take-over only — once granted, leaving it is the pilot's or the autopilot's call."""
+        if self.engaged or self._in_offboard() or \
+                now - self.streaming_since < self.options.engage_after_s:
             return
         if now >= self._next_request:
             self.link.set_mode(("OFFBOARD", None), self._guided)
@@ -255,6 +276,16 @@ class MavlinkVehicle:
         self._counts.failsafes += 1
         self._counts.events.append(f"failsafe: {reason}")
         self._command_hold()
+
+    def _released(self) -> None:
+        """The autopilot left OFFBOARD / GUIDED after the take-over (the pilot's mode switch,
+        or its own fail-safe): stop the set-points for good and command nothing — asking for
+        OFFBOARD again, or for the hold, would take the vehicle back from the pilot."""
+        mode = self.link.state.custom_mode
+        name = px4_mode_name(mode) if self.link.is_px4 else f"mode {mode}"
+        self.failed_safe = f"autopilot left offboard control (now {name}); no command sent"
+        self._counts.failsafes += 1
+        self._counts.events.append(f"failsafe: {self.failed_safe}")
 
     def _command_hold(self) -> None:
         self.link.set_mode(("AUTO", "LOITER"), self._hold_mode)

@@ -42,6 +42,8 @@ SAFETY = _columns(("d", "m", "horizontal distance between the vehicles"),
                   ("margin", "m", "h − h_min(d); negative inside the danger region"))
 STATUS = _columns(("link_down", "", "1 inside a configured dropout window"),
                   ("guard", "", "1 when the stale-plan guard replaced the UAV command"),
+                  ("no_plan", "", "1 when an agent had no plan left: its command was not "
+                   "applied, the vehicle held (the command columns show the hold)"),
                   ("uav_ms", "ms", "UAV agent iteration time"),
                   ("usv_ms", "ms", "USV agent iteration time"))
 UAV_COMMAND = _columns(("a_x", "m/s²", "UAV commanded acceleration a*_x"),
@@ -70,10 +72,17 @@ DECK = _columns(
     ("deck_pad_z", "m", "landing.deck: predicted: the forecast pad height now, as the UAV "
      "got it (0 without a usable forecast)"))
 """The UAV's touchdown timing (:mod:`dmpc_codegen.agents.deck`); absent with ``fixed``."""
+DISTURBANCE = _columns(
+    ("uav_dist_x", "m/s²", "UAV agent's estimated acceleration disturbance, x (wind)"),
+    ("uav_dist_y", "m/s²", "UAV agent's estimated acceleration disturbance, y"),
+    ("uav_dist_z", "m/s²", "UAV agent's estimated disturbance of its vertical loop"),
+    ("usv_dist_x", "m/s²", "USV agent's estimated acceleration disturbance, x (current, drift)"),
+    ("usv_dist_y", "m/s²", "USV agent's estimated acceleration disturbance, y"))
+"""The agents' offset-free estimates (``estimation.disturbance: on``; absent otherwise)."""
 MERGE = _columns(("usv_extrapolated", "", "1 where the merge propagated the USV model "
                   "(no USV log row for this step)"),)
 ROW_COLUMNS = (TIME + UAV_STATE + USV_STATE + SAFETY + STATUS + UAV_COMMAND + USV_COMMAND
-               + WORLD + DECK + MERGE)
+               + WORLD + DISTURBANCE + DECK + MERGE)
 """Every column of timeseries.csv, in file order."""
 
 LOG_COLUMNS = _columns(
@@ -130,6 +139,18 @@ def usv_command_fields(command) -> dict:
 def usv_command_of(row: dict) -> np.ndarray:
     """The USV command of a row; zero where none was applied (a state-only row)."""
     return np.array([row.get(name, 0.0) for name in USV_COMMAND_NAMES], dtype=float)
+
+
+_DISTURBANCE_INFO = {"disturbance_h": ("uav_dist_x", "uav_dist_y"),
+                     "disturbance_v": ("uav_dist_z",),
+                     "disturbance_b": ("usv_dist_x", "usv_dist_y")}
+
+
+def disturbance_fields(info: dict) -> dict:
+    """An agent step's disturbance estimates (``StepOutput.info``) ──► the DISTURBANCE columns
+    (none when the agent keeps no estimate)."""
+    return {name: float(value) for key, names in _DISTURBANCE_INFO.items() if key in info
+            for name, value in zip(names, info[key])}
 
 
 def uav_world_fields(uav) -> dict:
