@@ -26,7 +26,7 @@ from pymavlink.dialects.v20.all import MAVError as MAVError2
 from dmpc_codegen.config import load_config
 from dmpc_codegen.mavlink.link import (MAX_MESSAGES_PER_POLL, MavlinkError, MavlinkLink, mavlink,
                                       open_connection, px4_custom_mode, read_signing_key)
-from dmpc_codegen.mavlink.plausibility import (JUMP_SLACK_M, ContinuityGate, Reject,
+from dmpc_codegen.mavlink.plausibility import (PLAUSIBLE_RATE_MPS, JUMP_SLACK_M, ContinuityGate, Reject,
                                                plausible_range_m)
 from dmpc_codegen.mavlink.vehicle import MavlinkOptions, MavlinkVehicle
 
@@ -81,8 +81,8 @@ def started(port: int, **options) -> MavlinkVehicle:
 def test_a_position_may_move_at_most_the_speed_bound_times_the_time_between_fixes():
     gate = ContinuityGate(1)
     assert gate.check([7.0], boot_ms=1000, now=10.0) is None
-    # 25 ms later: 100 m/s × 0.025 s + slack = 2.5 m + 1 m.
-    limit = 100.0 * 0.025 + JUMP_SLACK_M
+    # 25 ms later: 20 m/s × 0.025 s + slack = 0.5 m + 1 m.
+    limit = PLAUSIBLE_RATE_MPS * 0.025 + JUMP_SLACK_M
     assert gate.check([7.0 - limit - 1e-6], boot_ms=1025, now=10.025) == Reject.JUMP
     # A stream of refused fixes never re-anchors: each is judged over one fix period from
     # the last accepted position, however long ago that was.
@@ -98,6 +98,17 @@ def test_a_lying_autopilot_clock_cannot_stretch_the_allowed_jump():
     assert gate.check([7.5], boot_ms=10, now=10.02) is None
     # It claims 1000 s passed in 0.02 s of receipt: at most 0.02 + 0.5 s count (51 m + slack).
     assert gate.check([7.5 + 60.0], boot_ms=1_000_010, now=10.04) == Reject.JUMP
+
+
+def test_a_fix_that_jumps_to_the_pad_while_its_clock_skips_half_a_second_is_refused():
+    """7 m to 1 cm in one fix, time_boot_ms 0.5 s on after 25 ms of receipt: the allowance
+    (100 m/s × up to 0.525 s) let it through, and the agent reported 'landed' at 7 m."""
+    gate = ContinuityGate(1)
+    assert gate.check([7.0], boot_ms=1000, now=10.0) is None
+    assert gate.check([0.01], boot_ms=1500, now=10.025) == Reject.JUMP
+    # An honest descent at a believable speed is accepted fix by fix.
+    for k in range(1, 40):
+        assert gate.check([7.0 - 0.05 * k], boot_ms=1500 + 25 * k, now=10.025 + 0.025 * k) is None
 
 
 def test_an_autopilot_clock_that_steps_back_grants_no_time_for_a_jump():

@@ -6,7 +6,7 @@ project's bound on positions or a velocity beyond its bound on speeds (the bound
 configs' initial states, ``config.fields``), or when a position is further from the last
 accepted fix than the speed bound allows in the time since the previous fix, accepted or not
 (the autopilot's ``time_boot_ms``, at most the time between their receipt plus ``max_gap_s``:
-a lying clock cannot stretch it). Refused fixes leave the last accepted one in place, and a
+a lying clock cannot stretch it) at ``max_rate_mps``, a believable vehicle speed. Refused fixes leave the last accepted one in place, and a
 stream of them never re-anchors it (each is judged over one fix period, not over the time
 since the last good fix), so it ages into the bridge's stale-position fail-safe. The jump rule
 is what makes a touchdown need a plausible history: a height cannot go from 7 m to the pad in
@@ -24,6 +24,13 @@ from ..config.fields import MAX_POSITION_M, MAX_SPEED_MS
 
 JUMP_SLACK_M = 1.0
 """Position change allowed beyond speed × time (an estimator's reset-free noise)."""
+PLAUSIBLE_RATE_MPS = 20.0
+"""Fastest believable motion of a position between fixes (m/s, per axis): far beyond what a
+landing UAV or a USV does (the configs' speed limits are ≤ 5 m/s), far below the 100 m/s
+bound on a reported velocity — a one-fix jump from 7 m to the pad needs 280 m/s at 40 Hz."""
+CLOCK_JITTER_S = 0.1
+"""How much longer than their receipt gap two fixes may be apart on the autopilot's clock
+(link jitter bunches and spreads messages); a lying clock cannot claim more."""
 
 
 class Reject:
@@ -50,8 +57,11 @@ class ContinuityGate:
     n_positions: int
     max_position_m: float = MAX_POSITION_M
     max_speed_mps: float = MAX_SPEED_MS
+    """Bound on a reported velocity."""
+    max_rate_mps: float = PLAUSIBLE_RATE_MPS
+    """Bound on how fast a reported position may move between fixes."""
     slack_m: float = JUMP_SLACK_M
-    max_gap_s: float = 0.5
+    max_gap_s: float = CLOCK_JITTER_S
     last: np.ndarray | None = None
     """The last accepted sample."""
     previous_boot_ms: int | None = None
@@ -72,7 +82,7 @@ class ContinuityGate:
             return Reject.OUT_OF_RANGE
         if self.last is not None:
             step = np.abs(positions - self.last[:self.n_positions])
-            if np.any(step > self.max_speed_mps * elapsed + self.slack_m):
+            if np.any(step > self.max_rate_mps * elapsed + self.slack_m):
                 return Reject.JUMP
         self.last = sample
         return None

@@ -98,9 +98,8 @@ class MavlinkVehicle:
         self.streaming_since: float | None = None
         self.engaged = False
         self._next_request = 0.0
-        stale = self.options.stale_s
-        self._fix_gate = ContinuityGate(3, max_gap_s=stale)
-        self._range_gate = ContinuityGate(1, max_gap_s=stale)
+        self._fix_gate = ContinuityGate(3)
+        self._range_gate = ContinuityGate(1)
 
     # ── start ──────────────────────────────────────────────────────────────────────────────
 
