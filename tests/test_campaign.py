@@ -605,12 +605,12 @@ def test_a_worker_without_its_solver_set_records_how_to_get_it(tmp_path):
     sets = solver_sets(campaign.base, campaign.tasks, campaign.spec.algorithms)
     place = runner.solver_place(campaign, tmp_path / "elsewhere", sets)
     record = run_one(campaign.base, campaign.tasks[0], "compiled", place)
-    error = record["error"]
+    error = record.error
     folder = tmp_path / "elsewhere" / sets[0].hash
     assert error.startswith("MissingSolversError: worker ") and "\n" not in error
     assert f"no compiled centralized_N20, vertical_N20 in {folder}" in error
     assert f"`dmpc-codegen campaign solvers {spec} --solver-dir {tmp_path / 'elsewhere'}`" in error
-    assert "landed" not in record  # no landing happened, none is recorded
+    assert record.metrics == {}  # no landing happened, none is recorded
 
 
 @pytest.mark.slow

@@ -14,6 +14,7 @@ from scipy.stats import binomtest
 
 from dmpc_codegen.campaign import runner
 from dmpc_codegen.campaign.draws import Tasks, config_for, make_draws, make_tasks
+from dmpc_codegen.campaign.record import RunRecord
 from dmpc_codegen.campaign.replay import replay
 from dmpc_codegen.campaign.report import write_report
 from dmpc_codegen.campaign.spec import parse_spec
@@ -78,11 +79,12 @@ def test_compared_runs_are_recorded_with_their_value_and_differ_only_by_it(tmp_p
     campaign = runner.prepare(compare_spec(tmp_path, runs=1), tmp_path / "out")
     off, on = (run_one(campaign.base, task) for task in campaign.tasks)
     campaign.close()
-    assert (off[KEY], on[KEY]) == ("off", "on") and off["error"] is on["error"] is None
-    assert off["seed"] == on["seed"] and off["draw"] == on["draw"] == 0
-    drawn = [k for k in off if k.startswith(("initial.", "comms."))]
-    assert drawn and all(off[k] == on[k] for k in drawn)
-    assert off["config_hash"] != on["config_hash"]
+    assert (off.compared, on.compared) == ({KEY: "off"}, {KEY: "on"})
+    assert off.error is on.error is None
+    assert off.seed == on.seed and off.draw == on.draw == 0
+    assert off.drawn and all(k.startswith(("initial.", "comms.")) for k in off.drawn)
+    assert off.drawn == on.drawn
+    assert off.config_hash != on.config_hash
 
 
 def test_resume_with_a_compared_factor_flies_each_remaining_run_once_and_replays(tmp_path):
@@ -122,24 +124,23 @@ def test_a_folder_recorded_before_compare_existed_still_resumes(tmp_path):
 
 # ── report: McNemar and touchdown quality against the records ──────────────────────────────
 
-def fake_records(campaign, rng) -> list[dict]:
+def fake_records(campaign, rng) -> list[RunRecord]:
     """Records of every task with chosen outcomes ("on" lands more often, is unsafe less)."""
     records = []
     for task in campaign.tasks:
         on = task.compared[KEY] == "on"
         touched = rng.random() < 0.85
         speed = float(rng.uniform(0.0, 0.4 if on else 0.9)) if touched else None
-        records.append({
-            "run_id": task.run_id, "algorithm": task.algorithm, "draw": task.draw.index,
-            "seed": task.draw.seed, "version": "test", "error": None, "config_hash": "x",
-            KEY: task.compared[KEY], "wall_time_s": 0.1,
+        records.append(RunRecord(
+            task.run_id, task.algorithm, task.draw.index, task.draw.seed, "test", "x", None,
+            0.1, {KEY: task.compared[KEY]}, metrics={
             "landed": bool(touched and rng.random() < (0.95 if on else 0.6)),
             "safety_violation_steps": int(rng.random() < (0.05 if on else 0.3)) * 3,
             "min_safety_margin_m": float(rng.uniform(-0.5, 2.0)),
             "touchdown_relative_speed_mps": speed,
             "touchdown_distance_m": float(rng.uniform(0, 1)) if touched else None,
             "touchdown_pad_tilt_deg": float(rng.uniform(0, 12)) if touched else None,
-            "touchdown_vertical_speed_mps": speed})
+            "touchdown_vertical_speed_mps": speed}))
     return records
 
 
@@ -149,6 +150,7 @@ def test_report_mcnemar_and_touchdown_tiers_match_the_records(tmp_path):
     records = fake_records(campaign, np.random.default_rng(5))
     for record in records:
         write_record(campaign.out_dir, record)
+    records = [record.to_json() for record in records]  # as the table's rows
     campaign.close()
     report = write_report(runner.open_campaign(tmp_path / "out")).read_text()
     assert f"## Compared on the same draws: `{KEY}`" in report

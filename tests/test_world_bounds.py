@@ -172,7 +172,7 @@ def test_a_non_finite_plant_is_recorded_by_a_campaign_worker_naming_the_world(
                     "  comms.delay_steps: {choice: [0, 1]}\n")
     campaign = runner.prepare(spec, tmp_path / "out")
     record = run_one(campaign.base, campaign.tasks[0], "python")
-    assert record["error"].startswith("WorldError: world: the simulated UAV's true state")
+    assert record.error.startswith("WorldError: world: the simulated UAV's true state")
 
 
 def _description(schema: dict, model: str, field: str) -> str:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from ..sim.output import write_run
@@ -12,7 +11,8 @@ from ..backends import backend as backend_named
 from .runner import Campaign, solver_place
 from .solvers import check_solvers, generate_sets, solver_sets
 from .spec import SpecError
-from .store import record_path
+from .record import DamagedRecord, RecordLayout
+from .store import read_record, record_path
 from .worker import resolved_config_hash
 
 
@@ -43,8 +43,9 @@ def _check_recorded(campaign: Campaign, run: str, flying: str) -> None:
     """Refuse to fly another config than the run's record says it flew (a folder resumed
     after its base scenario changed, before resumes were checked for that)."""
     try:
-        recorded = json.loads(record_path(campaign.out_dir, run).read_text()).get("config_hash")
-    except (OSError, ValueError, AttributeError):
+        recorded = read_record(record_path(campaign.out_dir, run),
+                               RecordLayout.of(campaign.spec)).config_hash
+    except (OSError, DamagedRecord):
         return  # not flown yet, or a damaged record: nothing to contradict
     if recorded is not None and recorded != flying:
         raise SpecError(f"{run}: its record flew config {recorded[:12]}…, the campaign's base "

@@ -25,6 +25,7 @@ from ..config import Config, config_from_dict, load_config
 from ..errors import DmpcError
 from .draws import Progress, RunTask, Tasks, check_compared, validate_draws
 from .spec import CampaignSpec, SpecError, load_spec, parse_spec
+from .record import RunRecord
 from .store import compact, read_runs, write_record
 from .solvers import (SOLVERS_DIR, SolverPlace, SolverSet, generate_sets, set_folders,
                       solver_sets)
@@ -214,7 +215,7 @@ def _read_meta(path: Path) -> dict:
 
 def run(campaign: Campaign, executor: Executor | None, backend: str = "python",
         solver_dir: str | None = None,
-        on_done: Callable[[dict], None] = lambda record: None, jobs: int = 1,
+        on_done: Callable[[RunRecord], None] = lambda record: None, jobs: int = 1,
         report: Callable[[str], None] = lambda line: None,
         on_skipped: Callable[[int], None] = lambda count: None) -> Outcome:
     """Run every unfinished task (``executor`` None: serially, in this process);
@@ -223,7 +224,7 @@ def run(campaign: Campaign, executor: Executor | None, backend: str = "python",
     A generated backend (``compiled``) first gets each distinct solver set of the pending
     runs (runs with the same QPs share one) under ``solver_dir`` (default ``OUT/solvers``),
     ``jobs`` compiles at a time."""
-    runs = read_runs(campaign.out_dir)
+    runs = read_runs(campaign.out_dir, campaign.spec)
     for damaged in runs.damaged:
         report(f"{damaged}: damaged run record, flying that run again")
     done = runs.records.keys()
@@ -261,7 +262,7 @@ def solver_place(campaign: Campaign, solver_dir: str | Path | None,
 
 
 def _results(base: Config, tasks: list[RunTask], executor: Executor | None, backend: str,
-             solvers: SolverPlace | None) -> Iterator[dict]:
+             solvers: SolverPlace | None) -> Iterator[RunRecord]:
     if executor is None:
         for task in tasks:
             yield run_one(base, task, backend, solvers)
@@ -276,11 +277,11 @@ def _results(base: Config, tasks: list[RunTask], executor: Executor | None, back
             future.cancel()  # Ctrl-C or an error: queued runs do not start
 
 
-def _count(outcome: Outcome, record: dict) -> None:
+def _count(outcome: Outcome, record: RunRecord) -> None:
     outcome.finished += 1
-    outcome.errors += record["error"] is not None
-    outcome.landed += bool(record.get("landed"))
-    outcome.unsafe += (record.get("safety_violation_steps") or 0) > 0
+    outcome.errors += record.error is not None
+    outcome.landed += record.landed
+    outcome.unsafe += record.unsafe
 
 
 @contextmanager

@@ -18,6 +18,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from .draws import RunTask, compared_cell
+from .record import DamagedRecord, RecordLayout, RunRecord
 from .spec import CampaignSpec, Choice, Grid, Polar, SpecError, Uniform
 
 RUNS_DIR, RESULTS = "runs", "results.parquet"
@@ -151,13 +152,13 @@ def record_path(out_dir: Path, run: str) -> Path:
     return out_dir / RUNS_DIR / f"{run}.json"
 
 
-def write_record(out_dir: Path, record: dict) -> None:
+def write_record(out_dir: Path, record: RunRecord) -> None:
     """Make one finished run durable: temporary file, fsync, rename, fsync the folder."""
-    path = record_path(out_dir, record["run_id"])
+    path = record_path(out_dir, record.run_id)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".json.tmp")
     with tmp.open("w") as f:
-        json.dump(record, f, sort_keys=True, allow_nan=True)
+        json.dump(record.to_json(), f, sort_keys=True, allow_nan=True)
         f.flush()
         os.fsync(f.fileno())
     os.replace(tmp, path)
@@ -176,40 +177,47 @@ def _fsync_dir(folder: Path) -> None:
 class Runs:
     """The run records of a campaign folder, by run id, and those that cannot be read."""
 
-    records: dict[str, dict]
+    records: dict[str, RunRecord]
     damaged: list[str]
     """``runs/<id>.json: why`` of each unreadable record (the run counts as not flown)."""
 
 
-def read_runs(out_dir: Path) -> Runs:
+def read_runs(out_dir: Path, spec: CampaignSpec) -> Runs:
     """Every complete record (a half-written ``.tmp`` does not count). A record that is not
     the JSON of its run (truncated, emptied by a full disk, edited) is listed as damaged."""
-    runs = Runs({}, [])
+    runs, layout = Runs({}, []), RecordLayout.of(spec)
     folder = out_dir / RUNS_DIR
     for path in sorted(folder.glob("*.json")) if folder.is_dir() else []:
         try:
-            record = json.loads(path.read_text())
-            if not (isinstance(record, dict) and record.get("run_id") == path.stem
-                    and isinstance(record.get("draw"), int) and "error" in record):
-                raise ValueError("not the record of this run")
-        except (ValueError, UnicodeDecodeError) as exc:
+            record = read_record(path, layout)
+        except DamagedRecord as exc:
             runs.damaged.append(f"{path}: {str(exc).splitlines()[0] if str(exc) else 'empty'}")
             continue
         runs.records[path.stem] = record
     return runs
 
 
-def read_records(out_dir: Path) -> list[dict]:
+def read_record(path: Path, layout: RecordLayout) -> RunRecord:
+    """``runs/<id>.json``; DamagedRecord when it is not the JSON of that run (OSError when
+    it cannot be read)."""
+    try:
+        data = json.loads(path.read_text())
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise DamagedRecord(str(exc)) from None
+    return RunRecord.from_json(data, path, layout)
+
+
+def read_records(out_dir: Path, spec: CampaignSpec) -> list[RunRecord]:
     """The readable records in table order (draw, then run id)."""
-    records = read_runs(out_dir).records.values()
-    return sorted(records, key=lambda r: (r["draw"], r["run_id"]))
+    records = read_runs(out_dir, spec).records.values()
+    return sorted(records, key=lambda r: (r.draw, r.run_id))
 
 
 def compact(out_dir: Path, spec: CampaignSpec) -> pa.Table:
     """Rewrite ``results.parquet`` from every readable run record (atomically); returns the
     table."""
     # Records written before lists were split into columns hold them whole: split them here.
-    records = [flatten(r) for r in read_records(out_dir)]
+    records = [flatten(r.to_json()) for r in read_records(out_dir, spec)]
     metrics = {key for r in records for key in r} - {name for name, _ in FIXED}
     schema = table_schema(spec, metrics)
     columns = {f.name: [_cell(r.get(f.name), f.type) for r in records] for f in schema}
@@ -241,7 +249,7 @@ def read_table(out_dir: Path, spec: CampaignSpec,
         why = "is missing"
     except (OSError, pa.ArrowException) as exc:
         why = f"is damaged ({str(exc).splitlines()[0]})"
-    runs = read_runs(out_dir)
+    runs = read_runs(out_dir, spec)
     if not runs.records:
         raise SpecError(f"{out_dir}: no results: {RESULTS} {why} and {RUNS_DIR}/ holds no "
                         "finished run; fly them with `dmpc-codegen campaign run SPEC.yaml "

@@ -11,6 +11,7 @@ import click
 from dmpc_codegen.backends import BACKENDS
 from dmpc_codegen.campaign import report as reporting
 from dmpc_codegen.campaign import runner
+from dmpc_codegen.campaign.record import RunRecord
 from dmpc_codegen.campaign.replay import replay as replay_run
 from dmpc_codegen.campaign.solvers import generate_sets
 
@@ -85,10 +86,10 @@ class _Bar:
         self.bar = tqdm(total=total, unit="run", file=sys.stderr, dynamic_ncols=True)
         self.counts = {"landed": 0, "unsafe": 0, "errors": 0}
 
-    def record(self, record: dict) -> None:
-        self.counts["landed"] += bool(record.get("landed"))
-        self.counts["unsafe"] += (record.get("safety_violation_steps") or 0) > 0
-        self.counts["errors"] += record["error"] is not None
+    def record(self, record: RunRecord) -> None:
+        self.counts["landed"] += record.landed
+        self.counts["unsafe"] += record.unsafe
+        self.counts["errors"] += record.error is not None
         self.bar.set_postfix(self.counts, refresh=False)
         self.bar.update()
 
