@@ -14,11 +14,11 @@ from scipy.stats import binomtest
 
 from dmpc_codegen.campaign import runner
 from dmpc_codegen.campaign.draws import Tasks, config_for, make_draws, make_tasks
-from dmpc_codegen.campaign.record import RunRecord
+from dmpc_codegen.campaign.record import FIXED_KEYS, DamagedRecord, RecordLayout, RunRecord
 from dmpc_codegen.campaign.replay import replay
 from dmpc_codegen.campaign.report import write_report
 from dmpc_codegen.campaign.spec import parse_spec
-from dmpc_codegen.campaign.store import RESULTS, write_record
+from dmpc_codegen.campaign.store import RESULTS, compact, read_runs, record_path, write_record
 from dmpc_codegen.campaign.worker import run_one
 
 from .helpers.campaign import (TINY_BASE, campaign_run, landing_columns, one_line_error,
@@ -85,6 +85,54 @@ def test_compared_runs_are_recorded_with_their_value_and_differ_only_by_it(tmp_p
     assert off.drawn and all(k.startswith(("initial.", "comms.")) for k in off.drawn)
     assert off.drawn == on.drawn
     assert off.config_hash != on.config_hash
+
+
+def test_a_run_record_is_one_flat_json_object_and_reads_back_as_written(tmp_path):
+    campaign = runner.prepare(compare_spec(tmp_path, runs=1), tmp_path / "out")
+    record = run_one(campaign.base, campaign.tasks[1])
+    campaign.close()
+    write_record(campaign.out_dir, record)
+    data = json.loads(record_path(campaign.out_dir, record.run_id).read_text())
+    assert (data["run_id"], data[KEY], data["draw"], data["error"]) == (
+        "distributed-on-000000", "on", 0, None)
+    assert set(data) == set(FIXED_KEYS) | {KEY} | set(record.drawn) | set(record.metrics)
+    assert sorted(record.drawn) == ["comms.delay_steps", "initial.usv.position[0]",
+                                    "initial.usv.position[1]"]
+    assert "steps" in record.metrics and not set(record.metrics) & set(record.drawn)
+    read = read_runs(campaign.out_dir, campaign.spec).records[record.run_id]
+    assert (read.compared, read.drawn, read.metrics.keys()) == (
+        record.compared, record.drawn, record.metrics.keys())
+    assert json.dumps(read.to_json(), sort_keys=True) == json.dumps(data, sort_keys=True)
+
+
+@pytest.mark.parametrize("data", [[1], {"run_id": "distributed-off-000001", "draw": 0,
+                                        "error": None},
+                                  {"run_id": "distributed-off-000000", "draw": "0",
+                                   "error": None},
+                                  {"run_id": "distributed-off-000000", "draw": 0}])
+def test_json_that_is_not_the_record_of_its_run_is_a_damaged_record(data):
+    with pytest.raises(DamagedRecord, match="^not the record of this run$"):
+        RunRecord.from_json(data, Path("runs/distributed-off-000000.json"), RecordLayout())
+
+
+def test_a_record_written_before_lists_were_split_resumes_and_compacts_into_columns(tmp_path):
+    spec = write_spec(tmp_path, runs=1, algorithms=("distributed",), base=TINY_BASE)
+    campaign = runner.prepare(spec, tmp_path / "out")
+    campaign.close()
+    old = {"run_id": "distributed-000000", "algorithm": "distributed", "draw": 0, "seed": 7,
+           "version": "0.1", "error": None, "config_hash": None, "wall_time_s": 0.5,
+           "comms.delay_steps": 1, "landed": True, "safety_violation_steps": 2,
+           "disturbance_estimate.uav.final": [0.5, -0.25, 0.0]}
+    (campaign.out_dir / "runs").mkdir()
+    record_path(campaign.out_dir, old["run_id"]).write_text(json.dumps(old))
+    (read,) = read_runs(campaign.out_dir, campaign.spec).records.values()
+    assert read.landed and read.unsafe and read.drawn == {"comms.delay_steps": 1}
+    assert read.metrics["disturbance_estimate.uav.final"] == [0.5, -0.25, 0.0]
+    (row,) = compact(campaign.out_dir, campaign.spec).to_pylist()
+    assert [row[f"disturbance_estimate.uav.final[{i}]"] for i in range(3)] == [0.5, -0.25, 0.0]
+    assert (row["run_id"], row["landed"], row["comms.delay_steps"]) == (old["run_id"], True, 1)
+    result = campaign_run(spec, campaign.out_dir, "--resume")
+    assert result.exit_code == 0 and "0 runs finished, 1 already done" in result.output
 
 
 def test_resume_with_a_compared_factor_flies_each_remaining_run_once_and_replays(tmp_path):
