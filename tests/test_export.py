@@ -364,7 +364,7 @@ def test_deck_motion_moves_and_tilts_the_boat_and_the_pad(run_dir, tmp_path):
 def test_3d_view_draws_both_trajectories(run_dir):
     import matplotlib.pyplot as plt
 
-    from dmpc_codegen.export.plots import VIEW_3D, plot_view_3d, view_3d
+    from dmpc_codegen.sim.plots import VIEW_3D, plot_view_3d, view_3d
 
     config, rows, _ = read_run(run_dir)
     fig = plt.figure()
@@ -421,3 +421,16 @@ def test_the_disturbance_estimates_get_a_channel_when_estimated(tmp_path):
     assert len(estimates) == len(result.rows) - 1
     assert estimates[-1]["uav_x"] == pytest.approx(result.rows[-2]["uav_dist_x"])
     assert set(estimates[-1]) == {"uav_x", "uav_y", "uav_z", "usv_x", "usv_y"}
+
+
+def test_sim_and_record_never_import_export_even_inside_a_function():
+    """export reads sim's runs; an import back (at any depth) would be a package cycle."""
+    import ast
+
+    package = Path(__file__).resolve().parents[1] / "dmpc_codegen"
+    upward = []
+    for path in [*(package / "sim").rglob("*.py"), *(package / "record").rglob("*.py")]:
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and "export" in (node.module or "").split("."):
+                upward.append(f"{path.relative_to(package)}: {node.module}")
+    assert upward == []

@@ -34,8 +34,9 @@ from foxglove import Channel, Context, Schema
 from foxglove.channels import FrameTransformsChannel, SceneUpdateChannel
 
 from ..config import Config
+from ..record import frames
 from ..roles import Role
-from . import frames, scene
+from . import scene
 
 NUMERIC = {
     "/landing": ("dmpc.Landing", {"h_above_pad": "uav_h", "d": "d", "h_min": "h_min",

@@ -12,8 +12,8 @@ from foxglove.messages import (Color, CubePrimitive, CylinderPrimitive, FrameTra
                                Timestamp, TriangleListPrimitive, Vector3)
 
 from ..config import SafetyParams
+from ..record import frames
 from ..roles import Role
-from . import frames
 
 SEGMENTS = 48
 """Facets of the round shapes (pad disc edges, danger region)."""

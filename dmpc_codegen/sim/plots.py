@@ -1,4 +1,5 @@
-"""Plots of a landing, after the paper's Figs. 6–7, plus a top view and altitude over time."""
+"""Plots of a landing, after the paper's Figs. 6–7, plus a top view, altitude over time and a
+3-D view of both trajectories and the pad."""
 
 from __future__ import annotations
 
@@ -12,10 +13,68 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from ..config import Config
+from ..record import frames
 from ..record.summary import RunSummary
 from ..safety import min_height
 
 PLOTS = ("altitude_vs_distance.png", "top_view.png", "altitude_time.png")
+VIEW_3D = "view_3d.png"
+
+
+def column(rows: list[dict], key: str) -> np.ndarray:
+    """A row column as floats, NaN where a row lacks it."""
+    return np.array([frames.value(r, key, np.nan) for r in rows])
+
+
+def _danger_surface(ax, config: Config, centre: np.ndarray, z0: float) -> None:
+    """h = h_min(d) around the pad at ``centre``, from the pad's edge out past d_s."""
+    s = config.safety
+    r, a = np.meshgrid(np.linspace(s.d_l, s.d_s + 2.0, 12), np.linspace(0, 2 * np.pi, 37))
+    ax.plot_surface(centre[0] + r * np.cos(a), centre[1] + r * np.sin(a),
+                    z0 + min_height(r, s), color="tab:red", alpha=0.15, linewidth=0)
+
+
+def view_3d(ax, config: Config, rows: list[dict]) -> None:
+    uav = np.array([frames.uav_pose(r).translation for r in rows])
+    deck = np.array([frames.pad_height(r) for r in rows])
+    usv = np.column_stack([column(rows, "usv_x"), column(rows, "usv_y"), deck])
+    ax.plot(*uav.T, color="tab:blue", label="UAV")
+    ax.plot(*usv.T, color="tab:green", label="USV (pad)")
+    angle = np.linspace(0, 2 * np.pi, 60)
+    for i, style in ((0, ":"), (-1, "-")):  # the pad disc at the start and at the end
+        ax.plot(usv[i, 0] + config.safety.d_l * np.cos(angle),
+                usv[i, 1] + config.safety.d_l * np.sin(angle),
+                np.full_like(angle, usv[i, 2]), style, color="tab:green")
+    _danger_surface(ax, config, usv[-1], usv[-1, 2])
+    ax.scatter(*uav[0], color="tab:blue", marker="o")
+    ax.scatter(*uav[-1], color="tab:blue", marker="x", s=50)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_zlabel("z (m)")
+    ax.set_box_aspect(np.ptp(np.vstack([uav, usv]), axis=0) + 1.0)  # metres alike on all axes
+    ax.legend(title="danger region at the end (red)", fontsize=8)
+
+
+def save_png(fig, path: Path) -> Path:
+    """Save atomically (a partial file renamed into place) and close the figure."""
+    fig.tight_layout()
+    partial = path.with_name(f".{path.name}.partial")
+    try:
+        fig.savefig(partial, format="png", metadata={"Software": None})
+        os.replace(partial, path)
+    finally:
+        plt.close(fig)
+        partial.unlink(missing_ok=True)
+    return path
+
+
+def plot_view_3d(run_dir: str | Path, config: Config, rows: list[dict], summary) -> Path:
+    fig = plt.figure(figsize=(7, 5.5), dpi=110)
+    ax = fig.add_subplot(projection="3d")
+    view_3d(ax, config, rows)
+    landed = "landed" if summary["landed"] else "did not land"
+    ax.set_title(f"{summary['algorithm']} (N={summary['horizon']}): {landed}", fontsize=9)
+    return save_png(fig, Path(run_dir) / VIEW_3D)
 
 
 def _series(rows: list[dict], key: str) -> np.ndarray:
@@ -100,16 +159,6 @@ def plot_run(run_dir: str | Path, config: Config, rows: list[dict],
         fig, ax = plt.subplots(figsize=(7, 4.5), dpi=110)
         draw(ax)
         ax.set_title(_title(summary), fontsize=9)
-        fig.tight_layout()
-        partial = run_dir / f".{name}.partial"
-        try:
-            fig.savefig(partial, format="png", metadata={"Software": None})
-            os.replace(partial, run_dir / name)
-        finally:
-            plt.close(fig)
-            partial.unlink(missing_ok=True)
-        paths.append(run_dir / name)
-    # The 3-D view is drawn by export's module (shared with `export`, a layer above sim).
-    from ..export.plots import plot_view_3d
+        paths.append(save_png(fig, run_dir / name))
     paths.append(plot_view_3d(run_dir, config, rows, summary))
     return paths
