@@ -250,9 +250,9 @@ def _section(report: str, algorithm: str) -> list[str]:
     ('\ncompare:\n  estimation.disturbance: ["off", "maybe"]\n',
      "compare.estimation.disturbance: value 'maybe' makes an invalid config on draw 0: "
      "estimation.disturbance: must be one of off, on, got 'maybe'"),
-    ("\ncompare:\n  estimation.disturbance: [off, on]\n",
-     "value False makes an invalid config on draw 0: estimation.disturbance: must be one of "
-     "off, on, got False (YAML reads unquoted on/off/yes/no as booleans: quote them)"),
+    ("\ncompare:\n  estimation.disturbance: [off, true]\n",
+     "value True makes an invalid config on draw 0: estimation.disturbance: must be one of "
+     "off, on, got True"),
     ("\ncompare:\n  estimation.nothing: [1, 2]\n",
      "compare.estimation.nothing: value 1 makes an invalid config on draw 0: "
      "estimation.nothing: unknown key"),

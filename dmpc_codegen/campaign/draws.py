@@ -226,10 +226,8 @@ def check_compared(base: Config, spec: CampaignSpec) -> None:
         try:
             config_for(base, _task(spec, draw, spec.algorithms[0], j))
         except ConfigError as exc:
-            hint = (" (YAML reads unquoted on/off/yes/no as booleans: quote them)"
-                    if isinstance(value, bool) else "")
             raise SpecError(f"compare.{key}: value {value!r} makes an invalid config on draw "
-                            f"0: {exc}{hint}") from None
+                            f"0: {exc}") from None
 
 
 __all__ = ["Draw", "Grid", "Progress", "RunTask", "Tasks", "check_compared", "compared_cell",
