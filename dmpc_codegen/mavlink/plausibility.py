@@ -6,7 +6,8 @@ project's bound on positions or a velocity beyond its bound on speeds (the bound
 configs' initial states, ``config.fields``), or when a position is further from the last
 accepted fix than the speed bound allows in the time since the previous fix, accepted or not
 (the autopilot's ``time_boot_ms``, at most the time between their receipt plus ``max_gap_s``:
-a lying clock cannot stretch it) at ``max_rate_mps``, a believable vehicle speed. Refused fixes leave the last accepted one in place, and a
+a lying clock cannot stretch it) at ``max_rate_mps``, a believable vehicle speed. Refused
+fixes leave the last accepted one in place, and a
 stream of them never re-anchors it (each is judged over one fix period, not over the time
 since the last good fix), so it ages into the bridge's stale-position fail-safe. The jump rule
 is what makes a touchdown need a plausible history: a height cannot go from 7 m to the pad in
