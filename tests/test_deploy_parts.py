@@ -47,7 +47,7 @@ def test_simulated_vehicles_follow_the_plant_and_hold_commands_through_skipped_s
     uav_plant.step(commands[-1][0]), usv_plant.step(commands[-1][1])
     m = uav.read_state(4 - 1)
     assert np.allclose(m.x_h, uav_plant.state.x_h) and np.allclose(m.x_v, uav_plant.state.x_v)
-    assert np.allclose(usv.read_state(3), usv_plant.state.x_b)
+    assert np.allclose(usv.read_state(3).x_b, usv_plant.state.x_b)
     with pytest.raises(ValueError):
         usv.read_state(1)
 

@@ -48,9 +48,9 @@ def test_usv_plant_owns_its_state():
     plant = USVPlant(CONFIG, start, steps=7)
     assert isinstance(plant, Plant) and plant.steps == 7
     plant.state.x_b[0] = 99.0  # a copy: the plant is not changed through it
-    plant.measure()[1] = 99.0
+    plant.measure().x_b[1] = 99.0
     start.x_b[2] = 99.0
     assert np.array_equal(plant.state.x_b, [5.0, 1.0, 0.5, 0.0])
     A_b, B_b = zoh(*planar(CONFIG.usv.drag), CONFIG.sample_time)
     plant.step(np.array([0.3, -0.3]))
-    assert np.allclose(plant.measure(), A_b @ [5.0, 1.0, 0.5, 0.0] + B_b @ [0.3, -0.3], atol=1e-12)
+    assert np.allclose(plant.measure().x_b, A_b @ [5.0, 1.0, 0.5, 0.0] + B_b @ [0.3, -0.3], atol=1e-12)

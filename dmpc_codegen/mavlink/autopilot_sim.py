@@ -23,6 +23,7 @@ from pymavlink import mavutil
 
 from ..models import attitude_commands, usv
 from ..config import Config
+from ..measurement import usv_state
 from ..plants import simulated_vehicle
 from ..plants.base import hold_acceleration
 from ..record.stats import sample_stats
@@ -199,7 +200,9 @@ class SimAutopilot:
     # ── what the vehicle does ────────────────────────────────────────────────────────────
 
     def _state(self, step: int):
-        return self.vehicle.read_state(step)
+        state = self.vehicle.read_state(step)
+        # The USV's x_b: a MAVLink autopilot sends no deck samples (USVMeasurement.deck).
+        return state if self.role.lands else usv_state(state)
 
     def _command(self, step: int) -> np.ndarray:
         state = self._state(step)
