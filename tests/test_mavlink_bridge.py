@@ -18,6 +18,7 @@ from dmpc_codegen.mavlink.setpoints import (UAV_ACCELERATION_MASK, USV_VELOCITY_
 from dmpc_codegen.mavlink.vehicle import MavlinkOptions, MavlinkVehicle
 
 from .helpers.autopilot import Autopilot
+from .helpers.net import wait_for
 
 CONFIG = load_config("configs/scenarios/nominal.yaml")
 
@@ -26,15 +27,6 @@ def free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
-
-
-def wait_for(predicate, timeout_s: float = 10.0) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while not predicate():
-        if time.monotonic() > deadline:
-            return False
-        time.sleep(0.02)
-    return True
 
 
 # ── frames and set-points on known cases ──────────────────────────────────────────────────

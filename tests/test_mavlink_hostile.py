@@ -32,6 +32,7 @@ from dmpc_codegen.mavlink.vehicle import MavlinkOptions, MavlinkVehicle
 
 from .helpers.autopilot import Autopilot
 from .helpers.hostile_autopilot import HostileAutopilot
+from .helpers.net import wait_for
 
 CONFIG = load_config("configs/scenarios/nominal.yaml")
 PX4_HOLD = (mavlink.MAV_CMD_DO_SET_MODE, 4.0, 3.0)  # AUTO.LOITER: (command, main, sub)
@@ -54,15 +55,6 @@ def fly(vehicle: MavlinkVehicle, until, timeout_s: float = 20.0) -> list:
         k += 1
         time.sleep(CONFIG.sample_time)
     return states
-
-
-def wait_for(predicate, timeout_s: float = 10.0) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while not predicate():
-        if time.monotonic() > deadline:
-            return False
-        time.sleep(0.02)
-    return True
 
 
 def holds_sent(autopilot: HostileAutopilot) -> list:
