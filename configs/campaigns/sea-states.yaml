@@ -7,7 +7,7 @@
 # H_s and T_p per sea state as in configs/scenarios/sea_state_*.yaml (wind sea, T_p ≈ 4.3 √H_s;
 # sea state 5: H_s 3.25 m, T_p 7.8 s, λ_p = 95 m, far inside the H_s ≤ λ_p/7 bound).
 # Run: dmpc-codegen campaign run configs/campaigns/sea-states.yaml --out runs/sea-states
-base: ../scenarios/calm_quadrotor_rtk.yaml
+base: ../scenarios/sea_deck_sensed.yaml   # calm_quadrotor_rtk + 30 s of deck history (fixed: identical)
 algorithms: [centralized, distributed, cascade]
 runs: 60
 seed: 2026
