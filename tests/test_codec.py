@@ -116,17 +116,22 @@ def _resealed(body: bytes) -> bytes:
     return body + struct.pack("<I", zlib.crc32(body))
 
 
+def _mutated(data, encoded: bytes) -> bytes:
+    """``encoded`` with up to six bytes changed and maybe cut, its CRC made valid again."""
+    body = bytearray(encoded[:-4])
+    for _ in range(data.draw(st.integers(1, 6))):
+        i = data.draw(st.integers(0, len(body) - 1))
+        body[i] = data.draw(st.integers(0, 255))
+    cut = data.draw(st.integers(0, len(body)))
+    return _resealed(bytes(body[:cut] if data.draw(st.booleans()) else body))
+
+
 @settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.data())
 def test_mutated_valid_messages_are_decoded_or_rejected_cleanly(data):
     """Valid CRC over mutated headers/payloads: every outcome is a Packet or a DecodeError."""
     enc, dec = Encoder("usv"), trajectory_decoder()
-    body = bytearray(enc.encode(trajectory(start=5))[:-4])
-    for _ in range(data.draw(st.integers(1, 6))):
-        i = data.draw(st.integers(0, len(body) - 1))
-        body[i] = data.draw(st.integers(0, 255))
-    cut = data.draw(st.integers(0, len(body)))
-    mutated = _resealed(bytes(body[:cut] if data.draw(st.booleans()) else body))
+    mutated = _mutated(data, enc.encode(trajectory(start=5)))
     try:
         packet = dec.decode(mutated, data.draw(st.integers(-5, 100)))
     except DecodeError:
@@ -376,12 +381,7 @@ def test_a_version_3_peer_is_refused_naming_both_versions():
 def test_mutated_messages_with_a_deck_forecast_are_decoded_or_rejected_cleanly(data):
     enc, dec = Encoder("usv"), trajectory_decoder()
     message = TrajectoryMessage("usv", 5, trajectory().trajectory, deck=deck_forecast(step=5))
-    body = bytearray(enc.encode(message)[:-4])
-    for _ in range(data.draw(st.integers(1, 6))):
-        i = data.draw(st.integers(0, len(body) - 1))
-        body[i] = data.draw(st.integers(0, 255))
-    cut = data.draw(st.integers(0, len(body)))
-    mutated = _resealed(bytes(body[:cut] if data.draw(st.booleans()) else body))
+    mutated = _mutated(data, enc.encode(message))
     try:
         packet = dec.decode(mutated, data.draw(st.integers(-5, 100)))
     except DecodeError:

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..config import Config
 from ..estimation.disturbance import DisturbanceObserver
-from ..models import model_for
+from ..models import VELOCITY_STATES, model_for
 
 INPUTS = {"h": slice(0, 2), "v": slice(2, 3), "b": slice(0, 2)}
 """Which entries of the agent's command drive each model."""
@@ -27,7 +27,7 @@ class OwnDisturbance:
         sigma = config.estimation.disturbance_sigma_mps2
         self.observers = ({n: DisturbanceObserver(model_for(n, config), sigma) for n in names}
                           if self.on else {})
-        self.value = {n: np.zeros(2 if n != "v" else 1) for n in names}
+        self.value = {n: np.zeros(len(VELOCITY_STATES[n])) for n in names}
 
     def update(self, states: dict[str, np.ndarray]) -> None:
         """This step's measured states, by model name."""

@@ -22,7 +22,7 @@ import numpy as np
 import scipy.linalg
 
 from ..config import Config
-from ..models import disturbance_matrix, model_for
+from ..models import VELOCITY_STATES, disturbance_matrix, model_for
 from ..qp import StageSpec
 
 DISTURBANCE_MODELS = {
@@ -34,7 +34,7 @@ DISTURBANCE_MODELS = {
 
 def disturbance_size(name: str) -> int:
     """Entries of problem ``name``'s θ field ``disturbance``."""
-    return sum(2 if sigma in ("h", "b") else 1 for sigma in DISTURBANCE_MODELS[name])
+    return sum(len(VELOCITY_STATES[sigma]) for sigma in DISTURBANCE_MODELS[name])
 
 
 def decay_factor(config: Config) -> float:
