@@ -7,7 +7,6 @@ import socket
 import subprocess
 import time
 import sys
-import threading
 from collections import deque
 from pathlib import Path
 
@@ -31,6 +30,7 @@ from dmpc_codegen.export.probe import Probe
 
 from .helpers.memory_transport import MemoryTransport
 from .helpers.net import connect, free_port
+from .helpers.runners import run_together
 
 ROOT = Path(__file__).resolve().parents[1]
 ROLES = ("uav", "usv")
@@ -50,20 +50,7 @@ def run_pair(tmp_path, algorithm="distributed", observers=None) -> dict:
                                  RunOptions(start_timeout_s=60.0, start_delay_s=0.2),
                                  observer=(observers or {}).get(role))
                for role in ROLES}
-    errors = []
-
-    def run(runner):
-        try:
-            runner.run()
-        except BaseException as exc:  # reported below, in the test's thread
-            errors.append(exc)
-
-    threads = [threading.Thread(target=run, args=(r,)) for r in runners.values()]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join(120)
-    assert not errors and not any(t.is_alive() for t in threads), errors
+    run_together(list(runners.values()))
     return logs
 
 

@@ -12,7 +12,6 @@ import json
 import os
 import subprocess
 import sys
-import threading
 from collections import deque
 from pathlib import Path
 
@@ -31,6 +30,7 @@ from dmpc_codegen.world.vehicles import run_sea
 
 from .helpers.memory_transport import MemoryTransport
 from .helpers.net import free_port
+from .helpers.runners import run_together
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = sorted(p.stem for p in (ROOT / "configs" / "scenarios").glob("*.yaml"))
@@ -55,20 +55,7 @@ def fly_in_memory(config, logs: dict) -> None:
                            simulated_vehicle(role, config), links[role], logs[role],
                            RunOptions(start_timeout_s=60.0, start_delay_s=0.2))
                for role in ROLES]
-    errors = []
-
-    def run(runner):
-        try:
-            runner.run()
-        except BaseException as exc:  # reported below, in the test's thread
-            errors.append(exc)
-
-    threads = [threading.Thread(target=run, args=(r,)) for r in runners]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join(120)
-    assert not errors and not any(t.is_alive() for t in threads), errors
+    run_together(runners)
 
 
 def review(logs: dict, out: Path) -> dict:
