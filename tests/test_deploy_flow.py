@@ -3,7 +3,8 @@ simulated vehicles, then `plot --merge` and `export mcap --merge` review the run
 
 Short runs (horizon 10, 1.5 s, python backend). Every scenario runs both agents in one
 process over in-memory links (the runner's real-time loop, no Zenoh); one runs the real
-`scripts/deploy_loopback.sh` with two agent processes over Zenoh (``realtime``).
+`scripts/deploy_loopback.sh` with two agent processes over Zenoh to a landing on the
+predicted deck, compared with `simulate` (``realtime``).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from dmpc_codegen.config import load_config
 from dmpc_codegen.deploy.log import AgentLog
 from dmpc_codegen.deploy.runner import AgentRunner, RunOptions
 from dmpc_codegen.plants import simulated_vehicle
+from dmpc_codegen.sim.simulator import simulate
 from dmpc_codegen.world.vehicles import run_sea
 
 from .helpers.memory_transport import MemoryTransport
@@ -96,11 +98,24 @@ def test_deployed_run_of_every_shipped_scenario_merges_plots_and_exports(tmp_pat
     check_merged_world(config, logs, tmp_path, summary)
 
 
+LANDING_STEPS = 5
+"""Deployed and simulated landing times may differ by this many steps: the deployed pair is
+not deterministic (a step whose solve ends after T_s, e.g. the USV's identification of its
+deck model, delays that plan to the peer's next-but-one step)."""
+CLOSING_SPEED_MPS = 0.1
+"""… and their closing speeds at touchdown by this much (the deck's speed changes by
+≈ 0.1 m/s per step at sea state 3)."""
+
+
 @pytest.mark.realtime
-def test_the_loopback_script_deploys_and_reviews_a_filtered_wavy_world(tmp_path):
-    """README: `scripts/deploy_loopback.sh SCENARIO OUT PORT -- --backend python`, then
-    `export mcap --merge` — on sea state 3 (quadrotor, RTK fixes, Kalman filter)."""
-    scenario = short_scenario(tmp_path, "sea_state_3", duration=2.0)
+def test_a_deployed_pair_over_zenoh_lands_on_the_predicted_deck_as_simulate_does(tmp_path):
+    """README: `scripts/deploy_loopback.sh SCENARIO OUT PORT -- --backend python` — two agent
+    processes over Zenoh in sea state 3 (quadrotor, RTK fixes, Kalman filter) with
+    ``landing.deck: predicted`` and 30 s of deck history, to a landing."""
+    scenario = tmp_path / "deck.yaml"
+    scenario.write_text(f"extends: {ROOT}/configs/scenarios/sea_state_3_deck.yaml\n"
+                        "horizon: 20\nouter_horizon: 20\ninner_horizon: 10\nduration_s: 14\n")
+    config = load_config(scenario)
     out = tmp_path / "deployed"
     env = {**os.environ, "DMPC_CODEGEN": f"{sys.executable} -m dmpc_codegen.cli"}
     result = subprocess.run(["bash", str(ROOT / "scripts" / "deploy_loopback.sh"), str(scenario),
@@ -109,10 +124,28 @@ def test_the_loopback_script_deploys_and_reviews_a_filtered_wavy_world(tmp_path)
     assert result.returncode == 0, result.stderr[-3000:]
     assert "Traceback" not in result.stderr
     logs = {role: out / "logs" / f"{role}.jsonl" for role in ROLES}
-    exported = subprocess.run([sys.executable, "-m", "dmpc_codegen.cli", "export", "mcap",
-                               "--merge", str(logs["uav"]), str(logs["usv"]), "--out",
-                               str(out / "deployed.mcap")], cwd=ROOT, capture_output=True,
-                              text=True, timeout=300)
-    assert exported.returncode == 0, exported.stderr
     summary = json.loads((out / "run" / "summary.json").read_text())
-    check_merged_world(load_config(scenario), logs, out, summary)
+    check_merged_world(config, logs, out, summary)
+    check_forecast_travelled(config, AgentLog.read(logs["uav"]).rows)
+    simulated = simulate(config, config.algorithm).summary
+    assert summary["landed"] and simulated["landed"]
+    assert summary["safety_violation_steps"] == simulated["safety_violation_steps"] == 0
+    assert abs(summary["landing_time_s"] - simulated["landing_time_s"]) \
+        <= LANDING_STEPS * config.sample_time
+    assert abs(summary["touchdown_relative_speed_mps"]
+               - simulated["touchdown_relative_speed_mps"]) <= CLOSING_SPEED_MPS
+
+
+def check_forecast_travelled(config, rows: list) -> None:
+    """The UAV planned on the USV's forecast from the first message it heard on: the 30 s of
+    deck history converged the predictor before step 0 (without it the pad would stay at
+    rest, deck_pad_z 0, through the predictor's warm-up); the forecast pad follows the true
+    one (RMS error under a quarter of the pad's own spread); the UAV committed on it."""
+    heard = next(i for i, r in enumerate(rows) if r["rx"] > 0)
+    used = rows[heard:-1]  # the last row is the final state, no command
+    assert all(r["deck_pad_z"] != 0.0 for r in used)
+    sea, _ = run_sea(config, config.world)
+    truth = sea.deck(np.array([r["step"] for r in used]) * config.sample_time).pad_height
+    error = np.array([r["deck_pad_z"] for r in used]) - truth
+    assert np.sqrt(np.mean(error ** 2)) < 0.25 * np.std(truth)
+    assert used[-1]["deck_floor"] == 0.0
