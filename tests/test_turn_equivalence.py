@@ -9,23 +9,16 @@ so must the plans, to the log's precision, and the message counts.
 
 from __future__ import annotations
 
-import json
-
 import numpy as np
 import pytest
 
-from dmpc_codegen.agents import make_agent
-from dmpc_codegen.agents.guard import StaleGuard
-from dmpc_codegen.backends import solver_factory
 from dmpc_codegen.config import load_config
 from dmpc_codegen.deploy.log import PLAN_DECIMALS
-from dmpc_codegen.deploy.runner import AgentRunner, RunOptions
-from dmpc_codegen.deploy.transport import FaultInjector, memory_pair
-from dmpc_codegen.plants import StopReason, simulated_vehicle
+from dmpc_codegen.plants import StopReason
 from dmpc_codegen.roles import ROLES, Role
 from dmpc_codegen.sim.simulator import simulate
 
-from .helpers.lockstep import LockstepClock
+from .helpers.deployed import fly_lockstep
 
 SMALL = {"horizon": 20, "outer_horizon": 20, "inner_horizon": 10, "duration_s": 15.0}
 DROPOUT = {"comms": {"dropouts": [{"start_s": 2.0, "duration_s": 1.5}]},
@@ -37,34 +30,6 @@ def _config(dropout: bool):
         {**SMALL, **(DROPOUT if dropout else {})})
 
 
-def _deployed(config, algorithm: str, tmp_path) -> dict:
-    """Both agents to the end; {role: (step rows by step, plan records, footer)}."""
-    clock = LockstepClock()
-    windows = [(d.start_s, d.duration_s) for d in config.comms.dropouts]
-    faults = {role: FaultInjector(config.sample_time, windows) for role in ROLES}
-    links = memory_pair(faults, clock, latency_s=config.sample_time / 2)
-    solvers = solver_factory("python", config)
-    options = RunOptions(start_timeout_s=5.0, silence_timeout_s=5.0)
-    runners = []
-    for role in ROLES:
-        guard = (StaleGuard(config, solvers, algorithm)
-                 if role.lands and config.safety.stale_guard_s is not None else None)
-        runners.append(AgentRunner(role, config, algorithm, "python",
-                                   make_agent(role, config, solvers, algorithm),
-                                   simulated_vehicle(role, config), links[role],
-                                   tmp_path / f"{role}.jsonl", options, guard, clock=clock,
-                                   sleep=clock.sleep))
-    results = clock.run([runner.run for runner in runners])
-    errors = [r for r in results if isinstance(r, BaseException)]
-    assert not errors, errors
-    logs = {}
-    for role in ROLES:
-        records = [json.loads(line) for line in (tmp_path / f"{role}.jsonl").read_text().splitlines()]
-        rows = {r["step"]: r for r in records if r["type"] == "step"}
-        logs[role] = (rows, [r for r in records if r["type"] == "plan"], records[-1])
-    return logs
-
-
 def _fields(role: Role, guarded: bool) -> tuple[str, ...]:
     return role.spec.command_names + (("guard",) if guarded else ()) + ("t", "link_down")
 
@@ -74,7 +39,7 @@ def test_in_a_noisy_world_a_deployed_pair_stops_on_contact_as_the_simulation(tmp
     # so the deployed UAV used to stop where its estimate said touchdown, not on contact.
     config = load_config("configs/scenarios/sea_state_3.yaml").with_overrides(SMALL)
     sim = simulate(config, "distributed")
-    logs = _deployed(config, "distributed", tmp_path)
+    logs = fly_lockstep(config, "distributed", tmp_path)
     last = len(sim.rows) - 1
     for role in ROLES:
         rows = logs[role][0]
@@ -95,7 +60,7 @@ def test_in_a_noisy_world_a_deployed_pair_stops_on_contact_as_the_simulation(tmp
 def test_a_deployed_pair_writes_the_rows_of_the_simulation(tmp_path, algorithm, dropout):
     config = _config(dropout)
     sim = simulate(config, algorithm)
-    logs = _deployed(config, algorithm, tmp_path)
+    logs = fly_lockstep(config, algorithm, tmp_path)
     last = len(sim.rows) - 1  # the final row: the state the run ended in, no command
     assert sim.summary["landed"]
     for role in ROLES:
@@ -133,7 +98,7 @@ def test_a_deployed_pair_with_the_predicted_deck_flies_the_rows_of_the_simulatio
     config = load_config("configs/scenarios/sea_state_3.yaml").with_overrides(
         {**SMALL, "landing.deck": "predicted", "world.sensors.deck.history_s": 30.0})
     sim = simulate(config, "distributed")
-    logs = _deployed(config, "distributed", tmp_path)
+    logs = fly_lockstep(config, "distributed", tmp_path)
     rows = logs[Role.UAV][0]
     last = len(sim.rows) - 1
     assert any(r["deck_pad_z"] != 0.0 for r in sim.rows[:last])  # a usable forecast arrived
