@@ -7,6 +7,12 @@ at more than 2 Hz for at least 1 s), NAV_LAND, and the offboard-loss failsafe (n
 for ``offboard_loss_s`` in OFFBOARD ──► AUTO.LOITER, like PX4's COM_OF_LOSS_T / COM_OBL_RC_ACT).
 The vehicle starts armed and in flight in POSCTL at the config's initial state: the pilot has
 taken off. Outside OFFBOARD it holds (decelerates to rest, keeps its altitude).
+
+The boat rides the config's sea (``world.sea``): its LOCAL_POSITION_NED carries the heave of
+its centre of motion (z, vz) and its ATTITUDE the roll and pitch with their rates, as a boat's
+autopilot reports its IMU (calm water: zeros). Its messages are sampled at their requested
+interval on its own clock — several per plant step when the interval is shorter than T_s
+(a deck measured at 50 Hz), each stamped with its own ``time_boot_ms``.
 """
 
 from __future__ import annotations
@@ -28,6 +34,7 @@ from ..plants import simulated_vehicle
 from ..plants.base import hold_acceleration
 from ..record.stats import sample_stats
 from ..roles import Role
+from ..world.vehicles import run_sea
 from .frames import swap_enu_ned
 from .link import (PX4_MAIN, PX4_SUB, MavlinkError, check_connection, open_connection,
                    px4_custom_mode, px4_mode_name)
@@ -37,6 +44,9 @@ mavlink = mavutil.mavlink
 _MAV_TYPES = {Role.UAV: mavlink.MAV_TYPE_QUADROTOR, Role.USV: mavlink.MAV_TYPE_SURFACE_BOAT}
 DEFAULT_INTERVAL_S = 0.25
 LAND_SPEED_MPS = 0.5
+RATE_STEP_S = 1e-6
+"""Half-step (s) of the central difference for the deck's rates (the sea is smooth: the
+difference's error is far below the float32 of a MAVLink field)."""
 
 
 @dataclass
@@ -68,6 +78,8 @@ class SimAutopilot:
         self.vehicle = simulated_vehicle(role, config)
         self.usv_model = usv(config)
         """The boat's discretized model, inverted to follow velocity set-points."""
+        self.sea = None if role.lands else run_sea(config, config.world)[0]
+        """The boat's sea: its heave, roll and pitch in its telemetry."""
         check_connection(connection, "--mavlink ")
         try:
             self.master = open_connection(connection, signing_key,
@@ -229,32 +241,48 @@ class SimAutopilot:
         return hold_acceleration(x_b[2:4], limit)
 
     def _telemetry(self, step: int, now: float) -> None:
-        t_ms = int((now - self.boot) * 1000)
         state = self._state(step)
+        if not self.role.lands:
+            self._usv_telemetry(state, now)
+            return
+        t_ms = int((now - self.boot) * 1000)
         for message_id, interval in self.intervals.items():
             if interval <= 0 or now < self.next_send[message_id]:
                 continue
             self.next_send[message_id] = now + interval
             if message_id == mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED:
-                self._send_position(t_ms, state)
-            else:
-                self._send_attitude(t_ms, state)
+                # Its height above the pad, as the UAV's world measures it.
+                p = swap_enu_ned([state.x_h[0], state.x_h[1], state.x_v[0]])
+                v = swap_enu_ned([state.x_h[2], state.x_h[3], state.x_v[1]])
+                self.master.mav.local_position_ned_send(t_ms, *p, *v)
+            else:  # the quadrotor tilts to accelerate
+                roll, pitch = attitude_commands(self.command[:2], self.command[2], state.x_v[1],
+                                                self.config.uav.vertical)
+                self.master.mav.attitude_send(t_ms, roll, pitch, 0.0, 0.0, 0.0, 0.0)
 
-    def _send_position(self, t_ms: int, state) -> None:
-        if self.role.lands:  # its height above the pad; the boat is on the water line
-            p = swap_enu_ned([state.x_h[0], state.x_h[1], state.x_v[0]])
-            v = swap_enu_ned([state.x_h[2], state.x_h[3], state.x_v[1]])
-        else:
-            p = swap_enu_ned([state[0], state[1], 0.0])
-            v = swap_enu_ned([state[2], state[3], 0.0])
-        self.master.mav.local_position_ned_send(t_ms, *p, *v)
+    def _usv_telemetry(self, x_b: np.ndarray, now: float) -> None:
+        """Every sample due by ``now`` (none backlogged after a stall), at its own instant."""
+        for message_id, interval in self.intervals.items():
+            if interval <= 0:
+                continue
+            due = max(self.next_send[message_id], now - self.config.sample_time, self.boot)
+            while due <= now:
+                t = due - self.boot
+                self._send_boat(message_id, int(round(t * 1000)), x_b, t)
+                due += interval
+            self.next_send[message_id] = due
 
-    def _send_attitude(self, t_ms: int, state) -> None:
-        roll = pitch = 0.0
-        if self.role.lands:  # the quadrotor tilts to accelerate; the boat does not
-            roll, pitch = attitude_commands(self.command[:2], self.command[2], state.x_v[1],
-                                            self.config.uav.vertical)
-        self.master.mav.attitude_send(t_ms, roll, pitch, 0.0, 0.0, 0.0, 0.0)
+    def _send_boat(self, message_id: int, t_ms: int, x_b: np.ndarray, t: float) -> None:
+        """The boat's position (its heave as z) or attitude at sea time ``t``."""
+        deck = self.sea.deck(t + RATE_STEP_S * np.array([-1.0, 0.0, 1.0]))
+        heave, roll, pitch = (np.asarray(v, float) for v in (deck.heave, deck.roll, deck.pitch))
+        if message_id == mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED:
+            p = swap_enu_ned([x_b[0], x_b[1], heave[1]])
+            v = swap_enu_ned([x_b[2], x_b[3], _rate(heave)])
+            self.master.mav.local_position_ned_send(t_ms, *p, *v)
+        else:  # body FRD: roll lifts the left side, pitch raises the bow (θ_b is bow-down)
+            self.master.mav.attitude_send(t_ms, roll[1], -pitch[1], 0.0, _rate(roll),
+                                          -_rate(pitch), 0.0)
 
     def write_stats(self, path: str | Path) -> None:
         path = Path(path)
@@ -264,3 +292,8 @@ class SimAutopilot:
 
     def close(self) -> None:
         self.master.close()
+
+
+def _rate(values: np.ndarray) -> float:
+    """d/dt at the middle of three values RATE_STEP_S apart."""
+    return float((values[2] - values[0]) / (2 * RATE_STEP_S))

@@ -104,6 +104,11 @@ class ContinuityGate:
         return min(boot_s, now - self.previous_time + self.max_gap_s)
 
 
+def format_values(values) -> str:
+    """A refused message's values, for its first log line."""
+    return "[" + ", ".join(f"{v:.6g}" for v in values) + "]"
+
+
 def plausible_range_m(current_cm: int, min_cm: int, max_cm: int) -> float | None:
     """A DISTANCE_SENSOR reading in metres, or None when the sensor says it is invalid (outside
     its own [min_distance, max_distance], MAVLink's convention for "no reading")."""

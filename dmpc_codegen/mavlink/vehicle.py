@@ -12,6 +12,10 @@ Fail-safe: stale position data, a lost autopilot heartbeat or ``hold(reason)`` (
 solve with no plan left) stop the MPC set-points for good and command the autopilot's hold
 (PX4 AUTO.LOITER; ArduCopter BRAKE; ArduPilot Rover HOLD) — logged in ``events`` and counted.
 
+A USV with ``landing.deck: predicted`` also measures its deck: its autopilot's ATTITUDE and
+LOCAL_POSITION_NED, at the deck sensor's rate (``world.sensors.deck.rate_hz``), become deck
+samples at the pad (:mod:`.deck`), delivered in its :class:`USVMeasurement` from step 0 on.
+
 Height above the pad: a downward DISTANCE_SENSOR when one reports (fresh within
 ``stale_s``), else the UAV's altitude over the shared local origin minus ``deck_height_m``.
 """
@@ -25,14 +29,15 @@ from functools import cached_property
 import numpy as np
 
 from ..config import Config
-from ..measurement import UAVMeasurement
+from ..measurement import UAVMeasurement, USVMeasurement
 from ..models import usv as usv_model
 from ..plants import StopReason
 from ..roles import Role
+from .deck import AutopilotDeck
 from .frames import swap_enu_ned
 from .link import (ARDUCOPTER, ARDUROVER, VEHICLE_TYPES, MavlinkError, MavlinkLink, mavlink,
                    px4_custom_mode, px4_mode_name)
-from .plausibility import ContinuityGate, count_rejection, plausible_range_m
+from .plausibility import ContinuityGate, count_rejection, format_values, plausible_range_m
 from .setpoints import uav_setpoint, usv_setpoint
 
 DOWNWARD = mavlink.MAV_SENSOR_ROTATION_PITCH_270
@@ -52,6 +57,9 @@ class MavlinkOptions:
     """Height of the landing pad over the shared local origin (when no rangefinder)."""
     origin: tuple[float, float, float] | None = None
     """(lat °, lon °, alt m): sent as SET_GPS_GLOBAL_ORIGIN so both autopilots share it."""
+    pad_lever_arm_m: tuple[float, float, float] | None = None
+    """USV: the pad from the autopilot's IMU, body x forward, y left, z up (m); None: the
+    config's ``world.sea.pad_lever_arm_m``."""
 
 
 @dataclass
@@ -100,6 +108,16 @@ class MavlinkVehicle:
         self._next_request = 0.0
         self._fix_gate = ContinuityGate(3)
         self._range_gate = ContinuityGate(1)
+        self.deck = self._own_deck()
+
+    def _own_deck(self) -> AutopilotDeck | None:
+        """The USV's deck samples when it predicts its deck (else None: x_b only)."""
+        if self.role.lands or self.config.landing.deck != "predicted":
+            return None
+        sensor, window = self.config.world.sensors.deck, self.config.landing.deck_predictor.window_s
+        arm = self.options.pad_lever_arm_m or self.config.world.sea.pad_lever_arm_m
+        return AutopilotDeck(arm, self.options.deck_height_m, sensor.rate_hz,
+                             int(np.ceil(window * sensor.rate_hz)) + 1, self._counts.reject)
 
     # ── start ──────────────────────────────────────────────────────────────────────────────
 
@@ -111,8 +129,11 @@ class MavlinkVehicle:
             self.link.mav.set_gps_global_origin_send(self.link.master.target_system,
                                                      int(lat * 1e7), int(lon * 1e7),
                                                      int(alt * 1000))
-        # Twice per step: a position at most half a step old when the agent reads it.
+        # Twice per step: a position at most half a step old when the agent reads it; a USV
+        # that measures its deck at the deck sensor's rate, if faster.
         rate = 2.0 / self.config.sample_time
+        if self.deck is not None:
+            rate = max(rate, self.config.world.sensors.deck.rate_hz)
         self.link.request_interval(mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, rate)
         self.link.request_interval(mavlink.MAVLINK_MSG_ID_ATTITUDE, rate)
         deadline = self.link.clock() + self.options.start_timeout_s
@@ -146,10 +167,14 @@ class MavlinkVehicle:
             if kind == "LOCAL_POSITION_NED":
                 fix = [msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz]
                 if (why := self._fix_gate.check(fix, msg.time_boot_ms, now)) is not None:
-                    self._counts.reject(f"LOCAL_POSITION_NED: {why}", _fields(fix))
+                    self._counts.reject(f"LOCAL_POSITION_NED: {why}", format_values(fix))
                     continue
                 self.telemetry.position, self.telemetry.position_time = np.array(fix), now
                 self.telemetry.position_boot_ms = msg.time_boot_ms
+                if self.deck is not None:
+                    self.deck.position(msg.time_boot_ms, msg.z, msg.vz, now)
+            elif kind == "ATTITUDE" and self.deck is not None:
+                self.deck.attitude(msg, now)
             elif kind == "DISTANCE_SENSOR" and msg.orientation == DOWNWARD:
                 self._range(msg, now)
 
@@ -173,13 +198,19 @@ class MavlinkVehicle:
     # ── Vehicle ───────────────────────────────────────────────────────────────────────────
 
     def read_state(self, step: int):
-        """The latest state in ENU: UAVMeasurement (x_h, [h, w]) or the USV's x_b."""
+        """The latest state in ENU: UAVMeasurement (x_h, [h, w]) or the USV's x_b (with its
+        deck samples since the last step, when it measures its deck: a USVMeasurement)."""
         self._drain()
         self._check_health()
         p, v = self._enu()
         x = np.array([p[0], p[1], v[0], v[1]])
         if not self.role.lands:
-            return x
+            if self.deck is None:
+                return x
+            # Before step 0 (the handshake's start state) the samples wait for the agent.
+            deck = self.deck.take(step, self.config.sample_time, self.link.clock()) \
+                if step >= 0 else ()
+            return USVMeasurement(x, deck)
         # The vehicle that lands also reports its height above the pad.
         return UAVMeasurement(x, np.array([self._height(p[2]), v[2]]))
 
@@ -292,7 +323,8 @@ class MavlinkVehicle:
     def counters(self) -> dict:
         c = self._counts
         link = self.link.state
-        return {"setpoints": c.setpoints, "offboard_requests": c.offboard_requests,
+        deck = {} if self.deck is None else {"deck_samples": self.deck.delivered}
+        return {**deck, "setpoints": c.setpoints, "offboard_requests": c.offboard_requests,
                 "failsafes": c.failsafes, "rejected": {**link.rejected, **c.rejected},
                 "autopilot": None if link.locked is None else list(link.locked),
                 "events": [*link.first_rejections, *c.events]}
@@ -319,6 +351,3 @@ class MavlinkVehicle:
         if t.position_time is None or self.link.clock() - t.position_time > self.options.stale_s:
             return False
         return self._height(-float(t.position[2])) <= self.config.landing_tolerance_m
-
-def _fields(values) -> str:
-    return "[" + ", ".join(f"{v:.6g}" for v in values) + "]"

@@ -1,0 +1,134 @@
+"""A USV autopilot's own attitude and heave as deck samples (``landing.deck: predicted``).
+
+A boat's autopilot streams ATTITUDE (roll, pitch and their rates, body FRD) and
+LOCAL_POSITION_NED (z, vz down) of its IMU: that is a measurement of the deck. With the pad at
+the lever arm r_pad = (x_p, y_p, z_p) from it (body frame x forward, y left, z up: the
+world's ``world.sea.pad_lever_arm_m``) the pad is where the world's sea puts it
+(:mod:`dmpc_codegen.world.sea`, small angles), relative to its rest height ``deck_height_m``
+over the local origin (the UAV's ``--deck-height``):
+
+    φ = roll,  θ = −pitch  (positive lifting the left side, positive bow-down)
+    z_pad = −z − deck_height + z_p − x_p θ + y_p φ,   ż_pad = −vz − x_p θ̇ + y_p φ̇
+
+A sample is one LOCAL_POSITION_NED paired with the ATTITUDE of the same instant (within half a
+deck period on the autopilot's clock; the attitude is carried to the position's instant with
+its rates). Like the state (:mod:`.plausibility`), every value is checked before use: finite;
+roll and pitch within :data:`MAX_TILT_RAD` and their rates within :data:`MAX_RATE_RADPS`;
+pad height and speed within the project's bounds; continuous (the pad height, and the
+attitude, moving no faster than believable between samples); each newer than the last
+delivered. A refused one is counted by reason and dropped — the predictor then sees a missed
+sample. The link has already checked the origin (the locked autopilot only).
+
+Times: the autopilot's ``time_boot_ms`` mapped to the run's clock (step k at k·T_s) once, at
+the first control step, from the least-delayed message seen (a message cannot arrive before
+it was sent). Samples that arrive while the agent waits for its peer are kept (at most one
+predictor window) and delivered at step 0: the deck history of a deployed USV is the time its
+agent has been running.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..estimation.deck import DeckMeasurement
+from .plausibility import ContinuityGate, format_values
+
+MAX_TILT_RAD = math.radians(45.0)
+"""Largest believable roll or pitch of a USV carrying a landing pad (beyond it, the boat is
+capsizing or the estimate is wrong: either way no deck to land on)."""
+MAX_RATE_RADPS = math.radians(200.0)
+"""Largest believable roll or pitch rate."""
+ATTITUDE_RATE_RADPS = math.radians(300.0)
+"""How fast roll or pitch may move between samples (the rate bound, with room for noise)."""
+ATTITUDE_SLACK_RAD = math.radians(5.0)
+
+
+@dataclass
+class _Sample:
+    boot_ms: int
+    values: np.ndarray
+
+
+class AutopilotDeck:
+    """Deck samples (:class:`DeckMeasurement`) from a USV autopilot's messages; a refused
+    message is passed to ``reject(what, detail)`` (the bridge's counters)."""
+
+    def __init__(self, lever_arm_m, deck_height_m: float, rate_hz: float, history: int,
+                 reject: Callable[[str, str], None]):
+        self.lever_arm = np.asarray(lever_arm_m, dtype=float)
+        self.deck_height_m = float(deck_height_m)
+        self.half_period_ms = 500.0 / rate_hz
+        self.reject = reject
+        self.delivered = 0
+        self._position: _Sample | None = None
+        self._attitude: _Sample | None = None
+        self._height_gate = ContinuityGate(1)
+        self._attitude_gate = ContinuityGate(2, max_position_m=MAX_TILT_RAD,
+                                             max_speed_mps=MAX_RATE_RADPS,
+                                             max_rate_mps=ATTITUDE_RATE_RADPS,
+                                             slack_m=ATTITUDE_SLACK_RAD)
+        self._pending: deque = deque(maxlen=history)
+        """(boot_ms, pad values) not yet delivered, oldest first."""
+        self._lag_s = math.inf
+        """min(receipt − time_boot_ms): the autopilot's clock on the agent's."""
+        self._run_offset_s: float | None = None
+        self._last_ms: int | None = None
+
+    def position(self, boot_ms: int, z: float, vz: float, now: float) -> None:
+        """An accepted LOCAL_POSITION_NED's z and vz (NED, m and m/s)."""
+        self._note_time(boot_ms, now)
+        self._position = _Sample(int(boot_ms), np.array([z, vz], dtype=float))
+        self._pair(now)
+
+    def attitude(self, msg, now: float) -> None:
+        """An ATTITUDE message (rad, rad/s, body FRD); refused when implausible."""
+        values = [msg.roll, msg.pitch, msg.rollspeed, msg.pitchspeed]
+        why = self._attitude_gate.check(values, msg.time_boot_ms, now)
+        if why is not None:
+            self.reject(f"ATTITUDE: {why}", format_values(values))
+            return
+        self._note_time(msg.time_boot_ms, now)
+        self._attitude = _Sample(int(msg.time_boot_ms), np.array(values, dtype=float))
+        self._pair(now)
+
+    def _note_time(self, boot_ms: int, now: float) -> None:
+        self._lag_s = min(self._lag_s, now - boot_ms / 1000.0)
+
+    def _pair(self, now: float) -> None:
+        """The pad at the newest position, once the attitude of its instant has arrived."""
+        p, a = self._position, self._attitude
+        if p is None or a is None or abs(p.boot_ms - a.boot_ms) > self.half_period_ms:
+            return
+        self._position = None
+        dt = (p.boot_ms - a.boot_ms) / 1000.0
+        roll, pitch_frd, roll_rate, pitch_rate_frd = a.values
+        phi, theta = roll + roll_rate * dt, -(pitch_frd + pitch_rate_frd * dt)
+        phi_dot, theta_dot = roll_rate, -pitch_rate_frd
+        x_p, y_p, z_p = self.lever_arm
+        z, vz = p.values
+        pad = np.array([-z - self.deck_height_m + z_p - x_p * theta + y_p * phi,
+                        -vz - x_p * theta_dot + y_p * phi_dot, phi, theta])
+        if (why := self._height_gate.check(pad[:2], p.boot_ms, now)) is not None:
+            self.reject(f"deck: {why}", format_values(pad))
+        elif self._last_ms is not None and p.boot_ms <= self._last_ms:
+            self.reject("deck: not newer", f"time_boot_ms {p.boot_ms}")
+        else:
+            self._last_ms = p.boot_ms
+            self._pending.append((p.boot_ms, pad))
+
+    def take(self, step: int, sample_time: float, now: float) -> tuple[DeckMeasurement, ...]:
+        """The samples not delivered yet, on the run's clock (step ``step`` read at ``now``)."""
+        if not self._pending:
+            return ()
+        if self._run_offset_s is None:
+            self._run_offset_s = step * sample_time - now + self._lag_s
+        samples = tuple(DeckMeasurement(ms / 1000.0 + self._run_offset_s, *map(float, v))
+                        for ms, v in self._pending)
+        self._pending.clear()
+        self.delivered += len(samples)
+        return samples
