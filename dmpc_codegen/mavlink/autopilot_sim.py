@@ -267,8 +267,8 @@ class SimAutopilot:
                 continue
             due = max(self.next_send[message_id], now - self.config.sample_time, self.boot)
             while due <= now:
-                t = due - self.boot
-                self._send_boat(message_id, int(round(t * 1000)), x_b, t)
+                t_ms = int(round((due - self.boot) * 1000))
+                self._send_boat(message_id, t_ms, x_b, t_ms / 1000.0)  # at its stamp's instant
                 due += interval
             self.next_send[message_id] = due
 

@@ -10,14 +10,16 @@ over the local origin (the UAV's ``--deck-height``):
     φ = roll,  θ = −pitch  (positive lifting the left side, positive bow-down)
     z_pad = −z − deck_height + z_p − x_p θ + y_p φ,   ż_pad = −vz − x_p θ̇ + y_p φ̇
 
-A sample is one LOCAL_POSITION_NED paired with the ATTITUDE of the same instant (within half a
-deck period on the autopilot's clock; the attitude is carried to the position's instant with
-its rates). Like the state (:mod:`.plausibility`), every value is checked before use: finite;
-roll and pitch within :data:`MAX_TILT_RAD` and their rates within :data:`MAX_RATE_RADPS`;
-pad height and speed within the project's bounds; continuous (the pad height, and the
-attitude, moving no faster than believable between samples); each newer than the last
-delivered. A refused one is counted by reason and dropped — the predictor then sees a missed
-sample. The link has already checked the origin (the locked autopilot only).
+A sample is one LOCAL_POSITION_NED paired with the ATTITUDE nearest its instant (within half
+a deck period on the autopilot's clock; the attitude is carried to the position's instant with
+its rates); a position for which none arrives is dropped (an autopilot may bunch several of
+each message into one burst, so the last few of each wait for their partner). Like the state
+(:mod:`.plausibility`), every value is checked before use: finite; roll and pitch within
+:data:`MAX_TILT_RAD` and their rates within :data:`MAX_RATE_RADPS`; pad height and speed
+within the project's bounds; continuous (the pad height, and the attitude, moving no faster
+than believable between samples); each newer than the last delivered. A refused one is
+counted by reason and dropped — the predictor then sees a missed sample. The link has already
+checked the origin (the locked autopilot only).
 
 Times: the autopilot's ``time_boot_ms`` mapped to the run's clock (step k at k·T_s) once, at
 the first control step, from the least-delayed message seen (a message cannot arrive before
@@ -46,6 +48,8 @@ MAX_RATE_RADPS = math.radians(200.0)
 ATTITUDE_RATE_RADPS = math.radians(300.0)
 """How fast roll or pitch may move between samples (the rate bound, with room for noise)."""
 ATTITUDE_SLACK_RAD = math.radians(5.0)
+PAIRING_QUEUE = 16
+"""Unpaired positions and attitudes kept (a burst of a few control steps' worth at 50 Hz)."""
 
 
 @dataclass
@@ -65,8 +69,8 @@ class AutopilotDeck:
         self.half_period_ms = 500.0 / rate_hz
         self.reject = reject
         self.delivered = 0
-        self._position: _Sample | None = None
-        self._attitude: _Sample | None = None
+        self._positions: deque[_Sample] = deque(maxlen=PAIRING_QUEUE)
+        self._attitudes: deque[_Sample] = deque(maxlen=PAIRING_QUEUE)
         self._height_gate = ContinuityGate(1)
         self._attitude_gate = ContinuityGate(2, max_position_m=MAX_TILT_RAD,
                                              max_speed_mps=MAX_RATE_RADPS,
@@ -76,13 +80,14 @@ class AutopilotDeck:
         """(boot_ms, pad values) not yet delivered, oldest first."""
         self._lag_s = math.inf
         """min(receipt − time_boot_ms): the autopilot's clock on the agent's."""
-        self._run_offset_s: float | None = None
+        self.run_offset_s: float | None = None
+        """Run time minus the autopilot's boot time (s), fixed at the first step."""
         self._last_ms: int | None = None
 
     def position(self, boot_ms: int, z: float, vz: float, now: float) -> None:
         """An accepted LOCAL_POSITION_NED's z and vz (NED, m and m/s)."""
         self._note_time(boot_ms, now)
-        self._position = _Sample(int(boot_ms), np.array([z, vz], dtype=float))
+        self._positions.append(_Sample(int(boot_ms), np.array([z, vz], dtype=float)))
         self._pair(now)
 
     def attitude(self, msg, now: float) -> None:
@@ -93,18 +98,28 @@ class AutopilotDeck:
             self.reject(f"ATTITUDE: {why}", format_values(values))
             return
         self._note_time(msg.time_boot_ms, now)
-        self._attitude = _Sample(int(msg.time_boot_ms), np.array(values, dtype=float))
+        self._attitudes.append(_Sample(int(msg.time_boot_ms), np.array(values, dtype=float)))
         self._pair(now)
 
     def _note_time(self, boot_ms: int, now: float) -> None:
         self._lag_s = min(self._lag_s, now - boot_ms / 1000.0)
 
     def _pair(self, now: float) -> None:
-        """The pad at the newest position, once the attitude of its instant has arrived."""
-        p, a = self._position, self._attitude
-        if p is None or a is None or abs(p.boot_ms - a.boot_ms) > self.half_period_ms:
-            return
-        self._position = None
+        """Each waiting position with the attitude of its instant, oldest first; a position
+        no attitude can pair with any more (a newer one arrived past it) is dropped."""
+        while self._positions and self._attitudes:
+            p = self._positions[0]
+            a = min(self._attitudes, key=lambda a: abs(a.boot_ms - p.boot_ms))
+            if abs(a.boot_ms - p.boot_ms) <= self.half_period_ms:
+                self._positions.popleft()
+                self._emit(p, a, now)
+            elif self._attitudes[-1].boot_ms > p.boot_ms + self.half_period_ms:
+                self._positions.popleft()
+            else:
+                return
+
+    def _emit(self, p: _Sample, a: _Sample, now: float) -> None:
+        """The pad of position ``p`` and attitude ``a``, checked, queued for the agent."""
         dt = (p.boot_ms - a.boot_ms) / 1000.0
         roll, pitch_frd, roll_rate, pitch_rate_frd = a.values
         phi, theta = roll + roll_rate * dt, -(pitch_frd + pitch_rate_frd * dt)
@@ -125,9 +140,9 @@ class AutopilotDeck:
         """The samples not delivered yet, on the run's clock (step ``step`` read at ``now``)."""
         if not self._pending:
             return ()
-        if self._run_offset_s is None:
-            self._run_offset_s = step * sample_time - now + self._lag_s
-        samples = tuple(DeckMeasurement(ms / 1000.0 + self._run_offset_s, *map(float, v))
+        if self.run_offset_s is None:
+            self.run_offset_s = step * sample_time - now + self._lag_s
+        samples = tuple(DeckMeasurement(ms / 1000.0 + self.run_offset_s, *map(float, v))
                         for ms, v in self._pending)
         self._pending.clear()
         self.delivered += len(samples)
