@@ -76,6 +76,8 @@ class SimAutopilot:
         role = Role.parse(role)
         self.role, self.config, self.clock = role, config, clock
         self.vehicle = simulated_vehicle(role, config)
+        if not role.lands:  # its deck is in its telemetry, from the sea: no deck sensor to read
+            self.vehicle.plant.deck_sensor = None
         self.usv_model = usv(config)
         """The boat's discretized model, inverted to follow velocity set-points."""
         self.sea = None if role.lands else run_sea(config, config.world)[0]
@@ -213,7 +215,7 @@ class SimAutopilot:
 
     def _state(self, step: int):
         state = self.vehicle.read_state(step)
-        # The USV's x_b: a MAVLink autopilot sends no deck samples (USVMeasurement.deck).
+        # The USV's x_b (its deck goes out as heave and attitude: _send_boat).
         return state if self.role.lands else usv_state(state)
 
     def _command(self, step: int) -> np.ndarray:
