@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from dmpc_codegen.deploy.app import AgentSpec
-from dmpc_codegen.errors import DmpcError
+from dmpc_codegen.errors import DmpcError, OptionError
 from dmpc_codegen.mavlink.link import MavlinkError, check_connection
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -62,3 +62,21 @@ def test_the_agents_mavlink_signing_file_is_checked_before_the_agent_builds_anyt
     with pytest.raises(MavlinkError, match="^--mavlink-key-file: .* is not a readable"):
         AgentSpec(role="uav", config_path=CONFIG, vehicle="mavlink:udpin:0.0.0.0:14540",
                   mavlink_key_file=str(tmp_path / "missing"))
+
+
+def test_a_bad_pad_lever_arm_is_refused_naming_the_flag_and_value_in_one_line():
+    result = subprocess.run([sys.executable, "-m", "dmpc_codegen.cli", "agent", "usv",
+                             "--config", CONFIG, "--vehicle", "mavlink:udpin:127.0.0.1:14998",
+                             "--pad-lever-arm", "1,2"], cwd=ROOT, capture_output=True,
+                            text=True, timeout=120)
+    assert result.returncode == 2, result.stderr
+    assert result.stderr == ("Error: --pad-lever-arm: expected X,Y,Z (metres, each within "
+                             "±100), got '1,2'\n")
+
+
+@pytest.mark.parametrize("text", ["1,2,nan", "1,x,3", "0,0,101", "1,2,3,4"])
+def test_a_pad_lever_arm_is_three_finite_metres_within_100(text):
+    with pytest.raises(OptionError) as refused:
+        AgentSpec(role="usv", config_path=CONFIG, vehicle="mavlink:udpin:0.0.0.0:14540",
+                  pad_lever_arm=text)
+    assert refused.value.option == "pad_lever_arm" and repr(text) in refused.value.reason

@@ -59,7 +59,12 @@ def _options(f):
         click.option("--deck-height", "deck_height_m", type=float, default=0.0,
                      show_default=True,
                      help="MAVLink UAV: height of the pad over the shared origin (m), used "
-                          "when no downward DISTANCE_SENSOR reports."),
+                          "when no downward DISTANCE_SENSOR reports; MAVLink USV with "
+                          "landing.deck: predicted: the pad's rest height over it."),
+        click.option("--pad-lever-arm", "pad_lever_arm", default=None, metavar="X,Y,Z",
+                     help="MAVLink USV with landing.deck: predicted: the pad from the "
+                          "autopilot's IMU, body x forward, y left, z up (m) [default: the "
+                          "config's world.sea.pad_lever_arm_m]."),
         click.option("--autopilot-sysid", type=click.IntRange(1, 255), default=None,
                      help="MAVLink: lock onto this system id's autopilot only [default: the "
                           "first autopilot heard]; every other sender is ignored."),

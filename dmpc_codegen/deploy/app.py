@@ -53,6 +53,8 @@ class AgentSpec:
     origin: str | None = None
     """``LAT,LON,ALT`` sent to the autopilot as SET_GPS_GLOBAL_ORIGIN (MAVLink vehicles)."""
     deck_height_m: float = 0.0
+    pad_lever_arm: str | None = None
+    """MAVLink USV: ``X,Y,Z`` (m) of the pad from the autopilot's IMU (body FLU)."""
     autopilot_sysid: int | None = None
     """MAVLink: lock onto this system id's autopilot only (default: the first autopilot)."""
     mavlink_key_file: str | None = None
@@ -74,6 +76,7 @@ class AgentSpec:
             from ..mavlink.link import check_connection, read_signing_key
             check_connection(self.vehicle[len("mavlink:"):], "--vehicle mavlink:")
             read_signing_key(self.mavlink_key_file, "--mavlink-key-file")
+        _lever_arm(self.pad_lever_arm)
 
 
 def _positive_seconds(option: str, value: float) -> None:
@@ -168,7 +171,8 @@ def make_vehicle(spec: AgentSpec, config):
     from ..mavlink.link import MavlinkLink, read_signing_key
     from ..mavlink.vehicle import MavlinkOptions, MavlinkVehicle
     options = MavlinkOptions(start_timeout_s=spec.start_timeout_s,
-                             deck_height_m=spec.deck_height_m, origin=_origin(spec.origin))
+                             deck_height_m=spec.deck_height_m, origin=_origin(spec.origin),
+                             pad_lever_arm_m=_lever_arm(spec.pad_lever_arm))
     link = MavlinkLink(spec.vehicle[len("mavlink:"):], spec.baud,
                        autopilot_sysid=spec.autopilot_sysid,
                        signing_key=read_signing_key(spec.mavlink_key_file, "--mavlink-key-file"))
@@ -193,3 +197,15 @@ def _origin(text: str | None) -> tuple[float, float, float] | None:
         raise OptionError("origin", f"latitude, longitude or altitude out of range in {text!r}")
     return lat, lon, alt
 
+
+def _lever_arm(text: str | None) -> tuple[float, float, float] | None:
+    if text is None:
+        return None
+    try:
+        arm = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        arm = ()
+    if len(arm) != 3 or not all(math.isfinite(v) and abs(v) <= 100.0 for v in arm):
+        raise OptionError("pad_lever_arm", f"expected X,Y,Z (metres, each within ±100), got "
+                          f"{text!r}")
+    return arm
