@@ -26,7 +26,7 @@ from ..errors import DmpcError
 from ..plants import USVPlant, USVState
 from ..record.columns import (UAV_COMMAND_NAMES, UAV_STATE_NAMES, USV_COMMAND_NAMES,
                               USV_STATE_NAMES, safety_fields, time_fields, usv_command_of,
-                              usv_state_of, usv_truth_fields)
+                              usv_state_fields, usv_state_of, usv_truth_fields)
 from ..record.summary import summarize
 from .log import AgentLog
 from .runner import config_digest
@@ -105,7 +105,7 @@ def _usv_track(uav_rows: list[dict], usv: AgentLog, config) -> list[tuple[dict, 
     """Per UAV row: (the USV's row fields at that step, 1 if extrapolated else 0)."""
     by_step = {r["step"]: r for r in usv.rows}
     last_usv_step = max(by_step)
-    plant, command, previous = None, None, None
+    plant, command, previous, truth = None, None, None, {}
     track = []
     for r in uav_rows:
         k = r["step"]
@@ -122,7 +122,10 @@ def _usv_track(uav_rows: list[dict], usv: AgentLog, config) -> list[tuple[dict, 
             held = command if k <= last_usv_step else usv_command_of({})
             for _ in range(k - previous):
                 plant.step(held)
-            track.append((usv_truth_fields(plant.state), 1))
+            # The columns of the logged rows: the world's (pad) only where they had the truth,
+            # or a real vehicle's run would get pad columns at its skipped ticks alone.
+            track.append((usv_truth_fields(plant.state) if truth
+                          else usv_state_fields(plant.state.x_b), 1))
         previous = k
     return track
 
