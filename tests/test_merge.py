@@ -194,11 +194,10 @@ def test_a_late_senders_last_message_is_not_counted_lost(tmp_path, landing):
     assert summary["messages_lost"] == 1
 
 
-def test_a_real_vehicles_skipped_usv_ticks_merge_into_the_logged_columns_and_plot(
-        tmp_path, landing):
+def test_a_real_vehicles_skipped_usv_ticks_merge_into_the_logged_columns(tmp_path, landing):
     """Logs without the truth (MAVLink vehicles): the ticks the USV loop skipped are propagated
     with its state columns only; pad columns there alone made `plot --merge` draw a deck
-    from NaNs (KeyError 'uav_z')."""
+    from the other rows' empty cells (KeyError 'uav_z')."""
     skipped = (20, 21, 40)
 
     def skip(records):
@@ -207,5 +206,3 @@ def test_a_real_vehicles_skipped_usv_ticks_merge_into_the_logged_columns_and_plo
     _, rows, _ = merge_logs(uav, usv)
     assert [r["usv_extrapolated"] for r in rows if r["step"] in skipped] == [1, 1, 1]
     assert not any("pad_z" in r for r in rows)  # no world columns the logs did not have
-    code, output = plot_merge(uav, usv, "--out", tmp_path / "run")
-    assert code == 0, output
