@@ -18,7 +18,7 @@ from dmpc_codegen.config import load_config
 from dmpc_codegen.estimation.deck import DeckMeasurement, DeckPredictor
 from dmpc_codegen.mavlink.autopilot_sim import SimAutopilot
 from dmpc_codegen.mavlink.deck import AutopilotDeck
-from dmpc_codegen.mavlink.link import MavlinkLink
+from dmpc_codegen.mavlink.link import MavlinkError, MavlinkLink
 from dmpc_codegen.mavlink.plausibility import Reject
 from dmpc_codegen.mavlink.vehicle import MavlinkVehicle
 from dmpc_codegen.measurement import USVMeasurement
@@ -165,3 +165,24 @@ def test_a_mavlink_usv_reads_its_deck_from_the_simulated_autopilot():
     want = np.column_stack([d.pad_height, d.pad_vertical_speed, d.roll, d.pitch])
     np.testing.assert_allclose([s.values() for s in measured.deck], want, atol=1e-6)
     assert vehicle.counters()["deck_samples"] == len(measured.deck)
+
+
+def test_two_simulated_autopilots_given_one_sea_epoch_ride_one_sea():
+    """vehicle-sim --sea-epoch: a USV booted 20 s and a UAV booted 31.5 s after the epoch are
+    at those times of one sea, so the UAV's height is above the pad the USV measures."""
+    epoch = 1.7e9
+    sims = {role: SimAutopilot(role, CONFIG, f"udpout:127.0.0.1:{free_port()}",
+                               sea_epoch=epoch, wall=lambda t=t: epoch + t)
+            for role, t in (("usv", 20.0), ("uav", 31.5))}
+    try:
+        sea, _ = run_sea(CONFIG, CONFIG.world)
+        assert sims["usv"].vehicle.plant.world.steps * CONFIG.sample_time == pytest.approx(20.0)
+        uav = sims["uav"].vehicle.true_state()
+        assert uav.altitude - uav.x_v[0] == pytest.approx(float(sea.deck(31.5).pad_height))
+        with pytest.raises(MavlinkError, match="^--sea-epoch: must be a Unix time within the "
+                                               "last day, got"):
+            SimAutopilot("usv", CONFIG, "udpout:127.0.0.1:9", sea_epoch=epoch + 60.0,
+                         wall=lambda: epoch)
+    finally:
+        for sim in sims.values():
+            sim.close()

@@ -29,9 +29,12 @@ from dmpc_codegen.errors import DmpcError
 @click.option("--mavlink-key-file", default=None, metavar="FILE",
               help="MAVLink 2 signing, as the agents' --mavlink-key-file: sign, and refuse "
                    "unsigned messages.")
+@click.option("--sea-epoch", type=float, default=None, metavar="UNIX_S",
+              help="The world's clock started at this Unix time (give the UAV's and the "
+                   "USV's the same: one sea) [default: at start].")
 def vehicle_sim(role: str, connection: str, config_path: str, duration_s: float | None,
                 offboard_loss_s: float, stats_path: str | None,
-                mavlink_key_file: str | None) -> None:
+                mavlink_key_file: str | None, sea_epoch: float | None) -> None:
     """Run ROLE's plant behind a MAVLink connection, speaking PX4's offboard subset."""
     from dmpc_codegen.mavlink.autopilot_sim import SimAutopilot
     from dmpc_codegen.mavlink.link import read_signing_key
@@ -43,7 +46,8 @@ def vehicle_sim(role: str, connection: str, config_path: str, duration_s: float 
         _writable_file("--stats", Path(stats_path))
     key = read_signing_key(mavlink_key_file, "--mavlink-key-file")
     config = load_config(config_path)
-    sim = SimAutopilot(role, config, connection, offboard_loss_s, signing_key=key)
+    sim = SimAutopilot(role, config, connection, offboard_loss_s, signing_key=key,
+                       sea_epoch=sea_epoch)
     try:
         sim.run(duration_s or config.duration_s + 30.0)
     except KeyboardInterrupt:

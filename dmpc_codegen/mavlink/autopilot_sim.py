@@ -13,6 +13,11 @@ its centre of motion (z, vz) and its ATTITUDE the roll and pitch with their rate
 autopilot reports its IMU (calm water: zeros). Its messages are sampled at their requested
 interval on its own clock — several per plant step when the interval is shorter than T_s
 (a deck measured at 50 Hz), each stamped with its own ``time_boot_ms``.
+
+Its world's clock (the sea, the wind, the sensors' streams) starts at its boot, unless
+``sea_epoch`` (Unix seconds) is given: then the world is at t = now − epoch when it boots, so
+two simulated autopilots given the same epoch ride one sea whenever each was started (a UAV
+measuring its height above the pad the USV measures).
 """
 
 from __future__ import annotations
@@ -30,7 +35,7 @@ from pymavlink import mavutil
 from ..models import attitude_commands, usv
 from ..config import Config
 from ..measurement import usv_state
-from ..plants import simulated_vehicle
+from ..plants import PLANTS, simulated_vehicle
 from ..plants.base import hold_acceleration
 from ..record.stats import sample_stats
 from ..roles import Role
@@ -72,10 +77,14 @@ class SimAutopilot:
 
     def __init__(self, role: str, config: Config, connection: str,
                  offboard_loss_s: float = 1.0, clock: Callable[[], float] = time.monotonic,
-                 signing_key: bytes | None = None):
+                 signing_key: bytes | None = None, sea_epoch: float | None = None,
+                 wall: Callable[[], float] = time.time):
         role = Role.parse(role)
         self.role, self.config, self.clock = role, config, clock
-        self.vehicle = simulated_vehicle(role, config)
+        self.world_steps = world_steps(config, sea_epoch, wall())
+        """Steps of the world's clock at boot (the sea at world_steps · T_s)."""
+        plant = PLANTS[role](config, steps=self.world_steps)
+        self.vehicle = simulated_vehicle(role, config, plant)
         if not role.lands:  # its deck is in its telemetry, from the sea: no deck sensor to read
             self.vehicle.plant.deck_sensor = None
         self.usv_model = usv(config)
@@ -270,7 +279,8 @@ class SimAutopilot:
             due = max(self.next_send[message_id], now - self.config.sample_time, self.boot)
             while due <= now:
                 t_ms = int(round((due - self.boot) * 1000))
-                self._send_boat(message_id, t_ms, x_b, t_ms / 1000.0)  # at its stamp's instant
+                sea_t = self.world_steps * self.config.sample_time + t_ms / 1000.0
+                self._send_boat(message_id, t_ms, x_b, sea_t)  # at its stamp's instant
                 due += interval
             self.next_send[message_id] = due
 
@@ -299,3 +309,14 @@ class SimAutopilot:
 def _rate(values: np.ndarray) -> float:
     """d/dt at the middle of three values RATE_STEP_S apart."""
     return float((values[2] - values[0]) / (2 * RATE_STEP_S))
+
+
+def world_steps(config: Config, sea_epoch: float | None, now: float) -> int:
+    """Steps of the world's clock at ``now`` (Unix s) for a world started at ``sea_epoch``
+    (None: now, step 0)."""
+    if sea_epoch is None:
+        return 0
+    if not (np.isfinite(sea_epoch) and 0.0 <= now - sea_epoch <= 86_400.0):
+        raise MavlinkError(f"--sea-epoch: must be a Unix time within the last day, got "
+                           f"{sea_epoch}")
+    return int(round((now - sea_epoch) / config.sample_time))
