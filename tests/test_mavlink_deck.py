@@ -186,3 +186,15 @@ def test_two_simulated_autopilots_given_one_sea_epoch_ride_one_sea():
     finally:
         for sim in sims.values():
             sim.close()
+
+
+def test_a_mavlink_usv_keeps_the_newest_warmup_and_one_reidentification_of_its_wait():
+    """Step 0 replays the kept samples while the set-points pause: a 40 s wait keeps 25 s."""
+    vehicle = MavlinkVehicle("usv", CONFIG, SimpleNamespace())  # the link is not used here
+    sea, _ = run_sea(CONFIG, CONFIG.world)
+    last = _feed(vehicle.deck, sea, 1000, int(40 * RATE_HZ), burst=5)
+    samples = vehicle.deck.take(0, CONFIG.sample_time, last)
+    predictor = CONFIG.landing.deck_predictor
+    kept_s = predictor.warmup_s + predictor.reidentify_every_s
+    assert len(samples) == int(kept_s * RATE_HZ) + 1
+    assert samples[-1].time - samples[0].time == pytest.approx(kept_s)

@@ -23,9 +23,9 @@ checked the origin (the locked autopilot only).
 
 Times: the autopilot's ``time_boot_ms`` mapped to the run's clock (step k at k·T_s) once, at
 the first control step, from the least-delayed message seen (a message cannot arrive before
-it was sent). Samples that arrive while the agent waits for its peer are kept (at most one
-predictor window) and delivered at step 0: the deck history of a deployed USV is the time its
-agent has been running.
+it was sent). Samples that arrive while the agent waits for its peer are kept (the newest
+``history`` of them) and delivered at step 0: the deck history of a deployed USV is the time
+its agent has been running.
 """
 
 from __future__ import annotations

@@ -114,10 +114,14 @@ class MavlinkVehicle:
         """The USV's deck samples when it predicts its deck (else None: x_b only)."""
         if self.role.lands or self.config.landing.deck != "predicted":
             return None
-        sensor, window = self.config.world.sensors.deck, self.config.landing.deck_predictor.window_s
+        sensor, predictor = self.config.world.sensors.deck, self.config.landing.deck_predictor
         arm = self.options.pad_lever_arm_m or self.config.world.sea.pad_lever_arm_m
+        # Kept from the wait: enough for the first identification and its next one. Step 0
+        # replays them all through the predictor while the set-points pause (a 24 s wait:
+        # 682 ms measured under load), so a longer wait must not lengthen it.
+        history = min(predictor.warmup_s + predictor.reidentify_every_s, predictor.window_s)
         return AutopilotDeck(arm, self.options.deck_height_m, sensor.rate_hz,
-                             int(np.ceil(window * sensor.rate_hz)) + 1, self._counts.reject)
+                             int(np.ceil(history * sensor.rate_hz)) + 1, self._counts.reject)
 
     # ── start ──────────────────────────────────────────────────────────────────────────────
 
