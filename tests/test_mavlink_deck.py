@@ -38,7 +38,9 @@ def _boat(sea, t_ms: int) -> tuple:
     as an autopilot reports them (NED, body FRD; rates by a central difference)."""
     t, e = t_ms / 1000.0, 1e-6
     d = sea.deck(np.array([t - e, t, t + e]))
-    rate = lambda v: (v[2] - v[0]) / (2 * e)  # noqa: E731
+
+    def rate(v):
+        return (v[2] - v[0]) / (2 * e)
     attitude = SimpleNamespace(time_boot_ms=t_ms, roll=d.roll[1], pitch=-d.pitch[1],
                                rollspeed=rate(d.roll), pitchspeed=-rate(d.pitch))
     return -d.heave[1], -rate(d.heave), attitude
