@@ -9,6 +9,7 @@ import scipy.linalg
 from dmpc_codegen.config import config_from_dict, load_config
 from dmpc_codegen.errors import ConfigError
 from dmpc_codegen.estimation import DeckForecast, DeckPredictor, held_forecast
+from dmpc_codegen.estimation.deck import expected_tilt_deg, tilt_deg
 from dmpc_codegen.estimation.oscillators import OscillatorBank, steady_state_prior
 from dmpc_codegen.estimation.spectrum import Lines, identify_lines, periodogram
 from dmpc_codegen.world.deck_sensor import DeckSensor, run_deck_sensor
@@ -17,6 +18,7 @@ from dmpc_codegen.world.streams import world_rng
 
 DT = 0.05
 SMALL = {"oscillators": 12, "window_s": 30.0, "warmup_s": 15.0, "reidentify_every_s": 3.0}
+METHODS = ("regression", "oscillators")
 
 
 def _config(predictor=None, deck=None, sea=None):
@@ -68,8 +70,9 @@ def _forecasts(config, source, rng, seconds, horizon=40):
 SEA4 = {"significant_wave_height_m": 1.9, "peak_period_s": 6.0, "direction_deg": 45.0}
 
 
-def test_predictions_before_a_sea_change_equal_those_of_the_unchanged_world():
-    config = _config(SMALL, sea=SEA4)
+@pytest.mark.parametrize("method", METHODS)
+def test_predictions_before_a_sea_change_equal_those_of_the_unchanged_world(method):
+    config = _config({**SMALL, "method": method}, sea=SEA4)
     sea = Sea(config.world.sea, world_rng(3, "sea"), 1.0, 0.0)
     other = Sea(config.world.sea, world_rng(4, "sea"), 1.0, 0.0)
     t0 = 25.0
@@ -105,7 +108,7 @@ def test_lines_of_a_known_multisine_sit_at_its_frequencies_with_its_power():
 
 
 def test_prediction_of_a_known_multisine_is_within_its_band_and_the_derived_bounds():
-    config = _config()  # the default predictor: 60 s window, 32 lines
+    config = _config({"method": "oscillators"})  # 60 s window, 32 lines
     tones, amplitude = np.array([0.8, 1.3, 2.1]), np.array([0.5, 0.3, 0.15])
     source = MultiSine(tones, amplitude, [0.3, 1.0, 2.0])
     forecasts, predictor = _forecasts(config, source, np.random.default_rng(7), 100.0, 60)
@@ -129,15 +132,78 @@ def test_prediction_of_a_known_multisine_is_within_its_band_and_the_derived_boun
     assert predictor.converged
 
 
-def test_forecast_warms_up_holding_the_latest_sample():
-    config = _config(SMALL)
+TONES, AMPLITUDES, PHASES = np.array([0.8, 1.3, 2.1]), np.array([0.5, 0.3, 0.15]), [0.3, 1.0, 2.0]
+QUIET = {"heave_sigma_m": 0.0, "vertical_speed_sigma_mps": 0.0, "attitude_sigma_deg": 0.0}
+
+
+def _errors_and_bands(config, source, seconds, after_s, horizon=60, rng=None):
+    forecasts, predictor = _forecasts(config, source, rng or np.random.default_rng(7), seconds,
+                                      horizon)
+    errors, bands = [], []
+    for step in range(int(after_s / DT), len(forecasts), 10):
+        f = forecasts[step]
+        truth = source.deck(step * DT + DT * np.arange(horizon + 1))
+        errors.append([f.height - truth.pad_height, f.vertical_speed - truth.pad_vertical_speed])
+        bands.append([f.sigma_height, f.sigma_vertical_speed])
+    return (np.sqrt(np.mean(np.square(errors), axis=0)), np.mean(bands, axis=0), predictor)
+
+
+def test_regression_predicts_a_noise_free_multisine_up_to_the_block_means_attenuation():
+    # A sum of M tones obeys an exact linear recurrence of order 2M, which the lagged
+    # regressor contains: without noise the only error left is that the fit predicts block
+    # means, a boxcar of Δ = 0.2 s that scales a tone by sinc(ωΔ/2).
+    config = _config({"ridge": 1e-9}, deck=QUIET)
+    source = MultiSine(TONES, AMPLITUDES, PHASES)
+    rms, _, predictor = _errors_and_bands(config, source, 70.0, 50.0, 100)
+    step = predictor.core.step
+    loss = 1 - np.sinc(TONES * step / 2 / np.pi)
+    assert rms[0].max() < 1.2 * np.sum(AMPLITUDES * loss) + 1e-4
+    assert rms[1].max() < 1.2 * np.sum(AMPLITUDES * TONES * loss) + 1e-3
+
+
+def test_regression_recovers_the_frequencies_of_a_noisy_multisine_and_bounds_its_error():
+    config = _config()  # the default predictor: regression
+    source = MultiSine(TONES, AMPLITUDES, PHASES)
+    rms, band, predictor = _errors_and_bands(config, source, 100.0, 70.0)
+    model = predictor.core.models[0][-1]  # height and rate, 10 s of lags
+    poles = model.poles()
+    frequency = np.abs(np.angle(poles)) / predictor.core.step
+    for tone in TONES:
+        near = np.abs(frequency - tone) < 0.01
+        assert near.any() and np.abs(poles[near]).max() > 0.99, tone
+    noise = config.world.sensors.deck
+    # A deterministic signal: the error 2 s ahead is the sensor noise the fit leaves, below
+    # one sample's σ (the oscillators' bound is σ_signal·2Δω·τ, ~10× larger).
+    assert rms[0, 40] < noise.heave_sigma_m and rms[1, 40] < noise.vertical_speed_sigma_mps
+    assert (rms <= 1.5 * band).all()  # the 1-σ band is not overconfident
+
+
+def test_expected_tilt_is_the_mean_tilt_of_gaussian_roll_and_pitch():
+    rng = np.random.default_rng(0)
+    sigma = np.deg2rad(2.0)
+    for mean_roll in np.deg2rad([0.0, 1.0, 3.0, 8.0]):
+        roll = rng.normal(mean_roll, sigma, 200_000)
+        pitch = rng.normal(0.0, sigma, 200_000)
+        monte_carlo = np.mean(tilt_deg(roll, pitch))
+        ours = expected_tilt_deg(mean_roll, 0.0, 2 * sigma**2)
+        # Exact at a level mean (Rayleigh) and for a small band; ≤ 5 % between.
+        assert ours == pytest.approx(monte_carlo, rel=0.05)
+    assert expected_tilt_deg(0.0, 0.0, 2 * sigma**2) == pytest.approx(
+        np.rad2deg(sigma) * np.sqrt(np.pi / 2), rel=1e-12)
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_forecast_warms_up_holding_the_latest_sample(method):
+    config = _config({**SMALL, "method": method})
     source = MultiSine([1.0], [0.4], [0.0])
-    forecasts, predictor = _forecasts(config, source, np.random.default_rng(0), 16.0, 10)
+    # regression: the 4 s model has 1.5 pairs per unknown (41) at 16.3 s; a round of refits
+    # takes reidentify_every_s (3 s).
+    forecasts, predictor = _forecasts(config, source, np.random.default_rng(0), 19.5, 10)
     assert forecasts[0] is None  # nothing has arrived at t = 0 (latency 0.06 s)
     early = forecasts[int(10 / DT)]
     assert not early.converged and early.valid_from_step == int(10 / DT)
     sample = predictor.latest
-    assert forecasts[-1].converged  # 15 s of samples: identified
+    assert forecasts[-1].converged  # identified
     held = held_forecast(sample, 3, 10, DT)
     assert np.all(held.height == sample.pad_height) and held.horizon == 10
 
@@ -260,11 +326,19 @@ def test_cli_bench_deck_prediction_prints_the_table_and_the_targets():
     from dmpc_codegen.cli import main
 
     result = CliRunner().invoke(main, ["bench", "deck-prediction", "--sea-states", "3",
-                                       "--seeds", "1", "--duration", "50", "--start", "30"])
+                                       "--seeds", "1", "--duration", "50", "--start", "30",
+                                       "--cost-seconds", "3"])
     assert result.exit_code == 0, result.output
     rows = [line for line in result.output.splitlines() if line.startswith("| 3 |")]
     assert [row.split("|")[4].strip() for row in rows] == [
         "height (m)", "vertical_speed (m/s)", "tilt_deg (deg)"]
-    assert "better than naive at every horizon" in result.output
+    # Each cell: regression / oscillators / naive (oracle).
+    assert all(len(cell.split("(")[0].split(" / ")) == 3 for cell in rows[0].split("|")[5:-1])
+    for method in ("regression", "oscillators"):
+        assert f"{method}: better than naive at every horizon" in result.output
+        cost = [line for line in result.output.splitlines() if line.startswith(f"| {method} |")]
+        assert len(cost) == 1 and cost[0].split("|")[2].strip() == "61"  # 3 s of steps
     bad = CliRunner().invoke(main, ["bench", "deck-prediction", "--sea-states", "7"])
     assert bad.exit_code == 2 and "unknown sea states [7]" in bad.output
+    bad = CliRunner().invoke(main, ["bench", "deck-prediction", "--methods", "kalman"])
+    assert bad.exit_code == 2 and "unknown methods ['kalman']" in bad.output

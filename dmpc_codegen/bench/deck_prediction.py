@@ -15,11 +15,14 @@ below it cannot be met by a linear predictor fed this sensor, whatever its ident
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
+from typing import get_args
 
 import numpy as np
 
 from ..config import Config
+from ..config.landing import DeckPredictorParams
 from ..estimation import DeckPredictor, held_forecast
 from ..estimation.deck import tilt_deg
 from ..world.deck_sensor import DeckSensor, run_deck_sensor
@@ -31,13 +34,17 @@ LEADS_S = (0.5, 1.0, 2.0, 3.0, 5.0)
 QUANTITIES = ("height", "vertical_speed", "tilt_deg")
 UNITS = {"height": "m", "vertical_speed": "m/s", "tilt_deg": "deg"}
 ORACLE_WINDOW_S, ORACLE_RATE_HZ = 20.0, 10.0
+METHODS: tuple[str, ...] = get_args(DeckPredictorParams.model_fields["method"].annotation)
+"""``landing.deck_predictor.method`` values, compared side by side."""
+NAIVE = "naive"
 
 
 @dataclass(frozen=True)
 class Errors:
     """RMS errors per quantity (rows) and lead (columns)."""
 
-    predictor: np.ndarray
+    predictor: dict[str, np.ndarray]
+    """Per ``landing.deck_predictor.method``."""
     naive: np.ndarray
     oracle: np.ndarray | None
     """Height and vertical speed only (NaN for tilt); None when not computed."""
@@ -53,29 +60,36 @@ def sea_state_config(config: Config, sea_state: int, seed: int) -> Config:
 
 
 def squared_errors(config: Config, sensor: DeckSensor, truth, duration_s: float,
-                   start_s: float, every_s: float) -> tuple[np.ndarray, np.ndarray, int]:
-    """Sums of squared errors (quantity × lead) of predictor and naive over one run; ``truth``
-    is the source the sensor samples."""
+                   start_s: float, every_s: float, methods: tuple[str, ...] | None = None
+                   ) -> tuple[dict[str, np.ndarray], np.ndarray, int]:
+    """Sums of squared errors (quantity × lead) of each predictor method (default: the
+    config's) and of naive over one run; ``truth`` is the source the sensor samples."""
     dt = config.sample_time
     leads = np.round(np.asarray(LEADS_S) / dt).astype(int)
-    predictor = DeckPredictor(config.landing.deck_predictor, config.world.sensors.deck)
+    methods = methods or (config.landing.deck_predictor.method,)
+    predictors = {m: DeckPredictor(config.landing.deck_predictor.model_copy(
+        update={"method": m}), config.world.sensors.deck) for m in methods}
     every = max(1, int(round(every_s / dt)))
-    sums = [np.zeros((3, leads.size)), np.zeros((3, leads.size))]
+    sums = {m: np.zeros((3, leads.size)) for m in (*methods, NAIVE)}
     count = 0
     for step in range(int(round(duration_s / dt)) + 1):
         t = step * dt
-        predictor.update(sensor.read(t))
-        if t < start_s - 1e-9 or step % every or predictor.latest is None:
+        samples = sensor.read(t)
+        for predictor in predictors.values():
+            predictor.update(samples)
+        latest = next(iter(predictors.values())).latest
+        if t < start_s - 1e-9 or step % every or latest is None:
             continue
-        forecast = predictor.forecast(step, t, int(leads[-1]), dt)
-        naive = held_forecast(predictor.latest, step, int(leads[-1]), dt)
+        forecasts = {m: p.forecast(step, t, int(leads[-1]), dt) for m, p in predictors.items()}
+        forecasts[NAIVE] = held_forecast(latest, step, int(leads[-1]), dt)
         deck = truth.deck(t + leads * dt)
         actual = (deck.pad_height, deck.pad_vertical_speed, tilt_deg(deck.roll, deck.pitch))
-        for total, f in zip(sums, (forecast, naive)):
-            for q, name in enumerate(QUANTITIES):
-                total[q] += (getattr(f, name)[leads] - actual[q]) ** 2
+        for name, f in forecasts.items():
+            for q, quantity in enumerate(QUANTITIES):
+                sums[name][q] += (getattr(f, quantity)[leads] - actual[q]) ** 2
         count += 1
-    return sums[0], sums[1], count
+    naive = sums.pop(NAIVE)
+    return sums, naive, count
 
 
 def _cov(sea, a: np.ndarray, b: np.ndarray, da: int, db: int) -> np.ndarray:
@@ -112,41 +126,48 @@ def oracle_errors(config: Config, sea) -> np.ndarray | None:
 
 
 def sea_state_errors(config: Config, sea_state: int, seeds: int, duration_s: float,
-                     start_s: float, every_s: float, progress=None) -> Errors:
-    """RMS errors over ``seeds`` runs (seeds 0..seeds−1) of one sea state."""
-    sums = [np.zeros((3, len(LEADS_S))), np.zeros((3, len(LEADS_S)))]
+                     start_s: float, every_s: float, progress=None,
+                     methods: tuple[str, ...] = METHODS) -> Errors:
+    """RMS errors over ``seeds`` runs (seeds 0..seeds−1) of one sea state, per method."""
+    sums = {m: np.zeros((3, len(LEADS_S))) for m in (*methods, NAIVE)}
     oracle, count = [], 0
     for seed in range(seeds):
         run = sea_state_config(config, sea_state, seed)
         sea, _ = run_sea(run, run.world)
         predicted, naive, n = squared_errors(run, run_deck_sensor(run, run.world), sea,
-                                             duration_s, start_s, every_s)
-        sums[0] += predicted
-        sums[1] += naive
+                                             duration_s, start_s, every_s, methods)
+        for m in methods:
+            sums[m] += predicted[m]
+        sums[NAIVE] += naive
         count += n
         bound = oracle_errors(run, sea)
         if bound is not None:
             oracle.append(bound**2)
         if progress is not None:
             progress()
-    rms = [np.sqrt(s / max(count, 1)) for s in sums]
+    rms = {m: np.sqrt(s / max(count, 1)) for m, s in sums.items()}
     bound = None
     if len(oracle) == seeds:
         bound = np.vstack([np.sqrt(np.mean(oracle, axis=0)), np.full(len(LEADS_S), np.nan)])
-    return Errors(rms[0], rms[1], bound, count)
+    naive = rms.pop(NAIVE)
+    return Errors(rms, naive, bound, count)
 
 
 def format_table(results: dict[int, Errors]) -> str:
-    """Markdown: one row per sea state and quantity; each cell predictor / naive (oracle)."""
+    """Markdown: one row per sea state and quantity; each cell the methods' errors, then
+    naive's (the oracle's)."""
+    methods = list(next(iter(results.values())).predictor)
     head = "| sea state | H_s (m) | T_p (s) | RMS error of | " + " | ".join(
         f"{lead:g} s ahead" for lead in LEADS_S) + " |"
-    lines = [head, "|" + "---|" * (4 + len(LEADS_S))]
+    lines = [f"cells: {' / '.join(methods)} / naive (linear oracle)", "", head,
+             "|" + "---|" * (4 + len(LEADS_S))]
     for state, errors in results.items():
         hs, tp = SEA_STATES[state]
         for q, name in enumerate(QUANTITIES):
             cells = []
             for j in range(len(LEADS_S)):
-                cell = f"{errors.predictor[q, j]:.3f} / {errors.naive[q, j]:.3f}"
+                cell = " / ".join(f"{errors.predictor[m][q, j]:.3f}" for m in methods)
+                cell += f" / {errors.naive[q, j]:.3f}"
                 if errors.oracle is not None and np.isfinite(errors.oracle[q, j]):
                     cell += f" ({errors.oracle[q, j]:.3f})"
                 cells.append(cell)
@@ -156,17 +177,54 @@ def format_table(results: dict[int, Errors]) -> str:
 
 
 def target_summary(results: dict[int, Errors]) -> str:
-    """The issue's two predictor targets, met or not, with the margins."""
+    """The issue's two predictor targets, met or not, with the margins, per method."""
     out = []
-    if 4 in results:
-        e = results[4]
-        j = LEADS_S.index(2.0)
-        v = e.predictor[1, j]
-        oracle = "" if e.oracle is None else f"; linear oracle {e.oracle[1, j]:.3f} m/s"
-        out.append(f"sea state 4, vertical speed 2 s ahead: {v:.3f} m/s (target ≤ 0.1: "
-                   f"{'met' if v <= 0.1 else f'missed by {v - 0.1:.3f}'}{oracle})")
-    worse = [f"SS{s} {QUANTITIES[q]} {LEADS_S[j]:g} s" for s, e in results.items()
-             for q in range(3) for j in range(len(LEADS_S)) if e.predictor[q, j] >= e.naive[q, j]]
-    out.append("better than naive at every horizon: " + ("yes" if not worse else
-                                                          "no — " + ", ".join(worse)))
+    for method in next(iter(results.values())).predictor:
+        if 4 in results:
+            e = results[4]
+            j = LEADS_S.index(2.0)
+            v = e.predictor[method][1, j]
+            oracle = "" if e.oracle is None else f"; linear oracle {e.oracle[1, j]:.3f} m/s"
+            out.append(f"{method}: sea state 4, vertical speed 2 s ahead: {v:.3f} m/s (target "
+                       f"≤ 0.1: {'met' if v <= 0.1 else f'missed by {v - 0.1:.3f}'}{oracle})")
+        worse = [f"SS{s} {QUANTITIES[q]} {LEADS_S[j]:g} s" for s, e in results.items()
+                 for q in range(3) for j in range(len(LEADS_S))
+                 if e.predictor[method][q, j] >= e.naive[q, j]]
+        out.append(f"{method}: better than naive at every horizon: "
+                   + ("yes" if not worse else "no — " + ", ".join(worse)))
     return "\n".join(out)
+
+
+def step_costs(config: Config, method: str, sea_state: int, seconds: float,
+               horizon: int) -> np.ndarray:
+    """CPU time (s) of this process — other load on the machine not counted — of each
+    control step's ``update`` + ``forecast`` (``horizon`` + 1 entries) of one method over
+    ``seconds`` of a sea state's deck (seed 0), the sensor's ``history_s`` delivered at the
+    first step as in a run."""
+    run = sea_state_config(config, sea_state, 0)
+    sensor = run_deck_sensor(run, run.world)
+    predictor = DeckPredictor(run.landing.deck_predictor.model_copy(update={"method": method}),
+                              run.world.sensors.deck)
+    dt = run.sample_time
+    steps = int(round(seconds / dt)) + 1
+    samples = [sensor.read(step * dt) for step in range(steps)]  # the sea is not timed
+    costs = np.empty(steps)
+    for step in range(steps):
+        start = time.process_time()
+        predictor.update(samples[step])
+        predictor.forecast(step, step * dt, horizon, dt)
+        costs[step] = time.process_time() - start
+    return costs
+
+
+def format_costs(costs: dict[str, np.ndarray], sea_state: int, seconds: float,
+                 horizon: int) -> str:
+    """Markdown: per method the per-step cost's median, p99 and max (ms)."""
+    lines = [f"per-step cost of update + forecast ({horizon + 1} entries), sea state "
+             f"{sea_state}, {seconds:g} s:", "",
+             "| method | steps | median (ms) | p99 (ms) | max (ms) |", "|---|---|---|---|---|"]
+    for method, c in costs.items():
+        ms = 1e3 * c
+        lines.append(f"| {method} | {c.size} | {np.median(ms):.3f} | "
+                     f"{np.percentile(ms, 99):.3f} | {ms.max():.3f} |")
+    return "\n".join(lines)

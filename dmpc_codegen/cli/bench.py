@@ -301,6 +301,18 @@ def _sea_states(ctx: click.Context, param: click.Parameter, value: str) -> list[
     return states
 
 
+def _predictor_methods(ctx: click.Context, param: click.Parameter, value: str
+                       ) -> tuple[str, ...]:
+    from dmpc_codegen.bench.deck_prediction import METHODS
+
+    chosen = tuple(m.strip() for m in value.split(",") if m.strip())
+    unknown = [m for m in chosen if m not in METHODS]
+    if not chosen or unknown:
+        raise click.BadParameter(f"unknown methods {unknown or [value]}; choose from "
+                                 f"{', '.join(METHODS)}")
+    return chosen
+
+
 @bench.command("deck-prediction")
 @click.option("--config", "config_path", default="configs/scenarios/calm_quadrotor_rtk.yaml",
               show_default=True, help="Base YAML (boat course, deck sensor, landing."
@@ -315,10 +327,29 @@ def _sea_states(ctx: click.Context, param: click.Parameter, value: str) -> list[
               show_default=True, help="First forecast scored (s; after the warm-up).")
 @click.option("--every", "every_s", type=click.FloatRange(min=0.0, min_open=True), default=0.5,
               show_default=True, help="Seconds between scored forecasts.")
+@click.option("--methods", default="regression,oscillators", show_default=True,
+              callback=_predictor_methods,
+              help="Comma-separated landing.deck_predictor.method values, side by side.")
+@click.option("--cost-seconds", type=click.FloatRange(min=0.0), default=60.0,
+              show_default=True, help="Seconds of sea state 4 (or the first state given) over "
+                                      "which each method's per-step cost is timed (0: skip).")
 def bench_deck_prediction(config_path: str, sea_states: list[int], seeds: int,
-                          duration_s: float, start_s: float, every_s: float) -> None:
+                          duration_s: float, start_s: float, every_s: float,
+                          methods: tuple[str, ...], cost_seconds: float) -> None:
     """RMS error of the USV's deck prediction (pad height, vertical speed, tilt) 0.5–5 s
-    ahead per sea state: predictor / naive "deck holds" (linear oracle)."""
+    ahead per sea state: each method / naive "deck holds" (linear oracle); and each method's
+    per-step cost (update + forecast: median, p99, max)."""
+    from dmpc_codegen.sim.simulator import single_threaded_blas
+
+    with single_threaded_blas():  # as in a simulating process; timed so
+        _deck_prediction(config_path, sea_states, seeds, duration_s, start_s, every_s,
+                         methods, cost_seconds)
+
+
+def _deck_prediction(config_path: str, sea_states: list[int], seeds: int, duration_s: float,
+                     start_s: float, every_s: float, methods: tuple[str, ...],
+                     cost_seconds: float) -> None:
+    from dmpc_codegen.agents.deck import forecast_horizon
     from dmpc_codegen.bench import deck_prediction as deck
 
     if start_s >= duration_s:
@@ -330,7 +361,13 @@ def bench_deck_prediction(config_path: str, sea_states: list[int], seeds: int,
                            file=sys.stderr) as bar:
         for state in sea_states:
             results[state] = deck.sea_state_errors(config, state, seeds, duration_s, start_s,
-                                                   every_s, progress=lambda: bar.update(1))
+                                                   every_s, lambda: bar.update(1), methods)
     click.echo(deck.format_table(results))
     click.echo()
     click.echo(deck.target_summary(results))
+    if cost_seconds > 0:
+        state = 4 if 4 in sea_states else sea_states[0]
+        horizon = forecast_horizon(config, config.algorithm)
+        costs = {m: deck.step_costs(config, m, state, cost_seconds, horizon) for m in methods}
+        click.echo()
+        click.echo(deck.format_costs(costs, state, cost_seconds, horizon))

@@ -18,9 +18,30 @@ Seconds = Annotated[float, Range(gt=0, le=600.0)]
 
 
 class DeckPredictorParams(ConfigModel):
-    """Kalman filter over a bank of damped harmonic oscillators per degree of freedom (pad
-    heave, roll, pitch), frequencies re-identified from the periodogram of a recent window."""
+    """``regression``: the best linear predictor of each lead fitted by least squares on the
+    deck's own recent past; ``oscillators``: a Kalman filter over a bank of damped harmonic
+    oscillators per degree of freedom (pad heave, roll, pitch), frequencies re-identified from
+    the periodogram of a recent window (:mod:`dmpc_codegen.estimation`, where the choice is
+    argued and measured)."""
 
+    method: Literal["regression", "oscillators"] = "regression"
+    """Which predictor (``bench deck-prediction --method`` compares them)."""
+    regression_hz: Annotated[float, Range(gt=0, le=1000.0)] = 5.0
+    """``regression``: the samples are averaged in blocks down to this rate (Hz)."""
+    lags_s: Seconds = 10.0
+    """``regression``: how far back (s) the regressor reaches (lags_s × regression_hz block
+    means of pad height and vertical speed, or of roll and pitch)."""
+    warmup_lags_s: Seconds = 4.0
+    """``regression``: the lag span (s) of a second, smaller regression that is fitted sooner;
+    per lead the forecast takes whichever of the two (or the mean) has the lower estimated
+    prediction error (Akaike's final prediction error)."""
+    memory_s: Seconds = 100.0
+    """``regression``: the time constant (s) of the exponential forgetting of the fit."""
+    max_lead_s: Seconds = 8.0
+    """``regression``: the longest lead (s) fitted; beyond it the forecast is the mean with
+    the signal's spread."""
+    ridge: Annotated[float, Range(ge=0, le=1.0)] = 1e-3
+    """``regression``: the ridge added to the regressors' Gram, relative to its mean diagonal."""
     oscillators: Annotated[int, Range(ge=1, le=64)] = 32
     """Oscillators per degree of freedom: a comb of lines over the band of the window's
     periodogram (state 1 + 2·oscillators per DOF)."""
@@ -28,7 +49,7 @@ class DeckPredictorParams(ConfigModel):
     """Length (s) of the window of measurements the frequencies are identified from (its
     frequency resolution is 2π/window_s rad/s; WORLD.md: 30–60 s)."""
     reidentify_every_s: Seconds = 5.0
-    """Period (s) of the re-identification, in measurement time."""
+    """Period (s) of the re-identification (``regression``: the refit), in measurement time."""
     warmup_s: Seconds = 20.0
     """Measurements (s) needed before the first identification; until then the forecast
     holds the latest measurement and says it has not converged."""

@@ -27,6 +27,7 @@ import numpy as np
 from ..config.landing import DeckPredictorParams
 from ..config.world import DeckSensorParams
 from .oscillators import BankStack, OscillatorBank
+from .regression import RegressionCore
 from .spectrum import Lines, identify_lines
 
 CHANNELS = ("pad_height", "pad_vertical_speed", "roll", "pitch")
@@ -64,7 +65,8 @@ class DeckForecast:
     vertical_speed: np.ndarray
     """ż̂_pad[k] (m/s)."""
     tilt_deg: np.ndarray
-    """Pad tilt from the vertical (deg), arccos(cos φ̂ cos θ̂)."""
+    """Pad tilt from the vertical (deg): its expectation given the predicted roll, pitch and
+    their band, :func:`expected_tilt_deg` (the held forecast: arccos(cos φ cos θ))."""
     sigma_height: np.ndarray
     """1-σ (m) of the height error."""
     sigma_vertical_speed: np.ndarray
@@ -104,6 +106,15 @@ def tilt_deg(roll, pitch) -> np.ndarray:
     return np.rad2deg(np.arccos(np.clip(np.cos(roll) * np.cos(pitch), -1.0, 1.0)))
 
 
+def expected_tilt_deg(roll, pitch, variance) -> np.ndarray:
+    """E[tilt] (deg) of a deck whose roll and pitch are Gaussian about (φ̂, θ̂) (rad) with
+    σ_φ² + σ_θ² = ``variance`` (rad²): √(tilt(φ̂, θ̂)² + (π/4)·variance), the Rice mean's two
+    limits joined (Rayleigh √(π/4 · tr Σ) at a level mean, tilt(φ̂, θ̂) when the band is small).
+    The tilt of the mean alone tends to 0 as the prediction reverts to the mean, while the
+    deck keeps tilting: 5 s ahead it was worse than holding the latest tilt."""
+    return np.sqrt(tilt_deg(roll, pitch) ** 2 + np.pi / 4 * np.rad2deg(1.0) ** 2 * variance)
+
+
 class _Buffer:
     """The last ``capacity`` samples, oldest first: a fixed-size ring."""
 
@@ -127,62 +138,42 @@ class _Buffer:
         return float(self.times[self.head - 1] - first) if self.count > 1 else 0.0
 
 
-class DeckPredictor:
-    """Kalman filter over oscillator banks for pad height, roll and pitch (module docstring)."""
+class OscillatorCore:
+    """The ``oscillators`` method: Kalman filters over oscillator banks for pad height, roll and
+    pitch, their lines re-identified from the periodogram of the last window (module
+    docstring)."""
 
-    def __init__(self, params: DeckPredictorParams, sensor: DeckSensorParams):
-        self.params, self.sensor = params, sensor
+    def __init__(self, params: DeckPredictorParams, sensor: DeckSensorParams,
+                 noise: np.ndarray):
+        self.params, self.sensor, self._noise = params, sensor, noise
         self.period = 1.0 / sensor.rate_hz
         capacity = int(np.ceil(params.window_s * sensor.rate_hz)) + 1
         self._buffer = _Buffer(capacity)
-        attitude = np.deg2rad(sensor.attitude_sigma_deg)
-        self._noise = np.array([sensor.heave_sigma_m, sensor.vertical_speed_sigma_mps,
-                                attitude, attitude])
         m, bias = params.oscillators, params.bias_sigma
         self.banks = (
-            OscillatorBank(m, 2, self.period, self._noise[:2], bias),   # height, ż
-            OscillatorBank(m, 1, self.period, self._noise[2:3], bias),  # roll
-            OscillatorBank(m, 1, self.period, self._noise[3:4], bias),  # pitch
+            OscillatorBank(m, 2, self.period, noise[:2], bias),   # height, ż
+            OscillatorBank(m, 1, self.period, noise[2:3], bias),  # roll
+            OscillatorBank(m, 1, self.period, noise[3:4], bias),  # pitch
         )
         self._columns = ((0, 1), (2,), (3,))
         self._stack = BankStack(self.banks)
         self.identified_at: float | None = None
         """Measurement time (s) of the last identification; None while warming up."""
         self._next_identification = float("-inf")
-        self._latest: DeckMeasurement | None = None
 
     @property
     def converged(self) -> bool:
         """True once the banks have been identified (``warmup_s`` of samples)."""
         return self.identified_at is not None
 
-    @property
-    def latest(self) -> DeckMeasurement | None:
-        """The newest sample delivered."""
-        return self._latest
-
-    def update(self, samples: Iterable[DeckMeasurement]) -> None:
-        """Take delivered samples (in order of time; each newer than the last)."""
-        for sample in samples:
-            self._add(sample)
-
-    def _add(self, sample: DeckMeasurement) -> None:
-        values = np.array(sample.values(), dtype=float)
-        if not (np.isfinite(sample.time) and np.isfinite(values).all()):
-            raise ValueError(f"deck sample at t = {sample.time}: values must be finite")
-        last = self._latest
-        if last is not None and sample.time <= last.time:
-            raise ValueError(f"deck sample at t = {sample.time:g} s is not newer than the "
-                             f"last one ({last.time:g} s)")
-        self._buffer.push(sample.time, values)
-        self._latest = sample
+    def add(self, time: float, values: np.ndarray, missed: int) -> None:
+        self._buffer.push(time, values)
         if self.converged:
-            missed = int(round((sample.time - last.time) / self.period)) - 1
             self._correct(values, missed)
         due = self._buffer.span() >= self.params.warmup_s - 1e-9
-        if due and sample.time >= self._next_identification - 1e-9:
+        if due and time >= self._next_identification - 1e-9:
             self._identify()
-            self._next_identification = sample.time + self.params.reidentify_every_s
+            self._next_identification = time + self.params.reidentify_every_s
 
     def _correct(self, values: np.ndarray, missed: int = 0) -> None:
         for _ in range(max(missed, 0)):
@@ -207,24 +198,78 @@ class DeckPredictor:
             self._correct(values[k], missed)
         self.identified_at = float(times[-1])
 
+    def predict(self, lead: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(mean, variance), each 4 × len(lead): pad height, vertical speed, roll, pitch."""
+        (height, speed), (var_h, var_v) = self.banks[0].forecast(lead)
+        (roll,), (var_r,) = self.banks[1].forecast(lead)
+        (pitch,), (var_p,) = self.banks[2].forecast(lead)
+        return (np.vstack([height, speed, roll, pitch]),
+                np.vstack([var_h, var_v, var_r, var_p]))
+
+
+class DeckPredictor:
+    """The USV's deck-motion predictor: ``landing.deck_predictor.method`` picks the core
+    (module docstring); this class checks the samples, warms up and builds the forecast."""
+
+    def __init__(self, params: DeckPredictorParams, sensor: DeckSensorParams):
+        self.params, self.sensor = params, sensor
+        self.period = 1.0 / sensor.rate_hz
+        attitude = np.deg2rad(sensor.attitude_sigma_deg)
+        self._noise = np.array([sensor.heave_sigma_m, sensor.vertical_speed_sigma_mps,
+                                attitude, attitude])
+        self.core = (RegressionCore(params, sensor.rate_hz) if params.method == "regression"
+                     else OscillatorCore(params, sensor, self._noise))
+        self._latest: DeckMeasurement | None = None
+        self._count, self._mean, self._square = 0, np.zeros(4), np.zeros(4)
+        """Welford's running moments of all samples: the warm-up band."""
+
+    @property
+    def converged(self) -> bool:
+        """True once the core has identified (or fitted) its model."""
+        return self.core.converged
+
+    @property
+    def latest(self) -> DeckMeasurement | None:
+        """The newest sample delivered."""
+        return self._latest
+
+    def update(self, samples: Iterable[DeckMeasurement]) -> None:
+        """Take delivered samples (in order of time; each newer than the last)."""
+        for sample in samples:
+            self._add(sample)
+
+    def _add(self, sample: DeckMeasurement) -> None:
+        values = np.array(sample.values(), dtype=float)
+        if not (np.isfinite(sample.time) and np.isfinite(values).all()):
+            raise ValueError(f"deck sample at t = {sample.time}: values must be finite")
+        last = self._latest
+        if last is not None and sample.time <= last.time:
+            raise ValueError(f"deck sample at t = {sample.time:g} s is not newer than the "
+                             f"last one ({last.time:g} s)")
+        missed = 0 if last is None else int(round((sample.time - last.time) / self.period)) - 1
+        self._latest = sample
+        self._count += 1
+        delta = values - self._mean
+        self._mean += delta / self._count
+        self._square += delta * (values - self._mean)
+        self.core.add(sample.time, values, missed)
+
     def forecast(self, step: int, time: float, horizon: int, dt: float) -> DeckForecast | None:
         """The pad at ``time`` + k·dt, k = 0..horizon (``time`` the clock of ``step``);
         None before the first sample arrived."""
         if self._latest is None:
             return None
-        lead = time - self._latest.time + dt * np.arange(horizon + 1)
         if not self.converged:
             return self._held(step, horizon, dt)
-        (height, speed), (var_h, var_v) = self.banks[0].forecast(lead)
-        (roll,), (var_r,) = self.banks[1].forecast(lead)
-        (pitch,), (var_p,) = self.banks[2].forecast(lead)
-        return DeckForecast(height, speed, tilt_deg(roll, pitch), np.sqrt(var_h),
+        lead = time - self._latest.time + dt * np.arange(horizon + 1)
+        (height, speed, roll, pitch), (var_h, var_v, var_r, var_p) = self.core.predict(lead)
+        return DeckForecast(height, speed, expected_tilt_deg(roll, pitch, var_r + var_p),
+                            np.sqrt(var_h),
                             np.sqrt(var_v), np.rad2deg(np.sqrt(var_r + var_p)), dt, True, step)
 
     def _held(self, step: int, horizon: int, dt: float) -> DeckForecast:
-        _, values = self._buffer.ordered()
-        spread = np.sqrt(2.0) * (values.std(axis=0) if len(values) > 1 else self._noise)
-        sigma = np.maximum(spread, self._noise)
+        std = np.sqrt(self._square / self._count) if self._count > 1 else self._noise
+        sigma = np.maximum(np.sqrt(2.0) * std, self._noise)
         ones = np.ones(horizon + 1)
         h, w, roll, pitch = self._latest.values()
         return DeckForecast(h * ones, w * ones, tilt_deg(roll, pitch) * ones, sigma[0] * ones,
