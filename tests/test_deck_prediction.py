@@ -152,7 +152,7 @@ def test_regression_predicts_a_noise_free_multisine_up_to_the_block_means_attenu
     # A sum of M tones obeys an exact linear recurrence of order 2M, which the lagged
     # regressor contains: without noise the only error left is that the fit predicts block
     # means, a boxcar of Δ = 0.2 s that scales a tone by sinc(ωΔ/2).
-    config = _config({"ridge": 1e-9}, deck=QUIET)
+    config = _config({"ridge": 1e-9, "warmup_ridge": 1e-9}, deck=QUIET)
     source = MultiSine(TONES, AMPLITUDES, PHASES)
     rms, _, predictor = _errors_and_bands(config, source, 70.0, 50.0, 100)
     step = predictor.core.step
@@ -165,7 +165,7 @@ def test_regression_recovers_the_frequencies_of_a_noisy_multisine_and_bounds_its
     config = _config()  # the default predictor: regression
     source = MultiSine(TONES, AMPLITUDES, PHASES)
     rms, band, predictor = _errors_and_bands(config, source, 100.0, 70.0)
-    model = predictor.core.models[0][-1]  # height and rate, 10 s of lags
+    model = predictor.core.models[0][0]  # the warm-up model: height and rate, 4 s of lags
     poles = model.poles()
     frequency = np.abs(np.angle(poles)) / predictor.core.step
     for tone in TONES:

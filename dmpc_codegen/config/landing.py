@@ -28,20 +28,26 @@ class DeckPredictorParams(ConfigModel):
     """Which predictor (``bench deck-prediction --method`` compares them)."""
     regression_hz: Annotated[float, Range(gt=0, le=1000.0)] = 5.0
     """``regression``: the samples are averaged in blocks down to this rate (Hz)."""
-    lags_s: Seconds = 10.0
+    lags_s: Seconds = 8.0
     """``regression``: how far back (s) the regressor reaches (lags_s × regression_hz block
     means of pad height and vertical speed, or of roll and pitch)."""
     warmup_lags_s: Seconds = 4.0
     """``regression``: the lag span (s) of a second, smaller regression that is fitted sooner;
     per lead the forecast takes whichever of the two (or the mean) has the lower estimated
     prediction error (Akaike's final prediction error)."""
-    memory_s: Seconds = 100.0
+    cross_channels: bool = True
+    """``regression``: each pair's regressor holds the other pair's lags too (roll and pitch
+    see the same waves as the heave)."""
+    memory_s: Seconds = 600.0
     """``regression``: the time constant (s) of the exponential forgetting of the fit."""
     max_lead_s: Seconds = 8.0
     """``regression``: the longest lead (s) fitted; beyond it the forecast is the mean with
     the signal's spread."""
-    ridge: Annotated[float, Range(ge=0, le=1.0)] = 1e-3
+    ridge: Annotated[float, Range(ge=0, le=1.0)] = 1e-5
     """``regression``: the ridge added to the regressors' Gram, relative to its mean diagonal."""
+    warmup_ridge: Annotated[float, Range(ge=0, le=1.0)] = 1e-3
+    """``regression``: the ridge of the warm-up model (``warmup_lags_s``), which is fitted
+    from few samples."""
     oscillators: Annotated[int, Range(ge=1, le=64)] = 32
     """Oscillators per degree of freedom: a comb of lines over the band of the window's
     periodogram (state 1 + 2·oscillators per DOF)."""

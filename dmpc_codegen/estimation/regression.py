@@ -44,10 +44,13 @@ def fpe_factor(weight, unknowns: int):
 class LaggedRegression:
     """Two channels, predicted at leads j·Δ (j = 0..``leads``) from their last ``lags`` values."""
 
-    def __init__(self, lags: int, leads: int, forgetting: float, ridge: float):
+    def __init__(self, lags: int, leads: int, forgetting: float, ridge: float,
+                 inputs: int = 2):
         self.p, self.leads, self.forgetting, self.ridge = lags, leads, forgetting, ridge
-        self.n = 2 * lags + 1
-        self.history = np.zeros((lags + leads, 2))
+        self.inputs = inputs
+        """Channels in the regressor: the two predicted first, then any others."""
+        self.n = inputs * lags + 1
+        self.history = np.zeros((lags + leads, inputs))
         """Block means, newest first (in C a ring)."""
         self.count = 0
         """Block means pushed since the last reset of the history (a gap in the samples)."""
@@ -72,14 +75,15 @@ class LaggedRegression:
     def regressors(self, history: np.ndarray) -> np.ndarray:
         """(leads + 1) × n: row j is r(n − j) from ``history`` (newest first)."""
         lagged = history[self._index]
-        return np.concatenate([lagged[:, :, 0], lagged[:, :, 1],
-                               np.ones((self.leads + 1, 1))], axis=1)
+        return np.concatenate([lagged[:, :, c] for c in range(self.inputs)]
+                              + [np.ones((self.leads + 1, 1))], axis=1)
 
-    def push(self, y: np.ndarray) -> None:
-        """One block mean of both channels: O(n² + n·leads)."""
+    def push(self, block: np.ndarray) -> None:
+        """One block mean of the input channels: O(n² + n·leads)."""
         lam = self.forgetting
         self.history[1:] = self.history[:-1]
-        self.history[0] = y
+        self.history[0] = block
+        y = block[:2]
         self.count += 1
         self.moment_weight = lam * self.moment_weight + 1.0
         self.sums[0] = lam * self.sums[0] + y
@@ -129,6 +133,8 @@ class LaggedRegression:
     def poles(self) -> np.ndarray:
         """Eigenvalues of the fitted one-block-ahead model's companion matrix (a VAR(p) of
         both channels): what the fit found, e^{(−ζ ± iω)Δ} per line (diagnostics)."""
+        if self.inputs != 2:
+            raise ValueError("poles: a model of its own two channels only")
         beta = self.beta[1]
         companion = np.zeros((2 * self.p, 2 * self.p))
         for lag in range(self.p):
@@ -141,7 +147,7 @@ class LaggedRegression:
         newest block of ``history`` (p block means, newest first); unfitted leads: the mean
         and the signal's variance."""
         mean, variance = self.mean()
-        r = np.concatenate([history[:self.p, 0], history[:self.p, 1], [1.0]])
+        r = np.concatenate([history[:self.p, c] for c in range(self.inputs)] + [[1.0]])
         out = np.einsum("n,jnc->jc", r, self.beta)
         out[~self.valid] = mean
         var = self.variance.copy()
@@ -161,6 +167,10 @@ def hermite(values: np.ndarray, slopes: np.ndarray, step: float, u: np.ndarray) 
             + h11 * step * slopes[j + 1])
 
 
+CHANNEL_ORDER = (np.array([0, 1, 2, 3]), np.array([2, 3, 0, 1]))
+"""The regressor's channels per pair (height, rate; roll, pitch): its own two first."""
+
+
 class RegressionCore:
     """The deck predictor's ``regression`` method: pad height with its rate, and roll with
     pitch, each a :class:`LaggedRegression` on block means of the samples (module docstring).
@@ -172,13 +182,16 @@ class RegressionCore:
         self.block = max(1, int(round(rate_hz / params.regression_hz)))
         self.step = self.block / rate_hz
         """Δ (s): the spacing of the block means and of the fitted leads."""
-        lags = sorted({max(2, int(round(span / self.step)))
-                       for span in (params.warmup_lags_s, params.lags_s)})
+        lags = [max(2, int(round(span / self.step)))
+                for span in (params.warmup_lags_s, params.lags_s)]
         self.lags = lags[-1]
         leads = int(np.ceil(params.max_lead_s / self.step)) + 1
         forgetting = float(np.exp(-self.step / params.memory_s))
-        self.models = tuple(tuple(LaggedRegression(p, leads, forgetting, params.ridge)
-                                  for p in lags) for _ in range(2))
+        self.inputs = 4 if params.cross_channels else 2
+        # The warm-up model sees its own two channels only: fewer unknowns, fitted sooner.
+        spans = ((lags[0], 2, params.warmup_ridge), (lags[-1], self.inputs, params.ridge))
+        self.models = tuple(tuple(LaggedRegression(p, leads, forgetting, ridge, inputs)
+                                  for p, inputs, ridge in spans) for _ in range(2))
         """Per pair of channels (height and rate; roll and pitch), one regression per lag
         span: the short one is usable sooner, the long one predicts better once fitted."""
         self.raw = np.zeros((self.lags * self.block, 4))
@@ -221,7 +234,7 @@ class RegressionCore:
         self._block_sum[:], self._block_count = 0.0, 0
         for k, models in enumerate(self.models):
             for model in models:
-                model.push(mean[2 * k:2 * k + 2])
+                model.push(mean[CHANNEL_ORDER[k][:model.inputs]])
         if time - self._first >= self.warmup - 1e-9:
             self._refit_slice()
 
@@ -248,7 +261,7 @@ class RegressionCore:
         u = (np.asarray(lead, dtype=float) + (self.block - 1) / (2 * self.rate)) / self.step
         mean, var = np.empty((4, u.size)), np.empty((4, u.size))
         for k, models in enumerate(self.models):
-            grid, grid_var = _best(models, history[:, 2 * k:2 * k + 2])
+            grid, grid_var = _best(models, history[:, CHANNEL_ORDER[k]])
             slopes = np.gradient(grid, self.step, axis=0)
             if k == 0:
                 slopes[:, 0] = grid[:, 1]  # the height's slope is its predicted rate
