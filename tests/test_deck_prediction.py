@@ -342,3 +342,79 @@ def test_cli_bench_deck_prediction_prints_the_table_and_the_targets():
     assert bad.exit_code == 2 and "unknown sea states [7]" in bad.output
     bad = CliRunner().invoke(main, ["bench", "deck-prediction", "--methods", "kalman"])
     assert bad.exit_code == 2 and "unknown methods ['kalman']" in bad.output
+
+
+def _count_calls(monkeypatch, cls, name):
+    calls = []
+    original = getattr(cls, name)
+
+    def counted(self, *args, **kwargs):
+        calls.append(1)
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(cls, name, counted)
+    return calls
+
+
+def test_an_oscillator_identification_is_sliced_over_the_samples(monkeypatch):
+    from dmpc_codegen.estimation.deck import REPLAY_PER_SLICE
+    from dmpc_codegen.estimation.oscillators import BankStack
+
+    config = _config({**SMALL, "method": "oscillators"})
+    samples = DeckSensor(config.world.sensors.deck, MultiSine(TONES, AMPLITUDES, PHASES),
+                         np.random.default_rng(0)).read(24.0)
+    predictor = DeckPredictor(config.landing.deck_predictor, config.world.sensors.deck)
+    updates = _count_calls(monkeypatch, BankStack, "update")
+    per_sample, pending = [], []
+    for sample in samples:
+        before = len(updates)
+        predictor.update([sample])
+        per_sample.append(len(updates) - before)
+        pending.append(predictor.core._pending is not None)
+    # One slice per sample: the live filter's update and at most one chunk of the replay
+    # (the old code replayed the whole 15 s window, 750 updates, inside one sample).
+    assert max(per_sample) <= REPLAY_PER_SLICE + 1
+    first = pending.index(True)
+    assert sum(pending[first:first + 200]) > 10  # it took many samples
+    assert predictor.converged and not predictor.core._pending
+
+
+def test_regression_refits_are_sliced_and_a_round_takes_the_refit_period(monkeypatch):
+    from dmpc_codegen.estimation.regression import LaggedRegression
+
+    config = _config({**SMALL, "reidentify_every_s": 2.0})
+    samples = DeckSensor(config.world.sensors.deck, MultiSine(TONES, AMPLITUDES, PHASES),
+                         np.random.default_rng(0)).read(30.0)
+    predictor = DeckPredictor(config.landing.deck_predictor, config.world.sensors.deck)
+    fits = _count_calls(monkeypatch, LaggedRegression, "fit")
+    per_sample = []
+    for sample in samples:
+        before = len(fits)
+        predictor.update([sample])
+        per_sample.append(len(fits) - before)
+    core = predictor.core
+    jobs = len(core._jobs)  # 2 pairs × 2 models × (leads + 1)
+    blocks = round(2.0 / core.step)
+    assert jobs == 4 * (core.models[0][0].leads + 1)
+    assert max(per_sample) == int(np.ceil(jobs / blocks))  # a few solves per block, at most
+    # Every fit is refreshed within one refit period of blocks.
+    after = per_sample[int(20.0 * 50):]
+    assert sum(after[:blocks * core.block]) >= jobs
+
+
+def test_a_missed_sample_restarts_the_regressions_lags():
+    config = _config(SMALL)
+    samples = DeckSensor(config.world.sensors.deck, MultiSine(TONES, AMPLITUDES, PHASES),
+                         np.random.default_rng(0)).read(40.0)
+    predictor = DeckPredictor(config.landing.deck_predictor, config.world.sensors.deck)
+    cut = int(30.0 * 50)
+    predictor.update(samples[:cut])
+    assert predictor.converged
+    predictor.update(samples[cut + 1:cut + 2])  # one sample lost
+    forecast = predictor.forecast(0, samples[cut + 1].time, 5, DT)
+    assert not predictor.converged and not forecast.converged  # held, not a shifted regressor
+    lags = predictor.core.raw.shape[0]  # p·M contiguous samples again
+    predictor.update(samples[cut + 2:cut + 1 + lags - 1])
+    assert not predictor.converged
+    predictor.update(samples[cut + 1 + lags - 1:cut + 1 + lags])
+    assert predictor.converged

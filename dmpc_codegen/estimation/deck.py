@@ -19,6 +19,7 @@ understates the band; the simulated sensor never misses one).
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Iterable
 from dataclasses import dataclass, fields
 
@@ -138,10 +139,17 @@ class _Buffer:
         return float(self.times[self.head - 1] - first) if self.count > 1 else 0.0
 
 
+REPLAY_PER_SLICE = 100
+"""Samples replayed through new banks per slice of an identification (~2.5 ms here)."""
+
+
 class OscillatorCore:
     """The ``oscillators`` method: Kalman filters over oscillator banks for pad height, roll and
     pitch, their lines re-identified from the periodogram of the last window (module
-    docstring)."""
+    docstring). An identification is sliced: it advances one slice per delivered sample (a
+    bank's lines, one Riccati doubling, or ``REPLAY_PER_SLICE`` samples of the replay) on a
+    new set of banks while the current ones keep filtering, and replaces them when it has
+    caught up with the samples delivered meanwhile — deterministic, no thread."""
 
     def __init__(self, params: DeckPredictorParams, sensor: DeckSensorParams,
                  noise: np.ndarray):
@@ -149,17 +157,23 @@ class OscillatorCore:
         self.period = 1.0 / sensor.rate_hz
         capacity = int(np.ceil(params.window_s * sensor.rate_hz)) + 1
         self._buffer = _Buffer(capacity)
-        m, bias = params.oscillators, params.bias_sigma
-        self.banks = (
-            OscillatorBank(m, 2, self.period, noise[:2], bias),   # height, ż
-            OscillatorBank(m, 1, self.period, noise[2:3], bias),  # roll
-            OscillatorBank(m, 1, self.period, noise[3:4], bias),  # pitch
-        )
         self._columns = ((0, 1), (2,), (3,))
-        self._stack = BankStack(self.banks)
+        self.banks, self._stack = self._new_banks()
         self.identified_at: float | None = None
-        """Measurement time (s) of the last identification; None while warming up."""
+        """Measurement time (s) of the newest sample of the identification in use; None while
+        warming up."""
         self._next_identification = float("-inf")
+        self._pending = None
+        """The identification in progress (a generator advanced once per sample)."""
+        self._arrived: list[tuple[float, np.ndarray]] = []
+        """Samples delivered since its window was taken: it replays them too."""
+
+    def _new_banks(self) -> tuple[tuple[OscillatorBank, ...], BankStack]:
+        m, bias, noise = self.params.oscillators, self.params.bias_sigma, self._noise
+        banks = (OscillatorBank(m, 2, self.period, noise[:2], bias),   # height, ż
+                 OscillatorBank(m, 1, self.period, noise[2:3], bias),  # roll
+                 OscillatorBank(m, 1, self.period, noise[3:4], bias))  # pitch
+        return banks, BankStack(banks)
 
     @property
     def converged(self) -> bool:
@@ -169,33 +183,52 @@ class OscillatorCore:
     def add(self, time: float, values: np.ndarray, missed: int) -> None:
         self._buffer.push(time, values)
         if self.converged:
-            self._correct(values, missed)
-        due = self._buffer.span() >= self.params.warmup_s - 1e-9
-        if due and time >= self._next_identification - 1e-9:
-            self._identify()
+            self._correct(self._stack, values, missed)
+        if self._pending is not None:
+            self._arrived.append((time, values))
+        elif (self._buffer.span() >= self.params.warmup_s - 1e-9
+              and time >= self._next_identification - 1e-9):
+            self._pending, self._arrived = self._identification(), []
             self._next_identification = time + self.params.reidentify_every_s
+        if self._pending is not None:
+            try:
+                next(self._pending)
+            except StopIteration:
+                self._pending = None
 
-    def _correct(self, values: np.ndarray, missed: int = 0) -> None:
+    def _correct(self, stack: BankStack, values: np.ndarray, missed: int = 0) -> None:
         for _ in range(max(missed, 0)):
-            self._stack.predict_only()
-        self._stack.update(values)
+            stack.predict_only()
+        stack.update(values)
 
-    def _identify(self) -> None:
+    def _identification(self):
+        """Identify new banks from the window, replay it and the samples delivered since
+        through them, then put them in use (a generator: one slice per ``next``)."""
         times, values = self._buffer.ordered()
+        banks, stack = self._new_banks()
         scale = self.params.process_noise_scale
         # A line's memory 1/ζ is at most ~3 windows: a pure tone is trusted, not forever.
         min_width = MIN_WIDTH_RESOLUTIONS * 2 * np.pi / max(times[-1] - times[0], self.period)
-        for bank, cols in zip(self.banks, self._columns):
+        for bank, cols in zip(banks, self._columns):
             x = values[:, cols[0]]
             rate = values[:, cols[1]] if len(cols) > 1 else None
             lines = identify_lines(x, self.sensor.rate_hz, self.params.oscillators,
                                    self._noise[cols[0]] ** 2, min_width, rate,
                                    self._noise[cols[-1]] ** 2)
-            bank.configure(Lines(lines.omega, lines.power, lines.width * scale), float(x.mean()))
-        self._stack.assemble()
-        for k in range(1, len(times)):
-            missed = int(round((times[k] - times[k - 1]) / self.period)) - 1
-            self._correct(values[k], missed)
+            yield
+            yield from bank.configure_steps(Lines(lines.omega, lines.power,
+                                                  lines.width * scale), float(x.mean()))
+        stack.assemble()
+        last, replayed = times[0], 0
+        samples = zip(times[1:], values[1:])
+        # A list's iterator also yields what is appended while it runs: the replay ends
+        # when it has caught up with the samples delivered during the identification.
+        for time, value in itertools.chain(samples, self._arrived):
+            self._correct(stack, value, int(round((time - last) / self.period)) - 1)
+            last, replayed = time, replayed + 1
+            if replayed % REPLAY_PER_SLICE == 0:
+                yield
+        self.banks, self._stack = banks, stack
         self.identified_at = float(times[-1])
 
     def predict(self, lead: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

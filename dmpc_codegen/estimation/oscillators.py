@@ -34,6 +34,20 @@ def steady_state_prior(F: np.ndarray, H: np.ndarray, Q: np.ndarray, R: np.ndarra
     steady-state filter, by the structure-preserving doubling algorithm (Chu et al. 2004):
     each iteration squares the closed loop, so lines with memories of minutes converge in
     ~15 iterations of n×n products — about 100× faster here than a QZ-based DARE solver."""
+    return run_to_end(steady_state_prior_steps(F, H, Q, R))
+
+
+def run_to_end(steps):
+    """The value a sliced computation (a generator, :meth:`OscillatorCore`) returns."""
+    while True:
+        try:
+            next(steps)
+        except StopIteration as done:
+            return done.value
+
+
+def steady_state_prior_steps(F: np.ndarray, H: np.ndarray, Q: np.ndarray, R: np.ndarray):
+    """:func:`steady_state_prior` one doubling per step (a generator returning P⁻)."""
     a, g, p = F.T.copy(), H.T @ np.linalg.solve(R, H), Q.copy()
     identity = np.eye(F.shape[0])
     for _ in range(DOUBLING_ITERATIONS):
@@ -46,6 +60,7 @@ def steady_state_prior(F: np.ndarray, H: np.ndarray, Q: np.ndarray, R: np.ndarra
         p = (p_next + p_next.T) / 2
         if done:
             return p
+        yield
     raise ArithmeticError("deck predictor: the steady-state Riccati iteration did not "
                           f"converge in {DOUBLING_ITERATIONS} doublings")
 
@@ -91,11 +106,15 @@ class OscillatorBank:
     def configure(self, lines: Lines, mean: float) -> None:
         """Take the identified lines as the model: gains from the DARE; state reset to the
         mean with zero phasors (the caller replays the window)."""
+        run_to_end(self.configure_steps(lines, mean))
+
+    def configure_steps(self, lines: Lines, mean: float):
+        """:meth:`configure` one Riccati doubling per step (a generator)."""
         self.omega, self.power = lines.omega.copy(), lines.power.copy()
         self.width = lines.width.copy()
         self.F, q = self._transition(self.period)
         self.H = self.output_rows()
-        prior = steady_state_prior(self.F, self.H, q, self.R)
+        prior = yield from steady_state_prior_steps(self.F, self.H, q, self.R)
         s = self.H @ prior @ self.H.T + self.R
         self.K = np.linalg.solve(s, self.H @ prior).T
         posterior = (np.eye(self.n) - self.K @ self.H) @ prior
