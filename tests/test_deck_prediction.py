@@ -377,6 +377,15 @@ def test_an_oscillator_identification_is_sliced_over_the_samples(monkeypatch):
     first = pending.index(True)
     assert sum(pending[first:first + 200]) > 10  # it took many samples
     assert predictor.converged and not predictor.core._pending
+    # Once swapped in, the sliced banks are those of the whole identification done at once
+    # (the same window, then the same samples): the forecasts agree bit for bit.
+    unsliced = DeckPredictor(config.landing.deck_predictor.model_copy(update={"sliced": False}),
+                             config.world.sensors.deck)
+    unsliced.update(samples)
+    assert not pending[-1] and sum(pending[-100:])  # an identification swapped in lately
+    ours, theirs = (p.forecast(0, samples[-1].time, 40, DT) for p in (predictor, unsliced))
+    assert np.array_equal(ours.height, theirs.height)
+    assert np.array_equal(ours.sigma_tilt_deg, theirs.sigma_tilt_deg)
 
 
 def test_regression_refits_are_sliced_and_a_round_takes_the_refit_period(monkeypatch):

@@ -5,12 +5,17 @@ H_s 3.25 m, T_p = 4.3 √H_s ≈ 7.8 s, as WORLD.md's wind sea) and each seed, t
 sensor feeds the predictor at the controller's sample time; every ``every_s`` after
 ``start_s`` the forecast is compared with the sea's truth 0.5, 1, 2, 3 and 5 s ahead, and so is
 the naive prediction "the deck holds the state of its latest sample". RMS over forecasts and
-seeds of pad height, vertical speed and tilt.
+seeds of pad height, vertical speed and tilt, for each ``landing.deck_predictor.method`` fed
+the same samples, side by side. Then each method's per-step cost: the CPU time of one
+control step's ``update`` + ``forecast`` over a stretch of sea state 4, median / p99 / max
+(and the oscillators' identification unsliced, as it was, for comparison).
 
 The third figure (height and vertical speed) is an oracle no predictor can be: the best
 *linear* prediction from 20 s of the same samples at 10 Hz given the sea's true spectrum (the
-realized components' variances and encounter frequencies), its ensemble RMS error. A target
-below it cannot be met by a linear predictor fed this sensor, whatever its identification.
+realized components' variances and encounter frequencies), its ensemble RMS error. It is
+not a bound for a predictor that uses more of the stream: all 50 Hz samples (the oracle from
+10 s at 50 Hz: 0.104 m/s where this one gets 0.135, sea state 4, 2 s ahead) or the roll and
+pitch, which see the same waves (the ``regression`` method does both).
 """
 
 from __future__ import annotations
@@ -195,15 +200,22 @@ def target_summary(results: dict[int, Errors]) -> str:
     return "\n".join(out)
 
 
-def step_costs(config: Config, method: str, sea_state: int, seconds: float,
+COST_VARIANTS = {"regression": {"method": "regression"},
+                 "oscillators": {"method": "oscillators"},
+                 "oscillators, unsliced": {"method": "oscillators", "sliced": False}}
+"""Rows of the cost table: ``landing.deck_predictor`` settings (unsliced: the whole
+identification inside one sample, as before the refits were sliced)."""
+
+
+def step_costs(config: Config, settings: dict, sea_state: int, seconds: float,
                horizon: int) -> np.ndarray:
     """CPU time (s) of this process — other load on the machine not counted — of each
-    control step's ``update`` + ``forecast`` (``horizon`` + 1 entries) of one method over
+    control step's ``update`` + ``forecast`` (``horizon`` + 1 entries), ``settings`` over
     ``seconds`` of a sea state's deck (seed 0), the sensor's ``history_s`` delivered at the
     first step as in a run."""
     run = sea_state_config(config, sea_state, 0)
     sensor = run_deck_sensor(run, run.world)
-    predictor = DeckPredictor(run.landing.deck_predictor.model_copy(update={"method": method}),
+    predictor = DeckPredictor(run.landing.deck_predictor.model_copy(update=settings),
                               run.world.sensors.deck)
     dt = run.sample_time
     steps = int(round(seconds / dt)) + 1

@@ -368,6 +368,9 @@ def _deck_prediction(config_path: str, sea_states: list[int], seeds: int, durati
     if cost_seconds > 0:
         state = 4 if 4 in sea_states else sea_states[0]
         horizon = forecast_horizon(config, config.algorithm)
-        costs = {m: deck.step_costs(config, m, state, cost_seconds, horizon) for m in methods}
+        variants = {name: settings for name, settings in deck.COST_VARIANTS.items()
+                    if settings["method"] in methods}
+        costs = {name: deck.step_costs(config, settings, state, cost_seconds, horizon)
+                 for name, settings in variants.items()}
         click.echo()
         click.echo(deck.format_costs(costs, state, cost_seconds, horizon))

@@ -59,6 +59,10 @@ class DeckPredictorParams(ConfigModel):
     warmup_s: Seconds = 20.0
     """Measurements (s) needed before the first identification; until then the forecast
     holds the latest measurement and says it has not converged."""
+    sliced: bool = True
+    """``oscillators``: an identification advances one slice per delivered sample; false:
+    all of it inside the sample that makes it due (tens of ms in one control step; kept so
+    ``bench deck-prediction`` times both)."""
     process_noise_scale: Annotated[float, Range(gt=0, le=100.0)] = 1.0
     """Scales every oscillator's line half-width ζ_i (rad/s; a quarter of the comb's spacing)
     and with it its process noise q_i = 2 ζ_i P_i: above 1 the filter forgets faster."""

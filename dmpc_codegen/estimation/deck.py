@@ -2,19 +2,28 @@
 
 The USV's deck sensor (``world.sensors.deck``) delivers :class:`DeckMeasurement` samples —
 pad height and vertical speed, roll and pitch, each taken at a known time and delivered a
-latency later. :class:`DeckPredictor` runs one :class:`~.oscillators.OscillatorBank` per
-degree of freedom (pad height with its rate, roll, pitch). Every ``reidentify_every_s`` of
-measurement time it re-identifies each bank's lines from the periodogram of the last
-``window_s`` of samples (:mod:`.spectrum`, where the choice of method is argued), resets the
-bank to the new model and replays the window through it, so the filter's state is always
-that of the current model on the same data. Everything is a function of the measurements
-delivered so far and their times, never of the query times: the predictor is causal and two
-processes fed the same samples agree.
+latency later. :class:`DeckPredictor` checks them and feeds one of two cores
+(``landing.deck_predictor.method``):
 
-Before the first identification (``warmup_s`` of samples) the forecast holds the latest
-sample, its band is √2 × the sample standard deviation so far, and ``converged`` is False.
-A missed sample advances the model without a correction (the steady-state covariance then
-understates the band; the simulated sensor never misses one).
+- ``regression`` (default, :mod:`.regression`, where the choice is argued and measured): per
+  lead, the least-squares linear predictor of pad height and rate (and of roll and pitch) from
+  the last seconds of all four channels, fitted on the deck's own past;
+- ``oscillators``: one :class:`~.oscillators.OscillatorBank` Kalman filter per degree of
+  freedom (pad height with its rate, roll, pitch) whose lines are re-identified every
+  ``reidentify_every_s`` from the periodogram of the last ``window_s`` (:mod:`.spectrum`); new
+  banks replay the window, so the filter's state is that of the current model on the same
+  data.
+
+Both spread their refits over the samples (a few solves, one doubling or a chunk of the
+replay per sample: ``bench deck-prediction`` times the steps). Everything is a function of
+the measurements delivered so far and their times, never of the query times: the predictor
+is causal and two processes fed the same samples agree.
+
+Before the first fit (``warmup_s`` of samples and then the first slices) the forecast holds
+the latest sample, its band is √2 × the sample standard deviation so far, and ``converged``
+is False. A missed sample: the oscillators advance without a correction (the steady-state
+covariance then understates the band), the regression restarts its lags and holds until it
+has them again (the simulated sensor never misses one).
 """
 
 from __future__ import annotations
@@ -27,7 +36,7 @@ import numpy as np
 
 from ..config.landing import DeckPredictorParams
 from ..config.world import DeckSensorParams
-from .oscillators import BankStack, OscillatorBank
+from .oscillators import BankStack, OscillatorBank, run_to_end
 from .regression import RegressionCore
 from .spectrum import Lines, identify_lines
 
@@ -190,7 +199,10 @@ class OscillatorCore:
               and time >= self._next_identification - 1e-9):
             self._pending, self._arrived = self._identification(), []
             self._next_identification = time + self.params.reidentify_every_s
-        if self._pending is not None:
+        if self._pending is not None and not self.params.sliced:
+            run_to_end(self._pending)
+            self._pending = None
+        elif self._pending is not None:
             try:
                 next(self._pending)
             except StopIteration:

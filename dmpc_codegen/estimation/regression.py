@@ -2,28 +2,37 @@
 
 Why this and not a spectral model. A deck in a sea is a continuous spectrum realized by many
 unresolvable sinusoids; what limits its prediction a few seconds ahead is the sensor's noise,
-not the model's order (``bench deck-prediction``'s oracle, which knows the true spectrum: sea
-state 4, vertical speed 2 s ahead, 0.135 m/s from 20 s at 10 Hz, 0.104 from 10 s at 50 Hz,
-≈ 0 without noise). The optimal linear predictor from the last L seconds is a fixed linear map
-of those samples, one per lead; this module estimates that map directly from the stream by
-least squares, with no spectrum in between, so it has nothing to mis-identify (measured, same
-sea state 4 runs: 0.14 m/s against 0.21 for the periodogram comb of 32 oscillators). An AR
-model iterated forward predicted as well in a prototype, but the direct fit also gives each
-lead's error variance as its residual, which is the forecast's band.
+not a model order (``bench deck-prediction``'s oracle, which knows the true spectrum: sea
+state 4, vertical speed 2 s ahead, 0.135 m/s from 20 s of height and rate at 10 Hz, 0.104
+from 10 s at 50 Hz, ≈ 0.004 without noise). The optimal linear predictor from the last L
+seconds is a fixed linear map of those samples, one per lead; this module estimates that map
+directly from the stream, with no spectrum in between, so there is nothing to mis-identify,
+and it can use every channel: roll and pitch are the slopes of the same waves that heave the
+pad, measured with their own noise, so they carry information about the heave that its own
+samples do not (measured, sea state 4, 2 seeds scored 60–180 s, vertical speed 2 s ahead:
+periodogram comb of 32 oscillators 0.209 m/s; this with its own two channels 0.134; with all
+four 0.081). An AR model iterated forward predicted as well as the direct fit in a prototype,
+but the direct fit gives each lead's error variance as its residual: the forecast's band.
 
 Method. The 50 Hz samples are averaged in blocks of M (to ``regression_hz``, 5 Hz: the block
 mean keeps the in-band information — its noise density equals the raw samples' — at a tenth
-of the rate, and the boxcar attenuates the sea's band by < 2 %). Per pair of channels (pad
-height with its rate; roll with pitch) the regressor r(n) is the last p block means of both
-channels and a 1; lead j (j·Δ ahead of block n, Δ = M / rate) is predicted as r(n)ᵀ β_j. The
-sufficient statistics are updated once per block with exponential forgetting (memory τ):
-G = Σ λ^age r rᵀ, and per lead C_j = Σ λ^age r(n−j) y(n)ᵀ over the pairs whose target has
-arrived. Each lead's fit uses the regressors' Gram over all of them (the regressors are
-stationary; short leads need not wait for the long ones' pairs): β_j = (G/w + εI)⁻¹ C_j/w_j,
-ε a ridge relative to the mean diagonal. Its residual variance, inflated by (1 + n/w_j) for
-the estimate's own error, is the band. A refit is one n×n solve with 2(J+1) right-hand sides
-(n = 2p + 1 = 51 by default), every block update n² + 2n(J+1) products, a forecast one
-(n × 2(J+1)) product: fixed sizes, no iteration, the same loops in C.
+of the rate; it scales a tone by sinc(ωΔ/2), < 2 % below 3 rad/s). Per pair of channels
+(pad height with its rate; roll with pitch) the regressor r(n) is the last p block means of
+the input channels and a 1; lead j (j·Δ after block n, Δ = M / rate) is predicted as
+r(n)ᵀ β_j. Statistics with exponential forgetting (memory ``memory_s``) are updated once per
+block: per lead C_j = Σ λ^age r(n−j) y(n)ᵀ over the pairs whose target has arrived, and the
+regressors' Gram, whose value j blocks ago is exactly lead j's (a ring of them): β_j =
+(G_j/w_j + εI)⁻¹ C_j/w_j, ε a ridge relative to the mean diagonal. Its residual times Akaike's
+final prediction error factor (w + n)/(w − n) is the band. Two models per pair: a long one
+(``lags_s`` of all four channels) and a warm-up one (``warmup_lags_s`` of its own two, a
+larger ridge) that has enough pairs sooner; per lead and channel the forecast takes the lower
+estimated error of the two and of the mean. A refit of one lead is one n×n solve (n = 161
+and 41 by default); the refits run round-robin, a few per block, a round per
+``reidentify_every_s``; a block update costs n² + 2n(J+1) products per model and a forecast
+one n × 2(J+1) product: fixed sizes, no iteration, the same loops in C.
+
+Costs, not hidden: the statistics of the long model take (J+1)·n² floats (≈ 8.7 MB per pair
+at the defaults), and with a 600 s memory a sea that changes is learnt over minutes.
 """
 
 from __future__ import annotations
