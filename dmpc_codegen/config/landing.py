@@ -49,25 +49,26 @@ class DeckPredictorParams(ConfigModel):
     """``regression``: the ridge of the warm-up model (``warmup_lags_s``), which is fitted
     from few samples."""
     oscillators: Annotated[int, Range(ge=1, le=64)] = 32
-    """Oscillators per degree of freedom: a comb of lines over the band of the window's
+    """``oscillators``: oscillators per degree of freedom: a comb of lines over the band of the window's
     periodogram (state 1 + 2·oscillators per DOF)."""
     window_s: Seconds = 60.0
-    """Length (s) of the window of measurements the frequencies are identified from (its
+    """``oscillators``: length (s) of the window of measurements the frequencies are identified from (its
     frequency resolution is 2π/window_s rad/s; WORLD.md: 30–60 s)."""
     reidentify_every_s: Seconds = 5.0
     """Period (s) of the re-identification (``regression``: the refit), in measurement time."""
     warmup_s: Seconds = 20.0
-    """Measurements (s) needed before the first identification; until then the forecast
-    holds the latest measurement and says it has not converged."""
+    """Measurements (s) needed before the first identification (``regression``: before the
+    refits start; its warm-up model also needs 1.5 pairs per unknown, ~16 s of samples);
+    until then the forecast holds the latest measurement and says it has not converged."""
     sliced: bool = True
     """``oscillators``: an identification advances one slice per delivered sample; false:
     all of it inside the sample that makes it due (tens of ms in one control step; kept so
     ``bench deck-prediction`` times both)."""
     process_noise_scale: Annotated[float, Range(gt=0, le=100.0)] = 1.0
-    """Scales every oscillator's line half-width ζ_i (rad/s; a quarter of the comb's spacing)
+    """``oscillators``: scales every oscillator's line half-width ζ_i (rad/s; a quarter of the comb's spacing)
     and with it its process noise q_i = 2 ζ_i P_i: above 1 the filter forgets faster."""
     bias_sigma: Annotated[float, Range(ge=0, le=10.0)] = 0.005
-    """σ of the random walk of each degree of freedom's mean (unit/√s: m/√s for the pad
+    """``oscillators``: σ of the random walk of each degree of freedom's mean (unit/√s: m/√s for the pad
     height, rad/√s for roll and pitch)."""
 
     @model_validator(mode="after")
