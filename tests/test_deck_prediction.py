@@ -334,9 +334,14 @@ def test_cli_bench_deck_prediction_prints_the_table_and_the_targets():
         "height (m)", "vertical_speed (m/s)", "tilt_deg (deg)"]
     # Each cell: regression / oscillators / naive (oracle).
     assert all(len(cell.split("(")[0].split(" / ")) == 3 for cell in rows[0].split("|")[5:-1])
+    assert "calibration, sea state 3: RMS error / RMS 1-σ band" in result.output
     for method in ("regression", "oscillators"):
         assert f"{method}: better than naive at every horizon" in result.output
-        cost = [line for line in result.output.splitlines() if line.startswith(f"| {method} |")]
+        ratios = [line for line in result.output.splitlines()
+                  if line.startswith(f"| {method} | vertical_speed |")]
+        assert len(ratios) == 1 and all(float(r) > 0 for r in ratios[0].split("|")[3:-1])
+        cost = [line for line in result.output.splitlines() if line.startswith(f"| {method} |")
+                and line.split("|")[2].strip().isdigit()]
         assert len(cost) == 1 and cost[0].split("|")[2].strip() == "61"  # 3 s of steps
     bad = CliRunner().invoke(main, ["bench", "deck-prediction", "--sea-states", "7"])
     assert bad.exit_code == 2 and "unknown sea states [7]" in bad.output

@@ -54,6 +54,8 @@ class Errors:
     oracle: np.ndarray | None
     """Height and vertical speed only (NaN for tilt); None when not computed."""
     forecasts: int
+    band: dict[str, np.ndarray] | None = None
+    """Per method, the RMS of the forecasts' 1-σ bands (quantity × lead)."""
 
 
 def sea_state_config(config: Config, sea_state: int, seed: int) -> Config:
@@ -68,7 +70,8 @@ def squared_errors(config: Config, sensor: DeckSensor, truth, duration_s: float,
                    start_s: float, every_s: float, methods: tuple[str, ...] | None = None
                    ) -> tuple[dict[str, np.ndarray], np.ndarray, int]:
     """Sums of squared errors (quantity × lead) of each predictor method (default: the
-    config's) and of naive over one run; ``truth`` is the source the sensor samples."""
+    config's; stacked on the sums of its squared 1-σ bands) and of naive over one run;
+    ``truth`` is the source the sensor samples."""
     dt = config.sample_time
     leads = np.round(np.asarray(LEADS_S) / dt).astype(int)
     methods = methods or (config.landing.deck_predictor.method,)
@@ -76,6 +79,7 @@ def squared_errors(config: Config, sensor: DeckSensor, truth, duration_s: float,
         update={"method": m}), config.world.sensors.deck) for m in methods}
     every = max(1, int(round(every_s / dt)))
     sums = {m: np.zeros((3, leads.size)) for m in (*methods, NAIVE)}
+    bands = {m: np.zeros((3, leads.size)) for m in methods}
     count = 0
     for step in range(int(round(duration_s / dt)) + 1):
         t = step * dt
@@ -92,9 +96,11 @@ def squared_errors(config: Config, sensor: DeckSensor, truth, duration_s: float,
         for name, f in forecasts.items():
             for q, quantity in enumerate(QUANTITIES):
                 sums[name][q] += (getattr(f, quantity)[leads] - actual[q]) ** 2
+                if name != NAIVE:
+                    bands[name][q] += getattr(f, f"sigma_{quantity}")[leads] ** 2
         count += 1
     naive = sums.pop(NAIVE)
-    return sums, naive, count
+    return {m: np.stack([sums[m], bands[m]]) for m in methods}, naive, count
 
 
 def _cov(sea, a: np.ndarray, b: np.ndarray, da: int, db: int) -> np.ndarray:
@@ -135,6 +141,7 @@ def sea_state_errors(config: Config, sea_state: int, seeds: int, duration_s: flo
                      methods: tuple[str, ...] = METHODS) -> Errors:
     """RMS errors over ``seeds`` runs (seeds 0..seeds−1) of one sea state, per method."""
     sums = {m: np.zeros((3, len(LEADS_S))) for m in (*methods, NAIVE)}
+    bands = {m: np.zeros((3, len(LEADS_S))) for m in methods}
     oracle, count = [], 0
     for seed in range(seeds):
         run = sea_state_config(config, sea_state, seed)
@@ -142,7 +149,8 @@ def sea_state_errors(config: Config, sea_state: int, seeds: int, duration_s: flo
         predicted, naive, n = squared_errors(run, run_deck_sensor(run, run.world), sea,
                                              duration_s, start_s, every_s, methods)
         for m in methods:
-            sums[m] += predicted[m]
+            sums[m] += predicted[m][0]
+            bands[m] += predicted[m][1]
         sums[NAIVE] += naive
         count += n
         bound = oracle_errors(run, sea)
@@ -155,7 +163,8 @@ def sea_state_errors(config: Config, sea_state: int, seeds: int, duration_s: flo
     if len(oracle) == seeds:
         bound = np.vstack([np.sqrt(np.mean(oracle, axis=0)), np.full(len(LEADS_S), np.nan)])
     naive = rms.pop(NAIVE)
-    return Errors(rms, naive, bound, count)
+    band = {m: np.sqrt(b / max(count, 1)) for m, b in bands.items()}
+    return Errors(rms, naive, bound, count, band)
 
 
 def format_table(results: dict[int, Errors]) -> str:
@@ -205,6 +214,20 @@ COST_VARIANTS = {"regression": {"method": "regression"},
                  "oscillators, unsliced": {"method": "oscillators", "sliced": False}}
 """Rows of the cost table: ``landing.deck_predictor`` settings (unsliced: the whole
 identification inside one sample, as before the refits were sliced)."""
+
+
+def format_calibration(errors: Errors, sea_state: int) -> str:
+    """Markdown: per method and quantity, RMS error over RMS 1-σ band at each lead (1: the
+    band is the error's size; above 1 it is overconfident)."""
+    lines = [f"calibration, sea state {sea_state}: RMS error / RMS 1-σ band", "",
+             "| method | quantity | " + " | ".join(f"{lead:g} s" for lead in LEADS_S) + " |",
+             "|" + "---|" * (2 + len(LEADS_S))]
+    for method, band in errors.band.items():
+        ratio = errors.predictor[method] / np.maximum(band, 1e-300)
+        for q, name in enumerate(QUANTITIES):
+            lines.append(f"| {method} | {name} | "
+                         + " | ".join(f"{r:.2f}" for r in ratio[q]) + " |")
+    return "\n".join(lines)
 
 
 def step_costs(config: Config, settings: dict, sea_state: int, seconds: float,

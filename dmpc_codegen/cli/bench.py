@@ -337,8 +337,8 @@ def bench_deck_prediction(config_path: str, sea_states: list[int], seeds: int,
                           duration_s: float, start_s: float, every_s: float,
                           methods: tuple[str, ...], cost_seconds: float) -> None:
     """RMS error of the USV's deck prediction (pad height, vertical speed, tilt) 0.5–5 s
-    ahead per sea state: each method / naive "deck holds" (linear oracle); and each method's
-    per-step cost (update + forecast: median, p99, max)."""
+    ahead per sea state: each method / naive "deck holds" (linear oracle); the bands'
+    calibration; and each method's per-step cost (update + forecast: median, p99, max)."""
     from dmpc_codegen.sim.simulator import single_threaded_blas
 
     with single_threaded_blas():  # as in a simulating process; timed so
@@ -365,8 +365,10 @@ def _deck_prediction(config_path: str, sea_states: list[int], seeds: int, durati
     click.echo(deck.format_table(results))
     click.echo()
     click.echo(deck.target_summary(results))
+    state = 4 if 4 in sea_states else sea_states[0]
+    click.echo()
+    click.echo(deck.format_calibration(results[state], state))
     if cost_seconds > 0:
-        state = 4 if 4 in sea_states else sea_states[0]
         horizon = forecast_horizon(config, config.algorithm)
         variants = {name: settings for name, settings in deck.COST_VARIANTS.items()
                     if settings["method"] in methods}
