@@ -18,25 +18,57 @@ Seconds = Annotated[float, Range(gt=0, le=600.0)]
 
 
 class DeckPredictorParams(ConfigModel):
-    """Kalman filter over a bank of damped harmonic oscillators per degree of freedom (pad
-    heave, roll, pitch), frequencies re-identified from the periodogram of a recent window."""
+    """``regression``: the best linear predictor of each lead fitted by least squares on the
+    deck's own recent past; ``oscillators``: a Kalman filter over a bank of damped harmonic
+    oscillators per degree of freedom (pad heave, roll, pitch), frequencies re-identified from
+    the periodogram of a recent window (:mod:`dmpc_codegen.estimation`, where the choice is
+    argued and measured)."""
 
+    method: Literal["regression", "oscillators"] = "regression"
+    """Which predictor (``bench deck-prediction --method`` compares them)."""
+    regression_hz: Annotated[float, Range(gt=0, le=1000.0)] = 5.0
+    """``regression``: the samples are averaged in blocks down to this rate (Hz)."""
+    lags_s: Seconds = 8.0
+    """``regression``: how far back (s) the regressor reaches (lags_s × regression_hz block
+    means of pad height and vertical speed, or of roll and pitch)."""
+    warmup_lags_s: Seconds = 4.0
+    """``regression``: the lag span (s) of a second, smaller regression that is fitted sooner;
+    per lead the forecast takes whichever of the two (or the mean) has the lower estimated
+    prediction error (Akaike's final prediction error)."""
+    cross_channels: bool = True
+    """``regression``: each pair's regressor holds the other pair's lags too (roll and pitch
+    see the same waves as the heave)."""
+    memory_s: Seconds = 600.0
+    """``regression``: the time constant (s) of the exponential forgetting of the fit."""
+    max_lead_s: Seconds = 8.0
+    """``regression``: the longest lead (s) fitted; beyond it the forecast is the mean with
+    the signal's spread."""
+    ridge: Annotated[float, Range(ge=0, le=1.0)] = 1e-5
+    """``regression``: the ridge added to the regressors' Gram, relative to its mean diagonal."""
+    warmup_ridge: Annotated[float, Range(ge=0, le=1.0)] = 1e-3
+    """``regression``: the ridge of the warm-up model (``warmup_lags_s``), which is fitted
+    from few samples."""
     oscillators: Annotated[int, Range(ge=1, le=64)] = 32
-    """Oscillators per degree of freedom: a comb of lines over the band of the window's
+    """``oscillators``: oscillators per degree of freedom: a comb of lines over the band of the window's
     periodogram (state 1 + 2·oscillators per DOF)."""
     window_s: Seconds = 60.0
-    """Length (s) of the window of measurements the frequencies are identified from (its
+    """``oscillators``: length (s) of the window of measurements the frequencies are identified from (its
     frequency resolution is 2π/window_s rad/s; WORLD.md: 30–60 s)."""
     reidentify_every_s: Seconds = 5.0
-    """Period (s) of the re-identification, in measurement time."""
+    """Period (s) of the re-identification (``regression``: the refit), in measurement time."""
     warmup_s: Seconds = 20.0
-    """Measurements (s) needed before the first identification; until then the forecast
-    holds the latest measurement and says it has not converged."""
+    """Measurements (s) needed before the first identification (``regression``: before the
+    refits start; its warm-up model also needs 1.5 pairs per unknown, ~16 s of samples);
+    until then the forecast holds the latest measurement and says it has not converged."""
+    sliced: bool = True
+    """``oscillators``: an identification advances one slice per delivered sample; false:
+    all of it inside the sample that makes it due (tens of ms in one control step; kept so
+    ``bench deck-prediction`` times both)."""
     process_noise_scale: Annotated[float, Range(gt=0, le=100.0)] = 1.0
-    """Scales every oscillator's line half-width ζ_i (rad/s; a quarter of the comb's spacing)
+    """``oscillators``: scales every oscillator's line half-width ζ_i (rad/s; a quarter of the comb's spacing)
     and with it its process noise q_i = 2 ζ_i P_i: above 1 the filter forgets faster."""
     bias_sigma: Annotated[float, Range(ge=0, le=10.0)] = 0.005
-    """σ of the random walk of each degree of freedom's mean (unit/√s: m/√s for the pad
+    """``oscillators``: σ of the random walk of each degree of freedom's mean (unit/√s: m/√s for the pad
     height, rad/√s for roll and pitch)."""
 
     @model_validator(mode="after")
