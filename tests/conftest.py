@@ -2,6 +2,8 @@
 
 import signal
 
+import pytest
+
 
 def pytest_configure(config):
     # A runner that starts pytest as a background job of a script (``make test &``) hands it
@@ -9,3 +11,14 @@ def pytest_configure(config):
     # interrupt anything. A handled signal is reset to the default in an exec'd child.
     if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
         signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+@pytest.fixture(scope="session")
+def landing_pool():
+    """Two spawned worker processes for tests that fly many independent landings: CI has two
+    cores and pytest keeps one busy. Each landing is deterministic, so where it is flown does
+    not change its result."""
+    from dmpc_codegen.campaign.runner import local_pool
+
+    with local_pool(2) as pool:
+        yield pool

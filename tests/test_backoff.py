@@ -17,6 +17,7 @@ from dmpc_codegen.sim.simulator import simulate
 from .helpers.safety import true_margins
 
 NOMINAL = "configs/scenarios/nominal.yaml"
+NOMINAL_CONFIG = load_config(NOMINAL)  # read once: the randomized landings override it 100 times
 PRECISE = SolverParams(eps_abs=1e-7, eps_rel=1e-7, max_iter=20000, polish=True)
 
 
@@ -106,9 +107,9 @@ def random_landing(seed: int):
     height = float(rng.uniform(4, 10))
     delay = int(rng.integers(0, 3))
     loss = float(rng.choice([0.0, rng.uniform(0, 0.3)]))
-    delivered = (1 + delay) * load_config(NOMINAL).sample_time
+    delivered = (1 + delay) * NOMINAL_CONFIG.sample_time
     start = rng.uniform(delivered, 1.0) if seed % 2 else rng.uniform(0, 8)
-    return load_config(NOMINAL).with_overrides({
+    return NOMINAL_CONFIG.with_overrides({
         "initial.usv.position": [float(r * np.cos(bearing)), float(r * np.sin(bearing))],
         "usv.desired_velocity": [float(speed * np.cos(heading)), float(speed * np.sin(heading))],
         "initial.uav.position": [0.0, 0.0, height], "comms.delay_steps": delay,
@@ -117,13 +118,20 @@ def random_landing(seed: int):
         "seed": seed})
 
 
+def random_landing_margin(seed: int, algorithm: str) -> tuple[dict, float]:
+    """The summary and the worst true margin of one random landing (run in a pool worker)."""
+    result = simulate(random_landing(seed), algorithm)
+    return result.summary, float(true_margins(result.rows, result.config.safety).min())
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("algorithm", ["distributed", "cascade"])
-def test_randomized_landings_keep_true_margins_with_default_backoff(algorithm):
+def test_randomized_landings_keep_true_margins_with_default_backoff(algorithm, landing_pool):
     margins = {}
-    for seed in range(50):
-        result = simulate(random_landing(seed), algorithm)
-        assert result.summary["landed"], (seed, result.summary)
-        margins[seed] = true_margins(result.rows, result.config.safety).min()
+    seeds = range(50)
+    flown = landing_pool.map(random_landing_margin, seeds, [algorithm] * len(seeds))
+    for seed, (summary, margin) in zip(seeds, flown):
+        assert summary["landed"], (seed, summary)
+        margins[seed] = margin
     worst = min(margins, key=margins.get)
     assert margins[worst] >= 0.0, (worst, margins[worst])
