@@ -22,16 +22,34 @@ def worst_margin(result) -> float:
     return float(np.min(np.array([r["uav_h"] for r in result.rows]) - min_height(d, s)))
 
 
-@pytest.mark.parametrize("algorithm", ["centralized", "distributed", "cascade"])
-def test_uav_holds_at_h_s_until_the_usv_is_heard_after_a_break_from_the_start(algorithm):
-    assumed = simulate(EARLY_BREAK, algorithm)
-    assert worst_margin(assumed) < -0.5  # the paper's rule descends onto the assumed start
-    safe = simulate(EARLY_BREAK.with_overrides({"safety.require_usv_plan": True}), algorithm)
-    assert safe.summary["landed"], safe.summary
-    assert safe.summary["safety_violation_steps"] == 0
-    assert worst_margin(safe) >= -1e-6
-    blind = [r["uav_h"] for r in safe.rows if r["t"] < 4.0]
-    assert min(blind) >= EARLY_BREAK.safety.h_s - 0.2  # it stayed up while it knew nothing
+ALGORITHMS = ["centralized", "distributed", "cascade"]
+
+
+def early_break_landing(algorithm: str, require_usv_plan: bool) -> tuple[dict, float, float]:
+    """Summary, worst margin and lowest height while blind (t < 4 s) of one EARLY_BREAK run."""
+    config = EARLY_BREAK.with_overrides({"safety.require_usv_plan": require_usv_plan})
+    result = simulate(config, algorithm)
+    blind = min(r["uav_h"] for r in result.rows if r["t"] < 4.0)
+    return result.summary, worst_margin(result), blind
+
+
+@pytest.fixture(scope="module")
+def early_breaks(landing_pool):
+    """All six landings at once, on both cores: {(algorithm, rule on): future}."""
+    return {(a, rule): landing_pool.submit(early_break_landing, a, rule)
+            for a in ALGORITHMS for rule in (False, True)}
+
+
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
+def test_uav_holds_at_h_s_until_the_usv_is_heard_after_a_break_from_the_start(algorithm,
+                                                                              early_breaks):
+    _, assumed_margin, _ = early_breaks[algorithm, False].result()
+    assert assumed_margin < -0.5  # the paper's rule descends onto the assumed start
+    summary, margin, blind = early_breaks[algorithm, True].result()
+    assert summary["landed"], summary
+    assert summary["safety_violation_steps"] == 0
+    assert margin >= -1e-6
+    assert blind >= EARLY_BREAK.safety.h_s - 0.2  # it stayed up while it knew nothing
 
 
 @pytest.mark.slow
