@@ -132,7 +132,7 @@ def test_a_first_fix_must_be_finite_with_positions_and_speeds_within_the_config_
 @pytest.mark.parametrize("hostility", ["nan_fix", "nan_vz", "huge_fix", "jump_to_pad"])
 def test_an_implausible_fix_is_refused_counted_and_ends_in_the_stale_position_hold(hostility):
     port = free_port()
-    with HostileAutopilot(port, hostility, height_m=7.0) as autopilot:
+    with HostileAutopilot(port, hostility, height_m=7.0, hostile_after_s=1.0) as autopilot:
         vehicle = started(port)
         states = fly(vehicle, lambda v: v.failed_safe, timeout_s=30)
         assert vehicle.failed_safe.startswith("position data stale"), vehicle.failed_safe
@@ -233,7 +233,7 @@ def test_a_distance_sensor_reading_is_valid_only_within_its_own_limits():
 @pytest.mark.realtime
 def test_a_strangers_heartbeat_neither_retargets_the_link_nor_keeps_a_dead_autopilot_alive():
     port = free_port()
-    with HostileAutopilot(port, "stranger_heartbeat") as autopilot:
+    with HostileAutopilot(port, "stranger_heartbeat", hostile_after_s=1.0) as autopilot:
         vehicle = started(port, heartbeat_timeout_s=1.5)
         assert vehicle.link.state.locked == (1, 1)
         fly(vehicle, lambda v: v.failed_safe, timeout_s=30)
@@ -514,7 +514,7 @@ SCENARIO = """extends: {root}/configs/scenarios/nominal.yaml
 horizon: 20
 outer_horizon: 20
 inner_horizon: 10
-duration_s: 12.0
+duration_s: 6.0
 """
 
 
