@@ -161,7 +161,8 @@ def test_regeneration_is_skipped_and_byte_identical(generated):
     assert all(r.skipped for r in again)
     assert sum("up to date" in line for line in lines) == len(PROBLEM_NAMES)
     assert source_hashes(out) == before  # not even rewritten
-    forced = generate_solvers(CONFIG, [("vertical", N), ("inner_v", N)], out, force=True)
+    forced = generate_solvers(CONFIG, [("vertical", N), ("inner_v", N)], out, force=True,
+                              jobs=2)
     assert not any(r.skipped for r in forced)
     after = source_hashes(out)
     assert {k: v[0] for k, v in after.items()} == {k: v[0] for k, v in before.items()}
@@ -277,7 +278,7 @@ def test_compiler_failure_surfaces_the_error(generated, tmp_path):
 
 def test_float_solver(tmp_path):
     qp = build_problem("inner_v", CONFIG, N)
-    results = generate_solvers(CONFIG, [("inner_v", N)], tmp_path, use_float=True)
+    results = generate_solvers(CONFIG, [("inner_v", N)], tmp_path, use_float=True, jobs=2)
     assert results[0].manifest["precision"] == "float"
     assert "typedef float inner_v_n8_real;" in (tmp_path / f"inner_v_N{N}" /
                                                 f"inner_v_n{N}_solver.h").read_text()
@@ -374,7 +375,8 @@ def test_truncated_extension_is_refused_then_rebuilt(generated, tmp_path):
     # keep the truncated file, which is newer than its sources).
     (folder / BUILD_DIR / "stale-marker").write_text("")
     lines: list[str] = []
-    again = generate_solvers(CONFIG, [("inner_v", N)], out, c_test=False, report=lines.append)
+    again = generate_solvers(CONFIG, [("inner_v", N)], out, c_test=False, jobs=2,
+                             report=lines.append)
     assert not again[0].skipped and again[0].build_s > 0
     assert not (folder / BUILD_DIR / "stale-marker").exists()
     assert extension.read_bytes() == intact
@@ -422,7 +424,7 @@ def test_force_rebuilds_from_clean(generated, tmp_path):
     folder = out / f"inner_h_N{N}"
     before = json.loads((folder / "manifest.json").read_text())["artifacts"]
     (folder / BUILD_DIR / "stale-marker").write_text("")
-    forced = generate_solvers(CONFIG, [("inner_h", N)], out, force=True, c_test=False)
+    forced = generate_solvers(CONFIG, [("inner_h", N)], out, force=True, c_test=False, jobs=2)
     assert not forced[0].skipped
     assert not (folder / BUILD_DIR / "stale-marker").exists()
     # A clean rebuild of the same sources gives the same files (and the same manifest).
@@ -440,7 +442,8 @@ def test_unreadable_manifest_suggests_force(generated, tmp_path):
             CompiledSolver(qp, CONFIG.solver, generated_dir=out)
         with pytest.raises(ManifestMismatchError, match="generate --force"):
             generate_solvers(CONFIG, [("inner_b", N)], out, c_test=False)
-    repaired = generate_solvers(CONFIG, [("inner_b", N)], out, force=True, c_test=False)
+    repaired = generate_solvers(CONFIG, [("inner_b", N)], out, force=True, c_test=False,
+                                jobs=2)
     assert not repaired[0].skipped
     assert CompiledSolver(qp, CONFIG.solver, generated_dir=out).solve(qp.nominal_theta()).ok
 

@@ -96,7 +96,7 @@ def test_compiled_solvers_bake_in_their_problem_settings(tmp_path):
     for entry in ({"max_iter": 7}, {"alpha": 1.0, "check_termination": 1}):
         config = _config({"vertical": entry})
         out = tmp_path / str(len(entry))
-        generate_solvers(config, [("vertical", N)], out, c_test=False)
+        generate_solvers(config, [("vertical", N)], out, c_test=False, jobs=2)
         compiled = solver_factory("compiled", config, out)("vertical", N).solve(theta)
         python = solver_factory("python", config)("vertical", N).solve(theta)
         assert (compiled.status, compiled.iterations) == (python.status, python.iterations)
