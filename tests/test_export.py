@@ -37,9 +37,23 @@ STEP_TOPICS = ("/uav/command", "/usv/command", "/timing", "/plan/uav", "/plan/us
 """Per-iteration channels: one message per step."""
 
 
-def cli(*args):
+def cli_process(*args):
     return subprocess.run([sys.executable, "-m", "dmpc_codegen.cli", *args], capture_output=True,
                           text=True, cwd=ROOT)
+
+
+def cli(*args):
+    """The command's ``main`` in this process (no second interpreter to start), with exit
+    status, stdout and stderr apart as a process gives them; an exception that would have
+    been a traceback fails the test."""
+    from click.testing import CliRunner
+
+    from dmpc_codegen.cli import main
+
+    result = CliRunner().invoke(main, list(args), prog_name="dmpc-codegen")
+    if result.exception is not None and not isinstance(result.exception, SystemExit):
+        raise result.exception
+    return subprocess.CompletedProcess(args, result.exit_code, result.stdout, result.stderr)
 
 
 @pytest.fixture(scope="module")
@@ -196,7 +210,7 @@ def test_danger_region_is_drawn_on_the_safety_boundary(run_dir, mcap_path):
 
 def test_two_exports_of_one_run_are_byte_identical(run_dir, mcap_path, tmp_path):
     again = tmp_path / "again.mcap"
-    result = cli("export", "mcap", str(run_dir), "--out", str(again))
+    result = cli_process("export", "mcap", str(run_dir), "--out", str(again))  # another process
     assert result.returncode == 0, result.stderr
     assert again.read_bytes() == Path(mcap_path).read_bytes()
 
