@@ -1,6 +1,4 @@
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -9,6 +7,8 @@ from pydantic import ValidationError
 
 from dmpc_codegen.config import MAX_HORIZON, Config, config_hash, load_config
 from dmpc_codegen.errors import ConfigError
+
+from .helpers.cli import run_main as run_cli
 
 
 def write(tmp_path: Path, text: str, name: str = "c.yaml") -> Path:
@@ -83,11 +83,6 @@ def test_hash_ignores_scenario_but_not_problem(tmp_path):
     base = config_hash(load_config(write(tmp_path, "seed: 1\n", "a.yaml")))
     assert base == config_hash(load_config(write(tmp_path, "seed: 2\nduration_s: 5\n", "b.yaml")))
     assert base != config_hash(load_config(write(tmp_path, "safety: {h_s: 3}\n", "c.yaml")))
-
-
-def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "dmpc_codegen.cli", *args],
-                          capture_output=True, text=True)
 
 
 def test_cli_check_ok():

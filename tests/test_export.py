@@ -23,6 +23,8 @@ from dmpc_codegen.safety import min_height
 from dmpc_codegen.sim.output import read_run, write_run
 from dmpc_codegen.sim.simulator import simulate
 
+from .helpers.cli import run_main as cli
+
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = """\
 extends: {root}/configs/scenarios/nominal.yaml
@@ -40,20 +42,6 @@ STEP_TOPICS = ("/uav/command", "/usv/command", "/timing", "/plan/uav", "/plan/us
 def cli_process(*args):
     return subprocess.run([sys.executable, "-m", "dmpc_codegen.cli", *args], capture_output=True,
                           text=True, cwd=ROOT)
-
-
-def cli(*args):
-    """The command's ``main`` in this process (no second interpreter to start), with exit
-    status, stdout and stderr apart as a process gives them; an exception that would have
-    been a traceback fails the test."""
-    from click.testing import CliRunner
-
-    from dmpc_codegen.cli import main
-
-    result = CliRunner().invoke(main, list(args), prog_name="dmpc-codegen")
-    if result.exception is not None and not isinstance(result.exception, SystemExit):
-        raise result.exception
-    return subprocess.CompletedProcess(args, result.exit_code, result.stdout, result.stderr)
 
 
 @pytest.fixture(scope="module")

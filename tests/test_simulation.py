@@ -1,14 +1,13 @@
 """Closed-loop landings on the paper's scenarios, checked against the safety region."""
 
 import json
-import subprocess
-import sys
 
 import pytest
 
 from dmpc_codegen.config import load_config
 from dmpc_codegen.sim.simulator import simulate
 
+from .helpers.cli import run_main as cli
 from .helpers.safety import true_margins
 
 NOMINAL = "configs/scenarios/nominal.yaml"
@@ -77,11 +76,6 @@ def test_runs_are_deterministic():
     a, b = (simulate(config, "distributed").rows for _ in range(2))
     strip = lambda rows: [{k: v for k, v in r.items() if not k.endswith("_ms")} for r in rows]  # noqa: E731
     assert strip(a) == strip(b)
-
-
-def cli(*args):
-    return subprocess.run([sys.executable, "-m", "dmpc_codegen.cli", *args], capture_output=True,
-                          text=True)
 
 
 def test_cli_simulate_and_plot(tmp_path):
