@@ -13,6 +13,8 @@ from dmpc_codegen.plants import simulated_uav, simulated_usv
 from dmpc_codegen.record.columns import ROW_NAMES, WORLD, unknown_columns
 from dmpc_codegen.sim.simulator import simulate
 
+from .helpers.cli import run_main
+
 ROOT = Path(__file__).resolve().parents[1]
 NOMINAL = "configs/scenarios/nominal.yaml"
 SCENARIOS = ["calm_quadrotor_rtk", "sea_state_2", "sea_state_3", "sea_state_4", "gusts",
@@ -154,23 +156,18 @@ def test_merge_uses_the_logged_truth_and_the_pad():
 
 
 def test_cli_bench_landings_over_seeds(tmp_path):
-    import subprocess
-    import sys
     scenario = tmp_path / "short.yaml"
     scenario.write_text(f"extends: {ROOT / NOMINAL}\nhorizon: 20\nduration_s: 1.0\n"
                         "comms: {loss_probability: 0.5}\n")
-    result = subprocess.run([sys.executable, "-m", "dmpc_codegen.cli", "bench", "landings",
-                             "--config", str(scenario), "--algorithms", "distributed",
-                             "--seeds", "2"], capture_output=True, text=True, cwd=ROOT)
+    result = run_main("bench", "landings", "--config", scenario, "--algorithms", "distributed",
+                      "--seeds", "2")
     assert result.returncode == 0, result.stderr
     lines = result.stdout.strip().splitlines()
     assert lines[0].startswith("| scenario | algorithm | runs | landed %")
     cells = [c.strip() for c in lines[2].strip("|").split("|")]
     assert cells[:4] == ["short", "distributed", "2", "0"]  # 1 s is too short to land
     assert cells[4] == "2 no touchdown"
-    bad = subprocess.run([sys.executable, "-m", "dmpc_codegen.cli", "bench", "landings",
-                          "--config", str(scenario), "--seeds", "0"],
-                         capture_output=True, text=True, cwd=ROOT)
+    bad = run_main("bench", "landings", "--config", scenario, "--seeds", "0")
     assert bad.returncode == 2 and "--seeds" in bad.stderr
 
 
