@@ -87,15 +87,34 @@ def check_merged_world(config, logs: dict, out: Path, summary: dict) -> None:
     np.testing.assert_allclose(got, want, atol=1e-6)
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("name", SCENARIOS)
-def test_deployed_run_of_every_shipped_scenario_merges_plots_and_exports(tmp_path, name):
-    config = load_config(short_scenario(tmp_path, name))
-    logs = {role: tmp_path / "logs" / f"{role}.jsonl" for role in ROLES}
+def agent_logs(folder: Path) -> dict:
+    return {role: folder / "logs" / f"{role}.jsonl" for role in ROLES}
+
+
+def fly_and_review(name: str, folder: Path) -> dict:
+    """One shipped scenario flown and reviewed in ``folder`` (in a pool worker): summary.json."""
+    config = load_config(short_scenario(folder, name))
+    logs = agent_logs(folder)
     logs["uav"].parent.mkdir()
     fly_in_memory(config, logs)
-    summary = review(logs, tmp_path)
-    check_merged_world(config, logs, tmp_path, summary)
+    return review(logs, folder)
+
+
+@pytest.fixture(scope="module")
+def shipped_runs(landing_pool, tmp_path_factory):
+    """Every shipped scenario flown two at a time on the landing pool: {name: (folder, future)}."""
+    folders = {name: tmp_path_factory.mktemp(f"deployed_{name}") for name in SCENARIOS}
+    return {name: (folder, landing_pool.submit(fly_and_review, name, folder))
+            for name, folder in folders.items()}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_deployed_run_of_every_shipped_scenario_merges_plots_and_exports(shipped_runs, name):
+    folder, flown = shipped_runs[name]
+    summary = flown.result()
+    config = load_config(folder / f"{name}_short.yaml")
+    check_merged_world(config, agent_logs(folder), folder, summary)
 
 
 LANDING_STEPS = 5
