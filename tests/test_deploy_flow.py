@@ -33,6 +33,7 @@ from dmpc_codegen.world.vehicles import run_sea
 from .helpers.memory_transport import MemoryTransport
 from .helpers.net import free_port
 from .helpers.runners import run_together
+from .helpers.selection import selected_values
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = sorted(p.stem for p in (ROOT / "configs" / "scenarios").glob("*.yaml"))
@@ -101,9 +102,11 @@ def fly_and_review(name: str, folder: Path) -> dict:
 
 
 @pytest.fixture(scope="module")
-def shipped_runs(landing_pool, tmp_path_factory):
-    """Every shipped scenario flown two at a time on the landing pool: {name: (folder, future)}."""
-    folders = {name: tmp_path_factory.mktemp(f"deployed_{name}") for name in SCENARIOS}
+def shipped_runs(request, landing_pool, tmp_path_factory):
+    """The selected shipped scenarios flown two at a time on the landing pool:
+    {name: (folder, future)}."""
+    folders = {name: tmp_path_factory.mktemp(f"deployed_{name}")
+               for name in selected_values(request, "name")}
     return {name: (folder, landing_pool.submit(fly_and_review, name, folder))
             for name, folder in folders.items()}
 

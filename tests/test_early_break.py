@@ -9,6 +9,8 @@ from dmpc_codegen.config import load_config
 from dmpc_codegen.safety import min_height
 from dmpc_codegen.sim.simulator import simulate
 
+from .helpers.selection import selected_values
+
 EARLY_BREAK = load_config("configs/scenarios/nominal.yaml").with_overrides({
     "usv.desired_velocity": [1.0, 1.0], "duration_s": 25.0,
     "comms.dropouts": [{"start_s": 0.0, "duration_s": 4.0}]})
@@ -34,10 +36,10 @@ def early_break_landing(algorithm: str, require_usv_plan: bool) -> tuple[dict, f
 
 
 @pytest.fixture(scope="module")
-def early_breaks(landing_pool):
-    """All six landings at once, on both cores: {(algorithm, rule on): future}."""
+def early_breaks(request, landing_pool):
+    """The selected algorithms' landings at once, on both cores: {(algorithm, rule on): future}."""
     return {(a, rule): landing_pool.submit(early_break_landing, a, rule)
-            for a in ALGORITHMS for rule in (False, True)}
+            for a in selected_values(request, "algorithm") for rule in (False, True)}
 
 
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
