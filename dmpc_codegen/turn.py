@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .agents.base import Agent, StepOutput
-from .agents.deck import DECK_ROW_FIELDS
+from .agents.deck import DECK_ROW_FIELDS, OwnDeck
 from .agents.messages import message_step
 from .config import Config
 from .plans import PlanRecorder, own_plan
@@ -99,6 +99,17 @@ class AgentTurn:
         """Newest step the peer was heard from (the guard's and the log's plan age)."""
         self.holds = 0
         self._last_height: float | None = None
+
+    # ---------------------------------------------------------------- before step 0
+    def ingest_deck(self, run_time: float | None, limit: int) -> int:
+        """Feed the USV's deck predictor up to ``limit`` samples the vehicle already has
+        (``Vehicle.deck_backlog``); how many it took (0: none left, or no predicted deck)."""
+        deck = getattr(self.agent, "deck", None)
+        if not isinstance(deck, OwnDeck) or not deck.on:
+            return 0
+        samples = self.vehicle.deck_backlog(run_time, limit)
+        deck.ingest(samples)
+        return len(samples)
 
     # ---------------------------------------------------------------- read and stop
     def read(self, step: int) -> Reading:

@@ -50,6 +50,12 @@ class OwnDeck:
         self.predictor = (DeckPredictor(config.landing.deck_predictor, config.world.sensors.deck)
                           if self.on else None)
 
+    def ingest(self, samples) -> None:
+        """Deck samples delivered before step 0 (a deployed USV's history): the predictor
+        takes them now, so that step 0 costs a normal step."""
+        if self.on:
+            self.predictor.update(samples)
+
     def update(self, step: int, measured) -> DeckForecast | None:
         """Take this step's deck samples; the forecast from ``step`` (None: off, or no
         sample yet)."""

@@ -15,6 +15,15 @@ UAV has been silent for the silence timeout; either stops at the step after a ho
 ``observer``: called with (row, plan or None) after each logged row (``agent --foxglove``;
 it must not block).
 
+Deck history (``landing.deck: predicted``): the USV's deck samples that its vehicle already
+has before step 0 (a simulated sensor's ``world.sensors.deck.history_s``, the samples a MAVLink
+USV kept while waiting) are fed to its predictor during the waits before step 0 — the
+handshake's and the start delay's — in chunks of :data:`DECK_INGEST_CHUNK` for at most
+:data:`DECK_INGEST_BUDGET_S` at a time, so that HELLOs and set-points keep their period and
+step 0 costs a normal step. The predictor sees the same samples in the same order as at step
+0, so its forecasts are those of ``simulate``. The footer counts them
+(``deck_samples_before_start``).
+
 Start states: each agent assumes the other where the other's vehicle said it was in the
 handshake (:mod:`.handshake`), logged as ``peer_start_state`` in the header.
 
@@ -51,6 +60,12 @@ from .transport import Transport
 
 __all__ = ["LOG_FORMAT", "AgentRunner", "HandshakeError", "RunOptions", "RunStats",
            "config_digest"]
+
+
+DECK_INGEST_CHUNK = 25
+"""Deck samples fed to the predictor at once before step 0 (0.5 s at 50 Hz)."""
+DECK_INGEST_BUDGET_S = 0.02
+"""Longest a wait before step 0 ingests deck samples before it answers the link again."""
 
 
 @dataclass
@@ -140,6 +155,7 @@ class AgentRunner:
         self.last_heard = self.peer_bye = self.started = None
         self.told_peer = False
         self.observer = observer
+        self.deck_ingested = 0
 
 # ------------------------------------------------------------------ start
     def handshake(self) -> Session:
@@ -147,7 +163,7 @@ class AgentRunner:
         session = Handshake(self.role, config_digest(self.config, self.algorithm, self.options.live_start_states),
                             self.algorithm, self.transport, self.encoder, self.decoder,
                             self.instance, self.options, self._own_state, self.clock,
-                            self.sleep).run()
+                            self._idle).run()
         self.encoder.session = session.session
         self.decoder.lock(session.session)
         self.agent.assume_other_state(session.peer_state)
@@ -162,7 +178,19 @@ class AgentRunner:
         """The USV starts Δ after the START it got: its vehicle stays in standby till then."""
         while (remaining := t0 - self.clock()) > 0:
             self.vehicle.standby()
-            self.sleep(min(remaining, self.options.hello_period_s))
+            self._idle(min(remaining, self.options.hello_period_s), t0)
+
+    def _idle(self, seconds: float, t0: float | None = None) -> None:
+        """A wait before step 0 (``t0`` once agreed): ingest deck samples for at most
+        :data:`DECK_INGEST_BUDGET_S`, then sleep what is left of ``seconds``."""
+        start = self.clock()
+        while self.clock() - start < DECK_INGEST_BUDGET_S:
+            run_time = None if t0 is None else self.clock() - t0
+            taken = self.turn.ingest_deck(run_time, DECK_INGEST_CHUNK)
+            self.deck_ingested += taken
+            if not taken:
+                break
+        self.sleep(max(seconds - (self.clock() - start), 0.0))
 
     def run(self) -> dict:
         """Handshake, loop, stop; returns the footer (also the log's last line)."""
@@ -341,6 +369,7 @@ class AgentRunner:
                 **self.stats.footer_fields(),
                 "guard_steps": getattr(self.guard, "active_steps", 0),
                 "no_plan_holds": self.turn.holds,
+                "deck_samples_before_start": self.deck_ingested,
                 "vehicle": self.vehicle.counters(),
                 "wall_s": None if self.started is None else self.clock() - self.started}
 

@@ -22,10 +22,11 @@ counted by reason and dropped — the predictor then sees a missed sample. The l
 checked the origin (the locked autopilot only).
 
 Times: the autopilot's ``time_boot_ms`` mapped to the run's clock (step k at k·T_s) once, at
-the first control step, from the least-delayed message seen (a message cannot arrive before
+the first delivery, from the least-delayed message seen (a message cannot arrive before
 it was sent). Samples that arrive while the agent waits for its peer are kept (the newest
-``history`` of them) and delivered at step 0: the deck history of a deployed USV is the time
-its agent has been running.
+``history`` of them) and delivered before step 0, once the start is agreed
+(:meth:`AutopilotDeck.backlog`, the runner's wait), or at step 0: the deck history of a
+deployed USV is the time its agent has been running.
 """
 
 from __future__ import annotations
@@ -138,12 +139,18 @@ class AutopilotDeck:
 
     def take(self, step: int, sample_time: float, now: float) -> tuple[DeckMeasurement, ...]:
         """The samples not delivered yet, on the run's clock (step ``step`` read at ``now``)."""
+        return self.backlog(step * sample_time, now)
+
+    def backlog(self, run_time: float, now: float,
+                limit: int | None = None) -> tuple[DeckMeasurement, ...]:
+        """The oldest ``limit`` samples not delivered yet, on the run's clock (``now`` on the
+        link's clock is ``run_time`` on the run's; before step 0 it is negative)."""
         if not self._pending:
             return ()
         if self.run_offset_s is None:
-            self.run_offset_s = step * sample_time - now + self._lag_s
+            self.run_offset_s = run_time - now + self._lag_s
+        count = len(self._pending) if limit is None else min(limit, len(self._pending))
         samples = tuple(DeckMeasurement(ms / 1000.0 + self.run_offset_s, *map(float, v))
-                        for ms, v in self._pending)
-        self._pending.clear()
+                        for ms, v in (self._pending.popleft() for _ in range(count)))
         self.delivered += len(samples)
         return samples

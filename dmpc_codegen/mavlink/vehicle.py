@@ -218,6 +218,14 @@ class MavlinkVehicle:
         # The vehicle that lands also reports its height above the pad.
         return UAVMeasurement(x, np.array([self._height(p[2]), v[2]]))
 
+    def deck_backlog(self, run_time: float | None, limit: int) -> tuple:
+        """The samples kept while waiting, once the start is agreed (their times need the
+        run's clock): step 0 then takes only those that arrived after the last call."""
+        if self.deck is None or run_time is None:
+            return ()
+        self._drain()
+        return self.deck.backlog(run_time, self.link.clock(), limit)
+
     def start_state(self) -> np.ndarray:
         """x_h (UAV) or x_b (USV) now, in ENU, for the handshake."""
         return self.role.exchanged_state(self.read_state(-1)).copy()

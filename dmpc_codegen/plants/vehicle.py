@@ -79,6 +79,13 @@ class Vehicle(Protocol):
 
     def apply(self, step: int, command: np.ndarray) -> None: ...
 
+    def deck_backlog(self, run_time: float | None, limit: int) -> tuple:
+        """Before step 0: the oldest ``limit`` of the deck samples (``DeckMeasurement``) a USV
+        that predicts its deck already has and that step 0's reading would otherwise carry
+        beyond its own period's, not delivered again; ``run_time`` is the run's clock now
+        (None while the start is not agreed). () for a vehicle without any."""
+        ...
+
     def touched_down(self) -> bool:
         """The vehicle that lands says it is on the pad now (after :meth:`read_state`): a
         simulated plant in contact, a MAVLink UAV's own fresh fix on the pad."""
@@ -156,6 +163,12 @@ class SimulatedVehicle:
 
     def standby(self) -> None:
         """Nothing to keep alive: the plant only moves when the agent's steps advance it."""
+
+    def deck_backlog(self, run_time: float | None, limit: int) -> tuple:
+        """The plant's own clock (``run_time`` unused): the samples that arrived by one sample
+        time before the next reading."""
+        backlog = getattr(self.plant, "deck_backlog", None)
+        return () if backlog is None else backlog(limit)
 
     def hold(self, reason: str) -> np.ndarray:
         """From now on the hold law; returns this step's hold command."""

@@ -42,9 +42,12 @@ class DeckSensor:
         self._next = -int(np.floor(params.history_s * params.rate_hz + ARRIVAL_TOLERANCE_S))
         """Index of the next sample to deliver."""
 
-    def read(self, time: float) -> list[DeckMeasurement]:
-        """The samples that arrived by ``time`` (s) and were not delivered before, oldest first."""
+    def read(self, time: float, limit: int | None = None) -> list[DeckMeasurement]:
+        """The samples that arrived by ``time`` (s) and were not delivered before, oldest first
+        (the oldest ``limit`` of them: the rest stay due)."""
         last = int(np.floor((time - self.params.latency_s + ARRIVAL_TOLERANCE_S) / self.period))
+        if limit is not None:
+            last = min(last, self._next + limit - 1)
         if last < self._next:
             return []
         samples = [self._sample(j * self.period) for j in range(self._next, last + 1)]
