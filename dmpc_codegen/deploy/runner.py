@@ -17,10 +17,12 @@ it must not block).
 
 Deck history (``landing.deck: predicted``): the USV's deck samples that its vehicle already
 has before step 0 (a simulated sensor's ``world.sensors.deck.history_s``, the samples a MAVLink
-USV kept while waiting) are fed to its predictor during the waits before step 0 — the
-handshake's and the start delay's — in chunks of :data:`DECK_INGEST_CHUNK` for at most
-:data:`DECK_INGEST_BUDGET_S` at a time, so that HELLOs and set-points keep their period and
-step 0 costs a normal step. The predictor sees the same samples in the same order as at step
+USV kept while waiting) are fed to its predictor before step 0, in chunks of :data:`DECK_INGEST_CHUNK`, so that
+step 0 costs a normal step: before the handshake, those it can time already (a simulated
+sensor's: the peer waits for the USV's HELLO meanwhile, the vehicle kept in standby); then
+during the handshake's and the start delay's waits for at most :data:`DECK_INGEST_BUDGET_S`
+at a time, so that HELLOs and set-points keep their period (a MAVLink USV's, which the run's
+clock times only once the start is agreed). The predictor sees the same samples in the same order as at step
 0, so its forecasts are those of ``simulate``. The footer counts them
 (``deck_samples_before_start``).
 
@@ -180,6 +182,16 @@ class AgentRunner:
             self.vehicle.standby()
             self._idle(min(remaining, self.options.hello_period_s), t0)
 
+    def _ingest_before_handshake(self) -> None:
+        """The deck samples the vehicle can hand out before any start is agreed, all of them;
+        the vehicle's standby every HELLO period meanwhile."""
+        standby_at = self.clock()
+        while taken := self.turn.ingest_deck(None, DECK_INGEST_CHUNK):
+            self.deck_ingested += taken
+            if self.clock() >= standby_at:
+                self.vehicle.standby()
+                standby_at = self.clock() + self.options.hello_period_s
+
     def _idle(self, seconds: float, t0: float | None = None) -> None:
         """A wait before step 0 (``t0`` once agreed): ingest deck samples for at most
         :data:`DECK_INGEST_BUDGET_S`, then sleep what is left of ``seconds``."""
@@ -195,6 +207,7 @@ class AgentRunner:
     def run(self) -> dict:
         """Handshake, loop, stop; returns the footer (also the log's last line)."""
         try:
+            self._ingest_before_handshake()
             self.session = self.handshake()
             t0 = self.session.t0
             t0_wall = time.time() + (t0 - self.clock())
