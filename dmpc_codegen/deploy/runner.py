@@ -20,8 +20,8 @@ has before step 0 (a simulated sensor's ``world.sensors.deck.history_s``, the sa
 USV kept while waiting) are fed to its predictor before step 0, in chunks of :data:`DECK_INGEST_CHUNK`, so that
 step 0 costs a normal step: before the handshake, those it can time already (a simulated
 sensor's: the peer waits for the USV's HELLO meanwhile, the vehicle kept in standby); then
-during the handshake's and the start delay's waits for at most :data:`DECK_INGEST_BUDGET_S`
-at a time, so that HELLOs and set-points keep their period (a MAVLink USV's, which the run's
+during the handshake's and the start delay's waits, a chunk at a time while each wait
+lasts, so that HELLOs and set-points keep their period (a MAVLink USV's, which the run's
 clock times only once the start is agreed). The predictor sees the same samples in the same order as at step
 0, so its forecasts are those of ``simulate``. The footer counts them
 (``deck_samples_before_start``).
@@ -65,9 +65,8 @@ __all__ = ["LOG_FORMAT", "AgentRunner", "HandshakeError", "RunOptions", "RunStat
 
 
 DECK_INGEST_CHUNK = 25
-"""Deck samples fed to the predictor at once before step 0 (0.5 s at 50 Hz)."""
-DECK_INGEST_BUDGET_S = 0.02
-"""Longest a wait before step 0 ingests deck samples before it answers the link again."""
+"""Deck samples fed to the predictor at once before step 0 (0.5 s at 50 Hz, about 4 ms of CPU):
+the longest a wait before step 0 goes without answering the link or its vehicle."""
 
 
 @dataclass
@@ -193,14 +192,13 @@ class AgentRunner:
                 standby_at = self.clock() + self.options.hello_period_s
 
     def _idle(self, seconds: float, t0: float | None = None) -> None:
-        """A wait before step 0 (``t0`` once agreed): ingest deck samples for at most
-        :data:`DECK_INGEST_BUDGET_S`, then sleep what is left of ``seconds``."""
+        """A wait of ``seconds`` before step 0 (``t0`` once agreed): ingest deck samples a
+        chunk at a time while the wait lasts (at least one chunk), then sleep what is left."""
         start = self.clock()
-        while self.clock() - start < DECK_INGEST_BUDGET_S:
-            run_time = None if t0 is None else self.clock() - t0
-            taken = self.turn.ingest_deck(run_time, DECK_INGEST_CHUNK)
+        while taken := self.turn.ingest_deck(None if t0 is None else self.clock() - t0,
+                                             DECK_INGEST_CHUNK):
             self.deck_ingested += taken
-            if not taken:
+            if self.clock() - start >= seconds:
                 break
         self.sleep(max(seconds - (self.clock() - start), 0.0))
 
