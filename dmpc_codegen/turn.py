@@ -27,6 +27,10 @@ One hold law (``plants.base.hold_acceleration``): when the agent's command has n
 it (``StepOutput.no_plan``) it is never applied; the vehicle is told to hold and the row shows
 the command it holds with.
 
+Before step 0 the runner may feed the USV's deck predictor the samples its vehicle already
+has (:meth:`AgentTurn.ingest_deck`, ``Vehicle.deck_backlog``), so that step 0 is a normal
+step; the predictor sees them in the order the step-0 reading would have carried them.
+
 Per-turn inputs from the estimators (a disturbance estimate θ, a deck forecast) arrive in
 the measurement record the vehicle returns (:mod:`dmpc_codegen.measurement`), which
 :class:`Reading` carries to the agent unchanged.

@@ -15,15 +15,15 @@ UAV has been silent for the silence timeout; either stops at the step after a ho
 ``observer``: called with (row, plan or None) after each logged row (``agent --foxglove``;
 it must not block).
 
-Deck history (``landing.deck: predicted``): the USV's deck samples that its vehicle already
-has before step 0 (a simulated sensor's ``world.sensors.deck.history_s``, the samples a MAVLink
-USV kept while waiting) are fed to its predictor before step 0, in chunks of :data:`DECK_INGEST_CHUNK`, so that
-step 0 costs a normal step: before the handshake, those it can time already (a simulated
-sensor's: the peer waits for the USV's HELLO meanwhile, the vehicle kept in standby); then
-during the handshake's and the start delay's waits, a chunk at a time while each wait
-lasts, so that HELLOs and set-points keep their period (a MAVLink USV's, which the run's
-clock times only once the start is agreed). The predictor sees the same samples in the same order as at step
-0, so its forecasts are those of ``simulate``. The footer counts them
+Deck history (``landing.deck: predicted``): the deck samples the USV's vehicle already has
+(a simulated sensor's ``world.sensors.deck.history_s``, those a MAVLink USV kept while
+waiting) are fed to its predictor before step 0, :data:`DECK_INGEST_CHUNK` at a time, so that
+step 0 costs a normal step: before the handshake, all those it can time already (a simulated
+sensor's; the peer waits for the USV's HELLO meanwhile, the vehicle kept in standby); then in
+the handshake's and the start delay's waits, chunk by chunk while each wait lasts, so HELLOs
+and set-points keep their period (a MAVLink USV's: the run's clock times them only once the
+start is agreed). The predictor sees the samples in the order step 0 would have given them,
+so its forecasts are those of ``simulate``; the footer counts them
 (``deck_samples_before_start``).
 
 Start states: each agent assumes the other where the other's vehicle said it was in the

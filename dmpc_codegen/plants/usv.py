@@ -53,9 +53,9 @@ class USVPlant:
         return USVMeasurement(self.world.estimate(), deck)
 
     def deck_backlog(self, limit: int) -> tuple:
-        """The oldest ``limit`` deck samples that arrived before the previous step's reading
-        and were not delivered: what a deployed USV ingests before step 0, so that the
-        reading of step k still holds the samples of ((k−1)·T_s, k·T_s] only."""
+        """The oldest ``limit`` undelivered deck samples that arrived by one sample time before
+        the next reading: what a deployed USV ingests before step 0, so that the reading of
+        step k still holds the samples that arrived in ((k−1)·T_s, k·T_s] only."""
         if self.deck_sensor is None:
             return ()
         return tuple(self.deck_sensor.read((self.steps - 1) * self.sample_time, limit))

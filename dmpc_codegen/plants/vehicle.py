@@ -80,10 +80,10 @@ class Vehicle(Protocol):
     def apply(self, step: int, command: np.ndarray) -> None: ...
 
     def deck_backlog(self, run_time: float | None, limit: int) -> tuple:
-        """Before step 0: the oldest ``limit`` of the deck samples (``DeckMeasurement``) a USV
-        that predicts its deck already has and that step 0's reading would otherwise carry
-        beyond its own period's, not delivered again; ``run_time`` is the run's clock now
-        (None while the start is not agreed). () for a vehicle without any."""
+        """Before step 0: up to ``limit`` (oldest first) of the deck samples
+        (``DeckMeasurement``) that a USV predicting its deck already has and that step 0's
+        reading would otherwise carry beyond its own period's; each is delivered once.
+        ``run_time``: the run's clock now (None while no start is agreed). () when none."""
         ...
 
     def touched_down(self) -> bool:
