@@ -15,6 +15,17 @@ UAV has been silent for the silence timeout; either stops at the step after a ho
 ``observer``: called with (row, plan or None) after each logged row (``agent --foxglove``;
 it must not block).
 
+Deck history (``landing.deck: predicted``): the deck samples the USV's vehicle already has
+(a simulated sensor's ``world.sensors.deck.history_s``, those a MAVLink USV kept while
+waiting) are fed to its predictor before step 0, :data:`DECK_INGEST_CHUNK` at a time, so that
+step 0 costs a normal step: before the handshake, all those it can time already (a simulated
+sensor's; the peer waits for the USV's HELLO meanwhile, the vehicle kept in standby); then in
+the handshake's and the start delay's waits, chunk by chunk while each wait lasts, so HELLOs
+and set-points keep their period (a MAVLink USV's: the run's clock times them only once the
+start is agreed). The predictor sees the samples in the order step 0 would have given them,
+so its forecasts are those of ``simulate``; the footer counts them
+(``deck_samples_before_start``).
+
 Start states: each agent assumes the other where the other's vehicle said it was in the
 handshake (:mod:`.handshake`), logged as ``peer_start_state`` in the header.
 
@@ -51,6 +62,11 @@ from .transport import Transport
 
 __all__ = ["LOG_FORMAT", "AgentRunner", "HandshakeError", "RunOptions", "RunStats",
            "config_digest"]
+
+
+DECK_INGEST_CHUNK = 25
+"""Deck samples fed to the predictor at once before step 0 (0.5 s at 50 Hz, about 4 ms of CPU):
+the longest a wait before step 0 goes without answering the link or its vehicle."""
 
 
 @dataclass
@@ -140,6 +156,7 @@ class AgentRunner:
         self.last_heard = self.peer_bye = self.started = None
         self.told_peer = False
         self.observer = observer
+        self.deck_ingested = 0
 
 # ------------------------------------------------------------------ start
     def handshake(self) -> Session:
@@ -147,7 +164,7 @@ class AgentRunner:
         session = Handshake(self.role, config_digest(self.config, self.algorithm, self.options.live_start_states),
                             self.algorithm, self.transport, self.encoder, self.decoder,
                             self.instance, self.options, self._own_state, self.clock,
-                            self.sleep).run()
+                            self._idle).run()
         self.encoder.session = session.session
         self.decoder.lock(session.session)
         self.agent.assume_other_state(session.peer_state)
@@ -162,11 +179,33 @@ class AgentRunner:
         """The USV starts Δ after the START it got: its vehicle stays in standby till then."""
         while (remaining := t0 - self.clock()) > 0:
             self.vehicle.standby()
-            self.sleep(min(remaining, self.options.hello_period_s))
+            self._idle(min(remaining, self.options.hello_period_s), t0)
+
+    def _ingest_before_handshake(self) -> None:
+        """The deck samples the vehicle can hand out before any start is agreed, all of them;
+        the vehicle's standby every HELLO period meanwhile."""
+        standby_at = self.clock()
+        while taken := self.turn.ingest_deck(None, DECK_INGEST_CHUNK):
+            self.deck_ingested += taken
+            if self.clock() >= standby_at:
+                self.vehicle.standby()
+                standby_at = self.clock() + self.options.hello_period_s
+
+    def _idle(self, seconds: float, t0: float | None = None) -> None:
+        """A wait of ``seconds`` before step 0 (``t0`` once agreed): ingest deck samples a
+        chunk at a time while the wait lasts (at least one chunk), then sleep what is left."""
+        start = self.clock()
+        while taken := self.turn.ingest_deck(None if t0 is None else self.clock() - t0,
+                                             DECK_INGEST_CHUNK):
+            self.deck_ingested += taken
+            if self.clock() - start >= seconds:
+                break
+        self.sleep(max(seconds - (self.clock() - start), 0.0))
 
     def run(self) -> dict:
         """Handshake, loop, stop; returns the footer (also the log's last line)."""
         try:
+            self._ingest_before_handshake()
             self.session = self.handshake()
             t0 = self.session.t0
             t0_wall = time.time() + (t0 - self.clock())
@@ -341,6 +380,7 @@ class AgentRunner:
                 **self.stats.footer_fields(),
                 "guard_steps": getattr(self.guard, "active_steps", 0),
                 "no_plan_holds": self.turn.holds,
+                "deck_samples_before_start": self.deck_ingested,
                 "vehicle": self.vehicle.counters(),
                 "wall_s": None if self.started is None else self.clock() - self.started}
 

@@ -51,3 +51,11 @@ class USVPlant:
         deck = () if self.deck_sensor is None else tuple(
             self.deck_sensor.read(self.steps * self.sample_time))
         return USVMeasurement(self.world.estimate(), deck)
+
+    def deck_backlog(self, limit: int) -> tuple:
+        """The oldest ``limit`` undelivered deck samples that arrived by one sample time before
+        the next reading: what a deployed USV ingests before step 0, so that the reading of
+        step k still holds the samples that arrived in ((k−1)·T_s, k·T_s] only."""
+        if self.deck_sensor is None:
+            return ()
+        return tuple(self.deck_sensor.read((self.steps - 1) * self.sample_time, limit))
