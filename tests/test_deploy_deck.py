@@ -2,7 +2,7 @@
 paper's problems above the decision height and never commits to the deck below it.
 
 Both deployed agents on the lock-step clock (:mod:`.helpers.deployed`) in sea state 3 with
-30 s of deck history, where ``simulate`` lands in 10.9 s; the USV's forecast is missing from
+30 s of deck history, where ``simulate`` lands in 13.1 s; the USV's forecast is missing from
 its messages because its vehicle sends no deck samples (a MAVLink USV), or because its link
 stops carrying the forecast mid-run (a stale forecast).
 """
@@ -22,7 +22,7 @@ from dmpc_codegen.sim.simulator import simulate
 
 from .helpers.deployed import fly_lockstep
 
-SMALL = {"horizon": 20, "outer_horizon": 20, "inner_horizon": 10, "duration_s": 13.0}
+SMALL = {"horizon": 20, "outer_horizon": 20, "inner_horizon": 10, "duration_s": 16.0}
 TRACKING_M = 0.1
 """How far below the decision height above the true pad the UAV may dip: without a forecast it
 plans the pad at rest and follows the heave (σ 0.36 m/s at sea state 3) through its measured
