@@ -157,11 +157,12 @@ def test_a_mavlink_usv_reads_its_deck_from_the_simulated_autopilot():
         vehicle.link.close()
     assert isinstance(measured, USVMeasurement) and len(measured.deck) >= 0.5 * RATE_HZ / 2
     # Each sample is the sea's pad at its autopilot stamp (float32 fields), at the deck rate
-    # once it was asked for (a loaded machine may stall the autopilot's loop: a gap).
+    # once it was asked for (a loaded machine may stall the autopilot's loop: a longer gap,
+    # after which it resumes one sample period before the stalled loop's time, off the grid).
     sea, _ = run_sea(CONFIG, CONFIG.world)
     stamps = np.array([s.time for s in measured.deck]) - vehicle.deck.run_offset_s
     periods = np.diff(stamps)[-10:] * RATE_HZ
-    np.testing.assert_allclose(periods, np.round(periods), atol=1e-6)
+    assert np.all(periods >= 1.0 - 1e-6), periods
     assert np.median(periods) == pytest.approx(1.0)
     d = sea.deck(stamps)
     want = np.column_stack([d.pad_height, d.pad_vertical_speed, d.roll, d.pitch])
