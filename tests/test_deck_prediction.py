@@ -313,7 +313,7 @@ def test_bench_naive_error_of_a_tone_is_the_formula():
                                   "vertical_speed_sigma_mps": 0.0, "attitude_sigma_deg": 0.0})
     source = MultiSine([1.0], [0.4], [0.0])
     sensor = DeckSensor(config.world.sensors.deck, source, np.random.default_rng(0))
-    _, naive, count = squared_errors(config, sensor, source, 130.0, 30.0, 0.5)
+    _, naive, count = squared_errors(config, sensor, source, 130.0, 30.0, 0.5, methods=())
     lead = np.asarray(LEADS_S)
     # Holding a tone A cos(ωt + φ) for τ: E[(x(t+τ) − x(t))²] = A² (1 − cos ωτ).
     assert np.sqrt(naive[0] / count) == pytest.approx(0.4 * np.sqrt(1 - np.cos(lead)), rel=0.03)

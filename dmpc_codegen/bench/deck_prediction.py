@@ -70,23 +70,27 @@ def squared_errors(config: Config, sensor: DeckSensor, truth, duration_s: float,
                    start_s: float, every_s: float, methods: tuple[str, ...] | None = None
                    ) -> tuple[dict[str, np.ndarray], np.ndarray, int]:
     """Sums of squared errors (quantity × lead) of each predictor method (default: the
-    config's; stacked on the sums of its squared 1-σ bands) and of naive over one run;
-    ``truth`` is the source the sensor samples."""
+    config's; none: naive alone; stacked on the sums of its squared 1-σ bands) and of naive
+    over one run; ``truth`` is the source the sensor samples."""
     dt = config.sample_time
     leads = np.round(np.asarray(LEADS_S) / dt).astype(int)
-    methods = methods or (config.landing.deck_predictor.method,)
+    if methods is None:
+        methods = (config.landing.deck_predictor.method,)
     predictors = {m: DeckPredictor(config.landing.deck_predictor.model_copy(
         update={"method": m}), config.world.sensors.deck) for m in methods}
     every = max(1, int(round(every_s / dt)))
     sums = {m: np.zeros((3, leads.size)) for m in (*methods, NAIVE)}
     bands = {m: np.zeros((3, leads.size)) for m in methods}
-    count = 0
+    count, latest = 0, None
     for step in range(int(round(duration_s / dt)) + 1):
         t = step * dt
         samples = sensor.read(t)
         for predictor in predictors.values():
             predictor.update(samples)
-        latest = next(iter(predictors.values())).latest
+        if predictors:
+            latest = next(iter(predictors.values())).latest
+        elif samples:
+            latest = samples[-1]
         if t < start_s - 1e-9 or step % every or latest is None:
             continue
         forecasts = {m: p.forecast(step, t, int(leads[-1]), dt) for m, p in predictors.items()}

@@ -114,6 +114,7 @@ def _run(role: str, **kwargs) -> None:
 
 def _serve(role: str, **kwargs) -> None:
     from dmpc_codegen.deploy.app import AgentSpec, build_runner
+    from dmpc_codegen.sim.simulator import single_threaded_blas
 
     kwargs["listen"], kwargs["peers"] = list(kwargs["listen"]), list(kwargs.pop("peer"))
     kwargs["drop_windows"] = list(kwargs["drop_windows"])
@@ -136,7 +137,8 @@ def _serve(role: str, **kwargs) -> None:
     try:  # a signal may arrive before run() has taken over: close the session anyway
         click.echo(f"{role}: waiting for the {'USV' if role == 'uav' else 'UAV'} agent "
                    f"(listen {kwargs['listen']}, peer {kwargs['peers']})", err=True)
-        footer = runner.run()
+        with single_threaded_blas():  # as simulate: the deck refits took ~300× longer threaded
+            footer = runner.run()
     finally:
         runner.transport.close()
         if view is not None:
