@@ -51,6 +51,10 @@ def landing_allowed(d, safety: SafetyParams):
 
 
 def distances_to_plan_with(d, may_descend: bool, safety: SafetyParams):
-    """d̄ as problems (2) and (4) take it: at least d_s everywhere when the UAV may not
-    descend (nothing heard from the USV yet, wind over the limit), else d̄ itself."""
+    """d̄ as problems (2) and (4) take it: d̄ + distance_backoff_m (the horizontal error the
+    predicted distance may carry: the region's ramp turns 1 cm of it into h_s/(d_s − d_l)
+    = 4 cm of height), and at least d_s everywhere when the UAV may not descend (nothing
+    heard from the USV yet, wind over the limit)."""
+    if safety.distance_backoff_m:  # 0: the paper's d̄, untouched
+        d = np.asarray(d, dtype=float) + safety.distance_backoff_m
     return d if may_descend else np.maximum(d, safety.d_s)

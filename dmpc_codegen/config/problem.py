@@ -80,6 +80,11 @@ class SafetyParams(ConfigModel):
     region where d ≥ d_l, h ≥ h_min(d) + backoff_m (none inside the landing disc, where h ≥ 0
     must stay reachable); 0: the paper's constraint. 0.1 m: 30× the solver's grazing, and
     the prediction error of early plans after a break (README: Safety margin)."""
+    distance_backoff_m: Annotated[float, Range(ge=0, le=1000.0)] = 0.0
+    """δ (m): problems (2) and (4) plan with d̄ + δ instead of the predicted distance d̄, so
+    the safety region holds while the true distance exceeds the predicted one by up to δ
+    (the position estimates' error, a gust's push within a step); the UAV then reaches
+    h = 0 only where d̄ < d_l − δ. 0: the paper's d̄ (README: Safety margin)."""
     require_usv_plan: bool = False
     """true: until the UAV holds a plan (centralized: a state) that the USV sent in this
     session, problems (2) and (4) plan with d̄ ≥ d_s — the UAV holds at or climbs to h_s
@@ -96,6 +101,10 @@ class SafetyParams(ConfigModel):
         if self.d_s <= self.d_l:
             raise RuleError("d_s", f"must be greater than {{prefix}}d_l ({self.d_l}), "
                             f"got {self.d_s}")
+        if self.distance_backoff_m >= self.d_l:
+            # d̄ + δ < d_l would never hold: the UAV could not plan a touchdown at all.
+            raise RuleError("distance_backoff_m", f"must be less than {{prefix}}d_l "
+                            f"({self.d_l}), got {self.distance_backoff_m}")
         return self
 
 Tolerance = Annotated[float, Range(gt=0, le=1.0)]
