@@ -191,3 +191,22 @@ def test_the_estimated_disturbance_is_in_the_rows_and_the_summary_only_when_on()
     estimate = on.summary.to_dict()["disturbance_estimate"]
     np.testing.assert_allclose(estimate["uav"]["final"][:2], expected, atol=0.02)
     np.testing.assert_allclose(estimate["usv"]["final"], [0.0, 0.0], atol=1e-6)
+
+
+def test_centralized_uav_estimates_the_usvs_current_from_the_states_it_receives():
+    """Centralized: the UAV plans the USV's inputs, so it estimates the USV's disturbance from
+    the USV's states and the inputs it sent. In a current c the boat's drag pushes it with
+    k_d,b·c, which the estimate converges to as the USV agent's own one does (distributed)."""
+    from dmpc_codegen.sim.simulator import simulate
+
+    config = load_config("configs/scenarios/nominal.yaml").with_overrides({
+        "horizon": 40, "duration_s": 15.0, "world.sea.current_mps": [0.4, -0.3],
+        "estimation.disturbance": "on"})
+    expected = np.asarray(config.usv.drag) * [0.4, -0.3]
+    finals = {}
+    for algorithm in ("centralized", "distributed"):
+        result = simulate(config, algorithm)
+        finals[algorithm] = result.summary.to_dict()["disturbance_estimate"]["usv"]["final"]
+        assert result.summary["safety_violation_steps"] == 0
+    np.testing.assert_allclose(finals["centralized"], expected, atol=0.01)
+    np.testing.assert_allclose(finals["centralized"], finals["distributed"], atol=1e-3)

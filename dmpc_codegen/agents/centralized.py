@@ -20,7 +20,7 @@ from ..measurement import usv_state
 from .commands import horizontal_distances
 from .deck import DECK_THETA, OwnDeck, ReceivedDeck
 from .distributed import desired_velocity
-from .disturbance import OwnDisturbance, may_descend
+from .disturbance import OwnDisturbance, RemoteDisturbance, may_descend
 from .messages import InputMessage, StateMessage
 from .planner import Planner
 
@@ -44,20 +44,26 @@ class CentralizedUAV:
         """u_b sent for each step at which the USV applies it."""
         self.v_des = desired_velocity(config)
         self.disturbance = OwnDisturbance(config, ("h", "v"))
+        self.usv_disturbance = RemoteDisturbance(config)
         self.deck = ReceivedDeck(config)
 
     def _horizontal_disturbance(self) -> dict:
-        """θ ``disturbance`` of (1): the UAV's d̂_h and, unestimated here, 0 for the USV."""
+        """θ ``disturbance`` of (1): the UAV's d̂_h and the USV's d̂_b from its states."""
         theta = self.disturbance.theta("h")
         if theta:
-            theta["disturbance"] = np.concatenate([theta["disturbance"], np.zeros(2)])
+            theta["disturbance"] = np.concatenate([theta["disturbance"],
+                                                   self.usv_disturbance.value])
         return theta
 
     def predicted_usv_state(self, step: int) -> np.ndarray:
-        """x̂_b[step]: the last received state moved on with the inputs sent since."""
+        """x̂_b[step]: the last received state moved on with the inputs sent since (and the
+        estimated disturbance, when on)."""
         x = self.usv_state
+        push = self.usv_disturbance.push() if self.usv_disturbance.on else None
         for i in range(self.usv_state_step, step):
             x = self.usv_model.step(x, self.inputs_sent.get(i, np.zeros(2)))
+            if push is not None:
+                x = x + push
         return x
 
     def step(self, step: int, measured: UAVMeasurement, inbox: list) -> StepOutput:
@@ -66,6 +72,7 @@ class CentralizedUAV:
         if states:
             newest = max(states, key=lambda m: m.step)
             if newest.step >= self.usv_state_step:
+                self.usv_disturbance.received(newest.step, newest.state, self.inputs_sent)
                 self.usv_state, self.usv_state_step = newest.state, newest.step
                 self.usv_heard = True
                 self.inputs_sent = {k: u for k, u in self.inputs_sent.items() if k >= newest.step}
@@ -88,7 +95,8 @@ class CentralizedUAV:
         u_b = plan.extra["u_b"][1]
         self.inputs_sent[step + 1] = u_b
         return StepOutput(np.array([a[0], a[1], w_cmd]), [InputMessage("uav", step + 1, u_b)],
-                          attitude, {"d": d, "b": b, **self.disturbance.info(), **deck},
+                          attitude, {"d": d, "b": b, **self.disturbance.info(),
+                           **self.usv_disturbance.info(), **deck},
                           self.horizontal.exhausted or self.vertical.exhausted)
 
     def applied(self, command: np.ndarray) -> None:

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..config import Config
 from ..estimation.disturbance import DisturbanceObserver
-from ..models import VELOCITY_STATES, model_for
+from ..models import VELOCITY_STATES, disturbance_matrix, model_for
 
 INPUTS = {"h": slice(0, 2), "v": slice(2, 3), "b": slice(0, 2)}
 """Which entries of the agent's command drive each model."""
@@ -55,6 +55,39 @@ class OwnDisturbance:
         if not self.on or "h" not in self.value:
             return 0.0
         return float(np.hypot(*(self.value["h"] / np.asarray(config.uav.drag, dtype=float))))
+
+
+class RemoteDisturbance:
+    """d̂_b of the USV, estimated on the centralized UAV: from each USV state it receives and
+    the inputs it sent for the steps in between (what the USV applies, as the UAV's
+    prediction of x_b assumes). Off: always 0 and no θ change."""
+
+    def __init__(self, config: Config):
+        self.on = config.estimation.disturbance == "on"
+        self.model = model_for("b", config)
+        self.observer = (DisturbanceObserver(self.model, config.estimation.disturbance_sigma_mps2)
+                         if self.on else None)
+        self.value = np.zeros(len(VELOCITY_STATES["b"]))
+        self._step: int | None = None
+
+    def received(self, step: int, state: np.ndarray, inputs: dict[int, np.ndarray]) -> None:
+        """The USV's state at ``step``; ``inputs``: u_b sent for each step it applied it."""
+        if self.observer is None or (self._step is not None and step <= self._step):
+            return  # off, or a state already corrected with
+        if self._step is not None:
+            sent = [inputs.get(i, np.zeros(2)) for i in range(self._step, step)]
+            for u in sent[:-1]:  # steps whose state did not arrive
+                self.observer.predict(u)
+            if sent:
+                self.observer.applied(sent[-1])
+        self.value, self._step = self.observer.update(state), step
+
+    def push(self) -> np.ndarray:
+        """E d̂_b: what the estimate adds to one step of the USV's model."""
+        return disturbance_matrix(self.model) @ self.value
+
+    def info(self) -> dict:
+        return {"disturbance_b": self.value.copy()} if self.on else {}
 
 
 def may_descend(config: Config, usv_heard: bool, disturbance: OwnDisturbance) -> bool:

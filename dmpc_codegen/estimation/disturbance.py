@@ -95,3 +95,9 @@ class DisturbanceObserver:
     def applied(self, command: np.ndarray) -> None:
         """The command the vehicle really applied over this step (the hold, when it held)."""
         self._applied = np.asarray(command, float).copy()
+
+    def predict(self, command: np.ndarray) -> None:
+        """A step with no measurement (a state that never arrived): predict only."""
+        self.applied(command)
+        self.xi = self.model.phi @ self.xi + self.model.gamma @ self._applied
+        self._applied = None
