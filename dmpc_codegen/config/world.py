@@ -181,11 +181,15 @@ class SensorParams(ConfigModel):
     """Age of a fix when it arrives (s), any value: the agent gets it at the first step at or
     after its arrival (0.06 s at T_s 0.05 s: 2 steps late); a Kalman filter corrects at the
     instant the fix was taken."""
-    estimator: Literal["none", "kalman"] = "none"
+    estimator: Literal["none", "kalman", "kalman_disturbance"] = "none"
     """``none``: the agents get the latest fix as it is; ``kalman``: a linear Kalman filter per
-    vehicle on the controller's own model fills in between fixes and bridges the latency."""
+    vehicle on the controller's own model fills in between fixes and bridges the latency;
+    ``kalman_disturbance``: that filter with a random-walk acceleration per velocity state
+    (a navigation filter that does not lag a steady wind or current across the latency)."""
     process_sigma_mps2: Annotated[float, Range(gt=0, le=100.0)] = 2.0
     """σ (m/s²) of the white acceleration the Kalman filter assumes (its process noise)."""
+    disturbance_sigma_mps2: Annotated[float, Range(gt=0, le=100.0)] = 0.5
+    """``kalman_disturbance``: σ (m/s² per √s) of its disturbance's random walk."""
     deck: DeckSensorParams = DeckSensorParams()
     """The USV's deck sensor (pad height, vertical speed, roll, pitch)."""
 

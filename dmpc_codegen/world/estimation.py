@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..models import LinearModel
+from ..models import LinearModel, disturbance_matrix
 from ..config.world import SensorParams
-from .sensors import (FixSensor, KalmanFilter, LatestFix, delivery_steps,
-                      white_acceleration_noise, whole_steps)
+from .sensors import (DisturbanceKalmanFilter, FixSensor, KalmanFilter, LatestFix,
+                      delivery_steps, white_acceleration_noise, whole_steps)
 
 # (position, velocity) index pairs of each controller model's state.
 AXES = {"h": [(0, 2), (1, 3)], "b": [(0, 2), (1, 3)], "v": [(0, 1)]}
@@ -33,11 +33,17 @@ class StateEstimate:
         latency = delivery_steps(params.latency_s, ts)
         sigma = fix_sigma(model.name, params)
         self.sensor = FixSensor(sigma, period, latency, rng)
-        if params.estimator == "kalman":
+        if params.estimator != "none":
             q = white_acceleration_noise(model, AXES[model.name], params.process_sigma_mps2)
             initial_cov = np.diag(np.maximum(sigma, 1e-6) ** 2)
-            self.filter = KalmanFilter(model, q, np.maximum(sigma, 1e-9), initial, initial_cov,
-                                       latency + period, first_step)
+            r = np.maximum(sigma, 1e-9)
+            if params.estimator == "kalman":
+                self.filter = KalmanFilter(model, q, r, initial, initial_cov, latency + period,
+                                           first_step)
+            else:
+                self.filter = DisturbanceKalmanFilter(
+                    model, q, r, initial, initial_cov, disturbance_matrix(model),
+                    params.disturbance_sigma_mps2, latency + period, first_step)
         else:
             self.filter = LatestFix(initial)
         self.value = np.asarray(initial, dtype=float).copy()

@@ -141,3 +141,36 @@ class KalmanFilter:
         self.x, self.P = self._predict(x, p, self._commands[step])
         self.step = step + 1
         self._history[self.step] = (self.x, self.P)
+
+
+class DisturbanceKalmanFilter(KalmanFilter):
+    """``estimator: kalman_disturbance``: the same filter on ξ = [x; d], a random-walk
+    acceleration d per velocity state (x⁺ = A x + B u + E d), so its prediction across the
+    fixes' latency carries the wind or current instead of lagging behind it; z = x + v
+    (H = [I 0]). The estimate is x̂ only."""
+
+    def __init__(self, model: LinearModel, q: np.ndarray, r_sigma, initial, initial_cov,
+                 disturbance: np.ndarray, disturbance_sigma: float, max_delay_steps: int = 0,
+                 first_step: int = 0):
+        nx, nd = model.nx, disturbance.shape[1]
+        q_aug = np.zeros((nx + nd,) * 2)
+        q_aug[:nx, :nx] = q
+        q_aug[nx:, nx:] = disturbance_sigma**2 * model.sample_time * np.eye(nd)
+        cov = np.zeros_like(q_aug)
+        cov[:nx, :nx] = initial_cov
+        cov[nx:, nx:] = np.eye(nd)  # (1 m/s²)²: nothing known of the disturbance at first
+        super().__init__(model, q_aug, r_sigma, np.concatenate([initial, np.zeros(nd)]), cov,
+                         max_delay_steps, first_step)
+        self.A = np.block([[model.A, disturbance], [np.zeros((nd, nx)), np.eye(nd)]])
+        self.B = np.vstack([model.B, np.zeros((nd, model.nu))])
+        self.nx = nx
+
+    def _correct(self, x, p, z):
+        nx = self.nx
+        gain = np.linalg.solve(p[:nx, :nx] + self.R, p[:nx, :]).T  # P Hᵀ (H P Hᵀ + R)⁻¹
+        x = x + gain @ (z - x[:nx])
+        p = p - gain @ p[:nx, :]
+        return x, (p + p.T) / 2
+
+    def estimate(self, step: int, fixes) -> np.ndarray:
+        return super().estimate(step, fixes)[:self.nx]
