@@ -212,7 +212,8 @@ def shipped_spec(name: str):
     return spec, load_config(base_path)
 
 
-@pytest.mark.parametrize("name", ["paper-comms.yaml", "sea-states.yaml", "wind.yaml"])
+@pytest.mark.parametrize("name", ["paper-comms.yaml", "sea-states.yaml", "wind.yaml",
+                                  "paper-comms-disturbance.yaml"])
 def test_shipped_campaign_validates_every_draw(name):
     spec, base = shipped_spec(name)
     check_compared(base, spec)
