@@ -245,7 +245,7 @@ def test_wind_campaign_draws_every_direction_turbulence_current_and_sea_state_0_
     assert spec.algorithms == ["distributed", "cascade"] and spec.runs * spec.cells >= 300
     assert base.safety.require_usv_plan and base.world.uav.model == "quadrotor"
     assert base.world.sensors.estimator == "kalman_disturbance"
-    assert base.safety.distance_backoff_m == 0.2
+    assert base.safety.distance_backoff_m == 0.2 and base.estimation.disturbance_sigma_mps2 == 1.2
     draws = make_draws(spec)
     wind = np.array([d.values["world.wind.mean_mps"] for d in draws])
     current = np.array([d.values["world.sea.current_mps"] for d in draws])

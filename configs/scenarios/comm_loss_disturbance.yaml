@@ -4,5 +4,6 @@
 extends: comm_loss.yaml
 estimation:
   disturbance: "on"
+  disturbance_sigma_mps2: 1.2
 safety:
   require_usv_plan: true
