@@ -286,9 +286,31 @@ def test_float_solver(tmp_path):
     for theta in theta_sequence(qp, 6, seed=3):
         a, b = interpreted.solve(theta), compiled.solve(theta)
         assert b.status == SolveStatus.SOLVED and b.z.dtype == np.float64
-        assert np.abs(a.z - b.z).max() <= 1e-2 * (1 + np.abs(a.z).max())
+        # At eps 1e-3 both stop well off the optimum (0.1–0.5 in z here), the float build
+        # earlier (no duality-gap criterion): their objectives agree to 1 %; the solutions'
+        # agreement at a tolerance that resolves them is the test below.
+        assert abs(a.objective - b.objective) <= 1e-2 * (1 + abs(a.objective))
     with pytest.raises(ManifestMismatchError, match="precision is 'float', wanted 'double'"):
         CompiledSolver(qp, CONFIG.solver, generated_dir=tmp_path, precision="double")
+
+
+@pytest.mark.parametrize("name", ["vertical", "distributed_uav"])
+def test_float_build_solves_within_one_percent_of_the_double_build(tmp_path, name):
+    """A float (OSQP_USE_FLOAT) build solves every θ of a walk, warm-started like a vehicle,
+    to within 1 % of the solution's scale of the double build: at eps 1e-5 both stop near the
+    optimum, so the gap is the precision's (measured ≤ 0.5 %). OSQP's duality-gap criterion,
+    which a float workspace cannot meet, is off in float builds (problem (2) ran to max_iter)."""
+    config = CONFIG.with_overrides({"solver.eps_abs": 1e-5, "solver.eps_rel": 1e-5})
+    qp = build_problem(name, config, N)
+    solvers = {}
+    for precision in ("double", "float"):
+        generate_solvers(config, [(name, N)], tmp_path / precision,
+                         use_float=precision == "float", c_test=False)
+        solvers[precision] = CompiledSolver(qp, config.solver, generated_dir=tmp_path / precision)
+    for theta in theta_sequence(qp, 12, seed=3):
+        double, single = (solvers[p].solve(theta) for p in ("double", "float"))
+        assert double.status == single.status == SolveStatus.SOLVED
+        assert np.abs(single.z - double.z).max() <= 1e-2 * (1 + np.abs(double.z).max())
 
 
 def test_cli_generate(generated):

@@ -9,7 +9,13 @@ sequence for every variant isolates the solver from the closed loop (the landing
 would fly itself is ``bench landings`` with that config).
 
 Accuracy is measured against an independent precise solve of each θ (PIQP, eps 1e-9, on
-the paper's formulation): |u_0 − u_0*|, the first input, which is what the vehicle applies.
+the paper's formulation): |u_0 − u_0*|, the first input, which is what the vehicle applies;
+and against the first variant's u_0 on the same θ (what changing the variant changes).
+
+A variant may also set ``precision: double|float`` — not a config key but the bench's: the
+problem is then solved by a generated C solver (the compiled backend) of that precision,
+generated once under ``solver_dir/<variant>/<key>/`` (key: the solver's manifest) and
+reused by later runs; ``backend: compiled`` alone means double.
 """
 
 from __future__ import annotations
@@ -17,6 +23,10 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
+
+import hashlib
+import json
+import re
 
 import numpy as np
 import yaml
@@ -36,9 +46,14 @@ VERTICAL_VARIANTS = (
     "gate by bounds + relaxed:height_gate=bounds,relax_initial_rows=true", "piqp:backend=piqp")
 """The levers of issue 21 on problem (2), what ``bench replay`` runs without ``--variant``."""
 PRECISE = SolverParams(eps_abs=1e-9, eps_rel=1e-9)
+PRECISIONS = ("double", "float")
+"""Values of a variant's ``precision`` key (the generated C solver's real type)."""
+DEFAULT_SOLVER_DIR = "runs/bench-replay/solvers"
 STATS = ("mean", "p99", "max")
 COLUMNS = ("scenario", "variant", "solves", "failed", "iterations mean / p99 / max",
-           "time mean / p99 / max (ms)", "× default time mean / p99", "|u0 − u0*| p99 / max")
+           "time mean / p99 / max (ms)", "× default time mean / p99", "|u0 − u0*| p99 / max",
+           "|u0 − u0 of first| p99 / max")
+_SAMPLES = ("iterations", "ms", "u0_error", "u0_diff")
 
 
 @dataclass
@@ -92,54 +107,95 @@ def record(scenario: str, algorithm: str | None, problem: str, seed: int) -> Seq
     return sequence
 
 
-def _variant_solver(sequence: Sequence, problem: str, entry: dict):
+def split_entry(text_label: str, entry: dict) -> tuple[dict, str | None]:
+    """(the solver.problems.<problem> entry, the precision or None) of one variant."""
+    entry = dict(entry)
+    precision = entry.pop("precision", None)
+    if precision is None:
+        return entry, None
+    if precision not in PRECISIONS:
+        raise ConfigError(f"--variant {text_label!r}: precision must be double or float, "
+                          f"got {precision!r}")
+    if entry.get("backend", "compiled") != "compiled":
+        raise ConfigError(f"--variant {text_label!r}: precision needs the compiled backend, "
+                          f"got backend={entry['backend']!r}")
+    return {**entry, "backend": "compiled"}, precision
+
+
+def _variant_solver(sequence: Sequence, problem: str, label: str, entry: dict,
+                    solver_dir: str | Path):
+    entry, precision = split_entry(label, entry)
     config = sequence.config.with_overrides({f"solver.problems.{problem}": entry}) \
         if entry else sequence.config
     qp = build_problem(problem, config, sequence.horizon)
+    settings = config.solver.for_problem(problem)
     chosen = config.solver.backend_for(problem) or "python"
-    return qp, make_solver(chosen, qp, config.solver.for_problem(problem))
+    if chosen != "compiled":
+        return qp, make_solver(chosen, qp, settings)
+    return qp, _generated_solver(qp, settings, label, precision == "float", solver_dir)
+
+
+def _generated_solver(qp, settings, label: str, use_float: bool, solver_dir: str | Path):
+    """Generate (once) and load the C solver of ``qp``; one folder per distinct manifest, so a
+    loaded extension is never rebuilt under the running process."""
+    from ..backends.compiled import CompiledSolver  # the codegen stack: only when asked for
+    from ..codegen.pipeline import generate_solver, wanted_manifest
+
+    wanted = json.dumps(wanted_manifest(qp, settings, use_float=use_float), sort_keys=True)
+    key = hashlib.sha256(wanted.encode()).hexdigest()[:12]
+    out = Path(solver_dir) / (re.sub(r"[^\w.-]+", "_", label).strip("_") or "variant") / key
+    generate_solver(qp, settings, out, use_float=use_float)
+    return CompiledSolver(qp, settings, generated_dir=out)
 
 
 def _first_input(qp, result) -> float:
     return float(qp.unpack(result.z)["u"][0, 0]) if result.ok else float("nan")
 
 
-def replay(sequence: Sequence, problem: str, variants: list[tuple[str, dict]]) -> dict:
-    """label ──► {'iterations', 'ms', 'u0_error', 'failed'} over the sequence's solves."""
-    solvers = {label: _variant_solver(sequence, problem, entry) for label, entry in variants}
+def replay(sequence: Sequence, problem: str, variants: list[tuple[str, dict]],
+           solver_dir: str | Path = DEFAULT_SOLVER_DIR) -> dict:
+    """label ──► {'iterations', 'ms', 'u0_error', 'u0_diff', 'failed'} over the solves."""
+    solvers = {label: _variant_solver(sequence, problem, label, entry, solver_dir)
+               for label, entry in variants}
     truth_qp = build_problem(problem, sequence.config, sequence.horizon)
     truth = make_solver("piqp", truth_qp, PRECISE)
-    out = {label: {"iterations": [], "ms": [], "u0_error": [], "failed": 0} for label in solvers}
+    out = {label: {**{key: [] for key in _SAMPLES}, "failed": 0} for label in solvers}
     for kind, value in sequence.events:
         if kind == "shift":
             for _, solver in solvers.values():
                 solver.shift_warm_start(value)
             continue
         reference = _first_input(truth_qp, truth.solve(value))
+        first = None
         for label, (qp, solver) in solvers.items():
             result = solver.solve(value)
+            u0 = _first_input(qp, result)
+            first = u0 if first is None else first
             run = out[label]
             run["iterations"].append(result.iterations)
             run["ms"].append(result.solve_time_s * 1e3)
-            run["u0_error"].append(abs(_first_input(qp, result) - reference))
+            run["u0_error"].append(abs(u0 - reference))
+            run["u0_diff"].append(abs(u0 - first))
             run["failed"] += not result.ok
     return out
 
 
 def replay_rows(scenarios: Iterable[str], algorithm: str | None, problem: str, seeds: int,
-                variants: list[tuple[str, dict]], progress: Callable = lambda: None) -> list[dict]:
+                variants: list[tuple[str, dict]], progress: Callable = lambda: None,
+                solver_dir: str | Path = DEFAULT_SOLVER_DIR) -> list[dict]:
     """One row per scenario and variant, pooled over the scenario's seeds."""
     scenarios = list(scenarios)
-    for _, entry in variants:  # a bad entry is an error before any landing is flown
+    for label, entry in variants:  # a bad entry is an error before any landing is flown
+        entry, _ = split_entry(label, entry)
         load_config(scenarios[0]).with_overrides({f"solver.problems.{problem}": entry})
     rows = []
     for scenario in scenarios:
-        pooled = {label: {"iterations": [], "ms": [], "u0_error": [], "failed": 0}
-                  for label, _ in variants}
+        pooled = {label: {**{key: [] for key in _SAMPLES}, "failed": 0} for label, _ in variants}
         for seed in range(seeds):
-            runs = replay(record(scenario, algorithm, problem, seed), problem, variants)
+            runs = replay(record(scenario, algorithm, problem, seed), problem, variants,
+                          solver_dir)
             for label, run in runs.items():
-                for key in ("iterations", "ms", "u0_error"):
+                for key in _SAMPLES:
                     pooled[label][key] += run[key]
                 pooled[label]["failed"] += run["failed"]
             progress()
@@ -156,18 +212,20 @@ def _scenario_rows(scenario: str, pooled: dict) -> list[dict]:
                      "failed": run["failed"],
                      "iterations": sample_stats(run["iterations"], STATS), "ms": ms,
                      "ratio": (ms["mean"] / base["mean"], ms["p99"] / base["p99"]),
-                     "u0_error": sample_stats(run["u0_error"], ("p99", "max"))})
+                     "u0_error": sample_stats(run["u0_error"], ("p99", "max")),
+                     "u0_diff": sample_stats(run["u0_diff"], ("p99", "max"))})
     return rows
 
 
 def format_markdown(rows: list[dict]) -> str:
     lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
     for r in rows:
-        it, ms, err = r["iterations"], r["ms"], r["u0_error"]
+        it, ms, err, diff = r["iterations"], r["ms"], r["u0_error"], r["u0_diff"]
         cells = [r["scenario"], r["variant"], str(r["solves"]), str(r["failed"]),
                  f"{it['mean']:.1f} / {it['p99']:.0f} / {it['max']:.0f}",
                  " / ".join(f"{ms[k]:.2f}" for k in STATS),
                  f"{r['ratio'][0]:.2f} / {r['ratio'][1]:.2f}",
-                 f"{err['p99']:.1e} / {err['max']:.1e}"]
+                 f"{err['p99']:.1e} / {err['max']:.1e}",
+                 f"{diff['p99']:.1e} / {diff['max']:.1e}"]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)

@@ -274,9 +274,13 @@ def bench_step(config_paths: tuple[str, ...], algorithms: list[str], backends: t
               help="Landings recorded per scenario (seeds 0..K-1).")
 @click.option("--variant", "variants", multiple=True, metavar="LABEL:KEY=VALUE,...",
               help="An entry of solver.problems.<problem> (e.g. 'rho 1:rho=1.0', "
-                   "'piqp:backend=piqp'); repeatable, the first is the ratios' reference "
+                   "'piqp:backend=piqp'), or precision=double|float for a generated C "
+                   "solver of that precision; repeatable, the first is the ratios' reference "
                    "[default: the vertical levers, 'default:' first].")
-def bench_replay(config_paths, algorithm, problem, seeds, variants) -> None:
+@click.option("--solver-dir", default="runs/bench-replay/solvers", show_default=True,
+              type=click.Path(file_okay=False),
+              help="Where compiled variants are generated (DIR/<variant>/<key>/, reused).")
+def bench_replay(config_paths, algorithm, problem, seeds, variants, solver_dir) -> None:
     """One problem's closed-loop solves replayed through solver variants side by side:
     iterations, time, × the first variant and the first input's error."""
     from dmpc_codegen.bench import problem_replay
@@ -286,7 +290,7 @@ def bench_replay(config_paths, algorithm, problem, seeds, variants) -> None:
     with click.progressbar(length=len(config_paths) * seeds, label="landings",
                            file=sys.stderr) as bar:
         rows = problem_replay.replay_rows(config_paths, algorithm, problem, seeds, chosen,
-                                          lambda: bar.update(1))
+                                          lambda: bar.update(1), solver_dir)
     click.echo(problem_replay.format_markdown(rows))
 
 

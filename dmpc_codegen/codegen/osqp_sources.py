@@ -39,6 +39,14 @@ _NOT_DEFINITIONS = {
 }
 
 
+FLOAT_SETTINGS = {"check_dualgap": False}
+"""What a single-precision workspace is set up with besides the config's settings: OSQP's
+own float default (osqp_api_constants.h, OSQP_CHECK_DUALGAP 0). The Python module sets up in
+double, where the duality-gap criterion is on; written into a float workspace, it is never
+met at eps 1e-3 (problem (2), N = 12: every solve ran to max_iter with both residuals
+below tolerance)."""
+
+
 @dataclass(frozen=True)
 class OsqpSources:
     parameters: str  # 'vectors' or 'matrices'
@@ -77,7 +85,7 @@ def generate_osqp(folder: Path, P: sp.csc_matrix, q, A: sp.csc_matrix, l, u, set
     """Set up OSQP at the nominal data and write its embedded sources into ``folder``."""
     solver = osqp.OSQP()
     solver.setup(P, np.asarray(q, float), A, np.asarray(l, float), np.asarray(u, float),
-                 **{**settings, "verbose": False})
+                 **{**settings, **(FLOAT_SETTINGS if use_float else {}), "verbose": False})
     workspace_prefix = f"{prefix}osqp_"
     solver.codegen(str(folder), parameters=parameters, extension_name=None, force_rewrite=True,
                    use_float=use_float, prefix=workspace_prefix)
