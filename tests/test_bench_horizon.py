@@ -188,3 +188,18 @@ def test_outputs_are_replaced_whole_or_not_at_all(tmp_path, monkeypatch):
     assert (tmp_path / "fig5_histogram.png").read_bytes() == b"previous"
     assert "| algorithm |" in (tmp_path / "horizon.md").read_text()
     assert not [p.name for p in tmp_path.iterdir() if "partial" in p.name]
+
+
+def test_a_target_sweep_starts_where_start_says_and_the_baseline_at_the_default(tmp_path):
+    out = tmp_path / "bench"
+    args = ["bench", "horizon", "--quick", "--algorithms", "distributed", "--warm-start",
+            "shifted", "--out", str(out)]
+    result = CliRunner().invoke(main, args + ["--start", "distributed=12"])
+    assert result.exit_code == 0, result.output
+    firsts = {r["formulation"]: r["evaluations"][0]["N"]
+              for r in json.loads((out / "horizon.json").read_text())["results"]}
+    assert firsts == {"sparse+shift": 12, "condensed": 8}
+    for bad, message in (("cascade=10", "unknown target 'cascade'"),
+                         ("distributed=x", "expected KEY=N with an integer N >= 2")):
+        refused = CliRunner().invoke(main, args + ["--start", bad])
+        assert refused.exit_code == 2 and message in refused.output

@@ -71,6 +71,10 @@ class HorizonSettings:
     warmup: int = 10
     start: int = 50
     """First horizon of the exponential bracketing."""
+    starts: dict[str, int] = field(default_factory=dict)
+    """First horizon of the sparse sweeps by target key (``distributed``, ``cascade_outer``,
+    ...), overriding ``start`` (a previous run's maximum: its doubling is the next probe, so
+    large-N compiles are few); the condensed baseline always starts at ``start``."""
     max_n: int = 20_000
     baseline_max_n: int = 3_000
     tolerance: float = 0.02

@@ -48,7 +48,8 @@ def sweep(config: Config, target: Target, formulation: str, factory_for, setting
                f"{'ok ' if e.ok else 'no '} ({e.reason}; {e.wall_s:.1f} s)")
         return e.ok
 
-    result = find_max_horizon(meets, start=settings.start, floor=floor,
+    start = settings.start if baseline else settings.starts.get(target.key, settings.start)
+    result = find_max_horizon(meets, start=start, floor=floor,
                               cap=settings.baseline_max_n if baseline else settings.max_n,
                               tolerance=settings.tolerance,
                               budget_s=settings.baseline_budget_s if baseline else settings.budget_s)

@@ -112,6 +112,22 @@ def bench_speed(config_paths: tuple[str, ...], algorithm: str | None, backend: s
     click.echo(speed.format_markdown(speed.speed_rows(runs)))
 
 
+def _target_starts(ctx: click.Context, param: click.Parameter, value: str) -> dict[str, int]:
+    """'distributed=5800,cascade_outer=4800' ──► {target key: first horizon}."""
+    from dmpc_codegen.bench.horizon_sweep import PAPER_MAX_N
+
+    starts: dict[str, int] = {}
+    for item in filter(None, (part.strip() for part in value.split(","))):
+        key, _, number = item.partition("=")
+        if key.strip() not in PAPER_MAX_N:
+            raise click.BadParameter(f"unknown target {key.strip()!r} in {item!r}; choose from "
+                                     f"{', '.join(PAPER_MAX_N)}")
+        if not number.strip().isdigit() or int(number) < 2:
+            raise click.BadParameter(f"expected KEY=N with an integer N >= 2, got {item!r}")
+        starts[key.strip()] = int(number)
+    return starts
+
+
 @bench.command("horizon")
 @click.option("--config", "config_path", default="configs/scenarios/nominal.yaml",
               show_default=True, help="Scenario YAML of the timed landings.")
@@ -139,15 +155,20 @@ def bench_speed(config_paths: tuple[str, ...], algorithm: str | None, backend: s
               help="Sparse warm start: OSQP's plain one (the previous iterate as is), "
               "shifted along the horizon (what the agents run: solver.shift_warm_start), "
               "or both side by side.")
+@click.option("--start", "starts", default="", callback=_target_starts, metavar="KEY=N,...",
+              help="First horizon of a target's sparse sweep (keys centralized, distributed, "
+                   "cascade_inner, cascade_outer), e.g. a previous run's maximum: the next "
+                   "probe doubles it [default: 50 for every target].")
 @click.option("--solver-dir", default=None, help="Where --backend compiled generates solvers "
               "[default: OUT/generated].")
 @click.option("--out", "out_dir", default="runs/bench-horizon", show_default=True,
               type=click.Path(file_okay=False))
 @click.option("--quick", is_flag=True, help="Tiny horizons, few iterations (smoke test).")
 def bench_horizon(config_path, algorithms, backend, rate, iterations, warmup, baseline, max_n,
-                  baseline_max_n, baseline_budget_s, tolerance, warm_start, solver_dir, out_dir,
-                  quick):
+                  baseline_max_n, baseline_budget_s, tolerance, warm_start, starts, solver_dir,
+                  out_dir, quick):
     """Largest N meeting the paper's 20 Hz criterion, per algorithm, vs the condensed form."""
+    import dataclasses
     import shlex
     import sys
     from pathlib import Path
@@ -163,11 +184,11 @@ def bench_horizon(config_path, algorithms, backend, rate, iterations, warmup, ba
         raise click.BadParameter(f"unknown {unknown}; choose from {', '.join(ALGORITHMS)}",
                                  param_hint="--algorithms")
     if quick:
-        settings = quick_settings(rate)
+        settings = dataclasses.replace(quick_settings(rate), starts=starts)
     else:
         settings = HorizonSettings(rate=rate, iterations=iterations, warmup=warmup, max_n=max_n,
                                    baseline_max_n=baseline_max_n, tolerance=tolerance,
-                                   baseline_budget_s=baseline_budget_s)
+                                   baseline_budget_s=baseline_budget_s, starts=starts)
     solver_dir = solver_dir or str(Path(out_dir) / "generated")
     with click.progressbar(length=1, label="bench horizon (sweeps)", file=sys.stderr,
                            show_pos=True) as bar:
