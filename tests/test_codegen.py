@@ -313,6 +313,19 @@ def test_float_build_solves_within_one_percent_of_the_double_build(tmp_path, nam
         assert np.abs(single.z - double.z).max() <= 1e-2 * (1 + np.abs(double.z).max())
 
 
+def test_bandwidth_reads_the_workspace_sizes_of_every_generated_solver(generated):
+    from dmpc_codegen.bench.bandwidth import bytes_per_iteration, workspace_sizes
+
+    out, _, _ = generated
+    for name in PROBLEM_NAMES:
+        qp = build_problem(name, CONFIG, N)
+        sizes = workspace_sizes(out / f"{name}_N{N}")
+        assert (sizes.n, sizes.m, sizes.nnz_a, sizes.nnz_p) == (qp.n, qp.m, qp.A.nnz, qp.P.nnz)
+        # L holds at least the KKT matrix's strictly lower part: A's and P's off-diagonals.
+        assert sizes.nnz_l >= qp.A.nnz + qp.P.nnz - np.count_nonzero(qp.P.diagonal())
+        assert bytes_per_iteration(sizes, 8) > bytes_per_iteration(sizes, 4) > 2 * 8 * sizes.nnz_l
+
+
 def test_cli_generate(generated):
     out, _, _ = generated
     from dmpc_codegen.cli import main

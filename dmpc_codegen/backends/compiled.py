@@ -138,6 +138,13 @@ class CompiledSolver:
         self._solved_once = True
         return result
 
+    def cold_start(self) -> None:
+        """Start the next solve from x = 0, y = 0, as the first one (ρ stays as adapted)."""
+        with self._workspace.lock:
+            self._solved_once = False
+            if self._workspace.owner is self:
+                self._workspace.owner = None  # the next solve restores ρ and cold-starts
+
     def shift_warm_start(self, steps: int) -> None:
         """Warm-start the next solve from the last iterate moved ``steps`` stages ahead
         (what InterpretedSolver.shift_warm_start does; see backends/warm_start.py)."""

@@ -257,6 +257,31 @@ def bench_codegen(config_path: str, problems: str, horizons: list[int], solves: 
     click.echo(codegen_bench.format_markdown(rows))
 
 
+@bench.command("bandwidth")
+@config_option
+@click.option("--problems", default="vertical,distributed_uav", show_default=True,
+              help="Comma-separated problem names.")
+@click.option("--horizons", default="100,2000", show_default=True, callback=int_list,
+              help="Comma-separated horizons N.")
+@click.option("--solves", type=click.IntRange(min=1), default=20, show_default=True,
+              help="Cold-started solves per problem, N and precision (interleaved).")
+@click.option("--solver-dir", default="runs/bench-bandwidth/solvers", show_default=True,
+              type=click.Path(file_okay=False),
+              help="Where the double and float solvers are generated (DIR/<precision>/).")
+def bench_bandwidth(config_path: str, problems: str, horizons: list[int], solves: int,
+                    solver_dir: str) -> None:
+    """Time per ADMM iteration of generated double and float solvers, side by side, against
+    the memory-bandwidth bound (bytes an iteration touches / numpy copy bandwidth)."""
+    from dmpc_codegen.bench import bandwidth
+
+    from .generate import _problem_names
+
+    rows = bandwidth.bandwidth_rows(load_config(config_path), _problem_names((problems,)),
+                                    horizons, solver_dir, solves,
+                                    lambda line: click.echo(line, err=True))
+    click.echo(bandwidth.format_markdown(rows))
+
+
 @bench.command("step")
 @click.option("--config", "config_paths", multiple=True, metavar="FILE",
               default=("configs/scenarios/nominal.yaml", "configs/scenarios/sea_state_3.yaml"),

@@ -1,0 +1,158 @@
+"""The memory-bandwidth limit of an ADMM iteration, against generated solvers' measured time.
+
+``dmpc-codegen bench bandwidth`` generates each (problem, N) in double and float (``--float``)
+and measures, side by side, the time per ADMM iteration of cold-started solves of θ draws
+near the nominal one (solve time / iterations; the θ ↦ data map and the call are in it).
+The limit it is compared with: the bytes one iteration touches, counted from the generated
+workspace's array sizes (:func:`bytes_per_iteration`), over the memory bandwidth a plain
+numpy copy reaches on this machine (:func:`copy_bandwidth`), once for arrays far beyond the
+caches (DRAM) and once for arrays that fit in L2. An iteration cannot be faster than its
+bytes at the bandwidth of wherever they live; at N ≳ 4000 the workspace outgrows L2.
+"""
+
+from __future__ import annotations
+
+import re
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..config import Config
+from ..problems import build_problem
+from .qp_scaling import perturbed_thetas
+
+INDEX_BYTES = 4  # OSQPInt: int (no DLONG in generated solvers)
+DRAM_BYTES = 256 << 20
+L2_BYTES = 1 << 20
+PRECISIONS = ("double", "float")
+COLUMNS = ("problem", "N", "precision", "n", "m", "nnz(L)", "kB / iteration",
+           "bound DRAM / L2 (µs / it.)", "measured (µs / it.)", "× DRAM bound",
+           "× double time", "iterations (median)")
+
+
+@dataclass(frozen=True)
+class WorkspaceSizes:
+    """Sizes of one generated OSQP workspace: variables, constraints, stored nonzeros."""
+
+    n: int
+    m: int
+    nnz_l: int
+    nnz_a: int
+    nnz_p: int
+
+
+def workspace_sizes(folder: Path) -> WorkspaceSizes:
+    """Read n, m and nnz of L, A, P off ``<prefix>osqp_workspace.c``'s static arrays."""
+    (source,) = Path(folder).glob("*osqp_workspace.c")
+    sizes = {name: int(size) for name, size in
+             re.findall(r"^\w+\s+\w+?osqp_(\w+)\[(\d+)\]", source.read_text(), flags=re.M)}
+    return WorkspaceSizes(n=sizes["sol_x"], m=sizes["sol_y"], nnz_l=sizes["linsys_L_x"],
+                          nnz_a=sizes["data_A_csc_x"], nnz_p=sizes["data_P_csc_x"])
+
+
+def bytes_per_iteration(s: WorkspaceSizes, real: int, check_termination: int = 5) -> float:
+    """Bytes an ADMM iteration of OSQP's direct (QDLDL) solver reads and writes, each array
+    counted once per pass over it (no reuse from cache): the bound of a cold cache.
+
+    Per iteration: the KKT solve (permute in, L and Lᵀ solves over nnz(L) values + indices,
+    D⁻¹, permute out), the right-hand side and the x, z, y updates (7 n-vector and 20
+    m-vector passes); every ``check_termination`` iterations the residuals (A x, Aᵀ y, P x
+    twice, ~10 vector passes).
+    """
+    entry = real + INDEX_BYTES
+    kkt_dim = s.n + s.m
+    kkt = 2 * s.nnz_l * entry + kkt_dim * (2 * (2 * real + INDEX_BYTES) + 5 * real)
+    vectors = (7 * s.n + 20 * s.m) * real
+    check = (2 * s.nnz_a + 2 * s.nnz_p) * entry + 10 * kkt_dim * real
+    return float(kkt + vectors + check / max(1, check_termination))
+
+
+def copy_bandwidth(nbytes: int, repeats: int = 7) -> float:
+    """Bytes per second a numpy copy moves (read + write), best of ``repeats``."""
+    src = np.ones(nbytes // 8)
+    dst = np.empty_like(src)
+    np.copyto(dst, src)
+    loops = max(1, (64 << 20) // nbytes)
+    best = float("inf")
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for _ in range(loops):
+            np.copyto(dst, src)
+        best = min(best, (time.perf_counter() - start) / loops)
+    return 2 * src.nbytes / best
+
+
+def generated(config: Config, pairs: list[tuple[str, int]], root: Path,
+              report: Callable[[str], None]) -> dict[tuple[str, int, str], Path]:
+    """(problem, N, precision) ──► the folder of its generated solver under ROOT/<precision>/."""
+    from ..codegen.pipeline import generate_solvers  # CMake and CasADi codegen: only here
+
+    folders = {}
+    for precision in PRECISIONS:
+        out = Path(root) / precision
+        generate_solvers(config, pairs, out, use_float=precision == "float", jobs=1,
+                         c_test=False, report=report)
+        for name, horizon in pairs:
+            folders[(name, horizon, precision)] = out / f"{name}_N{horizon}"
+    return folders
+
+
+def measure(config: Config, name: str, horizon: int, folders: dict, solves: int) -> dict:
+    """precision ──► (µs per iteration, median iterations): cold solves, interleaved."""
+    from ..backends.compiled import CompiledSolver
+
+    qp = build_problem(name, config, horizon)
+    settings = config.solver.for_problem(name)
+    solvers = {p: CompiledSolver(qp, settings, folder=folders[(name, horizon, p)])
+               for p in PRECISIONS}
+    seconds = {p: 0.0 for p in PRECISIONS}
+    iterations: dict[str, list[int]] = {p: [] for p in PRECISIONS}
+    for theta in perturbed_thetas(qp, solves, seed=1):
+        for precision, solver in solvers.items():
+            solver.cold_start()
+            result = solver.solve(theta)
+            seconds[precision] += result.solve_time_s
+            iterations[precision].append(result.iterations)
+    return {p: (1e6 * seconds[p] / max(1, sum(iterations[p])),
+                float(np.median(iterations[p]))) for p in PRECISIONS}
+
+
+def bandwidth_rows(config: Config, names: Iterable[str], horizons: Iterable[int], root: Path,
+                   solves: int, report: Callable[[str], None] = lambda line: None) -> dict:
+    """The bandwidths and one row per (problem, N, precision)."""
+    pairs = [(name, int(h)) for h in horizons for name in names]
+    folders = generated(config, pairs, root, report)
+    dram, l2 = copy_bandwidth(DRAM_BYTES), copy_bandwidth(L2_BYTES)
+    rows = []
+    for name, horizon in pairs:
+        measured = measure(config, name, horizon, folders, solves)
+        check = config.solver.for_problem(name).check_termination
+        for precision in PRECISIONS:
+            sizes = workspace_sizes(folders[(name, horizon, precision)])
+            touched = bytes_per_iteration(sizes, 4 if precision == "float" else 8, check)
+            us, its = measured[precision]
+            rows.append({"problem": name, "N": horizon, "precision": precision,
+                         "sizes": sizes, "bytes": touched, "bound_dram_us": 1e6 * touched / dram,
+                         "bound_l2_us": 1e6 * touched / l2, "measured_us": us,
+                         "vs_double": us / measured["double"][0], "iterations": its})
+        report(f"  {name} N={horizon} measured")
+    return {"dram_gb_s": dram / 1e9, "l2_gb_s": l2 / 1e9, "rows": rows}
+
+
+def format_markdown(data: dict) -> str:
+    lines = [f"copy bandwidth (numpy, read + write): DRAM {data['dram_gb_s']:.1f} GB/s "
+             f"({DRAM_BYTES >> 20} MB arrays), L2 {data['l2_gb_s']:.1f} GB/s "
+             f"({L2_BYTES >> 20} MB arrays)", "",
+             "| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
+    for r in data["rows"]:
+        s = r["sizes"]
+        cells = [r["problem"], str(r["N"]), r["precision"], str(s.n), str(s.m), str(s.nnz_l),
+                 f"{r['bytes'] / 1e3:.0f}",
+                 f"{r['bound_dram_us']:.1f} / {r['bound_l2_us']:.1f}",
+                 f"{r['measured_us']:.1f}", f"{r['measured_us'] / r['bound_dram_us']:.1f}",
+                 f"{r['vs_double']:.2f}", f"{r['iterations']:.0f}"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
