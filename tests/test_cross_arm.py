@@ -30,7 +30,7 @@ ELF_MACHINE = {"aarch64-linux-gnu": 183, "arm-linux-gnueabihf": 40}  # EM_AARCH6
 # solver tolerance (eps 1e-3) of the QP's solution, and with rounding that differs between
 # targets (GCC contracts a*b+c into FMA on aarch64, not on x86-64 without -march) single
 # precision reaches the stopping test at other iterates (measured: 2.6e-3 on aarch64, N = 10).
-# The same bound test_codegen.py's float test uses against the interpreted double solver.
+# The same bound test_codegen.py's float test uses against the host double build.
 FLOAT_TOLERANCE = 1e-2
 
 
