@@ -134,21 +134,25 @@ def test_c_test_programs_build_with_wall_werror_and_run(generated):
         assert f"{name} N={N}: flag 0 status 1" in run.stdout
 
 
+def assert_prefixed_and_static(folder: Path) -> None:
+    """Every global symbol of the folder's library carries its prefix; nothing allocates."""
+    prefix = json.loads((folder / "manifest.json").read_text())["symbol_prefix"]
+    library = folder / BUILD_DIR / f"lib{prefix}solver.a"
+    defined = subprocess.run(["nm", "-g", "--defined-only", str(library)], check=True,
+                             capture_output=True, text=True).stdout
+    globals_ = [line.split()[-1] for line in defined.splitlines() if len(line.split()) == 3]
+    assert globals_ and all(s.startswith(prefix) for s in globals_), \
+        [s for s in globals_ if not s.startswith(prefix)]
+    undefined = subprocess.run(["nm", "-u", str(library)], check=True, capture_output=True,
+                               text=True).stdout.split()
+    assert not {"malloc", "calloc", "realloc", "free"} & set(undefined)
+
+
 @pytest.mark.skipif(shutil.which("nm") is None, reason="needs nm")
 def test_every_symbol_is_prefixed_and_nothing_allocates(generated):
     out, _, _ = generated
     for name in PROBLEM_NAMES:
-        folder = out / f"{name}_N{N}"
-        prefix = json.loads((folder / "manifest.json").read_text())["symbol_prefix"]
-        library = folder / BUILD_DIR / f"lib{prefix}solver.a"
-        defined = subprocess.run(["nm", "-g", "--defined-only", str(library)], check=True,
-                                 capture_output=True, text=True).stdout
-        globals_ = [line.split()[-1] for line in defined.splitlines() if len(line.split()) == 3]
-        assert globals_ and all(s.startswith(prefix) for s in globals_), \
-            [s for s in globals_ if not s.startswith(prefix)]
-        undefined = subprocess.run(["nm", "-u", str(library)], check=True, capture_output=True,
-                                   text=True).stdout.split()
-        assert not {"malloc", "calloc", "realloc", "free"} & set(undefined)
+        assert_prefixed_and_static(out / f"{name}_N{N}")
 
 
 def test_regeneration_is_skipped_and_byte_identical(generated):
@@ -311,6 +315,11 @@ def test_float_build_solves_within_one_percent_of_the_double_build(tmp_path, nam
         double, single = (solvers[p].solve(theta) for p in ("double", "float"))
         assert double.status == single.status == SolveStatus.SOLVED
         assert np.abs(single.z - double.z).max() <= 1e-2 * (1 + np.abs(double.z).max())
+    if shutil.which("nm") is not None:
+        assert_prefixed_and_static(tmp_path / "float" / f"{name}_N{N}")
+    generate_solvers(config, [(name, N)], tmp_path / "again", use_float=True, c_test=False)
+    again, first = (source_hashes(tmp_path / d / f"{name}_N{N}") for d in ("again", "float"))
+    assert {k: v[0] for k, v in again.items()} == {k: v[0] for k, v in first.items()}
 
 
 def test_bandwidth_reads_the_workspace_sizes_of_every_generated_solver(generated):
