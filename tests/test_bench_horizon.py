@@ -105,6 +105,11 @@ def test_quick_mode_end_to_end(tmp_path):
     for r in data["results"]:
         assert r["evaluations"] and r["paper_n"] > 0
         assert r["max_n"] is None or r["max_n"] >= 2
+        if r["key"] == "distributed" and r["formulation"] != "condensed":
+            for e in r["evaluations"]:
+                its = e["qp_iterations"]
+                assert set(its) == {"distributed_uav", "distributed_usv", "vertical"}
+                assert all(1 <= s["mean"] <= s["max"] for s in its.values())
     assert set(data["fig5"]) == {"sparse", "condensed"}
     table = (out / "horizon.md").read_text()
     assert "| centralized | condensed |" in table and "× condensed" in table

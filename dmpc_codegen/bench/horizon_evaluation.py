@@ -31,11 +31,12 @@ from collections.abc import Callable
 import numpy as np
 
 from ..config import Config
-from ..record.stats import timing_stats
+from ..record.stats import sample_stats, timing_stats
 from ..sim.simulator import simulate
 from .pacing import Pacer
 
 OUTER_UAV_PROBLEMS = ("distributed_uav", "vertical")
+ITERATION_STATS = ("mean", "median", "p99", "max")
 
 
 @dataclass(frozen=True)
@@ -140,15 +141,18 @@ class _RecordingFactory:
     def __init__(self, factory):
         self.factory = factory
         self.times: dict[str, list[float]] = {}
+        self.iterations: dict[str, list[int]] = {}
 
     def __call__(self, name: str, horizon: int):
         solver = self.factory(name, horizon)
         times = self.times.setdefault(name, [])
+        iterations = self.iterations.setdefault(name, [])
         solve = solver.solve
 
         def timed(theta):
             result = solve(theta)
             times.append(result.solve_time_s)
+            iterations.append(result.iterations)
             return result
 
         solver.solve = timed
@@ -215,6 +219,9 @@ class Evaluation:
     start_altitude_m: float = 0.0
     uav_samples_ms: list[float] = field(default_factory=list)
     outer_samples_ms: list[float] = field(default_factory=list)
+    qp_iterations: dict = field(default_factory=dict)
+    """Solver iterations per problem over the run's solves (mean / median / p99 / max): what
+    the memory-bandwidth bound of ``bench bandwidth`` is multiplied by."""
 
     def to_json(self) -> dict:
         return dict(vars(self))
@@ -241,7 +248,9 @@ def evaluate(config: Config, target: Target, horizon: int, factory_for: Callable
                             timing_stats(uav), timing_stats(usv),
                             qp_failures=run.summary["qp_failures"],
                             start_altitude_m=float(cfg.initial.uav.position[2]),
-                            uav_samples_ms=[round(float(v), 4) for v in uav])
+                            uav_samples_ms=[round(float(v), 4) for v in uav],
+                            qp_iterations={name: sample_stats(its, ITERATION_STATS)
+                                           for name, its in sorted(recorder.iterations.items())})
     ok = _criterion(uav, cfg.sample_time * 1e3)
     reason = "per-step" if target.quantity != "outer" else "inner per-step"
     if target.algorithm == "cascade" and not _add_outer(evaluation, run, cfg, target, settings):
