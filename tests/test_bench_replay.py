@@ -72,3 +72,4 @@ def test_replay_runs_generated_double_and_float_solvers_beside_python(tiny, tmp_
     assert runs["float"]["failed"] == 0
     (manifest,) = (tmp_path / "float").glob("*/vertical_N12/manifest.json")
     assert json.loads(manifest.read_text())["precision"] == "float"
+

@@ -156,3 +156,67 @@ def format_markdown(data: dict) -> str:
                  f"{r['vs_double']:.2f}", f"{r['iterations']:.0f}"]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+BOUND_COLUMNS = ("target", "max N", "UAV problems (mean iterations)", "MB / iteration",
+                 "bound at DRAM bandwidth (ms)", "measured mean (ms)", "× bound")
+
+
+def horizon_bounds(data: dict, solver_dir: str | Path, bandwidth: float,
+                   config: Config) -> list[dict]:
+    """The bandwidth bound of each sparse target's time at its max N (``bench horizon``'s
+    horizon.json and the folders it generated): per UAV problem, bytes per iteration × its
+    mean iterations in that run, summed; compared with the criterion's mean (the per-step
+    time; the outer compute time for the cascade's outer target)."""
+    from ..agents import required_solvers
+    from ..roles import Role
+
+    rows = []
+    for result in data["results"]:
+        at_max = result.get("at_max")
+        if result["formulation"] == "condensed" or not at_max:
+            continue
+        outer = result["quantity"] == "outer"
+        cascade = result["algorithm"] == "cascade"
+        uav = {name for name, _ in required_solvers(result["algorithm"], config,
+                                                    roles=(Role.UAV,))}
+        chosen = [p for p in sorted(at_max["qp_iterations"]) if p in uav
+                  and (not cascade or p.startswith("inner_") != outer)]
+        touched, seconds, parts = 0.0, 0.0, []
+        for problem in chosen:
+            folder = Path(solver_dir) / f"{problem}_N{_horizon_of(problem, result, at_max)}"
+            manifest = folder / "manifest.json"
+            if not manifest.is_file():
+                continue
+            real = 4 if '"precision": "float"' in manifest.read_text() else 8
+            per_iteration = bytes_per_iteration(workspace_sizes(folder), real)
+            mean_its = at_max["qp_iterations"][problem]["mean"]
+            touched += per_iteration
+            seconds += per_iteration * mean_its / bandwidth
+            parts.append(f"{problem} ({mean_its:.0f})")
+        measured = (at_max["outer_ms"] if outer else at_max["uav_ms"])["mean"]
+        if parts:
+            rows.append({"target": f"{result['label']} {result['formulation']}",
+                         "N": at_max["N"], "problems": ", ".join(parts), "bytes": touched,
+                         "bound_ms": 1e3 * seconds, "measured_ms": measured})
+    return rows
+
+
+def _horizon_of(problem: str, result: dict, at_max: dict) -> int:
+    """The N a problem ran at in one evaluation of a sweep (see horizon_sweep.configure)."""
+    n = at_max["N"]
+    if result["quantity"] == "inner" and not problem.startswith("inner_"):
+        return max(result["fixed"]["outer_horizon"], n)
+    if result["quantity"] == "outer" and problem.startswith("inner_"):
+        return min(result["fixed"]["inner_horizon"], n)
+    return n
+
+
+def format_bounds(rows: list[dict]) -> str:
+    lines = ["| " + " | ".join(BOUND_COLUMNS) + " |", "|" + "---|" * len(BOUND_COLUMNS)]
+    for r in rows:
+        cells = [r["target"], str(r["N"]), r["problems"], f"{r['bytes'] / 1e6:.1f}",
+                 f"{r['bound_ms']:.1f}", f"{r['measured_ms']:.1f}",
+                 f"{r['measured_ms'] / r['bound_ms']:.1f}"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)

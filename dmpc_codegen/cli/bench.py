@@ -268,18 +268,29 @@ def bench_codegen(config_path: str, problems: str, horizons: list[int], solves: 
 @click.option("--solver-dir", default="runs/bench-bandwidth/solvers", show_default=True,
               type=click.Path(file_okay=False),
               help="Where the double and float solvers are generated (DIR/<precision>/).")
+@click.option("--horizon-run", type=click.Path(file_okay=False, exists=True), default=None,
+              help="Also bound a `bench horizon --backend compiled` run's targets at their max "
+                   "N: its DIR/horizon.json (iterations) and DIR/generated/ (the solvers).")
 def bench_bandwidth(config_path: str, problems: str, horizons: list[int], solves: int,
-                    solver_dir: str) -> None:
+                    solver_dir: str, horizon_run: str | None) -> None:
     """Time per ADMM iteration of generated double and float solvers, side by side, against
     the memory-bandwidth bound (bytes an iteration touches / numpy copy bandwidth)."""
+    import json
+    from pathlib import Path
+
     from dmpc_codegen.bench import bandwidth
 
     from .generate import _problem_names
 
-    rows = bandwidth.bandwidth_rows(load_config(config_path), _problem_names((problems,)),
-                                    horizons, solver_dir, solves,
-                                    lambda line: click.echo(line, err=True))
+    config = load_config(config_path)
+    rows = bandwidth.bandwidth_rows(config, _problem_names((problems,)), horizons, solver_dir,
+                                    solves, lambda line: click.echo(line, err=True))
     click.echo(bandwidth.format_markdown(rows))
+    if horizon_run:
+        run = json.loads((Path(horizon_run) / "horizon.json").read_text())
+        bounds = bandwidth.horizon_bounds(run, Path(horizon_run) / "generated",
+                                          rows["dram_gb_s"] * 1e9, config)
+        click.echo("\n" + bandwidth.format_bounds(bounds))
 
 
 @bench.command("step")
