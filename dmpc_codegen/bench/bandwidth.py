@@ -54,19 +54,21 @@ def workspace_sizes(folder: Path) -> WorkspaceSizes:
 
 
 def bytes_per_iteration(s: WorkspaceSizes, real: int, check_termination: int = 5) -> float:
-    """Bytes an ADMM iteration of OSQP's direct (QDLDL) solver reads and writes, each array
-    counted once per pass over it (no reuse from cache): the bound of a cold cache.
+    """Bytes an ADMM iteration of OSQP 1.x's direct (QDLDL) solver reads and writes, each
+    array counted once per pass over it (no reuse from cache): the bound of a cold cache.
 
-    Per iteration: the KKT solve (permute in, L and Lᵀ solves over nnz(L) values + indices,
-    D⁻¹, permute out), the right-hand side and the x, z, y updates (7 n-vector and 20
-    m-vector passes); every ``check_termination`` iterations the residuals (A x, Aᵀ y, P x
-    twice, ~10 vector passes).
+    Passes, from osqp_api.c/auxil.c/qdldl_interface.c (ρ a vector, as here): the KKT solve
+    (permute in and out, L and Lᵀ solves over nnz(L) values + row indices and the column
+    pointers, D⁻¹, the x̃/z̃ copies), the right-hand side and the x, z, y updates (9 n-vector
+    and 27 m-vector passes); every ``check_termination`` iterations the residuals (A x, Aᵀ y,
+    P x twice, ~10 vector passes). ρ updates (a refactorization) are left out.
     """
     entry = real + INDEX_BYTES
-    kkt_dim = s.n + s.m
-    kkt = 2 * s.nnz_l * entry + kkt_dim * (2 * (2 * real + INDEX_BYTES) + 5 * real)
-    vectors = (7 * s.n + 20 * s.m) * real
-    check = (2 * s.nnz_a + 2 * s.nnz_p) * entry + 10 * kkt_dim * real
+    k = s.n + s.m
+    kkt = (2 * (2 * real + INDEX_BYTES) * k + 2 * (s.nnz_l * entry + k * (INDEX_BYTES + 2 * real))
+           + 3 * real * k + 2 * real * s.n + 4 * real * s.m)
+    vectors = (9 * s.n + 27 * s.m) * real
+    check = (2 * s.nnz_a + 2 * s.nnz_p) * entry + 10 * k * real
     return float(kkt + vectors + check / max(1, check_termination))
 
 
