@@ -25,6 +25,6 @@ def test_bench_bandwidth_bounds_a_compiled_horizon_run_by_its_uav_problems(tmp_p
     assert [r[2] for r in rows[1:3]] == ["double", "float"]
     (bound,) = [r for r in rows if r[0] == "| distributed sparse+shift"]
     at_max = json.loads((run / "horizon.json").read_text())["results"][0]["at_max"]
-    assert bound[1] == str(at_max["N"]) and bound[5] == f"{at_max['uav_ms']['mean']:.1f}"
+    assert bound[1] == str(at_max["N"]) and bound[4] == f"{at_max['uav_ms']['mean']:.1f}"
     assert "distributed_uav (" in bound[2] and "vertical (" in bound[2]
     assert "distributed_usv" not in bound[2]  # the USV's solver is not on the UAV's step

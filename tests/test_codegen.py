@@ -323,7 +323,8 @@ def test_float_build_solves_within_one_percent_of_the_double_build(tmp_path, nam
 
 
 def test_bandwidth_reads_the_workspace_sizes_of_every_generated_solver(generated):
-    from dmpc_codegen.bench.bandwidth import bytes_per_iteration, workspace_sizes
+    from dmpc_codegen.bench.bandwidth import (bytes_per_iteration, working_set_bytes,
+                                              workspace_sizes)
 
     out, _, _ = generated
     for name in PROBLEM_NAMES:
@@ -333,6 +334,9 @@ def test_bandwidth_reads_the_workspace_sizes_of_every_generated_solver(generated
         # L holds at least the KKT matrix's strictly lower part: A's and P's off-diagonals.
         assert sizes.nnz_l >= qp.A.nnz + qp.P.nnz - np.count_nonzero(qp.P.diagonal())
         assert bytes_per_iteration(sizes, 8) > bytes_per_iteration(sizes, 4) > 2 * 8 * sizes.nnz_l
+        # The working set holds every array once: L's values and rows, the 8 m-vectors ...
+        assert bytes_per_iteration(sizes, 8) > working_set_bytes(sizes, 8) > \
+            12 * sizes.nnz_l + 8 * 8 * sizes.m
 
 
 def test_cli_generate(generated):

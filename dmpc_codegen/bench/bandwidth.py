@@ -3,11 +3,15 @@
 ``dmpc-codegen bench bandwidth`` generates each (problem, N) in double and float (``--float``)
 and measures, side by side, the time per ADMM iteration of cold-started solves of θ draws
 near the nominal one (solve time / iterations; the θ ↦ data map and the call are in it).
-The limit it is compared with: the bytes one iteration touches, counted from the generated
-workspace's array sizes (:func:`bytes_per_iteration`), over the memory bandwidth a plain
-numpy copy reaches on this machine (:func:`copy_bandwidth`), once for arrays far beyond the
-caches (DRAM) and once for arrays that fit in L2. An iteration cannot be faster than its
-bytes at the bandwidth of wherever they live; at N ≳ 4000 the workspace outgrows L2.
+
+The limit it is compared with: the bytes an iteration must move, over the bandwidth of the
+memory they live in. :func:`working_set_bytes` counts every array an iteration touches once
+(read, and written back where it is an output) — the least traffic, if each array crossed
+the memory bus once per iteration; :func:`bytes_per_iteration` counts every pass over them
+(each pass from memory, no reuse). The bandwidth is a numpy copy's (:func:`copy_bandwidth`)
+at three sizes: in L2, in the last-level cache, far beyond it (DRAM); the bound uses the
+smallest level the working set fits in (sizes from ``CACHE_LEVELS``). An iteration cannot be
+faster than its working set at that bandwidth.
 """
 
 from __future__ import annotations
@@ -25,12 +29,13 @@ from ..problems import build_problem
 from .qp_scaling import perturbed_thetas
 
 INDEX_BYTES = 4  # OSQPInt: int (no DLONG in generated solvers)
-DRAM_BYTES = 256 << 20
-L2_BYTES = 1 << 20
+CACHE_LEVELS = (("L2", 1 << 20), ("L3", 32 << 20), ("DRAM", None))
+"""(name, capacity in bytes) of this machine's memory levels (lscpu: AMD EPYC, 1 MiB L2 per
+core, 32 MiB L3); the copy benchmark of a level moves half its capacity (DRAM: 256 MiB)."""
 PRECISIONS = ("double", "float")
-COLUMNS = ("problem", "N", "precision", "n", "m", "nnz(L)", "kB / iteration",
-           "bound DRAM / L2 (µs / it.)", "measured (µs / it.)", "× DRAM bound",
-           "× double time", "iterations (median)")
+COLUMNS = ("problem", "N", "precision", "n", "m", "nnz(L)",
+           "kB / iteration (working set / every pass)", "level", "bound (µs / it.)",
+           "measured (µs / it.)", "× bound", "× double time", "iterations (median)")
 
 
 @dataclass(frozen=True)
@@ -72,9 +77,20 @@ def bytes_per_iteration(s: WorkspaceSizes, real: int, check_termination: int = 5
     return float(kkt + vectors + check / max(1, check_termination))
 
 
+def working_set_bytes(s: WorkspaceSizes, real: int) -> float:
+    """Bytes of the arrays an iteration touches, each once: L (values, rows, column
+    pointers), D⁻¹, the permutation and the KKT solve's 3 work vectors; x, x_prev, q, Δx;
+    z, z_prev, y, Δy, ρ, ρ⁻¹, l, u; plus the write-back of the 3 + 2 + 3 outputs."""
+    k = s.n + s.m
+    read = (s.nnz_l * (real + INDEX_BYTES) + (k + 1) * INDEX_BYTES + k * (real + INDEX_BYTES)
+            + 3 * k * real + 4 * s.n * real + 8 * s.m * real)
+    written = (3 * k + 2 * s.n + 3 * s.m) * real
+    return float(read + written)
+
+
 def copy_bandwidth(nbytes: int, repeats: int = 7) -> float:
-    """Bytes per second a numpy copy moves (read + write), best of ``repeats``."""
-    src = np.ones(nbytes // 8)
+    """Bytes per second a numpy copy of ``nbytes`` (read + write) moves, best of ``repeats``."""
+    src = np.ones(max(1, nbytes // 16))
     dst = np.empty_like(src)
     np.copyto(dst, src)
     loops = max(1, (64 << 20) // nbytes)
@@ -85,6 +101,17 @@ def copy_bandwidth(nbytes: int, repeats: int = 7) -> float:
             np.copyto(dst, src)
         best = min(best, (time.perf_counter() - start) / loops)
     return 2 * src.nbytes / best
+
+
+def level_bandwidths() -> dict[str, float]:
+    """Copy bandwidth (bytes/s) per memory level of ``CACHE_LEVELS``."""
+    return {name: copy_bandwidth(size // 2 if size else 256 << 20)
+            for name, size in CACHE_LEVELS}
+
+
+def bound_level(nbytes: float) -> str:
+    """The smallest memory level ``nbytes`` fit in."""
+    return next(name for name, size in CACHE_LEVELS if size is None or nbytes <= size)
 
 
 def generated(config: Config, pairs: list[tuple[str, int]], root: Path,
@@ -124,52 +151,63 @@ def measure(config: Config, name: str, horizon: int, folders: dict, solves: int)
 
 def bandwidth_rows(config: Config, names: Iterable[str], horizons: Iterable[int], root: Path,
                    solves: int, report: Callable[[str], None] = lambda line: None) -> dict:
-    """The bandwidths and one row per (problem, N, precision)."""
+    """The bandwidths (before and after the solves: the machine is shared) and one row per
+    (problem, N, precision)."""
     pairs = [(name, int(h)) for h in horizons for name in names]
     folders = generated(config, pairs, root, report)
-    dram, l2 = copy_bandwidth(DRAM_BYTES), copy_bandwidth(L2_BYTES)
+    before = level_bandwidths()
+    measured = {}
+    for name, horizon in pairs:
+        measured[(name, horizon)] = measure(config, name, horizon, folders, solves)
+        report(f"  {name} N={horizon} measured")
+    after = level_bandwidths()
+    bandwidths = {level: max(before[level], after[level]) for level in before}
     rows = []
     for name, horizon in pairs:
-        measured = measure(config, name, horizon, folders, solves)
         check = config.solver.for_problem(name).check_termination
+        times = measured[(name, horizon)]
         for precision in PRECISIONS:
             sizes = workspace_sizes(folders[(name, horizon, precision)])
-            touched = bytes_per_iteration(sizes, 4 if precision == "float" else 8, check)
-            us, its = measured[precision]
+            real = 4 if precision == "float" else 8
+            working = working_set_bytes(sizes, real)
+            level = bound_level(working)
+            us, its = times[precision]
             rows.append({"problem": name, "N": horizon, "precision": precision,
-                         "sizes": sizes, "bytes": touched, "bound_dram_us": 1e6 * touched / dram,
-                         "bound_l2_us": 1e6 * touched / l2, "measured_us": us,
-                         "vs_double": us / measured["double"][0], "iterations": its})
-        report(f"  {name} N={horizon} measured")
-    return {"dram_gb_s": dram / 1e9, "l2_gb_s": l2 / 1e9, "rows": rows}
+                         "sizes": sizes, "working_set": working,
+                         "streamed": bytes_per_iteration(sizes, real, check), "level": level,
+                         "bound_us": 1e6 * working / bandwidths[level], "measured_us": us,
+                         "vs_double": us / times["double"][0], "iterations": its})
+    return {"bandwidths": bandwidths, "spread": {k: (before[k], after[k]) for k in before},
+            "rows": rows}
 
 
 def format_markdown(data: dict) -> str:
-    lines = [f"copy bandwidth (numpy, read + write): DRAM {data['dram_gb_s']:.1f} GB/s "
-             f"({DRAM_BYTES >> 20} MB arrays), L2 {data['l2_gb_s']:.1f} GB/s "
-             f"({L2_BYTES >> 20} MB arrays)", "",
+    levels = ", ".join(f"{name} {data['bandwidths'][name] / 1e9:.1f} GB/s (before / after "
+                       f"{a / 1e9:.1f} / {b / 1e9:.1f})" for name, (a, b) in data["spread"].items())
+    lines = [f"copy bandwidth (numpy, read + write, best of before and after): {levels}", "",
              "| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
     for r in data["rows"]:
         s = r["sizes"]
         cells = [r["problem"], str(r["N"]), r["precision"], str(s.n), str(s.m), str(s.nnz_l),
-                 f"{r['bytes'] / 1e3:.0f}",
-                 f"{r['bound_dram_us']:.1f} / {r['bound_l2_us']:.1f}",
-                 f"{r['measured_us']:.1f}", f"{r['measured_us'] / r['bound_dram_us']:.1f}",
-                 f"{r['vs_double']:.2f}", f"{r['iterations']:.0f}"]
+                 f"{r['working_set'] / 1e3:.0f} / {r['streamed'] / 1e3:.0f}", r["level"],
+                 f"{r['bound_us']:.1f}", f"{r['measured_us']:.1f}",
+                 f"{r['measured_us'] / r['bound_us']:.1f}", f"{r['vs_double']:.2f}",
+                 f"{r['iterations']:.0f}"]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
-BOUND_COLUMNS = ("target", "max N", "UAV problems (mean iterations)", "MB / iteration",
-                 "bound at DRAM bandwidth (ms)", "measured mean (ms)", "× bound")
+BOUND_COLUMNS = ("target", "max N", "UAV problems (mean iterations; working set MB, level)",
+                 "bound (ms)", "measured mean (ms)", "× bound")
 
 
-def horizon_bounds(data: dict, solver_dir: str | Path, bandwidth: float,
+def horizon_bounds(data: dict, solver_dir: str | Path, bandwidths: dict[str, float],
                    config: Config) -> list[dict]:
     """The bandwidth bound of each sparse target's time at its max N (``bench horizon``'s
-    horizon.json and the folders it generated): per UAV problem, bytes per iteration × its
-    mean iterations in that run, summed; compared with the criterion's mean (the per-step
-    time; the outer compute time for the cascade's outer target)."""
+    horizon.json and the folders it generated): per UAV problem, its working set × its mean
+    iterations in that run at the bandwidth of the level it fits in, summed; compared with
+    the criterion's mean (the per-step time; the outer compute time for the cascade's outer
+    target)."""
     from ..agents import required_solvers
     from ..roles import Role
 
@@ -184,22 +222,22 @@ def horizon_bounds(data: dict, solver_dir: str | Path, bandwidth: float,
                                                     roles=(Role.UAV,))}
         chosen = [p for p in sorted(at_max["qp_iterations"]) if p in uav
                   and (not cascade or p.startswith("inner_") != outer)]
-        touched, seconds, parts = 0.0, 0.0, []
+        seconds, parts = 0.0, []
         for problem in chosen:
             folder = Path(solver_dir) / f"{problem}_N{_horizon_of(problem, result, at_max)}"
             manifest = folder / "manifest.json"
             if not manifest.is_file():
                 continue
             real = 4 if '"precision": "float"' in manifest.read_text() else 8
-            per_iteration = bytes_per_iteration(workspace_sizes(folder), real)
+            working = working_set_bytes(workspace_sizes(folder), real)
+            level = bound_level(working)
             mean_its = at_max["qp_iterations"][problem]["mean"]
-            touched += per_iteration
-            seconds += per_iteration * mean_its / bandwidth
-            parts.append(f"{problem} ({mean_its:.0f})")
+            seconds += working * mean_its / bandwidths[level]
+            parts.append(f"{problem} ({mean_its:.0f}; {working / 1e6:.1f}, {level})")
         measured = (at_max["outer_ms"] if outer else at_max["uav_ms"])["mean"]
         if parts:
             rows.append({"target": f"{result['label']} {result['formulation']}",
-                         "N": at_max["N"], "problems": ", ".join(parts), "bytes": touched,
+                         "N": at_max["N"], "problems": ", ".join(parts),
                          "bound_ms": 1e3 * seconds, "measured_ms": measured})
     return rows
 
@@ -217,7 +255,7 @@ def _horizon_of(problem: str, result: dict, at_max: dict) -> int:
 def format_bounds(rows: list[dict]) -> str:
     lines = ["| " + " | ".join(BOUND_COLUMNS) + " |", "|" + "---|" * len(BOUND_COLUMNS)]
     for r in rows:
-        cells = [r["target"], str(r["N"]), r["problems"], f"{r['bytes'] / 1e6:.1f}",
+        cells = [r["target"], str(r["N"]), r["problems"],
                  f"{r['bound_ms']:.1f}", f"{r['measured_ms']:.1f}",
                  f"{r['measured_ms'] / r['bound_ms']:.1f}"]
         lines.append("| " + " | ".join(cells) + " |")

@@ -289,7 +289,7 @@ def bench_bandwidth(config_path: str, problems: str, horizons: list[int], solves
     if horizon_run:
         run = json.loads((Path(horizon_run) / "horizon.json").read_text())
         bounds = bandwidth.horizon_bounds(run, Path(horizon_run) / "generated",
-                                          rows["dram_gb_s"] * 1e9, config)
+                                          rows["bandwidths"], config)
         click.echo("\n" + bandwidth.format_bounds(bounds))
 
 
