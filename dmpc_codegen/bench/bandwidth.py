@@ -2,7 +2,8 @@
 
 ``dmpc-codegen bench bandwidth`` generates each (problem, N) in double and float (``--float``)
 and measures, side by side, the time per ADMM iteration of cold-started solves of θ draws
-near the nominal one (solve time / iterations; the θ ↦ data map and the call are in it).
+near the nominal one (the solving thread's CPU time / iterations; the θ ↦ data map and the
+call are in it).
 
 The limit it is compared with: the bytes an iteration must move, over the bandwidth of the
 memory they live in. :func:`working_set_bytes` counts every array an iteration touches once
@@ -35,7 +36,7 @@ core, 32 MiB L3); the copy benchmark of a level moves half its capacity (DRAM: 2
 PRECISIONS = ("double", "float")
 COLUMNS = ("problem", "N", "precision", "n", "m", "nnz(L)",
            "kB / iteration (working set / every pass)", "level", "bound (µs / it.)",
-           "measured (µs / it.)", "× bound", "× double time", "iterations (median)")
+           "measured CPU (µs / it.)", "× bound", "× double time", "iterations (median)")
 
 
 @dataclass(frozen=True)
@@ -130,7 +131,7 @@ def generated(config: Config, pairs: list[tuple[str, int]], root: Path,
 
 
 def measure(config: Config, name: str, horizon: int, folders: dict, solves: int) -> dict:
-    """precision ──► (µs per iteration, median iterations): cold solves, interleaved."""
+    """precision ──► (CPU µs per iteration, median iterations): cold solves, interleaved."""
     from ..backends.compiled import CompiledSolver
 
     qp = build_problem(name, config, horizon)
@@ -142,8 +143,11 @@ def measure(config: Config, name: str, horizon: int, folders: dict, solves: int)
     for theta in perturbed_thetas(qp, solves, seed=1):
         for precision, solver in solvers.items():
             solver.cold_start()
+            # CPU time of this thread: on a shared machine the wall time counts the time
+            # others' processes held the core, which no bandwidth bound can explain.
+            began = time.thread_time()
             result = solver.solve(theta)
-            seconds[precision] += result.solve_time_s
+            seconds[precision] += time.thread_time() - began
             iterations[precision].append(result.iterations)
     return {p: (1e6 * seconds[p] / max(1, sum(iterations[p])),
                 float(np.median(iterations[p]))) for p in PRECISIONS}
