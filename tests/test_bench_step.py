@@ -20,6 +20,7 @@ def _tiny_scenario(tmp_path):
 def test_step_row_pools_every_step_but_the_first_of_each_landing():
     rng = np.random.default_rng(0)
     landings = [{"uav": list(rng.uniform(0, 5, n)), "usv": list(rng.uniform(0, 1, n)),
+                 "uav_cpu": list(rng.uniform(0, 4, n)), "usv_cpu": list(rng.uniform(0, 1, n)),
                  "outer": [], "landed": True} for n in (30, 41)]
     row = step_times.step_row(("x/nominal.yaml", "distributed", "python"), landings)
     pooled = np.concatenate([landings[0]["uav"][1:], landings[1]["uav"][1:]])
@@ -28,6 +29,24 @@ def test_step_row_pools_every_step_but_the_first_of_each_landing():
     assert row["uav"]["p99"] == pytest.approx(np.percentile(pooled, 99))
     assert row["uav"]["max"] == pytest.approx(pooled.max())
     assert row["uav_step0"] == pytest.approx(np.median([l["uav"][0] for l in landings]))
+    cpu = np.concatenate([landings[0]["uav_cpu"][1:], landings[1]["uav_cpu"][1:]])
+    assert row["uav_cpu"]["p99"] == pytest.approx(np.percentile(cpu, 99))
+
+
+@pytest.mark.parametrize("algorithm", ["centralized", "distributed", "cascade"])
+def test_a_steps_solve_cpu_time_is_its_sides_solves_and_within_its_wall_time(tmp_path,
+                                                                             algorithm):
+    from dmpc_codegen.config import load_config
+
+    config = load_config(_tiny_scenario(tmp_path))
+    run = step_times.timed_landing(config, algorithm, "python", None)
+    assert len(run["uav_cpu"]) == len(run["uav"]) > 20
+    for side in ("uav", "usv"):
+        cpu, wall = np.array(run[f"{side}_cpu"]), np.array(run[side])
+        assert np.all(cpu <= wall + 0.05), side  # the solves run inside the side's step
+    assert min(run["uav_cpu"]) > 0  # every UAV step solves (the cascade: its inner QPs)
+    usv = np.array(run["usv_cpu"])
+    assert np.all(usv == 0) if algorithm == "centralized" else np.all(usv > 0)
 
 
 def test_bench_step_prints_one_row_per_algorithm_and_backend(tmp_path):

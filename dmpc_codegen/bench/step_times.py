@@ -16,22 +16,27 @@ QPs' fingerprints and the solver settings) and reused by later invocations.
 
 from __future__ import annotations
 
+import threading
+import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
 import numpy as np
 
 from ..agents import required_solvers
+from ..backends import solver_factory
 from ..campaign.solvers import HASH_CHARS, set_key
 from ..config import Config, load_config
 from ..record.stats import sample_stats
 from ..sim.simulator import simulate, single_threaded_blas
+from ..roles import ROLES
 from .pacing import Pacer
 
 STATS = ("median", "p99", "max")
 SIDES = ("uav", "usv")
 COLUMNS = ("scenario", "algorithm", "backend", "landings", "landed", "steps", "UAV median / p99 / max (ms)",
-           "USV median / p99 / max (ms)", "UAV step 0 (ms, median)",
+           "USV median / p99 / max (ms)", "UAV solves CPU median / p99 / max (ms)",
+           "USV solves CPU median / p99 / max (ms)", "UAV step 0 (ms, median)",
            "UAV outer median / p99 / max (ms)")
 
 
@@ -47,21 +52,67 @@ def solver_folder(config: Config, algorithms: Iterable[str], root: str | Path,
     return folder
 
 
+class SolveClock:
+    """A solver factory whose solvers add their solving thread's CPU time to their side's
+    account: what a step's solves cost without the turns a shared machine gives others.
+    The cascade's outer problems (their own thread, reported apart) are not counted."""
+
+    def __init__(self, factory, config: Config, algorithm: str):
+        self.factory = factory
+        cascade = algorithm == "cascade"
+        self.side = {name: role.value for role in ROLES
+                     for name, _ in required_solvers(algorithm, config, roles=(role,))
+                     if not cascade or name.startswith("inner_")}
+        self.lock = threading.Lock()
+        self.cpu = dict.fromkeys(SIDES, 0.0)
+
+    def __call__(self, name: str, horizon: int):
+        solver = self.factory(name, horizon)
+        side = self.side.get(name)
+        if side is None:
+            return solver
+        solve = solver.solve
+
+        def timed(theta):
+            began = time.thread_time()
+            try:
+                return solve(theta)
+            finally:
+                with self.lock:
+                    self.cpu[side] += time.thread_time() - began
+
+        solver.solve = timed
+        return solver
+
+    def take(self) -> dict[str, float]:
+        """Each side's CPU milliseconds since the last take."""
+        with self.lock:
+            taken = {side: 1e3 * seconds for side, seconds in self.cpu.items()}
+            self.cpu = dict.fromkeys(SIDES, 0.0)
+        return taken
+
+
 def timed_landing(config: Config, algorithm: str, backend: str, solver_dir) -> dict:
-    """One landing's per-step times (ms) of both sides, and the cascade's outer times."""
+    """One landing's per-step times (ms) of both sides (wall, and the solves' CPU time), and
+    the cascade's outer times."""
     pacer = Pacer(config.sample_time) if algorithm == "cascade" else None
+    clock = SolveClock(solver_factory(backend, config, solver_dir), config, algorithm)
+    cpu: list[dict[str, float]] = []
 
     def pace(row: dict) -> bool:
+        cpu.append(clock.take())
         if pacer is not None:
             pacer((row["uav_ms"] + row["usv_ms"]) / 1e3)
         return False
 
     with single_threaded_blas():
-        run = simulate(config, algorithm, backend, solver_dir, stop=pace)
+        run = simulate(config, algorithm, solvers=clock, stop=pace)
+    cpu.append(clock.take())  # the last step's (``stop`` does not see the touchdown's row)
     rows = run.rows[:-1]
     times = {side: [r[f"{side}_ms"] for r in rows] for side in SIDES}
+    solve_cpu = {f"{side}_cpu": [c[side] for c in cpu] for side in SIDES}
     outer = [1e3 * s for s in run.counters["uav"].get("outer_compute_s", [])]
-    return {**times, "outer": outer, "landed": bool(run.summary.landed)}
+    return {**times, **solve_cpu, "outer": outer, "landed": bool(run.summary.landed)}
 
 
 def step_runs(scenarios: Iterable[str], algorithms: Iterable[str], backends: Iterable[str],
@@ -87,12 +138,13 @@ def step_runs(scenarios: Iterable[str], algorithms: Iterable[str], backends: Ite
 def step_row(key: tuple, landings: list[dict]) -> dict:
     """Pooled statistics of one (scenario, algorithm, backend), step 0 left out."""
     scenario, algorithm, backend = key
-    pooled = {side: [t for run in landings for t in run[side][1:]] for side in SIDES}
+    pooled = {side: [t for run in landings for t in run[side][1:]]
+              for side in (*SIDES, *(f"{side}_cpu" for side in SIDES))}
     outer = [t for run in landings for t in run["outer"][1:]]
     return {"scenario": Path(scenario).stem, "algorithm": algorithm, "backend": backend,
             "landings": len(landings), "steps": len(pooled["uav"]),
             "landed": sum(run["landed"] for run in landings),
-            **{side: sample_stats(pooled[side], STATS) for side in SIDES},
+            **{side: sample_stats(values, STATS) for side, values in pooled.items()},
             "uav_step0": float(np.median([run["uav"][0] for run in landings])),
             "outer": sample_stats(outer, STATS) if outer else None}
 
@@ -111,7 +163,8 @@ def format_markdown(rows: list[dict]) -> str:
     lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
     for r in rows:
         cells = [r["scenario"], r["algorithm"], r["backend"], str(r["landings"]),
-                 str(r["landed"]), str(r["steps"]), _triple(r["uav"]), _triple(r["usv"]), f"{r['uav_step0']:.2f}",
+                 str(r["landed"]), str(r["steps"]), _triple(r["uav"]), _triple(r["usv"]),
+                 _triple(r["uav_cpu"]), _triple(r["usv_cpu"]), f"{r['uav_step0']:.2f}",
                  _triple(r["outer"])]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
