@@ -208,3 +208,22 @@ def test_a_target_sweep_starts_where_start_says_and_the_baseline_at_the_default(
                          ("distributed=x", "expected KEY=N with an integer N >= 2")):
         refused = CliRunner().invoke(main, args + ["--start", bad])
         assert refused.exit_code == 2 and message in refused.output
+
+
+def test_the_cpu_clock_times_the_uav_solves_which_take_less_than_the_uav_step():
+    import dataclasses
+
+    from dmpc_codegen.backends import solver_factory
+    from dmpc_codegen.bench.horizon import Target, evaluate, quick_settings
+    from dmpc_codegen.config import load_config
+
+    config = load_config("configs/scenarios/nominal.yaml")
+    target = Target("distributed", "horizon")
+    runs = {clock: evaluate(config, target, 12, lambda cfg: solver_factory("python", cfg),
+                            dataclasses.replace(quick_settings(), iterations=40, clock=clock))
+            for clock in ("wall", "cpu")}
+    wall, cpu = (np.array(runs[c].uav_samples_ms) for c in ("wall", "cpu"))
+    assert wall.size == cpu.size == 40 and np.all(cpu > 0)
+    # The solves are part of the step: summed over 40 steps their CPU time is the smaller.
+    assert cpu.sum() < wall.sum()
+    assert runs["cpu"].usv_ms["mean"] > 0  # the USV's solve (distributed_usv) is counted

@@ -34,6 +34,7 @@ from ..config import Config
 from ..record.stats import sample_stats, timing_stats
 from ..sim.simulator import simulate
 from .pacing import Pacer
+from .solve_clock import SolveClock
 
 OUTER_UAV_PROBLEMS = ("distributed_uav", "vertical")
 ITERATION_STATS = ("mean", "median", "p99", "max")
@@ -85,6 +86,11 @@ class HorizonSettings:
     baseline_budget_s: float | None = 900.0
     """Per-target time budget of the condensed sweep (its solves grow ~N²–N³)."""
     fig5_horizon: int = 193
+    clock: str = "wall"
+    """'wall': the paper's criterion on wall times; 'cpu': on the CPU time of the UAV's QP
+    solves per step (per outer cycle for the cascade's outer target), the solving threads'
+    (:mod:`.solve_clock`) — what a dedicated machine would show of them on a shared one; the
+    agent's work outside the solves is not in it."""
 
     @property
     def sample_time(self) -> float:
@@ -136,10 +142,12 @@ def configure(config: Config, target: Target, horizon: int, settings: HorizonSet
 
 
 class _RecordingFactory:
-    """Wraps a solver factory; keeps each problem's solve times (for early decisions)."""
+    """Wraps a solver factory; keeps each problem's solve times (for early decisions): wall
+    (the backend's solve_time_s) or, with ``cpu``, the solving thread's CPU time."""
 
-    def __init__(self, factory):
+    def __init__(self, factory, cpu: bool = False):
         self.factory = factory
+        self.cpu = cpu
         self.times: dict[str, list[float]] = {}
         self.iterations: dict[str, list[int]] = {}
 
@@ -150,8 +158,9 @@ class _RecordingFactory:
         solve = solver.solve
 
         def timed(theta):
+            began = time.thread_time()
             result = solve(theta)
-            times.append(result.solve_time_s)
+            times.append(time.thread_time() - began if self.cpu else result.solve_time_s)
             iterations.append(result.iterations)
             return result
 
@@ -163,8 +172,10 @@ class _Monitor:
     """The ``stop`` hook of one run: real-time pacing, the step limit, early decisions."""
 
     def __init__(self, target: Target, config: Config, settings: HorizonSettings,
-                 recorder: _RecordingFactory):
+                 recorder: _RecordingFactory, clock: SolveClock | None = None):
         self.target, self.settings, self.recorder = target, settings, recorder
+        self.clock = clock
+        self.usv_ms: list[float] = []
         self.Ts = config.sample_time
         self.c = config.outer_period
         self.limit = steps_needed(target, config, settings)
@@ -173,7 +184,7 @@ class _Monitor:
         self.uav_ms: list[float] = []
 
     def __call__(self, row: dict) -> bool:
-        self.uav_ms.append(row["uav_ms"])
+        self.take(row)
         if self.pace:
             self.pace((row["uav_ms"] + row["usv_ms"]) / 1e3)
         if row["step"] + 1 >= self.limit:
@@ -181,12 +192,23 @@ class _Monitor:
         self.decided = self._decided()
         return self.decided is not None
 
+    def take(self, row: dict | None) -> None:
+        """One step's UAV and USV times: the row's wall times, or the solves' CPU times
+        (``row`` None: the last step, whose row ``stop`` does not see)."""
+        if self.clock is not None:
+            cpu = self.clock.take()
+            self.uav_ms.append(cpu["uav"])
+            self.usv_ms.append(cpu["usv"])
+        elif row is not None:
+            self.uav_ms.append(row["uav_ms"])
+            self.usv_ms.append(row["usv_ms"])
+
     def _decided(self) -> str | None:
         """A reason when the criterion is already certain to fail."""
         n, w = self.settings.iterations, self.settings.warmup
         checks = [("per-step", np.array(self.uav_ms[w:w + n]) / 1e3, self.Ts)]
         if self.target.quantity == "outer":
-            checks.append(("outer", self._outer_cycle_times(), self.c * self.Ts))
+            checks.append(("outer", self.outer_cycle_times(), self.c * self.Ts))
         for name, samples, budget in checks:
             if samples.sum() > n * budget:
                 return f"{name} mean certain to exceed {budget * 1e3:.0f} ms"
@@ -194,7 +216,7 @@ class _Monitor:
                 return f"{name} median certain to exceed {budget * 1e3:.0f} ms"
         return None
 
-    def _outer_cycle_times(self) -> np.ndarray:
+    def outer_cycle_times(self) -> np.ndarray:
         """Lower bounds of the outer compute times: the two UAV outer solves per cycle."""
         h, v = (self.recorder.times.get(name, []) for name in OUTER_UAV_PROBLEMS)
         cycles = min(len(h), len(v))
@@ -235,15 +257,18 @@ def evaluate(config: Config, target: Target, horizon: int, factory_for: Callable
              settings: HorizonSettings, fixed: dict | None = None) -> Evaluation:
     """Run one landing at ``horizon`` and apply the criterion (see the module docstring)."""
     cfg = configure(config, target, horizon, settings, fixed)
-    recorder = _RecordingFactory(factory_for(cfg))
-    monitor = _Monitor(target, cfg, settings, recorder)
+    cpu = settings.clock == "cpu"
+    clock = SolveClock(factory_for(cfg), cfg, target.algorithm) if cpu else None
+    recorder = _RecordingFactory(clock or factory_for(cfg), cpu)
+    monitor = _Monitor(target, cfg, settings, recorder, clock)
     began = time.perf_counter()
     run = simulate(cfg, target.algorithm, solvers=recorder, stop=monitor)
+    monitor.take(None)
     wall = time.perf_counter() - began
     n, w = settings.iterations, settings.warmup
     rows = run.rows[:-1]
-    uav = np.array([r["uav_ms"] for r in rows[w:w + n]])
-    usv = np.array([r["usv_ms"] for r in rows[w:w + n]])
+    uav = np.array(monitor.uav_ms[w:w + n])
+    usv = np.array(monitor.usv_ms[w:w + n])
     evaluation = Evaluation(int(horizon), False, "", int(uav.size), len(rows), wall,
                             timing_stats(uav), timing_stats(usv),
                             qp_failures=run.summary["qp_failures"],
@@ -253,16 +278,19 @@ def evaluate(config: Config, target: Target, horizon: int, factory_for: Callable
                                            for name, its in sorted(recorder.iterations.items())})
     ok = _criterion(uav, cfg.sample_time * 1e3)
     reason = "per-step" if target.quantity != "outer" else "inner per-step"
-    if target.algorithm == "cascade" and not _add_outer(evaluation, run, cfg, target, settings):
+    if target.algorithm == "cascade" and not _add_outer(evaluation, run, cfg, target, settings,
+                                                        monitor if cpu else None):
         ok, reason = False, "outer" if ok else reason
     return _verdict(evaluation, bool(ok), reason, monitor.decided, n)
 
 
 def _add_outer(evaluation: Evaluation, run, cfg: Config, target: Target,
-               settings: HorizonSettings) -> bool:
-    """The cascade's outer compute times; False when the outer target misses c·T_s."""
+               settings: HorizonSettings, cpu: _Monitor | None = None) -> bool:
+    """The cascade's outer compute times (with ``cpu``: the UAV's two outer solves' CPU time
+    per cycle); False when the outer target misses c·T_s."""
     n, wo = settings.iterations, _outer_warmup(cfg.outer_period, settings)
-    outer = np.array(run.counters["uav"]["outer_compute_s"][wo:wo + n]) * 1e3
+    outer = (np.array(run.counters["uav"]["outer_compute_s"][wo:wo + n]) if cpu is None
+             else cpu.outer_cycle_times()) * 1e3
     usv_outer = np.array(run.counters["usv"]["outer_compute_s"][wo:wo + n]) * 1e3
     evaluation.outer_ms = timing_stats(outer)
     evaluation.usv_outer_ms = timing_stats(usv_outer)

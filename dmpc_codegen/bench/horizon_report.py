@@ -88,7 +88,9 @@ def _table_header(data: dict, command: str | None) -> list[str]:
     header = [f"# Horizon scaling at {data['rate_hz']:g} Hz", "",
               f"Criterion: mean and median of {data['settings']['iterations']} consecutive UAV "
               f"iterations < {data['deadline_ms']:.0f} ms (cascade outer: compute < "
-              f"{data['outer_budget_ms']:.0f} ms = c·T_s, and per-step < T_s).", ""]
+              f"{data['outer_budget_ms']:.0f} ms = c·T_s, and per-step < T_s)"
+              + (", timed as the UAV's QP solves' CPU time (--clock cpu)."
+                 if data["settings"].get("clock") == "cpu" else "."), ""]
     return header + ([f"Command: `{command}`", ""] if command else [])
 
 

@@ -16,8 +16,6 @@ QPs' fingerprints and the solver settings) and reused by later invocations.
 
 from __future__ import annotations
 
-import threading
-import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
@@ -29,11 +27,10 @@ from ..campaign.solvers import HASH_CHARS, set_key
 from ..config import Config, load_config
 from ..record.stats import sample_stats
 from ..sim.simulator import simulate, single_threaded_blas
-from ..roles import ROLES
 from .pacing import Pacer
+from .solve_clock import SIDES, SolveClock
 
 STATS = ("median", "p99", "max")
-SIDES = ("uav", "usv")
 COLUMNS = ("scenario", "algorithm", "backend", "landings", "landed", "steps", "UAV median / p99 / max (ms)",
            "USV median / p99 / max (ms)", "UAV solves CPU median / p99 / max (ms)",
            "USV solves CPU median / p99 / max (ms)", "UAV step 0 (ms, median)",
@@ -50,46 +47,6 @@ def solver_folder(config: Config, algorithms: Iterable[str], root: str | Path,
     folder = Path(root) / set_key(config, pairs)[:HASH_CHARS]
     generate_solvers(config, pairs, folder, jobs=2, c_test=False, report=report)
     return folder
-
-
-class SolveClock:
-    """A solver factory whose solvers add their solving thread's CPU time to their side's
-    account: what a step's solves cost without the turns a shared machine gives others.
-    The cascade's outer problems (their own thread, reported apart) are not counted."""
-
-    def __init__(self, factory, config: Config, algorithm: str):
-        self.factory = factory
-        cascade = algorithm == "cascade"
-        self.side = {name: role.value for role in ROLES
-                     for name, _ in required_solvers(algorithm, config, roles=(role,))
-                     if not cascade or name.startswith("inner_")}
-        self.lock = threading.Lock()
-        self.cpu = dict.fromkeys(SIDES, 0.0)
-
-    def __call__(self, name: str, horizon: int):
-        solver = self.factory(name, horizon)
-        side = self.side.get(name)
-        if side is None:
-            return solver
-        solve = solver.solve
-
-        def timed(theta):
-            began = time.thread_time()
-            try:
-                return solve(theta)
-            finally:
-                with self.lock:
-                    self.cpu[side] += time.thread_time() - began
-
-        solver.solve = timed
-        return solver
-
-    def take(self) -> dict[str, float]:
-        """Each side's CPU milliseconds since the last take."""
-        with self.lock:
-            taken = {side: 1e3 * seconds for side, seconds in self.cpu.items()}
-            self.cpu = dict.fromkeys(SIDES, 0.0)
-        return taken
 
 
 def timed_landing(config: Config, algorithm: str, backend: str, solver_dir) -> dict:

@@ -155,6 +155,10 @@ def _target_starts(ctx: click.Context, param: click.Parameter, value: str) -> di
               help="Sparse warm start: OSQP's plain one (the previous iterate as is), "
               "shifted along the horizon (what the agents run: solver.shift_warm_start), "
               "or both side by side.")
+@click.option("--clock", type=click.Choice(["wall", "cpu"]), default="wall", show_default=True,
+              help="Time the criterion by wall clock (the paper), or by the CPU time of the "
+                   "UAV's QP solves (the solving threads': a shared machine's other "
+                   "processes left out; the agent's work outside the solves too).")
 @click.option("--start", "starts", default="", callback=_target_starts, metavar="KEY=N,...",
               help="First horizon of a target's sparse sweep (keys centralized, distributed, "
                    "cascade_inner, cascade_outer), e.g. a previous run's maximum: the next "
@@ -165,8 +169,8 @@ def _target_starts(ctx: click.Context, param: click.Parameter, value: str) -> di
               type=click.Path(file_okay=False))
 @click.option("--quick", is_flag=True, help="Tiny horizons, few iterations (smoke test).")
 def bench_horizon(config_path, algorithms, backend, rate, iterations, warmup, baseline, max_n,
-                  baseline_max_n, baseline_budget_s, tolerance, warm_start, starts, solver_dir,
-                  out_dir, quick):
+                  baseline_max_n, baseline_budget_s, tolerance, warm_start, clock, starts,
+                  solver_dir, out_dir, quick):
     """Largest N meeting the paper's 20 Hz criterion, per algorithm, vs the condensed form."""
     import dataclasses
     import shlex
@@ -184,11 +188,12 @@ def bench_horizon(config_path, algorithms, backend, rate, iterations, warmup, ba
         raise click.BadParameter(f"unknown {unknown}; choose from {', '.join(ALGORITHMS)}",
                                  param_hint="--algorithms")
     if quick:
-        settings = dataclasses.replace(quick_settings(rate), starts=starts)
+        settings = dataclasses.replace(quick_settings(rate), starts=starts, clock=clock)
     else:
         settings = HorizonSettings(rate=rate, iterations=iterations, warmup=warmup, max_n=max_n,
                                    baseline_max_n=baseline_max_n, tolerance=tolerance,
-                                   baseline_budget_s=baseline_budget_s, starts=starts)
+                                   baseline_budget_s=baseline_budget_s, starts=starts,
+                                   clock=clock)
     solver_dir = solver_dir or str(Path(out_dir) / "generated")
     with click.progressbar(length=1, label="bench horizon (sweeps)", file=sys.stderr,
                            show_pos=True) as bar:
