@@ -233,6 +233,24 @@ def test_solvers_sharing_a_workspace_keep_their_own_warm_start(generated):
             assert np.abs(a.z - b.z).max() <= tol * (1 + np.abs(a.z).max())
 
 
+def test_a_cold_start_solves_like_the_first_solve(generated):
+    out, _, _ = generated
+    qp = build_problem("distributed_uav", CONFIG, N)
+    thetas = theta_sequence(qp, 4, seed=5)
+    solver = CompiledSolver(qp, CONFIG.solver, generated_dir=out)
+    first = solver.solve(thetas[-1])
+    for theta in thetas[:-1]:
+        solver.solve(theta)
+    repeat = solver.solve(thetas[-1])  # warm-started at its own solution: at once
+    solver.cold_start()
+    cold = solver.solve(thetas[-1])
+    # From x = 0, y = 0 again: the first solve's iterations (ρ as adapted since: its z to
+    # tolerance), not a warm-started one's.
+    assert cold.iterations > repeat.iterations
+    assert abs(cold.iterations - first.iterations) <= 10
+    assert np.abs(cold.z - first.z).max() <= 1e-2 * (1 + np.abs(first.z).max())
+
+
 @pytest.mark.parametrize("name", ["distributed_uav", "vertical"])
 def test_shifted_warm_start_matches_interpreted(generated, name):
     out, _, _ = generated
