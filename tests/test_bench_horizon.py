@@ -105,6 +105,11 @@ def test_quick_mode_end_to_end(tmp_path):
     for r in data["results"]:
         assert r["evaluations"] and r["paper_n"] > 0
         assert r["max_n"] is None or r["max_n"] >= 2
+        if r["key"] == "distributed" and r["formulation"] != "condensed":
+            for e in r["evaluations"]:
+                its = e["qp_iterations"]
+                assert set(its) == {"distributed_uav", "distributed_usv", "vertical"}
+                assert all(1 <= s["mean"] <= s["max"] for s in its.values())
     assert set(data["fig5"]) == {"sparse", "condensed"}
     table = (out / "horizon.md").read_text()
     assert "| centralized | condensed |" in table and "× condensed" in table
@@ -188,3 +193,37 @@ def test_outputs_are_replaced_whole_or_not_at_all(tmp_path, monkeypatch):
     assert (tmp_path / "fig5_histogram.png").read_bytes() == b"previous"
     assert "| algorithm |" in (tmp_path / "horizon.md").read_text()
     assert not [p.name for p in tmp_path.iterdir() if "partial" in p.name]
+
+
+def test_a_target_sweep_starts_where_start_says_and_the_baseline_at_the_default(tmp_path):
+    out = tmp_path / "bench"
+    args = ["bench", "horizon", "--quick", "--algorithms", "distributed", "--warm-start",
+            "shifted", "--out", str(out)]
+    result = CliRunner().invoke(main, args + ["--start", "distributed=12"])
+    assert result.exit_code == 0, result.output
+    firsts = {r["formulation"]: r["evaluations"][0]["N"]
+              for r in json.loads((out / "horizon.json").read_text())["results"]}
+    assert firsts == {"sparse+shift": 12, "condensed": 8}
+    for bad, message in (("cascade=10", "unknown target 'cascade'"),
+                         ("distributed=x", "expected KEY=N with an integer N >= 2")):
+        refused = CliRunner().invoke(main, args + ["--start", bad])
+        assert refused.exit_code == 2 and message in refused.output
+
+
+def test_the_cpu_clock_times_the_uav_solves_which_take_less_than_the_uav_step():
+    import dataclasses
+
+    from dmpc_codegen.backends import solver_factory
+    from dmpc_codegen.bench.horizon import Target, evaluate, quick_settings
+    from dmpc_codegen.config import load_config
+
+    config = load_config("configs/scenarios/nominal.yaml")
+    target = Target("distributed", "horizon")
+    runs = {clock: evaluate(config, target, 12, lambda cfg: solver_factory("python", cfg),
+                            dataclasses.replace(quick_settings(), iterations=40, clock=clock))
+            for clock in ("wall", "cpu")}
+    wall, cpu = (np.array(runs[c].uav_samples_ms) for c in ("wall", "cpu"))
+    assert wall.size == cpu.size == 40 and np.all(cpu > 0)
+    # The solves are part of the step: summed over 40 steps their CPU time is the smaller.
+    assert cpu.sum() < wall.sum()
+    assert runs["cpu"].usv_ms["mean"] > 0  # the USV's solve (distributed_usv) is counted

@@ -134,21 +134,25 @@ def test_c_test_programs_build_with_wall_werror_and_run(generated):
         assert f"{name} N={N}: flag 0 status 1" in run.stdout
 
 
+def assert_prefixed_and_static(folder: Path) -> None:
+    """Every global symbol of the folder's library carries its prefix; nothing allocates."""
+    prefix = json.loads((folder / "manifest.json").read_text())["symbol_prefix"]
+    library = folder / BUILD_DIR / f"lib{prefix}solver.a"
+    defined = subprocess.run(["nm", "-g", "--defined-only", str(library)], check=True,
+                             capture_output=True, text=True).stdout
+    globals_ = [line.split()[-1] for line in defined.splitlines() if len(line.split()) == 3]
+    assert globals_ and all(s.startswith(prefix) for s in globals_), \
+        [s for s in globals_ if not s.startswith(prefix)]
+    undefined = subprocess.run(["nm", "-u", str(library)], check=True, capture_output=True,
+                               text=True).stdout.split()
+    assert not {"malloc", "calloc", "realloc", "free"} & set(undefined)
+
+
 @pytest.mark.skipif(shutil.which("nm") is None, reason="needs nm")
 def test_every_symbol_is_prefixed_and_nothing_allocates(generated):
     out, _, _ = generated
     for name in PROBLEM_NAMES:
-        folder = out / f"{name}_N{N}"
-        prefix = json.loads((folder / "manifest.json").read_text())["symbol_prefix"]
-        library = folder / BUILD_DIR / f"lib{prefix}solver.a"
-        defined = subprocess.run(["nm", "-g", "--defined-only", str(library)], check=True,
-                                 capture_output=True, text=True).stdout
-        globals_ = [line.split()[-1] for line in defined.splitlines() if len(line.split()) == 3]
-        assert globals_ and all(s.startswith(prefix) for s in globals_), \
-            [s for s in globals_ if not s.startswith(prefix)]
-        undefined = subprocess.run(["nm", "-u", str(library)], check=True, capture_output=True,
-                                   text=True).stdout.split()
-        assert not {"malloc", "calloc", "realloc", "free"} & set(undefined)
+        assert_prefixed_and_static(out / f"{name}_N{N}")
 
 
 def test_regeneration_is_skipped_and_byte_identical(generated):
@@ -230,6 +234,24 @@ def test_solvers_sharing_a_workspace_keep_their_own_warm_start(generated):
             assert np.abs(a.z - b.z).max() <= tol * (1 + np.abs(a.z).max())
 
 
+def test_a_cold_start_solves_like_the_first_solve(generated):
+    out, _, _ = generated
+    qp = build_problem("distributed_uav", CONFIG, N)
+    thetas = theta_sequence(qp, 4, seed=5)
+    solver = CompiledSolver(qp, CONFIG.solver, generated_dir=out)
+    first = solver.solve(thetas[-1])
+    for theta in thetas[:-1]:
+        solver.solve(theta)
+    repeat = solver.solve(thetas[-1])  # warm-started at its own solution: at once
+    solver.cold_start()
+    cold = solver.solve(thetas[-1])
+    # From x = 0, y = 0 again: the first solve's iterations (ρ as adapted since: its z to
+    # tolerance), not a warm-started one's.
+    assert cold.iterations > repeat.iterations
+    assert abs(cold.iterations - first.iterations) <= 10
+    assert np.abs(cold.z - first.z).max() <= 1e-2 * (1 + np.abs(first.z).max())
+
+
 @pytest.mark.parametrize("name", ["distributed_uav", "vertical"])
 def test_shifted_warm_start_matches_interpreted(generated, name):
     out, _, _ = generated
@@ -287,9 +309,53 @@ def test_float_solver(tmp_path):
     for theta in theta_sequence(qp, 6, seed=3):
         a, b = interpreted.solve(theta), compiled.solve(theta)
         assert b.status == SolveStatus.SOLVED and b.z.dtype == np.float64
-        assert np.abs(a.z - b.z).max() <= 1e-2 * (1 + np.abs(a.z).max())
+        # At eps 1e-3 both stop well off the optimum (0.1–0.5 in z here), the float build
+        # earlier (no duality-gap criterion): their objectives agree to 1 %; the solutions'
+        # agreement at a tolerance that resolves them is the test below.
+        assert abs(a.objective - b.objective) <= 1e-2 * (1 + abs(a.objective))
     with pytest.raises(ManifestMismatchError, match="precision is 'float', wanted 'double'"):
         CompiledSolver(qp, CONFIG.solver, generated_dir=tmp_path, precision="double")
+
+
+@pytest.mark.parametrize("name", ["vertical", "distributed_uav"])
+def test_float_build_solves_within_one_percent_of_the_double_build(tmp_path, name):
+    """A float (OSQP_USE_FLOAT) build solves every θ of a walk, warm-started like a vehicle,
+    to within 1 % of the solution's scale of the double build: at eps 1e-5 both stop near the
+    optimum, so the gap is the precision's (measured ≤ 0.5 %). OSQP's duality-gap criterion,
+    which a float workspace cannot meet, is off in float builds (problem (2) ran to max_iter)."""
+    config = CONFIG.with_overrides({"solver.eps_abs": 1e-5, "solver.eps_rel": 1e-5})
+    qp = build_problem(name, config, N)
+    solvers = {}
+    for precision in ("double", "float"):
+        generate_solvers(config, [(name, N)], tmp_path / precision,
+                         use_float=precision == "float", c_test=False)
+        solvers[precision] = CompiledSolver(qp, config.solver, generated_dir=tmp_path / precision)
+    for theta in theta_sequence(qp, 12, seed=3):
+        double, single = (solvers[p].solve(theta) for p in ("double", "float"))
+        assert double.status == single.status == SolveStatus.SOLVED
+        assert np.abs(single.z - double.z).max() <= 1e-2 * (1 + np.abs(double.z).max())
+    if shutil.which("nm") is not None:
+        assert_prefixed_and_static(tmp_path / "float" / f"{name}_N{N}")
+    generate_solvers(config, [(name, N)], tmp_path / "again", use_float=True, c_test=False)
+    again, first = (source_hashes(tmp_path / d / f"{name}_N{N}") for d in ("again", "float"))
+    assert {k: v[0] for k, v in again.items()} == {k: v[0] for k, v in first.items()}
+
+
+def test_bandwidth_reads_the_workspace_sizes_of_every_generated_solver(generated):
+    from dmpc_codegen.bench.bandwidth import (bytes_per_iteration, working_set_bytes,
+                                              workspace_sizes)
+
+    out, _, _ = generated
+    for name in PROBLEM_NAMES:
+        qp = build_problem(name, CONFIG, N)
+        sizes = workspace_sizes(out / f"{name}_N{N}")
+        assert (sizes.n, sizes.m, sizes.nnz_a, sizes.nnz_p) == (qp.n, qp.m, qp.A.nnz, qp.P.nnz)
+        # L holds at least the KKT matrix's strictly lower part: A's and P's off-diagonals.
+        assert sizes.nnz_l >= qp.A.nnz + qp.P.nnz - np.count_nonzero(qp.P.diagonal())
+        assert bytes_per_iteration(sizes, 8) > bytes_per_iteration(sizes, 4) > 2 * 8 * sizes.nnz_l
+        # The working set holds every array once: L's values and rows, the 8 m-vectors ...
+        assert bytes_per_iteration(sizes, 8) > working_set_bytes(sizes, 8) > \
+            12 * sizes.nnz_l + 8 * 8 * sizes.m
 
 
 def test_cli_generate(generated):

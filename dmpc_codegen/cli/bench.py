@@ -112,6 +112,22 @@ def bench_speed(config_paths: tuple[str, ...], algorithm: str | None, backend: s
     click.echo(speed.format_markdown(speed.speed_rows(runs)))
 
 
+def _target_starts(ctx: click.Context, param: click.Parameter, value: str) -> dict[str, int]:
+    """'distributed=5800,cascade_outer=4800' ──► {target key: first horizon}."""
+    from dmpc_codegen.bench.horizon_sweep import PAPER_MAX_N
+
+    starts: dict[str, int] = {}
+    for item in filter(None, (part.strip() for part in value.split(","))):
+        key, _, number = item.partition("=")
+        if key.strip() not in PAPER_MAX_N:
+            raise click.BadParameter(f"unknown target {key.strip()!r} in {item!r}; choose from "
+                                     f"{', '.join(PAPER_MAX_N)}")
+        if not number.strip().isdigit() or int(number) < 2:
+            raise click.BadParameter(f"expected KEY=N with an integer N >= 2, got {item!r}")
+        starts[key.strip()] = int(number)
+    return starts
+
+
 @bench.command("horizon")
 @click.option("--config", "config_path", default="configs/scenarios/nominal.yaml",
               show_default=True, help="Scenario YAML of the timed landings.")
@@ -139,15 +155,24 @@ def bench_speed(config_paths: tuple[str, ...], algorithm: str | None, backend: s
               help="Sparse warm start: OSQP's plain one (the previous iterate as is), "
               "shifted along the horizon (what the agents run: solver.shift_warm_start), "
               "or both side by side.")
+@click.option("--clock", type=click.Choice(["wall", "cpu"]), default="wall", show_default=True,
+              help="Time the criterion by wall clock (the paper), or by the CPU time of the "
+                   "UAV's QP solves (the solving threads': a shared machine's other "
+                   "processes left out; the agent's work outside the solves too).")
+@click.option("--start", "starts", default="", callback=_target_starts, metavar="KEY=N,...",
+              help="First horizon of a target's sparse sweep (keys centralized, distributed, "
+                   "cascade_inner, cascade_outer), e.g. a previous run's maximum: the next "
+                   "probe doubles it [default: 50 for every target].")
 @click.option("--solver-dir", default=None, help="Where --backend compiled generates solvers "
               "[default: OUT/generated].")
 @click.option("--out", "out_dir", default="runs/bench-horizon", show_default=True,
               type=click.Path(file_okay=False))
 @click.option("--quick", is_flag=True, help="Tiny horizons, few iterations (smoke test).")
 def bench_horizon(config_path, algorithms, backend, rate, iterations, warmup, baseline, max_n,
-                  baseline_max_n, baseline_budget_s, tolerance, warm_start, solver_dir, out_dir,
-                  quick):
+                  baseline_max_n, baseline_budget_s, tolerance, warm_start, clock, starts,
+                  solver_dir, out_dir, quick):
     """Largest N meeting the paper's 20 Hz criterion, per algorithm, vs the condensed form."""
+    import dataclasses
     import shlex
     import sys
     from pathlib import Path
@@ -163,11 +188,12 @@ def bench_horizon(config_path, algorithms, backend, rate, iterations, warmup, ba
         raise click.BadParameter(f"unknown {unknown}; choose from {', '.join(ALGORITHMS)}",
                                  param_hint="--algorithms")
     if quick:
-        settings = quick_settings(rate)
+        settings = dataclasses.replace(quick_settings(rate), starts=starts, clock=clock)
     else:
         settings = HorizonSettings(rate=rate, iterations=iterations, warmup=warmup, max_n=max_n,
                                    baseline_max_n=baseline_max_n, tolerance=tolerance,
-                                   baseline_budget_s=baseline_budget_s)
+                                   baseline_budget_s=baseline_budget_s, starts=starts,
+                                   clock=clock)
     solver_dir = solver_dir or str(Path(out_dir) / "generated")
     with click.progressbar(length=1, label="bench horizon (sweeps)", file=sys.stderr,
                            show_pos=True) as bar:
@@ -236,6 +262,42 @@ def bench_codegen(config_path: str, problems: str, horizons: list[int], solves: 
     click.echo(codegen_bench.format_markdown(rows))
 
 
+@bench.command("bandwidth")
+@config_option
+@click.option("--problems", default="vertical,distributed_uav", show_default=True,
+              help="Comma-separated problem names.")
+@click.option("--horizons", default="100,2000", show_default=True, callback=int_list,
+              help="Comma-separated horizons N.")
+@click.option("--solves", type=click.IntRange(min=1), default=20, show_default=True,
+              help="Cold-started solves per problem, N and precision (interleaved).")
+@click.option("--solver-dir", default="runs/bench-bandwidth/solvers", show_default=True,
+              type=click.Path(file_okay=False),
+              help="Where the double and float solvers are generated (DIR/<precision>/).")
+@click.option("--horizon-run", type=click.Path(file_okay=False, exists=True), default=None,
+              help="Also bound a `bench horizon --backend compiled` run's targets at their max "
+                   "N: its DIR/horizon.json (iterations) and DIR/generated/ (the solvers).")
+def bench_bandwidth(config_path: str, problems: str, horizons: list[int], solves: int,
+                    solver_dir: str, horizon_run: str | None) -> None:
+    """Time per ADMM iteration of generated double and float solvers, side by side, against
+    the memory-bandwidth bound (bytes an iteration touches / numpy copy bandwidth)."""
+    import json
+    from pathlib import Path
+
+    from dmpc_codegen.bench import bandwidth
+
+    from .generate import _problem_names
+
+    config = load_config(config_path)
+    rows = bandwidth.bandwidth_rows(config, _problem_names((problems,)), horizons, solver_dir,
+                                    solves, lambda line: click.echo(line, err=True))
+    click.echo(bandwidth.format_markdown(rows))
+    if horizon_run:
+        run = json.loads((Path(horizon_run) / "horizon.json").read_text())
+        bounds = bandwidth.horizon_bounds(run, Path(horizon_run) / "generated",
+                                          rows["bandwidths"], config)
+        click.echo("\n" + bandwidth.format_bounds(bounds))
+
+
 @bench.command("step")
 @click.option("--config", "config_paths", multiple=True, metavar="FILE",
               default=("configs/scenarios/nominal.yaml", "configs/scenarios/sea_state_3.yaml"),
@@ -274,9 +336,13 @@ def bench_step(config_paths: tuple[str, ...], algorithms: list[str], backends: t
               help="Landings recorded per scenario (seeds 0..K-1).")
 @click.option("--variant", "variants", multiple=True, metavar="LABEL:KEY=VALUE,...",
               help="An entry of solver.problems.<problem> (e.g. 'rho 1:rho=1.0', "
-                   "'piqp:backend=piqp'); repeatable, the first is the ratios' reference "
+                   "'piqp:backend=piqp'), or precision=double|float for a generated C "
+                   "solver of that precision; repeatable, the first is the ratios' reference "
                    "[default: the vertical levers, 'default:' first].")
-def bench_replay(config_paths, algorithm, problem, seeds, variants) -> None:
+@click.option("--solver-dir", default="runs/bench-replay/solvers", show_default=True,
+              type=click.Path(file_okay=False),
+              help="Where compiled variants are generated (DIR/<variant>/<key>/, reused).")
+def bench_replay(config_paths, algorithm, problem, seeds, variants, solver_dir) -> None:
     """One problem's closed-loop solves replayed through solver variants side by side:
     iterations, time, × the first variant and the first input's error."""
     from dmpc_codegen.bench import problem_replay
@@ -286,7 +352,7 @@ def bench_replay(config_paths, algorithm, problem, seeds, variants) -> None:
     with click.progressbar(length=len(config_paths) * seeds, label="landings",
                            file=sys.stderr) as bar:
         rows = problem_replay.replay_rows(config_paths, algorithm, problem, seeds, chosen,
-                                          lambda: bar.update(1))
+                                          lambda: bar.update(1), solver_dir)
     click.echo(problem_replay.format_markdown(rows))
 
 
