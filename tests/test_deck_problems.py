@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from dmpc_codegen.backends import make_solver
+from dmpc_codegen.codegen.manifest import qp_fingerprint
 from dmpc_codegen.config import load_config
 from dmpc_codegen.models import disturbance_matrix, uav_vertical
 from dmpc_codegen.problems import build_problem
@@ -59,6 +60,24 @@ def test_the_touchdown_row_limits_the_closing_speed_not_the_uavs_own():
     assert np.all(closing + v.k_l * h >= v.w_min_land - 1e-2)  # slacks are exact penalties
     own = closing + pad[:, 1]
     assert np.ptp(own) > np.ptp(closing)  # the UAV moves with the deck to keep the limit
+
+
+def test_the_landing_touchdown_profile_replaces_the_uavs_row_only_with_the_predicted_deck():
+    """landing.touchdown_k_l / touchdown_closing_mps shape the closing-speed row of (2) with
+    the predicted deck: the plan descends faster high up and touches down slower."""
+    steep = DECK.with_overrides({"landing.touchdown_k_l": 1.0,
+                                 "landing.touchdown_closing_mps": 0.15})
+    pad = heave(N, DECK.sample_time, amplitude=0.8, period=4.0)
+    plan = _solve_vertical(steep, pad, np.zeros(N + 1), x0=(0.6, 0.0))
+    h, closing = plan["x"][:, 0], plan["x"][:, 1]
+    assert np.all(closing + 1.0 * h >= -0.15 - 1e-2)  # slacks are exact penalties
+    low = h < 0.1
+    assert low.any() and np.all(-closing[low] <= 0.15 + 1.0 * 0.1 + 1e-2)
+    assert np.min(closing) < DECK.uav.vertical.w_min_land - 0.1  # faster than 0.3 m/s high up
+    fixed = PAPER.with_overrides({"landing.touchdown_k_l": 1.0,
+                                  "landing.touchdown_closing_mps": 0.15})
+    assert (qp_fingerprint(build_problem("vertical", fixed, horizon=5))
+            == qp_fingerprint(build_problem("vertical", PAPER, horizon=5)))
 
 
 def test_the_floor_holds_the_uav_at_the_decision_height_above_the_heaving_pad():

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from dmpc_codegen.agents.touchdown_window import TouchdownTiming, contact_time
+from dmpc_codegen.agents.touchdown_window import (DRIFT_ALLOWANCE_M, TouchdownTiming,
+                                                   contact_time, descent_rates)
 from dmpc_codegen.config import load_config
 
 CONFIG = load_config("configs/paper.yaml").with_overrides({"landing.deck": "predicted"})
@@ -26,12 +27,20 @@ def forecast(tilt=1.0, sigma_w=0.0, start=0, converged=True, tilt_from=None):
                            converged=converged, valid_from_step=start)
 
 
-def test_contact_time_is_the_descent_the_touchdown_row_allows():
-    v = CONFIG.uav.vertical
+@pytest.mark.parametrize("profile", [{}, {"landing.touchdown_k_l": 1.0,
+                                         "landing.touchdown_closing_mps": 0.15}])
+def test_contact_time_is_the_descent_the_touchdown_row_allows_to_the_landing_tolerance(profile):
+    config = CONFIG.with_overrides(profile)
+    k_l = profile.get("landing.touchdown_k_l", config.uav.vertical.k_l)
+    closing = profile.get("landing.touchdown_closing_mps", -config.uav.vertical.w_min_land)
     for h0 in (0.2, 0.8, 2.0):
-        hit = solve_ivp(lambda t, h: [-(v.k_l * h[0] - v.w_min_land)], [0, 30], [h0],
-                        events=lambda t, h: h[0], rtol=1e-10, atol=1e-12)
-        assert contact_time(h0, CONFIG) == pytest.approx(hit.t_events[0][0], rel=1e-6)
+        hit = solve_ivp(lambda t, h: [-(k_l * h[0] + closing)], [0, 30], [h0],
+                        events=lambda t, h: h[0] - config.landing_tolerance_m,
+                        rtol=1e-10, atol=1e-12, dense_output=True)
+        assert contact_time(h0, config) == pytest.approx(hit.t_events[0][0], rel=1e-6)
+        t = np.linspace(0.0, hit.t_events[0][0], 5)
+        np.testing.assert_allclose(descent_rates(h0, config, t),
+                                   -(k_l * hit.sol(t)[0] + closing), rtol=1e-5)
 
 
 def test_without_a_converged_forecast_the_uav_never_goes_below_the_decision_height():
@@ -124,14 +133,50 @@ def test_the_closing_speed_band_is_the_one_of_the_next_replanning_not_of_the_con
     assert timing.committed
 
 
-def test_a_committed_uav_goes_around_only_beyond_the_late_limits():
+def test_a_committed_uav_goes_around_on_the_mean_tilt_at_the_contact_beyond_the_late_limit():
     timing = TouchdownTiming(CONFIG)
     timing.theta(0, L.decision_height_m, 0.2, forecast(), 41)
-    between = forecast(tilt=(L.max_tilt_deg + L.late_tilt_deg) / 2, start=1)
-    timing.theta(1, 0.3, 0.2, between, 41)
+    banded = forecast(tilt=(L.max_tilt_deg + L.late_tilt_deg) / 2, start=1)
+    banded.sigma_tilt_deg[:] = 3.0  # beyond the limits with its band: it would not commit
+    timing.theta(1, 0.3, 0.2, banded, 41)
     assert timing.committed and timing.counters.go_arounds == 0
-    timing.theta(2, 0.3, 0.2, forecast(tilt=L.late_tilt_deg + 0.5, start=2), 41)
+    ahead = int(round(contact_time(0.3, CONFIG) / CONFIG.sample_time))
+    steep_before = forecast(start=2)
+    steep_before.tilt_deg[ahead - 3:ahead - 1] = L.late_tilt_deg + 0.5  # before the contact
+    timing.theta(4, 0.3, 0.2, steep_before, 41)
+    assert timing.committed
+    timing.theta(5, 0.3, 0.2, forecast(tilt=L.late_tilt_deg + 0.5, start=5), 41)
     assert not timing.committed and timing.counters.go_arounds == 1
+
+
+def test_the_uav_commits_only_inside_the_landing_disc_by_the_drift_allowance():
+    timing = TouchdownTiming(CONFIG)
+    edge = CONFIG.safety.d_l - DRIFT_ALLOWANCE_M
+    timing.theta(0, L.decision_height_m, edge + 0.01, forecast(), 41)
+    assert not timing.committed
+    timing.theta(1, L.decision_height_m, edge - 0.01, forecast(start=1), 41)
+    assert timing.committed
+
+
+def test_the_uav_does_not_commit_to_a_descent_it_cannot_follow_on_the_steep_profile():
+    """With a steep touchdown profile the descent starts fast: a deck falling at a speed the
+    UAV could follow at the contact speed is too fast at the start of the descent."""
+    steep = CONFIG.with_overrides({"landing.touchdown_k_l": 1.0,
+                                   "landing.touchdown_closing_mps": 0.15})
+    w_min = steep.uav.vertical.speed_bounds[0]
+    start_rate = -(1.0 * L.decision_height_m + 0.15)
+    falling = forecast()
+    falling.vertical_speed[:] = w_min - start_rate - 0.05  # 0.05 m/s short at the start
+    assert falling.vertical_speed[0] - 0.15 > w_min  # followable at the contact speed
+    timing = TouchdownTiming(steep)
+    timing.theta(0, L.decision_height_m, 0.2, falling, 41)
+    assert not timing.committed
+    rising = forecast(start=1)
+    rising.vertical_speed[:] = steep.uav.vertical.speed_bounds[1] + 0.3  # faster than it climbs
+    timing.theta(1, L.decision_height_m, 0.2, rising, 41)
+    assert not timing.committed
+    timing.theta(2, L.decision_height_m, 0.2, forecast(start=2), 41)
+    assert timing.committed
 
 
 def test_the_uav_does_not_commit_to_a_deck_falling_faster_than_it_may_follow():

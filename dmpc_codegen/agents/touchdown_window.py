@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import Config
+from ..problems.deck import touchdown_row
 from ..safety import planned_min_height
 
 FORECAST_MAX_AGE_S = 1.0
@@ -31,18 +32,31 @@ DRIFT_ALLOWANCE_M = 0.25
 """A waiting UAV keeps h_min of its current distance plus this above the pad: the planned
 distances assume it stays over the pad, and a gust can carry it out of the landing disc
 (measured: 1.1 → 1.5 m in 3 s at a ~10 m/s gusting wind, holding 0.5 m: 62 violation
-steps)."""
+steps). A UAV commits only this far inside the landing disc (d ≤ d_l − this): a descent
+takes ~1.5 s, and one committed at d = 0.94 m was carried out to 1.25 m at 0.3 m (30
+violation steps, −0.58 m)."""
 SETTLED_M = 0.25
 """The UAV commits only within this of h_dec (it has reached the decision height)."""
 
 
 def contact_time(h: float, config: Config) -> float:
-    """t_c (s): the descent the touchdown row allows from height ``h`` to the pad."""
-    v = config.uav.vertical
-    h = max(float(h), 0.0)
-    if v.k_l == 0:
-        return h / -v.w_min_land
-    return float(np.log1p(-v.k_l * h / v.w_min_land) / v.k_l)
+    """t_c (s): the descent the touchdown row allows from height ``h`` to contact (the true
+    height within ``landing_tolerance_m``: where a touchdown is recorded)."""
+    k_l, w_min_land = touchdown_row(config)
+    h, tolerance = max(float(h), config.landing_tolerance_m), config.landing_tolerance_m
+    if k_l == 0:
+        return (h - tolerance) / -w_min_land
+    return float(np.log((h - w_min_land / k_l) / (tolerance - w_min_land / k_l)) / k_l)
+
+
+def descent_rates(h: float, config: Config, times: np.ndarray) -> np.ndarray:
+    """ḣ (m/s, ≤ 0) of the descent the touchdown row allows from height ``h``, at ``times``
+    (s) after it starts: ḣ = −(k_l·h(t) − w_min_land), so h(t) + c = (h + c)·e^{−k_l t} with
+    c = −w_min_land / k_l."""
+    k_l, w_min_land = touchdown_row(config)
+    if k_l == 0:
+        return np.full(len(times), w_min_land)
+    return -(k_l * max(float(h), 0.0) - w_min_land) * np.exp(-k_l * np.asarray(times))
 
 
 @dataclass
@@ -84,7 +98,8 @@ class TouchdownTiming:
         if self.committed and not window and h > self.landing.abort_below_m:
             self.committed, self.committed_at = False, None
             self.counters.go_arounds += 1
-        elif not self.committed and window and h <= self.landing.decision_height_m + SETTLED_M:
+        elif (not self.committed and window and h <= self.landing.decision_height_m + SETTLED_M
+              and d_now <= self.config.safety.d_l - DRIFT_ALLOWANCE_M):
             self.committed, self.committed_at = True, step
             self.counters.commits += 1
         self._usable_at = step if usable else None
@@ -124,44 +139,54 @@ class TouchdownTiming:
         pad = np.column_stack([forecast.height[k], forecast.vertical_speed[k]])
         return pad, np.asarray(forecast.sigma_height)[k]
 
-    def _limits(self, late: bool = False) -> tuple[float, float]:
-        """The window's limits: the ``late_*`` ones after ``max_wait_s`` and, as hysteresis,
-        for a UAV that has committed (it commits within the strict limits and goes around only
-        beyond the wide ones: a forecast revised by a fraction of its band does not turn every
-        descent into a go-around)."""
-        late = late or self.counters.wait_steps * self.config.sample_time > self.landing.max_wait_s
-        if late:
+    def _limits(self) -> tuple[float, float]:
+        """The window's limits in force: the ``late_*`` ones after ``max_wait_s`` over the
+        pad (waiting is bounded)."""
+        if self.counters.wait_steps * self.config.sample_time > self.landing.max_wait_s:
             return self.landing.late_closing_speed_mps, self.landing.late_tilt_deg
         return self.landing.max_closing_speed_mps, self.landing.max_tilt_deg
 
     def _window(self, step: int, h: float, forecast) -> bool:
         """The forecast around the predicted contact: closing speed and tilt within limits.
 
-        Tilt: to commit, over ± ``CONTACT_SPAN_S`` around the contact time predicted from
-        ``h`` (the descent's duration is uncertain: the UAV's vertical lag, the forecast
-        revised on the way down), each entry with κ times its band; committed, at the
-        predicted contact only. Closing speed: the vertical problems
-        replan on every forecast relative to the pad, so its error at contact is the pad-speed
-        error until the next forecast: the band of the entry one forecast period and one step
-        after the forecast's start (whatever its age, or the check would flicker with it) —
-        not the band seconds ahead. It gates the commit only. And the UAV must be able to follow the deck down meanwhile:
-        the pad's predicted fall plus the closing speed within the UAV's own w_min."""
-        dt, v = self.config.sample_time, self.config.uav.vertical
+        To commit, the tilt plus κ bands over ± ``CONTACT_SPAN_S`` around the contact time
+        predicted from ``h`` (the descent's duration is uncertain: the UAV's vertical lag, the
+        forecast revised on the way down). Committed, the UAV goes around only when the
+        forecast's mean tilt at the predicted contact exceeds the late limit: the band and the
+        late limit are the hysteresis (a forecast revised by a fraction of its band does not
+        turn every descent into a go-around: with the strict limit on the mean, 2 of the
+        first 3 sea-state-3 to 5 draws went around twice and landed at 38 s). Closing speed: the
+        vertical problems replan on every forecast relative to the pad, so its error at
+        contact is the pad-speed error until the next forecast: the band of the entry one
+        forecast period and one step after the forecast's start (whatever its age, or the
+        check would flicker with it) — not the band seconds ahead. It gates the commit only.
+        And the UAV must be able to follow the deck meanwhile (:meth:`_follows`)."""
+        dt = self.config.sample_time
+        max_closing, max_tilt = self._limits()
         since = 0 if self.committed_at is None else step - self.committed_at
-        t_c = max(self.lag_steps - since, 0) * dt + contact_time(h, self.config)
-        # Committed, the UAV goes around only when the contact itself turns steep: a span
-        # seconds ahead, re-forecast every message, would close on every revision of its band.
-        span_s = 0.0 if self.committed else CONTACT_SPAN_S
-        first = int(np.floor(max(t_c - span_s, 0.0) / dt))
-        last = int(np.ceil((t_c + span_s) / dt))
+        lag, descent = max(self.lag_steps - since, 0), contact_time(h, self.config)
+        t_c = lag * dt + descent
+        if self.committed:
+            at = self._entries(step + int(round(t_c / dt)), forecast, 1)
+            return bool(forecast.tilt_deg[at][0] <= self.landing.late_tilt_deg)
+        first = int(np.floor(max(t_c - CONTACT_SPAN_S, 0.0) / dt))
+        last = int(np.ceil((t_c + CONTACT_SPAN_S) / dt))
         span = self._entries(step + first, forecast, last - first + 1)
         kappa = self.landing.band_sigmas
         tilt = float(np.max(forecast.tilt_deg[span] + kappa * forecast.sigma_tilt_deg[span]))
         fresh = min(self.period_steps + 1, len(forecast.height) - 1)
-        closing = -v.w_min_land + kappa * forecast.sigma_vertical_speed[fresh]
-        if self.committed:
-            closing = 0.0  # the band is the forecast's, not the deck's phase: no reason to abort
-        descent = self._entries(step, forecast, last + 1)
-        follows = float(np.min(forecast.vertical_speed[descent])) + v.w_min_land >= v.speed_bounds[0]
-        max_closing, max_tilt = self._limits(late=self.committed)
+        closing = -touchdown_row(self.config)[1] + kappa * forecast.sigma_vertical_speed[fresh]
+        follows = self._follows(step + lag, h, descent, forecast)
         return bool(closing <= max_closing and tilt <= max_tilt and follows)
+
+    def _follows(self, start: int, h: float, descent: float, forecast) -> bool:
+        """Whether the UAV's own speed stays within its bounds down a descent from step
+        ``start`` lasting ``descent`` s: the pad's predicted vertical speed plus the descent's
+        ḣ (:func:`descent_rates`) at each step until the contact (a UAV that cannot follow a
+        falling deck saturates and descends slower than its contact time: measured, 2 s
+        instead of 1.5 s from 0.5 m, then a go-around on the revised tilt)."""
+        dt, (w_min, w_max) = self.config.sample_time, self.config.uav.vertical.speed_bounds
+        ahead = np.arange(int(np.ceil(descent / dt)) + 1)
+        own = (forecast.vertical_speed[self._entries(start, forecast, len(ahead))]
+               + descent_rates(h, self.config, ahead * dt))
+        return bool(np.all(own >= w_min) and np.all(own <= w_max))

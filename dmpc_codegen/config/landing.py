@@ -77,6 +77,13 @@ class LandingParams(ConfigModel):
     """The closing-speed limit of a window after ``max_wait_s``."""
     late_tilt_deg: Annotated[float, Range(gt=0, le=45.0)] = 9.0
     """The tilt limit of a window after ``max_wait_s``."""
+    touchdown_k_l: Annotated[float, Range(ge=0, le=10.0)] | None = None
+    """``predicted``: k_l (1/s) of the touchdown row on the closing speed,
+    −ḣ ≤ k_l·h + ``touchdown_closing_mps``; null: ``uav.vertical.k_l``. A steeper profile
+    descends as fast from the decision height and touches down slower."""
+    touchdown_closing_mps: Annotated[float, Range(gt=0, le=5.0)] | None = None
+    """``predicted``: the closing speed (m/s) the touchdown row allows at contact (h = 0);
+    null: −``uav.vertical.w_min_land``."""
 
     @model_validator(mode="after")
     def _late_limits_are_wider(self) -> LandingParams:

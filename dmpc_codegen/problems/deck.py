@@ -30,6 +30,18 @@ def deck_predicted(config: Config) -> bool:
     return config.landing.deck == "predicted"
 
 
+def touchdown_row(config: Config) -> tuple[float, float]:
+    """(k_l, w_min_land) of the touchdown row ḣ + k_l·h ≥ w_min_land: the UAV's own
+    (uav.vertical) with a fixed deck; with the predicted deck, ``landing.touchdown_k_l`` and
+    −``landing.touchdown_closing_mps`` where set (the row then acts on the closing speed)."""
+    v, landing = config.uav.vertical, config.landing
+    if not deck_predicted(config):
+        return v.k_l, v.w_min_land
+    k_l = v.k_l if landing.touchdown_k_l is None else landing.touchdown_k_l
+    closing = -v.w_min_land if landing.touchdown_closing_mps is None else landing.touchdown_closing_mps
+    return k_l, -closing
+
+
 def deck_shapes(N: int) -> list[tuple[str, tuple[int, ...]]]:
     return [("pad", (N + 1, 2)), ("pad_margin", (N + 1,)), ("floor", (N + 1,))]
 

@@ -17,7 +17,7 @@ from ..qp import StageSpec
 from ..safety import planned_min_height
 from . import rows as R
 from .deck import (DECK_STAGE_PARAMS, deck_drift, deck_nominal, deck_predicted, deck_shapes,
-                   deck_stage_rows, own_speed_bounds, safe_height)
+                   deck_stage_rows, own_speed_bounds, safe_height, touchdown_row)
 
 
 def vertical(config: Config) -> StageSpec:
@@ -25,6 +25,7 @@ def vertical(config: Config) -> StageSpec:
     v, c = config.uav.vertical, config.cost
     deck = deck_predicted(config)
     w_min, w_max = v.speed_bounds
+    k_l, w_min_land = touchdown_row(config)
 
     def cost(w, p):
         h, w_cmd, s = w[0], w[2], w[3:6]
@@ -40,7 +41,7 @@ def vertical(config: Config) -> StageSpec:
                                      else (w_min, w_max))),
             R.soft_lower(h, s[1], safe_height(p[0], p[2], p[3], config) if deck
                          else planned_min_height(p[0], config.safety)),
-            R.soft_lower(speed + v.k_l * h, s[2], v.w_min_land),
+            R.soft_lower(speed + k_l * h, s[2], w_min_land),
             R.nonnegative(s))
 
     def theta_shapes(N):
