@@ -220,3 +220,30 @@ def test_a_waiting_uav_drifting_out_of_the_landing_disc_keeps_the_safety_height_
     expected = planned_min_height(d + DRIFT_ALLOWANCE_M, CONFIG.safety)
     assert expected > L.decision_height_m
     np.testing.assert_allclose(floor, expected)
+
+
+def test_a_waiting_uav_keeps_above_a_deck_predicted_to_rise_faster_than_it_climbs():
+    from dmpc_codegen.agents.touchdown_window import CLIMB_SHARE
+    rate = CLIMB_SHARE * CONFIG.uav.vertical.speed_bounds[1] + 0.5  # 0.5 m/s faster
+    rising = forecast(tilt=L.late_tilt_deg + 1.0)  # no window: it waits
+    t = np.arange(M) * CONFIG.sample_time
+    rising.height[:] = np.minimum(rate * t, rate * 1.0)  # rises for 1 s, then stays
+    floor = TouchdownTiming(CONFIG).theta(0, L.decision_height_m, 0.2, rising, 41)["floor"]
+    k = np.arange(41)
+    outrun = 0.5 * np.maximum(1.0 - t[k], 0.0)  # what the deck gains on it until it stops
+    np.testing.assert_allclose(floor, L.decision_height_m + outrun, atol=1e-9)
+    slow = forecast(tilt=L.late_tilt_deg + 1.0)
+    slow.height[:] = 0.5 * rate * t  # slower than it climbs: the decision height
+    floor = TouchdownTiming(CONFIG).theta(0, L.decision_height_m, 0.2, slow, 41)["floor"]
+    np.testing.assert_allclose(floor, L.decision_height_m)
+
+
+def test_the_tilt_band_counts_tilt_band_sigmas_times_in_the_commit_test():
+    banded = forecast(tilt=L.max_tilt_deg - 1.0)
+    banded.sigma_tilt_deg[:] = 2.0
+    timing = TouchdownTiming(CONFIG)  # κ_tilt = band_sigmas = 1: 4 + 2 > 5
+    timing.theta(0, L.decision_height_m, 0.2, banded, 41)
+    assert timing.committed == (L.max_tilt_deg - 1.0 + 2.0 * L.band_sigmas <= L.max_tilt_deg)
+    loose = TouchdownTiming(CONFIG.with_overrides({"landing.tilt_band_sigmas": 0.0}))
+    loose.theta(0, L.decision_height_m, 0.2, banded, 41)
+    assert loose.committed

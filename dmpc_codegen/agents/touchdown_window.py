@@ -35,6 +35,8 @@ distances assume it stays over the pad, and a gust can carry it out of the landi
 steps). A UAV commits only this far inside the landing disc (d ≤ d_l − this): a descent
 takes ~1.5 s, and one committed at d = 0.94 m was carried out to 1.25 m at 0.3 m (30
 violation steps, −0.58 m)."""
+CLIMB_SHARE = 0.8
+"""The share of its w_max a waiting UAV is assumed to climb at (its vertical lag)."""
 SETTLED_M = 0.25
 """The UAV commits only within this of h_dec (it has reached the decision height)."""
 
@@ -120,8 +122,20 @@ class TouchdownTiming:
         usable = forecast is not None and self._usable_at is not None
         pad, sigma = self._pad(start, forecast, length) if usable else (np.zeros((length, 2)),
                                                                         np.zeros(length))
-        return {"pad": pad, "pad_margin": self.landing.band_sigmas * sigma,
-                "floor": np.full(length, self._floor)}
+        floor = np.full(length, self._floor)
+        if self._floor > 0:
+            floor += self._rise_ahead(pad[:, 0])
+        return {"pad": pad, "pad_margin": self.landing.band_sigmas * sigma, "floor": floor}
+
+    def _rise_ahead(self, pad_height: np.ndarray) -> np.ndarray:
+        """How far the predicted pad rises above each entry faster than the UAV can climb
+        (``CLIMB_SHARE`` of its w_max): max over j ≥ k of ẑ_pad[j] − ẑ_pad[k] − w·(t_j − t_k),
+        at least 0. A waiting UAV keeps its floor this much higher, so a deck rising faster
+        than it climbs does not catch it (sea state 4: 1.27 m/s against w_max 1 m/s caught
+        one at 0.5 m, tilted 12.6°)."""
+        climb = CLIMB_SHARE * self.config.uav.vertical.speed_bounds[1]
+        q = pad_height - climb * self.config.sample_time * np.arange(len(pad_height))
+        return np.maximum.accumulate(q[::-1])[::-1] - q
 
     def _usable(self, step: int, forecast) -> bool:
         if forecast is None or not forecast.converged:
@@ -173,7 +187,8 @@ class TouchdownTiming:
         last = int(np.ceil((t_c + CONTACT_SPAN_S) / dt))
         span = self._entries(step + first, forecast, last - first + 1)
         kappa = self.landing.band_sigmas
-        tilt = float(np.max(forecast.tilt_deg[span] + kappa * forecast.sigma_tilt_deg[span]))
+        kappa_tilt = kappa if self.landing.tilt_band_sigmas is None else self.landing.tilt_band_sigmas
+        tilt = float(np.max(forecast.tilt_deg[span] + kappa_tilt * forecast.sigma_tilt_deg[span]))
         fresh = min(self.period_steps + 1, len(forecast.height) - 1)
         closing = -touchdown_row(self.config)[1] + kappa * forecast.sigma_vertical_speed[fresh]
         follows = self._follows(step + lag, h, descent, forecast)

@@ -67,6 +67,10 @@ class LandingParams(ConfigModel):
     band_sigmas: Annotated[float, Range(ge=0, le=10.0)] = 1.0
     """κ: the forecast's 1-σ bands count κ times — in the window test and as the margin the
     safety row keeps above h_min(d) outside the landing disc."""
+    tilt_band_sigmas: Annotated[float, Range(ge=0, le=10.0)] | None = None
+    """κ of the tilt in the window test (null: ``band_sigmas``). The tilt forecast's band
+    seconds ahead is as wide as the deck's own tilt (σ 4–6° at 1.5 s in sea states 3–5,
+    against a median tilt of 4°): with κ = 1 a 5° window never opens."""
     abort_below_m: Annotated[float, Range(ge=0, le=10.0)] = 0.1
     """Below this height above the pad a closing window no longer triggers a go-around
     (there is no time to climb away): the descent completes."""
