@@ -55,9 +55,10 @@ def test_the_uavs_own_motion_follows_the_papers_model_under_the_relative_plan():
 def test_the_touchdown_row_limits_the_closing_speed_not_the_uavs_own():
     pad = heave(N, DECK.sample_time, amplitude=0.8, period=4.0)
     plan = _solve_vertical(DECK, pad, np.zeros(N + 1), x0=(0.6, 0.0))
-    v = DECK.uav.vertical
+    landing = DECK.landing
     h, closing = plan["x"][:, 0], plan["x"][:, 1]
-    assert np.all(closing + v.k_l * h >= v.w_min_land - 1e-2)  # slacks are exact penalties
+    assert np.all(closing + landing.touchdown_k_l * h
+                  >= -landing.touchdown_closing_mps - 1e-2)  # slacks are exact penalties
     own = closing + pad[:, 1]
     assert np.ptp(own) > np.ptp(closing)  # the UAV moves with the deck to keep the limit
 

@@ -27,12 +27,12 @@ def forecast(tilt=1.0, sigma_w=0.0, start=0, converged=True, tilt_from=None):
                            converged=converged, valid_from_step=start)
 
 
-@pytest.mark.parametrize("profile", [{}, {"landing.touchdown_k_l": 1.0,
-                                         "landing.touchdown_closing_mps": 0.15}])
+@pytest.mark.parametrize("profile", [{}, {"landing.touchdown_k_l": None,
+                                         "landing.touchdown_closing_mps": None}])
 def test_contact_time_is_the_descent_the_touchdown_row_allows_to_the_landing_tolerance(profile):
     config = CONFIG.with_overrides(profile)
-    k_l = profile.get("landing.touchdown_k_l", config.uav.vertical.k_l)
-    closing = profile.get("landing.touchdown_closing_mps", -config.uav.vertical.w_min_land)
+    k_l = config.uav.vertical.k_l if profile else L.touchdown_k_l
+    closing = -config.uav.vertical.w_min_land if profile else L.touchdown_closing_mps
     for h0 in (0.2, 0.8, 2.0):
         hit = solve_ivp(lambda t, h: [-(k_l * h[0] + closing)], [0, 30], [h0],
                         events=lambda t, h: h[0] - config.landing_tolerance_m,
@@ -99,7 +99,7 @@ def test_an_old_forecast_is_not_used_to_commit():
 
 def test_the_vertical_speed_band_closes_the_window():
     timing = TouchdownTiming(CONFIG)
-    sigma = (L.max_closing_speed_mps + CONFIG.uav.vertical.w_min_land) / L.band_sigmas
+    sigma = (L.max_closing_speed_mps - L.touchdown_closing_mps) / L.band_sigmas
     timing.theta(0, L.decision_height_m, 0.2, forecast(sigma_w=sigma * 1.01), 41)
     assert not timing.committed
     timing.theta(1, L.decision_height_m, 0.2, forecast(sigma_w=sigma * 0.99, start=1), 41)
@@ -195,7 +195,7 @@ def test_the_closing_band_does_not_flicker_with_the_forecasts_age_nor_abort_a_de
     c = CONFIG.outer_period
     growing = forecast()
     growing.sigma_vertical_speed[:] = np.linspace(0.0, 0.5, M)
-    limit = L.max_closing_speed_mps + CONFIG.uav.vertical.w_min_land
+    limit = L.max_closing_speed_mps - L.touchdown_closing_mps
     growing.sigma_vertical_speed[c + 1] = 0.9 * limit / L.band_sigmas
     decisions = []
     for age in range(c):
@@ -241,9 +241,9 @@ def test_a_waiting_uav_keeps_above_a_deck_predicted_to_rise_faster_than_it_climb
 def test_the_tilt_band_counts_tilt_band_sigmas_times_in_the_commit_test():
     banded = forecast(tilt=L.max_tilt_deg - 1.0)
     banded.sigma_tilt_deg[:] = 2.0
-    timing = TouchdownTiming(CONFIG)  # κ_tilt = band_sigmas = 1: 4 + 2 > 5
-    timing.theta(0, L.decision_height_m, 0.2, banded, 41)
-    assert timing.committed == (L.max_tilt_deg - 1.0 + 2.0 * L.band_sigmas <= L.max_tilt_deg)
-    loose = TouchdownTiming(CONFIG.with_overrides({"landing.tilt_band_sigmas": 0.0}))
-    loose.theta(0, L.decision_height_m, 0.2, banded, 41)
+    strict = TouchdownTiming(CONFIG.with_overrides({"landing.tilt_band_sigmas": 1.0}))
+    strict.theta(0, L.decision_height_m, 0.2, banded, 41)  # 4 + 1 × 2 > 5
+    assert not strict.committed
+    loose = TouchdownTiming(CONFIG.with_overrides({"landing.tilt_band_sigmas": 0.4}))
+    loose.theta(0, L.decision_height_m, 0.2, banded, 41)  # 4 + 0.4 × 2 ≤ 5
     assert loose.committed

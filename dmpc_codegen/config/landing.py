@@ -62,12 +62,12 @@ class LandingParams(ConfigModel):
     max_closing_speed_mps: Annotated[float, Range(gt=0, le=5.0)] = 0.5
     """A window: the predicted closing speed at contact (the UAV's descent plus the pad's
     rise, its 1-σ band added) at most this (m/s)."""
-    max_tilt_deg: Annotated[float, Range(gt=0, le=45.0)] = 7.0
+    max_tilt_deg: Annotated[float, Range(gt=0, le=45.0)] = 5.0
     """A window: the predicted pad tilt at contact (plus its band) at most this (deg)."""
     band_sigmas: Annotated[float, Range(ge=0, le=10.0)] = 1.0
     """κ: the forecast's 1-σ bands count κ times — in the window test and as the margin the
     safety row keeps above h_min(d) outside the landing disc."""
-    tilt_band_sigmas: Annotated[float, Range(ge=0, le=10.0)] | None = None
+    tilt_band_sigmas: Annotated[float, Range(ge=0, le=10.0)] | None = 0.0
     """κ of the tilt in the window test (null: ``band_sigmas``). The tilt forecast's band
     seconds ahead is as wide as the deck's own tilt (σ 4–6° at 1.5 s in sea states 3–5,
     against a median tilt of 4°): with κ = 1 a 5° window never opens."""
@@ -79,13 +79,13 @@ class LandingParams(ConfigModel):
     ``late_closing_speed_mps`` / ``late_tilt_deg`` (waiting is bounded)."""
     late_closing_speed_mps: Annotated[float, Range(gt=0, le=5.0)] = 0.7
     """The closing-speed limit of a window after ``max_wait_s``."""
-    late_tilt_deg: Annotated[float, Range(gt=0, le=45.0)] = 9.0
+    late_tilt_deg: Annotated[float, Range(gt=0, le=45.0)] = 7.0
     """The tilt limit of a window after ``max_wait_s``."""
-    touchdown_k_l: Annotated[float, Range(ge=0, le=10.0)] | None = None
+    touchdown_k_l: Annotated[float, Range(ge=0, le=10.0)] | None = 1.0
     """``predicted``: k_l (1/s) of the touchdown row on the closing speed,
     −ḣ ≤ k_l·h + ``touchdown_closing_mps``; null: ``uav.vertical.k_l``. A steeper profile
     descends as fast from the decision height and touches down slower."""
-    touchdown_closing_mps: Annotated[float, Range(gt=0, le=5.0)] | None = None
+    touchdown_closing_mps: Annotated[float, Range(gt=0, le=5.0)] | None = 0.15
     """``predicted``: the closing speed (m/s) the touchdown row allows at contact (h = 0);
     null: −``uav.vertical.w_min_land``."""
 
