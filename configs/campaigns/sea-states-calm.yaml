@@ -2,7 +2,7 @@
 # the same order: draw i has the same wind, sensors, geometry and run seed) flown in calm water
 # with the paper's landing (landing.deck: fixed): the inner grid key sets H_s to 0 in every cell.
 # Run: dmpc-codegen campaign run configs/campaigns/sea-states-calm.yaml --out runs/sea-states-calm --workers 2
-# Ratio: python scripts/landing_time_ratio.py runs/sea-states-deck runs/sea-states-calm
+# Ratio: python scripts/deck_campaign_table.py runs/sea-states-deck runs/sea-states-calm
 base: ../scenarios/sea_deck_sensed.yaml
 algorithms: [distributed, cascade]
 runs: 60

@@ -1,0 +1,89 @@
+"""Per sea state, algorithm and compared value: landed and violation rates (Wilson 95 %),
+McNemar between the compared values on the same draws, touchdown quality (closing speed
+p50 / p95, pad tilt p95, soft / firm / hard tiers), go-arounds, and — given CALM — the landing
+time over the calm-water landing of the same draw (issue target: p95 ≤ 2).
+
+    python scripts/deck_campaign_table.py runs/sea-states-deck [runs/sea-states-calm]
+
+SEA: a campaign with a ``world.sea`` grid and a compared key (configs/campaigns/
+sea-states-deck.yaml); CALM: its draws in calm water (sea-states-calm.yaml). A run that did not
+land at sea counts as an infinite ratio (p95 is infinite when more than 5 % did not land); a
+draw whose calm run did not land (or was not flown) is left out of the ratio and counted.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from dmpc_codegen.campaign.report import outcome, rate, touchdown_quality
+from dmpc_codegen.campaign.runner import open_campaign
+from dmpc_codegen.campaign.stats import mcnemar_exact
+from dmpc_codegen.campaign.store import read_records
+
+
+def _records(folder: Path):
+    return [r for r in read_records(folder, open_campaign(folder).spec) if r.error is None]
+
+
+def _hs(record) -> float:
+    sea = record.drawn.get("world.sea")
+    return (json.loads(sea) if isinstance(sea, str) else sea)["significant_wave_height_m"]
+
+
+def _ratio(runs, calm: dict) -> str:
+    """p50 / p95 of landing time over the same draw's calm landing, and how many lacked one."""
+    ratios = [np.inf if not r.metrics.get("landed") else r.metrics["landing_time_s"] / calm[r.draw]
+              for r in runs if r.draw in calm]
+    if not ratios:
+        return "– | –"
+    p50, p95 = (float(np.percentile(ratios, q, method="higher")) for q in (50, 95))
+    return f"{p50:.2f} / {p95:.2f} | {len(runs) - len(ratios)}"
+
+
+def table(sea_dir: Path, calm_dir: Path | None) -> list[str]:
+    runs = _records(sea_dir)
+    key = open_campaign(sea_dir).spec.compared_key
+    calm = {} if calm_dir is None else {
+        (r.algorithm, r.draw): r.metrics["landing_time_s"] for r in _records(calm_dir)
+        if r.metrics.get("landed")}
+    lines = ["| H_s (m) | algorithm | `" + str(key) + "` | runs | landed | any violation | "
+             "closing p50 / p95 (m/s) | tilt p95 (°) | soft / firm / hard / none | go-arounds | "
+             "time / calm p50 / p95 | no calm landing | McNemar landed (only A / only B, p) |",
+             "|---|---|---|---:|---|---|---|---:|---|---:|---|---:|---|"]
+    for hs in sorted({_hs(r) for r in runs}):
+        for algorithm in dict.fromkeys(r.algorithm for r in runs):
+            cell = [r for r in runs if _hs(r) == hs and r.algorithm == algorithm]
+            values = list(dict.fromkeys(r.compared.get(key) for r in cell))
+            by_value = {v: {r.draw: r for r in cell if r.compared.get(key) == v} for v in values}
+            paired = sorted(set.intersection(*(set(d) for d in by_value.values())))
+            test = (mcnemar_exact(*([outcome(by_value[v][d].metrics, "landed") for d in paired]
+                                    for v in values)) if len(values) == 2 else None)
+            for value in values:
+                mine = list(by_value[value].values())
+                rows = [r.metrics for r in mine]
+                q = touchdown_quality(rows)
+                closing = " / ".join("–" if q[f"touchdown_relative_speed_mps p{p}"] is None
+                                     else f"{q[f'touchdown_relative_speed_mps p{p}']:.2f}"
+                                     for p in (50, 95))
+                tilt = q["touchdown_pad_tilt_deg p95"]
+                mcnemar = ("" if test is None or value != values[-1] else
+                           f"{test.only_a} / {test.only_b}, p = {test.p_value:.3g}")
+                go_arounds = sum(r.get("go_arounds") or 0 for r in rows)
+                lines.append(
+                    f"| {hs:g} | {algorithm} | {value} | {len(rows)} | {rate(rows, 'landed')} | "
+                    f"{rate(rows, 'unsafe')} | {closing} | "
+                    f"{'–' if tilt is None else f'{tilt:.1f}'} | {q['soft']} / {q['firm']} / "
+                    f"{q['hard']} / {q['no touchdown']} | {go_arounds} | "
+                    f"{_ratio(mine, {d: t for (a, d), t in calm.items() if a == algorithm})} | "
+                    f"{mcnemar} |")
+    return lines
+
+
+if __name__ == "__main__":
+    if len(sys.argv) not in (2, 3):
+        sys.exit(__doc__)
+    print("\n".join(table(Path(sys.argv[1]), Path(sys.argv[2]) if len(sys.argv) == 3 else None)))
