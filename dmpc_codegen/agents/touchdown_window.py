@@ -1,17 +1,21 @@
 """Timing the touchdown on a moving deck (``landing.deck: predicted``), on the UAV.
 
-Problem (2) measures the height to the predicted pad, so the touchdown row already limits the
-closing speed to ≈ |w_min_land| at contact — if the forecast is right. What remains is when to
-go: the UAV holds the decision height h_dec above the heaving pad (θ ``floor``) until the
-USV's forecast shows a window at the predicted contact — the forecast's closing-speed error
-and the pad tilt there, each with κ times its 1-σ band, within the limits — then commits
-(floor 0). Each step it re-checks the window at the contact time predicted from its current
-height; if the window has closed and it is still above ``abort_below_m``, it climbs back to
-h_dec: a go-around. Waiting is bounded: after ``max_wait_s`` over the pad the wider ``late_*``
-limits apply. Without a fresh, converged forecast it never goes below h_dec.
+Problem (2) measures the height to the predicted pad, so its touchdown row (with the predicted
+deck the landing profile :func:`~dmpc_codegen.problems.deck.touchdown_row`) already limits the
+closing speed at contact — if the forecast is right. What remains is when to go: the UAV holds
+the decision height h_dec above the heaving pad (θ ``floor``, raised where the forecast pad
+rises faster than the UAV climbs) until the USV's forecast shows a window at the predicted
+contact — the pad tilt there (plus ``tilt_band_sigmas`` bands), the forecast's closing-speed
+error, and a descent the UAV can follow within its own speed bounds — while it is settled at
+h_dec well inside the landing disc; then it commits (floor 0). Each step it re-checks the mean
+tilt at the contact predicted from its current height; beyond the late limit, or out of the
+disc, and still above ``abort_below_m``, it climbs back to h_dec: a go-around. Waiting is
+bounded: after ``max_wait_s`` over the pad the wider ``late_*`` limits apply. Without a fresh,
+converged forecast it never goes below h_dec.
 
-Contact time: the descent the touchdown row allows, ḣ = −(k_l h − w_min_land), reaches
-h = 0 after t_c = ln(1 − k_l h / w_min_land) / k_l (t_c = −h / w_min_land when k_l = 0).
+Contact time: the descent the touchdown row allows, ḣ = −(k_l h − w_min_land), reaches the
+landing tolerance h_t after t_c = ln((h + c) / (h_t + c)) / k_l with c = −w_min_land / k_l
+(t_c = (h − h_t) / −w_min_land when k_l = 0).
 """
 
 from __future__ import annotations

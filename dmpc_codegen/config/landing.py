@@ -84,7 +84,8 @@ class LandingParams(ConfigModel):
     """A window: the predicted closing speed at contact (the UAV's descent plus the pad's
     rise, its 1-σ band added) at most this (m/s)."""
     max_tilt_deg: Annotated[float, Range(gt=0, le=45.0)] = 5.0
-    """A window: the predicted pad tilt at contact (plus its band) at most this (deg)."""
+    """A window: the predicted pad tilt around the contact (plus ``tilt_band_sigmas`` of its
+    band) at most this (deg); a committed UAV goes around when it exceeds ``late_tilt_deg``."""
     band_sigmas: Annotated[float, Range(ge=0, le=10.0)] = 1.0
     """κ: the forecast's 1-σ bands count κ times — in the window test and as the margin the
     safety row keeps above h_min(d) outside the landing disc."""
