@@ -5,6 +5,7 @@ time over the calm-water landing of the same draw (issue target: p95 ≤ 2).
 
     python scripts/deck_campaign_table.py runs/sea-states-deck [runs/sea-states-calm]
 
+The landing-time ratio's p95 is also given over the landed runs alone (in brackets).
 SEA: a campaign with a ``world.sea`` grid and a compared key (configs/campaigns/
 sea-states-deck.yaml); CALM: its draws in calm water (sea-states-calm.yaml). A run that did not
 land at sea counts as an infinite ratio (p95 is infinite when more than 5 % did not land); a
@@ -41,7 +42,9 @@ def _ratio(runs, calm: dict) -> str:
     if not ratios:
         return "– | –"
     p50, p95 = (float(np.percentile(ratios, q, method="higher")) for q in (50, 95))
-    return f"{p50:.2f} / {p95:.2f} | {len(runs) - len(ratios)}"
+    landed = [v for v in ratios if np.isfinite(v)]
+    p95_landed = float(np.percentile(landed, 95, method="higher")) if landed else float("nan")
+    return f"{p50:.2f} / {p95:.2f} ({p95_landed:.2f}) | {len(runs) - len(ratios)}"
 
 
 def table(sea_dir: Path, calm_dir: Path | None) -> list[str]:
@@ -52,7 +55,7 @@ def table(sea_dir: Path, calm_dir: Path | None) -> list[str]:
         if r.metrics.get("landed")}
     lines = ["| H_s (m) | algorithm | `" + str(key) + "` | runs | landed | any violation | "
              "closing p50 / p95 (m/s) | tilt p95 (°) | soft / firm / hard / none | go-arounds | "
-             "time / calm p50 / p95 | no calm landing | McNemar landed (only A / only B, p) |",
+             "time / calm p50 / p95 (p95 of the landed) | no calm landing | McNemar landed (only A / only B, p) |",
              "|---|---|---|---:|---|---|---|---:|---|---:|---|---:|---|"]
     for hs in sorted({_hs(r) for r in runs}):
         for algorithm in dict.fromkeys(r.algorithm for r in runs):
