@@ -17,6 +17,7 @@ import pytest
 from dmpc_codegen.agents.touchdown_window import FORECAST_MAX_AGE_S
 from dmpc_codegen.config import load_config
 from dmpc_codegen.plants import StopReason, simulated_vehicle
+from dmpc_codegen.problems.deck import touchdown_row
 from dmpc_codegen.roles import Role
 from dmpc_codegen.sim.simulator import simulate
 
@@ -72,8 +73,12 @@ def test_a_deployed_uav_whose_usv_senses_no_deck_flies_the_paper_and_holds_the_d
     logs = fly_lockstep(config, "distributed", tmp_path, vehicles={Role.USV: usv})
     _check_held_above_decision_height(config, logs, simulate(config, "distributed"))
     # Until it first comes over the pad (and its floor starts to matter) the UAV flies the
-    # paper's problem (2), landing.deck: fixed, command for command.
-    paper = simulate(config.with_overrides({"landing.deck": "fixed"}), "distributed").rows
+    # paper's problem (2), landing.deck: fixed, command for command — with the landing's
+    # touchdown row (landing.touchdown_k_l / touchdown_closing_mps) in place of its own.
+    k_l, w_min_land = touchdown_row(config)
+    paper = simulate(config.with_overrides({
+        "landing.deck": "fixed", "uav.vertical.k_l": k_l,
+        "uav.vertical.w_min_land": w_min_land}), "distributed").rows
     over_pad = next(k for k, r in enumerate(paper) if r["d"] < config.safety.d_l)
     rows = logs[Role.UAV][0]
     for k in range(over_pad):
