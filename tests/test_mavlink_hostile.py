@@ -233,7 +233,9 @@ def test_a_distance_sensor_reading_is_valid_only_within_its_own_limits():
 @pytest.mark.realtime
 def test_a_strangers_heartbeat_neither_retargets_the_link_nor_keeps_a_dead_autopilot_alive():
     port = free_port()
-    with HostileAutopilot(port, "stranger_heartbeat", hostile_after_s=1.0) as autopilot:
+    # Silent 3 s after OFFBOARD: the vehicle must first have heard the OFFBOARD heartbeat (1 Hz),
+    # which a loaded machine delayed past 1 s.
+    with HostileAutopilot(port, "stranger_heartbeat") as autopilot:
         vehicle = started(port, heartbeat_timeout_s=1.5)
         assert vehicle.link.state.locked == (1, 1)
         fly(vehicle, lambda v: v.failed_safe, timeout_s=30)
@@ -255,7 +257,9 @@ def test_a_strangers_position_never_becomes_the_vehicles_state():
     port = free_port()
     with HostileAutopilot(port, "stranger_position", hostile_after_s=0.0):
         vehicle = started(port)
-        states = fly(vehicle, lambda v: v.counters()["rejected"].get("stranger", 0) > 80)
+        # 80 more than the start-up already refused: the states are read while they arrive.
+        before = vehicle.counters()["rejected"].get("stranger", 0)
+        states = fly(vehicle, lambda v: v.counters()["rejected"].get("stranger", 0) > before + 80)
         assert max(s.x_v[0] for s in states) < 7.5  # the stranger says 20 m
         assert not vehicle.failed_safe
         vehicle.link.close()
