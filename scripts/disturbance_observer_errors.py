@@ -6,7 +6,7 @@ from the first measurement with d̂ = 0. Writes a PNG (the disturbance error of 
 the filter's ±2σ, and the averaged NEES of ξ = [x; d] against the two-sided 95 % χ² band) and
 prints a table.
 
-    python scripts/disturbance_observer_errors.py --out /tmp/observer_errors.png
+    python scripts/disturbance_observer_errors.py --out observer_errors.png
 """
 
 from __future__ import annotations
