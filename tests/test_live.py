@@ -3,7 +3,6 @@
 import json
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -15,7 +14,7 @@ from dmpc_codegen.export.live import LiveView, RealTimeFeed
 from dmpc_codegen.export.probe import Probe
 from dmpc_codegen.sim.output import read_run
 
-from .helpers.net import connect, free_port
+from .helpers.net import connect, free_port, wait_for
 
 ROOT = Path(__file__).resolve().parents[1]
 NOMINAL = "configs/scenarios/nominal.yaml"
@@ -41,23 +40,14 @@ WARM_UP_STEP = 10_000
 """Steps of the rows sent until the subscription is live: never one of the test's steps."""
 
 
-def until(condition, timeout: float = 60.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while not condition():
-        if time.monotonic() > deadline:
-            return False
-        time.sleep(0.02)
-    return True
-
-
 def subscribed(view, probe: Probe, ts: float) -> None:
     """Warm-up rows until one arrives: the server takes the probe's subscription in its own
     time (a loaded machine took longer than the probe's 0.2 s) and drops messages until then."""
     for i in range(1200):
         view.submit(row(WARM_UP_STEP + i, ts))
         # Every row topic: the server takes each channel's subscription separately.
-        if until(lambda: all(probe.received[t] for t in ("/tf", "/landing", "/uav/command")),
-                 timeout=0.05):
+        if wait_for(lambda: all(probe.received[t] for t in ("/tf", "/landing", "/uav/command")),
+                    timeout_s=0.05):
             return
     raise AssertionError("the probe's subscription never became live")
 
@@ -78,7 +68,8 @@ def test_live_server_delivers_the_run_to_a_loopback_client(view):
         rows = [row(k, ts) for k in range(25)]
         for r in rows:
             view.submit(r)
-        assert until(lambda: all(len(of_the_rows(t)) == 25 for t in ("/tf", "/landing", "/uav/command")))
+        assert wait_for(lambda: all(len(of_the_rows(t)) == 25
+                                    for t in ("/tf", "/landing", "/uav/command")), timeout_s=60)
         # The scene again within STATIC_REPEAT_STEPS rows, for a viewer that joined late.
         assert len(rows) >= STATIC_REPEAT_STEPS and len(probe.received["/scene"]) > scenes
     finally:
