@@ -33,6 +33,29 @@ GUARD_AFTER_S = 1.0
 """Default silence (s) after which the guard holds the UAV at the safe height."""
 
 
+def guard_after_steps(config: Config, algorithm: str, after_steps: int | None = None,
+                      source: str = "after_steps") -> int:
+    """The guard's silence threshold (steps): ``after_steps``, else ``safety.stale_guard_s``,
+    else N or 1 s, whichever is shorter. Too short a one raises naming its origin
+    (:class:`OptionError` ``source``, or :class:`ConfigError` for the config's); callers check
+    it before they build any solver."""
+    if after_steps is None:
+        source = "safety.stale_guard_s"
+    if after_steps is None and config.safety.stale_guard_s is not None:
+        after_steps = int(round(config.safety.stale_guard_s / config.sample_time))
+    if after_steps is None:
+        after_steps = min(config.plan_horizon(algorithm),
+                          int(round(GUARD_AFTER_S / config.sample_time)))
+    # A shorter threshold would fire with a perfect link (the config checks its own
+    # algorithm; a caller may choose another algorithm or another threshold).
+    if int(after_steps) < minimum_guard_steps(config, algorithm):
+        reason = guard_message(config, algorithm, int(after_steps))
+        if source == "safety.stale_guard_s":
+            raise ConfigError(f"{source}: {reason}")
+        raise OptionError(source, reason)
+    return int(after_steps)
+
+
 class StaleGuard:
     """``after_steps`` overrides the config; ``source`` is the caller's name for it, which a
     too short value's :class:`OptionError` names."""
@@ -41,20 +64,7 @@ class StaleGuard:
                  source: str = "after_steps"):
         self.config = config
         self.horizon = config.plan_horizon(algorithm)
-        if after_steps is None:
-            source = "safety.stale_guard_s"
-        if after_steps is None and config.safety.stale_guard_s is not None:
-            after_steps = int(round(config.safety.stale_guard_s / config.sample_time))
-        if after_steps is None:
-            after_steps = min(self.horizon, int(round(GUARD_AFTER_S / config.sample_time)))
-        self.after_steps = int(after_steps)
-        # A shorter threshold would fire with a perfect link (the config checks its own
-        # algorithm; a caller may choose another algorithm or another threshold).
-        if self.after_steps < minimum_guard_steps(config, algorithm):
-            reason = guard_message(config, algorithm, self.after_steps)
-            if source == "safety.stale_guard_s":
-                raise ConfigError(f"{source}: {reason}")
-            raise OptionError(source, reason)
+        self.after_steps = guard_after_steps(config, algorithm, after_steps, source)
         self.vertical = Planner(solvers("vertical", self.horizon))
         far = config.safety.d_s + 1.0
         self.d = np.full(self.horizon + 1, far)

@@ -10,10 +10,11 @@ from dmpc_codegen.backends import BACKENDS
 from dmpc_codegen.bench import landing_seeds, landings, speed
 from dmpc_codegen.bench.qp_scaling import format_markdown, scaling_table
 from dmpc_codegen.config import ALGORITHMS, load_config
+from dmpc_codegen.errors import DmpcError
 from dmpc_codegen.problems import PROBLEM_NAMES
 
 from .bench_zenoh import bench_zenoh
-from .common import algorithm_list, backend_options, config_option, int_list
+from .common import FiniteFloatRange, algorithm_list, backend_options, config_option, int_list
 
 
 @click.group()
@@ -50,8 +51,10 @@ def bench_qp(config_path: str, problems: str, horizons: list[int], backends: tup
              solves: int, solver_dir: str) -> None:
     """QP size, build time and, per backend, median solve time, iterations and objective gap
     per problem and horizon."""
+    from .generate import _problem_names
+
     config = load_config(config_path)
-    names = [n.strip() for n in problems.split(",") if n.strip()]
+    names = _problem_names((problems,))  # an unknown name refused before the first solve
     total = len(names) * len(horizons)
     options = {"compiled": {"generated_dir": solver_dir}}
     with click.progressbar(length=total, label="solving", file=sys.stderr) as bar:
@@ -76,6 +79,7 @@ def bench_landings(config_paths: tuple[str, ...], scenarios: str, algorithms: li
     """Simulate every algorithm on every scenario; one table row per landing (or, with
     ``--seeds``, one row per scenario and algorithm over K seeded runs)."""
     files = list(config_paths) or [s.strip() for s in scenarios.split(",") if s.strip()]
+    _load_all(files)
     names = algorithms
     if seeds is not None:
         with click.progressbar(length=len(files) * len(names) * seeds, label="landings",
@@ -135,7 +139,7 @@ def _target_starts(ctx: click.Context, param: click.Parameter, value: str) -> di
               help="Comma-separated algorithms.")
 @click.option("--backend", type=click.Choice(BACKENDS), default="python",
               show_default=True, help="Backend of the sparse formulation.")
-@click.option("--rate", type=click.FloatRange(min=0, min_open=True), default=20.0,
+@click.option("--rate", type=FiniteFloatRange(min=0, min_open=True), default=20.0,
               show_default=True, help="Update rate (Hz): the deadline is 1/rate.")
 @click.option("--iterations", type=click.IntRange(min=1), default=100, show_default=True,
               help="Consecutive iterations timed after the warm-up.")
@@ -145,10 +149,10 @@ def _target_starts(ctx: click.Context, param: click.Parameter, value: str) -> di
 @click.option("--max-n", type=click.IntRange(min=2), default=20000, show_default=True,
               help="Largest horizon tried (sparse).")
 @click.option("--baseline-max-n", type=click.IntRange(min=2), default=3000, show_default=True)
-@click.option("--baseline-budget", "baseline_budget_s", type=click.FloatRange(min=0),
+@click.option("--baseline-budget", "baseline_budget_s", type=FiniteFloatRange(min=0),
               default=900.0, show_default=True,
               help="Seconds per target after which the condensed sweep stops bisecting.")
-@click.option("--tolerance", type=click.FloatRange(min=0), default=0.02, show_default=True,
+@click.option("--tolerance", type=FiniteFloatRange(min=0), default=0.02, show_default=True,
               help="Bisection stops at this relative bracket width.")
 @click.option("--warm-start", "warm_start", type=click.Choice(["previous", "shifted", "both"]),
               default="both", show_default=True,
@@ -280,7 +284,6 @@ def bench_bandwidth(config_path: str, problems: str, horizons: list[int], solves
                     solver_dir: str, horizon_run: str | None) -> None:
     """Time per ADMM iteration of generated double and float solvers, side by side, against
     the memory-bandwidth bound (bytes an iteration touches / numpy copy bandwidth)."""
-    import json
     from pathlib import Path
 
     from dmpc_codegen.bench import bandwidth
@@ -288,14 +291,36 @@ def bench_bandwidth(config_path: str, problems: str, horizons: list[int], solves
     from .generate import _problem_names
 
     config = load_config(config_path)
+    run = _horizon_run(Path(horizon_run)) if horizon_run else None  # before the timing
     rows = bandwidth.bandwidth_rows(config, _problem_names((problems,)), horizons, solver_dir,
                                     solves, lambda line: click.echo(line, err=True))
     click.echo(bandwidth.format_markdown(rows))
-    if horizon_run:
-        run = json.loads((Path(horizon_run) / "horizon.json").read_text())
+    if run is not None:
         bounds = bandwidth.horizon_bounds(run, Path(horizon_run) / "generated",
                                           rows["bandwidths"], config)
         click.echo("\n" + bandwidth.format_bounds(bounds))
+
+
+def _horizon_run(folder) -> dict:
+    """``--horizon-run DIR``'s horizon.json, read before the bandwidth timing, not after."""
+    import json
+
+    path = folder / "horizon.json"
+    try:
+        run = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise DmpcError(f"--horizon-run: cannot read {path} (a `bench horizon` run's "
+                        f"folder?): {getattr(exc, 'strerror', None) or exc}") from None
+    if not isinstance(run, dict) or not (folder / "generated").is_dir():
+        raise DmpcError(f"--horizon-run: {folder} is not a `bench horizon --backend compiled` "
+                        f"run (needs horizon.json and generated/)")
+    return run
+
+
+def _load_all(config_paths) -> None:
+    """Every scenario loaded (checked) before the first landing, not when its turn comes."""
+    for path in config_paths:
+        load_config(path)
 
 
 @bench.command("step")
@@ -349,6 +374,7 @@ def bench_replay(config_paths, algorithm, problem, seeds, variants, solver_dir) 
 
     chosen = [problem_replay.parse_variant(v)
               for v in (variants or problem_replay.VERTICAL_VARIANTS)]
+    _load_all(config_paths)
     with click.progressbar(length=len(config_paths) * seeds, label="landings",
                            file=sys.stderr) as bar:
         rows = problem_replay.replay_rows(config_paths, algorithm, problem, seeds, chosen,
@@ -387,16 +413,16 @@ def _predictor_methods(ctx: click.Context, param: click.Parameter, value: str
               help="Comma-separated sea states (1–5).")
 @click.option("--seeds", type=click.IntRange(min=1), default=3, show_default=True,
               help="Runs per sea state (world seeds 0..K-1).")
-@click.option("--duration", "duration_s", type=click.FloatRange(min=1.0), default=180.0,
+@click.option("--duration", "duration_s", type=FiniteFloatRange(min=1.0), default=180.0,
               show_default=True, help="Seconds of deck motion per run.")
-@click.option("--start", "start_s", type=click.FloatRange(min=0.0), default=60.0,
+@click.option("--start", "start_s", type=FiniteFloatRange(min=0.0), default=60.0,
               show_default=True, help="First forecast scored (s; after the warm-up).")
-@click.option("--every", "every_s", type=click.FloatRange(min=0.0, min_open=True), default=0.5,
+@click.option("--every", "every_s", type=FiniteFloatRange(min=0.0, min_open=True), default=0.5,
               show_default=True, help="Seconds between scored forecasts.")
 @click.option("--methods", default="regression,oscillators", show_default=True,
               callback=_predictor_methods,
               help="Comma-separated landing.deck_predictor.method values, side by side.")
-@click.option("--cost-seconds", type=click.FloatRange(min=0.0), default=60.0,
+@click.option("--cost-seconds", type=FiniteFloatRange(min=0.0), default=60.0,
               show_default=True, help="Seconds of sea state 4 (or the first state given) over "
                                       "which each method's per-step cost is timed (0: skip).")
 def bench_deck_prediction(config_path: str, sea_states: list[int], seeds: int,

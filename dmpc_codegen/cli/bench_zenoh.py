@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from .common import int_list
+from .common import FiniteFloatRange, int_list
 
 
 @click.command("zenoh")
@@ -19,7 +19,7 @@ from .common import int_list
               help="Comma-separated horizons N: one row per trajectory frame size.")
 @click.option("--count", type=click.IntRange(min=1), default=400, show_default=True,
               help="Round trips timed per horizon.")
-@click.option("--period", "period_s", type=click.FloatRange(min=0.0), default=0.05,
+@click.option("--period", "period_s", type=FiniteFloatRange(min=0.0), default=0.05,
               show_default=True, help="Seconds between frames (0.05: the agents' 20 Hz).")
 def bench_zenoh(mode: str, listen: tuple[str, ...], peer: tuple[str, ...], port: int,
                 horizons: list[int], count: int, period_s: float) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -92,6 +93,17 @@ def algorithm_list(ctx: click.Context, param: click.Parameter, value: str) -> li
         raise click.BadParameter(f"unknown {unknown}; choose from {', '.join(ALGORITHMS)}")
     return names
 
+
+
+class FiniteFloatRange(click.FloatRange):
+    """``click.FloatRange`` that also refuses nan and ±inf (nan compares false with every
+    bound, so FloatRange lets it through, and inf passes any lower bound)."""
+
+    def convert(self, value, param, ctx):
+        number = super().convert(value, param, ctx)
+        if not math.isfinite(number):
+            self.fail(f"{value!r} is not a finite number", param, ctx)
+        return number
 
 
 def backend_options(command=None, *, default: str = "python"):

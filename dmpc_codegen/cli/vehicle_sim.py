@@ -42,6 +42,8 @@ def vehicle_sim(role: str, connection: str, config_path: str, duration_s: float 
     if duration_s is not None:
         _positive_seconds("--duration", duration_s)
     _positive_seconds("--offboard-loss", offboard_loss_s)
+    if sea_epoch is not None and not math.isfinite(sea_epoch):
+        raise DmpcError(f"--sea-epoch: must be a finite Unix time in seconds, got {sea_epoch}")
     if stats_path:
         _writable_file("--stats", Path(stats_path))
     key = read_signing_key(mavlink_key_file, "--mavlink-key-file")

@@ -9,16 +9,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..agents import make_agent
-from ..agents.guard import StaleGuard
+from ..agents.guard import StaleGuard, guard_after_steps
 from ..backends import SolverFactory, solver_factory
-from ..config import load_config
-from ..errors import OptionError
+from ..config import Config, load_config
+from ..errors import DmpcError, OptionError
 from ..roles import Role
 from .codec import MIN_KEY_BYTES
 from .handshake import START_TIMEOUT_S
 from .log import JsonLinesLog
 from .runner import AgentRunner, RunOptions
-from .transport import FaultInjector, ZenohTransport, check_prefix, parse_drop_window
+from .transport import (FaultInjector, ZenohTransport, check_endpoint, check_prefix,
+                        parse_drop_window)
 from ..plants import simulated_vehicle
 
 KEY_FILE_ENV = "DMPC_LINK_KEY_FILE"
@@ -61,13 +62,31 @@ class AgentSpec:
     """MAVLink 2 signing passphrase file: sign, and refuse unsigned messages."""
 
     def __post_init__(self):
-        """Fields the runner cannot honour are refused here, each naming its field."""
+        """Fields the runner cannot honour are refused here, each naming its field; what needs
+        the config is checked by :func:`check_spec`, also before anything is built."""
         _positive_seconds("start_timeout_s", self.start_timeout_s)
         if self.silence_timeout_s is not None:
             _positive_seconds("silence_timeout_s", self.silence_timeout_s)
         if self.seed is not None and not 0 <= self.seed < 2**64:
             raise OptionError("seed", f"must be in [0, 2**64), got {self.seed}")
+        if self.loss_probability is not None and not 0.0 <= self.loss_probability <= 1.0:
+            raise OptionError("loss_probability", f"must be in [0, 1], got {self.loss_probability}")
+        for window in self.drop_windows:
+            parse_drop_window(window)
+        self._check_vehicle()
+        self._check_link()
+        self._check_applies()
+
+    def _check_link(self) -> None:
+        if not self.listen and not self.peers:
+            raise DmpcError("give at least one --listen or --peer endpoint")
+        for endpoint in self.listen:
+            check_endpoint(endpoint, "--listen")
+        for endpoint in self.peers:
+            check_endpoint(endpoint, "--peer")
         check_prefix(self.prefix)
+
+    def _check_vehicle(self) -> None:
         if self.vehicle != "sim" and not self.vehicle.startswith("mavlink:"):
             raise OptionError("vehicle", f"expected sim or mavlink:CONNECTION, got {self.vehicle!r}")
         if self.vehicle == "mavlink:":
@@ -76,7 +95,73 @@ class AgentSpec:
             from ..mavlink.link import check_connection, read_signing_key
             check_connection(self.vehicle[len("mavlink:"):], "--vehicle mavlink:")
             read_signing_key(self.mavlink_key_file, "--mavlink-key-file")
+        if not math.isfinite(self.deck_height_m):
+            raise OptionError("deck_height_m", f"must be a finite height in metres, got "
+                              f"{self.deck_height_m}")
+        _origin(self.origin)
         _lever_arm(self.pad_lever_arm)
+
+
+    def _check_applies(self) -> None:
+        """An option this agent would ignore is refused, not silently dropped."""
+        role, sim = Role.parse(self.role), self.vehicle == "sim"
+        mavlink = "a MAVLink vehicle's agent"
+        ignored = {  # field ──► (given and ignored, who uses it)
+            "silence_timeout_s": (role.lands and self.silence_timeout_s is not None, "the USV agent"),
+            "guard_after_steps": (not role.lands and self.guard_after_steps is not None,
+                                  "the UAV agent"),
+            "no_guard": (not role.lands and self.no_guard, "the UAV agent"),
+            "pad_lever_arm": (self.pad_lever_arm is not None and (role.lands or sim),
+                              "a MAVLink USV agent"),
+            "origin": (sim and self.origin is not None, mavlink),
+            "deck_height_m": (sim and self.deck_height_m != 0.0, mavlink),
+            "autopilot_sysid": (sim and self.autopilot_sysid is not None, mavlink),
+            "mavlink_key_file": (sim and self.mavlink_key_file is not None, mavlink),
+        }
+        for name, (refused, who) in ignored.items():
+            if refused:
+                raise OptionError(name, f"only for {who} (this is the {role} agent "
+                                  f"with --vehicle {self.vehicle}), got {getattr(self, name)!r}")
+
+
+@dataclass(frozen=True)
+class CheckedSpec:
+    """What :func:`check_spec` settled from the spec and its config."""
+
+    config: Config
+    algorithm: str
+    faults: FaultInjector
+    guard_after_steps: int | None
+    """None: no guard (the USV, or ``no_guard``)."""
+    silence_timeout_s: float
+    key: bytes | None
+    log_path: str
+
+
+def check_spec(spec: AgentSpec) -> CheckedSpec:
+    """Everything the spec and its config decide, refused (naming the field or key) before
+    :func:`build_runner` builds a solver, opens the transport or takes over a vehicle."""
+    config = load_config(spec.config_path)
+    algorithm = spec.algorithm or config.algorithm
+    # The scenario's comms section is the default fault injection; the options override it.
+    windows = [parse_drop_window(w) for w in spec.drop_windows] if spec.drop_windows else \
+        [(d.start_s, d.duration_s) for d in config.comms.dropouts]
+    loss = config.comms.loss_probability if spec.loss_probability is None else spec.loss_probability
+    seed = config.seed if spec.seed is None else spec.seed
+    # Different streams per role, so the two agents' losses are independent.
+    role = Role(spec.role)
+    faults = FaultInjector(config.sample_time, windows, loss, seed * 2 + role.index)
+    guard = None
+    if role.lands and not spec.no_guard:
+        guard = guard_after_steps(config, algorithm, spec.guard_after_steps, "guard_after_steps")
+    silence = spec.silence_timeout_s
+    if silence is None:  # a configured break must not look like a dead UAV
+        silence = 5.0 + max((d for _, d in windows), default=0.0)
+    log_path = spec.log_path or str(Path("runs") / f"agent_{spec.role}.jsonl")
+    # Before the take-over: a bad --log must not leave a MAVLink autopilot in OFFBOARD.
+    JsonLinesLog(log_path).check_writable()
+    return CheckedSpec(config, algorithm, faults, guard, silence, read_link_key(spec.key_file),
+                       log_path)
 
 
 def _positive_seconds(option: str, value: float) -> None:
@@ -122,41 +207,28 @@ def _file_kind(mode: int) -> str:
 
 
 def build_runner(spec: AgentSpec) -> AgentRunner:
-    config = load_config(spec.config_path)
-    algorithm = spec.algorithm or config.algorithm
-    # The scenario's comms section is the default fault injection; the options override it.
-    windows = [parse_drop_window(w) for w in spec.drop_windows] if spec.drop_windows else \
-        [(d.start_s, d.duration_s) for d in config.comms.dropouts]
-    loss = config.comms.loss_probability if spec.loss_probability is None else spec.loss_probability
-    seed = config.seed if spec.seed is None else spec.seed
-    # Different streams per role, so the two agents' losses are independent.
-    role = Role(spec.role)
-    faults = FaultInjector(config.sample_time, windows, loss, seed * 2 + role.index)
+    checked = check_spec(spec)
+    config, algorithm = checked.config, checked.algorithm
     solvers: SolverFactory = solver_factory(spec.backend, config, spec.solver_dir)
     agent = make_agent(spec.role, config, solvers, algorithm, realtime=True)
     guard = None
-    if role.lands and not spec.no_guard:
-        guard = StaleGuard(config, solvers, algorithm, spec.guard_after_steps,
+    if checked.guard_after_steps is not None:
+        guard = StaleGuard(config, solvers, algorithm, checked.guard_after_steps,
                            "guard_after_steps")
-    silence = spec.silence_timeout_s
-    if silence is None:  # a configured break must not look like a dead UAV
-        silence = 5.0 + max((d for _, d in windows), default=0.0)
-    options = RunOptions(start_timeout_s=spec.start_timeout_s, silence_timeout_s=silence,
+    options = RunOptions(start_timeout_s=spec.start_timeout_s,
+                         silence_timeout_s=checked.silence_timeout_s,
                          live_start_states=spec.vehicle != "sim")
-    key = read_link_key(spec.key_file)
-    log_path = spec.log_path or str(Path("runs") / f"agent_{spec.role}.jsonl")
-    # Before the take-over: a bad --log must not leave a MAVLink autopilot in OFFBOARD.
-    JsonLinesLog(log_path).check_writable()
-    transport = ZenohTransport(spec.role, spec.listen, spec.peers, faults, spec.prefix)
+    transport = ZenohTransport(spec.role, spec.listen, spec.peers, checked.faults, spec.prefix)
     meta = {"config_path": spec.config_path, "listen": spec.listen, "peers": spec.peers,
-            "drop_windows": windows, "loss_probability": loss,
-            "guard_after_steps": guard.after_steps if guard else None}
+            "drop_windows": checked.faults.windows,
+            "loss_probability": checked.faults.loss_probability,
+            "guard_after_steps": checked.guard_after_steps}
     vehicle = None
     try:
         vehicle = make_vehicle(spec, config)
         return AgentRunner(spec.role, config, algorithm, spec.backend, agent, vehicle,
-                           transport, log_path, options, guard,
-                           meta=meta | {"vehicle": spec.vehicle}, key=key)
+                           transport, checked.log_path, options, guard,
+                           meta=meta | {"vehicle": spec.vehicle}, key=checked.key)
     except BaseException:
         if vehicle is not None:  # taken over, never run: the hold, not the autopilot's timeout
             vehicle.close("error")
