@@ -191,13 +191,42 @@ def test_two_simulated_autopilots_given_one_sea_epoch_ride_one_sea():
             sim.close()
 
 
-def test_a_mavlink_usv_keeps_the_newest_warmup_and_one_reidentification_of_its_wait():
-    """Step 0 replays the kept samples while the set-points pause: a 40 s wait keeps 25 s."""
-    vehicle = MavlinkVehicle("usv", CONFIG, SimpleNamespace())  # the link is not used here
-    sea, _ = run_sea(CONFIG, CONFIG.world)
-    last = _feed(vehicle.deck, sea, 1000, int(40 * RATE_HZ), burst=5)
-    samples = vehicle.deck.take(0, CONFIG.sample_time, last)
-    predictor = CONFIG.landing.deck_predictor
+def _kept(config, wait_s: float) -> tuple:
+    """The deck samples a MAVLink USV of ``config`` hands its predictor after a ``wait_s`` wait."""
+    vehicle = MavlinkVehicle("usv", config, SimpleNamespace())  # the link is not used here
+    sea, _ = run_sea(config, config.world)
+    last = _feed(vehicle.deck, sea, 1000, int(wait_s * RATE_HZ), burst=5)
+    return vehicle.deck.take(0, config.sample_time, last)
+
+
+def test_a_mavlink_usv_keeps_what_its_regression_predictor_needs_to_fit_every_lead():
+    """Was: 25 s (the oscillators' warm-up and one re-identification) whatever the method;
+    the regression's long model has fitted none of its leads then."""
+    config = CONFIG.with_overrides({"world.sensors.deck.history_s": 0.0})
+    assert config.landing.deck_predictor.method == "regression"
+    samples = _kept(config, 100.0)
+    span = samples[-1].time - samples[0].time
+    assert 60.0 < span < 90.0  # the newest part of the wait, not all of it
+    predictor = DeckPredictor(config.landing.deck_predictor, config.world.sensors.deck)
+    predictor.update(samples)
+    for models in predictor.core.models:  # (height, rate) and (roll, pitch): the long model
+        assert models[-1].valid.all()
+
+
+def test_a_mavlink_usv_keeps_the_oscillators_warmup_and_one_reidentification():
+    """With the oscillators (and no scenario history) a 40 s wait keeps 25 s."""
+    config = CONFIG.with_overrides({"world.sensors.deck.history_s": 0.0,
+                                    "landing.deck_predictor.method": "oscillators"})
+    samples = _kept(config, 40.0)
+    predictor = config.landing.deck_predictor
     kept_s = predictor.warmup_s + predictor.reidentify_every_s
     assert len(samples) == int(kept_s * RATE_HZ) + 1
     assert samples[-1].time - samples[0].time == pytest.approx(kept_s)
+
+
+def test_a_mavlink_usv_keeps_the_scenarios_deck_history_when_it_sets_one():
+    """world.sensors.deck.history_s: the deployed USV starts from what `simulate` gives."""
+    assert CONFIG.world.sensors.deck.history_s == 30.0
+    samples = _kept(CONFIG, 40.0)
+    assert len(samples) == int(30.0 * RATE_HZ) + 1
+    assert samples[-1].time - samples[0].time == pytest.approx(30.0)

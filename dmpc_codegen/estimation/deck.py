@@ -37,7 +37,7 @@ import numpy as np
 from ..config.landing import DeckPredictorParams
 from ..config.world import DeckSensorParams
 from .oscillators import BankStack, OscillatorBank, run_to_end
-from .regression import RegressionCore
+from .regression import RegressionCore, fitted_after_s
 from .spectrum import Lines, identify_lines
 
 CHANNELS = ("pad_height", "pad_vertical_speed", "roll", "pitch")
@@ -250,6 +250,20 @@ class OscillatorCore:
         (pitch,), (var_p,) = self.banks[2].forecast(lead)
         return (np.vstack([height, speed, roll, pitch]),
                 np.vstack([var_h, var_v, var_r, var_p]))
+
+
+HISTORY_LIMIT_S = 600.0
+"""The longest deck history worth keeping (``world.sensors.deck.history_s``'s bound too)."""
+
+
+def history_needed_s(params: DeckPredictorParams) -> float:
+    """The deck history (s) the configured method wants before the run, capped at
+    ``HISTORY_LIMIT_S``: ``regression``, until its long model has fitted every lead
+    (:func:`~.regression.fitted_after_s`); ``oscillators``, the first identification's warm-up
+    and its next re-identification, at most the window."""
+    if params.method == "regression":
+        return min(fitted_after_s(params), HISTORY_LIMIT_S)
+    return min(params.warmup_s + params.reidentify_every_s, params.window_s)
 
 
 class DeckPredictor:

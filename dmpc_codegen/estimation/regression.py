@@ -44,6 +44,22 @@ MIN_PAIRS_PER_UNKNOWN = 1.5
 is predicted by the mean with the signal's spread (the predictor knows nothing better)."""
 
 
+def fitted_after_s(params) -> float:
+    """Seconds of samples after which every lead of the long model has been fitted, its first
+    refit round included (``landing.deck_predictor``'s sizes): the lags and the longest lead
+    come before the first pair, then ``MIN_PAIRS_PER_UNKNOWN`` × n pairs of forgetting weight
+    (at the defaults 71 s; all leads were fitted after 68 s of samples, measured). inf if the
+    memory is too short to ever reach that weight."""
+    step = 1.0 / params.regression_hz
+    unknowns = (4 if params.cross_channels else 2) * max(2, round(params.lags_s / step)) + 1
+    forgetting = float(np.exp(-step / params.memory_s))
+    deficit = MIN_PAIRS_PER_UNKNOWN * unknowns * (1.0 - forgetting)
+    if deficit >= 1.0:
+        return float("inf")
+    pairs = np.log1p(-deficit) / np.log(forgetting)
+    return params.lags_s + params.max_lead_s + float(pairs) * step + params.reidentify_every_s
+
+
 def fpe_factor(weight, unknowns: int):
     """(w + n)/(w − n): Akaike's final prediction error over the in-sample residual."""
     weight = np.asarray(weight, dtype=float)

@@ -29,6 +29,7 @@ from functools import cached_property
 import numpy as np
 
 from ..config import Config
+from ..estimation.deck import history_needed_s
 from ..measurement import UAVMeasurement, USVMeasurement
 from ..models import usv as usv_model
 from ..plants import StopReason
@@ -116,10 +117,10 @@ class MavlinkVehicle:
             return None
         sensor, predictor = self.config.world.sensors.deck, self.config.landing.deck_predictor
         arm = self.options.pad_lever_arm_m or self.config.world.sea.pad_lever_arm_m
-        # Kept from the wait: enough for the first identification and its next one. Step 0
-        # replays them all through the predictor while the set-points pause (a 24 s wait:
-        # 682 ms measured under load), so a longer wait must not lengthen it.
-        history = min(predictor.warmup_s + predictor.reidentify_every_s, predictor.window_s)
+        # Kept from the wait: the scenario's deck history when it sets one (the deployed USV
+        # then starts as `simulate` does), else what the predictor's method needs. They are
+        # fed to the predictor during the start delay, what is left at step 0.
+        history = sensor.history_s or history_needed_s(predictor)
         return AutopilotDeck(arm, self.options.deck_height_m, sensor.rate_hz,
                              int(np.ceil(history * sensor.rate_hz)) + 1, self._counts.reject)
 
