@@ -701,3 +701,37 @@ def test_list_valued_summary_fields_become_one_column_per_entry():
                     "disturbance_estimate.uav.final[1]": -0.25,
                     "disturbance_estimate.uav.final[2]": 0.0, "landed": True,
                     "iteration_ms.median": 1.0}
+
+
+def test_compile_jobs_are_the_local_workers_asked_for_never_more_than_the_cores():
+    from dmpc_codegen.campaign.solvers import compile_jobs
+    assert [compile_jobs(w, cores=4) for w in (None, 0, 1, 3, 4, 16)] == [4, 1, 1, 3, 4, 4]
+
+
+@pytest.mark.parametrize("args, jobs", [
+    (["--workers", "16"], 2),  # was 16 compiles at once on a 2-core host
+    (["--workers", "1"], 1),
+    (["--workers", "0"], 1),
+    (["--scheduler", "tcp://127.0.0.1:1"], 2),  # the cluster's workers do not compile here
+    (["--scheduler", "tcp://127.0.0.1:1", "--workers", "1"], 1),
+])
+def test_campaign_run_compiles_at_most_this_hosts_cores_at_a_time(tmp_path, monkeypatch, args,
+                                                                  jobs):
+    import contextlib
+
+    import dmpc_codegen.cli.campaign as campaign_cli
+    monkeypatch.setattr(campaign_cli, "available_cores", lambda: 2)
+    monkeypatch.setattr("dmpc_codegen.campaign.solvers.available_cores", lambda: 2)
+    monkeypatch.setattr(runner, "local_pool", lambda workers: contextlib.nullcontext())
+    monkeypatch.setattr(runner, "dask_executor", lambda address: contextlib.nullcontext())
+    seen = {}
+
+    def fake_run(prepared, pool, backend, solver_dir, **kwargs):
+        seen["jobs"] = kwargs["jobs"]
+        return runner.Outcome(0, 0, 0, 0, 0)
+    monkeypatch.setattr(runner, "run", fake_run)
+    spec = write_spec(tmp_path, runs=1, algorithms=("distributed",), base=TINY_BASE)
+    result = CliRunner().invoke(main, ["campaign", "run", str(spec), "--out",
+                                       str(tmp_path / "out"), "--backend", "compiled", *args])
+    assert result.exit_code == 0, result.output
+    assert seen["jobs"] == jobs

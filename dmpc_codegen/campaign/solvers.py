@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..agents import required_solvers
-from ..codegen.build import extension_path
+from ..codegen.build import available_cores, extension_path
 from ..codegen.folder import folder_name
 from ..codegen.manifest import qp_fingerprint, read_manifest, solver_settings
 from ..config import Config, config_hash
@@ -129,6 +129,15 @@ def solver_sets(base: Config, tasks: Iterable[RunTask],
 def set_folders(sets: Iterable[SolverSet]) -> dict[str, str]:
     """:func:`solver_request` ──► set folder name, the mapping a :class:`SolverPlace` carries."""
     return {request: chosen.hash for chosen in sets for request in chosen.requests}
+
+
+def compile_jobs(workers: int | None = None, cores: int | None = None) -> int:
+    """Compiles at a time before a campaign's flights. They run on this host (its local
+    workers, if any, wait meanwhile; a Dask cluster's are elsewhere), so at most its
+    ``cores``; at most the ``workers`` asked for (``--workers 1``: one core's worth of this
+    host); 1 for a serial run (0); None (not given): all its cores."""
+    cores = available_cores() if cores is None else cores
+    return max(1, min(cores, cores if workers is None else workers))
 
 
 def generate_sets(sets: list[SolverSet], root: str | Path, jobs: int = 1,

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import sys
 from pathlib import Path
 
@@ -13,7 +12,8 @@ from dmpc_codegen.campaign import report as reporting
 from dmpc_codegen.campaign import runner
 from dmpc_codegen.campaign.record import RunRecord
 from dmpc_codegen.campaign.replay import replay as replay_run
-from dmpc_codegen.campaign.solvers import generate_sets
+from dmpc_codegen.campaign.solvers import compile_jobs, generate_sets
+from dmpc_codegen.codegen.build import available_cores
 
 
 @click.group()
@@ -30,7 +30,9 @@ SOLVER_ROOT_HELP = ("Compiled backend: root of the solver sets, one <key>/ folde
 @click.argument("spec_path", metavar="SPEC.yaml")
 @click.option("--out", "out_dir", required=True, help="Campaign folder (results, report).")
 @click.option("--workers", type=click.IntRange(min=0), default=None,
-              help="Local worker processes; 0 runs serially here  [default: CPU cores].")
+              help="Local worker processes; 0 runs serially here; also the most compiles "
+                   "at a time here (--backend compiled), with --scheduler too, never more "
+                   "than the cores  [default: CPU cores].")
 @click.option("--scheduler", default=None,
               help="Address of an existing Dask scheduler (tcp://host:8786) instead of "
                    "local processes; needs the cluster extra.")
@@ -47,12 +49,13 @@ def run_command(spec_path: str, out_dir: str, workers: int | None, scheduler: st
     """Run every landing of SPEC.yaml; each finished run is durable at once."""
     prepared = runner.prepare(spec_path, out_dir, resume=resume, limit=limit,
                               progress=_checking)
-    workers = (os.cpu_count() or 1) if workers is None else workers
+    jobs = compile_jobs(workers)
+    workers = available_cores() if workers is None else workers
     executor = runner.dask_executor(scheduler) if scheduler else runner.local_pool(workers)
     try:
         with executor as pool, _Bar(len(prepared.tasks)) as bar:
             outcome = runner.run(prepared, pool, backend, solver_dir, on_done=bar.record,
-                                 jobs=max(1, workers), report=bar.write,
+                                 jobs=jobs, report=bar.write,
                                  on_skipped=bar.skipped)
     except KeyboardInterrupt:
         click.echo(f"\nInterrupted: finished runs are kept in {out_dir}; continue with --resume.",
@@ -116,7 +119,7 @@ class _Bar:
                    "campaign run, as its workers see it.")
 @click.option("--limit", type=click.IntRange(min=1), default=None,
               help="Only the solvers of the first K runs.")
-@click.option("--jobs", type=click.IntRange(min=1), default=os.cpu_count() or 1,
+@click.option("--jobs", type=click.IntRange(min=1), default=compile_jobs(),
               show_default="CPU cores", help="Parallel compiles.")
 def solvers_command(spec_path: str, solver_dir: str, limit: int | None, jobs: int) -> None:
     """Generate the compiled solvers of SPEC.yaml's runs under --solver-dir, one set per

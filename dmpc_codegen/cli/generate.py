@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import sys
 import time
 
@@ -10,6 +9,7 @@ import click
 
 from dmpc_codegen.agents import required_solvers
 from dmpc_codegen.codegen import default_out_dir, generate_solvers
+from dmpc_codegen.codegen.build import available_cores
 from dmpc_codegen.codegen.cross import TARGETS
 from dmpc_codegen.config import ALGORITHMS, Config, load_config
 from dmpc_codegen.errors import ProblemError
@@ -73,7 +73,7 @@ def _problem_names(values: tuple[str, ...]) -> list[str]:
                    "locked while generate runs.")
 @click.option("--float", "use_float", is_flag=True,
               help="Single precision (float) solvers (C real type float, CasADi float).")
-@click.option("--jobs", "-j", type=click.IntRange(min=1), default=os.cpu_count() or 1,
+@click.option("--jobs", "-j", type=click.IntRange(min=1), default=available_cores(),
               show_default="number of CPUs", help="Parallel compile jobs.")
 @click.option("--force", is_flag=True,
               help="Regenerate and rebuild from clean (the build folder is deleted) even when a "

@@ -92,6 +92,15 @@ def extension_path(folder: Path, module: str) -> Path:
     return build / f"{module}{suffix}"
 
 
+def available_cores() -> int:
+    """CPUs this process may run on: its affinity (a container's or taskset's limit, which
+    ``os.cpu_count`` does not see), else the machine's count."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # no sched_getaffinity (macOS, Windows)
+        return os.cpu_count() or 1
+
+
 def cmake_build(source_dir: Path, build_dir: Path | None = None, *, jobs: int = 1,
                 python: bool = True, targets: list[str] | None = None,
                 env: dict | None = None, defines: dict | None = None,
