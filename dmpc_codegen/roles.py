@@ -90,6 +90,13 @@ _SPECS = {
 }
 
 
+def _of_spec(field: str, doc: str | None = None) -> property:
+    """A :class:`Role` attribute that is its :class:`RoleSpec`'s ``field`` (a value, or a
+    function called as a method: ``role.state_fields(measured)``)."""
+    return property(lambda role: getattr(role.spec, field),
+                    doc=doc or f"The role's :attr:`RoleSpec.{field}`.")
+
+
 class Role(enum.StrEnum):
     """``Role("uav")`` parses a name; a role compares equal to its name and prints as it."""
 
@@ -112,38 +119,19 @@ class Role(enum.StrEnum):
     def peer(self) -> Role:
         return Role.USV if self is Role.UAV else Role.UAV
 
-    @property
-    def index(self) -> int:
-        """0 for the UAV, 1 for the USV: the order of every (UAV, USV) pair."""
-        return self.spec.wire_id
-
-    @property
-    def nu(self) -> int:
-        return self.spec.nu
-
-    @property
-    def lands(self) -> bool:
-        return self.spec.lands
-
-    @property
-    def leads(self) -> bool:
-        return self.spec.leads
+    index = _of_spec("wire_id", "0 for the UAV, 1 for the USV: the order of every (UAV, USV) "
+                                "pair.")
+    nu = _of_spec("nu")
+    lands = _of_spec("lands")
+    leads = _of_spec("leads")
+    state_fields = _of_spec("state_fields")
+    exchanged_state = _of_spec("exchanged_state")
+    truth_fields = _of_spec("truth_fields")
+    command_fields = _of_spec("command_fields")
 
     def params(self, config):
         """The role's vehicle section of a config (``config.uav`` or ``config.usv``)."""
         return getattr(config, self.value)
-
-    def state_fields(self, measured) -> dict:
-        return self.spec.state_fields(measured)
-
-    def exchanged_state(self, measured) -> np.ndarray:
-        return self.spec.exchanged_state(measured)
-
-    def truth_fields(self, true_state) -> dict:
-        return self.spec.truth_fields(true_state)
-
-    def command_fields(self, command, attitude=None) -> dict:
-        return self.spec.command_fields(command, attitude)
 
 
 ROLES: tuple[Role, ...] = (Role.UAV, Role.USV)

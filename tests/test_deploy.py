@@ -23,23 +23,13 @@ from dmpc_codegen.deploy.merge import merge_logs
 from dmpc_codegen.sim.simulator import simulate
 
 from .helpers.net import free_port
+from .helpers.scenarios import small_scenario_text, write_small_scenario
 from .helpers.safety import true_margins
 
 ROOT = Path(__file__).resolve().parents[1]
 CLI = [sys.executable, "-m", "dmpc_codegen.cli"]
-SCENARIO = """\
-extends: {root}/configs/scenarios/nominal.yaml
-horizon: 20
-outer_horizon: 20
-inner_horizon: 10
-duration_s: {duration}
-"""
-
-
 def scenario(tmp_path, duration=20.0) -> str:
-    path = tmp_path / "deploy_n20.yaml"
-    path.write_text(SCENARIO.format(root=ROOT, duration=duration))
-    return str(path)
+    return write_small_scenario(tmp_path / "deploy_n20.yaml", duration_s=duration)
 
 
 class Pair:
@@ -275,7 +265,7 @@ def test_guard_after_is_reported_under_its_own_name(tmp_path):
 def test_config_mismatch_says_config_differs(tmp_path):
     port = free_port()
     other = tmp_path / "other.yaml"
-    other.write_text(SCENARIO.format(root=ROOT, duration=20.0).replace("horizon: 20\n", "horizon: 30\n", 1))
+    other.write_text(small_scenario_text(duration_s=20.0).replace("horizon: 20\n", "horizon: 30\n", 1))
     uav = subprocess.Popen([*CLI, "agent", "uav", "--config", scenario(tmp_path), "--backend",
                             "python", "--listen", f"tcp/127.0.0.1:{port}", "--log",
                             str(tmp_path / "uav.jsonl")], cwd=ROOT, stderr=subprocess.PIPE, text=True)
@@ -343,8 +333,8 @@ def test_forged_frames_and_a_restarted_usv_cost_no_real_message(pairs, tmp_path)
     # The USV starts 40 m away (landing at ~20 s): time for the second USV process to start
     # on a loaded machine while the first landing is still on.
     config = tmp_path / "far.yaml"
-    config.write_text(SCENARIO.format(root=ROOT, duration=40.0)
-                      + "initial:\n  usv: {position: [-40.0, 6.0], velocity: [0.0, 0.0]}\n")
+    write_small_scenario(config, duration_s=40.0, extra="initial:\n  usv: {position: "
+                                                         "[-40.0, 6.0], velocity: [0.0, 0.0]}\n")
     pair = pairs(tmp_path, str(config))
     port = int(pair.procs["uav"].args[pair.procs["uav"].args.index("--listen") + 1].rsplit(":", 1)[1])
     deadline = time.monotonic() + 40

@@ -33,6 +33,7 @@ from dmpc_codegen.world.vehicles import run_sea
 from .helpers.memory_transport import MemoryTransport
 from .helpers.net import free_port
 from .helpers.runners import run_together
+from .helpers.scenarios import write_small_scenario
 from .helpers.selection import selected_values
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -135,8 +136,7 @@ def test_a_deployed_pair_over_zenoh_lands_on_the_predicted_deck_as_simulate_does
     processes over Zenoh in sea state 3 (quadrotor, RTK fixes, Kalman filter) with
     ``landing.deck: predicted`` and 30 s of deck history, to a landing."""
     scenario = tmp_path / "deck.yaml"
-    scenario.write_text(f"extends: {ROOT}/configs/scenarios/sea_state_3_deck.yaml\n"
-                        "horizon: 20\nouter_horizon: 20\ninner_horizon: 10\nduration_s: 14\n")
+    write_small_scenario(scenario, "sea_state_3_deck", duration_s=14)
     config = load_config(scenario)
     out = tmp_path / "deployed"
     env = {**os.environ, "DMPC_CODEGEN": f"{sys.executable} -m dmpc_codegen.cli"}

@@ -33,6 +33,7 @@ from dmpc_codegen.mavlink.vehicle import MavlinkOptions, MavlinkVehicle
 from .helpers.autopilot import Autopilot
 from .helpers.hostile_autopilot import HostileAutopilot
 from .helpers.net import wait_for
+from .helpers.scenarios import write_small_scenario
 
 CONFIG = load_config("configs/scenarios/nominal.yaml")
 PX4_HOLD = (mavlink.MAV_CMD_DO_SET_MODE, 4.0, 3.0)  # AUTO.LOITER: (command, main, sub)
@@ -514,12 +515,6 @@ def test_a_signing_passphrase_mavproxy_cannot_be_given_is_refused(tmp_path, pass
 
 ROOT = Path(__file__).resolve().parents[1]
 CLI = [sys.executable, "-m", "dmpc_codegen.cli"]
-SCENARIO = """extends: {root}/configs/scenarios/nominal.yaml
-horizon: 20
-outer_horizon: 20
-inner_horizon: 10
-duration_s: 6.0
-"""
 
 
 def footer(log: Path) -> dict:
@@ -534,7 +529,7 @@ def test_the_running_uav_agent_survives_a_hostile_fix_and_holds_instead_of_landi
     """Was: a NaN fix crashed the agent ("theta.x0: entries must be finite", exit 2) and a
     1e30 fix read as "landed" at 7 m; both commanded LAND on the way out."""
     config = tmp_path / "n20.yaml"
-    config.write_text(SCENARIO.format(root=ROOT))
+    write_small_scenario(config, duration_s=6.0)
     uav_port, usv_port, zenoh = free_port(), free_port(), free_tcp_port()
     logs = {role: tmp_path / f"{role}.jsonl" for role in ("uav", "usv")}
     common = ["--config", str(config), "--backend", "python", "--start-timeout", "60"]

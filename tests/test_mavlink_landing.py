@@ -17,14 +17,10 @@ from dmpc_codegen.config import load_config
 from dmpc_codegen.mavlink.link import MavlinkLink, px4_custom_mode
 from dmpc_codegen.sim.simulator import simulate
 
+from .helpers.scenarios import write_small_scenario
+
 ROOT = Path(__file__).resolve().parents[1]
 CLI = [sys.executable, "-m", "dmpc_codegen.cli"]
-SCENARIO = """extends: {root}/configs/scenarios/nominal.yaml
-horizon: 20
-outer_horizon: 20
-inner_horizon: 10
-duration_s: 20.0
-"""
 
 pytestmark = [pytest.mark.realtime, pytest.mark.slow]
 
@@ -90,7 +86,7 @@ class MavlinkPair:
 @pytest.fixture
 def mavlink_pair(tmp_path):
     path = tmp_path / "n20.yaml"
-    path.write_text(SCENARIO.format(root=ROOT))
+    write_small_scenario(path, duration_s=20.0)
     pair = MavlinkPair(tmp_path, str(path))
     yield pair, str(path)
     pair.close()

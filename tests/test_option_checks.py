@@ -4,8 +4,6 @@ status 2; the agent has then made neither a solver, the Zenoh session nor the ve
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 from click.testing import CliRunner
 
@@ -13,9 +11,7 @@ import dmpc_codegen.cli.agent as agent_cli
 import dmpc_codegen.deploy.app as app
 from dmpc_codegen.cli import main
 
-ROOT = Path(__file__).resolve().parents[1]
-SCENARIO = f"extends: {ROOT}/configs/scenarios/nominal.yaml\nhorizon: 20\nouter_horizon: 20\n" \
-           "inner_horizon: 10\n"
+from .helpers.scenarios import write_small_scenario
 
 
 class Built(AssertionError):
@@ -34,11 +30,11 @@ def agent(tmp_path, monkeypatch):
         monkeypatch.setattr(app, name, _refuse_to_build)
     monkeypatch.setattr(agent_cli._Signals, "install", lambda self: None)
     config = tmp_path / "n20.yaml"
-    config.write_text(SCENARIO)
+    write_small_scenario(config)
 
     def run(role: str, *args: str, config_text: str | None = None):
         if config_text is not None:
-            config.write_text(SCENARIO + config_text)
+            write_small_scenario(config, extra=config_text)
         return CliRunner().invoke(main, ["agent", role, "--config", str(config), "--backend",
                                          "python", "--log", str(tmp_path / "agent.jsonl"),
                                          *args])

@@ -136,7 +136,7 @@ def _target_starts(ctx: click.Context, param: click.Parameter, value: str) -> di
 @click.option("--config", "config_path", default="configs/scenarios/nominal.yaml",
               show_default=True, help="Scenario YAML of the timed landings.")
 @click.option("--algorithms", default="centralized,distributed,cascade", show_default=True,
-              help="Comma-separated algorithms.")
+              callback=algorithm_list, help="Comma-separated algorithms.")
 @click.option("--backend", type=click.Choice(BACKENDS), default="python",
               show_default=True, help="Backend of the sparse formulation.")
 @click.option("--rate", type=FiniteFloatRange(min=0, min_open=True), default=20.0,
@@ -183,14 +183,8 @@ def bench_horizon(config_path, algorithms, backend, rate, iterations, warmup, ba
 
     from dmpc_codegen.bench.horizon import (HorizonSettings, quick_settings, run_benchmark,
                                             write_outputs)
-    from dmpc_codegen.config import ALGORITHMS
 
     config = load_config(config_path)
-    names = [a.strip() for a in algorithms.split(",") if a.strip()]
-    unknown = [a for a in names if a not in ALGORITHMS]
-    if unknown or not names:
-        raise click.BadParameter(f"unknown {unknown}; choose from {', '.join(ALGORITHMS)}",
-                                 param_hint="--algorithms")
     if quick:
         settings = dataclasses.replace(quick_settings(rate), starts=starts, clock=clock)
     else:
@@ -207,7 +201,7 @@ def bench_horizon(config_path, algorithms, backend, rate, iterations, warmup, ba
         def advance(done: int, total: int) -> None:
             bar.length = total
             bar.update(done - bar.pos)
-        data = run_benchmark(config, names, backend, None if baseline == "none" else baseline,
+        data = run_benchmark(config, algorithms, backend, None if baseline == "none" else baseline,
                              settings, quick, solver_dir,
                              ("previous", "shifted") if warm_start == "both" else (warm_start,),
                              report, advance)
