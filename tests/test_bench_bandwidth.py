@@ -15,7 +15,9 @@ def test_bench_bandwidth_bounds_a_compiled_horizon_run_by_its_uav_problems(tmp_p
     run = tmp_path / "horizon"
     horizon = CliRunner().invoke(main, ["bench", "horizon", "--quick", "--algorithms",
                                         "distributed", "--backend", "compiled", "--warm-start",
-                                        "shifted", "--baseline", "none", "--out", str(run)])
+                                        "shifted", "--baseline", "none", "--out", str(run),
+                                        # the cap at once: one N compiled (and Fig. 5's), not 8 and 16
+                                        "--start", "distributed=16"])
     assert horizon.exit_code == 0, horizon.output
     result = CliRunner().invoke(main, ["bench", "bandwidth", "--problems", "vertical",
                                        "--horizons", "8", "--solves", "2", "--solver-dir",

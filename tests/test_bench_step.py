@@ -11,9 +11,12 @@ from dmpc_codegen.cli import main
 
 
 def _tiny_scenario(tmp_path):
+    """Small horizons and 3 s (60 steps, 20 outer solves of the cascade): the step times are
+    what is tested, not the landing (the whole approach took 3× as long)."""
     path = tmp_path / "tiny.yaml"
     path.write_text(f"extends: {Path('configs/scenarios/nominal.yaml').resolve()}\n"
-                    "horizon: 12\nouter_horizon: 12\ninner_horizon: 6\nouter_period: 3\n")
+                    "horizon: 12\nouter_horizon: 12\ninner_horizon: 6\nouter_period: 3\n"
+                    "duration_s: 3.0\n")
     return str(path)
 
 

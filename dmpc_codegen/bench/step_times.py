@@ -64,7 +64,8 @@ def timed_landing(config: Config, algorithm: str, backend: str, solver_dir) -> d
 
     with single_threaded_blas():
         run = simulate(config, algorithm, solvers=clock, stop=pace)
-    cpu.append(clock.take())  # the last step's (``stop`` does not see the touchdown's row)
+    if len(cpu) < len(run.rows) - 1:  # ``stop`` did not see a touchdown's (or hold's) row
+        cpu.append(clock.take())
     rows = run.rows[:-1]
     times = {side: [r[f"{side}_ms"] for r in rows] for side in SIDES}
     solve_cpu = {f"{side}_cpu": [c[side] for c in cpu] for side in SIDES}
