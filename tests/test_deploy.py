@@ -1,9 +1,10 @@
 """The two-process deployment: UAV and USV agents as separate OS processes over Zenoh (loopback).
 
-Small horizon (N = 20) and the interpreted backend; one more landing uses compiled solvers,
+Small horizon (N = 20) and the interpreted backend; the nominal landing uses compiled solvers,
 generated for the test (or taken from $DMPC_TEST_GENERATED). Each landing runs in real time
 (~11 s, marked ``realtime``); every process still running at the end of a test is killed.
-The bad-option tests start no landing.
+The bad-option tests start no landing: they run the command in this process (the option is
+refused before anything is built).
 """
 
 import json
@@ -22,6 +23,7 @@ import pytest
 from dmpc_codegen.deploy.merge import merge_logs
 from dmpc_codegen.sim.simulator import simulate
 
+from .helpers.cli import run_main
 from .helpers.net import free_port
 from .helpers.scenarios import small_scenario_text, write_small_scenario
 from .helpers.safety import true_margins
@@ -101,9 +103,10 @@ def land(pairs, tmp_path, **kwargs):
 
 
 @pytest.mark.realtime
-def test_nominal_landing_over_zenoh(pairs, tmp_path):
-    pair, config, rows, summary = land(pairs, tmp_path)
-    assert summary["landed"], summary
+def test_nominal_landing_over_zenoh_with_compiled_solvers(pairs, tmp_path, generated):
+    """The agents' default backend; the interpreted one flies the other landings."""
+    pair, config, rows, summary = land(pairs, tmp_path, backend="compiled", solvers=generated)
+    assert summary["backend"] == "compiled" and summary["landed"], summary
     assert summary["safety_violation_steps"] == 0
     assert true_margins(rows, config.safety).min() >= -1e-6
     assert summary["touchdown_distance_m"] < config.safety.d_l
@@ -168,22 +171,21 @@ def test_uav_stays_out_of_the_danger_region_when_the_usv_dies(pairs, tmp_path):
     assert min(r["uav_h"] for r in uav_rows if r["step"] > guarded[0]["step"] + 40) >= config.safety.h_s - 0.05
 
 
-def test_cli_errors_are_one_line(tmp_path):
-    config = scenario(tmp_path)
-    bad = subprocess.run([*CLI, "agent", "uav", "--config", config, "--backend", "python",
-                          "--peer", "tcp/localhost"], cwd=ROOT, capture_output=True, text=True)
-    assert bad.returncode == 2 and "--peer" in bad.stderr and "Traceback" not in bad.stderr
-    alone = subprocess.run([*CLI, "agent", "usv", "--config", config, "--backend", "python",
-                            "--listen", f"tcp/127.0.0.1:{free_port()}", "--start-timeout", "0.5",
-                            "--log", str(tmp_path / "alone.jsonl")],
-                           cwd=ROOT, capture_output=True, text=True, timeout=60)
-    assert alone.returncode == 2 and "no UAV agent heard" in alone.stderr
-    assert "Traceback" not in alone.stderr
+@pytest.fixture
+def run_agent(monkeypatch):
+    """`agent ARGS` in this process, for options refused before anything is built: building a
+    solver fails the test, and the agent's signal handlers are not installed here."""
+    def built(*args, **kwargs):
+        raise AssertionError("the agent built its solvers: the option was not refused")
+    monkeypatch.setattr("dmpc_codegen.deploy.app.solver_factory", built)
+    monkeypatch.setattr("dmpc_codegen.cli.agent._Signals.install", lambda self: None)
+    return lambda tmp_path, *args: run_main("agent", *args)
 
 
-def run_agent(tmp_path, *args, timeout=60):
-    return subprocess.run([*CLI, "agent", *args], cwd=ROOT, capture_output=True, text=True,
-                          timeout=timeout)
+def test_cli_errors_are_one_line(tmp_path, run_agent):
+    bad = run_agent(tmp_path, "uav", "--config", scenario(tmp_path), "--backend", "python",
+                    "--peer", "tcp/localhost")
+    one_line_error(bad, "--peer")
 
 
 def one_line_error(result, option):
@@ -193,21 +195,26 @@ def one_line_error(result, option):
     assert len(errors) == 1 and errors[0].startswith(f"Error: {option}"), result.stderr
 
 
-def test_a_failed_start_keeps_the_previous_log(tmp_path):
+def test_a_failed_start_is_one_line_and_keeps_the_previous_log(tmp_path):
     log = tmp_path / "usv.jsonl"
     log.write_text('{"type": "header", "format": "previous run"}\n')
-    alone = run_agent(tmp_path, "usv", "--config", scenario(tmp_path), "--backend", "python",
-                      "--listen", f"tcp/127.0.0.1:{free_port()}", "--start-timeout", "0.5",
-                      "--log", str(log))
+    alone = subprocess.run([*CLI, "agent", "usv", "--config", scenario(tmp_path), "--backend",
+                            "python", "--listen", f"tcp/127.0.0.1:{free_port()}",
+                            "--start-timeout", "0.5", "--log", str(log)],
+                           cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert alone.returncode == 2 and "no UAV agent heard" in alone.stderr
+    assert "Traceback" not in alone.stderr
     assert log.read_text() == '{"type": "header", "format": "previous run"}\n'
+
+
+def test_an_unwritable_log_is_a_one_line_error(tmp_path, run_agent):
     unwritable = run_agent(tmp_path, "usv", "--config", scenario(tmp_path), "--backend", "python",
                            "--listen", f"tcp/127.0.0.1:{free_port()}", "--log", str(tmp_path))
     one_line_error(unwritable, "--log")
 
 
 @pytest.mark.parametrize("value", ["nan", "-1", "0", "inf"])
-def test_start_timeout_must_be_positive_and_finite(tmp_path, value):
+def test_start_timeout_must_be_positive_and_finite(tmp_path, run_agent, value):
     result = run_agent(tmp_path, "uav", "--config", scenario(tmp_path), "--backend", "python",
                        "--listen", f"tcp/127.0.0.1:{free_port()}", "--start-timeout", value)
     one_line_error(result, "--start-timeout")
@@ -218,7 +225,7 @@ def test_start_timeout_must_be_positive_and_finite(tmp_path, value):
     (["--seed", "-1"], "--seed", "must be in [0, 2**64), got -1"),
     (["--key-file", "short.key"], "--key-file", "short.key holds 5 bytes"),
 ])
-def test_refused_agent_options_are_named_by_their_flags(tmp_path, args, flag, reason):
+def test_refused_agent_options_are_named_by_their_flags(tmp_path, run_agent, args, flag, reason):
     (tmp_path / "short.key").write_text("short")
     args = [str(tmp_path / a) if a.endswith(".key") else a for a in args]
     result = run_agent(tmp_path, "uav", "--config", scenario(tmp_path), "--backend", "python",
@@ -228,7 +235,7 @@ def test_refused_agent_options_are_named_by_their_flags(tmp_path, args, flag, re
 
 
 @pytest.mark.parametrize("value", ["", "a//b", "/dmpc", "dmpc/*", "a?b"])
-def test_bad_prefix_is_a_one_line_error(tmp_path, value):
+def test_bad_prefix_is_a_one_line_error(tmp_path, run_agent, value):
     result = run_agent(tmp_path, "uav", "--config", scenario(tmp_path), "--backend", "python",
                        "--listen", f"tcp/127.0.0.1:{free_port()}", "--prefix", value)
     one_line_error(result, "--prefix")
@@ -254,7 +261,7 @@ def test_an_interrupted_agent_exits_128_plus_the_signal(tmp_path, signum, status
         proc.communicate()
 
 
-def test_guard_after_is_reported_under_its_own_name(tmp_path):
+def test_guard_after_is_reported_under_its_own_name(tmp_path, run_agent):
     result = run_agent(tmp_path, "uav", "--config", scenario(tmp_path), "--backend", "python",
                        "--listen", f"tcp/127.0.0.1:{free_port()}", "--guard-after", "1")
     one_line_error(result, "--guard-after")
@@ -295,14 +302,6 @@ def generated(tmp_path_factory):
                             text=True, timeout=300)
     assert result.returncode == 0, f"generate failed:\n{result.stderr[-2000:]}"
     return str(out)
-
-
-@pytest.mark.realtime
-def test_nominal_landing_with_compiled_solvers(pairs, tmp_path, generated):
-    _, config, rows, summary = land(pairs, tmp_path, backend="compiled", solvers=generated)
-    assert summary["backend"] == "compiled" and summary["landed"]
-    assert summary["safety_violation_steps"] == 0
-    assert true_margins(rows, config.safety).min() >= -1e-6
 
 
 def _forger(port: int):
