@@ -3,8 +3,6 @@ naming the flag, exit status 2."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -13,14 +11,20 @@ from dmpc_codegen.deploy.app import AgentSpec
 from dmpc_codegen.errors import DmpcError, OptionError
 from dmpc_codegen.mavlink.link import MavlinkError, check_connection
 
+from .helpers.cli import run_main
+
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = str(ROOT / "configs/scenarios/nominal.yaml")
 
 
-def vehicle_sim(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "dmpc_codegen.cli", "vehicle-sim", "uav",
-                           "--config", CONFIG, *args], cwd=ROOT, capture_output=True,
-                          text=True, timeout=120)
+@pytest.fixture
+def vehicle_sim(monkeypatch):
+    """`vehicle-sim uav --config CONFIG ARGS` in this process; starting the run fails the
+    test: the options must be refused before it."""
+    def started(*args, **kwargs):
+        raise AssertionError("vehicle-sim started: the option was not refused")
+    monkeypatch.setattr("dmpc_codegen.mavlink.autopilot_sim.SimAutopilot.run", started)
+    return lambda *args: run_main("vehicle-sim", "uav", "--config", CONFIG, *args)
 
 
 @pytest.mark.parametrize("args, error", [
@@ -37,9 +41,8 @@ def vehicle_sim(*args: str) -> subprocess.CompletedProcess:
     (["--mavlink", "udpout:127.0.0.1:14999", "--stats", "/no/such/dir/stats.json"],
      "--stats: directory /no/such/dir does not exist"),
 ])
-def test_vehicle_sim_refuses_bad_options_before_the_run_in_one_line(args, error):
-    result = vehicle_sim(*args, "--duration" if "--duration" not in args else "--offboard-loss",
-                         "600")  # a run that passed the checks would take 10 minutes
+def test_vehicle_sim_refuses_bad_options_before_the_run_in_one_line(vehicle_sim, args, error):
+    result = vehicle_sim(*args)
     assert result.returncode == 2, result.stderr
     assert result.stderr.startswith(f"Error: {error}"), result.stderr
     assert len(result.stderr.splitlines()) == 1, result.stderr
@@ -65,10 +68,9 @@ def test_the_agents_mavlink_signing_file_is_checked_before_the_agent_builds_anyt
 
 
 def test_a_bad_pad_lever_arm_is_refused_naming_the_flag_and_value_in_one_line():
-    result = subprocess.run([sys.executable, "-m", "dmpc_codegen.cli", "agent", "usv",
-                             "--config", CONFIG, "--vehicle", "mavlink:udpin:127.0.0.1:14998",
-                             "--pad-lever-arm", "1,2"], cwd=ROOT, capture_output=True,
-                            text=True, timeout=120)
+    result = run_main("agent", "usv", "--config", CONFIG, "--vehicle",
+                      "mavlink:udpin:127.0.0.1:14998", "--listen", "tcp/127.0.0.1:7447",
+                      "--pad-lever-arm", "1,2")  # refused before anything is built or run
     assert result.returncode == 2, result.stderr
     assert result.stderr == ("Error: --pad-lever-arm: expected X,Y,Z (metres, each within "
                              "±100), got '1,2'\n")
