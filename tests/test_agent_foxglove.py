@@ -28,6 +28,7 @@ from dmpc_codegen.export.live import AgentFeed, LiveView
 from dmpc_codegen.export.mcap_file import export_mcap
 from dmpc_codegen.export.probe import Probe
 
+from .helpers.cli import agent_refusing_to_build
 from .helpers.memory_transport import MemoryTransport
 from .helpers.net import connect, free_port
 from .helpers.runners import run_together
@@ -214,17 +215,16 @@ def test_agent_foxglove_serves_the_deployed_uav_live(tmp_path):
     assert len(records(logs["uav"], "plan")) == len(rows) - 1
 
 
-def test_agent_foxglove_port_in_use_is_a_one_line_error(tmp_path):
+def test_agent_foxglove_port_in_use_is_a_one_line_error(tmp_path, monkeypatch):
+    agent = agent_refusing_to_build(monkeypatch)  # the view starts before anything is built
     with socket.socket() as taken:
         taken.bind(("127.0.0.1", 0))
         taken.listen()
         port = taken.getsockname()[1]
-        result = subprocess.run(
-            [sys.executable, "-m", "dmpc_codegen.cli", "agent", "uav", "--config",
-             str(ROOT / "configs/scenarios/nominal.yaml"), "--backend", "python", "--listen",
-             f"tcp/127.0.0.1:{free_port()}", "--log", str(tmp_path / "uav.jsonl"),
-             "--foxglove", "--foxglove-port", str(port)], cwd=ROOT, capture_output=True,
-            text=True, timeout=120)
+        result = agent("uav", "--config", str(ROOT / "configs/scenarios/nominal.yaml"),
+                       "--backend", "python", "--listen", f"tcp/127.0.0.1:{free_port()}",
+                       "--log", str(tmp_path / "uav.jsonl"), "--foxglove", "--foxglove-port",
+                       str(port))
     assert result.returncode == 2
     assert result.stderr.startswith(f"Error: --foxglove-port: cannot serve on 127.0.0.1:{port} ")
     assert len(result.stderr.splitlines()) == 1 and not (tmp_path / "uav.jsonl").exists()

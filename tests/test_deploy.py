@@ -23,7 +23,7 @@ import pytest
 from dmpc_codegen.deploy.merge import merge_logs
 from dmpc_codegen.sim.simulator import simulate
 
-from .helpers.cli import run_main
+from .helpers.cli import agent_refusing_to_build
 from .helpers.net import free_port
 from .helpers.scenarios import small_scenario_text, write_small_scenario
 from .helpers.safety import true_margins
@@ -173,13 +173,9 @@ def test_uav_stays_out_of_the_danger_region_when_the_usv_dies(pairs, tmp_path):
 
 @pytest.fixture
 def run_agent(monkeypatch):
-    """`agent ARGS` in this process, for options refused before anything is built: building a
-    solver fails the test, and the agent's signal handlers are not installed here."""
-    def built(*args, **kwargs):
-        raise AssertionError("the agent built its solvers: the option was not refused")
-    monkeypatch.setattr("dmpc_codegen.deploy.app.solver_factory", built)
-    monkeypatch.setattr("dmpc_codegen.cli.agent._Signals.install", lambda self: None)
-    return lambda tmp_path, *args: run_main("agent", *args)
+    """`agent ARGS` in this process, for options refused before anything is built."""
+    refusing = agent_refusing_to_build(monkeypatch)
+    return lambda tmp_path, *args: refusing(*args)
 
 
 def test_cli_errors_are_one_line(tmp_path, run_agent):

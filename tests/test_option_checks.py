@@ -5,17 +5,10 @@ status 2; the agent has then made neither a solver, the Zenoh session nor the ve
 from __future__ import annotations
 
 import pytest
-from click.testing import CliRunner
 
-import dmpc_codegen.cli.agent as agent_cli
-import dmpc_codegen.deploy.app as app
-from dmpc_codegen.cli import main
 
+from .helpers.cli import Built, agent_refusing_to_build, run_main
 from .helpers.scenarios import write_small_scenario
-
-
-class Built(AssertionError):
-    pass
 
 
 def _refuse_to_build(*args, **kwargs):
@@ -26,23 +19,20 @@ def _refuse_to_build(*args, **kwargs):
 def agent(tmp_path, monkeypatch):
     """Runs `agent ROLE --config <N = 20 scenario> ARGS` in this process; building a solver
     factory, a Zenoh transport or a vehicle fails the test."""
-    for name in ("solver_factory", "ZenohTransport", "make_vehicle"):
-        monkeypatch.setattr(app, name, _refuse_to_build)
-    monkeypatch.setattr(agent_cli._Signals, "install", lambda self: None)
+    run_agent = agent_refusing_to_build(monkeypatch)
     config = tmp_path / "n20.yaml"
     write_small_scenario(config)
 
     def run(role: str, *args: str, config_text: str | None = None):
         if config_text is not None:
             write_small_scenario(config, extra=config_text)
-        return CliRunner().invoke(main, ["agent", role, "--config", str(config), "--backend",
-                                         "python", "--log", str(tmp_path / "agent.jsonl"),
-                                         *args])
+        return run_agent(role, "--config", str(config), "--backend", "python", "--log",
+                         str(tmp_path / "agent.jsonl"), *args)
     return run
 
 
 def one_line_error(result) -> str:
-    assert result.exit_code == 2, (result.output, result.exception)
+    assert result.returncode == 2, (result.stdout, result.stderr)
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1, result.stderr
     return lines[0]
@@ -116,16 +106,15 @@ def test_a_config_guard_too_short_for_the_chosen_algorithm_is_refused_before_the
 
 
 def test_good_options_reach_the_build(agent):
-    result = agent("uav", *LISTEN, "--guard-after", "20", "--loss", "0.1", "--drop-window",
-                   "3:1")
-    assert isinstance(result.exception, Built)
+    with pytest.raises(Built):
+        agent("uav", *LISTEN, "--guard-after", "20", "--loss", "0.1", "--drop-window", "3:1")
 
 
 def test_vehicle_sim_refuses_a_non_finite_sea_epoch_before_it_opens_the_link(monkeypatch):
     import dmpc_codegen.mavlink.autopilot_sim as autopilot_sim
     monkeypatch.setattr(autopilot_sim, "SimAutopilot", _refuse_to_build)
-    result = CliRunner().invoke(main, ["vehicle-sim", "uav", "--mavlink", "udpout:127.0.0.1:14999",
-                                       "--sea-epoch", "nan"])
+    result = run_main("vehicle-sim", "uav", "--mavlink", "udpout:127.0.0.1:14999",
+                      "--sea-epoch", "nan")
     assert one_line_error(result) == "Error: --sea-epoch: must be a finite Unix time in " \
                                      "seconds, got nan"
 
@@ -138,31 +127,31 @@ def test_vehicle_sim_refuses_a_non_finite_sea_epoch_before_it_opens_the_link(mon
 ])
 def test_bench_refuses_a_non_finite_number_naming_the_flag(monkeypatch, args, target):
     monkeypatch.setattr(target, _refuse_to_build)
-    result = CliRunner().invoke(main, ["bench", *args])
-    assert result.exit_code == 2, result.output
+    result = run_main("bench", *args)
+    assert result.returncode == 2, result.stderr
     assert f"Invalid value for '{args[1]}': {args[2]!r} is not a finite number" in result.stderr
 
 
 def test_bench_landings_loads_every_scenario_before_the_first_landing(monkeypatch):
     monkeypatch.setattr("dmpc_codegen.bench.landings.landing_rows", _refuse_to_build)
-    result = CliRunner().invoke(main, ["bench", "landings", "--config",
-                                       "configs/scenarios/nominal.yaml", "--config", "nope.yaml"])
+    result = run_main("bench", "landings", "--config",
+                                       "configs/scenarios/nominal.yaml", "--config", "nope.yaml")
     assert one_line_error(result) == "Error: nope.yaml: no such file"
 
 
 def test_bench_qp_refuses_an_unknown_problem_before_the_first_solve(monkeypatch):
     monkeypatch.setattr("dmpc_codegen.cli.bench.scaling_table", _refuse_to_build)
-    result = CliRunner().invoke(main, ["bench", "qp", "--problems", "vertical,vertcal"])
+    result = run_main("bench", "qp", "--problems", "vertical,vertcal")
     assert one_line_error(result).startswith("Error: --problem: unknown name 'vertcal'")
 
 
 def test_bench_bandwidth_reads_the_horizon_run_before_the_timing(monkeypatch, tmp_path):
     monkeypatch.setattr("dmpc_codegen.bench.bandwidth.bandwidth_rows", _refuse_to_build)
-    result = CliRunner().invoke(main, ["bench", "bandwidth", "--horizon-run", str(tmp_path)])
+    result = run_main("bench", "bandwidth", "--horizon-run", str(tmp_path))
     assert one_line_error(result).startswith(
         f"Error: --horizon-run: cannot read {tmp_path / 'horizon.json'} (a `bench horizon` run's "
         "folder?)")
     (tmp_path / "horizon.json").write_text("{}")
-    result = CliRunner().invoke(main, ["bench", "bandwidth", "--horizon-run", str(tmp_path)])
+    result = run_main("bench", "bandwidth", "--horizon-run", str(tmp_path))
     assert one_line_error(result) == (f"Error: --horizon-run: {tmp_path} is not a `bench horizon "
                                       "--backend compiled` run (needs horizon.json and generated/)")

@@ -17,3 +17,21 @@ def run_main(*args) -> subprocess.CompletedProcess:
     if result.exception is not None and not isinstance(result.exception, SystemExit):
         raise result.exception
     return subprocess.CompletedProcess(args, result.exit_code, result.stdout, result.stderr)
+
+
+class Built(AssertionError):
+    """A command built what a refused option should have stopped it before."""
+
+
+def _built(*args, **kwargs):
+    raise Built("built before the options were checked")
+
+
+def agent_refusing_to_build(monkeypatch):
+    """``dmpc-codegen agent ARGS`` through :func:`run_main`, for options refused before anything
+    is built: making the solver factory, the Zenoh transport or the vehicle raises
+    :class:`Built` (the test fails), and the agent's signal handlers stay out of this process."""
+    for name in ("solver_factory", "ZenohTransport", "make_vehicle"):
+        monkeypatch.setattr(f"dmpc_codegen.deploy.app.{name}", _built)
+    monkeypatch.setattr("dmpc_codegen.cli.agent._Signals.install", lambda self: None)
+    return lambda *args: run_main("agent", *args)
