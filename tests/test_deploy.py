@@ -291,13 +291,15 @@ def generated(tmp_path_factory):
     """Compiled N = 20 solvers of the distributed algorithm ($DMPC_TEST_GENERATED, or built now)."""
     if os.environ.get("DMPC_TEST_GENERATED"):
         return os.environ["DMPC_TEST_GENERATED"]
+    from dmpc_codegen.agents import required_solvers
+    from dmpc_codegen.codegen import generate_solvers
+    from dmpc_codegen.config import load_config
+
     tmp = tmp_path_factory.mktemp("deploy_generated")
-    out = tmp / "generated"
-    result = subprocess.run([*CLI, "generate", "--config", scenario(tmp), "--algorithm", "distributed",
-                             "--out", str(out), "--no-c-test"], cwd=ROOT, capture_output=True,
-                            text=True, timeout=300)
-    assert result.returncode == 0, f"generate failed:\n{result.stderr[-2000:]}"
-    return str(out)
+    config = load_config(scenario(tmp))  # in this process: no second CasADi import
+    generate_solvers(config, sorted(required_solvers("distributed", config)), tmp / "generated",
+                     jobs=2, c_test=False)
+    return str(tmp / "generated")
 
 
 def _forger(port: int):
