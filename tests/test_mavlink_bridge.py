@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import socket
-import subprocess
-import sys
 import time
 
 import numpy as np
@@ -18,6 +16,7 @@ from dmpc_codegen.mavlink.setpoints import (UAV_ACCELERATION_MASK, USV_VELOCITY_
 from dmpc_codegen.mavlink.vehicle import MavlinkOptions, MavlinkVehicle
 
 from .helpers.autopilot import Autopilot
+from .helpers.cli import run_main
 from .helpers.net import wait_for
 
 CONFIG = load_config("configs/scenarios/nominal.yaml")
@@ -170,8 +169,7 @@ def test_review_a_serial_autopilot_path_opens_or_is_a_one_line_error(tmp_path):
     with pytest.raises(MavlinkError, match=f"^--vehicle mavlink:{device}: cannot open .*could "
                                            "not open port"):
         MavlinkLink(device)
-    result = subprocess.run([sys.executable, "-m", "dmpc_codegen.cli", "vehicle-sim", "uav",
-                             "--mavlink", device], capture_output=True, text=True, timeout=120)
+    result = run_main("vehicle-sim", "uav", "--mavlink", device)
     assert result.returncode == 2, result.stderr
     assert result.stderr.startswith(f"Error: --mavlink {device}: cannot open (")
     assert len(result.stderr.splitlines()) == 1
