@@ -85,6 +85,7 @@ def test_a_bad_agent_option_is_one_line_naming_it_before_anything_is_built(
     ("uav", ("--deck-height", "0.5"), "--deck-height: only for a MAVLink vehicle's agent", "0.5"),
     ("usv", ("--autopilot-sysid", "3"), "--autopilot-sysid: only for a MAVLink vehicle's agent",
      "3"),
+    ("uav", ("--baud", "57600"), "--baud: only for a MAVLink vehicle's agent", "57600"),
     ("usv", ("--mavlink-key-file", "k"), "--mavlink-key-file: only for a MAVLink vehicle's "
                                          "agent", "'k'"),
     ("usv", ("--pad-lever-arm", "0,0,1"), "--pad-lever-arm: only for a MAVLink USV agent",

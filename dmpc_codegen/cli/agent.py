@@ -51,8 +51,8 @@ def _options(f):
                      help="The vehicle: the project's simulated plant, or an autopilot over "
                           "MAVLink (pymavlink connection string, e.g. "
                           "mavlink:udpin:0.0.0.0:14540 or mavlink:/dev/ttyUSB0)."),
-        click.option("--baud", type=click.IntRange(min=1), default=921600, show_default=True,
-                     help="Serial baud rate of a MAVLink serial device."),
+        click.option("--baud", type=click.IntRange(min=1), default=None,
+                     help="Serial baud rate of a MAVLink serial device [default: 921600]."),
         click.option("--origin", default=None, metavar="LAT,LON,ALT",
                      help="MAVLink: the shared local origin, sent to the autopilot as "
                           "SET_GPS_GLOBAL_ORIGIN (give both agents the same)."),

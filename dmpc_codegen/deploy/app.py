@@ -50,7 +50,8 @@ class AgentSpec:
     key_file: str | None = None
     vehicle: str = "sim"
     """``sim`` (the project's plant) or ``mavlink:CONNECTION`` (a pymavlink connection)."""
-    baud: int = 921600
+    baud: int | None = None
+    """MAVLink serial device: its baud rate (None: the link's default, 921600)."""
     origin: str | None = None
     """``LAT,LON,ALT`` sent to the autopilot as SET_GPS_GLOBAL_ORIGIN (MAVLink vehicles)."""
     deck_height_m: float = 0.0
@@ -116,6 +117,7 @@ class AgentSpec:
             "origin": (sim and self.origin is not None, mavlink),
             "deck_height_m": (sim and self.deck_height_m != 0.0, mavlink),
             "autopilot_sysid": (sim and self.autopilot_sysid is not None, mavlink),
+            "baud": (sim and self.baud is not None, mavlink),
             "mavlink_key_file": (sim and self.mavlink_key_file is not None, mavlink),
         }
         for name, (refused, who) in ignored.items():
@@ -245,7 +247,8 @@ def make_vehicle(spec: AgentSpec, config):
     options = MavlinkOptions(start_timeout_s=spec.start_timeout_s,
                              deck_height_m=spec.deck_height_m, origin=_origin(spec.origin),
                              pad_lever_arm_m=_lever_arm(spec.pad_lever_arm))
-    link = MavlinkLink(spec.vehicle[len("mavlink:"):], spec.baud,
+    baud = {} if spec.baud is None else {"baud": spec.baud}
+    link = MavlinkLink(spec.vehicle[len("mavlink:"):], **baud,
                        autopilot_sysid=spec.autopilot_sysid,
                        signing_key=read_signing_key(spec.mavlink_key_file, "--mavlink-key-file"))
     vehicle = MavlinkVehicle(spec.role, config, link, options)
