@@ -77,26 +77,25 @@ def test_a_bad_agent_option_is_one_line_naming_it_before_anything_is_built(
     assert one_line_error(agent(role, *args)).startswith(f"Error: {error.format(tmp=tmp_path)}")
 
 
-@pytest.mark.parametrize("role, args, who, got", [
-    ("uav", ("--silence-timeout", "3"), "--silence-timeout: only for the USV agent", "3.0"),
-    ("usv", ("--guard-after", "5"), "--guard-after: only for the UAV agent", "5"),
-    ("usv", ("--no-guard",), "--no-guard: only for the UAV agent", "True"),
-    ("uav", ("--origin", "1,2,3"), "--origin: only for a MAVLink vehicle's agent", "'1,2,3'"),
-    ("uav", ("--deck-height", "0.5"), "--deck-height: only for a MAVLink vehicle's agent", "0.5"),
-    ("usv", ("--autopilot-sysid", "3"), "--autopilot-sysid: only for a MAVLink vehicle's agent",
-     "3"),
-    ("uav", ("--baud", "57600"), "--baud: only for a MAVLink vehicle's agent", "57600"),
-    ("usv", ("--mavlink-key-file", "k"), "--mavlink-key-file: only for a MAVLink vehicle's "
-                                         "agent", "'k'"),
-    ("usv", ("--pad-lever-arm", "0,0,1"), "--pad-lever-arm: only for a MAVLink USV agent",
-     "'0,0,1'"),
-    ("uav", (*MAVLINK_UAV, "--pad-lever-arm", "0,0,1"),
-     "--pad-lever-arm: only for a MAVLink USV agent", "'0,0,1'"),
+@pytest.mark.parametrize("role, args, got", [
+    ("uav", ("--origin", "1,2,3"), "'1,2,3'"),
+    ("uav", ("--deck-height", "0.5"), "0.5"),
+    ("usv", ("--pad-lever-arm", "0,0,1"), "'0,0,1'"),
+    ("usv", ("--autopilot-sysid", "3"), "3"),
+    ("uav", ("--baud", "57600"), "57600"),
+    ("usv", ("--mavlink-key-file", "k"), "'k'"),
 ])
-def test_an_option_the_agent_would_ignore_is_refused_not_dropped(agent, role, args, who, got):
-    line = one_line_error(agent(role, *LISTEN, *args))
-    assert line.startswith(f"Error: {who} (this is the {role} agent with --vehicle ")
-    assert line.endswith(f"got {got}")
+def test_a_mavlink_option_with_the_simulated_vehicle_is_refused_not_dropped(agent, role, args,
+                                                                            got):
+    assert one_line_error(agent(role, *LISTEN, *args)) == (
+        f"Error: {args[0]}: only for a MAVLink vehicle (--vehicle mavlink:CONNECTION), this "
+        f"{role} agent has --vehicle sim; got {got}")
+
+
+def test_options_of_the_other_role_are_accepted_as_one_command_line_serves_both(agent):
+    for role in ("uav", "usv"):
+        with pytest.raises(Built):
+            agent(role, *LISTEN, "--guard-after", "20", "--silence-timeout", "3")
 
 
 def test_a_config_guard_too_short_for_the_chosen_algorithm_is_refused_before_the_build(agent):

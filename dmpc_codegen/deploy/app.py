@@ -104,26 +104,20 @@ class AgentSpec:
 
 
     def _check_applies(self) -> None:
-        """An option this agent would ignore is refused, not silently dropped."""
-        role, sim = Role.parse(self.role), self.vehicle == "sim"
-        mavlink = "a MAVLink vehicle's agent"
-        ignored = {  # field ──► (given and ignored, who uses it)
-            "silence_timeout_s": (role.lands and self.silence_timeout_s is not None, "the USV agent"),
-            "guard_after_steps": (not role.lands and self.guard_after_steps is not None,
-                                  "the UAV agent"),
-            "no_guard": (not role.lands and self.no_guard, "the UAV agent"),
-            "pad_lever_arm": (self.pad_lever_arm is not None and (role.lands or sim),
-                              "a MAVLink USV agent"),
-            "origin": (sim and self.origin is not None, mavlink),
-            "deck_height_m": (sim and self.deck_height_m != 0.0, mavlink),
-            "autopilot_sysid": (sim and self.autopilot_sysid is not None, mavlink),
-            "baud": (sim and self.baud is not None, mavlink),
-            "mavlink_key_file": (sim and self.mavlink_key_file is not None, mavlink),
-        }
-        for name, (refused, who) in ignored.items():
-            if refused:
-                raise OptionError(name, f"only for {who} (this is the {role} agent "
-                                  f"with --vehicle {self.vehicle}), got {getattr(self, name)!r}")
+        """A MAVLink option with ``--vehicle sim`` is refused, not silently dropped. (The
+        role-specific ones, ``--guard-after`` or ``--silence-timeout``, are not: one command
+        line often serves both agents, as in scripts/deploy_loopback.sh.)"""
+        if self.vehicle != "sim":
+            return
+        given = {"origin": self.origin is not None, "deck_height_m": self.deck_height_m != 0.0,
+                 "pad_lever_arm": self.pad_lever_arm is not None,
+                 "autopilot_sysid": self.autopilot_sysid is not None,
+                 "baud": self.baud is not None, "mavlink_key_file": self.mavlink_key_file is not None}
+        name = next((name for name, was_given in given.items() if was_given), None)
+        if name is not None:
+            raise OptionError(name, f"only for a MAVLink vehicle (--vehicle mavlink:CONNECTION), "
+                              f"this {self.role} agent has --vehicle sim; got "
+                              f"{getattr(self, name)!r}")
 
 
 @dataclass(frozen=True)
