@@ -72,12 +72,22 @@ def solver_factory(name: str, config, solver_dir=None) -> SolverFactory:
     def make(problem: str, horizon: int) -> Solver:
         chosen = backend(config.solver.backend_for(problem) or name)
         options = {"generated_dir": solver_dir or "generated"} if chosen.generated else {}
-        return chosen.make(build_problem(problem, config, horizon),
-                           config.solver.for_problem(problem), **options)
+        settings = config.solver.for_problem(problem)
+        return with_fallback(chosen.make(build_problem(problem, config, horizon), settings,
+                                         **options), config, problem)
 
     return make
 
 
+def with_fallback(solver: Solver, config, problem: str) -> Solver:
+    """``solver``, wrapped with ``solver.problems.<problem>.fallback`` where one is set
+    (backends/fallback.py); as it is otherwise."""
+    if config.solver.fallback_for(problem) is None or solver.backend == "piqp":
+        return solver
+    from .fallback import fallback_solver
+    return fallback_solver(solver, config.solver.for_problem(problem))
+
+
 __all__ = ["BACKENDS", "REGISTRY", "Backend", "InterpretedSolver", "PIQPSolver", "SolveResult",
            "SolveStatus",
-           "Solver", "SolverFactory", "backend", "make_solver", "solver_factory"]
+           "Solver", "SolverFactory", "backend", "make_solver", "solver_factory", "with_fallback"]

@@ -151,8 +151,17 @@ class CompiledSolver:
         if not self._solved_once or steps <= 0 or not shifting(self.settings):
             return
         x, y = shift_iterate(self.qp, self._z, self._y, steps)
-        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
-            return
+        if np.all(np.isfinite(x)) and np.all(np.isfinite(y)):
+            self._load_iterate(x, y)
+
+    def warm_start(self, x: np.ndarray, y: np.ndarray) -> None:
+        """Start the next solve (and later shifts) from the primal-dual pair (x, y)."""
+        if self.settings.warm_start:
+            self._load_iterate(x, y)
+            self._good = (self._z.copy(), self._y.copy())
+            self._solved_once = True
+
+    def _load_iterate(self, x: np.ndarray, y: np.ndarray) -> None:
         self._z[:] = x
         self._y[:] = y
         with self._workspace.lock:

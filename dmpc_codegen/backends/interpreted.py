@@ -70,6 +70,12 @@ class InterpretedSolver:
             self._osqp.warm_start(x=self._iterate[0], y=self._iterate[1])
         return solved
 
+    def warm_start(self, x: np.ndarray, y: np.ndarray) -> None:
+        """Start the next solve (and later shifts) from the primal-dual pair (x, y)."""
+        self._iterate = (np.array(x, dtype=float), np.array(y, dtype=float))
+        if self.settings.warm_start:
+            self._osqp.warm_start(x=self._iterate[0], y=self._iterate[1])
+
     def shift_warm_start(self, steps: int) -> None:
         """Warm-start the next solve from the last iterate moved ``steps`` stages ahead."""
         if self._iterate is None or steps <= 0 or not shifting(self.settings):

@@ -7,7 +7,8 @@ systems are factored by PIQP's ``sparse_multistage`` backend, which exploits the
 (block-tridiagonal) structure of the horizon. An interior point method has no warm start,
 so ``shift_warm_start`` is a no-op and each solve starts afresh.
 
-Settings: ``solver.eps_abs`` / ``eps_rel`` are PIQP's tolerances too; ``max_iter`` is not
+Settings: ``solver.eps_abs`` / ``eps_rel`` are PIQP's tolerances too, ``duality_gap_eps``
+its duality-gap tolerances (null: PIQP's 1e-8 / 1e-9); ``max_iter`` is not
 mapped (OSQP counts ADMM iterations, thousands; PIQP's default of 250 interior point
 iterations is kept), nor are ρ and polishing, which PIQP does not have.
 """
@@ -64,6 +65,11 @@ class PIQPSolver:
         options.kkt_solver = getattr(piqp.KKTSolver, kkt_solver)
         options.eps_abs, options.eps_rel = self.settings.eps_abs, self.settings.eps_rel
         options.verbose = False
+        if self.settings.duality_gap_eps is not None:
+            # PIQP stops on the duality gap too, at 1e-8 / 1e-9 by default: with the residuals
+            # at eps = 1e-3 that gap alone asked for ~60 % more iterations (problem (2)).
+            options.eps_duality_gap_abs = options.eps_duality_gap_rel = \
+                self.settings.duality_gap_eps
         self._solver.setup(self._P, data.q.copy(), equalities, data.l[self._eq].copy(),
                            inequalities, *self._inequality_bounds(data.l, data.u))
 
@@ -87,6 +93,14 @@ class PIQPSolver:
         result, info = self._solver.result, self._solver.result.info
         return make_result(result.x, piqp_status(status), info.iter,
                            time.perf_counter() - start, info.primal_obj)
+
+    def dual(self) -> np.ndarray | None:
+        """The last solve's multipliers in OSQP's form, one per row of ``qp.A``: the
+        equalities' y, then z_u − z_l of the stage rows (None before a solve)."""
+        result = self._solver.result
+        if result is None or result.y is None:
+            return None
+        return np.concatenate([result.y, result.z_u - result.z_l])
 
     def shift_warm_start(self, steps: int) -> None:
         """No-op: PIQP's interior point method starts every solve afresh."""

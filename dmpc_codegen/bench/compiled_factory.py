@@ -14,7 +14,7 @@ from ..config import Config
 
 def generating_factory(config: Config, solver_dir=None):
     # The compiled backend needs the codegen stack (templates, CMake): loaded when used.
-    from ..backends import solver_factory
+    from ..backends import solver_factory, with_fallback
     from ..backends.compiled import CompiledSolver
     from ..codegen.pipeline import generate_solver
     from ..problems import build_problem
@@ -28,6 +28,6 @@ def generating_factory(config: Config, solver_dir=None):
         qp = build_problem(name, config, horizon)
         settings = config.solver.for_problem(name)
         generate_solver(qp, settings, out_dir)
-        return CompiledSolver(qp, settings, generated_dir=out_dir)
+        return with_fallback(CompiledSolver(qp, settings, generated_dir=out_dir), config, name)
 
     return make

@@ -31,7 +31,7 @@ import re
 import numpy as np
 import yaml
 
-from ..backends import make_solver, solver_factory
+from ..backends import make_solver, solver_factory, with_fallback
 from ..config import Config, SolverParams, load_config
 from ..errors import ConfigError
 from ..problems import build_problem
@@ -131,8 +131,9 @@ def _variant_solver(sequence: Sequence, problem: str, label: str, entry: dict,
     settings = config.solver.for_problem(problem)
     chosen = config.solver.backend_for(problem) or "python"
     if chosen != "compiled":
-        return qp, make_solver(chosen, qp, settings)
-    return qp, _generated_solver(qp, settings, label, precision == "float", solver_dir)
+        return qp, with_fallback(make_solver(chosen, qp, settings), config, problem)
+    return qp, with_fallback(_generated_solver(qp, settings, label, precision == "float",
+                                               solver_dir), config, problem)
 
 
 def _generated_solver(qp, settings, label: str, use_float: bool, solver_dir: str | Path):
@@ -149,7 +150,11 @@ def _generated_solver(qp, settings, label: str, use_float: bool, solver_dir: str
 
 
 def _first_input(qp, result) -> float:
-    return float(qp.unpack(result.z)["u"][0, 0]) if result.ok else float("nan")
+    """u_0's first entry: of 'u', or of the first input block ('u_h' in problem (1))."""
+    if not result.ok:
+        return float("nan")
+    inputs = next(name for name in qp.spec.blocks if name.startswith("u"))
+    return float(qp.unpack(result.z)[inputs][0, 0])
 
 
 def replay(sequence: Sequence, problem: str, variants: list[tuple[str, dict]],

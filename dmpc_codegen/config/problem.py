@@ -149,6 +149,12 @@ class ProblemSolverParams(ConfigModel):
     """Maximum number of ADMM iterations."""
     polish: bool | None = None
     """Run OSQP's solution polishing."""
+    duality_gap_eps: Tolerance | None = None
+    """PIQP's duality-gap tolerances (abs and rel), for the piqp backend and the fallback."""
+    fallback: Literal["piqp"] | None = None
+    """'piqp': where this problem's OSQP solver stops without a solution (its ``max_iter``
+    reached, ...), the same θ is solved by PIQP and that is applied (backends/fallback.py);
+    null: a failed solve is a failure."""
     relax_initial_rows: bool | None = None
     """Give the stage-0 rows on the state alone (soft speed, safety, touchdown) bounds that
     never bind: exact for the plan (x_0 is fixed), and no slack forced by a measured x_0
@@ -164,7 +170,7 @@ class VerticalSolverParams(ProblemSolverParams):
     A and the KKT system independent of θ; same optimum, problems/formulations.py)."""
 
 
-FORMULATION_KEYS = ("backend", "relax_initial_rows", "height_gate")
+FORMULATION_KEYS = ("backend", "fallback", "relax_initial_rows", "height_gate")
 """Keys of a problem entry that choose the QP or the backend, not OSQP settings."""
 
 
@@ -224,6 +230,8 @@ class SolverParams(ConfigModel):
     """ADMM iterations between ρ updates; null: OSQP's default (0, its own choice)."""
     scaling: ScalingIterations | None = None
     """Ruiz scaling iterations; null: OSQP's default (10)."""
+    duality_gap_eps: Tolerance | None = None
+    """PIQP's duality-gap tolerances; null: PIQP's own (1e-8 abs, 1e-9 rel). Not OSQP's."""
     problems: ProblemSolvers = ProblemSolvers()
     """Per-problem backend and settings (``solver.problems.vertical.rho: 1.0``, ...); a key
     not set there is this section's value for every problem."""
@@ -236,6 +244,10 @@ class SolverParams(ConfigModel):
             overrides.pop(key, None)
         return self.model_copy(update={**overrides, "problems": ProblemSolvers()})
 
+    def fallback_for(self, problem: str) -> str | None:
+        """``problems.<problem>.fallback``: the backend solving what OSQP fails, None if none."""
+        return self.problems.overrides(problem).get("fallback")
+
     def backend_for(self, problem: str) -> str | None:
         """``problems.<problem>.backend``: the backend the config requires, None if any."""
         return self.problems.overrides(problem).get("backend")
@@ -245,6 +257,7 @@ class SolverParams(ConfigModel):
         settings = self.model_dump()
         del settings["shift_warm_start"]  # ours, not OSQP's (see backends/warm_start.py)
         del settings["problems"]  # resolved by for_problem before a solver is made
+        del settings["duality_gap_eps"]  # PIQP's (backends/piqp_solver.py)
         for key in _OPTIONAL_OSQP:
             if settings[key] is None:
                 del settings[key]

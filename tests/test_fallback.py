@@ -1,0 +1,96 @@
+"""``solver.problems.<name>.fallback: piqp``: where OSQP stops at its iteration budget, PIQP
+answers the same θ at the optimum (an independent dense solve), OSQP restarts from that
+answer, and solves OSQP completes are OSQP's own; PIQP's duality-gap tolerance key."""
+
+import numpy as np
+import pytest
+
+from dmpc_codegen.backends import SolveStatus, make_solver, solver_factory
+from dmpc_codegen.backends.fallback import FallbackSolver
+from dmpc_codegen.problems import build_problem
+
+from .helpers.problems import CONFIG, N, PRECISE, random_theta
+from .helpers.reference import solve_reference
+
+BUDGET = 5
+"""OSQP's first termination check: the draws below need more, so every one falls back."""
+
+
+def _config(entry: dict, solver: dict | None = None):
+    return CONFIG.with_overrides({"solver": {**(solver or {}),
+                                             "problems": {"vertical": entry}}})
+
+
+def _draws(count: int, seed: int = 11):
+    rng = np.random.default_rng(seed)
+    qp = build_problem("vertical", CONFIG, N)
+    return [(values, qp.pack_theta(**values))
+            for values in (random_theta("vertical", rng) for _ in range(count))]
+
+
+def test_a_solve_osqp_does_not_finish_is_answered_at_the_optimum():
+    precise = {"eps_abs": 1e-7, "eps_rel": 1e-7}
+    config = _config({"max_iter": BUDGET, "fallback": "piqp", "duality_gap_eps": 1e-7}, precise)
+    solver = solver_factory("python", config)("vertical", N)
+    plain = make_solver("python", solver.qp, config.solver.for_problem("vertical"))
+    for values, theta in _draws(8):
+        assert plain.solve(theta).status is SolveStatus.MAX_ITER
+        result = solver.solve(theta)
+        assert result.ok and result.iterations > BUDGET
+        plan, reference = solver.qp.unpack(result.z), solve_reference("vertical", CONFIG, N, values)
+        for block in ("x", "u"):
+            np.testing.assert_allclose(plan[block], reference[block], atol=1e-3, rtol=1e-3)
+    assert solver.fallbacks == 8
+
+
+@pytest.mark.parametrize("backend", ["python", pytest.param("compiled", marks=pytest.mark.slow)])
+def test_after_a_fallback_osqp_starts_at_its_answer(backend, tmp_path):
+    """Solving the same θ again needs no fallback: OSQP was warm-started at PIQP's primal and
+    dual solution (from its last iterate it would stop at the budget again)."""
+    config = _config({"max_iter": BUDGET, "fallback": "piqp", "duality_gap_eps": 1e-6},
+                     {"eps_abs": 1e-4, "eps_rel": 1e-4})
+    if backend == "compiled":
+        from dmpc_codegen.codegen import generate_solvers
+        generate_solvers(config, [("vertical", N)], tmp_path, c_test=False, jobs=1)
+    solver = solver_factory(backend, config, tmp_path)("vertical", N)
+    assert isinstance(solver, FallbackSolver)
+    for _, theta in _draws(4, seed=3):
+        first = solver.solve(theta)
+        fallbacks = solver.fallbacks
+        again = solver.solve(theta)
+        assert first.ok and again.ok and again.iterations <= BUDGET
+        assert solver.fallbacks == fallbacks
+
+
+def test_solves_osqp_finishes_are_osqps_own():
+    config = _config({"fallback": "piqp"})
+    wrapped = solver_factory("python", config)("vertical", N)
+    plain = solver_factory("python", CONFIG)("vertical", N)
+    assert not isinstance(plain, FallbackSolver)
+    for _, theta in _draws(6):
+        a, b = wrapped.solve(theta), plain.solve(theta)
+        assert a.status is b.status is SolveStatus.SOLVED and a.iterations == b.iterations
+        assert np.array_equal(a.z, b.z)
+    assert wrapped.fallbacks == 0
+
+
+def test_piqp_stops_on_the_duality_gap_tolerance_it_is_given():
+    qp = build_problem("vertical", CONFIG, N)
+    strict = make_solver("piqp", qp, CONFIG.solver)
+    loose = make_solver("piqp", qp, CONFIG.solver.model_copy(update={"duality_gap_eps": 1e-3}))
+    exact = make_solver("python", qp, PRECISE)
+    fewer = 0
+    for _, theta in _draws(10):
+        a, b, reference = strict.solve(theta), loose.solve(theta), exact.solve(theta)
+        assert a.ok and b.ok and reference.ok and b.iterations <= a.iterations
+        fewer += b.iterations < a.iterations
+        u0, u0_ref = qp.unpack(b.z)["u"][0, 0], qp.unpack(reference.z)["u"][0, 0]
+        assert abs(u0 - u0_ref) <= 2e-2  # the applied input: 1 % of its range [-1, 1]
+    assert fewer >= 5
+
+
+def test_the_piqp_key_is_no_osqp_setting():
+    settings = _config({"duality_gap_eps": 1e-3}).solver.for_problem("vertical")
+    assert settings.duality_gap_eps == 1e-3
+    assert "duality_gap_eps" not in settings.osqp_settings()
+    assert settings.osqp_settings() == CONFIG.solver.osqp_settings()
