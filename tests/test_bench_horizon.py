@@ -94,6 +94,20 @@ def test_condensed_optimum_equals_sparse_and_reference(name):
             np.testing.assert_allclose(ours[key], value, atol=1e-3, rtol=1e-3, err_msg=key)
 
 
+def test_the_condensed_baseline_is_the_papers_problem_whatever_the_sparse_entries():
+    from dmpc_codegen.bench.condensed import condensed_factory
+
+    entry = {"relax_initial_rows": True, "height_gate": "bounds", "max_iter": 20,
+             "fallback": "piqp"}
+    config = CONFIG.with_overrides({"solver.problems.vertical": entry})
+    baseline = condensed_factory(config)("vertical", 12)
+    paper = build_problem("vertical", CONFIG, 12)
+    assert baseline.qp.n == paper.n and (baseline.qp.A != paper.A).nnz == 0
+    theta = paper.nominal_theta()
+    assert np.array_equal(baseline.qp.evaluate(theta).l, paper.evaluate(theta).l)
+    assert baseline.settings.max_iter == CONFIG.solver.max_iter
+
+
 def test_quick_mode_end_to_end(tmp_path):
     out = tmp_path / "bench"
     result = CliRunner().invoke(main, ["bench", "horizon", "--quick", "--out", str(out)])

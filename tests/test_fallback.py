@@ -94,3 +94,17 @@ def test_the_piqp_key_is_no_osqp_setting():
     assert settings.duality_gap_eps == 1e-3
     assert "duality_gap_eps" not in settings.osqp_settings()
     assert settings.osqp_settings() == CONFIG.solver.osqp_settings()
+
+
+def test_piqp_factors_the_kkt_system_it_is_given():
+    import piqp
+
+    qp = build_problem("vertical", CONFIG, N)
+    chosen = CONFIG.solver.model_copy(update={"piqp_kkt_solver": "sparse_ldlt"})
+    ldlt, multistage = make_solver("piqp", qp, chosen), make_solver("piqp", qp, CONFIG.solver)
+    assert ldlt._solver.settings.kkt_solver == piqp.KKTSolver.sparse_ldlt
+    assert multistage._solver.settings.kkt_solver == piqp.KKTSolver.sparse_multistage
+    for _, theta in _draws(4):
+        a, b = ldlt.solve(theta), multistage.solve(theta)
+        assert a.ok and b.ok
+        np.testing.assert_allclose(a.z, b.z, atol=1e-5)

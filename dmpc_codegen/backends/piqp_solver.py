@@ -8,7 +8,8 @@ systems are factored by PIQP's ``sparse_multistage`` backend, which exploits the
 so ``shift_warm_start`` is a no-op and each solve starts afresh.
 
 Settings: ``solver.eps_abs`` / ``eps_rel`` are PIQP's tolerances too, ``duality_gap_eps``
-its duality-gap tolerances (null: PIQP's 1e-8 / 1e-9); ``max_iter`` is not
+its duality-gap tolerances (null: PIQP's 1e-8 / 1e-9), ``piqp_kkt_solver`` the KKT
+factorization (null: sparse_multistage); ``max_iter`` is not
 mapped (OSQP counts ADMM iterations, thousands; PIQP's default of 250 interior point
 iterations is kept), nor are ρ and polishing, which PIQP does not have.
 """
@@ -52,7 +53,7 @@ class PIQPSolver:
     backend = "piqp"
 
     def __init__(self, qp: ParametricQP, settings: SolverParams | None = None,
-                 kkt_solver: str = KKT_SOLVER):
+                 kkt_solver: str | None = None):
         self.qp = qp
         self.settings = settings or SolverParams()
         self._eq = qp.equality_rows
@@ -62,7 +63,8 @@ class PIQPSolver:
         self._P = qp.P.copy()
         self._solver = piqp.SparseSolver()
         options = self._solver.settings
-        options.kkt_solver = getattr(piqp.KKTSolver, kkt_solver)
+        options.kkt_solver = getattr(piqp.KKTSolver, kkt_solver or self.settings.piqp_kkt_solver
+                                     or KKT_SOLVER)
         options.eps_abs, options.eps_rel = self.settings.eps_abs, self.settings.eps_rel
         options.verbose = False
         if self.settings.duality_gap_eps is not None:

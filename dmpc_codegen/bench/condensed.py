@@ -161,9 +161,14 @@ class CondensedSolver:
 
 
 def condensed_factory(config: Config, settings: SolverParams | None = None):
-    """(problem name, N) ──► a CondensedSolver: the baseline's counterpart of solver_factory."""
+    """(problem name, N) ──► a CondensedSolver: the baseline's counterpart of solver_factory.
+
+    The baseline is the paper's formulation: ``solver.problems`` (reformulations, per-problem
+    settings, an iteration budget with a fallback) is the sparse solvers' and left out here."""
+    paper = config.with_overrides({"solver.problems": {}})
+
     def make(name: str, horizon: int) -> CondensedSolver:
-        return CondensedSolver(build_problem(name, config, horizon),
-                               settings or config.solver.for_problem(name))
+        return CondensedSolver(build_problem(name, paper, horizon),
+                               settings or paper.solver.for_problem(name))
 
     return make

@@ -151,6 +151,8 @@ class ProblemSolverParams(ConfigModel):
     """Run OSQP's solution polishing."""
     duality_gap_eps: Tolerance | None = None
     """PIQP's duality-gap tolerances (abs and rel), for the piqp backend and the fallback."""
+    piqp_kkt_solver: Literal["sparse_multistage", "sparse_ldlt"] | None = None
+    """PIQP's KKT factorization, for the piqp backend and the fallback."""
     fallback: Literal["piqp"] | None = None
     """'piqp': where this problem's OSQP solver stops without a solution (its ``max_iter``
     reached, ...), the same θ is solved by PIQP and that is applied (backends/fallback.py);
@@ -232,6 +234,10 @@ class SolverParams(ConfigModel):
     """Ruiz scaling iterations; null: OSQP's default (10)."""
     duality_gap_eps: Tolerance | None = None
     """PIQP's duality-gap tolerances; null: PIQP's own (1e-8 abs, 1e-9 rel). Not OSQP's."""
+    piqp_kkt_solver: Literal["sparse_multistage", "sparse_ldlt"] | None = None
+    """PIQP's KKT factorization; null: sparse_multistage (block-tridiagonal). sparse_ldlt
+    (a sparse LDLᵀ of the whole KKT matrix) took ×0.6 (N = 100) to ×0.25 (N = 2000) the
+    time of sparse_multistage per iteration on problem (2). Not OSQP's."""
     problems: ProblemSolvers = ProblemSolvers()
     """Per-problem backend and settings (``solver.problems.vertical.rho: 1.0``, ...); a key
     not set there is this section's value for every problem."""
@@ -257,7 +263,8 @@ class SolverParams(ConfigModel):
         settings = self.model_dump()
         del settings["shift_warm_start"]  # ours, not OSQP's (see backends/warm_start.py)
         del settings["problems"]  # resolved by for_problem before a solver is made
-        del settings["duality_gap_eps"]  # PIQP's (backends/piqp_solver.py)
+        for key in ("duality_gap_eps", "piqp_kkt_solver"):  # PIQP's (backends/piqp_solver.py)
+            del settings[key]
         for key in _OPTIONAL_OSQP:
             if settings[key] is None:
                 del settings[key]
