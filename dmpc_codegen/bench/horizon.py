@@ -69,7 +69,8 @@ def run_benchmark(config: Config, algorithms: list[str], backend: str = "python"
     settings = settings or HorizonSettings()
     factories = formulation_factories(backend, baseline, solver_dir, warm_starts)
     started, began = time.time(), time.perf_counter()
-    targets = targets_for(algorithms)
+    targets = [t for t in targets_for(algorithms) if not settings.targets
+               or t.key in settings.targets]
     fig5_algorithms = [a for a in ("centralized", "distributed") if a in algorithms]
     # Fig. 5 compares the formulations: one sparse variant (the agents' default if run).
     sparse_key = "sparse" if "sparse" in factories else "sparse+shift"

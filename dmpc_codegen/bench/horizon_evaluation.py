@@ -91,6 +91,8 @@ class HorizonSettings:
     solves per step (per outer cycle for the cascade's outer target), the solving threads'
     (:mod:`.solve_clock`) — what a dedicated machine would show of them on a shared one; the
     agent's work outside the solves is not in it."""
+    targets: tuple[str, ...] = ()
+    """Target keys to sweep (``cascade_outer``, ...); empty: every target of the algorithms."""
 
     @property
     def sample_time(self) -> float:

@@ -112,6 +112,18 @@ def bench_speed(config_paths: tuple[str, ...], algorithm: str | None, backend: s
     click.echo(speed.format_markdown(speed.speed_rows(runs)))
 
 
+def _target_keys(ctx: click.Context, param: click.Parameter, value: str) -> tuple[str, ...]:
+    """'cascade_outer,centralized' ──► the target keys, each checked."""
+    from dmpc_codegen.bench.horizon_sweep import PAPER_MAX_N
+
+    keys = tuple(filter(None, (part.strip() for part in value.split(","))))
+    unknown = [key for key in keys if key not in PAPER_MAX_N]
+    if unknown:
+        raise click.BadParameter(f"unknown target {unknown[0]!r}; choose from "
+                                 f"{', '.join(PAPER_MAX_N)}")
+    return keys
+
+
 def _target_starts(ctx: click.Context, param: click.Parameter, value: str) -> dict[str, int]:
     """'distributed=5800,cascade_outer=4800' ──► {target key: first horizon}."""
     from dmpc_codegen.bench.horizon_sweep import PAPER_MAX_N
@@ -163,6 +175,9 @@ def _target_starts(ctx: click.Context, param: click.Parameter, value: str) -> di
               help="First horizon of a target's sparse sweep (keys centralized, distributed, "
                    "cascade_inner, cascade_outer), e.g. a previous run's maximum: the next "
                    "probe doubles it [default: 50 for every target].")
+@click.option("--targets", default="", callback=_target_keys, metavar="KEY,...",
+              help="Sweep only these targets (keys as --start's) [default: every target "
+                   "of --algorithms].")
 @click.option("--solver-dir", default=None, help="Where --backend compiled generates solvers "
               "[default: OUT/generated].")
 @click.option("--out", "out_dir", default="runs/bench-horizon", show_default=True,
@@ -170,7 +185,7 @@ def _target_starts(ctx: click.Context, param: click.Parameter, value: str) -> di
 @click.option("--quick", is_flag=True, help="Tiny horizons, few iterations (smoke test).")
 def bench_horizon(config_path, algorithms, backend, rate, iterations, warmup, baseline, max_n,
                   baseline_max_n, baseline_budget_s, tolerance, warm_start, clock, starts,
-                  solver_dir, out_dir, quick):
+                  targets, solver_dir, out_dir, quick):
     """Largest N meeting the paper's 20 Hz criterion, per algorithm, vs the condensed form."""
     import dataclasses
     import shlex
@@ -188,12 +203,13 @@ def bench_horizon(config_path, algorithms, backend, rate, iterations, warmup, ba
         raise click.BadParameter(f"unknown {unknown}; choose from {', '.join(ALGORITHMS)}",
                                  param_hint="--algorithms")
     if quick:
-        settings = dataclasses.replace(quick_settings(rate), starts=starts, clock=clock)
+        settings = dataclasses.replace(quick_settings(rate), starts=starts, clock=clock,
+                                       targets=targets)
     else:
         settings = HorizonSettings(rate=rate, iterations=iterations, warmup=warmup, max_n=max_n,
                                    baseline_max_n=baseline_max_n, tolerance=tolerance,
                                    baseline_budget_s=baseline_budget_s, starts=starts,
-                                   clock=clock)
+                                   clock=clock, targets=targets)
     solver_dir = solver_dir or str(Path(out_dir) / "generated")
     with click.progressbar(length=1, label="bench horizon (sweeps)", file=sys.stderr,
                            show_pos=True) as bar:
