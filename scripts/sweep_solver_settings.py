@@ -50,7 +50,7 @@ def main(argv: list[str]) -> int:
                         help="The first variant, which the ratios refer to.")
     parser.add_argument("--dry-run", action="store_true", help="Print the command only.")
     args = parser.parse_args(own)
-    command = ["dmpc-codegen", "bench", "replay", "--problem", args.problem]
+    command = [sys.executable, "-m", "dmpc_codegen.cli", "bench", "replay", "--problem", args.problem]
     if args.algorithm:
         command += ["--algorithm", args.algorithm]
     for variant in variants(args.base, args.grid, args.reference):
