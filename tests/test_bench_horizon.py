@@ -108,6 +108,23 @@ def test_the_condensed_baseline_is_the_papers_problem_whatever_the_sparse_entrie
     assert baseline.settings.max_iter == CONFIG.solver.max_iter
 
 
+def test_targets_sweeps_only_the_named_targets(tmp_path):
+    out = tmp_path / "bench"
+    result = CliRunner().invoke(main, ["bench", "horizon", "--quick", "--algorithms",
+                                       "distributed,cascade", "--targets", "cascade_outer",
+                                       "--baseline", "none", "--warm-start", "shifted",
+                                       "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    data = json.loads((out / "horizon.json").read_text())
+    assert [(r["key"], r["formulation"]) for r in data["results"]] == \
+        [("cascade_outer", "sparse+shift")]
+
+
+def test_an_unknown_target_is_a_usage_error():
+    result = CliRunner().invoke(main, ["bench", "horizon", "--quick", "--targets", "outer"])
+    assert result.exit_code == 2 and "unknown target 'outer'" in result.output
+
+
 def test_quick_mode_end_to_end(tmp_path):
     out = tmp_path / "bench"
     result = CliRunner().invoke(main, ["bench", "horizon", "--quick", "--out", str(out)])
