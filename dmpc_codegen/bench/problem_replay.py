@@ -43,7 +43,9 @@ VERTICAL_VARIANTS = (
     "sigma 1e-4:sigma=1.0e-4", "scaling 0:scaling=0", "adaptive rho every 10:adaptive_rho_interval=10",
     "check every 1:check_termination=1", "eps 1e-4:eps_abs=1.0e-4,eps_rel=1.0e-4",
     "relaxed stage-0 rows:relax_initial_rows=true", "gate by bounds:height_gate=bounds",
-    "gate by bounds + relaxed:height_gate=bounds,relax_initial_rows=true", "piqp:backend=piqp")
+    "gate by bounds + relaxed:height_gate=bounds,relax_initial_rows=true", "piqp:backend=piqp",
+    "relaxed, fallback after 40:relax_initial_rows=true,max_iter=40,fallback=piqp,"
+    "duality_gap_eps=1.0e-3,piqp_kkt_solver=sparse_ldlt")
 """The levers of issue 21 on problem (2), what ``bench replay`` runs without ``--variant``."""
 PRECISE = SolverParams(eps_abs=1e-9, eps_rel=1e-9)
 PRECISIONS = ("double", "float")
