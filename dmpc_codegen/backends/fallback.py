@@ -18,12 +18,8 @@ import time
 
 import numpy as np
 
-from .base import SolveResult, Solver, SolveStatus
+from .base import SolveResult, Solver
 from .piqp_solver import PIQPSolver
-
-FALLBACKS = ("piqp",)
-"""Values of ``solver.problems.<name>.fallback``."""
-
 
 class FallbackSolver:
     """``primary``, and ``fallback`` on the θ where ``primary`` fails (see the module docstring)."""
@@ -51,10 +47,10 @@ class FallbackSolver:
         return second
 
     def _warm_start_primary(self, z: np.ndarray) -> None:
-        result = self.fallback.dual()
+        dual = self.fallback.dual()
         warm = getattr(self.primary, "warm_start", None)
-        if warm is not None and result is not None and np.all(np.isfinite(result)):
-            warm(z, result)
+        if warm is not None and dual is not None and np.all(np.isfinite(dual)):
+            warm(z, dual)
 
     def shift_warm_start(self, steps: int) -> None:
         self.primary.shift_warm_start(steps)
@@ -65,4 +61,4 @@ def fallback_solver(primary: Solver, settings) -> Solver:
     return FallbackSolver(primary, PIQPSolver(primary.qp, settings))
 
 
-__all__ = ["FALLBACKS", "FallbackSolver", "SolveStatus", "fallback_solver"]
+__all__ = ["FallbackSolver", "fallback_solver"]
