@@ -7,7 +7,9 @@ systems are factored by PIQP's ``sparse_multistage`` backend, which exploits the
 (block-tridiagonal) structure of the horizon. An interior point method has no warm start,
 so ``shift_warm_start`` is a no-op and each solve starts afresh.
 
-Settings: ``solver.eps_abs`` / ``eps_rel`` are PIQP's tolerances too; ``max_iter`` is not
+Settings: ``solver.eps_abs`` / ``eps_rel`` are PIQP's tolerances too, ``duality_gap_eps``
+its duality-gap tolerances (null: PIQP's 1e-8 / 1e-9), ``piqp_kkt_solver`` the KKT
+factorization (null: sparse_multistage); ``max_iter`` is not
 mapped (OSQP counts ADMM iterations, thousands; PIQP's default of 250 interior point
 iterations is kept), nor are ρ and polishing, which PIQP does not have.
 """
@@ -51,7 +53,7 @@ class PIQPSolver:
     backend = "piqp"
 
     def __init__(self, qp: ParametricQP, settings: SolverParams | None = None,
-                 kkt_solver: str = KKT_SOLVER):
+                 kkt_solver: str | None = None):
         self.qp = qp
         self.settings = settings or SolverParams()
         self._eq = qp.equality_rows
@@ -61,9 +63,15 @@ class PIQPSolver:
         self._P = qp.P.copy()
         self._solver = piqp.SparseSolver()
         options = self._solver.settings
-        options.kkt_solver = getattr(piqp.KKTSolver, kkt_solver)
+        options.kkt_solver = getattr(piqp.KKTSolver, kkt_solver or self.settings.piqp_kkt_solver
+                                     or KKT_SOLVER)
         options.eps_abs, options.eps_rel = self.settings.eps_abs, self.settings.eps_rel
         options.verbose = False
+        if self.settings.duality_gap_eps is not None:
+            # PIQP stops on the duality gap too, at 1e-8 / 1e-9 by default: with the residuals
+            # at eps = 1e-3 that gap alone asked for ~60 % more iterations (problem (2)).
+            options.eps_duality_gap_abs = options.eps_duality_gap_rel = \
+                self.settings.duality_gap_eps
         self._solver.setup(self._P, data.q.copy(), equalities, data.l[self._eq].copy(),
                            inequalities, *self._inequality_bounds(data.l, data.u))
 
@@ -87,6 +95,14 @@ class PIQPSolver:
         result, info = self._solver.result, self._solver.result.info
         return make_result(result.x, piqp_status(status), info.iter,
                            time.perf_counter() - start, info.primal_obj)
+
+    def dual(self) -> np.ndarray | None:
+        """The last solve's multipliers in OSQP's form, one per row of ``qp.A``: the
+        equalities' y, then z_u − z_l of the stage rows (None before a solve)."""
+        result = self._solver.result
+        if result is None or result.y is None:
+            return None
+        return np.concatenate([result.y, result.z_u - result.z_l])
 
     def shift_warm_start(self, steps: int) -> None:
         """No-op: PIQP's interior point method starts every solve afresh."""
