@@ -125,6 +125,17 @@ def test_an_unknown_target_is_a_usage_error():
     assert result.exit_code == 2 and "unknown target 'outer'" in result.output
 
 
+def test_a_target_of_no_chosen_algorithm_is_a_usage_error(tmp_path):
+    """It would sweep nothing and write an empty table with exit status 0."""
+    out = tmp_path / "bench"
+    result = CliRunner().invoke(main, ["bench", "horizon", "--quick", "--algorithms",
+                                       "centralized", "--targets", "cascade_outer",
+                                       "--baseline", "none", "--out", str(out)])
+    assert result.exit_code == 2, result.output
+    assert "--targets" in result.output and "'cascade_outer'" in result.output
+    assert not out.exists()
+
+
 def test_quick_mode_end_to_end(tmp_path):
     out = tmp_path / "bench"
     result = CliRunner().invoke(main, ["bench", "horizon", "--quick", "--out", str(out)])

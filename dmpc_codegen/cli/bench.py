@@ -128,6 +128,18 @@ def _target_keys(ctx: click.Context, param: click.Parameter, value: str) -> tupl
     return keys
 
 
+def _targets_of(algorithms: list[str], targets: tuple[str, ...]) -> None:
+    """A --targets key no algorithm of --algorithms has would sweep nothing: refused."""
+    from dmpc_codegen.bench.horizon_evaluation import targets_for
+
+    swept = {target.key for target in targets_for(algorithms)}
+    missing = [key for key in targets if key not in swept]
+    if missing:
+        raise click.BadParameter(f"target {missing[0]!r} is not one of --algorithms "
+                                 f"{','.join(algorithms)} (theirs: {', '.join(sorted(swept))})",
+                                 param_hint="--targets")
+
+
 def _target_starts(ctx: click.Context, param: click.Parameter, value: str) -> dict[str, int]:
     """'distributed=5800,cascade_outer=4800' ──► {target key: first horizon}."""
     from dmpc_codegen.bench.horizon_sweep import PAPER_MAX_N
@@ -199,6 +211,7 @@ def bench_horizon(config_path, algorithms, backend, rate, iterations, warmup, ba
     from dmpc_codegen.bench.horizon import (HorizonSettings, quick_settings, run_benchmark,
                                             write_outputs)
 
+    _targets_of(algorithms, targets)
     config = load_config(config_path)
     if quick:
         settings = dataclasses.replace(quick_settings(rate), starts=starts, clock=clock,
