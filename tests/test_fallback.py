@@ -108,3 +108,25 @@ def test_piqp_factors_the_kkt_system_it_is_given():
         a, b = ldlt.solve(theta), multistage.solve(theta)
         assert a.ok and b.ok
         np.testing.assert_allclose(a.z, b.z, atol=1e-5)
+
+
+def test_a_solve_both_solvers_fail_is_a_failure_the_planner_does_not_apply():
+    """PIQP stopped at one interior point iteration: the step is failed as without the
+    fallback (no z, PIQP's status), no fallback is counted, OSQP's warm start stays the last
+    good answer, and the Planner falls back on its previous plan, shifted."""
+    from dmpc_codegen.agents.planner import Planner
+
+    config = _config({"max_iter": BUDGET, "fallback": "piqp"})
+    solver = solver_factory("python", config)("vertical", N)
+    planner = Planner(solver)
+    (first, _), (second, _) = _draws(2)
+    good = planner.solve(0, **first)
+    assert planner.last_result.ok and solver.fallbacks == 1
+    kept = [np.copy(part) for part in solver.primary._iterate]
+    solver.fallback._solver.settings.max_iter = 1
+    plan = planner.solve(1, **second)
+    assert planner.last_result.z is None and planner.last_result.status is SolveStatus.MAX_ITER
+    assert planner.failures == 1 and solver.fallbacks == 1
+    for part, before in zip(solver.primary._iterate, kept):
+        assert np.array_equal(part, before)
+    np.testing.assert_array_equal(plan.u, good.shifted_to(1).u)
