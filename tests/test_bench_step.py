@@ -52,6 +52,21 @@ def test_a_steps_solve_cpu_time_is_its_sides_solves_and_within_its_wall_time(tmp
     assert np.all(usv == 0) if algorithm == "centralized" else np.all(usv > 0)
 
 
+def test_a_landing_that_touches_down_has_one_solve_cpu_time_per_step(tmp_path):
+    """The touchdown's row is not seen by ``stop``: its step's CPU time is still counted (the
+    3 s scenario above ends on its duration instead, where ``stop`` sees every row)."""
+    from dmpc_codegen.config import load_config
+
+    path = tmp_path / "close.yaml"  # the UAV 1.5 m above the pad: touchdown within 8 s
+    path.write_text(Path(_tiny_scenario(tmp_path)).read_text().replace("duration_s: 3.0", "duration_s: 8.0")
+                    + "initial:\n  uav: {position: [0.0, 0.0, 1.5], velocity: [0.0, 0.0, 0.0]}\n"
+                    "  usv: {position: [0.0, 0.0], velocity: [0.0, 0.0]}\n")
+    run = step_times.timed_landing(load_config(path), "distributed", "python", None)
+    assert run["landed"]
+    assert len(run["uav_cpu"]) == len(run["usv_cpu"]) == len(run["uav"]) > 20
+    assert min(run["uav_cpu"]) > 0 and min(run["usv_cpu"]) > 0
+
+
 def test_bench_step_prints_one_row_per_algorithm_and_backend(tmp_path):
     scenario = _tiny_scenario(tmp_path)
     result = CliRunner().invoke(main, ["bench", "step", "--config", scenario, "--landings", "1",
