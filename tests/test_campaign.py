@@ -450,6 +450,26 @@ def test_resume_after_the_base_scenario_changed_is_refused_naming_the_file(tmp_p
     assert campaign_run(spec, out, "--resume").exit_code == 0
 
 
+def test_a_folder_started_before_the_piqp_fallback_keys_existed_resumes(tmp_path):
+    """Its campaign.json's base config has no solver.duality_gap_eps, piqp_kkt_solver nor
+    problems.<name>.fallback: left null they are the config it flew, not a changed base."""
+    spec, out = flown_campaign(tmp_path)
+    meta = json.loads((out / "campaign.json").read_text())
+    solver = meta["base_config"]["solver"]
+    for key in ("duality_gap_eps", "piqp_kkt_solver"):
+        solver.pop(key, None)
+    for entry in solver["problems"].values():
+        for key in ("duality_gap_eps", "piqp_kkt_solver", "fallback"):
+            (entry or {}).pop(key, None)
+    meta["base_digest"] = hashlib.sha256(
+        json.dumps(meta["base_config"], sort_keys=True).encode()).hexdigest()
+    (out / "campaign.json").write_text(json.dumps(meta))
+    (out / "runs" / "cascade-000000.json").unlink()
+    resumed = campaign_run(spec, out, "--resume")
+    assert resumed.exit_code == 0, resumed.output
+    assert "1 runs finished, 1 already done" in resumed.output
+
+
 def test_replay_refuses_a_run_whose_record_flew_another_config(tmp_path):
     """A folder resumed with an edited base before resumes were checked: a record of the
     edited world next to the stored base. Replay must not fly the stored one as that run."""

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, ClassVar, Literal
 
-from pydantic import model_validator
+from pydantic import model_serializer, model_validator
 
 from .fields import ConfigModel, Range, RuleError, Weight, sequence
 
@@ -121,9 +121,28 @@ _OPTIONAL_OSQP = ("sigma", "alpha", "adaptive_rho_interval", "scaling")
 generated solvers' manifests of configs that do not set them stay as they were."""
 
 
-class ProblemSolverParams(ConfigModel):
+class _LaterKeys(ConfigModel):
+    """A section whose ``LATER_KEYS`` are left out of its dumps while null, so that a config
+    that does not set them dumps, and hashes, as it did before they existed: campaign
+    folders' base digests and run records (``campaign run --resume``, ``campaign replay``),
+    the deployed agents' config digest and the QP config hash."""
+
+    LATER_KEYS: ClassVar[tuple[str, ...]] = ()
+
+    @model_serializer(mode="wrap")
+    def _without_unset_later_keys(self, handler) -> dict[str, Any]:
+        data = handler(self)
+        for key in self.LATER_KEYS:
+            if data.get(key, 0) is None:
+                del data[key]
+        return data
+
+
+class ProblemSolverParams(_LaterKeys):
     """Solver choice and settings of one problem (``solver.problems.<name>``); every null
     key inherits the ``solver:`` section's value (or the command's ``--backend``)."""
+
+    LATER_KEYS = ("duality_gap_eps", "piqp_kkt_solver", "fallback")
 
     backend: Literal["python", "compiled", "piqp"] | None = None
     """Backend of this problem's solver, whatever the command's ``--backend`` (null: that)."""
@@ -201,8 +220,10 @@ class ProblemSolvers(ConfigModel):
                                          if v is not None}
 
 
-class SolverParams(ConfigModel):
+class SolverParams(_LaterKeys):
     """OSQP settings shared by the interpreted and the generated solvers."""
+
+    LATER_KEYS = ("duality_gap_eps", "piqp_kkt_solver")
 
     eps_abs: Tolerance = 1e-3
     """Absolute tolerance of OSQP's termination criterion."""
@@ -264,7 +285,7 @@ class SolverParams(ConfigModel):
         del settings["shift_warm_start"]  # ours, not OSQP's (see backends/warm_start.py)
         del settings["problems"]  # resolved by for_problem before a solver is made
         for key in ("duality_gap_eps", "piqp_kkt_solver"):  # PIQP's (backends/piqp_solver.py)
-            del settings[key]
+            settings.pop(key, None)
         for key in _OPTIONAL_OSQP:
             if settings[key] is None:
                 del settings[key]
