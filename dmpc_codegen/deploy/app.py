@@ -12,14 +12,13 @@ from ..agents import make_agent
 from ..agents.guard import StaleGuard, guard_after_steps
 from ..backends import SolverFactory, solver_factory
 from ..config import Config, load_config
-from ..errors import DmpcError, OptionError
+from ..errors import OptionError
 from ..roles import Role
 from .codec import MIN_KEY_BYTES
 from .handshake import START_TIMEOUT_S
 from .log import JsonLinesLog
 from .runner import AgentRunner, RunOptions
-from .transport import (FaultInjector, ZenohTransport, check_endpoint, check_prefix,
-                        parse_drop_window)
+from .transport import FaultInjector, ZenohTransport, check_link, parse_drop_window
 from ..plants import simulated_vehicle
 
 KEY_FILE_ENV = "DMPC_LINK_KEY_FILE"
@@ -79,13 +78,7 @@ class AgentSpec:
         self._check_applies()
 
     def _check_link(self) -> None:
-        if not self.listen and not self.peers:
-            raise DmpcError("give at least one --listen or --peer endpoint")
-        for endpoint in self.listen:
-            check_endpoint(endpoint, "--listen")
-        for endpoint in self.peers:
-            check_endpoint(endpoint, "--peer")
-        check_prefix(self.prefix)
+        check_link(self.listen, self.peers, self.prefix)
 
     def _check_vehicle(self) -> None:
         if self.vehicle != "sim" and not self.vehicle.startswith("mavlink:"):

@@ -64,6 +64,17 @@ def check_prefix(prefix: str) -> str:
     return prefix
 
 
+def check_link(listen: list[str], peers: list[str], prefix: str) -> None:
+    """The Zenoh options of an agent: at least one endpoint, each a locator, and the prefix."""
+    if not listen and not peers:
+        raise DmpcError("give at least one --listen or --peer endpoint")
+    for endpoint in listen:
+        check_endpoint(endpoint, "--listen")
+    for endpoint in peers:
+        check_endpoint(endpoint, "--peer")
+    check_prefix(prefix)
+
+
 @dataclass
 class FaultInjector:
     """Sender-side faults: drop windows (s since the run's start) and Bernoulli loss."""
@@ -160,13 +171,7 @@ class ZenohTransport:
         import zenoh  # as in zenoh_config
 
         role = Role.parse(role)
-        if not listen and not peers:
-            raise DmpcError("give at least one --listen or --peer endpoint")
-        for e in listen:
-            check_endpoint(e, "--listen")
-        for e in peers:
-            check_endpoint(e, "--peer")
-        check_prefix(prefix)
+        check_link(listen, peers, prefix)
         self.role, self.peer = role, role.peer
         self.faults = faults
         self.counters = TransportCounters()
