@@ -636,4 +636,4 @@ def test_cli_bench_codegen_compares_backends(generated):
         assert float(row[6]) <= tol
     bad = CliRunner().invoke(main, ["bench", "codegen", "--problems", ",", "--solver-dir",
                                     str(out)])
-    assert bad.exit_code == 2 and "--problem: no problem names" in bad.output
+    assert bad.exit_code == 2 and "--problems: no problem names" in bad.output

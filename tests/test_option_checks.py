@@ -142,7 +142,17 @@ def test_bench_landings_loads_every_scenario_before_the_first_landing(monkeypatc
 def test_bench_qp_refuses_an_unknown_problem_before_the_first_solve(monkeypatch):
     monkeypatch.setattr("dmpc_codegen.cli.bench.scaling_table", _refuse_to_build)
     result = run_main("bench", "qp", "--problems", "vertical,vertcal")
-    assert one_line_error(result).startswith("Error: --problem: unknown name 'vertcal'")
+    assert one_line_error(result).startswith("Error: --problems: unknown name 'vertcal'")
+
+
+@pytest.mark.parametrize("command, target", [
+    ("qp", "dmpc_codegen.cli.bench.scaling_table"),
+    ("bandwidth", "dmpc_codegen.bench.bandwidth.bandwidth_rows")])
+def test_bench_names_its_own_problems_flag_in_a_problem_error(monkeypatch, command, target):
+    monkeypatch.setattr(target, _refuse_to_build)
+    for value, error in (("vertcal", "unknown name 'vertcal'"), (",", "no problem names")):
+        result = run_main("bench", command, "--problems", value)
+        assert one_line_error(result).startswith(f"Error: --problems: {error}")
 
 
 def test_bench_bandwidth_reads_the_horizon_run_before_the_timing(monkeypatch, tmp_path):

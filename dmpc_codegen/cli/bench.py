@@ -54,7 +54,7 @@ def bench_qp(config_path: str, problems: str, horizons: list[int], backends: tup
     from .generate import _problem_names
 
     config = load_config(config_path)
-    names = _problem_names((problems,))  # an unknown name refused before the first solve
+    names = _problem_names((problems,), "--problems")  # refused before the first solve
     total = len(names) * len(horizons)
     options = {"compiled": {"generated_dir": solver_dir}}
     with click.progressbar(length=total, label="solving", file=sys.stderr) as bar:
@@ -278,7 +278,7 @@ def bench_codegen(config_path: str, problems: str, horizons: list[int], solves: 
     from .generate import _problem_names
 
     config = load_config(config_path)
-    names = _problem_names((problems,))
+    names = _problem_names((problems,), "--problems")
     start = time.perf_counter()
     generate_solvers(config, [(n, h) for h in horizons for n in names], solver_dir, jobs=jobs,
                      c_test=False, report=lambda line: click.echo(line, err=True))
@@ -315,8 +315,9 @@ def bench_bandwidth(config_path: str, problems: str, horizons: list[int], solves
 
     config = load_config(config_path)
     run = _horizon_run(Path(horizon_run)) if horizon_run else None  # before the timing
-    rows = bandwidth.bandwidth_rows(config, _problem_names((problems,)), horizons, solver_dir,
-                                    solves, lambda line: click.echo(line, err=True))
+    names = _problem_names((problems,), "--problems")
+    rows = bandwidth.bandwidth_rows(config, names, horizons, solver_dir, solves,
+                                    lambda line: click.echo(line, err=True))
     click.echo(bandwidth.format_markdown(rows))
     if run is not None:
         bounds = bandwidth.horizon_bounds(run, Path(horizon_run) / "generated",

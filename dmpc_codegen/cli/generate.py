@@ -33,11 +33,12 @@ def _unique_targets(targets: tuple[str, ...]) -> tuple[str, ...]:
     return unique
 
 
-def _problem_names(values: tuple[str, ...]) -> list[str]:
+def _problem_names(values: tuple[str, ...], option: str = "--problem") -> list[str]:
+    """The names ``option`` (the calling command's flag, named by its errors) gives."""
     names: list[str] = []
     if values and not any(v.strip() for value in values for v in value.split(",")):
-        raise ProblemError(f"--problem: no problem names in {','.join(values)!r}; give names "
-                           f"(all, {', '.join(PROBLEM_NAMES)}) or leave --problem out")
+        raise ProblemError(f"{option}: no problem names in {','.join(values)!r}; give names "
+                           f"(all, {', '.join(PROBLEM_NAMES)}) or leave {option} out")
     for value in values or ("all",):
         for name in (v.strip() for v in value.split(",")):
             if not name:
@@ -47,7 +48,7 @@ def _problem_names(values: tuple[str, ...]) -> list[str]:
             elif name in PROBLEM_NAMES:
                 names.append(name)
             else:
-                raise ProblemError(f"--problem: unknown name {name!r}; valid names are: all, "
+                raise ProblemError(f"{option}: unknown name {name!r}; valid names are: all, "
                                    f"{', '.join(PROBLEM_NAMES)}")
     return list(dict.fromkeys(names))
 
