@@ -7,12 +7,8 @@ from __future__ import annotations
 import pytest
 
 
-from .helpers.cli import Built, agent_refusing_to_build, run_main
+from .helpers.cli import Built, agent_refusing_to_build, refuse_to_build, run_main
 from .helpers.scenarios import write_small_scenario
-
-
-def _refuse_to_build(*args, **kwargs):
-    raise Built("built before the options were checked")
 
 
 @pytest.fixture
@@ -112,7 +108,7 @@ def test_good_options_reach_the_build(agent):
 
 def test_vehicle_sim_refuses_a_non_finite_sea_epoch_before_it_opens_the_link(monkeypatch):
     import dmpc_codegen.mavlink.autopilot_sim as autopilot_sim
-    monkeypatch.setattr(autopilot_sim, "SimAutopilot", _refuse_to_build)
+    monkeypatch.setattr(autopilot_sim, "SimAutopilot", refuse_to_build)
     result = run_main("vehicle-sim", "uav", "--mavlink", "udpout:127.0.0.1:14999",
                       "--sea-epoch", "nan")
     assert one_line_error(result) == "Error: --sea-epoch: must be a finite Unix time in " \
@@ -126,21 +122,21 @@ def test_vehicle_sim_refuses_a_non_finite_sea_epoch_before_it_opens_the_link(mon
     (["deck-prediction", "--every", "nan"], "dmpc_codegen.bench.deck_prediction.sea_state_errors"),
 ])
 def test_bench_refuses_a_non_finite_number_naming_the_flag(monkeypatch, args, target):
-    monkeypatch.setattr(target, _refuse_to_build)
+    monkeypatch.setattr(target, refuse_to_build)
     result = run_main("bench", *args)
     assert result.returncode == 2, result.stderr
     assert f"Invalid value for '{args[1]}': {args[2]!r} is not a finite number" in result.stderr
 
 
 def test_bench_landings_loads_every_scenario_before_the_first_landing(monkeypatch):
-    monkeypatch.setattr("dmpc_codegen.bench.landings.landing_rows", _refuse_to_build)
+    monkeypatch.setattr("dmpc_codegen.bench.landings.landing_rows", refuse_to_build)
     result = run_main("bench", "landings", "--config",
                                        "configs/scenarios/nominal.yaml", "--config", "nope.yaml")
     assert one_line_error(result) == "Error: nope.yaml: no such file"
 
 
 def test_bench_qp_refuses_an_unknown_problem_before_the_first_solve(monkeypatch):
-    monkeypatch.setattr("dmpc_codegen.cli.bench.scaling_table", _refuse_to_build)
+    monkeypatch.setattr("dmpc_codegen.cli.bench.scaling_table", refuse_to_build)
     result = run_main("bench", "qp", "--problems", "vertical,vertcal")
     assert one_line_error(result).startswith("Error: --problems: unknown name 'vertcal'")
 
@@ -149,14 +145,14 @@ def test_bench_qp_refuses_an_unknown_problem_before_the_first_solve(monkeypatch)
     ("qp", "dmpc_codegen.cli.bench.scaling_table"),
     ("bandwidth", "dmpc_codegen.bench.bandwidth.bandwidth_rows")])
 def test_bench_names_its_own_problems_flag_in_a_problem_error(monkeypatch, command, target):
-    monkeypatch.setattr(target, _refuse_to_build)
+    monkeypatch.setattr(target, refuse_to_build)
     for value, error in (("vertcal", "unknown name 'vertcal'"), (",", "no problem names")):
         result = run_main("bench", command, "--problems", value)
         assert one_line_error(result).startswith(f"Error: --problems: {error}")
 
 
 def test_bench_bandwidth_reads_the_horizon_run_before_the_timing(monkeypatch, tmp_path):
-    monkeypatch.setattr("dmpc_codegen.bench.bandwidth.bandwidth_rows", _refuse_to_build)
+    monkeypatch.setattr("dmpc_codegen.bench.bandwidth.bandwidth_rows", refuse_to_build)
     result = run_main("bench", "bandwidth", "--horizon-run", str(tmp_path))
     assert one_line_error(result).startswith(
         f"Error: --horizon-run: cannot read {tmp_path / 'horizon.json'} (a `bench horizon` run's "

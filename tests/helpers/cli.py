@@ -23,7 +23,8 @@ class Built(AssertionError):
     """A command built what a refused option should have stopped it before."""
 
 
-def _built(*args, **kwargs):
+def refuse_to_build(*args, **kwargs):
+    """A stand-in for what a refused option must stop the command before: raises :class:`Built`."""
     raise Built("built before the options were checked")
 
 
@@ -32,6 +33,6 @@ def agent_refusing_to_build(monkeypatch):
     is built: making the solver factory, the Zenoh transport or the vehicle raises
     :class:`Built` (the test fails), and the agent's signal handlers stay out of this process."""
     for name in ("solver_factory", "ZenohTransport", "make_vehicle"):
-        monkeypatch.setattr(f"dmpc_codegen.deploy.app.{name}", _built)
+        monkeypatch.setattr(f"dmpc_codegen.deploy.app.{name}", refuse_to_build)
     monkeypatch.setattr("dmpc_codegen.cli.agent._Signals.install", lambda self: None)
     return lambda *args: run_main("agent", *args)
