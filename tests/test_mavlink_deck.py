@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from dmpc_codegen.config import load_config
-from dmpc_codegen.estimation.deck import DeckMeasurement, DeckPredictor
+from dmpc_codegen.estimation.deck import DeckMeasurement, DeckPredictor, history_needed_s
 from dmpc_codegen.mavlink.autopilot_sim import SimAutopilot
 from dmpc_codegen.mavlink.deck import AutopilotDeck
 from dmpc_codegen.mavlink.link import MavlinkError, MavlinkLink
@@ -230,3 +230,13 @@ def test_a_mavlink_usv_keeps_the_scenarios_deck_history_when_it_sets_one():
     samples = _kept(CONFIG, 40.0)
     assert len(samples) == int(30.0 * RATE_HZ) + 1
     assert samples[-1].time - samples[0].time == pytest.approx(30.0)
+
+
+def test_a_mavlink_usv_keeps_no_more_deck_history_than_its_predictor_needs():
+    """A scenario's 120 s history is capped at the regression's need (its long model fitted):
+    the rest would be ingested at step 0, set-points paused, past PX4's offboard timeout."""
+    config = CONFIG.with_overrides({"world.sensors.deck.history_s": 120.0})
+    needed = history_needed_s(config.landing.deck_predictor)
+    assert needed < 120.0
+    samples = _kept(config, 130.0)
+    assert samples[-1].time - samples[0].time == pytest.approx(needed, abs=1.0 / RATE_HZ)

@@ -118,9 +118,12 @@ class MavlinkVehicle:
         sensor, predictor = self.config.world.sensors.deck, self.config.landing.deck_predictor
         arm = self.options.pad_lever_arm_m or self.config.world.sea.pad_lever_arm_m
         # Kept from the wait: the scenario's deck history when it sets one (the deployed USV
-        # then starts as `simulate` does), else what the predictor's method needs. They are
-        # fed to the predictor during the start delay, what is left at step 0.
-        history = sensor.history_s or history_needed_s(predictor)
+        # then starts as `simulate` does), else what the predictor's method needs; never more
+        # than that need. The samples are fed to the predictor during the start delay and what
+        # is left at step 0, with the set-points paused: 120 s of them took 0.66 s of CPU, so
+        # a longer backlog would overrun step 0 toward PX4's 1 s offboard-loss timeout.
+        needed = history_needed_s(predictor)
+        history = min(sensor.history_s, needed) if sensor.history_s else needed
         return AutopilotDeck(arm, self.options.deck_height_m, sensor.rate_hz,
                              int(np.ceil(history * sensor.rate_hz)) + 1, self._counts.reject)
 
