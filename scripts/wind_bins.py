@@ -1,10 +1,14 @@
 """A wind campaign's outcomes by mean wind speed and turbulence, per algorithm and compared
-value: runs, landed and any safety violation (Wilson 95 %), touchdown distance p50 / p95.
+value: runs, landed and any safety violation (Wilson 95 %), touchdown distance p50 / p95 and
+the share of touchdowns within 0.3 m of the pad centre (Wilson 95 %).
 
     python scripts/wind_bins.py runs/wind [--edges 0,4,8,10,12]
 
 The campaign report bins each factor alone; the issue's targets are joint ones (mean wind
 ≤ 10 m/s with moderate turbulence; calm water at ≤ 10 m/s), so this prints those cells too.
+"p95 ≤ 0.3 m" is "at least 95 % of the touchdowns within 0.3 m": the last column gives that
+share with its interval, and the paired table McNemar's test on it (draws where both arms
+touched down), on landed and on any safety violation, between every two arms.
 """
 
 from __future__ import annotations
@@ -16,10 +20,12 @@ from pathlib import Path
 import numpy as np
 
 from dmpc_codegen.campaign.runner import open_campaign
-from dmpc_codegen.campaign.stats import wilson
+from dmpc_codegen.campaign.stats import mcnemar_exact, wilson
 from dmpc_codegen.campaign.store import read_records
 
 SPEED = "world.wind.mean_mps.speed"
+WITHIN_M = 0.3
+"""The issue's touchdown accuracy: p95 of the touchdown distance ≤ 0.3 m."""
 TURBULENCE = "world.wind.turbulence"
 
 
@@ -35,7 +41,35 @@ def _row(label: str, records) -> str:
                  if r.metrics.get("touchdown_distance_m") is not None]
     td = ("–" if not distances else
           " / ".join(f"{v:.2f}" for v in np.percentile(distances, [50, 95])))
-    return f"| {label} | {n} | {landed} | {unsafe} | {td} |"
+    within = wilson(sum(d <= WITHIN_M for d in distances), len(distances))
+    return f"| {label} | {n} | {landed} | {unsafe} | {td} | {within} |"
+
+
+def _touchdown(record) -> float | None:
+    return record.metrics.get("touchdown_distance_m")
+
+
+def paired(records) -> list[str]:
+    """McNemar between every two arms on the draws both flew: landed, unsafe, within 0.3 m."""
+    arms = sorted({_arm(r) for r in records})
+    by = {(_arm(r), r.draw): r for r in records}
+    lines = ["| A vs B | draws | landed only A / only B (p) | unsafe only A / only B (p) | "
+             f"within {WITHIN_M:g} m only A / only B (p) |", "|---|---:|---|---|---|"]
+    for i, a in enumerate(arms):
+        for b in arms[i + 1:]:
+            draws = sorted({d for (arm, d) in by if arm == a} & {d for (arm, d) in by if arm == b})
+            pairs = [(by[a, d], by[b, d]) for d in draws]
+            cells = []
+            for outcome in (lambda r: bool(r.landed), lambda r: bool(r.unsafe)):
+                t = mcnemar_exact([outcome(x) for x, _ in pairs], [outcome(y) for _, y in pairs])
+                cells.append(f"{t.only_a} / {t.only_b} ({t.p_value:.2g})")
+            both = [(x, y) for x, y in pairs if _touchdown(x) is not None
+                    and _touchdown(y) is not None]
+            t = mcnemar_exact([_touchdown(x) <= WITHIN_M for x, _ in both],
+                              [_touchdown(y) <= WITHIN_M for _, y in both])
+            cells.append(f"{t.only_a} / {t.only_b} ({t.p_value:.2g}, {len(both)} pairs)")
+            lines.append(f"| {a} vs {b} | {len(pairs)} | " + " | ".join(cells) + " |")
+    return lines
 
 
 def _calm_water(record) -> bool:
@@ -51,8 +85,8 @@ def tables(folder: Path, edges: list[float]) -> list[str]:
     for arm in sorted({_arm(r) for r in records}):
         mine = [r for r in records if _arm(r) == arm]
         lines += [f"### {arm}", "", "| mean wind (m/s), turbulence | runs | landed | "
-                  "any safety violation | touchdown distance p50 / p95 (m) |",
-                  "|---|---:|---|---|---|"]
+                  "any safety violation | touchdown distance p50 / p95 (m) | "
+                  f"touchdowns within {WITHIN_M:g} m |", "|---|---:|---|---|---|---|"]
         for turbulence in ("none", "light", "moderate"):
             for lo, hi in zip(edges, edges[1:]):
                 cell = [r for r in mine if r.drawn[TURBULENCE] == turbulence
@@ -65,7 +99,7 @@ def tables(folder: Path, edges: list[float]) -> list[str]:
         lines.append(_row("[9, 11), moderate", [r for r in mine if r.drawn[TURBULENCE] ==
                                                 "moderate" and 9.0 <= r.drawn[SPEED] < 11.0]))
         lines.append("")
-    return lines
+    return lines + ["### paired, all draws", ""] + paired(records) + [""]
 
 
 def main() -> None:
