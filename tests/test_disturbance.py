@@ -260,3 +260,31 @@ def test_centralized_uav_estimates_the_usvs_current_from_the_states_it_receives(
         assert result.summary["safety_violation_steps"] == 0
     np.testing.assert_allclose(finals["centralized"], expected, atol=0.01)
     np.testing.assert_allclose(finals["centralized"], finals["distributed"], atol=1e-3)
+
+
+class _Estimate:
+    """Stands in for the UAV's horizontal observer: returns the d̂ it is given."""
+
+    def __init__(self):
+        self.d = np.zeros(2)
+
+    def update(self, measured):
+        return self.d.copy()
+
+
+@pytest.mark.parametrize("hold_s", [0.0, 1.0])
+def test_wind_limit_holds_until_the_estimate_stayed_within_it_for_the_hold_time(hold_s):
+    from dmpc_codegen.agents.disturbance import OwnDisturbance, may_descend
+
+    config = ON.with_overrides({"safety.max_wind_mps": 6.0, "safety.max_wind_hold_s": hold_s})
+    own = OwnDisturbance(config, ("h",))
+    estimate = own.observers["h"] = _Estimate()
+    k_d = np.asarray(config.uav.drag)
+    allowed = []
+    for step in range(60):
+        estimate.d = k_d * ([8.0, 0.0] if step == 10 else [3.0, 4.5])  # |ŵ| 8, else 5.4
+        own.update({"h": np.zeros(4)})
+        allowed.append(may_descend(config, True, own))
+    held = [step for step, ok in enumerate(allowed) if not ok]
+    hold_steps = round(hold_s / config.sample_time)
+    assert held == list(range(10, 11 + hold_steps))

@@ -9,6 +9,8 @@ is a no-op and θ stays the paper's.
 
 from __future__ import annotations
 
+from collections import deque
+
 import numpy as np
 
 from ..config import Config
@@ -30,11 +32,16 @@ class OwnDisturbance:
                                                   actuator_lag_s=lags.get(n)) for n in names}
                           if self.on else {})
         self.value = {n: np.zeros(len(VELOCITY_STATES[n])) for n in names}
+        self._drag = np.asarray(config.uav.drag, dtype=float)
+        # |ŵ| of the last max_wind_hold_s (and this step): what the wind limit compares.
+        self._winds = deque(maxlen=int(round(config.safety.max_wind_hold_s
+                                             / config.sample_time)) + 1)
 
     def update(self, states: dict[str, np.ndarray]) -> None:
         """This step's measured states, by model name."""
         for name, observer in self.observers.items():
             self.value[name] = observer.update(states[name])
+        self._winds.append(self.wind_speed())
 
     def applied(self, command: np.ndarray) -> None:
         """The command the vehicle applied over this step."""
@@ -51,12 +58,16 @@ class OwnDisturbance:
         """Per-step diagnostics: d̂ per model (empty when off)."""
         return {f"disturbance_{n}": v.copy() for n, v in self.value.items()} if self.on else {}
 
-    def wind_speed(self, config: Config) -> float:
+    def wind_speed(self) -> float:
         """|ŵ| (m/s): the wind that explains d̂_h through the UAV's drag, d̂ = k_d ŵ (0 when
         off)."""
         if not self.on or "h" not in self.value:
             return 0.0
-        return float(np.hypot(*(self.value["h"] / np.asarray(config.uav.drag, dtype=float))))
+        return float(np.hypot(*(self.value["h"] / self._drag)))
+
+    def recent_wind_speed(self) -> float:
+        """The largest |ŵ| (m/s) of the last ``safety.max_wind_hold_s`` (0 when off)."""
+        return max(self._winds, default=0.0)
 
 
 class RemoteDisturbance:
@@ -94,9 +105,9 @@ class RemoteDisturbance:
 
 def may_descend(config: Config, usv_heard: bool, disturbance: OwnDisturbance) -> bool:
     """Whether problems (2) and (4) may plan a descent: the USV has been heard when
-    ``safety.require_usv_plan`` asks for it, and the estimated wind is within
-    ``safety.max_wind_mps``."""
+    ``safety.require_usv_plan`` asks for it, and the estimated wind has been within
+    ``safety.max_wind_mps`` for the last ``safety.max_wind_hold_s``."""
     safety = config.safety
     if safety.require_usv_plan and not usv_heard:
         return False
-    return safety.max_wind_mps is None or disturbance.wind_speed(config) <= safety.max_wind_mps
+    return safety.max_wind_mps is None or disturbance.recent_wind_speed() <= safety.max_wind_mps

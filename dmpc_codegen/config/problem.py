@@ -94,6 +94,11 @@ class SafetyParams(ConfigModel):
     ``estimation.disturbance: on``) exceeds this (m/s), problems (2) and (4) plan with
     d̄ ≥ d_s — the UAV holds at h_s instead of starting or continuing its final descent;
     null: no limit."""
+    max_wind_hold_s: Annotated[float, Range(ge=0, le=3600.0)] = 0.0
+    """With ``max_wind_mps``: the UAV keeps holding until the estimated wind has stayed
+    within the limit for this long (s) — the limit compares the largest estimate of the
+    last ``max_wind_hold_s``, so a lull between gusts does not start a descent the next gust
+    blows off the pad; 0: the estimate of this step."""
 
     @model_validator(mode="after")
     def _landing_disc_inside_descent_disc(self) -> SafetyParams:
