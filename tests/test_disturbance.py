@@ -94,56 +94,6 @@ def test_observer_estimates_a_constant_disturbance_without_offset():
     np.testing.assert_allclose(observer.update(x), truth, atol=1e-6)
 
 
-def _lagged_vehicle(x, a, u, d, drag, lag_s, dt, substeps=200):
-    """The UAV's horizontal motion with its acceleration realized through a first-order lag,
-    integrated with RK4 (independently of the observer's matrix exponential)."""
-    def f(state):
-        v, acc = state[2:4], state[4:]
-        return np.concatenate([v, acc - drag * v + d, (u - acc) / lag_s])
-
-    state, h = np.concatenate([x, a]), dt / substeps
-    for _ in range(substeps):
-        k1 = f(state)
-        k2 = f(state + h / 2 * k1)
-        k3 = f(state + h / 2 * k2)
-        k4 = f(state + h * k3)
-        state = state + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return state[:4], state[4:]
-
-
-def _lagged_estimate_errors(actuator_lag_s):
-    """d̂ − d over the last 300 of 600 steps of a vehicle with a 0.2 s actuator lag flying a
-    square-wave command under a constant disturbance."""
-    model, truth = uav_horizontal(PAPER), np.array([1.0, -0.5])
-    observer = DisturbanceObserver(model, 1.2, np.zeros(4), actuator_lag_s=actuator_lag_s)
-    x, a, errors = np.zeros(4), np.zeros(2), []
-    for k in range(600):
-        errors.append(observer.update(x) - truth)
-        u = np.array([2.0 * np.sign(np.sin(k / 15)), np.sin(k / 7)])
-        observer.applied(u)
-        x, a = _lagged_vehicle(x, a, u, truth, np.asarray(PAPER.uav.drag), 0.2,
-                               model.sample_time)
-    return np.abs(np.array(errors[300:]))
-
-
-def test_observer_with_the_actuator_lag_is_offset_free_under_changing_commands():
-    """Without the lag in its model, every command step reads as a disturbance that decays
-    over the lag (tenths of m/s²); with it, the estimate stays on the constant disturbance."""
-    assert _lagged_estimate_errors(None).max() > 0.3
-    assert _lagged_estimate_errors(0.2).max() < 1e-3
-
-
-def test_actuator_lag_is_modelled_on_the_uav_horizontal_estimator_only():
-    from dmpc_codegen.agents.disturbance import OwnDisturbance
-
-    config = ON.with_overrides({"estimation.disturbance_actuator_lag_s": 0.2})
-    own = OwnDisturbance(config, ("h", "v"))
-    assert own.observers["h"].model.nx == 6 and own.observers["v"].model.nx == 2
-    plain = OwnDisturbance(ON, ("h",)).observers["h"].model
-    assert plain.nx == 4
-    np.testing.assert_array_equal(plain.gain, observer_model(uav_horizontal(ON), 0.2).gain)
-
-
 def test_observer_nees_lies_in_the_chi_square_band_on_its_own_model():
     """The filter's own model plus a constant disturbance: the averaged NEES of ξ = [x; d]
     over Monte Carlo runs lies within the two-sided 95 % χ² band at (nearly) every step

@@ -27,9 +27,7 @@ class OwnDisturbance:
     def __init__(self, config: Config, names: tuple[str, ...]):
         self.on = config.estimation.disturbance == "on"
         sigma = config.estimation.disturbance_sigma_mps2
-        lags = {"h": config.estimation.disturbance_actuator_lag_s}
-        self.observers = ({n: DisturbanceObserver(model_for(n, config), sigma,
-                                                  actuator_lag_s=lags.get(n)) for n in names}
+        self.observers = ({n: DisturbanceObserver(model_for(n, config), sigma) for n in names}
                           if self.on else {})
         self.value = {n: np.zeros(len(VELOCITY_STATES[n])) for n in names}
         self._drag = np.asarray(config.uav.drag, dtype=float)

@@ -26,7 +26,3 @@ class EstimationParams(ConfigModel):
     disturbance_time_constant_s: Annotated[float, Range(gt=0, le=1e6)] | None = None
     """How the estimate is predicted over the horizon: null holds it constant (the standard
     offset-free construction); a time constant τ decays it as exp(−t/τ)."""
-    disturbance_actuator_lag_s: Annotated[float, Range(gt=0, le=10.0)] | None = None
-    """τ_a (s) of the first-order loop through which the UAV realizes its commanded horizontal
-    acceleration (the attitude loop), as the UAV's disturbance estimator models it; null: at
-    once, the controllers' model, and the estimator reads the lag as disturbance."""
