@@ -3,6 +3,10 @@ value: runs, landed and any safety violation (Wilson 95 %), touchdown distance p
 the share of touchdowns within 0.3 m of the pad centre (Wilson 95 %).
 
     python scripts/wind_bins.py runs/wind [--edges 0,4,8,10,12]
+    python scripts/wind_bins.py runs/wind-10 runs/wind-10-centred   # two campaigns, paired
+
+Given several campaign folders of the same draws (the same seed and vary, another base), each
+arm is named after its folder too and the paired table compares across them, draw by draw.
 
 The campaign report bins each factor alone; the issue's targets are joint ones (mean wind
 ≤ 10 m/s with moderate turbulence; calm water at ≤ 10 m/s), so this prints those cells too.
@@ -14,6 +18,7 @@ touched down), on landed and on any safety violation, between every two arms.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 from pathlib import Path
 
@@ -78,9 +83,16 @@ def _calm_water(record) -> bool:
     return sea is not None and sea["significant_wave_height_m"] == 0.0
 
 
-def tables(folder: Path, edges: list[float]) -> list[str]:
+def _records(folder: Path, label: bool) -> list:
     campaign = open_campaign(folder)
     records = [r for r in read_records(folder, campaign.spec) if r.error is None]
+    if not label:
+        return records
+    return [dataclasses.replace(r, algorithm=f"{r.algorithm} @ {folder.name}") for r in records]
+
+
+def tables(folders: list[Path], edges: list[float]) -> list[str]:
+    records = [r for folder in folders for r in _records(folder, len(folders) > 1)]
     lines = []
     for arm in sorted({_arm(r) for r in records}):
         mine = [r for r in records if _arm(r) == arm]
@@ -104,7 +116,7 @@ def tables(folder: Path, edges: list[float]) -> list[str]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("folder", type=Path)
+    parser.add_argument("folder", type=Path, nargs="+")
     parser.add_argument("--edges", default="0,4,8,10,12.01")
     args = parser.parse_args()
     print("\n".join(tables(args.folder, [float(e) for e in args.edges.split(",")])))
