@@ -213,7 +213,8 @@ def shipped_spec(name: str):
 
 
 @pytest.mark.parametrize("name", ["paper-comms.yaml", "sea-states.yaml", "wind.yaml",
-                                  "paper-comms-disturbance.yaml"])
+                                  "paper-comms-disturbance.yaml", "wind-10.yaml",
+                                  "wind-10-authority.yaml", "wind-strong.yaml", "wind-calm.yaml"])
 def test_shipped_campaign_validates_every_draw(name):
     spec, base = shipped_spec(name)
     check_compared(base, spec)
@@ -701,3 +702,27 @@ def test_list_valued_summary_fields_become_one_column_per_entry():
                     "disturbance_estimate.uav.final[1]": -0.25,
                     "disturbance_estimate.uav.final[2]": 0.0, "landed": True,
                     "iteration_ms.median": 1.0}
+
+
+def test_wind_cell_campaigns_draw_only_their_cells():
+    """wind-10 (9–11 m/s, moderate), wind-strong (10–14 m/s, moderate, the limit as the paired
+    factor) and wind-calm (sea state 0, ≤ 10 m/s): every draw inside the cell it reports,
+    the estimate on, from every direction."""
+    cells = {"wind-10.yaml": (9.0, 11.0, {"moderate"}), "wind-strong.yaml": (10.0, 14.0, {"moderate"}),
+             "wind-calm.yaml": (0.0, 10.0, {"none", "light", "moderate"})}
+    for name, (low, high, turbulence) in cells.items():
+        spec, base = shipped_spec(name)
+        assert spec.algorithms == ["distributed", "cascade"] and spec.runs >= 60, name
+        draws = make_draws(spec)
+        wind = np.array([d.values["world.wind.mean_mps"] for d in draws])
+        speed = np.hypot(wind[:, 0], wind[:, 1])
+        assert low <= speed.min() and speed.max() <= high, name
+        angles = np.degrees(np.arctan2(wind[:, 1], wind[:, 0])) % 360
+        assert np.histogram(angles, bins=4, range=(0, 360))[0].min() > 5, name
+        assert {d.values["world.wind.turbulence"] for d in draws} == turbulence, name
+        assert {d.values["estimation.disturbance"] for d in draws} == {"on"}, name
+    calm, _ = shipped_spec("wind-calm.yaml")
+    assert {d.values["world.sea"]["significant_wave_height_m"] for d in make_draws(calm)} == {0.0}
+    strong, _ = shipped_spec("wind-strong.yaml")
+    assert strong.compare == {"safety.max_wind_mps": [None, 35.0]}
+    assert {d.values["safety.max_wind_hold_s"] for d in make_draws(strong)} == {10.0}

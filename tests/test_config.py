@@ -52,7 +52,8 @@ def test_extends_overrides_key_by_key(tmp_path):
     ("uav: {drag: [0.1]}", "uav.drag: must have 2 entries, got 1"),
     ("algorithm: greedy", "algorithm: must be one of centralized, distributed, cascade, got 'greedy'"),
     ("safety: {h_z: 1}", "safety.h_z: unknown key; valid keys are: h_s, d_s, d_l, stale_guard_s, "
-                         "backoff_m, distance_backoff_m, require_usv_plan, max_wind_mps"),
+                         "backoff_m, distance_backoff_m, require_usv_plan, max_wind_mps, "
+                         "max_wind_hold_s"),
     ("comms: {loss_probability: 1.5}", "comms.loss_probability: must be in [0, 1], got 1.5"),
     ("comms: {dropouts: [{start_s: 4.0}]}", "comms.dropouts[0].duration_s: required key is missing"),
     ("safety: [1, 2]", "safety: must be a mapping, got [1, 2]"),
@@ -153,7 +154,7 @@ def test_with_overrides_sets_keys_and_revalidates():
      "comms.dropouts[0].duration_s: required key is missing"),
     ({"safety.h_z": 1.0}, "safety.h_z: unknown key; valid keys are: h_s, d_s, d_l, "
                           "stale_guard_s, backoff_m, distance_backoff_m, require_usv_plan, "
-                          "max_wind_mps"),
+                          "max_wind_mps, max_wind_hold_s"),
     ({"solvers.rho": 1.0}, "solvers: unknown key; valid keys are: sample_time, algorithm"),
     ({"horizon.n": 1}, "horizon.n: horizon is not a mapping"),
     ({"comms.dropouts[0].start_s": 1.0},
