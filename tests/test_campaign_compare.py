@@ -232,6 +232,25 @@ def test_report_mcnemar_and_touchdown_tiers_match_the_records(tmp_path):
     assert "| landed | distributed/off | cascade/on |" not in report
 
 
+def test_a_factor_of_null_and_a_number_reports_both_arms(tmp_path):
+    """[null, 0.25]: the column is JSON text ("0.25"); the numbered arm was dropped."""
+    key = "landing.touchdown_closing_mps"
+    spec = compare_spec(tmp_path, runs=6, compare=f"\ncompare:\n  {key}: [null, 0.25]\n")
+    campaign = runner.prepare(spec, tmp_path / "out")
+    for task in campaign.tasks:
+        limited = task.compared[key] is not None
+        write_record(campaign.out_dir, RunRecord(
+            task.run_id, task.algorithm, task.draw.index, task.draw.seed, "test", "x", None,
+            0.1, {key: task.compared[key]}, metrics={
+                "landed": not limited, "safety_violation_steps": 0,
+                "min_safety_margin_m": 1.0, "touchdown_relative_speed_mps": None,
+                "touchdown_distance_m": None, "touchdown_pad_tilt_deg": None,
+                "touchdown_vertical_speed_mps": None}))
+    campaign.close()
+    report = write_report(runner.open_campaign(tmp_path / "out")).read_text()
+    assert "| landed | distributed/null | distributed/0.25 | 6 | 0 | 0 |" in report
+
+
 def _section(report: str, algorithm: str) -> list[str]:
     text = report.split(f"### {algorithm}\n", 1)[1]
     return text.split("\n### ", 1)[0].split("\n## ", 1)[0].splitlines()

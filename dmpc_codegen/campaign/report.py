@@ -24,7 +24,7 @@ from .draws import compared_cell
 from .runner import Campaign
 from .stats import Rate, mcnemar_exact, wilson
 from .spec import CampaignSpec, Choice, Grid
-from .store import continuous_columns, drawn_schema, read_table
+from .store import compared_stored, continuous_columns, drawn_schema, read_table
 
 REPORT, PLOTS = "report.md", "plots"
 OUTCOMES = {"landed": "landed", "unsafe": "any safety violation"}
@@ -57,7 +57,7 @@ class Arm:
 
 def arms_of(spec: CampaignSpec, rows: list[dict]) -> list[Arm]:
     """Every (algorithm, compared value) with a recorded run, in the spec's order."""
-    values = [compared_cell(v) for v in spec.compared_values] if spec.compare else [None]
+    values = [compared_stored(spec, v) for v in spec.compared_values] if spec.compare else [None]
     key = spec.compared_key
     return [Arm(a, v, key is not None) for a in spec.algorithms for v in values
             if any(r["algorithm"] == a and (key is None or r.get(key) == v) for r in rows)]

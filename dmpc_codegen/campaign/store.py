@@ -85,6 +85,12 @@ def compared_columns(task: RunTask) -> dict[str, Any]:
     return {key: compared_cell(value) for key, value in task.compared.items()}
 
 
+def compared_stored(spec: CampaignSpec, value: Any) -> Any:
+    """A compared value as the table's column holds it: a number of a mixed ``[null, 35.0]``
+    factor is JSON text there (``"35.0"``), so arms are matched on this, not on the value."""
+    return _cell(compared_cell(value), compared_schema(spec)[0][1])
+
+
 def compared_schema(spec: CampaignSpec) -> list[tuple[str, pa.DataType]]:
     """The compared key's column: bool, int, float or string; JSON text for vectors."""
     if not spec.compare:
