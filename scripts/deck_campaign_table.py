@@ -4,12 +4,20 @@ p50 / p95, pad tilt p95, soft / firm / hard tiers), go-arounds, and — given CA
 time over the calm-water landing of the same draw (issue target: p95 ≤ 2).
 
     python scripts/deck_campaign_table.py runs/sea-states-deck [runs/sea-states-calm]
+    python scripts/deck_campaign_table.py runs/sea-states-at-sea runs/sea-states-calm \
+        --paired runs/sea-states-deck[:fixed]
 
 The landing-time ratio's p95 is also given over the landed runs alone (in brackets).
 SEA: a campaign with a ``world.sea`` grid and a compared key (configs/campaigns/
 sea-states-deck.yaml); CALM: its draws in calm water (sea-states-calm.yaml). A run that did not
 land at sea counts as an infinite ratio (p95 is infinite when more than 5 % did not land); a
 draw whose calm run did not land (or was not flown) is left out of the ratio and counted.
+
+--paired OTHER[:VALUE]: SEA has no compared key (configs/campaigns/sea-states-at-sea.yaml) and
+flies the draws of OTHER (the same seed, vary and grid: draw i is the same wind, sea and
+geometry); the rows compare OTHER's runs with its compared value VALUE (default ``fixed``)
+against SEA's, McNemar on the same draws. Refused when a shared draw index has other drawn
+values in the two folders.
 """
 
 from __future__ import annotations
@@ -47,9 +55,27 @@ def _ratio(runs, calm: dict) -> str:
     return f"{p50:.2f} / {p95:.2f} ({p95_landed:.2f}) | {len(runs) - len(ratios)}"
 
 
-def table(sea_dir: Path, calm_dir: Path | None) -> list[str]:
+def _labelled(sea_dir: Path, paired: tuple[Path, str] | None):
+    """(records, compared key, the label of each record): SEA's own compared values, or with
+    ``paired`` OTHER's runs with VALUE against SEA's (labelled by SEA's folder name)."""
     runs = _records(sea_dir)
-    key = open_campaign(sea_dir).spec.compared_key
+    if paired is None:
+        key = open_campaign(sea_dir).spec.compared_key
+        return runs, key, {id(r): r.compared.get(key) for r in runs}
+    other_dir, value = paired
+    key = open_campaign(other_dir).spec.compared_key
+    other = [r for r in _records(other_dir) if r.compared.get(key) == value]
+    drawn = {r.draw: r.drawn for r in other}
+    for r in runs:
+        if r.draw in drawn and drawn[r.draw] != r.drawn:
+            sys.exit(f"--paired: draw {r.draw} differs between {sea_dir} and {other_dir}")
+    labels = {id(r): value for r in other} | {id(r): sea_dir.name for r in runs}
+    return other + runs, key, labels
+
+
+def table(sea_dir: Path, calm_dir: Path | None, paired: tuple[Path, str] | None = None
+          ) -> list[str]:
+    runs, key, label = _labelled(sea_dir, paired)
     calm = {} if calm_dir is None else {
         (r.algorithm, r.draw): r.metrics["landing_time_s"] for r in _records(calm_dir)
         if r.metrics.get("landed")}
@@ -60,8 +86,8 @@ def table(sea_dir: Path, calm_dir: Path | None) -> list[str]:
     for hs in sorted({_hs(r) for r in runs}):
         for algorithm in dict.fromkeys(r.algorithm for r in runs):
             cell = [r for r in runs if _hs(r) == hs and r.algorithm == algorithm]
-            values = list(dict.fromkeys(r.compared.get(key) for r in cell))
-            by_value = {v: {r.draw: r for r in cell if r.compared.get(key) == v} for v in values}
+            values = list(dict.fromkeys(label[id(r)] for r in cell))
+            by_value = {v: {r.draw: r for r in cell if label[id(r)] == v} for v in values}
             paired = sorted(set.intersection(*(set(d) for d in by_value.values())))
             test = (mcnemar_exact(*([outcome(by_value[v][d].metrics, "landed") for d in paired]
                                     for v in values)) if len(values) == 2 else None)
@@ -86,7 +112,19 @@ def table(sea_dir: Path, calm_dir: Path | None) -> list[str]:
     return lines
 
 
+def _paired_arg(args: list[str]) -> tuple[list[str], tuple[Path, str] | None]:
+    if "--paired" not in args:
+        return args, None
+    i = args.index("--paired")
+    if i + 1 >= len(args):
+        sys.exit("--paired: needs a campaign folder (OTHER[:VALUE])")
+    folder, _, value = args[i + 1].partition(":")
+    return args[:i] + args[i + 2:], (Path(folder), value or "fixed")
+
+
 if __name__ == "__main__":
-    if len(sys.argv) not in (2, 3):
+    positional, paired = _paired_arg(sys.argv[1:])
+    if len(positional) not in (1, 2):
         sys.exit(__doc__)
-    print("\n".join(table(Path(sys.argv[1]), Path(sys.argv[2]) if len(sys.argv) == 3 else None)))
+    print("\n".join(table(Path(positional[0]), Path(positional[1]) if len(positional) == 2
+                          else None, paired)))

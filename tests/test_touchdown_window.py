@@ -247,3 +247,50 @@ def test_the_tilt_band_counts_tilt_band_sigmas_times_in_the_commit_test():
     loose = TouchdownTiming(CONFIG.with_overrides({"landing.tilt_band_sigmas": 0.4}))
     loose.theta(0, L.decision_height_m, 0.2, banded, 41)  # 4 + 0.4 × 2 ≤ 5
     assert loose.committed
+
+
+def _swell(rise_at_contact: float, accel_at_contact: float) -> SimpleNamespace:
+    """A calm-tilt forecast whose pad speed around the predicted contact from the decision
+    height is ``rise_at_contact`` + ``accel_at_contact``·(t − t_c)."""
+    f = forecast()
+    t = np.arange(M) * CONFIG.sample_time
+    t_c = contact_time(L.decision_height_m, CONFIG)
+    f.vertical_speed[:] = rise_at_contact + accel_at_contact * (t - t_c)
+    f.height[:] = rise_at_contact * t + accel_at_contact * (t * t / 2 - t_c * t)
+    return f
+
+
+def test_a_window_is_refused_on_a_deck_predicted_to_rise_faster_than_the_limit_at_contact():
+    config = CONFIG.with_overrides({"landing.max_pad_rise_mps": 0.3})
+    rising = TouchdownTiming(config)
+    rising.theta(0, L.decision_height_m, 0.2, _swell(0.35, 0.0), 41)
+    assert not rising.committed
+    crest = TouchdownTiming(config)
+    crest.theta(0, L.decision_height_m, 0.2, _swell(0.25, 0.0), 41)
+    assert crest.committed
+    unlimited = TouchdownTiming(CONFIG)  # the limit is off by default: the same deck commits
+    unlimited.theta(0, L.decision_height_m, 0.2, _swell(0.35, 0.0), 41)
+    assert unlimited.committed
+
+
+def test_a_window_is_refused_on_a_deck_predicted_to_accelerate_upward_at_contact():
+    config = CONFIG.with_overrides({"landing.max_pad_accel_mps2": 0.2})
+    trough = TouchdownTiming(config)
+    trough.theta(0, L.decision_height_m, 0.2, _swell(0.0, 0.3), 41)
+    assert not trough.committed
+    crest = TouchdownTiming(config)  # a crest: decelerating upward motion is a window
+    crest.theta(0, L.decision_height_m, 0.2, _swell(0.0, -0.3), 41)
+    assert crest.committed
+
+
+def test_the_waiting_floor_grows_with_the_forecasts_vertical_speed_band():
+    config = CONFIG.with_overrides({"landing.floor_band_s": 0.5})
+    waiting = forecast(tilt=L.late_tilt_deg + 1.0)  # no window: it waits
+    waiting.sigma_vertical_speed[:] = np.linspace(0.0, 0.4, M)
+    floor = TouchdownTiming(config).theta(0, L.decision_height_m, 0.2, waiting, 41)["floor"]
+    expected = L.decision_height_m + 0.5 * L.band_sigmas * waiting.sigma_vertical_speed[:41]
+    np.testing.assert_allclose(floor, expected)
+    plain = TouchdownTiming(CONFIG).theta(0, L.decision_height_m, 0.2, waiting, 41)["floor"]
+    np.testing.assert_allclose(plain, L.decision_height_m)
+    committed = TouchdownTiming(config)  # a committed UAV's floor is 0 whatever the band
+    assert np.all(committed.theta(0, L.decision_height_m, 0.2, forecast(), 41)["floor"] == 0)

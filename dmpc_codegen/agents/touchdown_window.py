@@ -41,6 +41,9 @@ takes ~1.5 s, and one committed at d = 0.94 m was carried out to 1.25 m at 0.3 m
 violation steps, −0.58 m)."""
 CLIMB_SHARE = 0.8
 """The share of its w_max a waiting UAV is assumed to climb at (its vertical lag)."""
+ACCEL_SPAN_S = 0.2
+"""The predicted pad acceleration at the contact: the speed's central difference over ± this
+(the regression predictor's lead spacing)."""
 SETTLED_M = 0.25
 """The UAV commits only within this of h_dec (it has reached the decision height)."""
 
@@ -129,6 +132,10 @@ class TouchdownTiming:
         floor = np.full(length, self._floor)
         if self._floor > 0:
             floor += self._rise_ahead(pad[:, 0])
+            if usable and self.landing.floor_band_s > 0:
+                floor += (self.landing.floor_band_s * self.landing.band_sigmas
+                          * np.asarray(forecast.sigma_vertical_speed)[self._entries(
+                              start, forecast, length)])
         return {"pad": pad, "pad_margin": self.landing.band_sigmas * sigma, "floor": floor}
 
     def _rise_ahead(self, pad_height: np.ndarray) -> np.ndarray:
@@ -196,7 +203,23 @@ class TouchdownTiming:
         fresh = min(self.period_steps + 1, len(forecast.height) - 1)
         closing = -touchdown_row(self.config)[1] + kappa * forecast.sigma_vertical_speed[fresh]
         follows = self._follows(step + lag, h, descent, forecast)
-        return bool(closing <= max_closing and tilt <= max_tilt and follows)
+        quiet = self._deck_quiet(step + int(round(t_c / dt)), forecast)
+        return bool(closing <= max_closing and tilt <= max_tilt and follows and quiet)
+
+    def _deck_quiet(self, at: int, forecast) -> bool:
+        """Whether the pad's predicted vertical speed and upward acceleration at the contact
+        step ``at`` are within ``max_pad_rise_mps`` / ``max_pad_accel_mps2`` (measured: the
+        hard contacts came on a deck rising and still accelerating upward, where the plan
+        did not climb with the deck in time). The acceleration is the central difference of
+        the predicted speed over ± ``ACCEL_SPAN_S``."""
+        rise, accel = self.landing.max_pad_rise_mps, self.landing.max_pad_accel_mps2
+        if rise is None and accel is None:
+            return True
+        dt, n = self.config.sample_time, max(int(round(ACCEL_SPAN_S / self.config.sample_time)), 1)
+        w = np.asarray(forecast.vertical_speed)[self._entries(at - n, forecast, 2 * n + 1)]
+        if rise is not None and w[n] > rise:
+            return False
+        return accel is None or (w[-1] - w[0]) / (2 * n * dt) <= accel
 
     def _follows(self, start: int, h: float, descent: float, forecast) -> bool:
         """Whether the UAV's own speed stays within its bounds down a descent from step

@@ -114,6 +114,17 @@ class LandingParams(ConfigModel):
     """The closing-speed limit of a window after ``max_wait_s``."""
     late_tilt_deg: Annotated[float, Range(gt=0, le=45.0)] = 7.0
     """The tilt limit of a window after ``max_wait_s``."""
+    max_pad_rise_mps: Annotated[float, Range(ge=-5.0, le=5.0)] | None = None
+    """A window: the pad's predicted vertical speed (m/s, up positive) at the predicted
+    contact at most this (a contact near a crest or on a descending deck: a deck rising into
+    the UAV turns the forecast's speed error into closing speed); null: no such limit."""
+    max_pad_accel_mps2: Annotated[float, Range(ge=-20.0, le=20.0)] | None = None
+    """A window: the pad's predicted upward acceleration (m/s²) at the predicted contact at
+    most this (not a trough about to rise); null: no such limit."""
+    floor_band_s: Annotated[float, Range(ge=0, le=10.0)] = 0.0
+    """A waiting UAV's floor rises by this (s) times κ times the forecast's vertical-speed band
+    at each entry (a deck rising faster than forecast gains that much on the UAV before it
+    reacts); 0: the decision height and the predicted rise only."""
     touchdown_k_l: Annotated[float, Range(ge=0, le=10.0)] | None = 1.0
     """``predicted``: k_l (1/s) of the touchdown row on the closing speed,
     −ḣ ≤ k_l·h + ``touchdown_closing_mps``; null: ``uav.vertical.k_l``. A steeper profile
