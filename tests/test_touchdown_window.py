@@ -109,7 +109,7 @@ def test_the_vertical_speed_band_closes_the_window():
 def test_a_steep_deck_just_after_the_predicted_contact_keeps_the_uav_waiting():
     """The descent's duration is uncertain: the tilt must be within the limit over ± the
     contact span around the predicted contact, not at that one instant."""
-    from dmpc_codegen.agents.touchdown_window import CONTACT_SPAN_S
+    CONTACT_SPAN_S = L.contact_span_s
     ahead = contact_time(L.decision_height_m, CONFIG) / CONFIG.sample_time
     spike = int(np.ceil(ahead + 0.5 * CONTACT_SPAN_S / CONFIG.sample_time))
     steep = forecast()

@@ -30,8 +30,6 @@ from ..safety import planned_min_height
 
 FORECAST_MAX_AGE_S = 1.0
 """A forecast older than this (its entry 0 this long ago) is not used to commit."""
-CONTACT_SPAN_S = 0.5
-"""The tilt window must hold this long (s) either side of the predicted contact."""
 DRIFT_ALLOWANCE_M = 0.25
 """A waiting UAV keeps h_min of its current distance plus this above the pad: the planned
 distances assume it stays over the pad, and a gust can carry it out of the landing disc
@@ -174,7 +172,7 @@ class TouchdownTiming:
     def _window(self, step: int, h: float, forecast) -> bool:
         """The forecast around the predicted contact: closing speed and tilt within limits.
 
-        To commit, the tilt plus κ bands over ± ``CONTACT_SPAN_S`` around the contact time
+        To commit, the tilt plus κ bands over ± ``contact_span_s`` around the contact time
         predicted from ``h`` (the descent's duration is uncertain: the UAV's vertical lag, the
         forecast revised on the way down). Committed, the UAV goes around only when the
         forecast's mean tilt at the predicted contact exceeds the late limit: the band and the
@@ -194,8 +192,9 @@ class TouchdownTiming:
         if self.committed:
             at = self._entries(step + int(round(t_c / dt)), forecast, 1)
             return bool(forecast.tilt_deg[at][0] <= self.landing.late_tilt_deg)
-        first = int(np.floor(max(t_c - CONTACT_SPAN_S, 0.0) / dt))
-        last = int(np.ceil((t_c + CONTACT_SPAN_S) / dt))
+        span_s = self.landing.contact_span_s
+        first = int(np.floor(max(t_c - span_s, 0.0) / dt))
+        last = int(np.ceil((t_c + span_s) / dt))
         span = self._entries(step + first, forecast, last - first + 1)
         kappa = self.landing.band_sigmas
         kappa_tilt = kappa if self.landing.tilt_band_sigmas is None else self.landing.tilt_band_sigmas

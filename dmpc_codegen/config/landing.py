@@ -114,6 +114,9 @@ class LandingParams(ConfigModel):
     """The closing-speed limit of a window after ``max_wait_s``."""
     late_tilt_deg: Annotated[float, Range(gt=0, le=45.0)] = 7.0
     """The tilt limit of a window after ``max_wait_s``."""
+    contact_span_s: Annotated[float, Range(ge=0, le=5.0)] = 0.5
+    """A window: the tilt must hold within the limit this long (s) either side of the
+    predicted contact (the descent's duration is uncertain)."""
     max_pad_rise_mps: Annotated[float, Range(ge=-5.0, le=5.0)] | None = None
     """A window: the pad's predicted vertical speed (m/s, up positive) at the predicted
     contact at most this (a contact near a crest or on a descending deck: a deck rising into
