@@ -16,8 +16,8 @@ draw whose calm run did not land (or was not flown) is left out of the ratio and
 --paired OTHER[:VALUE]: SEA has no compared key (configs/campaigns/sea-states-at-sea.yaml) and
 flies the draws of OTHER (the same seed, vary and grid: draw i is the same wind, sea and
 geometry); the rows compare OTHER's runs with its compared value VALUE (default ``fixed``)
-against SEA's, McNemar on the same draws. Refused when a shared draw index has other drawn
-values in the two folders.
+against SEA's, on the draws SEA flew (a campaign cut short), McNemar on the same draws.
+Refused when a shared draw index has other drawn values in the two folders.
 """
 
 from __future__ import annotations
@@ -64,7 +64,9 @@ def _labelled(sea_dir: Path, paired: tuple[Path, str] | None):
         return runs, key, {id(r): r.compared.get(key) for r in runs}
     other_dir, value = paired
     key = open_campaign(other_dir).spec.compared_key
-    other = [r for r in _records(other_dir) if r.compared.get(key) == value]
+    flown = {(r.algorithm, r.draw) for r in runs}  # a SEA cut short pairs with its own draws
+    other = [r for r in _records(other_dir)
+             if r.compared.get(key) == value and (r.algorithm, r.draw) in flown]
     drawn = {r.draw: r.drawn for r in other}
     for r in runs:
         if r.draw in drawn and drawn[r.draw] != r.drawn:
