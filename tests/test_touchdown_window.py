@@ -294,3 +294,36 @@ def test_the_waiting_floor_grows_with_the_forecasts_vertical_speed_band():
     np.testing.assert_allclose(plain, L.decision_height_m)
     committed = TouchdownTiming(config)  # a committed UAV's floor is 0 whatever the band
     assert np.all(committed.theta(0, L.decision_height_m, 0.2, forecast(), 41)["floor"] == 0)
+
+
+def test_a_committed_uav_goes_around_beyond_the_go_around_tilt_not_the_late_window_tilt():
+    config = CONFIG.with_overrides({"landing.late_tilt_deg": L.max_tilt_deg,
+                                    "landing.go_around_tilt_deg": 7.0})
+    between = forecast(tilt=6.0)  # beyond the late window's 5°, within the go-around's 7°
+    for limit_set, goes_around in ((config, False), (CONFIG.with_overrides(
+            {"landing.late_tilt_deg": L.max_tilt_deg}), True)):
+        timing = TouchdownTiming(limit_set)
+        timing.theta(0, L.decision_height_m, 0.2, forecast(), 41)
+        assert timing.committed
+        timing.theta(1, 0.4, 0.2, between.__class__(**{**vars(between), "valid_from_step": 1}), 41)
+        assert timing.counters.go_arounds == int(goes_around)
+    timing = TouchdownTiming(config)
+    timing.theta(0, L.decision_height_m, 0.2, forecast(), 41)
+    timing.theta(1, 0.4, 0.2, forecast(tilt=7.5, start=1), 41)
+    assert timing.counters.go_arounds == 1
+
+
+def test_a_late_window_keeps_the_late_tilt_limit_when_the_go_around_tilt_is_set_apart():
+    config = CONFIG.with_overrides({"landing.late_tilt_deg": L.max_tilt_deg,
+                                    "landing.go_around_tilt_deg": 7.0})
+    timing = TouchdownTiming(config)
+    wait = int(np.ceil(L.max_wait_s / CONFIG.sample_time)) + 2
+    for step in range(wait):  # 6° never opens a window, however long the UAV waits
+        timing.theta(step, L.decision_height_m, 0.2, forecast(tilt=6.0, start=step), 41)
+    assert not timing.committed
+
+
+def test_the_go_around_tilt_below_the_commit_tilt_is_refused_by_name():
+    from dmpc_codegen.errors import ConfigError
+    with pytest.raises((ConfigError, ValueError), match="go_around_tilt_deg"):
+        CONFIG.with_overrides({"landing.go_around_tilt_deg": L.max_tilt_deg - 1.0})

@@ -8,8 +8,8 @@ rises faster than the UAV climbs) until the USV's forecast shows a window at the
 contact — the pad tilt there (plus ``tilt_band_sigmas`` bands), the forecast's closing-speed
 error, and a descent the UAV can follow within its own speed bounds — while it is settled at
 h_dec well inside the landing disc; then it commits (floor 0). Each step it re-checks the mean
-tilt at the contact predicted from its current height; beyond the late limit, or out of the
-disc, and still above ``abort_below_m``, it climbs back to h_dec: a go-around. Waiting is
+tilt at the contact predicted from its current height; beyond ``go_around_tilt_deg`` (by
+default the late limit), or out of the disc, and still above ``abort_below_m``, it climbs back to h_dec: a go-around. Waiting is
 bounded: after ``max_wait_s`` over the pad the wider ``late_*`` limits apply. Without a fresh,
 converged forecast it never goes below h_dec.
 
@@ -175,8 +175,8 @@ class TouchdownTiming:
         To commit, the tilt plus κ bands over ± ``contact_span_s`` around the contact time
         predicted from ``h`` (the descent's duration is uncertain: the UAV's vertical lag, the
         forecast revised on the way down). Committed, the UAV goes around only when the
-        forecast's mean tilt at the predicted contact exceeds the late limit: the band and the
-        late limit are the hysteresis (a forecast revised by a fraction of its band does not
+        forecast's mean tilt at the predicted contact exceeds the go-around limit: the band and
+        that limit are the hysteresis (a forecast revised by a fraction of its band does not
         turn every descent into a go-around: with the strict limit on the mean, 2 of the
         first 3 sea-state-3 to 5 draws went around twice and landed at 38 s). Closing speed: the
         vertical problems replan on every forecast relative to the pad, so its error at
@@ -191,7 +191,9 @@ class TouchdownTiming:
         t_c = lag * dt + descent
         if self.committed:
             at = self._entries(step + int(round(t_c / dt)), forecast, 1)
-            return bool(forecast.tilt_deg[at][0] <= self.landing.late_tilt_deg)
+            go_around = (self.landing.late_tilt_deg if self.landing.go_around_tilt_deg is None
+                         else self.landing.go_around_tilt_deg)
+            return bool(forecast.tilt_deg[at][0] <= go_around)
         span_s = self.landing.contact_span_s
         first = int(np.floor(max(t_c - span_s, 0.0) / dt))
         last = int(np.ceil((t_c + span_s) / dt))

@@ -128,6 +128,10 @@ class LandingParams(ConfigModel):
     """A waiting UAV's floor rises by this (s) times κ times the forecast's vertical-speed band
     at each entry (a deck rising faster than forecast gains that much on the UAV before it
     reacts); 0: the decision height and the predicted rise only."""
+    go_around_tilt_deg: Annotated[float, Range(gt=0, le=45.0)] | None = None
+    """A committed UAV goes around when the forecast's mean tilt at the predicted contact
+    exceeds this (deg; the hysteresis over the commit's limit); null: ``late_tilt_deg``.
+    Set apart, ``late_tilt_deg`` can keep a late window's tilt at ``max_tilt_deg``."""
     touchdown_k_l: Annotated[float, Range(ge=0, le=10.0)] | None = 1.0
     """``predicted``: k_l (1/s) of the touchdown row on the closing speed,
     −ḣ ≤ k_l·h + ``touchdown_closing_mps``; null: ``uav.vertical.k_l``. A steeper profile
@@ -145,6 +149,9 @@ class LandingParams(ConfigModel):
         if self.late_tilt_deg < self.max_tilt_deg:
             raise RuleError("late_tilt_deg", f"must be at least {{prefix}}max_tilt_deg "
                             f"({self.max_tilt_deg:g}), got {self.late_tilt_deg:g}")
+        if self.go_around_tilt_deg is not None and self.go_around_tilt_deg < self.max_tilt_deg:
+            raise RuleError("go_around_tilt_deg", f"must be at least {{prefix}}max_tilt_deg "
+                            f"({self.max_tilt_deg:g}), got {self.go_around_tilt_deg:g}")
         if self.abort_below_m >= self.decision_height_m:
             raise RuleError("abort_below_m", f"must be below {{prefix}}decision_height_m "
                             f"({self.decision_height_m:g}), got {self.abort_below_m:g}")
