@@ -122,3 +122,48 @@ def test_a_sea_state_3_landing_with_the_predicted_deck_is_soft_and_safe():
     assert summary["touchdown_relative_speed_mps"] <= 0.5
     assert summary["safety_violation_steps"] == 0
     assert summary["deck_commits"] >= 1 and summary["go_arounds"] is not None
+
+
+def test_the_vertical_disturbance_estimate_does_not_take_the_predicted_decks_heave_for_one():
+    """A UAV holding its altitude over a heaving pad: its measured [h, ḣ] swings with the
+    pad, but its own vertical state does not move; with the forecast the observer sees the
+    latter and estimates no disturbance (the problems already plan relative to the pad)."""
+    from dmpc_codegen.agents.deck import ReceivedDeck
+    from dmpc_codegen.agents.disturbance import OwnDisturbance
+    config = PREDICTED.with_overrides({"estimation.disturbance": "on",
+                                       "estimation.disturbance_sigma_mps2": 1.2,
+                                       "landing.observe_own_vertical": True})
+    dt, amplitude, omega = config.sample_time, 0.5, 1.5
+    t = np.arange(400) * dt
+    pad, pad_w = amplitude * np.sin(omega * t), amplitude * omega * np.cos(omega * t)
+    deck, fed, raw = ReceivedDeck(config), OwnDisturbance(config, ("v",)), OwnDisturbance(config, ("v",))
+    peaks = {"fed": 0.0, "raw": 0.0}
+    for k in range(len(t) - 30):
+        deck.receive([TrajectoryMessage("usv", k, np.zeros((1, 4)), deck=DeckForecast(
+            pad[k:k + 30], pad_w[k:k + 30], np.zeros(30), np.full(30, 0.01),
+            np.full(30, 0.01), np.zeros(30), dt, True, k))])
+        x_v = np.array([2.0 - pad[k], -pad_w[k]])  # at 2 m, at rest: h and ḣ swing with the pad
+        np.testing.assert_allclose(deck.own_vertical(k, x_v), [2.0, 0.0], atol=1e-12)
+        for name, observer, state in (("fed", fed, deck.own_vertical(k, x_v)), ("raw", raw, x_v)):
+            observer.update({"v": state})
+            observer.applied(np.zeros(3))
+            if k > 100:
+                peaks[name] = max(peaks[name], float(np.abs(observer.value["v"]).max()))
+    assert peaks["fed"] < 1e-6  # nothing to explain
+    assert peaks["raw"] > 0.3 * amplitude * omega ** 2  # the pad's acceleration, read as wind
+
+
+def test_without_a_usable_forecast_or_the_key_the_observer_takes_the_measured_state():
+    from dmpc_codegen.agents.deck import ReceivedDeck
+    x_v = np.array([1.5, -0.2])
+    own = PREDICTED.with_overrides({"landing.observe_own_vertical": True})
+    np.testing.assert_array_equal(ReceivedDeck(own).own_vertical(0, x_v), x_v)  # no forecast
+    for config in (BASE, PREDICTED):  # the deck fixed; the key off (default)
+        deck = ReceivedDeck(config)
+        deck.receive([TrajectoryMessage("usv", 0, np.zeros((1, 4)),
+                                        deck=calm_forecast(0, 30, height=0.4))])
+        np.testing.assert_array_equal(deck.own_vertical(0, x_v), x_v)
+    deck = ReceivedDeck(own)
+    deck.receive([TrajectoryMessage("usv", 0, np.zeros((1, 4)),
+                                    deck=calm_forecast(0, 30, height=0.4))])
+    np.testing.assert_allclose(deck.own_vertical(0, x_v), [1.9, -0.2])

@@ -63,7 +63,8 @@ class CascadeUAV:
     def step(self, step: int, measured: UAVMeasurement, inbox: list) -> StepOutput:
         self.usv_plan.update(inbox)
         self.deck.receive(inbox)
-        self.disturbance.update({"h": measured.x_h, "v": measured.x_v})
+        self.disturbance.update({"h": measured.x_h,
+                                 "v": self.deck.own_vertical(step, measured.x_v)})
         d_h, d_v = self.disturbance.theta("h"), self.disturbance.theta("v")
         descend = may_descend(self.config, self.usv_plan.received > 0, self.disturbance)
         self.deck.update(step, measured.x_v[0], horizontal_distances(

@@ -77,7 +77,8 @@ class CentralizedUAV:
                 self.usv_heard = True
                 self.inputs_sent = {k: u for k, u in self.inputs_sent.items() if k >= newest.step}
         self.deck.receive(inbox)
-        self.disturbance.update({"h": measured.x_h, "v": measured.x_v})
+        self.disturbance.update({"h": measured.x_h,
+                                 "v": self.deck.own_vertical(step, measured.x_v)})
         plan = self.horizontal.solve(step, x0_h=measured.x_h,
                                      x0_b=self.predicted_usv_state(step), v_des=self.v_des,
                                      **self._horizontal_disturbance())

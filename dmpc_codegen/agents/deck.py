@@ -89,6 +89,21 @@ class ReceivedDeck:
         if self.on:
             self.timing.update(step, height, d_now, self.forecast)
 
+    def own_vertical(self, step: int, x_v: np.ndarray) -> np.ndarray:
+        """The UAV's own vertical state [z, w] from its measured [h, ḣ] above the pad: plus
+        the newest usable forecast's pad height and speed at ``step`` (``x_v`` itself without
+        ``landing.observe_own_vertical`` or a usable forecast). The disturbance observer takes
+        this: on [h, ḣ] the paper's model reads the pad's acceleration as a disturbance on the
+        UAV, which the problems, already planning relative to the predicted pad, count twice
+        (measured: a sea-state-3 UAV hovered 5–10 cm over the deck for 1.5 s until it had
+        tilted to 10.4°; with this, or without the estimate, it landed)."""
+        x_v = np.asarray(x_v, dtype=float)
+        if (not self.on or not self.config.landing.observe_own_vertical
+                or not self.timing._usable(step, self.forecast)):
+            return x_v
+        k = self.timing._entries(step, self.forecast, 1)[0]
+        return x_v + np.array([self.forecast.height[k], self.forecast.vertical_speed[k]])
+
     def theta(self, start: int, length: int) -> dict:
         """The deck θ fields over ``length`` entries from step ``start`` ({} when off)."""
         if not self.on:

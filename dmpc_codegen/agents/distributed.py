@@ -48,7 +48,8 @@ class DistributedUAV:
     def step(self, step: int, measured: UAVMeasurement, inbox: list) -> StepOutput:
         self.usv_plan.update(inbox)
         self.deck.receive(inbox)
-        self.disturbance.update({"h": measured.x_h, "v": measured.x_v})
+        self.disturbance.update({"h": measured.x_h,
+                                 "v": self.deck.own_vertical(step, measured.x_v)})
         x_b = self.usv_plan.predict(step, self.N + 1)
         plan = self.horizontal.solve(step, x0=measured.x_h, x_other=x_b,
                                      **self.disturbance.theta("h"))

@@ -132,6 +132,11 @@ class LandingParams(ConfigModel):
     """A committed UAV goes around when the forecast's mean tilt at the predicted contact
     exceeds this (deg; the hysteresis over the commit's limit); null: ``late_tilt_deg``.
     Set apart, ``late_tilt_deg`` can keep a late window's tilt at ``max_tilt_deg``."""
+    observe_own_vertical: bool = False
+    """With ``estimation.disturbance: on``: the UAV's vertical disturbance observer takes its
+    own vertical state (the measured height above the pad plus the forecast pad) instead of
+    the height above the pad, whose swing with the deck it would read as a disturbance that
+    the problems, planning relative to the predicted pad, then count twice."""
     touchdown_k_l: Annotated[float, Range(ge=0, le=10.0)] | None = 1.0
     """``predicted``: k_l (1/s) of the touchdown row on the closing speed,
     −ḣ ≤ k_l·h + ``touchdown_closing_mps``; null: ``uav.vertical.k_l``. A steeper profile
