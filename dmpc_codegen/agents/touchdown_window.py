@@ -10,8 +10,8 @@ error, and a descent the UAV can follow within its own speed bounds — while it
 h_dec well inside the landing disc; then it commits (floor 0). Each step it re-checks the mean
 tilt at the contact predicted from its current height; beyond ``go_around_tilt_deg`` (by
 default the late limit), or out of the disc, and still above ``abort_below_m``, it climbs
-back to h_dec: a go-around. Waiting is bounded: after ``max_wait_s`` over the pad the wider ``late_*`` limits apply. Without a fresh,
-converged forecast it never goes below h_dec.
+back to h_dec: a go-around. Waiting is bounded: after ``max_wait_s`` over the pad the wider
+``late_*`` limits apply. Without a fresh, converged forecast it never goes below h_dec.
 
 Contact time: the descent the touchdown row allows, ḣ = −(k_l h − w_min_land), reaches the
 landing tolerance h_t after t_c = ln((h + c) / (h_t + c)) / k_l with c = −w_min_land / k_l
