@@ -5,11 +5,11 @@
 # history_s 120: a boat at sea has measured its deck for minutes before the UAV arrives, and
 # the regression predictor's error halves after its first minute (sea state 4, vertical speed
 # 2 s ahead: 0.168 m/s RMS in the first minute, 0.085 after it). On the seed-2026 dev draws
-# (sea states 3-4, 26 pairs) 120 s against 30 s: closing p95 0.27 vs 0.30 m/s, tilt p95 5.0 vs
+# (sea states 3-4, 27 pairs) 120 s against 30 s: closing p95 0.27 vs 0.30 m/s, tilt p95 5.0 vs
 # 5.8°, but landing time p95 25.6 vs 19.2 s (a better tilt forecast opens fewer windows).
 # The window refuses a contact on a deck predicted to rise faster than 0.3 m/s or to
 # accelerate upward faster than 0.3 m/s² there (a crest or a descending deck): a commit at a
-# trough was caught by the deck rising into the UAV (sea state 5, 10.6°).
+# trough was caught by the deck rising into the UAV (sea state 5, 10.2°).
 extends: wind_quadrotor_rtk.yaml
 world:
   sensors:
