@@ -109,7 +109,7 @@ def test_the_vertical_speed_band_closes_the_window():
 def test_a_steep_deck_just_after_the_predicted_contact_keeps_the_uav_waiting():
     """The descent's duration is uncertain: the tilt must be within the limit over ± the
     contact span around the predicted contact, not at that one instant."""
-    from dmpc_codegen.agents.touchdown_window import CONTACT_SPAN_S
+    CONTACT_SPAN_S = L.contact_span_s
     ahead = contact_time(L.decision_height_m, CONFIG) / CONFIG.sample_time
     spike = int(np.ceil(ahead + 0.5 * CONTACT_SPAN_S / CONFIG.sample_time))
     steep = forecast()
@@ -247,3 +247,83 @@ def test_the_tilt_band_counts_tilt_band_sigmas_times_in_the_commit_test():
     loose = TouchdownTiming(CONFIG.with_overrides({"landing.tilt_band_sigmas": 0.4}))
     loose.theta(0, L.decision_height_m, 0.2, banded, 41)  # 4 + 0.4 × 2 ≤ 5
     assert loose.committed
+
+
+def _swell(rise_at_contact: float, accel_at_contact: float) -> SimpleNamespace:
+    """A calm-tilt forecast whose pad speed around the predicted contact from the decision
+    height is ``rise_at_contact`` + ``accel_at_contact``·(t − t_c)."""
+    f = forecast()
+    t = np.arange(M) * CONFIG.sample_time
+    t_c = contact_time(L.decision_height_m, CONFIG)
+    f.vertical_speed[:] = rise_at_contact + accel_at_contact * (t - t_c)
+    f.height[:] = rise_at_contact * t + accel_at_contact * (t * t / 2 - t_c * t)
+    return f
+
+
+def test_a_window_is_refused_on_a_deck_predicted_to_rise_faster_than_the_limit_at_contact():
+    config = CONFIG.with_overrides({"landing.max_pad_rise_mps": 0.3})
+    rising = TouchdownTiming(config)
+    rising.theta(0, L.decision_height_m, 0.2, _swell(0.35, 0.0), 41)
+    assert not rising.committed
+    crest = TouchdownTiming(config)
+    crest.theta(0, L.decision_height_m, 0.2, _swell(0.25, 0.0), 41)
+    assert crest.committed
+    unlimited = TouchdownTiming(CONFIG)  # the limit is off by default: the same deck commits
+    unlimited.theta(0, L.decision_height_m, 0.2, _swell(0.35, 0.0), 41)
+    assert unlimited.committed
+
+
+def test_a_window_is_refused_on_a_deck_predicted_to_accelerate_upward_at_contact():
+    config = CONFIG.with_overrides({"landing.max_pad_accel_mps2": 0.2})
+    trough = TouchdownTiming(config)
+    trough.theta(0, L.decision_height_m, 0.2, _swell(0.0, 0.3), 41)
+    assert not trough.committed
+    crest = TouchdownTiming(config)  # a crest: decelerating upward motion is a window
+    crest.theta(0, L.decision_height_m, 0.2, _swell(0.0, -0.3), 41)
+    assert crest.committed
+
+
+def test_the_waiting_floor_grows_with_the_forecasts_vertical_speed_band():
+    config = CONFIG.with_overrides({"landing.floor_band_s": 0.5})
+    waiting = forecast(tilt=L.late_tilt_deg + 1.0)  # no window: it waits
+    waiting.sigma_vertical_speed[:] = np.linspace(0.0, 0.4, M)
+    floor = TouchdownTiming(config).theta(0, L.decision_height_m, 0.2, waiting, 41)["floor"]
+    expected = L.decision_height_m + 0.5 * L.band_sigmas * waiting.sigma_vertical_speed[:41]
+    np.testing.assert_allclose(floor, expected)
+    plain = TouchdownTiming(CONFIG).theta(0, L.decision_height_m, 0.2, waiting, 41)["floor"]
+    np.testing.assert_allclose(plain, L.decision_height_m)
+    committed = TouchdownTiming(config)  # a committed UAV's floor is 0 whatever the band
+    assert np.all(committed.theta(0, L.decision_height_m, 0.2, forecast(), 41)["floor"] == 0)
+
+
+def test_a_committed_uav_goes_around_beyond_the_go_around_tilt_not_the_late_window_tilt():
+    config = CONFIG.with_overrides({"landing.late_tilt_deg": L.max_tilt_deg,
+                                    "landing.go_around_tilt_deg": 7.0})
+    between = forecast(tilt=6.0)  # beyond the late window's 5°, within the go-around's 7°
+    for limit_set, goes_around in ((config, False), (CONFIG.with_overrides(
+            {"landing.late_tilt_deg": L.max_tilt_deg}), True)):
+        timing = TouchdownTiming(limit_set)
+        timing.theta(0, L.decision_height_m, 0.2, forecast(), 41)
+        assert timing.committed
+        timing.theta(1, 0.4, 0.2, between.__class__(**{**vars(between), "valid_from_step": 1}), 41)
+        assert timing.counters.go_arounds == int(goes_around)
+    timing = TouchdownTiming(config)
+    timing.theta(0, L.decision_height_m, 0.2, forecast(), 41)
+    timing.theta(1, 0.4, 0.2, forecast(tilt=7.5, start=1), 41)
+    assert timing.counters.go_arounds == 1
+
+
+def test_a_late_window_keeps_the_late_tilt_limit_when_the_go_around_tilt_is_set_apart():
+    config = CONFIG.with_overrides({"landing.late_tilt_deg": L.max_tilt_deg,
+                                    "landing.go_around_tilt_deg": 7.0})
+    timing = TouchdownTiming(config)
+    wait = int(np.ceil(L.max_wait_s / CONFIG.sample_time)) + 2
+    for step in range(wait):  # 6° never opens a window, however long the UAV waits
+        timing.theta(step, L.decision_height_m, 0.2, forecast(tilt=6.0, start=step), 41)
+    assert not timing.committed
+
+
+def test_the_go_around_tilt_below_the_commit_tilt_is_refused_by_name():
+    from dmpc_codegen.errors import ConfigError
+    with pytest.raises((ConfigError, ValueError), match="go_around_tilt_deg"):
+        CONFIG.with_overrides({"landing.go_around_tilt_deg": L.max_tilt_deg - 1.0})

@@ -8,10 +8,10 @@ rises faster than the UAV climbs) until the USV's forecast shows a window at the
 contact — the pad tilt there (plus ``tilt_band_sigmas`` bands), the forecast's closing-speed
 error, and a descent the UAV can follow within its own speed bounds — while it is settled at
 h_dec well inside the landing disc; then it commits (floor 0). Each step it re-checks the mean
-tilt at the contact predicted from its current height; beyond the late limit, or out of the
-disc, and still above ``abort_below_m``, it climbs back to h_dec: a go-around. Waiting is
-bounded: after ``max_wait_s`` over the pad the wider ``late_*`` limits apply. Without a fresh,
-converged forecast it never goes below h_dec.
+tilt at the contact predicted from its current height; beyond ``go_around_tilt_deg`` (by
+default the late limit), or out of the disc, and still above ``abort_below_m``, it climbs
+back to h_dec: a go-around. Waiting is bounded: after ``max_wait_s`` over the pad the wider
+``late_*`` limits apply. Without a fresh, converged forecast it never goes below h_dec.
 
 Contact time: the descent the touchdown row allows, ḣ = −(k_l h − w_min_land), reaches the
 landing tolerance h_t after t_c = ln((h + c) / (h_t + c)) / k_l with c = −w_min_land / k_l
@@ -30,8 +30,6 @@ from ..safety import planned_min_height
 
 FORECAST_MAX_AGE_S = 1.0
 """A forecast older than this (its entry 0 this long ago) is not used to commit."""
-CONTACT_SPAN_S = 0.5
-"""The tilt window must hold this long (s) either side of the predicted contact."""
 DRIFT_ALLOWANCE_M = 0.25
 """A waiting UAV keeps h_min of its current distance plus this above the pad: the planned
 distances assume it stays over the pad, and a gust can carry it out of the landing disc
@@ -41,6 +39,9 @@ takes ~1.5 s, and one committed at d = 0.94 m was carried out to 1.25 m at 0.3 m
 violation steps, −0.58 m)."""
 CLIMB_SHARE = 0.8
 """The share of its w_max a waiting UAV is assumed to climb at (its vertical lag)."""
+ACCEL_SPAN_S = 0.2
+"""The predicted pad acceleration at the contact: the speed's central difference over ± this
+(the regression predictor's lead spacing)."""
 SETTLED_M = 0.25
 """The UAV commits only within this of h_dec (it has reached the decision height)."""
 
@@ -129,6 +130,10 @@ class TouchdownTiming:
         floor = np.full(length, self._floor)
         if self._floor > 0:
             floor += self._rise_ahead(pad[:, 0])
+            if usable and self.landing.floor_band_s > 0:
+                floor += (self.landing.floor_band_s * self.landing.band_sigmas
+                          * np.asarray(forecast.sigma_vertical_speed)[self._entries(
+                              start, forecast, length)])
         return {"pad": pad, "pad_margin": self.landing.band_sigmas * sigma, "floor": floor}
 
     def _rise_ahead(self, pad_height: np.ndarray) -> np.ndarray:
@@ -167,11 +172,11 @@ class TouchdownTiming:
     def _window(self, step: int, h: float, forecast) -> bool:
         """The forecast around the predicted contact: closing speed and tilt within limits.
 
-        To commit, the tilt plus κ bands over ± ``CONTACT_SPAN_S`` around the contact time
+        To commit, the tilt plus κ bands over ± ``contact_span_s`` around the contact time
         predicted from ``h`` (the descent's duration is uncertain: the UAV's vertical lag, the
         forecast revised on the way down). Committed, the UAV goes around only when the
-        forecast's mean tilt at the predicted contact exceeds the late limit: the band and the
-        late limit are the hysteresis (a forecast revised by a fraction of its band does not
+        forecast's mean tilt at the predicted contact exceeds the go-around limit: the band and
+        that limit are the hysteresis (a forecast revised by a fraction of its band does not
         turn every descent into a go-around: with the strict limit on the mean, 2 of the
         first 3 sea-state-3 to 5 draws went around twice and landed at 38 s). Closing speed: the
         vertical problems replan on every forecast relative to the pad, so its error at
@@ -186,9 +191,12 @@ class TouchdownTiming:
         t_c = lag * dt + descent
         if self.committed:
             at = self._entries(step + int(round(t_c / dt)), forecast, 1)
-            return bool(forecast.tilt_deg[at][0] <= self.landing.late_tilt_deg)
-        first = int(np.floor(max(t_c - CONTACT_SPAN_S, 0.0) / dt))
-        last = int(np.ceil((t_c + CONTACT_SPAN_S) / dt))
+            go_around = (self.landing.late_tilt_deg if self.landing.go_around_tilt_deg is None
+                         else self.landing.go_around_tilt_deg)
+            return bool(forecast.tilt_deg[at][0] <= go_around)
+        span_s = self.landing.contact_span_s
+        first = int(np.floor(max(t_c - span_s, 0.0) / dt))
+        last = int(np.ceil((t_c + span_s) / dt))
         span = self._entries(step + first, forecast, last - first + 1)
         kappa = self.landing.band_sigmas
         kappa_tilt = kappa if self.landing.tilt_band_sigmas is None else self.landing.tilt_band_sigmas
@@ -196,7 +204,23 @@ class TouchdownTiming:
         fresh = min(self.period_steps + 1, len(forecast.height) - 1)
         closing = -touchdown_row(self.config)[1] + kappa * forecast.sigma_vertical_speed[fresh]
         follows = self._follows(step + lag, h, descent, forecast)
-        return bool(closing <= max_closing and tilt <= max_tilt and follows)
+        quiet = self._deck_quiet(step + int(round(t_c / dt)), forecast)
+        return bool(closing <= max_closing and tilt <= max_tilt and follows and quiet)
+
+    def _deck_quiet(self, at: int, forecast) -> bool:
+        """Whether the pad's predicted vertical speed and upward acceleration at the contact
+        step ``at`` are within ``max_pad_rise_mps`` / ``max_pad_accel_mps2`` (measured: the
+        hard contacts came on a deck rising and still accelerating upward, where the plan
+        did not climb with the deck in time). The acceleration is the central difference of
+        the predicted speed over ± ``ACCEL_SPAN_S``."""
+        rise, accel = self.landing.max_pad_rise_mps, self.landing.max_pad_accel_mps2
+        if rise is None and accel is None:
+            return True
+        dt, n = self.config.sample_time, max(int(round(ACCEL_SPAN_S / self.config.sample_time)), 1)
+        w = np.asarray(forecast.vertical_speed)[self._entries(at - n, forecast, 2 * n + 1)]
+        if rise is not None and w[n] > rise:
+            return False
+        return accel is None or (w[-1] - w[0]) / (2 * n * dt) <= accel
 
     def _follows(self, start: int, h: float, descent: float, forecast) -> bool:
         """Whether the UAV's own speed stays within its bounds down a descent from step

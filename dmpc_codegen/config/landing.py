@@ -114,6 +114,29 @@ class LandingParams(ConfigModel):
     """The closing-speed limit of a window after ``max_wait_s``."""
     late_tilt_deg: Annotated[float, Range(gt=0, le=45.0)] = 7.0
     """The tilt limit of a window after ``max_wait_s``."""
+    contact_span_s: Annotated[float, Range(ge=0, le=5.0)] = 0.5
+    """A window: the tilt must hold within the limit this long (s) either side of the
+    predicted contact (the descent's duration is uncertain)."""
+    max_pad_rise_mps: Annotated[float, Range(ge=-5.0, le=5.0)] | None = None
+    """A window: the pad's predicted vertical speed (m/s, up positive) at the predicted
+    contact at most this (a contact near a crest or on a descending deck: a deck rising into
+    the UAV turns the forecast's speed error into closing speed); null: no such limit."""
+    max_pad_accel_mps2: Annotated[float, Range(ge=-20.0, le=20.0)] | None = None
+    """A window: the pad's predicted upward acceleration (m/s²) at the predicted contact at
+    most this (not a trough about to rise); null: no such limit."""
+    floor_band_s: Annotated[float, Range(ge=0, le=10.0)] = 0.0
+    """A waiting UAV's floor rises by this (s) times κ times the forecast's vertical-speed band
+    at each entry (a deck rising faster than forecast gains that much on the UAV before it
+    reacts); 0: the decision height and the predicted rise only."""
+    go_around_tilt_deg: Annotated[float, Range(gt=0, le=45.0)] | None = None
+    """A committed UAV goes around when the forecast's mean tilt at the predicted contact
+    exceeds this (deg; the hysteresis over the commit's limit); null: ``late_tilt_deg``.
+    Set apart, ``late_tilt_deg`` can keep a late window's tilt at ``max_tilt_deg``."""
+    observe_own_vertical: bool = False
+    """With ``estimation.disturbance: on``: the UAV's vertical disturbance observer takes its
+    own vertical state (the measured height above the pad plus the forecast pad) instead of
+    the height above the pad, whose swing with the deck it would read as a disturbance that
+    the problems, planning relative to the predicted pad, then count twice."""
     touchdown_k_l: Annotated[float, Range(ge=0, le=10.0)] | None = 1.0
     """``predicted``: k_l (1/s) of the touchdown row on the closing speed,
     −ḣ ≤ k_l·h + ``touchdown_closing_mps``; null: ``uav.vertical.k_l``. A steeper profile
@@ -131,6 +154,9 @@ class LandingParams(ConfigModel):
         if self.late_tilt_deg < self.max_tilt_deg:
             raise RuleError("late_tilt_deg", f"must be at least {{prefix}}max_tilt_deg "
                             f"({self.max_tilt_deg:g}), got {self.late_tilt_deg:g}")
+        if self.go_around_tilt_deg is not None and self.go_around_tilt_deg < self.max_tilt_deg:
+            raise RuleError("go_around_tilt_deg", f"must be at least {{prefix}}max_tilt_deg "
+                            f"({self.max_tilt_deg:g}), got {self.go_around_tilt_deg:g}")
         if self.abort_below_m >= self.decision_height_m:
             raise RuleError("abort_below_m", f"must be below {{prefix}}decision_height_m "
                             f"({self.decision_height_m:g}), got {self.abort_below_m:g}")
