@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import itertools
 import json
@@ -469,6 +470,51 @@ def test_a_folder_started_before_the_piqp_fallback_keys_existed_resumes(tmp_path
     resumed = campaign_run(spec, out, "--resume")
     assert resumed.exit_code == 0, resumed.output
     assert "1 runs finished, 1 already done" in resumed.output
+
+
+NEW_KEYS = (("landing", "deck_predictor", "ridge"), ("landing", "touchdown_closing_mps"))
+
+
+def as_before_the_new_keys(out: Path) -> None:
+    """Rewrite a flown folder as the code before the NEW_KEYS existed wrote it: its
+    campaign.json and run records of configs without them."""
+    def without(data: dict) -> dict:
+        for *section, key in NEW_KEYS:
+            del functools.reduce(dict.__getitem__, section, data)[key]
+        return data
+    meta = json.loads((out / "campaign.json").read_text())
+    meta["base_digest"] = runner.base_digest(without(meta["base_config"]))
+    (out / "campaign.json").write_text(json.dumps(meta))
+    campaign = runner.open_campaign(out)
+    for task in campaign.tasks:
+        path = out / "runs" / f"{task.run_id}.json"
+        record = json.loads(path.read_text())
+        record["config_hash"] = runner.base_digest(
+            without(config_for(campaign.base, task).to_dict()))
+        path.write_text(json.dumps(record))
+
+
+def test_a_folder_recorded_before_a_key_existed_resumes_and_replays_at_its_default(tmp_path):
+    spec, out = flown_campaign(tmp_path)
+    as_before_the_new_keys(out)
+    (out / "runs" / "cascade-000000.json").unlink()
+    resumed = campaign_run(spec, out, "--resume")
+    assert resumed.exit_code == 0, resumed.output
+    assert "1 runs finished, 1 already done" in resumed.output
+    for run in ("distributed-000000", "cascade-000000"):  # recorded before, and after, resume
+        again, _ = replay(runner.open_campaign(out), run, plots=False)
+        assert again.summary["steps"] == landing_record(out / "runs" / f"{run}.json")["steps"]
+
+
+def test_a_key_absent_from_the_record_but_set_off_its_default_is_refused_naming_it(tmp_path):
+    spec, out = flown_campaign(tmp_path)
+    as_before_the_new_keys(out)
+    (tmp_path / "base.yaml").write_text(
+        TINY_BASE + "landing:\n  deck_predictor:\n    ridge: 1.0e-4\n")
+    (out / "runs" / "cascade-000000.json").unlink()
+    line = one_line_error(campaign_run(spec, out, "--resume"))
+    # Only the key off its default: landing.touchdown_closing_mps, absent too, is at its own.
+    assert "changed since the campaign started (landing.deck_predictor.ridge);" in line
 
 
 def test_replay_refuses_a_run_whose_record_flew_another_config(tmp_path):

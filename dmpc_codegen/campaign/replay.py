@@ -8,7 +8,8 @@ from ..sim.output import write_run
 from ..sim.simulator import RunResult, simulate
 from .draws import Tasks, config_for
 from ..backends import backend as backend_named
-from .runner import Campaign, solver_place
+from ..config import Config, as_recorded
+from .runner import Campaign, base_digest, solver_place
 from .solvers import check_solvers, generate_sets, solver_sets
 from .spec import SpecError
 from .record import DamagedRecord, RecordLayout
@@ -26,7 +27,7 @@ def replay(campaign: Campaign, run: str, backend: str = "python", solver_dir: st
         known = ", ".join(t.run_id for t in campaign.tasks[:3])
         raise SpecError(f"run id {run!r} is not in {campaign.out_dir} (ids look like {known}, …)")
     config = config_for(campaign.base, task)
-    _check_recorded(campaign, run, resolved_config_hash(config))
+    _check_recorded(campaign, run, _flying_hashes(campaign, config))
     folder = None
     if backend_named(backend).generated:  # the campaign's solver set of this run
         sets = solver_sets(campaign.base, [task], campaign.spec.algorithms)
@@ -39,7 +40,16 @@ def replay(campaign: Campaign, run: str, backend: str = "python", solver_dir: st
     return result, out
 
 
-def _check_recorded(campaign: Campaign, run: str, flying: str) -> None:
+def _flying_hashes(campaign: Campaign, config: Config) -> list[str]:
+    """The config hashes a record of this run may hold: of every key (flown by this code), and
+    without the keys the code added, at their default, since campaign.json was written."""
+    hashes = [resolved_config_hash(config)]
+    if campaign.recorded_base is not None:
+        hashes.append(base_digest(as_recorded(config, campaign.recorded_base)))
+    return hashes
+
+
+def _check_recorded(campaign: Campaign, run: str, flying: list[str]) -> None:
     """Refuse to fly another config than the run's record says it flew (a folder resumed
     after its base scenario changed, before resumes were checked for that)."""
     try:
@@ -47,7 +57,7 @@ def _check_recorded(campaign: Campaign, run: str, flying: str) -> None:
                                RecordLayout.of(campaign.spec)).config_hash
     except (OSError, DamagedRecord):
         return  # not flown yet, or a damaged record: nothing to contradict
-    if recorded is not None and recorded != flying:
+    if recorded is not None and recorded not in flying:
         raise SpecError(f"{run}: its record flew config {recorded[:12]}…, the campaign's base "
-                        f"config gives {flying[:12]}… (its base changed between resumes); "
+                        f"config gives {flying[-1][:12]}… (its base changed between resumes); "
                         "replay would not reproduce it")

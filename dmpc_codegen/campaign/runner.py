@@ -21,7 +21,7 @@ from typing import IO
 
 from .. import __version__
 from ..backends import backend as backend_named
-from ..config import Config, config_from_dict, load_config
+from ..config import Config, as_recorded, config_from_dict, load_config
 from ..errors import DmpcError
 from .draws import Progress, RunTask, Tasks, check_compared, validate_draws
 from .spec import CampaignSpec, SpecError, load_spec, parse_spec
@@ -46,6 +46,8 @@ class Campaign:
     """The tasks to fly (the first ``--limit`` of the spec's)."""
     spec_path: str = "SPEC.yaml"
     """The spec file as given (named in the advice of a missing-solvers error)."""
+    recorded_base: dict | None = None
+    """campaign.json's base config as written (its keys: those of the code that started it)."""
     lock: IO | None = None
     """The open lock file of a campaign being run (:func:`prepare`); :meth:`close` frees it."""
 
@@ -79,7 +81,7 @@ def prepare(spec_path: str | Path, out_dir: str | Path, resume: bool = False,
     except BaseException:
         lock.close()
         raise
-    return Campaign(out_dir, spec, base, tasks, str(spec_path), lock)
+    return Campaign(out_dir, spec, base, tasks, str(spec_path), lock=lock)
 
 
 def _lock(out_dir: Path) -> IO:
@@ -149,8 +151,10 @@ def _record_campaign(out_dir: Path, spec: CampaignSpec, base: Config, resume: bo
         if _spec_of(flown, path) != spec:
             raise SpecError(f"{out_dir}: was started from a different spec; --resume needs the "
                             "same one")
-        if flown.get("base_digest", base_digest(flown["base_config"])) != meta["base_digest"]:
-            changed = _changed_keys(flown["base_config"], resolved)
+        # Keys added to the code since, at their default, are the config those runs flew.
+        flying = as_recorded(base, flown["base_config"])
+        if flown.get("base_digest", base_digest(flown["base_config"])) != base_digest(flying):
+            changed = _changed_keys(flown["base_config"], flying)
             raise SpecError(f"{out_dir}: the base scenario {base_path} (or a file it extends) "
                             f"changed since the campaign started ({', '.join(changed[:5])}"
                             f"{', …' if len(changed) > 5 else ''}); --resume needs the one its "
@@ -197,7 +201,7 @@ def open_campaign(out_dir: str | Path) -> Campaign:
         base = config_from_dict(meta["base_config"])
     except DmpcError as exc:
         raise SpecError(f"{path}: damaged ({exc})") from None
-    return Campaign(out_dir, spec, base, Tasks(spec))
+    return Campaign(out_dir, spec, base, Tasks(spec), recorded_base=meta["base_config"])
 
 
 def _read_meta(path: Path) -> dict:

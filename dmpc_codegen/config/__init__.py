@@ -18,6 +18,7 @@ Modules, by role:
 - ``loader``    YAML reading (1.2 floats, duplicate keys, binary files) and ``extends:``, to data
 - ``messages``  pydantic errors ──► one-line ``path.to.key: message``
 - ``overrides`` ``with_overrides`` key paths set on data; ``jsonschema``: ``dmpc-codegen schema``
+- ``recorded``  a config as a record of older code (keys added since, at their default) holds it
 
 Imports run one way: ``root`` ──► ``loader``, ``overrides``, ``messages`` (plain data and
 errors, no models) and the section modules.
@@ -35,6 +36,7 @@ new section elsewhere: a ``ConfigModel`` in a module of its role plus one field 
 from .fields import MAX_HORIZON, MAX_STEPS, ConfigModel, RuleError
 from .jsonschema import json_schema
 from .loader import read_yaml
+from .recorded import as_recorded
 from .problem import (CostParams, InnerParams, ProblemSolverParams, SafetyParams, SolverParams,
                       TrackingWeights)
 from .root import (ALGORITHMS, PROBLEM_SECTIONS, Config, config_from_dict, config_hash,
@@ -47,6 +49,6 @@ __all__ = [
     "ALGORITHMS", "MAX_HORIZON", "MAX_STEPS", "PROBLEM_SECTIONS", "CommsParams", "Config",
     "ConfigModel", "CostParams", "Dropout", "InitialParams", "InnerParams", "RuleError",
     "ProblemSolverParams", "SafetyParams", "SolverParams", "TrackingWeights", "UAVInitial", "UAVParams", "USVInitial",
-    "USVParams", "VerticalParams", "WorldParams", "config_from_dict", "config_hash",
+    "USVParams", "VerticalParams", "WorldParams", "as_recorded", "config_from_dict", "config_hash",
     "guard_message", "json_schema", "load_config", "minimum_guard_steps", "read_yaml",
 ]
