@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from dmpc_codegen.agents.touchdown_window import (DRIFT_ALLOWANCE_M, TouchdownTiming,
+from dmpc_codegen.agents.touchdown_window import (ACCEL_SPAN_S, DRIFT_ALLOWANCE_M, TouchdownTiming,
                                                    contact_time, descent_rates)
 from dmpc_codegen.config import load_config
 
@@ -327,3 +327,28 @@ def test_the_go_around_tilt_below_the_commit_tilt_is_refused_by_name():
     from dmpc_codegen.errors import ConfigError
     with pytest.raises((ConfigError, ValueError), match="go_around_tilt_deg"):
         CONFIG.with_overrides({"landing.go_around_tilt_deg": L.max_tilt_deg - 1.0})
+
+
+def test_the_pad_acceleration_limit_does_not_read_a_forecast_that_ends_at_the_contact_as_flat():
+    """The central difference's upper point past the forecast's end would be its last entry
+    repeated: half the acceleration, a trough taken for a window. Over the entries there are
+    the same swell is refused; a forecast ending before the difference's lower point has no
+    acceleration at the contact and no window."""
+    ahead = int(round(contact_time(L.decision_height_m, CONFIG) / CONFIG.sample_time))
+    t_c = ahead * CONFIG.sample_time
+    swell = _swell(0.3 * t_c, 0.3)  # the pad at rest at step 0, rising at 0.3 m/s² through it
+
+    def cut(end):
+        return SimpleNamespace(**{k: (v[:end] if isinstance(v, np.ndarray) else v)
+                                  for k, v in vars(swell).items()})
+
+    def commits(limit, f):
+        timing = TouchdownTiming(CONFIG.with_overrides({"landing.max_pad_accel_mps2": limit}))
+        timing.theta(0, L.decision_height_m, 0.2, f, 41)
+        return timing.committed
+
+    assert commits(0.35, cut(ahead + 1)) and commits(0.35, swell)  # within a looser limit
+    assert not commits(0.2, swell)
+    assert not commits(0.2, cut(ahead + 1))  # ends at the contact's entry: still 0.3 m/s²
+    n = max(int(round(ACCEL_SPAN_S / CONFIG.sample_time)), 1)
+    assert not commits(0.35, cut(ahead - n + 1))  # one entry of the difference: none known

@@ -212,15 +212,20 @@ class TouchdownTiming:
         step ``at`` are within ``max_pad_rise_mps`` / ``max_pad_accel_mps2`` (measured: the
         hard contacts came on a deck rising and still accelerating upward, where the plan
         did not climb with the deck in time). The acceleration is the central difference of
-        the predicted speed over ± ``ACCEL_SPAN_S``."""
+        the predicted speed over ± ``ACCEL_SPAN_S``, over the entries the forecast has (its
+        last entry repeated would flatten the difference: no acceleration past its end); with
+        fewer than two of them there is no window. Written as ``not ... <=`` so that a non-finite value refuses."""
         rise, accel = self.landing.max_pad_rise_mps, self.landing.max_pad_accel_mps2
         if rise is None and accel is None:
             return True
         dt, n = self.config.sample_time, max(int(round(ACCEL_SPAN_S / self.config.sample_time)), 1)
-        w = np.asarray(forecast.vertical_speed)[self._entries(at - n, forecast, 2 * n + 1)]
-        if rise is not None and w[n] > rise:
+        k = self._entries(at - n, forecast, 2 * n + 1)
+        w = np.asarray(forecast.vertical_speed, dtype=float)
+        if rise is not None and not w[k[n]] <= rise:
             return False
-        return accel is None or (w[-1] - w[0]) / (2 * n * dt) <= accel
+        if accel is None:
+            return True
+        return bool(k[-1] > k[0] and (w[k[-1]] - w[k[0]]) / ((k[-1] - k[0]) * dt) <= accel)
 
     def _follows(self, start: int, h: float, descent: float, forecast) -> bool:
         """Whether the UAV's own speed stays within its bounds down a descent from step
