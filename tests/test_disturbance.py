@@ -232,9 +232,10 @@ def test_wind_limit_holds_until_the_estimate_stayed_within_it_for_the_hold_time(
     k_d = np.asarray(config.uav.drag)
     allowed = []
     for step in range(60):
-        estimate.d = k_d * ([8.0, 0.0] if step == 10 else [3.0, 4.5])  # |ŵ| 8, else 5.4
+        estimate.d = k_d * ([8.0, 0.0] if step == 30 else [3.0, 4.5])  # |ŵ| 8, else 5.4
         own.update({"h": np.zeros(4)})
         allowed.append(may_descend(config, True, own))
     held = [step for step, ok in enumerate(allowed) if not ok]
     hold_steps = round(hold_s / config.sample_time)
-    assert held == list(range(10, 11 + hold_steps))
+    # From the start too: the first hold_steps steps have not seen the wind that long.
+    assert held == list(range(hold_steps)) + list(range(30, 31 + hold_steps))

@@ -64,7 +64,11 @@ class OwnDisturbance:
         return float(np.hypot(*(self.value["h"] / self._drag)))
 
     def recent_wind_speed(self) -> float:
-        """The largest |ŵ| (m/s) of the last ``safety.max_wind_hold_s`` (0 when off)."""
+        """The largest |ŵ| (m/s) of the last ``safety.max_wind_hold_s`` (0 when off). Until
+        there are that many estimates the wind has not been seen within the limit that long:
+        infinite (the observer starts from d̂ = 0, so its first estimates under-read a wind)."""
+        if len(self._winds) < self._winds.maxlen > 1:
+            return float("inf")
         return max(self._winds, default=0.0)
 
 
