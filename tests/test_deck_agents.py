@@ -156,7 +156,8 @@ def test_the_vertical_disturbance_estimate_does_not_take_the_predicted_decks_hea
 def test_without_a_usable_forecast_or_the_key_the_observer_takes_the_measured_state():
     from dmpc_codegen.agents.deck import ReceivedDeck
     x_v = np.array([1.5, -0.2])
-    own = PREDICTED.with_overrides({"landing.observe_own_vertical": True})
+    own = PREDICTED.with_overrides({"landing.observe_own_vertical": True,
+                                 "estimation.disturbance": "on"})
     np.testing.assert_array_equal(ReceivedDeck(own).own_vertical(0, x_v), x_v)  # no forecast
     for config in (BASE, PREDICTED):  # the deck fixed; the key off (default)
         deck = ReceivedDeck(config)
@@ -167,3 +168,11 @@ def test_without_a_usable_forecast_or_the_key_the_observer_takes_the_measured_st
     deck.receive([TrajectoryMessage("usv", 0, np.zeros((1, 4)),
                                     deck=calm_forecast(0, 30, height=0.4))])
     np.testing.assert_allclose(deck.own_vertical(0, x_v), [1.9, -0.2])
+
+
+def test_observing_the_own_vertical_state_needs_the_disturbance_estimate():
+    from dmpc_codegen.errors import ConfigError
+    with pytest.raises(ConfigError, match=r"^landing\.observe_own_vertical: needs estimation\."
+                                          r"disturbance: on.*got estimation\.disturbance: off$"):
+        PREDICTED.with_overrides({"landing.observe_own_vertical": True,
+                                  "estimation.disturbance": "off"})

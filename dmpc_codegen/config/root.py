@@ -112,6 +112,11 @@ class Config(ConfigModel):
             raise RuleError("safety.max_wind_mps", "needs estimation.disturbance: on (the "
                             "wind is estimated from the disturbance), got estimation."
                             f"disturbance: {self.estimation.disturbance}")
+        if self.landing.observe_own_vertical and self.estimation.disturbance != "on":
+            # It changes what the disturbance observer takes; without one it would never act.
+            raise RuleError("landing.observe_own_vertical", "needs estimation.disturbance: on "
+                            "(it feeds the vertical disturbance observer), got estimation."
+                            f"disturbance: {self.estimation.disturbance}")
         return self
 
     @model_validator(mode="after")
