@@ -188,6 +188,14 @@ def guard_message(config: Config, algorithm: str, given: int) -> str:
 # Sections that change the QPs; the scenario (initial states, comms, ...) does not.
 PROBLEM_SECTIONS = ("sample_time", "uav", "usv", "cost", "inner", "safety", "solver",
                     "estimation", "landing")
+UNHASHED_AT_DEFAULT = {
+    "safety": ("max_wind_hold_s",),
+    "landing": ("contact_span_s", "max_pad_rise_mps", "max_pad_accel_mps2", "floor_band_s",
+                "go_around_tilt_deg", "observe_own_vertical"),
+}
+"""Keys of ``PROBLEM_SECTIONS`` added after solvers were generated that the QPs do not depend
+on: left out of :func:`config_hash` while at their default, so that a config that does not
+set them keeps the hash (and the generated solver sets) it had before they existed."""
 
 
 def config_hash(config: Config) -> str:
@@ -198,4 +206,8 @@ def config_hash(config: Config) -> str:
     solver = {k: v for k, v in data["solver"].items() if v is not None and k != "problems"}
     problems = {k: v for k, v in data["solver"]["problems"].items() if v is not None}
     data["solver"] = solver | ({"problems": problems} if problems else {})
+    for section, keys in UNHASHED_AT_DEFAULT.items():
+        model = getattr(config, section)
+        data[section] = {k: v for k, v in data[section].items()
+                         if k not in keys or getattr(model, k) != type(model).model_fields[k].default}
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
