@@ -91,8 +91,23 @@ def _records(folder: Path, label: bool) -> list:
     return [dataclasses.replace(r, algorithm=f"{r.algorithm} @ {folder.name}") for r in records]
 
 
+def same_draws(folders: dict[str, list]) -> None:
+    """Refuse folders whose shared draw indices hold other values of the keys both drew (not
+    the same seed and vary): pairing them draw by draw would compare unrelated landings."""
+    first, *others = folders.items()
+    seen = {r.draw: r.drawn for r in first[1]}
+    for name, records in others:
+        for r in records:
+            drawn = seen.get(r.draw)
+            if drawn is not None and any(drawn[k] != r.drawn[k] for k in drawn.keys() & r.drawn):
+                raise SystemExit(f"draw {r.draw} differs between {first[0]} and {name}: "
+                                 "several folders must be of the same draws (seed and vary)")
+
+
 def tables(folders: list[Path], edges: list[float]) -> list[str]:
-    records = [r for folder in folders for r in _records(folder, len(folders) > 1)]
+    by_folder = {str(folder): _records(folder, len(folders) > 1) for folder in folders}
+    same_draws(by_folder)
+    records = [r for mine in by_folder.values() for r in mine]
     lines = []
     for arm in sorted({_arm(r) for r in records}):
         mine = [r for r in records if _arm(r) == arm]
