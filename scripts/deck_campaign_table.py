@@ -67,6 +67,10 @@ def _labelled(sea_dir: Path, paired: tuple[Path, str] | None):
     flown = {(r.algorithm, r.draw) for r in runs}  # a SEA cut short pairs with its own draws
     other = [r for r in _records(other_dir)
              if r.compared.get(key) == value and (r.algorithm, r.draw) in flown]
+    if not other:  # a misspelt VALUE (or no shared draw) would leave SEA's arm alone
+        values = sorted({str(r.compared.get(key)) for r in _records(other_dir)})
+        sys.exit(f"--paired: no run of {other_dir} with {key} = {value!r} on the draws of "
+                 f"{sea_dir} (its values: {', '.join(values)})")
     drawn = {r.draw: r.drawn for r in other}
     for r in runs:
         if r.draw in drawn and drawn[r.draw] != r.drawn:

@@ -50,3 +50,5 @@ def test_paired_folders_with_other_draws_are_refused(tmp_path):
     other = flown(tmp_path, "other", 12, "", 2, "--limit", "1")
     with pytest.raises(SystemExit, match="draw 0 differs"):
         script().table(other, None, (paper, "fixed"))
+    with pytest.raises(SystemExit, match=r"no run of .* = 'fixd' .*its values: fixed, predicted"):
+        script().table(other, None, (paper, "fixd"))  # a misspelt arm: not SEA's alone
