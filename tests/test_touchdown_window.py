@@ -352,3 +352,13 @@ def test_the_pad_acceleration_limit_does_not_read_a_forecast_that_ends_at_the_co
     assert not commits(0.2, cut(ahead + 1))  # ends at the contact's entry: still 0.3 m/s²
     n = max(int(round(ACCEL_SPAN_S / CONFIG.sample_time)), 1)
     assert not commits(0.35, cut(ahead - n + 1))  # one entry of the difference: none known
+
+
+def test_a_go_around_tilt_below_the_late_window_tilt_is_refused_by_name():
+    """Between the two a late window commits on a mean tilt the next step's re-check refuses:
+    a commit and a go-around every other step (measured with 5.5° against the late 7°: 6 of
+    each in 10 steps)."""
+    from dmpc_codegen.errors import ConfigError
+    with pytest.raises(ConfigError, match=r"^landing\.go_around_tilt_deg: must be at least "
+                                          r"landing\.late_tilt_deg \(7\), got 5\.5$"):
+        CONFIG.with_overrides({"landing.go_around_tilt_deg": L.late_tilt_deg - 1.5})

@@ -130,7 +130,8 @@ class LandingParams(ConfigModel):
     reacts); 0: the decision height and the predicted rise only."""
     go_around_tilt_deg: Annotated[float, Range(gt=0, le=45.0)] | None = None
     """A committed UAV goes around when the forecast's mean tilt at the predicted contact
-    exceeds this (deg; the hysteresis over the commit's limit); null: ``late_tilt_deg``.
+    exceeds this (deg, at least ``late_tilt_deg``: the hysteresis over the commit's limits);
+    null: ``late_tilt_deg``.
     Set apart, ``late_tilt_deg`` can keep a late window's tilt at ``max_tilt_deg``."""
     observe_own_vertical: bool = False
     """With ``estimation.disturbance: on``: the UAV's vertical disturbance observer takes its
@@ -154,9 +155,11 @@ class LandingParams(ConfigModel):
         if self.late_tilt_deg < self.max_tilt_deg:
             raise RuleError("late_tilt_deg", f"must be at least {{prefix}}max_tilt_deg "
                             f"({self.max_tilt_deg:g}), got {self.late_tilt_deg:g}")
-        if self.go_around_tilt_deg is not None and self.go_around_tilt_deg < self.max_tilt_deg:
-            raise RuleError("go_around_tilt_deg", f"must be at least {{prefix}}max_tilt_deg "
-                            f"({self.max_tilt_deg:g}), got {self.go_around_tilt_deg:g}")
+        if self.go_around_tilt_deg is not None and self.go_around_tilt_deg < self.late_tilt_deg:
+            # Below it a late window commits on a mean tilt the next step's re-check refuses:
+            # a commit and a go-around every other step.
+            raise RuleError("go_around_tilt_deg", f"must be at least {{prefix}}late_tilt_deg "
+                            f"({self.late_tilt_deg:g}), got {self.go_around_tilt_deg:g}")
         if self.abort_below_m >= self.decision_height_m:
             raise RuleError("abort_below_m", f"must be below {{prefix}}decision_height_m "
                             f"({self.decision_height_m:g}), got {self.abort_below_m:g}")
