@@ -240,3 +240,8 @@ def test_a_mavlink_usv_keeps_no_more_deck_history_than_its_predictor_needs():
     assert needed < 120.0
     samples = _kept(config, 130.0)
     assert samples[-1].time - samples[0].time == pytest.approx(needed, abs=1.0 / RATE_HZ)
+    vehicle = MavlinkVehicle("usv", config, SimpleNamespace())
+    assert vehicle.notes == [f"deck history: keeps the newest {needed:.0f} s of the wait, not "
+                             "world.sensors.deck.history_s 120 s (what its predictor needs; "
+                             "more would be ingested at step 0)"]
+    assert MavlinkVehicle("usv", CONFIG, SimpleNamespace()).notes == []  # 30 s: kept whole

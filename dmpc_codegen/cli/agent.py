@@ -134,6 +134,8 @@ def _serve(role: str, **kwargs) -> None:
     # Hand the GIL over within 0.5 ms (default 5 ms), so that Zenoh's receive callback is not
     # held up by the cascade's outer-problem thread.
     sys.setswitchinterval(0.0005)
+    for note in getattr(runner.vehicle, "notes", ()):
+        click.echo(f"{role}: {note}", err=True)
     try:  # a signal may arrive before run() has taken over: close the session anyway
         click.echo(f"{role}: waiting for the {'USV' if role == 'uav' else 'UAV'} agent "
                    f"(listen {kwargs['listen']}, peer {kwargs['peers']})", err=True)

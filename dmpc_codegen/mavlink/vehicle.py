@@ -109,6 +109,8 @@ class MavlinkVehicle:
         self._next_request = 0.0
         self._fix_gate = ContinuityGate(3)
         self._range_gate = ContinuityGate(1)
+        self.notes: list[str] = []
+        """Start-up facts the agent prints (a setting this vehicle cannot follow in full)."""
         self.deck = self._own_deck()
 
     def _own_deck(self) -> AutopilotDeck | None:
@@ -124,6 +126,10 @@ class MavlinkVehicle:
         # a longer backlog would overrun step 0 toward PX4's 1 s offboard-loss timeout.
         needed = history_needed_s(predictor)
         history = min(sensor.history_s, needed) if sensor.history_s else needed
+        if sensor.history_s > needed:  # said, not silently cut (the agent prints it)
+            self.notes.append(f"deck history: keeps the newest {needed:.0f} s of the wait, not "
+                              f"world.sensors.deck.history_s {sensor.history_s:g} s (what its "
+                              "predictor needs; more would be ingested at step 0)")
         return AutopilotDeck(arm, self.options.deck_height_m, sensor.rate_hz,
                              int(np.ceil(history * sensor.rate_hz)) + 1, self._counts.reject)
 
