@@ -130,3 +130,16 @@ def test_a_solve_both_solvers_fail_is_a_failure_the_planner_does_not_apply():
     for part, before in zip(solver.primary._iterate, kept):
         assert np.array_equal(part, before)
     np.testing.assert_array_equal(plan.u, good.shifted_to(1).u)
+
+
+def test_bench_qp_solves_with_the_problems_fallback_as_the_agents_do():
+    """`bench qp` built its solvers without solver.problems.<name>.fallback: with an iteration
+    budget every draw failed there, while an agent's solves fell back to PIQP."""
+    from dmpc_codegen.bench.qp_scaling import run_backend
+    qp = build_problem("vertical", CONFIG, N)
+    thetas = [theta for _, theta in _draws(4)]
+    budget_only = run_backend("python", qp, _config({"max_iter": BUDGET}), thetas)
+    with_piqp = run_backend("python", qp, _config({"max_iter": BUDGET, "fallback": "piqp"}),
+                            thetas)
+    assert budget_only.failures == 4
+    assert with_piqp.failures == 0 and min(with_piqp.iterations) > BUDGET

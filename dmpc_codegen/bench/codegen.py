@@ -12,7 +12,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..backends import make_solver
+from ..backends import make_solver, with_fallback
 from ..config import Config
 from ..problems import build_problem
 from .qp_scaling import perturbed_thetas
@@ -28,6 +28,7 @@ def compare_backends(name: str, horizon: int, config: Config, solver_dir: Path,
     settings = config.solver.for_problem(name)
     solvers = {"python": make_solver("python", qp, settings),
                "compiled": make_solver("compiled", qp, settings, generated_dir=solver_dir)}
+    solvers = {b: with_fallback(solver, config, name) for b, solver in solvers.items()}
     times: dict[str, list[float]] = {b: [] for b in BACKENDS}
     iterations, diff = [], 0.0
     for theta in perturbed_thetas(qp, solves):
