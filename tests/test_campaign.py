@@ -213,10 +213,9 @@ def shipped_spec(name: str):
     return spec, load_config(base_path)
 
 
-@pytest.mark.parametrize("name", ["paper-comms.yaml", "sea-states.yaml", "wind.yaml",
-                                  "paper-comms-disturbance.yaml", "wind-10.yaml",
-                                  "wind-10-authority.yaml", "wind-strong.yaml", "wind-calm.yaml"])
+@pytest.mark.parametrize("name", sorted(p.name for p in (ROOT / "configs" / "campaigns").glob("*.yaml")))
 def test_shipped_campaign_validates_every_draw(name):
+    """Every shipped spec, not a list of them (a new spec is checked without being listed)."""
     spec, base = shipped_spec(name)
     check_compared(base, spec)
     tasks = make_tasks(spec, make_draws(spec))
