@@ -31,7 +31,9 @@ class OwnDisturbance:
                           if self.on else {})
         self.value = {n: np.zeros(len(VELOCITY_STATES[n])) for n in names}
         self._drag = np.asarray(config.uav.drag, dtype=float)
-        # |ŵ| of the last max_wind_hold_s (and this step): what the wind limit compares.
+        # |ŵ| of the last max_wind_hold_s (and this step): what the wind limit compares (kept
+        # only with a limit: without one nothing reads it).
+        self._limited = config.safety.max_wind_mps is not None
         self._winds = deque(maxlen=int(round(config.safety.max_wind_hold_s
                                              / config.sample_time)) + 1)
 
@@ -39,7 +41,8 @@ class OwnDisturbance:
         """This step's measured states, by model name."""
         for name, observer in self.observers.items():
             self.value[name] = observer.update(states[name])
-        self._winds.append(self.wind_speed())
+        if self._limited:
+            self._winds.append(self.wind_speed())
 
     def applied(self, command: np.ndarray) -> None:
         """The command the vehicle applied over this step."""
