@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..estimation.deck import DeckMeasurement
+from ..world.sea import pad_motion
 from .plausibility import ContinuityGate, format_values
 
 MAX_TILT_RAD = math.radians(45.0)
@@ -125,10 +126,9 @@ class AutopilotDeck:
         roll, pitch_frd, roll_rate, pitch_rate_frd = a.values
         phi, theta = roll + roll_rate * dt, -(pitch_frd + pitch_rate_frd * dt)
         phi_dot, theta_dot = roll_rate, -pitch_rate_frd
-        x_p, y_p, z_p = self.lever_arm
         z, vz = p.values
-        pad = np.array([-z - self.deck_height_m + z_p - x_p * theta + y_p * phi,
-                        -vz - x_p * theta_dot + y_p * phi_dot, phi, theta])
+        pad = np.array([*pad_motion(self.lever_arm, -z - self.deck_height_m, -vz, phi, phi_dot,
+                                    theta, theta_dot), phi, theta])
         if (why := self._height_gate.check(pad[:2], p.boot_ms, now)) is not None:
             self.reject(f"deck: {why}", format_values(pad))
         elif self._last_ms is not None and p.boot_ms <= self._last_ms:

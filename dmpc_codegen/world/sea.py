@@ -107,10 +107,8 @@ class Sea:
         pitch_rate = -p.pitch_gain * (cos @ (self._slope_along * self.encounter))
         roll = p.roll_gain * (sin @ self._slope_across)
         roll_rate = p.roll_gain * (cos @ (self._slope_across * self.encounter))
-        x_p, y_p, z_p = p.pad_lever_arm_m
-        return DeckState(heave, roll, pitch,
-                         heave + z_p - x_p * pitch + y_p * roll,
-                         heave_rate - x_p * pitch_rate + y_p * roll_rate)
+        return DeckState(heave, roll, pitch, *pad_motion(p.pad_lever_arm_m, heave, heave_rate,
+                                                         roll, roll_rate, pitch, pitch_rate))
 
     def deck_at(self, t: float) -> DeckState:
         """:meth:`deck` at one time, the last one kept: a step asks for its deck several
@@ -125,6 +123,15 @@ class Sea:
         x_p, y_p, _ = self.params.pad_lever_arm_m
         c, s = np.cos(heading), np.sin(heading)
         return np.array([c * x_p - s * y_p, s * x_p + c * y_p])
+
+
+def pad_motion(lever_arm, heave, heave_rate, roll, roll_rate, pitch, pitch_rate):
+    """(z_pad, ż_pad) of the pad at ``lever_arm`` (x_p, y_p, z_p; body x forward, y left, z up)
+    from the centre of motion's heave, roll φ and pitch θ (bow-down) and their rates, small
+    angles: z_pad = z_b + z_p − x_p θ + y_p φ."""
+    x_p, y_p, z_p = lever_arm
+    return (heave + z_p - x_p * pitch + y_p * roll,
+            heave_rate - x_p * pitch_rate + y_p * roll_rate)
 
 
 def boat_course(desired_velocity) -> tuple[float, float]:
