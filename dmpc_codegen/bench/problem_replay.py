@@ -133,9 +133,10 @@ def _variant_solver(sequence: Sequence, problem: str, label: str, entry: dict,
     settings = config.solver.for_problem(problem)
     chosen = config.solver.backend_for(problem) or "python"
     if chosen != "compiled":
-        return qp, with_fallback(make_solver(chosen, qp, settings), config, problem)
-    return qp, with_fallback(_generated_solver(qp, settings, label, precision == "float",
-                                               solver_dir), config, problem)
+        solver = make_solver(chosen, qp, settings)
+    else:
+        solver = _generated_solver(qp, settings, label, precision == "float", solver_dir)
+    return qp, with_fallback(solver, config, problem)
 
 
 def _generated_solver(qp, settings, label: str, use_float: bool, solver_dir: str | Path):
