@@ -85,7 +85,7 @@ def with_fallback(solver: Solver, config, problem: str) -> Solver:
     if config.solver.fallback_for(problem) is None or solver.backend == "piqp":
         return solver
     from .fallback import fallback_solver
-    return fallback_solver(solver, config.solver.for_problem(problem))
+    return fallback_solver(solver)
 
 
 __all__ = ["BACKENDS", "REGISTRY", "Backend", "InterpretedSolver", "PIQPSolver", "SolveResult",

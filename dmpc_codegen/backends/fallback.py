@@ -56,9 +56,9 @@ class FallbackSolver:
         self.primary.shift_warm_start(steps)
 
 
-def fallback_solver(primary: Solver, settings) -> Solver:
-    """``primary`` wrapped with its PIQP fallback (``settings``: the problem's own)."""
-    return FallbackSolver(primary, PIQPSolver(primary.qp, settings))
+def fallback_solver(primary: Solver) -> Solver:
+    """``primary`` wrapped with its PIQP fallback (with the problem's settings, primary's)."""
+    return FallbackSolver(primary, PIQPSolver(primary.qp, primary.settings))
 
 
 __all__ = ["FallbackSolver", "fallback_solver"]
