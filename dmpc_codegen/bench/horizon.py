@@ -71,8 +71,8 @@ def run_benchmark(config: Config, algorithms: list[str], backend: str = "python"
     started, began = time.time(), time.perf_counter()
     targets = [t for t in targets_for(algorithms) if not settings.targets
                or t.key in settings.targets]
-    fig5_algorithms = [a for a in ("centralized", "distributed")
-                       if a in algorithms and (not settings.targets or a in settings.targets)]
+    swept = {t.key for t in targets}  # a one-horizon target's key is its algorithm's name
+    fig5_algorithms = [a for a in ("centralized", "distributed") if a in swept]
     # Fig. 5 compares the formulations: one sparse variant (the agents' default if run).
     sparse_key = "sparse" if "sparse" in factories else "sparse+shift"
     fig5_factories = {k: v for k, v in factories.items() if k in (sparse_key, "condensed")}
