@@ -324,9 +324,16 @@ def test_a_late_window_keeps_the_late_tilt_limit_when_the_go_around_tilt_is_set_
 
 
 def test_the_go_around_tilt_below_the_commit_tilt_is_refused_by_name():
+    """With the late window's tilt set to the commit tilt the go-around tilt's floor follows
+    it: below it refused (the whole line, the limit it is checked against); at it accepted."""
     from dmpc_codegen.errors import ConfigError
-    with pytest.raises((ConfigError, ValueError), match="go_around_tilt_deg"):
-        CONFIG.with_overrides({"landing.go_around_tilt_deg": L.max_tilt_deg - 1.0})
+    at_commit = {"landing.late_tilt_deg": L.max_tilt_deg}
+    with pytest.raises(ConfigError, match=r"^landing\.go_around_tilt_deg: must be at least "
+                                          r"landing\.late_tilt_deg \(5\), got 4$"):
+        CONFIG.with_overrides({**at_commit, "landing.go_around_tilt_deg": L.max_tilt_deg - 1.0})
+    equal = CONFIG.with_overrides({**at_commit, "landing.go_around_tilt_deg": L.max_tilt_deg})
+    assert equal.landing.go_around_tilt_deg == equal.landing.late_tilt_deg == L.max_tilt_deg
+    assert L.max_tilt_deg == 5.0  # the message's numbers
 
 
 def test_the_pad_acceleration_limit_does_not_read_a_forecast_that_ends_at_the_contact_as_flat():
