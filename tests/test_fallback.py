@@ -54,12 +54,12 @@ def test_after_a_fallback_osqp_starts_at_its_answer(backend, tmp_path):
         generate_solvers(config, [("vertical", N)], tmp_path, c_test=False, jobs=1)
     solver = solver_factory(backend, config, tmp_path)("vertical", N)
     assert isinstance(solver, FallbackSolver)
-    for _, theta in _draws(4, seed=3):
+    for count, (_, theta) in enumerate(_draws(4, seed=3), start=1):
         first = solver.solve(theta)
-        fallbacks = solver.fallbacks
+        assert solver.fallbacks == count  # the first solve did fall back: else nothing to test
         again = solver.solve(theta)
         assert first.ok and again.ok and again.iterations <= BUDGET
-        assert solver.fallbacks == fallbacks
+        assert solver.fallbacks == count
 
 
 def test_solves_osqp_finishes_are_osqps_own():
