@@ -66,7 +66,7 @@ def test_solves_osqp_finishes_are_osqps_own():
     config = _config({"fallback": "piqp"})
     wrapped = solver_factory("python", config)("vertical", N)
     plain = solver_factory("python", CONFIG)("vertical", N)
-    assert not isinstance(plain, FallbackSolver)
+    assert isinstance(wrapped, FallbackSolver) and not isinstance(plain, FallbackSolver)
     for _, theta in _draws(6):
         a, b = wrapped.solve(theta), plain.solve(theta)
         assert a.status is b.status is SolveStatus.SOLVED and a.iterations == b.iterations
