@@ -335,11 +335,22 @@ def test_cli_bench_deck_prediction_prints_the_table_and_the_targets():
     # Each cell: regression / oscillators / naive (oracle).
     assert all(len(cell.split("(")[0].split(" / ")) == 3 for cell in rows[0].split("|")[5:-1])
     assert "calibration, sea state 3: RMS error / RMS 1-σ band" in result.output
-    for method in ("regression", "oscillators"):
-        assert f"{method}: better than naive at every horizon" in result.output
+    leads = [h.strip().removesuffix(" ahead") for h in next(
+        line for line in result.output.splitlines()
+        if line.startswith("| sea state |")).split("|")[5:-1]]
+    for i, method in enumerate(("regression", "oscillators")):
+        # The verdict is the table's: every cell where the method is not below naive, named
+        # (the line starts the same whether it says yes or no).
+        worse = [f"SS3 {row.split('|')[4].strip().split(' (')[0]} {lead}"
+                 for row in rows for lead, cell in zip(leads, row.split("|")[5:-1])
+                 if float(cell.split("(")[0].split(" / ")[i]) >= float(
+                     cell.split("(")[0].split(" / ")[2])]
+        verdict = "yes" if not worse else "no — " + ", ".join(worse)
+        assert f"{method}: better than naive at every horizon: {verdict}\n" in result.output
         ratios = [line for line in result.output.splitlines()
                   if line.startswith(f"| {method} | vertical_speed |")]
-        assert len(ratios) == 1 and all(float(r) > 0 for r in ratios[0].split("|")[3:-1])
+        # RMS error / RMS band: a calibrated band (measured 0.75–1.14), not any positive number.
+        assert len(ratios) == 1 and all(0.4 < float(r) < 2.5 for r in ratios[0].split("|")[3:-1])
         cost = [line for line in result.output.splitlines() if line.startswith(f"| {method} |")
                 and line.split("|")[2].strip().isdigit()]
         assert len(cost) == 1 and cost[0].split("|")[2].strip() == "61"  # 3 s of steps
