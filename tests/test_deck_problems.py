@@ -66,17 +66,20 @@ def test_the_touchdown_row_limits_the_closing_speed_not_the_uavs_own():
 def test_the_landing_touchdown_profile_replaces_the_uavs_row_only_with_the_predicted_deck():
     """landing.touchdown_k_l / touchdown_closing_mps shape the closing-speed row of (2) with
     the predicted deck: the plan descends faster high up and touches down slower."""
-    steep = DECK.with_overrides({"landing.touchdown_k_l": 1.0,
-                                 "landing.touchdown_closing_mps": 0.15})
+    k_l, closing_mps = 1.6, 0.1  # not the defaults: the keys themselves are read
+    assert (DECK.landing.touchdown_k_l, DECK.landing.touchdown_closing_mps) != (k_l, closing_mps)
+    profile = {"landing.touchdown_k_l": k_l, "landing.touchdown_closing_mps": closing_mps}
+    steep = DECK.with_overrides(profile)
     pad = heave(N, DECK.sample_time, amplitude=0.8, period=4.0)
     plan = _solve_vertical(steep, pad, np.zeros(N + 1), x0=(0.6, 0.0))
     h, closing = plan["x"][:, 0], plan["x"][:, 1]
-    assert np.all(closing + 1.0 * h >= -0.15 - 1e-2)  # slacks are exact penalties
+    assert np.all(closing + k_l * h >= -closing_mps - 1e-2)  # slacks are exact penalties
     low = h < 0.1
-    assert low.any() and np.all(-closing[low] <= 0.15 + 1.0 * 0.1 + 1e-2)
+    assert low.any() and np.all(-closing[low] <= closing_mps + k_l * 0.1 + 1e-2)
     assert np.min(closing) < DECK.uav.vertical.w_min_land - 0.1  # faster than 0.3 m/s high up
-    fixed = PAPER.with_overrides({"landing.touchdown_k_l": 1.0,
-                                  "landing.touchdown_closing_mps": 0.15})
+    assert (qp_fingerprint(build_problem("vertical", steep, horizon=5))
+            != qp_fingerprint(build_problem("vertical", DECK, horizon=5)))
+    fixed = PAPER.with_overrides(profile)
     assert (qp_fingerprint(build_problem("vertical", fixed, horizon=5))
             == qp_fingerprint(build_problem("vertical", PAPER, horizon=5)))
 
