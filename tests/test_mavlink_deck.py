@@ -206,7 +206,10 @@ def test_a_mavlink_usv_keeps_what_its_regression_predictor_needs_to_fit_every_le
     assert config.landing.deck_predictor.method == "regression"
     samples = _kept(config, 100.0)
     span = samples[-1].time - samples[0].time
-    assert 60.0 < span < 90.0  # the newest part of the wait, not all of it
+    # The newest part of the wait, not all of it: what the regression needs, to a sample.
+    assert span == pytest.approx(history_needed_s(config.landing.deck_predictor),
+                                 abs=1.0 / RATE_HZ)
+    assert span < 90.0
     predictor = DeckPredictor(config.landing.deck_predictor, config.world.sensors.deck)
     predictor.update(samples)
     for models in predictor.core.models:  # (height, rate) and (roll, pitch): the long model
