@@ -369,3 +369,96 @@ def test_a_go_around_tilt_below_the_late_window_tilt_is_refused_by_name():
     with pytest.raises(ConfigError, match=r"^landing\.go_around_tilt_deg: must be at least "
                                           r"landing\.late_tilt_deg \(7\), got 5\.5$"):
         CONFIG.with_overrides({"landing.go_around_tilt_deg": L.late_tilt_deg - 1.5})
+
+
+def _wait_past_max_wait(timing, tilt):
+    """Wait over the pad on a forecast of ``tilt`` until the late limits are due."""
+    wait = int(np.ceil(L.max_wait_s / CONFIG.sample_time))
+    for step in range(wait):
+        timing.theta(step, L.decision_height_m, 0.2, forecast(tilt=tilt, start=step), 41)
+    assert not timing.committed
+    return wait + 1
+
+
+@pytest.mark.parametrize("dip_after_s, defers", [(1.0, True), (3.0, False)])
+def test_a_strict_window_predicted_within_reach_defers_the_late_limits(dip_after_s, defers):
+    """After max_wait_s a 6° deck (within the late 7°) is taken at once — unless the forecast
+    shows a 1° stretch that a descent starting within late_defer_s (2 s) would reach: then
+    the UAV keeps waiting for it on the strict limits. A stretch beyond reach does not defer."""
+    dt, descent = CONFIG.sample_time, contact_time(L.decision_height_m, CONFIG)
+    config = CONFIG.with_overrides({"landing.late_defer_s": 2.0})
+    for timing, expect_committed in ((TouchdownTiming(config), not defers),
+                                     (TouchdownTiming(CONFIG), True)):
+        step = _wait_past_max_wait(timing, 6.0)
+        dipped = forecast(tilt=6.0, start=step)
+        first = int(np.floor((dip_after_s + descent - L.contact_span_s) / dt)) - 1
+        dipped.tilt_deg[first:first + int(np.ceil(2 * L.contact_span_s / dt)) + 3] = 1.0
+        timing.theta(step, L.decision_height_m, 0.2, dipped, 41)
+        assert timing.committed == expect_committed
+
+
+def test_a_window_predicted_past_the_forecasts_end_does_not_defer_the_late_limits():
+    config = CONFIG.with_overrides({"landing.late_defer_s": 10.0})
+    timing = TouchdownTiming(config)
+    step = _wait_past_max_wait(timing, 6.0)
+    f = forecast(tilt=6.0, start=step)
+    f.tilt_deg[-5:] = 1.0  # only the last entries, shorter than a contact span
+    timing.theta(step, L.decision_height_m, 0.2, f, 41)
+    assert timing.committed
+
+
+@pytest.mark.parametrize("shift, goes_around", [(0, False), (1, True), (-1, True)])
+def test_the_go_around_threshold_is_the_commit_limit_plus_the_tilt_band_at_the_contact(
+        shift, goes_around):
+    """Committed on the strict 5°, with go_around_band_sigmas 2 a forecast of 6° at the
+    contact is kept while the band there is 1° (5 + 2·1 = 7) and is a go-around where the band
+    is 0 (the band of another lead: the entry before or after the contact)."""
+    config = CONFIG.with_overrides({"landing.go_around_band_sigmas": 2.0})
+    timing = TouchdownTiming(config)
+    timing.theta(0, L.decision_height_m, 0.2, forecast(), 41)
+    assert timing.committed
+    h, dt = 0.4, CONFIG.sample_time
+    revised = forecast(tilt=6.0, start=1)
+    revised.sigma_tilt_deg[int(round(contact_time(h, CONFIG) / dt)) + shift] = 1.0
+    timing.theta(1, h, 0.2, revised, 41)
+    assert timing.counters.go_arounds == int(goes_around)
+    plain = TouchdownTiming(CONFIG)  # without the key: the late 7° whatever the band
+    plain.theta(0, L.decision_height_m, 0.2, forecast(), 41)
+    plain.theta(1, h, 0.2, revised, 41)
+    assert plain.committed and plain.counters.go_arounds == 0
+
+
+def test_a_late_commit_goes_around_beyond_the_late_limit_plus_the_band():
+    config = CONFIG.with_overrides({"landing.go_around_band_sigmas": 1.0})
+    timing = TouchdownTiming(config)
+    step = _wait_past_max_wait(timing, 6.0)
+    timing.theta(step, L.decision_height_m, 0.2, forecast(tilt=6.0, start=step), 41)
+    assert timing.committed  # on the late 7°
+    revised = forecast(tilt=L.late_tilt_deg + 0.5, start=step + 1)
+    revised.sigma_tilt_deg[:] = 0.6
+    timing.theta(step + 1, 0.4, 0.2, revised, 41)
+    assert timing.committed
+    revised.sigma_tilt_deg[:] = 0.4
+    timing.theta(step + 2, 0.4, 0.2, revised.__class__(**{**vars(revised),
+                                                          "valid_from_step": step + 2}), 41)
+    assert not timing.committed and timing.counters.go_arounds == 1
+
+
+@pytest.mark.parametrize("above, band, commits", [(0.1, None, True), (0.1, 0.05, False),
+                                                  (0.04, 0.05, True)])
+def test_the_settle_band_bounds_the_height_above_the_decision_height_a_commit_starts_from(
+        above, band, commits):
+    config = CONFIG.with_overrides({"landing.settle_band_m": band})
+    timing = TouchdownTiming(config)
+    timing.theta(0, L.decision_height_m + above, 0.2, forecast(), 41)
+    assert timing.committed == commits
+
+
+@pytest.mark.parametrize("key, value, message", [
+    ("late_defer_s", 0.0, r"must be positive, got 0\.0$"),
+    ("settle_band_m", -0.1, r"must be non-negative, got -0\.1$"),
+    ("go_around_band_sigmas", 11.0, r"must be in \[0, 10\], got 11\.0$")])
+def test_the_timing_keys_out_of_range_are_refused_by_name(key, value, message):
+    from dmpc_codegen.errors import ConfigError
+    with pytest.raises(ConfigError, match=rf"^landing\.{key}: {message}"):
+        CONFIG.with_overrides({f"landing.{key}": value})

@@ -145,6 +145,20 @@ class LandingParams(ConfigModel):
     touchdown_closing_mps: Annotated[float, Range(gt=0, le=5.0)] | None = 0.15
     """``predicted``: the closing speed (m/s) the touchdown row allows at contact (h = 0);
     null: −``uav.vertical.w_min_land``."""
+    settle_band_m: Annotated[float, Range(ge=0, le=10.0)] | None = None
+    """A waiting UAV commits only within this (m) above the decision height: the longest
+    lead its forecast is trusted at (from 0.25 m above 0.5 m the descent takes 1.5 s instead
+    of 1.2); null: 0.25 m."""
+    go_around_band_sigmas: Annotated[float, Range(ge=0, le=10.0)] | None = None
+    """κ_g: a committed UAV goes around when the forecast's mean tilt at the predicted contact
+    exceeds the tilt limit it committed on plus κ_g times the forecast's tilt band there (the
+    band narrows as the contact nears: a lead-dependent hysteresis), instead of
+    ``go_around_tilt_deg``; null: off."""
+    late_defer_s: Annotated[float, Range(gt=0, le=10.0)] | None = None
+    """After ``max_wait_s``, the ``late_*`` limits apply only while the forecast shows no
+    window on the strict limits for a descent from the decision height starting within this
+    (s) (a 5° window predicted within reach is waited for, not taken at 7° now); null: they
+    apply at once."""
 
     @model_validator(mode="after")
     def _late_limits_are_wider(self) -> LandingParams:
