@@ -462,3 +462,34 @@ def test_the_timing_keys_out_of_range_are_refused_by_name(key, value, message):
     from dmpc_codegen.errors import ConfigError
     with pytest.raises(ConfigError, match=rf"^landing\.{key}: {message}"):
         CONFIG.with_overrides({f"landing.{key}": value})
+
+
+def test_a_deck_falling_faster_than_the_profile_allows_opens_a_window_at_the_slower_contact():
+    """At 0.5 m/s down, the profile's first −0.65 m/s asks the UAV for −1.15 m/s (beyond its
+    −1): no window by default. With saturated_descent the descent at 0.8·w_min is a window,
+    tested at its own, later contact: a steep deck just after it keeps the UAV waiting, while
+    the same steep entries on a still deck lie past the profile's span and do not."""
+    config = CONFIG.with_overrides({"landing.saturated_descent": True})
+    dt, (w_min, _) = CONFIG.sample_time, CONFIG.uav.vertical.speed_bounds
+    k_l, closing = L.touchdown_k_l, L.touchdown_closing_mps
+    hit = solve_ivp(lambda t, h: [max(-(k_l * h[0] + closing), 0.8 * w_min + 0.5)], [0, 30],
+                    [L.decision_height_m], events=lambda t, h: h[0] - CONFIG.landing_tolerance_m,
+                    max_step=1e-3)
+    t_sat = hit.t_events[0][0]
+    assert t_sat > contact_time(L.decision_height_m, CONFIG) + 0.3
+    falling = forecast()
+    falling.vertical_speed[:] = -0.5
+    plain = TouchdownTiming(CONFIG)
+    plain.theta(0, L.decision_height_m, 0.2, falling, 41)
+    assert not plain.committed
+    timing = TouchdownTiming(config)
+    timing.theta(0, L.decision_height_m, 0.2, falling, 41)
+    assert timing.committed
+    spike = int(np.ceil((t_sat + 0.5 * L.contact_span_s) / dt))
+    for speed, commits in ((-0.5, False), (0.0, True)):
+        steep = forecast()
+        steep.vertical_speed[:] = speed
+        steep.tilt_deg[spike:spike + 2] = L.late_tilt_deg + 1.0
+        timing = TouchdownTiming(config)
+        timing.theta(0, L.decision_height_m, 0.2, steep, 41)
+        assert timing.committed == commits

@@ -221,8 +221,8 @@ class TouchdownTiming:
         since = 0 if self.committed_at is None else step - self.committed_at
         lag = max(self.lag_steps - since, 0)
         if self.committed:
-            at = self._entries(step + int(round((lag * dt + contact_time(h, self.config)) / dt)),
-                               forecast, 1)
+            at = self._entries(step + int(round((lag * dt + self._descent(
+                step + lag, h, forecast)[0]) / dt)), forecast, 1)
             return bool(forecast.tilt_deg[at][0] <= self._go_around_tilt(at, forecast))
         limits = self._limits(step, forecast)
         self._tilt_limit = limits[1]
@@ -233,7 +233,7 @@ class TouchdownTiming:
         """The commit's window test (:meth:`_window`) for a descent from ``h`` whose commit
         is at ``step`` (the descent starts ``lag`` steps later), on ``limits``."""
         dt, (max_closing, max_tilt) = self.config.sample_time, limits
-        descent = contact_time(h, self.config)
+        descent, follows = self._descent(step + lag, h, forecast)
         t_c = lag * dt + descent
         span_s = self.landing.contact_span_s
         first = int(np.floor(max(t_c - span_s, 0.0) / dt))
@@ -244,7 +244,6 @@ class TouchdownTiming:
         tilt = float(np.max(forecast.tilt_deg[span] + kappa_tilt * forecast.sigma_tilt_deg[span]))
         fresh = min(self.period_steps + 1, len(forecast.height) - 1)
         closing = -touchdown_row(self.config)[1] + kappa * forecast.sigma_vertical_speed[fresh]
-        follows = self._follows(step + lag, h, descent, forecast)
         quiet = self._deck_quiet(step + int(round(t_c / dt)), forecast)
         return bool(closing <= max_closing and tilt <= max_tilt and follows and quiet)
 
@@ -267,6 +266,28 @@ class TouchdownTiming:
         if accel is None:
             return True
         return bool(k[-1] > k[0] and (w[k[-1]] - w[k[0]]) / ((k[-1] - k[0]) * dt) <= accel)
+
+    def _descent(self, start: int, h: float, forecast) -> tuple[float, bool]:
+        """(duration (s), whether the UAV can fly it) of the descent from ``h`` starting at
+        step ``start``: the touchdown row's profile (:func:`contact_time`, :meth:`_follows`);
+        with ``saturated_descent``, where the UAV cannot follow a falling deck on it, the
+        slower descent at its own ``CLIMB_SHARE``·w_min, integrated over the forecast."""
+        descent = contact_time(h, self.config)
+        follows = self._follows(start, h, descent, forecast)
+        if follows or not self.landing.saturated_descent:
+            return descent, follows
+        dt, (w_min, w_max) = self.config.sample_time, self.config.uav.vertical.speed_bounds
+        entries = self._entries(start, forecast, len(forecast.height))
+        pad = forecast.vertical_speed[entries[:len(entries) - int(entries[0])]]
+        k_l, w_min_land = touchdown_row(self.config)
+        for k, w_pad in enumerate(pad):
+            if h <= self.config.landing_tolerance_m:
+                return k * dt, True
+            rate = max(-(k_l * max(h, 0.0) - w_min_land), CLIMB_SHARE * w_min - w_pad)
+            if w_pad + rate > w_max:  # a deck rising faster than the UAV can climb
+                return descent, False
+            h += rate * dt
+        return descent, False  # no contact within the forecast
 
     def _follows(self, start: int, h: float, descent: float, forecast) -> bool:
         """Whether the UAV's own speed stays within its bounds down a descent from step

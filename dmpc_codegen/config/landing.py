@@ -159,6 +159,10 @@ class LandingParams(ConfigModel):
     window on the strict limits for a descent from the decision height starting within this
     (s) (a 5° window predicted within reach is waited for, not taken at 7° now); null: they
     apply at once."""
+    saturated_descent: bool = False
+    """A descent over a deck falling faster than the UAV can follow on the touchdown row's
+    profile (its own speed below w_min) is a window candidate too: its contact time is that of
+    the slower descent at 0.8·w_min (later), where the window is tested; false: no window."""
 
     @model_validator(mode="after")
     def _late_limits_are_wider(self) -> LandingParams:
