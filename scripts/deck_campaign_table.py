@@ -17,7 +17,9 @@ draw whose calm run did not land (or was not flown) is left out of the ratio and
 flies the draws of OTHER (the same seed, vary and grid: draw i is the same wind, sea and
 geometry); the rows compare OTHER's runs with its compared value VALUE (default ``fixed``)
 against SEA's, on the draws SEA flew (a campaign cut short), McNemar on the same draws.
-Refused when a shared draw index has other drawn values in the two folders.
+Refused when a shared draw index has other drawn values in the two folders. An OTHER without
+a compared key (a lever flown on configs/campaigns/sea-states-at-sea.yaml's draws) is given
+without VALUE: its runs as a whole, labelled by its folder's name.
 """
 
 from __future__ import annotations
@@ -55,7 +57,7 @@ def _ratio(runs, calm: dict) -> str:
     return f"{p50:.2f} / {p95:.2f} ({p95_landed:.2f}) | {len(runs) - len(ratios)}"
 
 
-def _labelled(sea_dir: Path, paired: tuple[Path, str] | None):
+def _labelled(sea_dir: Path, paired: tuple[Path, str | None] | None):
     """(records, compared key, the label of each record): SEA's own compared values, or with
     ``paired`` OTHER's runs with VALUE against SEA's (labelled by SEA's folder name)."""
     runs = _records(sea_dir)
@@ -64,9 +66,16 @@ def _labelled(sea_dir: Path, paired: tuple[Path, str] | None):
         return runs, key, {id(r): r.compared.get(key) for r in runs}
     other_dir, value = paired
     key = open_campaign(other_dir).spec.compared_key
+    if key is None and value is not None:
+        sys.exit(f"--paired: {other_dir} has no compared key: give it without :{value}")
+    uncompared = key is None  # two uncompared campaigns: each labelled by its folder
+    if uncompared:
+        key, value = "campaign", (other_dir.name if other_dir.name != sea_dir.name
+                                  else str(other_dir))
+    value = "fixed" if value is None else value
     flown = {(r.algorithm, r.draw) for r in runs}  # a SEA cut short pairs with its own draws
     other = [r for r in _records(other_dir)
-             if r.compared.get(key) == value and (r.algorithm, r.draw) in flown]
+             if (uncompared or r.compared.get(key) == value) and (r.algorithm, r.draw) in flown]
     if not other:  # a misspelt VALUE (or no shared draw) would leave SEA's arm alone
         values = sorted({str(r.compared.get(key)) for r in _records(other_dir)})
         sys.exit(f"--paired: no run of {other_dir} with {key} = {value!r} on the draws of "
@@ -79,7 +88,7 @@ def _labelled(sea_dir: Path, paired: tuple[Path, str] | None):
     return other + runs, key, labels
 
 
-def table(sea_dir: Path, calm_dir: Path | None, paired: tuple[Path, str] | None = None
+def table(sea_dir: Path, calm_dir: Path | None, paired: tuple[Path, str | None] | None = None
           ) -> list[str]:
     runs, key, label = _labelled(sea_dir, paired)
     calm = {} if calm_dir is None else {
@@ -118,14 +127,14 @@ def table(sea_dir: Path, calm_dir: Path | None, paired: tuple[Path, str] | None 
     return lines
 
 
-def _paired_arg(args: list[str]) -> tuple[list[str], tuple[Path, str] | None]:
+def _paired_arg(args: list[str]) -> tuple[list[str], tuple[Path, str | None] | None]:
     if "--paired" not in args:
         return args, None
     i = args.index("--paired")
     if i + 1 >= len(args):
         sys.exit("--paired: needs a campaign folder (OTHER[:VALUE])")
     folder, _, value = args[i + 1].partition(":")
-    return args[:i] + args[i + 2:], (Path(folder), value or "fixed")
+    return args[:i] + args[i + 2:], (Path(folder), value or None)
 
 
 if __name__ == "__main__":

@@ -52,3 +52,17 @@ def test_paired_folders_with_other_draws_are_refused(tmp_path):
         script().table(other, None, (paper, "fixed"))
     with pytest.raises(SystemExit, match=r"no run of .* = 'fixd' .*its values: fixed, predicted"):
         script().table(other, None, (paper, "fixd"))  # a misspelt arm: not SEA's alone
+
+
+def test_two_uncompared_campaigns_on_the_same_draws_pair_by_folder(tmp_path):
+    """A lever flown on the at-sea campaign's draws against the at-sea campaign itself:
+    neither has a compared key, so each is labelled by its folder; a VALUE is refused."""
+    at_sea = flown(tmp_path, "at-sea", 11, "", 2, "--limit", "2")
+    lever = flown(tmp_path, "lever", 11, "", 2, "--limit", "2")
+    rows = script().table(lever, None, (at_sea, None))
+    assert "`campaign`" in rows[0]
+    cells = [[c.strip() for c in row.strip("|").split("|")] for row in rows[2:]]
+    assert [(c[0], c[2], c[3]) for c in cells] == [("0.3", str(at_sea), "2"), ("0.3", "out", "2")]
+    assert ", p = " in cells[1][-1]
+    with pytest.raises(SystemExit, match="has no compared key: give it without :fixed"):
+        script().table(lever, None, (at_sea, "fixed"))
