@@ -493,3 +493,18 @@ def test_a_deck_falling_faster_than_the_profile_allows_opens_a_window_at_the_slo
         timing = TouchdownTiming(config)
         timing.theta(0, L.decision_height_m, 0.2, steep, 41)
         assert timing.committed == commits
+
+
+@pytest.mark.parametrize("margin_s, commits", [(-0.1, False), (0.1, True)])
+def test_a_saturated_descent_longer_than_saturated_max_s_is_no_window(margin_s, commits):
+    dt, (w_min, _) = CONFIG.sample_time, CONFIG.uav.vertical.speed_bounds
+    hit = solve_ivp(lambda t, h: [max(-(L.touchdown_k_l * h[0] + L.touchdown_closing_mps),
+                                      0.8 * w_min + 0.5)], [0, 30], [L.decision_height_m],
+                    events=lambda t, h: h[0] - CONFIG.landing_tolerance_m, max_step=1e-3)
+    config = CONFIG.with_overrides({"landing.saturated_descent": True,
+                                    "landing.saturated_max_s": hit.t_events[0][0] + margin_s})
+    falling = forecast()
+    falling.vertical_speed[:] = -0.5
+    timing = TouchdownTiming(config)
+    timing.theta(0, L.decision_height_m, 0.2, falling, 41)
+    assert timing.committed == commits

@@ -280,9 +280,10 @@ class TouchdownTiming:
         entries = self._entries(start, forecast, len(forecast.height))
         pad = forecast.vertical_speed[entries[:len(entries) - int(entries[0])]]
         k_l, w_min_land = touchdown_row(self.config)
+        longest = self.landing.saturated_max_s
         for k, w_pad in enumerate(pad):
             if h <= self.config.landing_tolerance_m:
-                return k * dt, True
+                return k * dt, longest is None or k * dt <= longest
             rate = max(-(k_l * max(h, 0.0) - w_min_land), CLIMB_SHARE * w_min - w_pad)
             if w_pad + rate > w_max:  # a deck rising faster than the UAV can climb
                 return descent, False

@@ -163,6 +163,10 @@ class LandingParams(ConfigModel):
     """A descent over a deck falling faster than the UAV can follow on the touchdown row's
     profile (its own speed below w_min) is a window candidate too: its contact time is that of
     the slower descent at 0.8·w_min (later), where the window is tested; false: no window."""
+    saturated_max_s: Annotated[float, Range(gt=0, le=10.0)] | None = None
+    """With ``saturated_descent``: the longest such descent (s) that is a window (the tilt
+    forecast's error grows with the lead: measured, commits 2.5 s ahead touched down at 5.8°
+    on a forecast within 5°); null: any that reaches the deck within the forecast."""
 
     @model_validator(mode="after")
     def _late_limits_are_wider(self) -> LandingParams:
