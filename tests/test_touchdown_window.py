@@ -464,18 +464,23 @@ def test_the_timing_keys_out_of_range_are_refused_by_name(key, value, message):
         CONFIG.with_overrides({f"landing.{key}": value})
 
 
+def _saturated_contact_s(pad_speed: float) -> float:
+    """Contact time (s) from the decision height over a deck moving at ``pad_speed``, the
+    UAV's own speed held at no less than 0.8·w_min, integrated independently."""
+    w_min = CONFIG.uav.vertical.speed_bounds[0]
+    hit = solve_ivp(lambda t, h: [max(-(L.touchdown_k_l * h[0] + L.touchdown_closing_mps),
+                                      0.8 * w_min - pad_speed)], [0, 30], [L.decision_height_m],
+                    events=lambda t, h: h[0] - CONFIG.landing_tolerance_m, max_step=1e-3)
+    return float(hit.t_events[0][0])
+
+
 def test_a_deck_falling_faster_than_the_profile_allows_opens_a_window_at_the_slower_contact():
     """At 0.5 m/s down, the profile's first −0.65 m/s asks the UAV for −1.15 m/s (beyond its
     −1): no window by default. With saturated_descent the descent at 0.8·w_min is a window,
     tested at its own, later contact: a steep deck just after it keeps the UAV waiting, while
     the same steep entries on a still deck lie past the profile's span and do not."""
     config = CONFIG.with_overrides({"landing.saturated_descent": True})
-    dt, (w_min, _) = CONFIG.sample_time, CONFIG.uav.vertical.speed_bounds
-    k_l, closing = L.touchdown_k_l, L.touchdown_closing_mps
-    hit = solve_ivp(lambda t, h: [max(-(k_l * h[0] + closing), 0.8 * w_min + 0.5)], [0, 30],
-                    [L.decision_height_m], events=lambda t, h: h[0] - CONFIG.landing_tolerance_m,
-                    max_step=1e-3)
-    t_sat = hit.t_events[0][0]
+    dt, t_sat = CONFIG.sample_time, _saturated_contact_s(-0.5)
     assert t_sat > contact_time(L.decision_height_m, CONFIG) + 0.3
     falling = forecast()
     falling.vertical_speed[:] = -0.5
@@ -497,12 +502,9 @@ def test_a_deck_falling_faster_than_the_profile_allows_opens_a_window_at_the_slo
 
 @pytest.mark.parametrize("margin_s, commits", [(-0.1, False), (0.1, True)])
 def test_a_saturated_descent_longer_than_saturated_max_s_is_no_window(margin_s, commits):
-    dt, (w_min, _) = CONFIG.sample_time, CONFIG.uav.vertical.speed_bounds
-    hit = solve_ivp(lambda t, h: [max(-(L.touchdown_k_l * h[0] + L.touchdown_closing_mps),
-                                      0.8 * w_min + 0.5)], [0, 30], [L.decision_height_m],
-                    events=lambda t, h: h[0] - CONFIG.landing_tolerance_m, max_step=1e-3)
     config = CONFIG.with_overrides({"landing.saturated_descent": True,
-                                    "landing.saturated_max_s": hit.t_events[0][0] + margin_s})
+                                    "landing.saturated_max_s": _saturated_contact_s(-0.5)
+                                    + margin_s})
     falling = forecast()
     falling.vertical_speed[:] = -0.5
     timing = TouchdownTiming(config)
