@@ -428,9 +428,7 @@ def test_the_qp_config_hash_leaves_out_keys_added_later_only_while_at_their_defa
              "landing": {"contact_span_s": 0.25, "max_pad_rise_mps": 0.3,
                          "max_pad_accel_mps2": 0.3, "floor_band_s": 0.5,
                          "go_around_tilt_deg": 8.0, "observe_own_vertical": True,
-                         "settle_band_m": 0.05, "go_around_band_sigmas": 2.0,
-                         "late_defer_s": 2.0, "saturated_descent": True,
-                         "saturated_max_s": 1.5}}
+                         "saturated_descent": True}}
     data = {key: paper.to_dict()[key] for key in PROBLEM_SECTIONS}
     data["solver"] = {k: v for k, v in data["solver"].items() if v is not None and k != "problems"}
     for section, keys in later.items():

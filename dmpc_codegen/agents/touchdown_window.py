@@ -90,8 +90,6 @@ class TouchdownTiming:
         self._usable_at: int | None = None
         self._floor = self.landing.decision_height_m
         """The step of the last :meth:`update` if the forecast was usable then."""
-        self._tilt_limit = self._commit_tilt = self.landing.max_tilt_deg
-        """The tilt limit of the last window test, and of the commit (``go_around_band_sigmas``)."""
 
     def theta(self, step: int, h: float, d_now: float, forecast, length: int) -> dict:
         """The deck θ fields over ``length`` entries from ``step``; ``forecast`` may be None."""
@@ -104,14 +102,12 @@ class TouchdownTiming:
         over_pad = d_now < self.config.safety.d_l
         self.counters.wait_steps += int(over_pad and not self.committed)
         window = usable and over_pad and self._window(step, h, forecast)
-        settled = SETTLED_M if self.landing.settle_band_m is None else self.landing.settle_band_m
         if self.committed and not window and h > self.landing.abort_below_m:
             self.committed, self.committed_at = False, None
             self.counters.go_arounds += 1
-        elif (not self.committed and window and h <= self.landing.decision_height_m + settled
+        elif (not self.committed and window and h <= self.landing.decision_height_m + SETTLED_M
               and d_now <= self.config.safety.d_l - DRIFT_ALLOWANCE_M):
             self.committed, self.committed_at = True, step
-            self._commit_tilt = self._tilt_limit
             self.counters.commits += 1
         self._usable_at = step if usable else None
         self._floor = 0.0 if self.committed else self._waiting_floor(d_now)
@@ -166,41 +162,12 @@ class TouchdownTiming:
         pad = np.column_stack([forecast.height[k], forecast.vertical_speed[k]])
         return pad, np.asarray(forecast.sigma_height)[k]
 
-    def _limits(self, step: int, forecast) -> tuple[float, float]:
+    def _limits(self) -> tuple[float, float]:
         """The window's limits in force: the ``late_*`` ones after ``max_wait_s`` over the
-        pad (waiting is bounded) — with ``late_defer_s``, unless a strict window is predicted
-        within reach (:meth:`_strict_ahead`)."""
-        strict = self.landing.max_closing_speed_mps, self.landing.max_tilt_deg
-        if (self.counters.wait_steps * self.config.sample_time <= self.landing.max_wait_s
-                or self._strict_ahead(step, forecast, strict)):
-            return strict
-        return self.landing.late_closing_speed_mps, self.landing.late_tilt_deg
-
-    def _strict_ahead(self, step: int, forecast, strict: tuple[float, float]) -> bool:
-        """Whether the forecast shows a window on the ``strict`` limits for a descent from the
-        decision height starting 1 … ``late_defer_s`` s from now, its contact span within the
-        forecast (past its end nothing is predicted); False without ``late_defer_s``."""
-        if self.landing.late_defer_s is None:
-            return False
-        dt, h = self.config.sample_time, self.landing.decision_height_m
-        t_c = self.lag_steps * dt + contact_time(h, self.config)
-        reach = int(np.ceil((t_c + self.landing.contact_span_s) / dt)) + step \
-            - forecast.valid_from_step
-        for j in range(1, int(round(self.landing.late_defer_s / dt)) + 1):
-            if reach + j > len(forecast.height) - 1:
-                return False
-            if self._opens(step + j, h, self.lag_steps, forecast, strict):
-                return True
-        return False
-
-    def _go_around_tilt(self, at: np.ndarray, forecast) -> float:
-        """The committed re-check's tilt limit at the contact entry ``at``: the commit's limit
-        plus ``go_around_band_sigmas`` bands there, else ``go_around_tilt_deg`` (null: late)."""
-        if self.landing.go_around_band_sigmas is not None:
-            return float(self._commit_tilt + self.landing.go_around_band_sigmas
-                         * forecast.sigma_tilt_deg[at][0])
-        return (self.landing.late_tilt_deg if self.landing.go_around_tilt_deg is None
-                else self.landing.go_around_tilt_deg)
+        pad (waiting is bounded)."""
+        if self.counters.wait_steps * self.config.sample_time > self.landing.max_wait_s:
+            return self.landing.late_closing_speed_mps, self.landing.late_tilt_deg
+        return self.landing.max_closing_speed_mps, self.landing.max_tilt_deg
 
     def _window(self, step: int, h: float, forecast) -> bool:
         """The forecast around the predicted contact: closing speed and tilt within limits.
@@ -218,23 +185,16 @@ class TouchdownTiming:
         check would flicker with it) — not the band seconds ahead. It gates the commit only.
         And the UAV must be able to follow the deck meanwhile (:meth:`_follows`)."""
         dt = self.config.sample_time
+        max_closing, max_tilt = self._limits()
         since = 0 if self.committed_at is None else step - self.committed_at
         lag = max(self.lag_steps - since, 0)
-        if self.committed:
-            at = self._entries(step + int(round((lag * dt + self._descent(
-                step + lag, h, forecast)[0]) / dt)), forecast, 1)
-            return bool(forecast.tilt_deg[at][0] <= self._go_around_tilt(at, forecast))
-        limits = self._limits(step, forecast)
-        self._tilt_limit = limits[1]
-        return self._opens(step, h, lag, forecast, limits)
-
-    def _opens(self, step: int, h: float, lag: int, forecast, limits: tuple[float, float]
-               ) -> bool:
-        """The commit's window test (:meth:`_window`) for a descent from ``h`` whose commit
-        is at ``step`` (the descent starts ``lag`` steps later), on ``limits``."""
-        dt, (max_closing, max_tilt) = self.config.sample_time, limits
         descent, follows = self._descent(step + lag, h, forecast)
         t_c = lag * dt + descent
+        if self.committed:
+            at = self._entries(step + int(round(t_c / dt)), forecast, 1)
+            go_around = (self.landing.late_tilt_deg if self.landing.go_around_tilt_deg is None
+                         else self.landing.go_around_tilt_deg)
+            return bool(forecast.tilt_deg[at][0] <= go_around)
         span_s = self.landing.contact_span_s
         first = int(np.floor(max(t_c - span_s, 0.0) / dt))
         last = int(np.ceil((t_c + span_s) / dt))
@@ -280,10 +240,9 @@ class TouchdownTiming:
         entries = self._entries(start, forecast, len(forecast.height))
         pad = forecast.vertical_speed[entries[:len(entries) - int(entries[0])]]
         k_l, w_min_land = touchdown_row(self.config)
-        longest = self.landing.saturated_max_s
         for k, w_pad in enumerate(pad):
             if h <= self.config.landing_tolerance_m:
-                return k * dt, longest is None or k * dt <= longest
+                return k * dt, True
             rate = max(-(k_l * max(h, 0.0) - w_min_land), CLIMB_SHARE * w_min - w_pad)
             if w_pad + rate > w_max:  # a deck rising faster than the UAV can climb
                 return descent, False

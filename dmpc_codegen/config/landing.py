@@ -145,28 +145,10 @@ class LandingParams(ConfigModel):
     touchdown_closing_mps: Annotated[float, Range(gt=0, le=5.0)] | None = 0.15
     """``predicted``: the closing speed (m/s) the touchdown row allows at contact (h = 0);
     null: −``uav.vertical.w_min_land``."""
-    settle_band_m: Annotated[float, Range(ge=0, le=10.0)] | None = None
-    """A waiting UAV commits only within this (m) above the decision height: the longest
-    lead its forecast is trusted at (from 0.25 m above 0.5 m the descent takes 1.5 s instead
-    of 1.2); null: 0.25 m."""
-    go_around_band_sigmas: Annotated[float, Range(ge=0, le=10.0)] | None = None
-    """κ_g: a committed UAV goes around when the forecast's mean tilt at the predicted contact
-    exceeds the tilt limit it committed on plus κ_g times the forecast's tilt band there (the
-    band narrows as the contact nears: a lead-dependent hysteresis), instead of
-    ``go_around_tilt_deg``; null: off."""
-    late_defer_s: Annotated[float, Range(gt=0, le=10.0)] | None = None
-    """After ``max_wait_s``, the ``late_*`` limits apply only while the forecast shows no
-    window on the strict limits for a descent from the decision height starting within this
-    (s) (a 5° window predicted within reach is waited for, not taken at 7° now); null: they
-    apply at once."""
     saturated_descent: bool = False
     """A descent over a deck falling faster than the UAV can follow on the touchdown row's
     profile (its own speed below w_min) is a window candidate too: its contact time is that of
     the slower descent at 0.8·w_min (later), where the window is tested; false: no window."""
-    saturated_max_s: Annotated[float, Range(gt=0, le=10.0)] | None = None
-    """With ``saturated_descent``: the longest such descent (s) that is a window (the tilt
-    forecast's error grows with the lead: measured, commits 2.5 s ahead touched down at 5.8°
-    on a forecast within 5°); null: any that reaches the deck within the forecast."""
 
     @model_validator(mode="after")
     def _late_limits_are_wider(self) -> LandingParams:
