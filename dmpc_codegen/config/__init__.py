@@ -18,13 +18,15 @@ Modules, by role:
 - ``loader``    YAML reading (1.2 floats, duplicate keys, binary files) and ``extends:``, to data
 - ``messages``  pydantic errors ──► one-line ``path.to.key: message``
 - ``overrides`` ``with_overrides`` key paths set on data; ``jsonschema``: ``dmpc-codegen schema``
-- ``recorded``  a config as a record of older code (keys added since, at their default) holds it
+- ``later``     the one registry of keys added since campaigns and solvers were first recorded
+                (``LATER_KEYS``): what each at its default leaves out; ``as_recorded``
 
 Imports run one way: ``root`` ──► ``loader``, ``overrides``, ``messages`` (plain data and
 errors, no models) and the section modules.
 
-Adding keys to a section is a change of its module only. Each field is an annotated type
-with a default and a docstring (the docstring is the field's description in the JSON
+Adding keys to a section is a change of its module and one line appended to
+``later.LATER_KEYS`` (what the key at its default leaves out of the hashes). Each field is
+an annotated type with a default and a docstring (the docstring is the field's description in the JSON
 Schema); a bound is a :class:`Range`, a list is ``vector(n, element)`` or
 ``sequence(element, most)``; a rule between fields is a ``model_validator(mode="after")``
 raising :class:`RuleError` with the dependent key (it also runs on defaults). The
@@ -36,7 +38,7 @@ new section elsewhere: a ``ConfigModel`` in a module of its role plus one field 
 from .fields import MAX_HORIZON, MAX_STEPS, ConfigModel, RuleError
 from .jsonschema import json_schema
 from .loader import read_yaml
-from .recorded import as_recorded
+from .later import as_recorded
 from .problem import (CostParams, InnerParams, ProblemSolverParams, SafetyParams, SolverParams,
                       TrackingWeights)
 from .root import (ALGORITHMS, PROBLEM_SECTIONS, Config, config_from_dict, config_hash,

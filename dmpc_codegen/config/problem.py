@@ -7,6 +7,7 @@ from typing import Annotated, Any, ClassVar, Literal
 from pydantic import model_serializer, model_validator
 
 from .fields import ConfigModel, Range, RuleError, Weight, sequence
+from .later import undumped
 
 Distance = Annotated[float, Range(ge=0, le=1000.0)]
 """A distance or height (m) of the safety region: 0 ≤ d ≤ 1000."""
@@ -127,17 +128,18 @@ generated solvers' manifests of configs that do not set them stay as they were."
 
 
 class _LaterKeys(ConfigModel):
-    """A section whose ``LATER_KEYS`` are left out of its dumps while null, so that a config
-    that does not set them dumps, and hashes, as it did before they existed: campaign
-    folders' base digests and run records (``campaign run --resume``, ``campaign replay``),
-    the deployed agents' config digest and the QP config hash."""
+    """A section whose keys registered ``DUMPS`` in config/later.py (under its ``SECTION``)
+    are left out of its dumps while null, so that a config that does not set them dumps, and
+    hashes, as it did before they existed: campaign folders' base digests and run records
+    (``campaign run --resume``, ``campaign replay``), the deployed agents' config digest and
+    the QP config hash."""
 
-    LATER_KEYS: ClassVar[tuple[str, ...]] = ()
+    SECTION: ClassVar[str] = ""
 
     @model_serializer(mode="wrap")
     def _without_unset_later_keys(self, handler) -> dict[str, Any]:
         data = handler(self)
-        for key in self.LATER_KEYS:
+        for key in undumped(self.SECTION):
             if data.get(key, 0) is None:
                 del data[key]
         return data
@@ -147,7 +149,7 @@ class ProblemSolverParams(_LaterKeys):
     """Solver choice and settings of one problem (``solver.problems.<name>``); every null
     key inherits the ``solver:`` section's value (or the command's ``--backend``)."""
 
-    LATER_KEYS = ("duality_gap_eps", "piqp_kkt_solver", "fallback")
+    SECTION = "solver.problems.*"
 
     backend: Literal["python", "compiled", "piqp"] | None = None
     """Backend of this problem's solver, whatever the command's ``--backend`` (null: that)."""
@@ -228,7 +230,7 @@ class ProblemSolvers(ConfigModel):
 class SolverParams(_LaterKeys):
     """OSQP settings shared by the interpreted and the generated solvers."""
 
-    LATER_KEYS = ("duality_gap_eps", "piqp_kkt_solver")
+    SECTION = "solver"
 
     eps_abs: Tolerance = 1e-3
     """Absolute tolerance of OSQP's termination criterion."""

@@ -16,6 +16,7 @@ from .loader import load_data
 from .messages import config_error
 from .overrides import apply_overrides
 from .landing import LandingParams
+from .later import QP_HASH, without_later_keys
 from .problem import CostParams, InnerParams, SafetyParams, SolverParams
 from .scenario import CommsParams, InitialParams
 from .vehicles import UAVParams, USVParams
@@ -188,26 +189,11 @@ def guard_message(config: Config, algorithm: str, given: int) -> str:
 # Sections that change the QPs; the scenario (initial states, comms, ...) does not.
 PROBLEM_SECTIONS = ("sample_time", "uav", "usv", "cost", "inner", "safety", "solver",
                     "estimation", "landing")
-UNHASHED_AT_DEFAULT = {
-    "safety": ("max_wind_hold_s",),
-    "landing": ("contact_span_s", "max_pad_rise_mps", "max_pad_accel_mps2", "floor_band_s",
-                "go_around_tilt_deg", "observe_own_vertical"),
-}
-"""Keys of ``PROBLEM_SECTIONS`` added after solvers were generated that the QPs do not depend
-on: left out of :func:`config_hash` while at their default, so that a config that does not
-set them keeps the hash (and the generated solver sets) it had before they existed."""
 
 
 def config_hash(config: Config) -> str:
     """SHA-256 of the parts of ``config`` that define the QPs and their solver settings."""
-    data = {key: config.to_dict()[key] for key in PROBLEM_SECTIONS}
-    # Solver keys left null (per-problem entries, OSQP defaults) change nothing: the hash of
-    # a config that does not set them is the hash it had before they existed.
-    solver = {k: v for k, v in data["solver"].items() if v is not None and k != "problems"}
-    problems = {k: v for k, v in data["solver"]["problems"].items() if v is not None}
-    data["solver"] = solver | ({"problems": problems} if problems else {})
-    for section, keys in UNHASHED_AT_DEFAULT.items():
-        model = getattr(config, section)
-        data[section] = {k: v for k, v in data[section].items()
-                         if k not in keys or getattr(model, k) != type(model).model_fields[k].default}
+    # Keys added since solvers were generated, at their default, are left out (config/later.py).
+    data = without_later_keys(config, QP_HASH)
+    data = {key: data[key] for key in PROBLEM_SECTIONS}
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
