@@ -27,6 +27,7 @@ def tail_rows(config: str, algorithm: str | None, seeds: int) -> list[tuple]:
     for seed in range(seeds):
         sequence = record(config, algorithm, "vertical", seed)
         qp = build_problem("vertical", sequence.config, sequence.horizon)
+        # OSQP's own tail (its ρ updates below): the bare solver, never a configured fallback.
         solver = make_solver("python", qp, sequence.config.solver.for_problem("vertical"))
         previous_b, step = None, 0
         for kind, value in sequence.events:

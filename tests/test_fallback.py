@@ -143,3 +143,61 @@ def test_bench_qp_solves_with_the_problems_fallback_as_the_agents_do():
                             thetas)
     assert budget_only.failures == 4
     assert with_piqp.failures == 0 and min(with_piqp.iterations) > BUDGET
+
+
+PROBLEMS = ("centralized", "vertical", "distributed_uav", "distributed_usv", "inner_h",
+            "inner_b", "inner_v")
+SMALL = {"horizon": 20, "outer_horizon": 20, "inner_horizon": 10}
+
+
+def _everywhere(entry: dict):
+    """Small horizons, and ``entry`` for every problem (an iteration budget of one ADMM
+    iteration: no solve finishes, below OSQP's first termination check)."""
+    return CONFIG.with_overrides({**SMALL, "solver.problems": {p: entry for p in PROBLEMS}})
+
+
+@pytest.mark.parametrize("algorithm", ["centralized", "distributed", "cascade"])
+def test_every_solver_an_agent_builds_answers_with_its_configured_fallback(algorithm):
+    from dmpc_codegen.agents import make_agents
+    from dmpc_codegen.bench.qp_scaling import perturbed_thetas
+
+    config = _everywhere({"max_iter": 1, "fallback": "piqp"})
+    made = []
+
+    def recording(problem, horizon):
+        made.append(solver_factory("python", config)(problem, horizon))
+        return made[-1]
+
+    make_agents(config, recording, algorithm)
+    assert made
+    for solver in made:
+        theta, = perturbed_thetas(solver.qp, 1)
+        plain = make_solver("python", solver.qp, config.solver.for_problem(solver.qp.name))
+        assert plain.solve(theta).status is SolveStatus.MAX_ITER, solver.qp.name
+        assert isinstance(solver, FallbackSolver) and solver.solve(theta).ok, solver.qp.name
+
+
+def test_a_problem_solved_by_piqp_gets_no_fallback_and_one_without_the_key_none():
+    config = _everywhere({"backend": "piqp", "fallback": "piqp"})
+    assert solver_factory("python", config)("vertical", 10).backend == "piqp"
+    assert not isinstance(solver_factory("python", config)("vertical", 10), FallbackSolver)
+    plain = _everywhere({"max_iter": 1})
+    assert not isinstance(solver_factory("python", plain)("vertical", 10), FallbackSolver)
+
+
+def test_bench_replay_variants_solve_with_the_problems_fallback():
+    from dmpc_codegen.bench.problem_replay import Sequence, _variant_solver
+
+    config = _everywhere({"max_iter": 1, "fallback": "piqp"})
+    sequence = Sequence(label="budget", config=config, horizon=10)
+    _, solver = _variant_solver(sequence, "inner_v", "budget", {}, "unused")
+    assert isinstance(solver, FallbackSolver)
+
+
+@pytest.mark.slow
+def test_the_horizon_sweeps_generated_solvers_solve_with_the_problems_fallback(tmp_path):
+    from dmpc_codegen.bench.compiled_factory import generating_factory
+
+    config = _everywhere({"max_iter": 1, "fallback": "piqp"})
+    solver = generating_factory(config, tmp_path)("inner_v", 10)
+    assert solver.backend == "compiled" and isinstance(solver, FallbackSolver)

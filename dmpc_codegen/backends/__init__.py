@@ -56,38 +56,41 @@ def backend(name: str) -> Backend:
 
 def make_solver(name: str, qp: ParametricQP, settings: SolverParams | None = None,
                 **options) -> Solver:
-    """A solver for ``qp`` on backend ``name``: ``solve(theta) -> SolveResult``."""
+    """A solver for ``qp`` on backend ``name`` with exactly ``settings``: no config, so no
+    ``solver.problems.<name>.fallback`` (a config's problem is :func:`problem_solver`'s)."""
     return backend(name).make(qp, settings, **options)
+
+
+def problem_solver(name: str, qp: ParametricQP, config, **options) -> Solver:
+    """The solver of ``config``'s problem ``qp.name`` on backend ``name``: the problem's
+    settings (``config.solver.for_problem``) and, where ``solver.problems.<problem>.fallback``
+    is set, its fallback (backends/fallback.py). Every solver made from a config is made
+    here, so none can miss either."""
+    solver = make_solver(name, qp, config.solver.for_problem(qp.name), **options)
+    if config.solver.fallback_for(qp.name) is None or solver.backend == "piqp":
+        return solver
+    from .fallback import fallback_solver
+    return fallback_solver(solver)
 
 
 def solver_factory(name: str, config, solver_dir=None) -> SolverFactory:
     """(problem name, N) ──► a new solver of backend ``name``: what the agents are given.
 
     A problem whose ``solver.problems.<problem>.backend`` is set gets that backend, and
-    every problem its own settings (``config.solver.for_problem``). ``solver_dir`` is where
-    a generated backend finds ``<problem>_N<N>/`` folders.
+    every problem its own settings and fallback (:func:`problem_solver`). ``solver_dir`` is
+    where a generated backend finds ``<problem>_N<N>/`` folders.
     """
     backend(name)
 
     def make(problem: str, horizon: int) -> Solver:
         chosen = backend(config.solver.backend_for(problem) or name)
         options = {"generated_dir": solver_dir or "generated"} if chosen.generated else {}
-        settings = config.solver.for_problem(problem)
-        return with_fallback(chosen.make(build_problem(problem, config, horizon), settings,
-                                         **options), config, problem)
+        return problem_solver(chosen.name, build_problem(problem, config, horizon), config,
+                              **options)
 
     return make
 
 
-def with_fallback(solver: Solver, config, problem: str) -> Solver:
-    """``solver``, wrapped with ``solver.problems.<problem>.fallback`` where one is set
-    (backends/fallback.py); as it is otherwise."""
-    if config.solver.fallback_for(problem) is None or solver.backend == "piqp":
-        return solver
-    from .fallback import fallback_solver
-    return fallback_solver(solver)
-
-
 __all__ = ["BACKENDS", "REGISTRY", "Backend", "InterpretedSolver", "PIQPSolver", "SolveResult",
            "SolveStatus",
-           "Solver", "SolverFactory", "backend", "make_solver", "solver_factory", "with_fallback"]
+           "Solver", "SolverFactory", "backend", "make_solver", "problem_solver", "solver_factory"]

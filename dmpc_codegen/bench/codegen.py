@@ -12,7 +12,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..backends import make_solver, with_fallback
+from ..backends import problem_solver
 from ..config import Config
 from ..problems import build_problem
 from .qp_scaling import perturbed_thetas
@@ -25,10 +25,8 @@ def compare_backends(name: str, horizon: int, config: Config, solver_dir: Path,
                      solves: int) -> dict:
     """Median solve time per backend, median iterations and the largest |z_py − z_c|."""
     qp = build_problem(name, config, horizon)
-    settings = config.solver.for_problem(name)
-    solvers = {"python": make_solver("python", qp, settings),
-               "compiled": make_solver("compiled", qp, settings, generated_dir=solver_dir)}
-    solvers = {b: with_fallback(solver, config, name) for b, solver in solvers.items()}
+    solvers = {"python": problem_solver("python", qp, config),
+               "compiled": problem_solver("compiled", qp, config, generated_dir=solver_dir)}
     times: dict[str, list[float]] = {b: [] for b in BACKENDS}
     iterations, diff = [], 0.0
     for theta in perturbed_thetas(qp, solves):

@@ -14,8 +14,7 @@ from ..config import Config
 
 def generating_factory(config: Config, solver_dir=None):
     # The compiled backend needs the codegen stack (templates, CMake): loaded when used.
-    from ..backends import solver_factory, with_fallback
-    from ..backends.compiled import CompiledSolver
+    from ..backends import problem_solver, solver_factory
     from ..codegen.pipeline import generate_solver
     from ..problems import build_problem
 
@@ -26,8 +25,7 @@ def generating_factory(config: Config, solver_dir=None):
         if chosen not in (None, "compiled"):  # solver.problems.<name>.backend: not generated
             return solver_factory(chosen, config)(name, horizon)
         qp = build_problem(name, config, horizon)
-        settings = config.solver.for_problem(name)
-        generate_solver(qp, settings, out_dir)
-        return with_fallback(CompiledSolver(qp, settings, generated_dir=out_dir), config, name)
+        generate_solver(qp, config.solver.for_problem(name), out_dir)
+        return problem_solver("compiled", qp, config, generated_dir=out_dir)
 
     return make

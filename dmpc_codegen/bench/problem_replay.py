@@ -31,7 +31,7 @@ import re
 import numpy as np
 import yaml
 
-from ..backends import make_solver, solver_factory, with_fallback
+from ..backends import make_solver, problem_solver, solver_factory
 from ..config import Config, SolverParams, load_config
 from ..errors import ConfigError
 from ..problems import build_problem
@@ -130,26 +130,24 @@ def _variant_solver(sequence: Sequence, problem: str, label: str, entry: dict,
     config = sequence.config.with_overrides({f"solver.problems.{problem}": entry}) \
         if entry else sequence.config
     qp = build_problem(problem, config, sequence.horizon)
-    settings = config.solver.for_problem(problem)
     chosen = config.solver.backend_for(problem) or "python"
-    if chosen != "compiled":
-        solver = make_solver(chosen, qp, settings)
-    else:
-        solver = _generated_solver(qp, settings, label, precision == "float", solver_dir)
-    return qp, with_fallback(solver, config, problem)
+    options = {}
+    if chosen == "compiled":
+        options["generated_dir"] = _generated_folder(qp, config.solver.for_problem(problem),
+                                                     label, precision == "float", solver_dir)
+    return qp, problem_solver(chosen, qp, config, **options)
 
 
-def _generated_solver(qp, settings, label: str, use_float: bool, solver_dir: str | Path):
-    """Generate (once) and load the C solver of ``qp``; one folder per distinct manifest, so a
+def _generated_folder(qp, settings, label: str, use_float: bool, solver_dir: str | Path) -> Path:
+    """Generate (once) the C solver of ``qp``, into one folder per distinct manifest, so a
     loaded extension is never rebuilt under the running process."""
-    from ..backends.compiled import CompiledSolver  # the codegen stack: only when asked for
-    from ..codegen.pipeline import generate_solver, wanted_manifest
+    from ..codegen.pipeline import generate_solver, wanted_manifest  # the codegen stack
 
     wanted = json.dumps(wanted_manifest(qp, settings, use_float=use_float), sort_keys=True)
     key = hashlib.sha256(wanted.encode()).hexdigest()[:12]
     out = Path(solver_dir) / (re.sub(r"[^\w.-]+", "_", label).strip("_") or "variant") / key
     generate_solver(qp, settings, out, use_float=use_float)
-    return CompiledSolver(qp, settings, generated_dir=out)
+    return out
 
 
 def _first_input(qp, result) -> float:

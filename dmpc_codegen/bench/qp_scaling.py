@@ -14,7 +14,7 @@ from collections.abc import Callable, Iterable
 
 import numpy as np
 
-from ..backends import make_solver, with_fallback
+from ..backends import problem_solver
 from ..config import Config
 from ..problems import build_problem
 from ..qp import ParametricQP
@@ -58,8 +58,7 @@ class BackendRun:
 
 
 def run_backend(backend: str, qp: ParametricQP, config: Config, thetas, **options) -> BackendRun:
-    solver = with_fallback(make_solver(backend, qp, config.solver.for_problem(qp.name),
-                                       **options), config, qp.name)
+    solver = problem_solver(backend, qp, config, **options)
     run = BackendRun(backend)
     for theta in thetas:
         result = solver.solve(theta)
