@@ -353,5 +353,5 @@ def test_cli_bench_qp_prints_the_libraries_side_by_side():
     assert [row.split("|")[2].strip() for row in rows] == ["6", "12"]
     assert "piqp objective gap" in result.output
     bad = runner.invoke(main, ["bench", "qp", "--backends", "python,gurobi"])
-    assert bad.exit_code == 2 and "unknown ['gurobi']" in bad.output
+    assert bad.exit_code == 2 and "--backends: unknown backend 'gurobi' in 'python,gurobi'" in bad.output
     assert all(p.help for p in bench_qp.params if p.param_type_name == "option")

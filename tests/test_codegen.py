@@ -379,7 +379,7 @@ def test_cli_generate(generated):
     bad = runner.invoke(main, ["generate", "--config", config, "--problem", "lateral",
                                "--out", str(out)])
     assert bad.exit_code == 2
-    assert "Error: --problem: unknown name 'lateral'; valid names are: all, centralized" \
+    assert "Error: --problem: unknown problem name 'lateral'; valid problem names are: all, centralized" \
         in bad.output
     short = runner.invoke(main, ["generate", "--config", config, "--problem", "vertical",
                                  "--horizon", "1", "--out", str(out)])

@@ -355,9 +355,9 @@ def test_cli_bench_deck_prediction_prints_the_table_and_the_targets():
                 and line.split("|")[2].strip().isdigit()]
         assert len(cost) == 1 and cost[0].split("|")[2].strip() == "61"  # 3 s of steps
     bad = CliRunner().invoke(main, ["bench", "deck-prediction", "--sea-states", "7"])
-    assert bad.exit_code == 2 and "unknown sea states [7]" in bad.output
+    assert bad.exit_code == 2 and "--sea-states: unknown sea state '7'" in bad.output
     bad = CliRunner().invoke(main, ["bench", "deck-prediction", "--methods", "kalman"])
-    assert bad.exit_code == 2 and "unknown methods ['kalman']" in bad.output
+    assert bad.exit_code == 2 and "--methods: unknown method 'kalman'" in bad.output
 
 
 def _count_calls(monkeypatch, cls, name):

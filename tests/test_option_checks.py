@@ -138,7 +138,7 @@ def test_bench_landings_loads_every_scenario_before_the_first_landing(monkeypatc
 def test_bench_qp_refuses_an_unknown_problem_before_the_first_solve(monkeypatch):
     monkeypatch.setattr("dmpc_codegen.cli.bench.scaling_table", refuse_to_build)
     result = run_main("bench", "qp", "--problems", "vertical,vertcal")
-    assert one_line_error(result).startswith("Error: --problems: unknown name 'vertcal'")
+    assert one_line_error(result).startswith("Error: --problems: unknown problem name 'vertcal' in 'vertical,vertcal'")
 
 
 @pytest.mark.parametrize("command, target", [
@@ -146,7 +146,7 @@ def test_bench_qp_refuses_an_unknown_problem_before_the_first_solve(monkeypatch)
     ("bandwidth", "dmpc_codegen.bench.bandwidth.bandwidth_rows")])
 def test_bench_names_its_own_problems_flag_in_a_problem_error(monkeypatch, command, target):
     monkeypatch.setattr(target, refuse_to_build)
-    for value, error in (("vertcal", "unknown name 'vertcal'"), (",", "no problem names")):
+    for value, error in (("vertcal", "unknown problem name 'vertcal'"), (",", "no problem names")):
         result = run_main("bench", command, "--problems", value)
         assert one_line_error(result).startswith(f"Error: --problems: {error}")
 

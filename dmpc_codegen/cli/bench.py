@@ -14,7 +14,8 @@ from dmpc_codegen.errors import DmpcError
 from dmpc_codegen.problems import PROBLEM_NAMES
 
 from .bench_zenoh import bench_zenoh
-from .common import FiniteFloatRange, algorithm_list, backend_options, config_option, int_list
+from .common import (ALGORITHM_LIST, BACKEND_LIST, HORIZONS, PROBLEM_LIST, CommaList,
+                     FiniteFloatRange, ListError, backend_options, config_option, integer)
 
 
 @click.group()
@@ -25,40 +26,29 @@ def bench() -> None:
 bench.add_command(bench_zenoh)
 
 
-def _backend_list(ctx: click.Context, param: click.Parameter, value: str) -> tuple[str, ...]:
-    names = tuple(dict.fromkeys(v.strip() for v in value.split(",") if v.strip()))
-    unknown = [n for n in names if n not in BACKENDS]
-    if unknown or not names:
-        raise click.BadParameter(f"unknown {unknown}; choose from {', '.join(BACKENDS)}")
-    return names
-
-
 @bench.command("qp")
 @config_option
 @click.option("--problems", default=",".join(PROBLEM_NAMES), show_default=True,
-              help="Comma-separated problem names.")
-@click.option("--horizons", default="100,1000,5000", show_default=True, callback=int_list,
+              type=PROBLEM_LIST, help="Comma-separated problem names, or all.")
+@click.option("--horizons", default="100,1000,5000", show_default=True, type=HORIZONS,
               help="Comma-separated horizons N.")
 @click.option("--backends", "--backend", "backends", default="python,piqp", show_default=True,
-              callback=_backend_list,
+              type=BACKEND_LIST,
               help=f"Comma-separated backends, side by side ({', '.join(BACKENDS)}); objective "
                    "gaps are relative to the first.")
 @click.option("--solves", type=click.IntRange(min=2), default=30, show_default=True,
               help="θ draws solved per problem, N and backend (the first 5 are not timed).")
 @click.option("--solver-dir", default="generated", show_default=True,
               help="Folder of generated solvers (compiled backend only).")
-def bench_qp(config_path: str, problems: str, horizons: list[int], backends: tuple[str, ...],
+def bench_qp(config_path: str, problems: tuple[str, ...], horizons: tuple[int, ...], backends: tuple[str, ...],
              solves: int, solver_dir: str) -> None:
     """QP size, build time and, per backend, median solve time, iterations and objective gap
     per problem and horizon."""
-    from .generate import _problem_names
-
     config = load_config(config_path)
-    names = _problem_names((problems,), "--problems")  # refused before the first solve
-    total = len(names) * len(horizons)
+    total = len(problems) * len(horizons)
     options = {"compiled": {"generated_dir": solver_dir}}
     with click.progressbar(length=total, label="solving", file=sys.stderr) as bar:
-        rows = scaling_table(names, horizons, config, backends,
+        rows = scaling_table(problems, horizons, config, backends,
                              progress=lambda row: bar.update(1), solves=solves, **options)
     click.echo(format_markdown(rows))
 
@@ -67,18 +57,20 @@ def bench_qp(config_path: str, problems: str, horizons: list[int], backends: tup
 @click.option("--config", "config_paths", multiple=True, metavar="FILE",
               help="Scenario YAML; repeat for several (replaces --scenarios).")
 @click.option("--scenarios", default="configs/scenarios/nominal.yaml,configs/scenarios/comm_loss.yaml",
-              show_default=True, help="Comma-separated scenario files.")
+              show_default=True, type=CommaList("scenario file"),
+              help="Comma-separated scenario files.")
 @click.option("--algorithms", default="centralized,distributed,cascade", show_default=True,
-              callback=algorithm_list, help="Comma-separated algorithms, each run on every scenario.")
+              type=ALGORITHM_LIST, help="Comma-separated algorithms, each run on every scenario.")
 @backend_options
 @click.option("--seeds", type=click.IntRange(min=1), default=None,
               help="Fly each scenario with seeds 0..K-1 (links, sea, wind, sensors) and print "
                    "one aggregated row per scenario and algorithm.")
-def bench_landings(config_paths: tuple[str, ...], scenarios: str, algorithms: list[str],
+def bench_landings(config_paths: tuple[str, ...], scenarios: tuple[str, ...],
+                   algorithms: tuple[str, ...],
                    backend: str, solver_dir: str, seeds: int | None) -> None:
     """Simulate every algorithm on every scenario; one table row per landing (or, with
     ``--seeds``, one row per scenario and algorithm over K seeded runs)."""
-    files = list(config_paths) or [s.strip() for s in scenarios.split(",") if s.strip()]
+    files = list(config_paths or scenarios)
     _load_all(files)
     names = algorithms
     if seeds is not None:
@@ -116,16 +108,28 @@ def bench_speed(config_paths: tuple[str, ...], algorithm: str | None, backend: s
     click.echo(speed.format_markdown(speed.speed_rows(runs)))
 
 
-def _target_keys(ctx: click.Context, param: click.Parameter, value: str) -> tuple[str, ...]:
-    """'cascade_outer,centralized' ──► the target keys, each checked."""
+def _target_names() -> tuple[str, ...]:
     from dmpc_codegen.bench.horizon_sweep import PAPER_MAX_N
+    return tuple(PAPER_MAX_N)
 
-    keys = tuple(filter(None, (part.strip() for part in value.split(","))))
-    unknown = [key for key in keys if key not in PAPER_MAX_N]
-    if unknown:
-        raise click.BadParameter(f"unknown target {unknown[0]!r}; choose from "
-                                 f"{', '.join(PAPER_MAX_N)}")
-    return keys
+
+def _target_start(text: str) -> tuple[str, int]:
+    """'distributed=5800' ──► (target key, first horizon)."""
+    key, _, number = (part.strip() for part in text.partition("="))
+    if key not in _target_names():
+        raise ValueError(f"unknown target {key!r}; valid targets are: "
+                         f"{', '.join(_target_names())}")
+    if not number.isdigit() or int(number) < 2:
+        raise ValueError("expected KEY=N with an integer N >= 2")
+    return key, int(number)
+
+
+def _starts(pairs: tuple[tuple[str, int], ...]) -> dict[str, int]:
+    starts = dict(pairs)
+    if len(starts) < len(pairs):
+        repeated = next(key for key, _ in pairs if [k for k, _ in pairs].count(key) > 1)
+        raise ListError(f"target {repeated!r} given twice", param_hint="--start")
+    return starts
 
 
 def _targets_of(algorithms: list[str], targets: tuple[str, ...]) -> None:
@@ -140,27 +144,11 @@ def _targets_of(algorithms: list[str], targets: tuple[str, ...]) -> None:
                                  param_hint="--targets")
 
 
-def _target_starts(ctx: click.Context, param: click.Parameter, value: str) -> dict[str, int]:
-    """'distributed=5800,cascade_outer=4800' ──► {target key: first horizon}."""
-    from dmpc_codegen.bench.horizon_sweep import PAPER_MAX_N
-
-    starts: dict[str, int] = {}
-    for item in filter(None, (part.strip() for part in value.split(","))):
-        key, _, number = item.partition("=")
-        if key.strip() not in PAPER_MAX_N:
-            raise click.BadParameter(f"unknown target {key.strip()!r} in {item!r}; choose from "
-                                     f"{', '.join(PAPER_MAX_N)}")
-        if not number.strip().isdigit() or int(number) < 2:
-            raise click.BadParameter(f"expected KEY=N with an integer N >= 2, got {item!r}")
-        starts[key.strip()] = int(number)
-    return starts
-
-
 @bench.command("horizon")
 @click.option("--config", "config_path", default="configs/scenarios/nominal.yaml",
               show_default=True, help="Scenario YAML of the timed landings.")
 @click.option("--algorithms", default="centralized,distributed,cascade", show_default=True,
-              callback=algorithm_list, help="Comma-separated algorithms.")
+              type=ALGORITHM_LIST, help="Comma-separated algorithms.")
 @click.option("--backend", type=click.Choice(BACKENDS), default="python",
               show_default=True, help="Backend of the sparse formulation.")
 @click.option("--rate", type=FiniteFloatRange(min=0, min_open=True), default=20.0,
@@ -187,11 +175,13 @@ def _target_starts(ctx: click.Context, param: click.Parameter, value: str) -> di
               help="Time the criterion by wall clock (the paper), or by the CPU time of the "
                    "UAV's QP solves (the solving threads': a shared machine's other "
                    "processes left out; the agent's work outside the solves too).")
-@click.option("--start", "starts", default="", callback=_target_starts, metavar="KEY=N,...",
+@click.option("--start", "starts", default="", metavar="KEY=N,...",
+              type=CommaList("target start", item=_target_start, empty=True),
               help="First horizon of a target's sparse sweep (keys centralized, distributed, "
                    "cascade_inner, cascade_outer), e.g. a previous run's maximum: the next "
                    "probe doubles it [default: 50 for every target].")
-@click.option("--targets", default="", callback=_target_keys, metavar="KEY,...",
+@click.option("--targets", default="", metavar="KEY,...",
+              type=CommaList("target", _target_names, empty=True),
               help="Sweep only these targets (keys as --start's) [default: every target "
                    "of --algorithms].")
 @click.option("--solver-dir", default=None, help="Where --backend compiled generates solvers "
@@ -212,6 +202,7 @@ def bench_horizon(config_path, algorithms, backend, rate, iterations, warmup, ba
                                             write_outputs)
 
     _targets_of(algorithms, targets)
+    starts = _starts(starts)
     config = load_config(config_path)
     if quick:
         settings = dataclasses.replace(quick_settings(rate), starts=starts, clock=clock,
@@ -257,8 +248,8 @@ def bench_campaign(spec_path: str, runs: int) -> None:
 @bench.command("codegen")
 @config_option
 @click.option("--problems", default="all", show_default=True, metavar="NAMES",
-              help="Comma-separated problem names, or all.")
-@click.option("--horizons", default="100,1000", show_default=True, callback=int_list,
+              type=PROBLEM_LIST, help="Comma-separated problem names, or all.")
+@click.option("--horizons", default="100,1000", show_default=True, type=HORIZONS,
               help="Comma-separated horizons N (the inner problems' too).")
 @click.option("--solves", type=click.IntRange(min=6), default=100, show_default=True,
               help="θ draws solved by both backends per row (the first 5 are not timed).")
@@ -267,7 +258,7 @@ def bench_campaign(spec_path: str, runs: int) -> None:
               help="Folder the solvers are generated into (reused when up to date).")
 @click.option("--jobs", "-j", type=click.IntRange(min=1), default=2, show_default=True,
               help="Parallel compile jobs.")
-def bench_codegen(config_path: str, problems: str, horizons: list[int], solves: int,
+def bench_codegen(config_path: str, problems: tuple[str, ...], horizons: tuple[int, ...], solves: int,
                   solver_dir: str, jobs: int) -> None:
     """Compiled (generated C) vs interpreted OSQP: median solve time side by side."""
     import time
@@ -275,15 +266,12 @@ def bench_codegen(config_path: str, problems: str, horizons: list[int], solves: 
     from dmpc_codegen.bench import codegen as codegen_bench
     from dmpc_codegen.codegen import generate_solvers
 
-    from .generate import _problem_names
-
     config = load_config(config_path)
-    names = _problem_names((problems,), "--problems")
     start = time.perf_counter()
-    generate_solvers(config, [(n, h) for h in horizons for n in names], solver_dir, jobs=jobs,
+    generate_solvers(config, [(n, h) for h in horizons for n in problems], solver_dir, jobs=jobs,
                      c_test=False, report=lambda line: click.echo(line, err=True))
     click.echo(f"generate + compile: {time.perf_counter() - start:.1f} s", err=True)
-    rows = codegen_bench.comparison_rows(names, horizons, config, solver_dir, solves,
+    rows = codegen_bench.comparison_rows(problems, horizons, config, solver_dir, solves,
                                          lambda row: click.echo(f"  {row['problem']} N={row['N']}"
                                                                 " done", err=True))
     click.echo(codegen_bench.format_markdown(rows))
@@ -292,8 +280,8 @@ def bench_codegen(config_path: str, problems: str, horizons: list[int], solves: 
 @bench.command("bandwidth")
 @config_option
 @click.option("--problems", default="vertical,distributed_uav", show_default=True,
-              help="Comma-separated problem names.")
-@click.option("--horizons", default="100,2000", show_default=True, callback=int_list,
+              type=PROBLEM_LIST, help="Comma-separated problem names, or all.")
+@click.option("--horizons", default="100,2000", show_default=True, type=HORIZONS,
               help="Comma-separated horizons N.")
 @click.option("--solves", type=click.IntRange(min=1), default=20, show_default=True,
               help="Cold-started solves per problem, N and precision (interleaved).")
@@ -303,7 +291,7 @@ def bench_codegen(config_path: str, problems: str, horizons: list[int], solves: 
 @click.option("--horizon-run", type=click.Path(file_okay=False, exists=True), default=None,
               help="Also bound a `bench horizon --backend compiled` run's targets at their max "
                    "N: its DIR/horizon.json (iterations) and DIR/generated/ (the solvers).")
-def bench_bandwidth(config_path: str, problems: str, horizons: list[int], solves: int,
+def bench_bandwidth(config_path: str, problems: tuple[str, ...], horizons: tuple[int, ...], solves: int,
                     solver_dir: str, horizon_run: str | None) -> None:
     """Time per ADMM iteration of generated double and float solvers, side by side, against
     the memory-bandwidth bound (bytes an iteration touches / numpy copy bandwidth)."""
@@ -311,12 +299,9 @@ def bench_bandwidth(config_path: str, problems: str, horizons: list[int], solves
 
     from dmpc_codegen.bench import bandwidth
 
-    from .generate import _problem_names
-
     config = load_config(config_path)
     run = _horizon_run(Path(horizon_run)) if horizon_run else None  # before the timing
-    names = _problem_names((problems,), "--problems")
-    rows = bandwidth.bandwidth_rows(config, names, horizons, solver_dir, solves,
+    rows = bandwidth.bandwidth_rows(config, problems, horizons, solver_dir, solves,
                                     lambda line: click.echo(line, err=True))
     click.echo(bandwidth.format_markdown(rows))
     if run is not None:
@@ -352,9 +337,9 @@ def _load_all(config_paths) -> None:
               default=("configs/scenarios/nominal.yaml", "configs/scenarios/sea_state_3.yaml"),
               show_default=True, help="Scenario YAML (its horizons are flown); repeat for several.")
 @click.option("--algorithms", default="centralized,distributed,cascade", show_default=True,
-              callback=algorithm_list, help="Comma-separated algorithms.")
+              type=ALGORITHM_LIST, help="Comma-separated algorithms.")
 @click.option("--backends", default="python,compiled", show_default=True,
-              callback=_backend_list, help="Comma-separated backends, side by side.")
+              type=BACKEND_LIST, help="Comma-separated backends, side by side.")
 @click.option("--landings", type=click.IntRange(min=1), default=20, show_default=True,
               help="Landings per scenario, algorithm and backend (seeds 0..L-1).")
 @click.option("--solver-dir", "--solvers", "solver_dir", default="runs/bench-step/solvers",
@@ -406,34 +391,22 @@ def bench_replay(config_paths, algorithm, problem, seeds, variants, solver_dir) 
     click.echo(problem_replay.format_markdown(rows))
 
 
-def _sea_states(ctx: click.Context, param: click.Parameter, value: str) -> list[int]:
+def _sea_states() -> tuple[int, ...]:
     from dmpc_codegen.bench.deck_prediction import SEA_STATES
-
-    states = int_list(ctx, param, value)
-    unknown = [s for s in states if s not in SEA_STATES]
-    if unknown:
-        raise click.BadParameter(f"unknown sea states {unknown}; choose from "
-                                 f"{', '.join(map(str, SEA_STATES))}")
-    return states
+    return tuple(SEA_STATES)
 
 
-def _predictor_methods(ctx: click.Context, param: click.Parameter, value: str
-                       ) -> tuple[str, ...]:
+def _predictor_methods() -> tuple[str, ...]:
     from dmpc_codegen.bench.deck_prediction import METHODS
-
-    chosen = tuple(m.strip() for m in value.split(",") if m.strip())
-    unknown = [m for m in chosen if m not in METHODS]
-    if not chosen or unknown:
-        raise click.BadParameter(f"unknown methods {unknown or [value]}; choose from "
-                                 f"{', '.join(METHODS)}")
-    return chosen
+    return tuple(METHODS)
 
 
 @bench.command("deck-prediction")
 @click.option("--config", "config_path", default="configs/scenarios/calm_quadrotor_rtk.yaml",
               show_default=True, help="Base YAML (boat course, deck sensor, landing."
                                       "deck_predictor); the sea is set per sea state.")
-@click.option("--sea-states", default="1,2,3,4,5", show_default=True, callback=_sea_states,
+@click.option("--sea-states", default="1,2,3,4,5", show_default=True,
+              type=CommaList("sea state", _sea_states, item=integer),
               help="Comma-separated sea states (1–5).")
 @click.option("--seeds", type=click.IntRange(min=1), default=3, show_default=True,
               help="Runs per sea state (world seeds 0..K-1).")
@@ -444,12 +417,12 @@ def _predictor_methods(ctx: click.Context, param: click.Parameter, value: str
 @click.option("--every", "every_s", type=FiniteFloatRange(min=0.0, min_open=True), default=0.5,
               show_default=True, help="Seconds between scored forecasts.")
 @click.option("--methods", default="regression,oscillators", show_default=True,
-              callback=_predictor_methods,
+              type=CommaList("method", _predictor_methods),
               help="Comma-separated landing.deck_predictor.method values, side by side.")
 @click.option("--cost-seconds", type=FiniteFloatRange(min=0.0), default=60.0,
               show_default=True, help="Seconds of sea state 4 (or the first state given) over "
                                       "which each method's per-step cost is timed (0: skip).")
-def bench_deck_prediction(config_path: str, sea_states: list[int], seeds: int,
+def bench_deck_prediction(config_path: str, sea_states: tuple[int, ...], seeds: int,
                           duration_s: float, start_s: float, every_s: float,
                           methods: tuple[str, ...], cost_seconds: float) -> None:
     """RMS error of the USV's deck prediction (pad height, vertical speed, tilt) 0.5–5 s
@@ -462,7 +435,7 @@ def bench_deck_prediction(config_path: str, sea_states: list[int], seeds: int,
                          methods, cost_seconds)
 
 
-def _deck_prediction(config_path: str, sea_states: list[int], seeds: int, duration_s: float,
+def _deck_prediction(config_path: str, sea_states: tuple[int, ...], seeds: int, duration_s: float,
                      start_s: float, every_s: float, methods: tuple[str, ...],
                      cost_seconds: float) -> None:
     from dmpc_codegen.agents.deck import forecast_horizon

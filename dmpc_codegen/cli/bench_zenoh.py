@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from .common import FiniteFloatRange, int_list
+from .common import HORIZONS, FiniteFloatRange
 
 
 @click.command("zenoh")
@@ -15,7 +15,7 @@ from .common import FiniteFloatRange, int_list
               help="Zenoh endpoint of the other side, e.g. tcp/HOST:7450 (ping/echo; repeatable).")
 @click.option("--port", type=click.IntRange(1, 65535), default=7450, show_default=True,
               help="loopback: the 127.0.0.1 port the echo listens on.")
-@click.option("--horizons", default="20,100,1000", show_default=True, callback=int_list,
+@click.option("--horizons", default="20,100,1000", show_default=True, type=HORIZONS,
               help="Comma-separated horizons N: one row per trajectory frame size.")
 @click.option("--count", type=click.IntRange(min=1), default=400, show_default=True,
               help="Round trips timed per horizon.")

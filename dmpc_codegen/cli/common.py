@@ -72,27 +72,112 @@ def options_named_by_flags() -> Iterator[None]:
         raise DmpcError(f"{flags.get(exc.option, exc.option)}: {exc.reason}") from None
 
 
-def int_list(ctx: click.Context, param: click.Parameter, value: str) -> list[int]:
-    """Parse '100,1000' into [100, 1000] (a click callback)."""
+class ListError(click.BadParameter):
+    """A bad comma-separated option value: one line naming the flag and the value, exit
+    status 2 (click's usage text around it would make it four)."""
+
+    def format_message(self) -> str:
+        if self.param is not None and self.param.opts:
+            return f"{self.param.opts[0]}: {self.message}"
+        return f"{self.param_hint or 'value'}: {self.message}"
+
+    def show(self, file=None) -> None:
+        click.echo(f"Error: {self.format_message()}", err=True)
+
+
+class CommaList(click.ParamType):
+    """A comma-separated option value, 'a,b' ──► ('a', 'b'): each item parsed by ``item``
+    (a ValueError's text says what is wrong with it) and, with ``choices`` (or a function giving them,
+    imported only when the option is used), one of them; ``everything`` is a word standing
+    for all the choices. Blanks between commas are ignored; an item given twice and, unless
+    ``empty``, no item at all are refused. ``what`` names an item in the errors."""
+
+    name = "list"
+
+    def __init__(self, what: str, choices=None, item=str, everything: str | None = None,
+                 empty: bool = False):
+        self.what, self.item, self.everything, self.empty = what, item, everything, empty
+        self._choices = choices
+
+    def choices(self) -> tuple | None:
+        chosen = self._choices() if callable(self._choices) else self._choices
+        return None if chosen is None else tuple(chosen)
+
+    def convert(self, value, param, ctx) -> tuple:
+        if isinstance(value, tuple):  # converted already (a default given as a tuple)
+            return value
+        items: list = []
+        for part in filter(None, (p.strip() for p in str(value).split(","))):
+            parsed = self._parse(part, value, param, ctx)
+            if any(p in items for p in parsed) and part != self.everything:
+                self.fail(f"{self.what} {part!r} given twice in {value!r}", param, ctx)
+            items += [p for p in parsed if p not in items]
+        if not items and not self.empty:
+            self.fail(f"no {self.what}s in {value!r}; give at least one{self._valid()}", param,
+                      ctx)
+        return tuple(items)
+
+    def _parse(self, part: str, value, param, ctx) -> list:
+        choices = self.choices()
+        if self.everything is not None and part == self.everything:
+            return list(choices or ())
+        where = "" if str(value).strip() == part else f" in {value!r}"
+        try:
+            parsed = self.item(part)
+        except ValueError as exc:
+            self.fail(f"{self.what} {part!r}{where}: {exc}", param, ctx)
+        if choices is not None and parsed not in choices:
+            self.fail(f"unknown {self.what} {part!r}{where}{self._valid()}", param, ctx)
+        return [parsed]
+
+    def _valid(self) -> str:
+        choices = self.choices()
+        if choices is None:
+            return ""
+        names = [self.everything] * (self.everything is not None) + [str(c) for c in choices]
+        return f"; valid {self.what}s are: {', '.join(names)}"
+
+    def fail(self, message: str, param=None, ctx=None):
+        raise ListError(message, ctx=ctx, param=param)
+
+
+def integer(text: str) -> int:
     try:
-        values = [int(v) for v in value.split(",") if v.strip()]
+        return int(text)
     except ValueError:
-        raise click.BadParameter(f"expected comma-separated integers, got {value!r}") from None
-    if not values:
-        raise click.BadParameter("expected at least one integer")
-    return values
+        raise ValueError("not an integer") from None
 
 
-def algorithm_list(ctx: click.Context, param: click.Parameter, value: str) -> list[str]:
-    """Parse 'distributed,cascade' into known algorithm names (a click callback)."""
+def _horizon(text: str) -> int:
+    from dmpc_codegen.config import MAX_HORIZON
+
+    number = integer(text)
+    if not 2 <= number <= MAX_HORIZON:
+        raise ValueError(f"outside 2…{MAX_HORIZON}")
+    return number
+
+
+def _algorithms() -> tuple[str, ...]:
     from dmpc_codegen.config import ALGORITHMS
+    return ALGORITHMS
 
-    names = [a.strip() for a in value.split(",") if a.strip()]
-    unknown = [a for a in names if a not in ALGORITHMS]
-    if unknown or not names:
-        raise click.BadParameter(f"unknown {unknown}; choose from {', '.join(ALGORITHMS)}")
-    return names
 
+def _problems() -> tuple[str, ...]:
+    from dmpc_codegen.problems import PROBLEM_NAMES
+    return tuple(PROBLEM_NAMES)
+
+
+def _backends() -> tuple[str, ...]:
+    from dmpc_codegen.backends import BACKENDS
+    return BACKENDS
+
+
+HORIZONS = CommaList("horizon", item=_horizon)
+"""``--horizons 100,1000``: horizons N, each 2 … MAX_HORIZON."""
+ALGORITHM_LIST = CommaList("algorithm", _algorithms)
+BACKEND_LIST = CommaList("backend", _backends)
+PROBLEM_LIST = CommaList("problem name", _problems, everything="all")
+"""``--problems vertical,inner_v`` or ``all`` (every problem, in PROBLEM_NAMES order)."""
 
 
 class FiniteFloatRange(click.FloatRange):

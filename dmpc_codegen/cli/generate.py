@@ -12,10 +12,9 @@ from dmpc_codegen.codegen import default_out_dir, generate_solvers
 from dmpc_codegen.codegen.build import available_cores
 from dmpc_codegen.codegen.cross import TARGETS
 from dmpc_codegen.config import ALGORITHMS, Config, load_config
-from dmpc_codegen.errors import ProblemError
 from dmpc_codegen.problems import INNER_PROBLEMS, PROBLEM_NAMES
 
-from .common import EXIT_INTERRUPTED, config_option
+from .common import EXIT_INTERRUPTED, PROBLEM_LIST, config_option
 
 
 def algorithm_solvers(algorithm: str, config: Config) -> list[tuple[str, int]]:
@@ -33,29 +32,9 @@ def _unique_targets(targets: tuple[str, ...]) -> tuple[str, ...]:
     return unique
 
 
-def _problem_names(values: tuple[str, ...], option: str = "--problem") -> list[str]:
-    """The names ``option`` (the calling command's flag, named by its errors) gives."""
-    names: list[str] = []
-    if values and not any(v.strip() for value in values for v in value.split(",")):
-        raise ProblemError(f"{option}: no problem names in {','.join(values)!r}; give names "
-                           f"(all, {', '.join(PROBLEM_NAMES)}) or leave {option} out")
-    for value in values or ("all",):
-        for name in (v.strip() for v in value.split(",")):
-            if not name:
-                continue
-            if name == "all":
-                names.extend(PROBLEM_NAMES)
-            elif name in PROBLEM_NAMES:
-                names.append(name)
-            else:
-                raise ProblemError(f"{option}: unknown name {name!r}; valid names are: all, "
-                                   f"{', '.join(PROBLEM_NAMES)}")
-    return list(dict.fromkeys(names))
-
-
 @click.command()
 @config_option
-@click.option("--problem", "problems", multiple=True, metavar="NAME|all",
+@click.option("--problem", "problems", multiple=True, metavar="NAME|all", type=PROBLEM_LIST,
               help="Problem to generate (repeatable, or comma-separated); default: all. "
                    f"Names: {', '.join(PROBLEM_NAMES)}.")
 @click.option("--algorithm", "algorithms", multiple=True,
@@ -90,7 +69,7 @@ def _problem_names(values: tuple[str, ...], option: str = "--problem") -> list[s
                    "(repeatable; needs the Debian cross compiler gcc-<target>).")
 @click.option("--c-test/--no-c-test", default=True, show_default=True,
               help="Link all solvers of the output folder into one C program and run it.")
-def generate(config_path: str, problems: tuple[str, ...], algorithms: tuple[str, ...],
+def generate(config_path: str, problems: tuple[tuple[str, ...], ...], algorithms: tuple[str, ...],
              horizon: int | None,
              inner_horizon: int | None, out_dir: str | None, use_float: bool, jobs: int,
              force: bool, parameters: str, targets: tuple[str, ...], c_test: bool) -> None:
@@ -104,8 +83,10 @@ def generate(config_path: str, problems: tuple[str, ...], algorithms: tuple[str,
     config = load_config(config_path)
     outer_n = config.horizon if horizon is None else horizon
     inner_n = config.inner_horizon if inner_horizon is None else inner_horizon
-    requests = [(name, inner_n if name in INNER_PROBLEMS else outer_n)
-                for name in _problem_names(problems)] if problems or not algorithms else []
+    # --problem's names (each occurrence a list), or every problem unless --algorithm is given
+    names = dict.fromkeys(n for given in problems for n in given) or (
+        PROBLEM_NAMES if not algorithms else ())
+    requests = [(name, inner_n if name in INNER_PROBLEMS else outer_n) for name in names]
     # Only the algorithms' solver lists need the overridden config (--problem alone does not).
     resolved = (config.with_overrides({"horizon": outer_n, "inner_horizon": inner_n})
                 if algorithms else config)
