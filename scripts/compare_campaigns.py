@@ -12,19 +12,18 @@ import sys
 from pathlib import Path
 
 from dmpc_codegen.campaign.report import OUTCOMES, outcome
-from dmpc_codegen.campaign.runner import open_campaign
+from dmpc_codegen.campaign.runner import finished_records
 from dmpc_codegen.campaign.stats import mcnemar_exact, wilson
-from dmpc_codegen.campaign.store import read_records
 
 
 def paired(a_dir: Path, b_dir: Path) -> list[str]:
-    a_runs, b_runs = (read_records(d, open_campaign(d).spec) for d in (a_dir, b_dir))
+    a_runs, b_runs = finished_records(a_dir), finished_records(b_dir)
     lines = ["| algorithm | outcome | runs | A | B | only A | only B | p-value |",
              "|---|---|---:|---|---|---:|---:|---:|"]
     for algorithm in sorted({r.algorithm for r in a_runs}):
-        b_by_draw = {r.draw: r for r in b_runs if r.algorithm == algorithm and r.error is None}
+        b_by_draw = {r.draw: r for r in b_runs if r.algorithm == algorithm}
         pairs = [(r, b_by_draw[r.draw]) for r in a_runs if r.algorithm == algorithm
-                 and r.error is None and r.draw in b_by_draw]
+                 and r.draw in b_by_draw]
         for name, label in OUTCOMES.items():
             a = [outcome(x.metrics, name) for x, _ in pairs]
             b = [outcome(y.metrics, name) for _, y in pairs]

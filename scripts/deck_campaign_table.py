@@ -29,13 +29,8 @@ from pathlib import Path
 import numpy as np
 
 from dmpc_codegen.campaign.report import outcome, rate, touchdown_quality
-from dmpc_codegen.campaign.runner import open_campaign
+from dmpc_codegen.campaign.runner import finished_records, open_campaign
 from dmpc_codegen.campaign.stats import mcnemar_exact
-from dmpc_codegen.campaign.store import read_records
-
-
-def _records(folder: Path):
-    return [r for r in read_records(folder, open_campaign(folder).spec) if r.error is None]
 
 
 def _hs(record) -> float:
@@ -58,17 +53,17 @@ def _ratio(runs, calm: dict) -> str:
 def _labelled(sea_dir: Path, paired: tuple[Path, str] | None):
     """(records, compared key, the label of each record): SEA's own compared values, or with
     ``paired`` OTHER's runs with VALUE against SEA's (labelled by SEA's folder name)."""
-    runs = _records(sea_dir)
+    runs = finished_records(sea_dir)
     if paired is None:
         key = open_campaign(sea_dir).spec.compared_key
         return runs, key, {id(r): r.compared.get(key) for r in runs}
     other_dir, value = paired
     key = open_campaign(other_dir).spec.compared_key
     flown = {(r.algorithm, r.draw) for r in runs}  # a SEA cut short pairs with its own draws
-    other = [r for r in _records(other_dir)
+    other = [r for r in finished_records(other_dir)
              if r.compared.get(key) == value and (r.algorithm, r.draw) in flown]
     if not other:  # a misspelt VALUE (or no shared draw) would leave SEA's arm alone
-        values = sorted({str(r.compared.get(key)) for r in _records(other_dir)})
+        values = sorted({str(r.compared.get(key)) for r in finished_records(other_dir)})
         sys.exit(f"--paired: no run of {other_dir} with {key} = {value!r} on the draws of "
                  f"{sea_dir} (its values: {', '.join(values)})")
     drawn = {r.draw: r.drawn for r in other}
@@ -83,7 +78,7 @@ def table(sea_dir: Path, calm_dir: Path | None, paired: tuple[Path, str] | None 
           ) -> list[str]:
     runs, key, label = _labelled(sea_dir, paired)
     calm = {} if calm_dir is None else {
-        (r.algorithm, r.draw): r.metrics["landing_time_s"] for r in _records(calm_dir)
+        (r.algorithm, r.draw): r.metrics["landing_time_s"] for r in finished_records(calm_dir)
         if r.metrics.get("landed")}
     lines = ["| H_s (m) | algorithm | `" + str(key) + "` | runs | landed | any violation | "
              "closing p50 / p95 (m/s) | tilt p95 (°) | soft / firm / hard / none | go-arounds | "

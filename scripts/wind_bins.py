@@ -24,9 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-from dmpc_codegen.campaign.runner import open_campaign
+from dmpc_codegen.campaign.runner import finished_records
 from dmpc_codegen.campaign.stats import mcnemar_exact, wilson
-from dmpc_codegen.campaign.store import read_records
 
 SPEED = "world.wind.mean_mps.speed"
 WITHIN_M = 0.3
@@ -84,8 +83,7 @@ def _calm_water(record) -> bool:
 
 
 def _records(folder: Path, label: bool) -> list:
-    campaign = open_campaign(folder)
-    records = [r for r in read_records(folder, campaign.spec) if r.error is None]
+    records = finished_records(folder)
     if not label:
         return records
     return [dataclasses.replace(r, algorithm=f"{r.algorithm} @ {folder.name}") for r in records]

@@ -825,3 +825,17 @@ def test_wind_cell_campaigns_draw_only_their_cells():
     strong, _ = shipped_spec("wind-strong.yaml")
     assert strong.compare == {"safety.max_wind_mps": [None, 35.0]}
     assert {d.values["safety.max_wind_hold_s"] for d in make_draws(strong)} == {10.0}
+
+
+def test_finished_records_are_the_folders_runs_that_flew_to_their_end(tmp_path):
+    """What the scripts' tables count (scripts/wind_bins.py, deck_campaign_table.py,
+    compare_campaigns.py): a run recorded with its error and an unreadable record are not."""
+    _, out = flown_campaign(tmp_path, runs=2)
+    assert [r.run_id for r in runner.finished_records(out)] == [
+        "cascade-000000", "distributed-000000", "cascade-000001", "distributed-000001"]
+    failed = out / "runs" / "cascade-000001.json"
+    record = json.loads(failed.read_text())
+    failed.write_text(json.dumps({**record, "error": "SolverError: boom"}))
+    (out / "runs" / "distributed-000000.json").write_text("{")
+    assert [r.run_id for r in runner.finished_records(out)] == [
+        "cascade-000000", "distributed-000001"]

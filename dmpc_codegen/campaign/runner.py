@@ -26,7 +26,7 @@ from ..errors import DmpcError
 from .draws import Progress, RunTask, Tasks, check_compared, validate_draws
 from .spec import CampaignSpec, SpecError, load_spec, parse_spec
 from .record import RunRecord
-from .store import compact, read_runs, write_record
+from .store import compact, read_records, read_runs, write_record
 from .solvers import (SOLVERS_DIR, SolverPlace, SolverSet, generate_sets, set_folders,
                       solver_sets)
 from .threads import sigint_ignored, start_worker
@@ -202,6 +202,13 @@ def open_campaign(out_dir: str | Path) -> Campaign:
     except DmpcError as exc:
         raise SpecError(f"{path}: damaged ({exc})") from None
     return Campaign(out_dir, spec, base, Tasks(spec), recorded_base=meta["base_config"])
+
+
+def finished_records(out_dir: str | Path) -> list[RunRecord]:
+    """The records of a campaign folder's runs that flew to their end (no error), in table
+    order (draw, then run id): what the scripts' tables count."""
+    spec = open_campaign(out_dir).spec
+    return [r for r in read_records(Path(out_dir), spec) if r.error is None]
 
 
 def _read_meta(path: Path) -> dict:
