@@ -418,22 +418,15 @@ def test_yaml_1_2_booleans_only_true_and_false_on_and_off_are_words(tmp_path):
 
 def test_the_qp_config_hash_leaves_out_keys_added_later_only_while_at_their_default():
     """Keys added after solvers were generated (the wind hold, the touchdown window's limits)
-    do not change the QPs: at their default the paper's hash is its dump's without them, so
-    its generated solver sets still match; set, they change it."""
-    import hashlib
-
-    from dmpc_codegen.config import PROBLEM_SECTIONS
+    do not change the QPs: at their default the paper keeps the hash it had before they
+    existed (f40b0421…, tests/test_later_keys.py), so its generated solver sets still match;
+    set, they change it."""
     paper = load_config("configs/paper.yaml")
+    assert config_hash(paper) == "f40b0421cf795b6d7668e23eb5abe6fdc4f9f4f137c5e86448ab366f767b3b88"
     later = {"safety": {"max_wind_hold_s": 2.0},
              "landing": {"contact_span_s": 0.25, "max_pad_rise_mps": 0.3,
                          "max_pad_accel_mps2": 0.3, "floor_band_s": 0.5,
                          "go_around_tilt_deg": 8.0, "observe_own_vertical": True}}
-    data = {key: paper.to_dict()[key] for key in PROBLEM_SECTIONS}
-    data["solver"] = {k: v for k, v in data["solver"].items() if v is not None and k != "problems"}
-    for section, keys in later.items():
-        data[section] = {k: v for k, v in data[section].items() if k not in keys}
-    old = hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
-    assert config_hash(paper) == old
     on = paper.with_overrides({"estimation.disturbance": "on"})  # observe_own_vertical needs it
     for section, keys in later.items():
         for key, value in keys.items():
