@@ -26,6 +26,9 @@ ENTRIES = Config.from_data({"solver": {"problems": {p: {"eps_abs": 1e-3} for p i
 """The defaults with each problem entry set, so that the entries' keys are there."""
 BASE = ENTRIES.with_overrides({"estimation.disturbance": "on", "landing.deck": "predicted"})
 """Every section present, and what the later keys' own rules need."""
+NEEDS: dict[str, dict] = {}
+"""A later key whose rule needs another key set to be set off its default: key ──► overrides
+set with it (``"landing.b_m": {"landing.a_m": 0.2}``)."""
 
 
 def at_defaults(path: tuple[str, ...]) -> Config:
@@ -178,7 +181,8 @@ def off_default(config: Config, path: tuple[str, ...]) -> Config:
 
 @pytest.mark.parametrize("entry, path", REGISTERED, ids=[".".join(p) for _, p in REGISTERED])
 def test_a_registered_key_off_its_default_is_a_change_everywhere(entry, path):
-    changed, unchanged = off_default(BASE, path), BASE
+    unchanged = BASE.with_overrides(NEEDS.get(".".join(path), {}))
+    changed = off_default(unchanged, path)
     # A record that lacks the key does not describe a config that sets it.
     record = _without(unchanged.to_dict(), path)
     assert base_digest(as_recorded(changed, record)) != base_digest(record)
