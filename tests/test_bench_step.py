@@ -52,6 +52,21 @@ def test_a_steps_solve_cpu_time_is_its_sides_solves_and_within_its_wall_time(tmp
     assert np.all(usv == 0) if algorithm == "centralized" else np.all(usv > 0)
 
 
+@pytest.mark.parametrize("algorithm", ["distributed", "cascade"])
+def test_a_uav_steps_cpu_time_holds_its_solves_and_is_within_its_wall_time(tmp_path, algorithm):
+    """The UAV step CPU column is the whole turn's: its solves plus the Python around them
+    (never less than the solves, never more than the step's wall time)."""
+    from dmpc_codegen.config import load_config
+
+    run = step_times.timed_landing(load_config(_tiny_scenario(tmp_path)), algorithm, "python", None)
+    step, solves, wall = (np.array(run[key]) for key in ("uav_step_cpu", "uav_cpu", "uav"))
+    assert len(step) == len(solves) == len(wall) > 20
+    assert np.all(step >= solves - 1e-6) and np.all(step <= wall + 0.05)
+    assert np.median(step - solves) > 0.01  # the agent's own Python is in it, ≥ 10 µs a step
+    row = step_times.step_row(("x/tiny.yaml", algorithm, "python"), [run])
+    assert row["uav_step_cpu"]["max"] == pytest.approx(step[1:].max())
+
+
 def test_a_landing_that_touches_down_has_one_solve_cpu_time_per_step(tmp_path):
     """The touchdown's row is not seen by ``stop``: its step's CPU time is still counted (the
     3 s scenario above ends on its duration instead, where ``stop`` sees every row)."""

@@ -137,6 +137,32 @@ def test_the_shifted_dual_moves_each_constraint_rows_multiplier_n_stages_ahead(n
         z1, np.concatenate([z[min(k + n, N) * nw:(min(k + n, N) + 1) * nw] for k in range(N + 1)]))
 
 
+@pytest.mark.parametrize("problem", ["distributed_uav", "centralized"])
+@pytest.mark.parametrize("n", [1, 3, 10, 13])
+def test_the_shift_is_the_row_layouts_gather_on_every_problem_and_beyond_the_horizon(problem, n):
+    """The shift is a cached gather (``shift_gather``): on random iterates of problems with
+    other state and stage-row counts than (2), and shifts up to past the horizon, it equals
+    the row layout entry by entry, and the cached indices cannot be written through."""
+    from dmpc_codegen.backends.warm_start import shift_gather
+
+    N = 10
+    qp = build_problem(problem, CONFIG, N)
+    nx, nw = qp.spec.nx, qp.spec.nw
+    rows = (qp.m - (N + 1) * nx) // (N + 1)
+    rng = np.random.default_rng(n)
+    z, y = rng.normal(size=qp.n), rng.normal(size=qp.m)
+    z1, y1 = shift_iterate(qp, z, y, n)
+    dynamics = y[nx:(N + 1) * nx].reshape(N, nx)
+    stage = y[(N + 1) * nx:].reshape(N + 1, rows)
+    expected = [dynamics[min(n, N) - 1]] + [dynamics[min(k + n, N - 1)] for k in range(N)]
+    expected += [stage[min(k + n, N)] for k in range(N + 1)]
+    np.testing.assert_array_equal(y1, np.concatenate(expected))
+    np.testing.assert_array_equal(z1, z.reshape(N + 1, nw)[np.minimum(np.arange(N + 1) + n, N)].ravel())
+    for index in shift_gather(N, nx, qp.n, qp.m, n):
+        with pytest.raises(ValueError):
+            index[0] = 0
+
+
 # ── the planned floor of problems (2) and (4) ─────────────────────────────────────────────
 
 @pytest.mark.parametrize("d", [0.0, 0.5, np.nextafter(1.0, 0.0), 1.0, 1.25, 1.5, 2.0, 3.0])

@@ -52,7 +52,7 @@ class SolveResult:
 def make_result(x: np.ndarray | None, status: SolveStatus, iterations: int, seconds: float,
                 objective: float | None = None) -> SolveResult:
     """A SolveResult that withholds the iterate of every unusable or non-finite solve."""
-    if status.usable and (x is None or not np.all(np.isfinite(x))):
+    if status.usable and (x is None or not np.isfinite(x).all()):
         status = SolveStatus.FAILED
     if not status.usable:
         return SolveResult(None, status, int(iterations), seconds)

@@ -151,7 +151,7 @@ class CompiledSolver:
         if not self._solved_once or steps <= 0 or not shifting(self.settings):
             return
         x, y = shift_iterate(self.qp, self._z, self._y, steps)
-        if np.all(np.isfinite(x)) and np.all(np.isfinite(y)):
+        if np.isfinite(x).all() and np.isfinite(y).all():
             self._load_iterate(x, y)
 
     def warm_start(self, x: np.ndarray, y: np.ndarray) -> None:

@@ -81,5 +81,5 @@ class InterpretedSolver:
         if self._iterate is None or steps <= 0 or not shifting(self.settings):
             return
         x, y = shift_iterate(self.qp, *self._iterate, steps)
-        if np.all(np.isfinite(x)) and np.all(np.isfinite(y)):
+        if np.isfinite(x).all() and np.isfinite(y).all():
             self._osqp.warm_start(x=x, y=y)

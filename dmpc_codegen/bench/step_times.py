@@ -26,13 +26,15 @@ from ..backends import solver_factory
 from ..campaign.solvers import HASH_CHARS, set_key
 from ..config import Config, load_config
 from ..record.stats import sample_stats
+from ..roles import Role
 from ..sim.simulator import simulate, single_threaded_blas
 from .pacing import Pacer
 from .solve_clock import SIDES, SolveClock
 
 STATS = ("median", "p99", "max")
 COLUMNS = ("scenario", "algorithm", "backend", "landings", "landed", "steps", "UAV median / p99 / max (ms)",
-           "USV median / p99 / max (ms)", "UAV solves CPU median / p99 / max (ms)",
+           "USV median / p99 / max (ms)", "UAV step CPU median / p99 / max (ms)",
+           "UAV solves CPU median / p99 / max (ms)",
            "USV solves CPU median / p99 / max (ms)", "UAV step 0 (ms, median)",
            "UAV outer median / p99 / max (ms)")
 
@@ -50,27 +52,33 @@ def solver_folder(config: Config, algorithms: Iterable[str], root: str | Path,
 
 
 def timed_landing(config: Config, algorithm: str, backend: str, solver_dir) -> dict:
-    """One landing's per-step times (ms) of both sides (wall, and the solves' CPU time), and
-    the cascade's outer times."""
+    """One landing's per-step times (ms) of both sides (wall, and the solves' CPU time), the
+    UAV turn's CPU time (the solves and the agent's Python around them), and the cascade's
+    outer times."""
     pacer = Pacer(config.sample_time) if algorithm == "cascade" else None
     clock = SolveClock(solver_factory(backend, config, solver_dir), config, algorithm)
     cpu: list[dict[str, float]] = []
+    loops: list = []
+
+    def take() -> None:
+        cpu.append({**clock.take(), "uav_step": loops[0].turn_cpu_ms[Role.UAV]})
 
     def pace(row: dict) -> bool:
-        cpu.append(clock.take())
+        take()
         if pacer is not None:
             pacer((row["uav_ms"] + row["usv_ms"]) / 1e3)
         return False
 
     with single_threaded_blas():
-        run = simulate(config, algorithm, solvers=clock, stop=pace)
+        run = simulate(config, algorithm, solvers=clock, stop=pace, on_loop=loops.append)
     if len(cpu) < len(run.rows) - 1:  # ``stop`` did not see a touchdown's (or hold's) row
-        cpu.append(clock.take())
+        take()
     rows = run.rows[:-1]
     times = {side: [r[f"{side}_ms"] for r in rows] for side in SIDES}
     solve_cpu = {f"{side}_cpu": [c[side] for c in cpu] for side in SIDES}
     outer = [1e3 * s for s in run.counters["uav"].get("outer_compute_s", [])]
-    return {**times, **solve_cpu, "outer": outer, "landed": bool(run.summary.landed)}
+    return {**times, **solve_cpu, "uav_step_cpu": [c["uav_step"] for c in cpu], "outer": outer,
+            "landed": bool(run.summary.landed)}
 
 
 def step_runs(scenarios: Iterable[str], algorithms: Iterable[str], backends: Iterable[str],
@@ -96,8 +104,8 @@ def step_runs(scenarios: Iterable[str], algorithms: Iterable[str], backends: Ite
 def step_row(key: tuple, landings: list[dict]) -> dict:
     """Pooled statistics of one (scenario, algorithm, backend), step 0 left out."""
     scenario, algorithm, backend = key
-    pooled = {side: [t for run in landings for t in run[side][1:]]
-              for side in (*SIDES, *(f"{side}_cpu" for side in SIDES))}
+    pooled = {side: [t for run in landings for t in run.get(side, [])[1:]]
+              for side in (*SIDES, "uav_step_cpu", *(f"{side}_cpu" for side in SIDES))}
     outer = [t for run in landings for t in run["outer"][1:]]
     return {"scenario": Path(scenario).stem, "algorithm": algorithm, "backend": backend,
             "landings": len(landings), "steps": len(pooled["uav"]),
@@ -122,7 +130,7 @@ def format_markdown(rows: list[dict]) -> str:
     for r in rows:
         cells = [r["scenario"], r["algorithm"], r["backend"], str(r["landings"]),
                  str(r["landed"]), str(r["steps"]), _triple(r["uav"]), _triple(r["usv"]),
-                 _triple(r["uav_cpu"]), _triple(r["usv_cpu"]), f"{r['uav_step0']:.2f}",
+                 _triple(r["uav_step_cpu"]), _triple(r["uav_cpu"]), _triple(r["usv_cpu"]), f"{r['uav_step0']:.2f}",
                  _triple(r["outer"])]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)

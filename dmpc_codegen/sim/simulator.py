@@ -83,6 +83,9 @@ class ClosedLoop:
         self.channels = {Role.UAV: (self.down, self.up), Role.USV: (self.up, self.down)}
         """role ──► (the channel it receives on, the channel it sends on)."""
         self.guard = guard
+        self.turn_cpu_ms: dict[Role, float] = {}
+        """Each role's last turn in CPU ms of this thread (what the turn cost without the
+        scheduler's turns for other processes; a benchmark reads it after each step)."""
 
     def read(self, k: int) -> dict[Role, Reading]:
         """Both vehicles at the start of step ``k`` (the plants advance to it)."""
@@ -104,10 +107,11 @@ class ClosedLoop:
                                            readings[Role.USV].measured))
         outputs = {}
         for role, turn in self.turns.items():
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.thread_time()
             receive, _ = self.channels[role]
             outputs[role] = turn.act(readings[role], receive.receive(k))
             row[f"{role}_ms"] = (time.perf_counter() - start) * 1e3
+            self.turn_cpu_ms[role] = (time.thread_time() - cpu) * 1e3
         for role in ROLES:
             row.update(outputs[role].fields)
             _, send = self.channels[role]
@@ -134,18 +138,22 @@ class ClosedLoop:
 def simulate(config: Config, algorithm: str | None = None, backend: str = "python",
              solver_dir=None, progress: Callable[[int, int], None] | None = None,
              solvers=None, stop: Callable[[dict], bool] | None = None,
-             plans: PlanRecorder | None = None) -> RunResult:
+             plans: PlanRecorder | None = None,
+             on_loop: Callable[[ClosedLoop], None] | None = None) -> RunResult:
     """Run one landing; stops at touchdown or after duration_s (the turns' stop rule,
     :mod:`dmpc_codegen.turn`: the UAV's reported height, or a hold with no plan left).
 
     ``solvers`` replaces the backend's solver factory (e.g. a benchmark baseline), and
     ``stop(row)``, called after each step with its time-series row (``uav_ms``, ``usv_ms``…),
     ends the run early when it returns True. ``plans`` records the agents' plans (a caller
-    passes its own to read them during the run).
+    passes its own to read them during the run). ``on_loop`` gets the ClosedLoop before
+    step 0 (a benchmark reads its ``turn_cpu_ms`` from ``stop``).
     """
     algorithm = algorithm or config.algorithm
     loop = ClosedLoop(config, algorithm, solvers or solver_factory(backend, config, solver_dir),
                       plans)
+    if on_loop:
+        on_loop(loop)
     steps = int(round(config.duration_s / config.sample_time))
     rows: list[dict] = []
     wall = time.perf_counter()
