@@ -131,7 +131,7 @@ def check_theta(theta, size: int) -> np.ndarray:
         raise ThetaError(f"theta: expected {size} numbers, got {type(theta).__name__}") from None
     if theta.size != size:
         raise ThetaError(f"theta: expected {size} entries, got {theta.size}")
-    if not np.all(np.isfinite(theta)):
+    if not np.isfinite(theta).all():
         raise ThetaError("theta: entries must be finite")
     return theta
 

@@ -9,7 +9,10 @@ import numpy as np
 
 def horizontal_distances(x_h: np.ndarray, x_b: np.ndarray) -> np.ndarray:
     """d̄[k] = ‖p_h[k] − p_b[k]‖ over two trajectories of equal length."""
-    return np.linalg.norm(x_h[:, :2] - x_b[:, :2], axis=1)
+    diff = x_h[:, :2] - x_b[:, :2]
+    # np.linalg.norm(diff, axis=1)'s own expression for real input, without its ~5 µs of
+    # argument handling (twice a UAV step): the same numbers.
+    return np.sqrt(np.add.reduce(diff * diff, axis=1))
 
 
 def plan_points(x_h: np.ndarray, x_v: np.ndarray) -> np.ndarray:
