@@ -23,6 +23,7 @@ from collections import defaultdict
 import numpy as np
 
 from dmpc_codegen.agents import distributed as module
+from dmpc_codegen.agents import touchdown_window
 from dmpc_codegen.backends import solver_factory
 from dmpc_codegen.backends.fallback import FallbackSolver
 from dmpc_codegen.config import load_config
@@ -93,6 +94,9 @@ class _Native:
         return getattr(self._inner, name)
 
 
+TIMING_PHASES = (("touchdown_row", "deck timing: touchdown_row"),
+                 ("contact_time", "deck timing: contact_time"),
+                 ("descent_rates", "deck timing: descent_rates"))
 MODULE_PHASES = (("vertical_theta", "θ of (2): d̄, b̄"),
                  ("horizontal_distances", "horizontal distances"),
                  ("attitude_commands", "attitude commands"),
@@ -104,6 +108,8 @@ def instrument_module(phases: Phases, seen: dict, coarse: bool) -> None:
     (2) θ into ``seen``."""
     for attr, name in () if coarse else MODULE_PHASES:
         phases.wrap(module, attr, name)
+    for attr, name in () if coarse else TIMING_PHASES:
+        phases.wrap(touchdown_window, attr, name)
     timed = module.vertical_theta
 
     def capture(*args, **kwargs):
@@ -129,7 +135,10 @@ def instrument(phases: Phases, loop: ClosedLoop, coarse: bool) -> None:
     phases.wrap(agent.usv_plan, "update", "USV plan: receive")
     phases.wrap(agent.usv_plan, "predict", "USV plan: predict x̂_b")
     for attr in ("receive", "update", "theta", "info", "own_vertical"):
-        phases.wrap(agent.deck, attr, "deck (receive, timing, θ, info)")
+        phases.wrap(agent.deck, attr, f"deck: {attr}")
+    if agent.deck.on:  # the touchdown timing's parts (landing.deck: predicted)
+        for attr in ("_window", "_follows", "_deck_quiet", "_pad", "_rise_ahead", "_usable"):
+            phases.wrap(agent.deck.timing, attr, f"deck timing: {attr}")
     for attr in ("update", "theta", "info"):
         phases.wrap(agent.disturbance, attr, "disturbance estimator")
     for planner, label in ((agent.horizontal, "(3)"), (agent.vertical, "(2)")):

@@ -56,3 +56,35 @@ def test_a_landing_with_the_old_shift_and_distances_is_the_same_landing(monkeypa
         monkeypatch.setattr(f"dmpc_codegen.agents.{name}.horizontal_distances", _norm_distances)
     assert len(fast) > 60
     assert rows() == fast
+
+
+@pytest.mark.parametrize("committed", [False, True])
+def test_the_distributed_uavs_problem_2_takes_the_deck_fields_it_reports_and_recomputes(committed):
+    """The deck θ is computed once a step (the info's, what the stale-plan guard solves with)
+    and fed to (2): equal to the info's and to the touchdown timing's fields recomputed after
+    the step, waiting at the decision height and committed alike."""
+    from dmpc_codegen.agents import UAVMeasurement, make_agent
+    from dmpc_codegen.agents.deck import DECK_THETA, forecast_horizon
+    from dmpc_codegen.agents.messages import TrajectoryMessage
+    from dmpc_codegen.estimation.deck import DeckForecast
+
+    from .helpers.recording import recording_solvers
+
+    config = load_config("configs/scenarios/sea_state_3.yaml").with_overrides(
+        {"horizon": 10, "landing.deck": "predicted"})
+    solvers, recorders = recording_solvers(config)
+    uav = make_agent("uav", config, solvers, "distributed")
+    n = forecast_horizon(config, "distributed") + 1
+    forecast = DeckForecast(0.3 * np.sin(np.arange(n) / 5), np.full(n, 0.1), np.ones(n),
+                            np.full(n, 0.02), np.full(n, 0.01), np.zeros(n), config.sample_time,
+                            True, 2)
+    height = config.landing.decision_height_m if committed else 2.0
+    out = uav.step(3, UAVMeasurement(np.zeros(4), np.array([height, 0.0])),
+                   [TrajectoryMessage("usv", 2, np.zeros((11, 4)), deck=forecast)])
+    assert uav.deck.timing.committed is committed
+    solved = recorders["vertical"].thetas[-1]
+    fresh = uav.deck.timing.fields(3, forecast, config.horizon + 1)
+    for name in ("pad", "pad_margin", "floor"):
+        np.testing.assert_array_equal(solved[name], out.info[DECK_THETA][name])
+        np.testing.assert_array_equal(solved[name], fresh[name])
+    assert solved["pad"][0, 0] == forecast.height[1] != 0.0

@@ -10,7 +10,7 @@ from ..safety import distances_to_plan_with, landing_allowed
 from .base import SolverFactory, StepOutput, UAVMeasurement
 from ..measurement import usv_state
 from .commands import horizontal_distances, plan_points
-from .deck import OwnDeck, ReceivedDeck
+from .deck import DECK_THETA, OwnDeck, ReceivedDeck
 from .disturbance import OwnDisturbance, may_descend
 from .messages import TrajectoryMessage
 from .planner import Planner
@@ -57,15 +57,17 @@ class DistributedUAV:
                                  may_descend(self.config, self.usv_plan.received > 0,
                                              self.disturbance))
         self.deck.update(step, measured.x_v[0], horizontal_distances(plan.x[:1], x_b[:1])[0])
+        # The deck θ of (2) is the info's (the same start and length): computed once a step.
+        deck = self.deck.info(step, self.N)
         vertical = self.vertical.solve(step, **theta_v, **self.disturbance.theta("v"),
-                                       **self.deck.theta(step, self.N + 1))
+                                       **deck.get(DECK_THETA, {}))
         a, w_cmd = plan.u[0], vertical.u[0, 0]
         attitude = attitude_commands(a, w_cmd, measured.x_v[1], self.config.uav.vertical)
         outbox = [TrajectoryMessage("uav", step, plan.x.copy())]
         return StepOutput(np.array([a[0], a[1], w_cmd]), outbox, attitude,
                           {"d": theta_v["d"], "b": theta_v["b"], "plan_start": step,
                            "plan_xyz": plan_points(plan.x, vertical.x),
-                           **self.disturbance.info(), **self.deck.info(step, self.N)},
+                           **self.disturbance.info(), **deck},
                           self.horizontal.exhausted or self.vertical.exhausted)
 
     def applied(self, command: np.ndarray) -> None:
