@@ -1,7 +1,7 @@
 """Where a distributed UAV step's time goes: exclusive per-phase timers over closed-loop landings.
 
     python scripts/profile_uav_step.py --config configs/solver/sea_state_3-vertical-fallback-40.yaml \\
-        --backend compiled --solver-dir runs/bench-step/solvers --landings 3
+        --backend compiled --solver-dir runs/bench-step/solvers/SET_KEY --landings 3
 
 Flies seeds 0..L−1 (distributed, the config's horizon) and wraps every part of the UAV's turn
 (``AgentTurn.act``: what ``bench step``'s UAV column times) in a timer that records its
