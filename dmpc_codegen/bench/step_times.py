@@ -4,8 +4,9 @@ For every scenario, algorithm and backend, the landing is flown with seeds 0..Lâ
 scenario's own horizons (N = 100; the cascade's outer 170, inner 60) and every step's UAV
 and USV times (``agent.step``: the QP updates and solves, the messages) are pooled: median,
 p99 and max; beside them the CPU time of the UAV's whole turn (its thread's: the solves and
-the agent's Python around them) and of each side's solves alone. Step 0 is left out of the pooled figures and reported on its own: its solves
-start from the set-up point (a vehicle runs it before it engages). The cascade's outer
+the agent's Python around them) and of each side's solves alone. Step 0 is left out of the
+pooled figures and reported on its own: its solves start from the set-up point (a vehicle
+runs it before it engages). The cascade's outer
 problems run in a worker thread, so its landings are paced in real time (each step starts
 T_s after the previous one) and its outer compute times are reported as well.
 
