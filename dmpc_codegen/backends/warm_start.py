@@ -48,8 +48,9 @@ def _shifted(N: int, nx: int, z: np.ndarray, y: np.ndarray, n: int):
 @functools.lru_cache(maxsize=256)
 def shift_gather(N: int, nx: int, n_z: int, m: int, n: int) -> tuple[np.ndarray, np.ndarray]:
     """(iz, iy) with the n-stage shift of (z, y) = (z[iz], y[iy]): the shift only moves
-    entries, so it is one gather per vector (a step's shifts cost ~3× less than the block
-    formula's dozen numpy calls). Built once per layout and n, read-only."""
+    entries, so it is one gather per vector (a shift costs about half the block formula's
+    dozen numpy calls: 18 against 35 µs for (2) at N = 100). Built once per layout and n,
+    read-only."""
     iz, iy = _shifted(N, nx, np.arange(n_z), np.arange(m), n)
     iz.flags.writeable = iy.flags.writeable = False
     return iz, iy
