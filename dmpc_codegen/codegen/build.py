@@ -101,6 +101,16 @@ def available_cores() -> int:
         return os.cpu_count() or 1
 
 
+def configured_elsewhere(build_dir: Path) -> bool:
+    """Whether ``build_dir`` holds a CMake cache configured for another build folder."""
+    try:
+        text = (Path(build_dir) / "CMakeCache.txt").read_text(errors="replace")
+    except OSError:
+        return False
+    found = re.search(r"^CMAKE_CACHEFILE_DIR:INTERNAL=(.*)$", text, re.M)
+    return found is not None and Path(found.group(1).strip()).resolve() != Path(build_dir).resolve()
+
+
 def cmake_build(source_dir: Path, build_dir: Path | None = None, *, jobs: int = 1,
                 python: bool = True, targets: list[str] | None = None,
                 env: dict | None = None, defines: dict | None = None,
@@ -117,6 +127,12 @@ def cmake_build(source_dir: Path, build_dir: Path | None = None, *, jobs: int = 
     log = build_dir / LOG_NAME
     start = time.perf_counter()
     outputs: list[str] = []
+    if configured_elsewhere(build_dir):
+        # A folder copied or moved with its build/: CMake would rebuild the sources of the
+        # folder it was configured in (measured: a copy's regenerated solver came out with
+        # the original's settings, under a manifest naming the new ones). Configure afresh.
+        shutil.rmtree(build_dir)
+        build_dir.mkdir(parents=True)
     if not (build_dir / "CMakeCache.txt").is_file():
         configure = [cmake, "-S", str(source_dir), "-B", str(build_dir),
                      "-DCMAKE_BUILD_TYPE=Release", f"-DPython_EXECUTABLE={sys.executable}",
