@@ -65,6 +65,15 @@ def test_a_list_is_its_items_in_order_blanks_ignored_all_for_every_choice():
     assert _convert(CommaList("x", ("a",)), ("a",)) == ("a",)  # a default converted already
 
 
+def test_all_and_a_name_it_covers_are_one_list_in_either_order():
+    """``all`` beside a name it covers is no name given twice, before or after it (the
+    name's own second mention still is)."""
+    assert _convert(PROBLEM_LIST, "all,inner_v") == tuple(PROBLEM_NAMES)
+    assert set(_convert(PROBLEM_LIST, "inner_v,all")) == set(PROBLEM_NAMES)
+    with pytest.raises(click.BadParameter, match="'inner_v' given twice in 'inner_v,all,inner_v'"):
+        _convert(PROBLEM_LIST, "inner_v,all,inner_v")
+
+
 def test_a_list_option_hands_the_command_its_parsed_items():
     seen = {}
 

@@ -89,7 +89,7 @@ class CommaList(click.ParamType):
     """A comma-separated option value, 'a,b' ──► ('a', 'b'): each item parsed by ``item``
     (a ValueError's text says what is wrong with it) and, with ``choices`` (or a function giving them,
     imported only when the option is used), one of them; ``everything`` is a word standing
-    for all the choices. Blanks between commas are ignored; an item given twice and, unless
+    for all the choices. Blanks between commas are ignored; an item named twice and, unless
     ``empty``, no item at all are refused. ``what`` names an item in the errors."""
 
     name = "list"
@@ -107,10 +107,13 @@ class CommaList(click.ParamType):
         if isinstance(value, tuple):  # converted already (a default given as a tuple)
             return value
         items: list = []
+        named: list = []  # items given by name: ``everything`` beside one repeats none
         for part in filter(None, (p.strip() for p in str(value).split(","))):
             parsed = self._parse(part, value, param, ctx)
-            if any(p in items for p in parsed) and part != self.everything:
-                self.fail(f"{self.what} {part!r} given twice in {value!r}", param, ctx)
+            if part != self.everything:
+                if parsed[0] in named:
+                    self.fail(f"{self.what} {part!r} given twice in {value!r}", param, ctx)
+                named.append(parsed[0])
             items += [p for p in parsed if p not in items]
         if not items and not self.empty:
             self.fail(f"no {self.what}s in {value!r}; give at least one{self._valid()}", param,
