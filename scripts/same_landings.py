@@ -6,7 +6,8 @@
 
 ``dump`` flies each (algorithm, seed) with the backend given and stores every row's values
 (the timing columns ``*_ms`` left out) as float64; ``compare`` prints, per landing, whether
-every value is identical, and the first differing column otherwise (exit status 1 then).
+every value is identical, and the first differing column otherwise, and each landing only one
+file holds (exit status 1 then).
 """
 
 from __future__ import annotations
@@ -37,8 +38,14 @@ def dump(args) -> None:
 
 def compare(args) -> int:
     a, b = np.load(args.a), np.load(args.b)
+    landings = {side: {k for k in f.files if k.endswith("/values")}
+                for side, f in (("A", a), ("B", b))}
     bad = 0
-    for name in sorted(k for k in a.files if k.endswith("/values")):
+    for side, other in (("A", "B"), ("B", "A")):
+        for name in sorted(landings[side] - landings[other]):  # another seed or algorithm
+            print(f"{name.rsplit('/', 1)[0]}: only in {side}")
+            bad += 1
+    for name in sorted(landings["A"] & landings["B"]):
         keys = a[name.replace("values", "keys")]
         same = (np.array_equal(keys, b[name.replace("values", "keys")])
                 and a[name].shape == b[name].shape

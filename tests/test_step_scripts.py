@@ -87,3 +87,19 @@ def test_same_landings_tells_identical_rows_from_a_one_bit_difference(tmp_path, 
     assert "DIFFERENT (first differing column b)" in capsys.readouterr().out
     longer = _landings(tmp_path / "d.npz", rows + [[0.0, 0.0]])
     assert same.compare(SimpleNamespace(a=a, b=longer)) == 1
+
+
+def test_same_landings_counts_a_landing_only_one_file_has_as_a_difference(tmp_path, capsys):
+    """Dumps of other seeds or algorithms are not the same landings: a landing in one file
+    only is reported (either side) and fails the comparison, never skipped or a traceback."""
+    same = _script("same_landings")
+    rows = [[1.0, 2.0]]
+    one = _landings(tmp_path / "one.npz", rows)
+    two = tmp_path / "two.npz"
+    np.savez(two, **{f"distributed/{seed}/{part}": value for seed in (0, 1)
+                     for part, value in (("keys", np.array(("a", "b"))),
+                                         ("values", np.asarray(rows, dtype=float)))})
+    assert same.compare(SimpleNamespace(a=one, b=str(two))) == 1
+    assert "distributed/1: only in B" in capsys.readouterr().out
+    assert same.compare(SimpleNamespace(a=str(two), b=one)) == 1
+    assert "distributed/1: only in A" in capsys.readouterr().out
