@@ -64,8 +64,10 @@ def make_solver(name: str, qp: ParametricQP, settings: SolverParams | None = Non
 def problem_solver(name: str, qp: ParametricQP, config, **options) -> Solver:
     """The solver of ``config``'s problem ``qp.name`` on backend ``name``: the problem's
     settings (``config.solver.for_problem``) and, where ``solver.problems.<problem>.fallback``
-    is set, its fallback (backends/fallback.py). Every solver made from a config is made
-    here, so none can miss either."""
+    is set, its fallback (backends/fallback.py). Every solver that flies or is compared for
+    a config is made here, so none can miss either; only measurements of OSQP itself (bench
+    bandwidth's time per iteration, scripts/vertical_tail_solves.py's ρ updates) take the
+    bare backend with the problem's settings instead."""
     solver = make_solver(name, qp, config.solver.for_problem(qp.name), **options)
     if config.solver.fallback_for(qp.name) is None or solver.backend == "piqp":
         return solver
