@@ -34,6 +34,9 @@ VALID_PROBLEMS = "valid problem names are: all, " + ", ".join(PROBLEM_NAMES)
                                                 "algorithms are: centralized, distributed, cascade"),
     (("bench", "horizon", "--targets", "outer"), "--targets: unknown target 'outer'; valid "
      "targets are: centralized, distributed, cascade_outer, cascade_inner"),
+    (("bench", "horizon", "--algorithms", "distributed", "--targets", "cascade_outer"),
+     "--targets: target 'cascade_outer' is not one of --algorithms distributed (theirs: "
+     "distributed)"),
     (("bench", "horizon", "--start", "distributed=1"),
      "--start: target start 'distributed=1': expected KEY=N with an integer N >= 2"),
     (("bench", "horizon", "--start", "distributed=50,distributed=60"),

@@ -139,7 +139,7 @@ def _targets_of(algorithms: list[str], targets: tuple[str, ...]) -> None:
     swept = {target.key for target in targets_for(algorithms)}
     missing = [key for key in targets if key not in swept]
     if missing:
-        raise click.BadParameter(f"target {missing[0]!r} is not one of --algorithms "
+        raise ListError(f"target {missing[0]!r} is not one of --algorithms "
                                  f"{','.join(algorithms)} (theirs: {', '.join(sorted(swept))})",
                                  param_hint="--targets")
 
