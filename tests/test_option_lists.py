@@ -34,6 +34,9 @@ VALID_PROBLEMS = "valid problem names are: all, " + ", ".join(PROBLEM_NAMES)
                                                 "algorithms are: centralized, distributed, cascade"),
     (("bench", "horizon", "--targets", "outer"), "--targets: unknown target 'outer'; valid "
      "targets are: centralized, distributed, cascade_outer, cascade_inner"),
+    (("bench", "horizon", "--algorithms", "distributed", "--targets", "cascade_outer"),
+     "--targets: target 'cascade_outer' is not one of --algorithms distributed (theirs: "
+     "distributed)"),
     (("bench", "horizon", "--start", "distributed=1"),
      "--start: target start 'distributed=1': expected KEY=N with an integer N >= 2"),
     (("bench", "horizon", "--start", "distributed=50,distributed=60"),
@@ -63,6 +66,15 @@ def test_a_list_is_its_items_in_order_blanks_ignored_all_for_every_choice():
         n for n in PROBLEM_NAMES if n != "inner_v"))
     assert _convert(CommaList("target", ("a", "b"), empty=True), "") == ()
     assert _convert(CommaList("x", ("a",)), ("a",)) == ("a",)  # a default converted already
+
+
+def test_all_and_a_name_it_covers_are_one_list_in_either_order():
+    """``all`` beside a name it covers is no name given twice, before or after it (the
+    name's own second mention still is)."""
+    assert _convert(PROBLEM_LIST, "all,inner_v") == tuple(PROBLEM_NAMES)
+    assert set(_convert(PROBLEM_LIST, "inner_v,all")) == set(PROBLEM_NAMES)
+    with pytest.raises(click.BadParameter, match="'inner_v' given twice in 'inner_v,all,inner_v'"):
+        _convert(PROBLEM_LIST, "inner_v,all,inner_v")
 
 
 def test_a_list_option_hands_the_command_its_parsed_items():
