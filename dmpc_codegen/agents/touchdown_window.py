@@ -90,6 +90,8 @@ class TouchdownTiming:
         self._usable_at: int | None = None
         self._floor = self.landing.decision_height_m
         """The step of the last :meth:`update` if the forecast was usable then."""
+        self._step: int | None = None
+        """The step of the last :meth:`update` (:meth:`_pushed`)."""
 
     def theta(self, step: int, h: float, d_now: float, forecast, length: int) -> dict:
         """The deck θ fields over ``length`` entries from ``step``; ``forecast`` may be None."""
@@ -109,7 +111,7 @@ class TouchdownTiming:
               and d_now <= self.config.safety.d_l - DRIFT_ALLOWANCE_M):
             self.committed, self.committed_at = True, step
             self.counters.commits += 1
-        self._usable_at = step if usable else None
+        self._usable_at, self._step = (step if usable else None), step
         self._floor = 0.0 if self.committed else self._waiting_floor(d_now)
 
     def _waiting_floor(self, d_now: float) -> float:
@@ -134,7 +136,31 @@ class TouchdownTiming:
                 floor += (self.landing.floor_band_s * self.landing.band_sigmas
                           * np.asarray(forecast.sigma_vertical_speed)[self._entries(
                               start, forecast, length)])
-        return {"pad": pad, "pad_margin": self.landing.band_sigmas * sigma, "floor": floor}
+        margin = self.landing.band_sigmas * sigma
+        if self.committed and self.landing.touchdown_push_m > 0:
+            pad, margin = self._pushed(start, pad, margin)
+        return {"pad": pad, "pad_margin": margin, "floor": floor}
+
+    def _pushed(self, start: int, pad: np.ndarray, margin: np.ndarray):
+        """``landing.touchdown_push_m`` p: the pad p lower, and the margin p wider, at the
+        entries after the step of the last :meth:`update`.
+
+        A common offset of the pad height changes nothing: x0 is the measured height above
+        the pad and the drift A π[k] − π[k+1] is blind to it (A's first column is [1, 0]).
+        Lowered from entry 1 on, the drift of entry 0 gains p, so the problem's h[k] = h_t[k] +
+        p for k ≥ 1, where h_t is the height to the predicted pad: the cost pulls h_t to −p
+        (the UAV descends until contact, whatever centimetres its estimate is off) and the
+        committed floor h ≥ 0 becomes h_t ≥ −p. An x0 taken from a plan at a later step (the
+        cascade's next outer problem starts from its inner plan c steps ahead, already p
+        higher) gets every entry lowered: "after the current step", not "after entry 0".
+        The touchdown row −ḣ ≤ k_l·h + closing caps the closing speed at the true contact
+        (h_t = 0) at closing + k_l·p: a bound on how much harder the push may land. The
+        safety row h ≥ h_min(d) + margin holds for h_t unchanged outside the landing disc
+        (the margin, counted only there, gains p); inside it h_min = 0: h_t ≥ −p, the deck."""
+        ahead = start + np.arange(len(margin)) > self._step
+        pad = pad.copy()
+        pad[ahead, 0] -= self.landing.touchdown_push_m
+        return pad, margin + self.landing.touchdown_push_m * ahead
 
     def _rise_ahead(self, pad_height: np.ndarray) -> np.ndarray:
         """How far the predicted pad rises above each entry faster than the UAV can climb

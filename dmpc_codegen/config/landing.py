@@ -145,6 +145,12 @@ class LandingParams(ConfigModel):
     touchdown_closing_mps: Annotated[float, Range(gt=0, le=5.0)] | None = 0.15
     """``predicted``: the closing speed (m/s) the touchdown row allows at contact (h = 0);
     null: −``uav.vertical.w_min_land``."""
+    touchdown_push_m: Annotated[float, Range(ge=0, le=0.5)] = 0.0
+    """``predicted``: once committed, the vertical problems aim this far (m) below the
+    predicted pad, so that a UAV whose height estimate reads the pad a few centimetres early
+    keeps descending until contact instead of hovering over the deck
+    (:meth:`~dmpc_codegen.agents.touchdown_window.TouchdownTiming.fields`); 0: at the pad.
+    The touchdown row's closing-speed cap at the true contact rises by k_l times it."""
 
     @model_validator(mode="after")
     def _late_limits_are_wider(self) -> LandingParams:
@@ -160,6 +166,10 @@ class LandingParams(ConfigModel):
             # a commit and a go-around every other step.
             raise RuleError("go_around_tilt_deg", f"must be at least {{prefix}}late_tilt_deg "
                             f"({self.late_tilt_deg:g}), got {self.go_around_tilt_deg:g}")
+        if self.touchdown_push_m > 0 and self.deck != "predicted":
+            # It moves the predicted pad of a committed UAV; a fixed deck has neither.
+            raise RuleError("touchdown_push_m", f"needs {{prefix}}deck: predicted, got "
+                            f"{{prefix}}deck: {self.deck}")
         if self.abort_below_m >= self.decision_height_m:
             raise RuleError("abort_below_m", f"must be below {{prefix}}decision_height_m "
                             f"({self.decision_height_m:g}), got {self.abort_below_m:g}")

@@ -1,0 +1,132 @@
+"""The touchdown push: a committed UAV aims ``landing.touchdown_push_m`` below the predicted
+pad, so that a height estimate a few centimetres off does not leave it hovering over the deck."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from dmpc_codegen.agents.touchdown_window import TouchdownTiming
+from dmpc_codegen.backends import make_solver
+from dmpc_codegen.codegen.manifest import qp_fingerprint
+from dmpc_codegen.config import load_config
+from dmpc_codegen.errors import ConfigError
+from dmpc_codegen.models import uav_vertical
+from dmpc_codegen.problems import build_problem
+
+DECK = load_config("configs/paper.yaml").with_overrides({"landing.deck": "predicted"})
+L = DECK.landing
+N = 20
+M = 200  # forecast entries
+BIAS_M = 0.08
+"""The true height above the estimate: the fix noise of the sea-state-3 draw that hovered."""
+
+
+def calm(start: int = 0):
+    """A converged forecast of a pad at rest with a small tilt and σ 5 cm (entry j: start + j)."""
+    return SimpleNamespace(height=np.zeros(M), vertical_speed=np.zeros(M), tilt_deg=np.ones(M),
+                           sigma_height=np.full(M, 0.05), sigma_vertical_speed=np.zeros(M),
+                           sigma_tilt_deg=np.zeros(M), dt=DECK.sample_time, converged=True,
+                           valid_from_step=start)
+
+
+def committed(push: float) -> TouchdownTiming:
+    timing = TouchdownTiming(DECK.with_overrides({"landing.touchdown_push_m": push}))
+    timing.update(0, L.decision_height_m, 0.2, calm())
+    assert timing.committed
+    return timing
+
+
+def fly_committed(push: float, steps: int = 120) -> tuple[np.ndarray, list[float]]:
+    """Closed loop of problem (2) (N = 20, python) over a pad at rest from the decision height,
+    the estimate BIAS_M below the truth: the true states flown, until the true height is
+    within the landing tolerance (a touchdown)."""
+    config = DECK.with_overrides({"landing.touchdown_push_m": push})
+    qp = build_problem("vertical", config, horizon=N)
+    solver = make_solver("python", qp, config.solver)
+    model, timing = uav_vertical(config), TouchdownTiming(config)
+    state, flown = np.array([L.decision_height_m, 0.0]), []
+    for step in range(steps):
+        flown.append(state.copy())
+        if state[0] <= config.landing_tolerance_m:
+            break
+        estimate = state - np.array([BIAS_M, 0.0])
+        theta = timing.theta(step, estimate[0], 0.2, calm(step), N + 1)
+        result = solver.solve(qp.pack_theta(x0=estimate, d=np.zeros(N + 1), b=np.ones(N + 1),
+                                            **theta))
+        assert result.ok and timing.committed
+        state = model.A @ state + model.B @ qp.unpack(result.z)["u"][0]
+    return np.array(flown), timing
+
+
+def test_a_committed_uav_with_a_biased_height_estimate_hovers_without_the_push():
+    flown, _ = fly_committed(0.0)
+    assert flown[-1, 0] > DECK.landing_tolerance_m  # never touched down
+    # it settled where its estimate reads the pad: BIAS_M above the deck
+    np.testing.assert_allclose(flown[-20:, 0], BIAS_M, atol=0.01)
+
+
+def test_with_the_push_the_biased_uav_descends_to_contact_within_the_closing_speed_cap():
+    push = 0.05
+    flown, _ = fly_committed(push)
+    h, w = flown[-1]
+    assert h <= DECK.landing_tolerance_m
+    # the touchdown row on the problem's height h_est + push caps the closing speed at the
+    # true contact at closing + k_l·(push + tolerance − bias), at most closing + k_l·push
+    cap = L.touchdown_closing_mps + L.touchdown_k_l * (push + h - BIAS_M)
+    assert -w <= cap + 0.01
+    assert -w <= L.touchdown_closing_mps + L.touchdown_k_l * push
+
+
+def test_the_push_lowers_the_pad_and_widens_the_margin_after_the_current_step_only():
+    push, now = 0.05, 0
+    timing, plain = committed(push), committed(0.0)
+    f = calm()
+    theta, base = timing.fields(now, f, N + 1), plain.fields(now, f, N + 1)
+    np.testing.assert_array_equal(base["pad"], np.zeros((N + 1, 2)))
+    np.testing.assert_array_equal(base["pad_margin"], np.full(N + 1, L.band_sigmas * 0.05))
+    # entry 0 is the step whose measured height is x0: the pad there is the forecast's
+    assert theta["pad"][0, 0] == base["pad"][0, 0] and theta["pad_margin"][0] == base["pad_margin"][0]
+    np.testing.assert_allclose(theta["pad"][1:, 0], base["pad"][1:, 0] - push)
+    np.testing.assert_allclose(theta["pad_margin"][1:], base["pad_margin"][1:] + push)
+    np.testing.assert_array_equal(theta["pad"][:, 1], base["pad"][:, 1])  # speeds unchanged
+    np.testing.assert_array_equal(theta["floor"], base["floor"])
+    # a problem starting later (the cascade's next outer problem, x0 from a pushed plan):
+    # every entry lowered
+    later = timing.fields(now + 5, f, N + 1)
+    np.testing.assert_allclose(later["pad"][:, 0], -push)
+
+
+def test_the_push_acts_only_once_committed():
+    timing = TouchdownTiming(DECK.with_overrides({"landing.touchdown_push_m": 0.1}))
+    timing.update(0, L.decision_height_m, 3.0, calm())  # not over the pad: waiting
+    assert not timing.committed
+    theta = timing.fields(0, calm(), N + 1)
+    np.testing.assert_array_equal(theta["pad"], np.zeros((N + 1, 2)))
+    np.testing.assert_array_equal(theta["pad_margin"], np.full(N + 1, L.band_sigmas * 0.05))
+
+
+@pytest.mark.parametrize("name", ["vertical", "inner_v"])
+def test_the_push_changes_no_problem_only_its_theta_values(name):
+    pushed = DECK.with_overrides({"landing.touchdown_push_m": 0.1})
+    assert (qp_fingerprint(build_problem(name, pushed, horizon=5))
+            == qp_fingerprint(build_problem(name, DECK, horizon=5)))
+
+
+@pytest.mark.parametrize("value, message", [
+    (-0.01, r"^landing\.touchdown_push_m: must be non-negative, got -0\.01$"),
+    (0.6, r"^landing\.touchdown_push_m: must be .*0\.5.*, got 0\.6$"),
+])
+def test_the_push_out_of_its_bounds_is_refused_by_name(value, message):
+    with pytest.raises(ConfigError, match=message):
+        DECK.with_overrides({"landing.touchdown_push_m": value})
+
+
+def test_the_push_on_a_fixed_deck_is_refused_by_name():
+    fixed = load_config("configs/paper.yaml")
+    with pytest.raises(ConfigError, match=r"^landing\.touchdown_push_m: needs landing\.deck: "
+                                          r"predicted, got landing\.deck: fixed$"):
+        fixed.with_overrides({"landing.touchdown_push_m": 0.05})
+    assert fixed.with_overrides({"landing.touchdown_push_m": 0.0}).landing.touchdown_push_m == 0
