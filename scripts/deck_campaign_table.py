@@ -17,7 +17,9 @@ draw whose calm run did not land (or was not flown) is left out of the ratio and
 flies the draws of OTHER (the same seed, vary and grid: draw i is the same wind, sea and
 geometry); the rows compare OTHER's runs with its compared value VALUE (default ``fixed``)
 against SEA's, on the draws SEA flew (a campaign cut short), McNemar on the same draws.
-Refused when a shared draw index has other drawn values in the two folders.
+Refused when a shared draw index has other drawn values in the two folders. An OTHER with no
+compared key (another arm of the same draws, e.g. a key set in its base scenario) is paired
+whole, its rows labelled by its folder's name: give it without ``:VALUE``.
 """
 
 from __future__ import annotations
@@ -64,9 +66,12 @@ def _labelled(sea_dir: Path, paired: tuple[Path, str] | None):
         return runs, key, {id(r): r.compared.get(key) for r in runs}
     other_dir, value = paired
     key = open_campaign(other_dir).spec.compared_key
+    if key is None and value is not None:
+        sys.exit(f"--paired: {other_dir} compares no key; give it without :{value}")
+    value = value or "fixed" if key is not None else None
     flown = {(r.algorithm, r.draw) for r in runs}  # a SEA cut short pairs with its own draws
     other = [r for r in _records(other_dir)
-             if r.compared.get(key) == value and (r.algorithm, r.draw) in flown]
+             if (key is None or r.compared.get(key) == value) and (r.algorithm, r.draw) in flown]
     if not other:  # a misspelt VALUE (or no shared draw) would leave SEA's arm alone
         values = sorted({str(r.compared.get(key)) for r in _records(other_dir)})
         sys.exit(f"--paired: no run of {other_dir} with {key} = {value!r} on the draws of "
@@ -75,8 +80,10 @@ def _labelled(sea_dir: Path, paired: tuple[Path, str] | None):
     for r in runs:
         if r.draw in drawn and drawn[r.draw] != r.drawn:
             sys.exit(f"--paired: draw {r.draw} differs between {sea_dir} and {other_dir}")
+    if key is None:  # two arms of the same draws, by their folders' names
+        value = other_dir.name if other_dir.name != sea_dir.name else str(other_dir)
     labels = {id(r): value for r in other} | {id(r): sea_dir.name for r in runs}
-    return other + runs, key, labels
+    return other + runs, key or "campaign", labels
 
 
 def table(sea_dir: Path, calm_dir: Path | None, paired: tuple[Path, str] | None = None
@@ -125,7 +132,7 @@ def _paired_arg(args: list[str]) -> tuple[list[str], tuple[Path, str] | None]:
     if i + 1 >= len(args):
         sys.exit("--paired: needs a campaign folder (OTHER[:VALUE])")
     folder, _, value = args[i + 1].partition(":")
-    return args[:i] + args[i + 2:], (Path(folder), value or "fixed")
+    return args[:i] + args[i + 2:], (Path(folder), value or None)
 
 
 if __name__ == "__main__":

@@ -24,16 +24,17 @@ def script():
     return module
 
 
-def flown(tmp_path, name: str, seed: int, compare: str = "", runs: int = 2, *extra: str):
+def flown(tmp_path, name: str, seed: int, compare: str = "", runs: int = 2, *extra: str,
+          out: str = "out", base: str = TINY_BASE):
     folder = tmp_path / name
     folder.mkdir()
-    (folder / "base.yaml").write_text(TINY_BASE)
+    (folder / "base.yaml").write_text(base)
     spec = folder / "spec.yaml"
     spec.write_text(f"base: base.yaml\nalgorithms: [distributed]\nruns: {runs}\nseed: {seed}\n"
                     f"{compare}vary:{VARY}\n")
-    result = campaign_run(spec, folder / "out", *extra)
+    result = campaign_run(spec, folder / out, *extra)
     assert result.exit_code == 0, result.output
-    return folder / "out"
+    return folder / out
 
 
 def test_paired_rows_compare_the_other_campaigns_arm_on_the_draws_flown(tmp_path):
@@ -52,3 +53,17 @@ def test_paired_folders_with_other_draws_are_refused(tmp_path):
         script().table(other, None, (paper, "fixed"))
     with pytest.raises(SystemExit, match=r"no run of .* = 'fixd' .*its values: fixed, predicted"):
         script().table(other, None, (paper, "fixd"))  # a misspelt arm: not SEA's alone
+
+
+def test_an_uncompared_other_campaign_is_paired_whole_and_labelled_by_its_folder(tmp_path):
+    """Two arms of the same draws set apart in their base scenarios (no compared key)."""
+    base = flown(tmp_path, "base", 11, "", 2, out="arm-a")
+    other = flown(tmp_path, "other", 11, "", 2, out="arm-b",
+                  base=TINY_BASE + "\nlanding: {decision_height_m: 0.6}\n")
+    rows = script().table(other, None, (base, None))
+    assert "`campaign`" in rows[0]
+    cells = [[c.strip() for c in row.strip("|").split("|")] for row in rows[2:]]
+    assert [(c[2], c[3]) for c in cells] == [("arm-a", "2"), ("arm-b", "2")] * 2
+    assert all(", p = " in c[-1] for c in cells[1::2])  # McNemar per sea state
+    with pytest.raises(SystemExit, match=r"compares no key; give it without :fixed"):
+        script().table(other, None, (base, "fixed"))
