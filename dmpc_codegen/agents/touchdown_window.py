@@ -12,6 +12,9 @@ tilt at the contact predicted from its current height; beyond ``go_around_tilt_d
 default the late limit), or out of the disc, and still above ``abort_below_m``, it climbs
 back to h_dec: a go-around. Waiting is bounded: after ``max_wait_s`` over the pad the wider
 ``late_*`` limits apply. Without a fresh, converged forecast it never goes below h_dec.
+Committed, ``touchdown_push_m`` has the problems aim that far below the predicted pad, so a
+height estimate a few centimetres off does not hold the UAV hovering over the deck
+(:meth:`TouchdownTiming._pushed`).
 
 Contact time: the descent the touchdown row allows, ḣ = −(k_l h − w_min_land), reaches the
 landing tolerance h_t after t_c = ln((h + c) / (h_t + c)) / k_l with c = −w_min_land / k_l
