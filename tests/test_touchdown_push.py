@@ -73,11 +73,9 @@ def test_with_the_push_the_biased_uav_descends_to_contact_within_the_closing_spe
     flown, _ = fly_committed(push)
     h, w = flown[-1]
     assert h <= DECK.landing_tolerance_m
-    # the touchdown row on the problem's height h_est + push caps the closing speed at the
-    # true contact at closing + k_l·(push + tolerance − bias), at most closing + k_l·push
-    cap = L.touchdown_closing_mps + L.touchdown_k_l * (push + h - BIAS_M)
-    assert -w <= cap + 0.01
-    assert -w <= L.touchdown_closing_mps + L.touchdown_k_l * push
+    # the pushed pad also rises k_l·push faster: the touchdown row caps the closing speed at
+    # closing + k_l·h_est, as without the push (a pad lower only: closing + k_l·(h_est + push))
+    assert -w <= L.touchdown_closing_mps + L.touchdown_k_l * (h - BIAS_M) + 0.01
 
 
 def test_the_push_lowers_the_pad_and_widens_the_margin_after_the_current_step_only():
@@ -90,13 +88,13 @@ def test_the_push_lowers_the_pad_and_widens_the_margin_after_the_current_step_on
     # entry 0 is the step whose measured height is x0: the pad there is the forecast's
     assert theta["pad"][0, 0] == base["pad"][0, 0] and theta["pad_margin"][0] == base["pad_margin"][0]
     np.testing.assert_allclose(theta["pad"][1:, 0], base["pad"][1:, 0] - push)
+    np.testing.assert_allclose(theta["pad"][1:, 1], base["pad"][1:, 1] + L.touchdown_k_l * push)
     np.testing.assert_allclose(theta["pad_margin"][1:], base["pad_margin"][1:] + push)
-    np.testing.assert_array_equal(theta["pad"][:, 1], base["pad"][:, 1])  # speeds unchanged
     np.testing.assert_array_equal(theta["floor"], base["floor"])
     # a problem starting later (the cascade's next outer problem, x0 from a pushed plan):
     # every entry lowered
     later = timing.fields(now + 5, f, N + 1)
-    np.testing.assert_allclose(later["pad"][:, 0], -push)
+    np.testing.assert_allclose(later["pad"], np.tile([-push, L.touchdown_k_l * push], (N + 1, 1)))
 
 
 def test_the_push_acts_only_once_committed():
@@ -130,3 +128,21 @@ def test_the_push_on_a_fixed_deck_is_refused_by_name():
                                           r"predicted, got landing\.deck: fixed$"):
         fixed.with_overrides({"landing.touchdown_push_m": 0.05})
     assert fixed.with_overrides({"landing.touchdown_push_m": 0.0}).landing.touchdown_push_m == 0
+
+
+def test_the_pushed_plan_goes_below_the_pad_within_the_touchdown_row_of_the_true_height():
+    """One solve of (2) (N = 40) with a committed UAV's pushed θ, descending on the row at
+    0.1 m: the plan aims below the pad, and its closing speed keeps −ḣ ≤ k_l·h + closing on
+    the height to the pad itself (a pad lowered only would allow k_l·push more: 0.08 m/s here)."""
+    push, horizon = 0.1, 40
+    qp = build_problem("vertical", DECK, horizon=horizon)
+    theta = committed(push).fields(0, calm(), horizon + 1)
+    x0 = np.array([0.1, -(L.touchdown_k_l * 0.1 + L.touchdown_closing_mps)])
+    result = make_solver("python", qp, DECK.solver).solve(
+        qp.pack_theta(x0=x0, d=np.zeros(horizon + 1), b=np.ones(horizon + 1), **theta))
+    assert result.ok
+    x = qp.unpack(result.z)["x"]
+    h, closing = (x + theta["pad"]).T  # the pad at rest: π' − π is the θ pad itself
+    assert h.min() < -push / 2  # aims below the pad: it descends until contact
+    above = h >= 0
+    assert np.all(-closing[above] <= L.touchdown_k_l * h[above] + L.touchdown_closing_mps + 5e-3)

@@ -145,25 +145,30 @@ class TouchdownTiming:
         return {"pad": pad, "pad_margin": margin, "floor": floor}
 
     def _pushed(self, start: int, pad: np.ndarray, margin: np.ndarray):
-        """``landing.touchdown_push_m`` p: the pad p lower, and the margin p wider, at the
-        entries after the step of the last :meth:`update`.
+        """``landing.touchdown_push_m`` p: at the entries after the step of the last
+        :meth:`update`, the pad p lower and rising k_l·p faster, and the margin p wider.
 
         A common offset of the pad height changes nothing: x0 is the measured height above
         the pad and the drift A π[k] − π[k+1] is blind to it (A's first column is [1, 0]).
-        Lowered from entry 1 on, the drift of entry 0 gains p, so the problem's h[k] = h_t[k] +
-        p for k ≥ 1, where h_t is the height to the predicted pad: the cost pulls h_t to −p
-        (the UAV descends until contact, whatever centimetres its estimate is off) and the
-        committed floor h ≥ 0 becomes h_t ≥ −p. An x0 taken from a plan at a later step (the
-        cascade's next outer problem starts from its inner plan c steps ahead, already p
-        higher) gets every entry lowered: "after the current step", not "after entry 0".
-        The touchdown row −ḣ ≤ k_l·h + closing caps the closing speed at the true contact
-        (h_t = 0) at closing + k_l·p: a bound on how much harder the push may land. The
-        safety row h ≥ h_min(d) + margin holds for h_t unchanged outside the landing disc
-        (the margin, counted only there, gains p); inside it h_min = 0: h_t ≥ −p, the deck."""
+        Any pad π' keeps the UAV's own motion s = r + π' the paper's model (the drift is
+        A π'[k] − π'[k+1]); π' only says what the rows and the cost call height and closing
+        speed. Shifted from entry 1 on, the drift of entry 0 gains [p, −k_l·p], so the
+        problem's h = h_t + p and ḣ = ḣ_t − k_l·p for k ≥ 1, with h_t the height to the
+        predicted pad: the cost pulls h_t to −p (the UAV descends until contact, whatever
+        centimetres its estimate is off) and the committed floor h ≥ 0 becomes h_t ≥ −p. The
+        touchdown row −ḣ ≤ k_l·h + closing becomes −ḣ_t ≤ k_l·h_t + closing: the push does not
+        raise its closing-speed cap (a pad lower only would raise it at the contact by k_l·p;
+        measured, sea state 3, 42 held-out pairs with p = 5 cm: closing p95 0.28 → 0.39 m/s).
+        The UAV's own speed w = ḣ + ż̂_pad, bounded by the soft speed row, is unchanged. The
+        safety row h ≥ h_min(d) + margin holds for h_t unchanged outside the landing disc (the
+        margin, counted only there, gains p); inside it h_min = 0: h_t ≥ −p, the deck. An x0
+        taken from a plan at a later step (the cascade's next outer problem starts from its
+        inner plan c steps ahead, already shifted) gets every entry shifted: "after the
+        current step", not "after entry 0"."""
+        push = self.landing.touchdown_push_m
         ahead = start + np.arange(len(margin)) > self._step
-        pad = pad.copy()
-        pad[ahead, 0] -= self.landing.touchdown_push_m
-        return pad, margin + self.landing.touchdown_push_m * ahead
+        pad = pad + np.outer(ahead, [-push, touchdown_row(self.config)[0] * push])
+        return pad, margin + push * ahead
 
     def _rise_ahead(self, pad_height: np.ndarray) -> np.ndarray:
         """How far the predicted pad rises above each entry faster than the UAV can climb

@@ -150,7 +150,8 @@ class LandingParams(ConfigModel):
     predicted pad, so that a UAV whose height estimate reads the pad a few centimetres early
     keeps descending until contact instead of hovering over the deck
     (:meth:`~dmpc_codegen.agents.touchdown_window.TouchdownTiming.fields`); 0: at the pad.
-    The touchdown row's closing-speed cap at the true contact rises by k_l times it."""
+    The touchdown row's closing-speed cap is that of the pad (the pad it plans against also
+    rises k_l times this faster), so the aim goes no deeper than closing / k_l (0.15 m)."""
 
     @model_validator(mode="after")
     def _late_limits_are_wider(self) -> LandingParams:
