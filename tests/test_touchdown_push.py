@@ -32,10 +32,14 @@ def calm(start: int = 0):
                            valid_from_step=start)
 
 
-def committed(push: float) -> TouchdownTiming:
+def pushing(push: float) -> TouchdownTiming:
+    """Committed at step 0 from the decision height, at step 1 within the landing tolerance
+    by its own estimate (and not touched down: the run goes on)."""
     timing = TouchdownTiming(DECK.with_overrides({"landing.touchdown_push_m": push}))
     timing.update(0, L.decision_height_m, 0.2, calm())
-    assert timing.committed
+    assert timing.committed and not timing.pushing
+    timing.update(1, DECK.landing_tolerance_m - 0.01, 0.2, calm(1))
+    assert timing.committed and timing.pushing
     return timing
 
 
@@ -79,9 +83,9 @@ def test_with_the_push_the_biased_uav_descends_to_contact_within_the_closing_spe
 
 
 def test_the_push_lowers_the_pad_and_widens_the_margin_after_the_current_step_only():
-    push, now = 0.05, 0
-    timing, plain = committed(push), committed(0.0)
-    f = calm()
+    push, now = 0.05, 1
+    timing, plain = pushing(push), pushing(0.0)
+    f = calm(now)
     theta, base = timing.fields(now, f, N + 1), plain.fields(now, f, N + 1)
     np.testing.assert_array_equal(base["pad"], np.zeros((N + 1, 2)))
     np.testing.assert_array_equal(base["pad_margin"], np.full(N + 1, L.band_sigmas * 0.05))
@@ -97,13 +101,31 @@ def test_the_push_lowers_the_pad_and_widens_the_margin_after_the_current_step_on
     np.testing.assert_allclose(later["pad"], np.tile([-push, L.touchdown_k_l * push], (N + 1, 1)))
 
 
-def test_the_push_acts_only_once_committed():
+def test_the_push_acts_only_on_a_committed_uav_that_believes_itself_on_the_pad():
+    """Waiting, or committed and still above the landing tolerance by its estimate, the θ is
+    the forecast's; once within it the push holds (latched) until a go-around."""
     timing = TouchdownTiming(DECK.with_overrides({"landing.touchdown_push_m": 0.1}))
-    timing.update(0, L.decision_height_m, 3.0, calm())  # not over the pad: waiting
-    assert not timing.committed
-    theta = timing.fields(0, calm(), N + 1)
-    np.testing.assert_array_equal(theta["pad"], np.zeros((N + 1, 2)))
-    np.testing.assert_array_equal(theta["pad_margin"], np.full(N + 1, L.band_sigmas * 0.05))
+    unpushed = {"pad": np.zeros((N + 1, 2)), "pad_margin": np.full(N + 1, L.band_sigmas * 0.05)}
+
+    def step(k, h, d=0.2, f=None):
+        timing.update(k, h, d, calm(k) if f is None else f)
+        return timing.fields(k, calm(k) if f is None else f, N + 1)
+
+    for k, h, d in ((0, L.decision_height_m, 3.0), (1, 0.01, 3.0)):  # not over the pad
+        theta = step(k, h, d)
+        assert not timing.committed and not timing.pushing
+        np.testing.assert_array_equal(theta["pad"], unpushed["pad"])
+    theta = step(2, L.decision_height_m)
+    assert timing.committed and not timing.pushing
+    np.testing.assert_array_equal(theta["pad_margin"], unpushed["pad_margin"])
+    step(3, DECK.landing_tolerance_m)
+    assert timing.pushing
+    theta = step(4, DECK.landing_tolerance_m + 0.02)  # the estimate's noise: still pushing
+    assert timing.pushing and theta["pad"][1, 0] == -0.1
+    steep = calm(5)
+    steep.tilt_deg = np.full(M, L.late_tilt_deg + 1.0)
+    step(5, L.abort_below_m + 0.1, f=steep)  # a go-around ends it
+    assert not timing.committed and not timing.pushing
 
 
 @pytest.mark.parametrize("name", ["vertical", "inner_v"])
@@ -132,12 +154,12 @@ def test_the_push_on_a_fixed_deck_is_refused_by_name():
 
 def test_the_pushed_plan_goes_below_the_pad_within_the_touchdown_row_of_the_true_height():
     """One solve of (2) (N = 40) with a committed UAV's pushed θ, descending on the row at
-    0.1 m: the plan aims below the pad, and its closing speed keeps −ḣ ≤ k_l·h + closing on
-    the height to the pad itself (a pad lowered only would allow k_l·push more: 0.08 m/s here)."""
+    5 cm: the plan aims below the pad, and its closing speed keeps −ḣ ≤ k_l·h + closing on
+    the height to the pad itself (a pad lowered only would allow k_l·push more: 0.06 m/s here)."""
     push, horizon = 0.1, 40
     qp = build_problem("vertical", DECK, horizon=horizon)
-    theta = committed(push).fields(0, calm(), horizon + 1)
-    x0 = np.array([0.1, -(L.touchdown_k_l * 0.1 + L.touchdown_closing_mps)])
+    theta = pushing(push).fields(1, calm(1), horizon + 1)
+    x0 = np.array([0.05, -(L.touchdown_k_l * 0.05 + L.touchdown_closing_mps)])
     result = make_solver("python", qp, DECK.solver).solve(
         qp.pack_theta(x0=x0, d=np.zeros(horizon + 1), b=np.ones(horizon + 1), **theta))
     assert result.ok

@@ -95,6 +95,9 @@ class TouchdownTiming:
         """The step of the last :meth:`update` if the forecast was usable then."""
         self._step: int | None = None
         """The step of the last :meth:`update` (:meth:`_pushed`)."""
+        self.pushing = False
+        """Committed and its measured height has been within the landing tolerance since the
+        commit: the push acts (:meth:`_pushed`)."""
 
     def theta(self, step: int, h: float, d_now: float, forecast, length: int) -> dict:
         """The deck θ fields over ``length`` entries from ``step``; ``forecast`` may be None."""
@@ -115,6 +118,7 @@ class TouchdownTiming:
             self.committed, self.committed_at = True, step
             self.counters.commits += 1
         self._usable_at, self._step = (step if usable else None), step
+        self.pushing = self.committed and (self.pushing or h <= self.config.landing_tolerance_m)
         self._floor = 0.0 if self.committed else self._waiting_floor(d_now)
 
     def _waiting_floor(self, d_now: float) -> float:
@@ -140,13 +144,20 @@ class TouchdownTiming:
                           * np.asarray(forecast.sigma_vertical_speed)[self._entries(
                               start, forecast, length)])
         margin = self.landing.band_sigmas * sigma
-        if self.committed and self.landing.touchdown_push_m > 0:
+        if self.pushing and self.landing.touchdown_push_m > 0:
             pad, margin = self._pushed(start, pad, margin)
         return {"pad": pad, "pad_margin": margin, "floor": floor}
 
     def _pushed(self, start: int, pad: np.ndarray, margin: np.ndarray):
         """``landing.touchdown_push_m`` p: at the entries after the step of the last
         :meth:`update`, the pad p lower and rising k_l·p faster, and the margin p wider.
+
+        Only once the committed UAV's measured height has come within the landing tolerance
+        and no touchdown ended the run (it believes itself on the pad and is not): where its
+        estimate is right, it has touched down by then and nothing changes. From the commit
+        on it sped every descent up to the row's cap at contact for nothing (measured, the
+        first 37 dev pairs at 5 cm: closing p50 0.14 → 0.16, p95 0.25 → 0.34 m/s, landing
+        time p50 15.6 → 15.5 s).
 
         A common offset of the pad height changes nothing: x0 is the measured height above
         the pad and the drift A π[k] − π[k+1] is blind to it (A's first column is [1, 0]).
