@@ -12,6 +12,9 @@ tilt at the contact predicted from its current height; beyond ``go_around_tilt_d
 default the late limit), or out of the disc, and still above ``abort_below_m``, it climbs
 back to h_dec: a go-around. Waiting is bounded: after ``max_wait_s`` over the pad the wider
 ``late_*`` limits apply. Without a fresh, converged forecast it never goes below h_dec.
+Committed, ``touchdown_push_m`` has the problems aim that far below the predicted pad, so a
+height estimate a few centimetres off does not hold the UAV hovering over the deck
+(:meth:`TouchdownTiming._pushed`).
 
 Contact time: the descent the touchdown row allows, ḣ = −(k_l h − w_min_land), reaches the
 landing tolerance h_t after t_c = ln((h + c) / (h_t + c)) / k_l with c = −w_min_land / k_l
@@ -90,6 +93,11 @@ class TouchdownTiming:
         self._usable_at: int | None = None
         self._floor = self.landing.decision_height_m
         """The step of the last :meth:`update` if the forecast was usable then."""
+        self._step: int | None = None
+        """The step of the last :meth:`update` (:meth:`_pushed`)."""
+        self.pushing = False
+        """Committed and its measured height has been within the landing tolerance since the
+        commit: the push acts (:meth:`_pushed`)."""
 
     def theta(self, step: int, h: float, d_now: float, forecast, length: int) -> dict:
         """The deck θ fields over ``length`` entries from ``step``; ``forecast`` may be None."""
@@ -109,7 +117,8 @@ class TouchdownTiming:
               and d_now <= self.config.safety.d_l - DRIFT_ALLOWANCE_M):
             self.committed, self.committed_at = True, step
             self.counters.commits += 1
-        self._usable_at = step if usable else None
+        self._usable_at, self._step = (step if usable else None), step
+        self.pushing = self.committed and (self.pushing or h <= self.config.landing_tolerance_m)
         self._floor = 0.0 if self.committed else self._waiting_floor(d_now)
 
     def _waiting_floor(self, d_now: float) -> float:
@@ -134,7 +143,43 @@ class TouchdownTiming:
                 floor += (self.landing.floor_band_s * self.landing.band_sigmas
                           * np.asarray(forecast.sigma_vertical_speed)[self._entries(
                               start, forecast, length)])
-        return {"pad": pad, "pad_margin": self.landing.band_sigmas * sigma, "floor": floor}
+        margin = self.landing.band_sigmas * sigma
+        if self.pushing and self.landing.touchdown_push_m > 0:
+            pad, margin = self._pushed(start, pad, margin)
+        return {"pad": pad, "pad_margin": margin, "floor": floor}
+
+    def _pushed(self, start: int, pad: np.ndarray, margin: np.ndarray):
+        """``landing.touchdown_push_m`` p: at the entries after the step of the last
+        :meth:`update`, the pad p lower and rising k_l·p faster, and the margin p wider.
+
+        Only once the committed UAV's measured height has come within the landing tolerance
+        and no touchdown ended the run (it believes itself on the pad and is not): where its
+        estimate is right, it has touched down by then and nothing changes. From the commit
+        on it sped every descent up to the row's cap at contact for nothing (measured, the
+        first 37 dev pairs at 5 cm: closing p50 0.14 → 0.16, p95 0.25 → 0.34 m/s, landing
+        time p50 15.6 → 15.5 s).
+
+        A common offset of the pad height changes nothing: x0 is the measured height above
+        the pad and the drift A π[k] − π[k+1] is blind to it (A's first column is [1, 0]).
+        Any pad π' keeps the UAV's own motion s = r + π' the paper's model (the drift is
+        A π'[k] − π'[k+1]); π' only says what the rows and the cost call height and closing
+        speed. Shifted from entry 1 on, the drift of entry 0 gains [p, −k_l·p], so the
+        problem's h = h_t + p and ḣ = ḣ_t − k_l·p for k ≥ 1, with h_t the height to the
+        predicted pad: the cost pulls h_t to −p (the UAV descends until contact, whatever
+        centimetres its estimate is off) and the committed floor h ≥ 0 becomes h_t ≥ −p. The
+        touchdown row −ḣ ≤ k_l·h + closing becomes −ḣ_t ≤ k_l·h_t + closing: the push does not
+        raise its closing-speed cap (a pad lower only would raise it at the contact by k_l·p;
+        measured, sea state 3, 42 held-out pairs with p = 5 cm: closing p95 0.28 → 0.39 m/s).
+        The UAV's own speed w = ḣ + ż̂_pad, bounded by the soft speed row, is unchanged. The
+        safety row h ≥ h_min(d) + margin holds for h_t unchanged outside the landing disc (the
+        margin, counted only there, gains p); inside it h_min = 0: h_t ≥ −p, the deck. An x0
+        taken from a plan at a later step (the cascade's next outer problem starts from its
+        inner plan c steps ahead, already shifted) gets every entry shifted: "after the
+        current step", not "after entry 0"."""
+        push = self.landing.touchdown_push_m
+        ahead = start + np.arange(len(margin)) > self._step
+        pad = pad + np.outer(ahead, [-push, touchdown_row(self.config)[0] * push])
+        return pad, margin + push * ahead
 
     def _rise_ahead(self, pad_height: np.ndarray) -> np.ndarray:
         """How far the predicted pad rises above each entry faster than the UAV can climb
