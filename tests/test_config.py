@@ -427,7 +427,9 @@ def test_the_qp_config_hash_leaves_out_keys_added_later_only_while_at_their_defa
     later = {"safety": {"max_wind_hold_s": 2.0},
              "landing": {"contact_span_s": 0.25, "max_pad_rise_mps": 0.3,
                          "max_pad_accel_mps2": 0.3, "floor_band_s": 0.5,
-                         "go_around_tilt_deg": 8.0, "observe_own_vertical": True}}
+                         "go_around_tilt_deg": 8.0, "observe_own_vertical": True,
+                         "commit_distance_m": 0.2, "go_around_distance_m": 0.3,
+                         "off_centre": "hold"}}
     data = {key: paper.to_dict()[key] for key in PROBLEM_SECTIONS}
     data["solver"] = {k: v for k, v in data["solver"].items() if v is not None and k != "problems"}
     for section, keys in later.items():
@@ -435,6 +437,8 @@ def test_the_qp_config_hash_leaves_out_keys_added_later_only_while_at_their_defa
     old = hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
     assert config_hash(paper) == old
     on = paper.with_overrides({"estimation.disturbance": "on"})  # observe_own_vertical needs it
+    needs = {"go_around_distance_m": {"landing.commit_distance_m": 0.2}}
     for section, keys in later.items():
         for key, value in keys.items():
-            assert config_hash(on.with_overrides({f"{section}.{key}": value})) != config_hash(on)
+            base = on.with_overrides(needs.get(key, {}))
+            assert config_hash(base.with_overrides({f"{section}.{key}": value})) != config_hash(base)

@@ -10,8 +10,11 @@ error, and a descent the UAV can follow within its own speed bounds — while it
 h_dec well inside the landing disc; then it commits (floor 0). Each step it re-checks the mean
 tilt at the contact predicted from its current height; beyond ``go_around_tilt_deg`` (by
 default the late limit), or out of the disc, and still above ``abort_below_m``, it climbs
-back to h_dec: a go-around. Waiting is bounded: after ``max_wait_s`` over the pad the wider
-``late_*`` limits apply. Without a fresh, converged forecast it never goes below h_dec.
+back to h_dec: a go-around. Opt-in, the commit needs the UAV within ``commit_distance_m``
+of the pad, and a committed UAV carried beyond ``go_around_distance_m`` above
+``abort_below_m`` goes around or holds its height (``off_centre``). Waiting is bounded:
+after ``max_wait_s`` over the pad the wider ``late_*`` limits apply. Without a fresh, converged
+forecast it never goes below h_dec.
 
 Contact time: the descent the touchdown row allows, ḣ = −(k_l h − w_min_land), reaches the
 landing tolerance h_t after t_c = ln((h + c) / (h_t + c)) / k_l with c = −w_min_land / k_l
@@ -90,6 +93,8 @@ class TouchdownTiming:
         self._usable_at: int | None = None
         self._floor = self.landing.decision_height_m
         """The step of the last :meth:`update` if the forecast was usable then."""
+        self._held: float | None = None
+        """The height a committed UAV holds off the centre (``off_centre: hold``), or None."""
 
     def theta(self, step: int, h: float, d_now: float, forecast, length: int) -> dict:
         """The deck θ fields over ``length`` entries from ``step``; ``forecast`` may be None."""
@@ -102,15 +107,38 @@ class TouchdownTiming:
         over_pad = d_now < self.config.safety.d_l
         self.counters.wait_steps += int(over_pad and not self.committed)
         window = usable and over_pad and self._window(step, h, forecast)
-        if self.committed and not window and h > self.landing.abort_below_m:
+        if self.committed and h > self.landing.abort_below_m and (
+                not window or self._strayed(d_now, "go_around")):
             self.committed, self.committed_at = False, None
             self.counters.go_arounds += 1
         elif (not self.committed and window and h <= self.landing.decision_height_m + SETTLED_M
-              and d_now <= self.config.safety.d_l - DRIFT_ALLOWANCE_M):
+              and d_now <= self._commit_distance()):
             self.committed, self.committed_at = True, step
             self.counters.commits += 1
+        self._hold(h, d_now)
         self._usable_at = step if usable else None
-        self._floor = 0.0 if self.committed else self._waiting_floor(d_now)
+        self._floor = (self._held or 0.0) if self.committed else self._waiting_floor(d_now)
+
+    def _commit_distance(self) -> float:
+        """The farthest current distance (m) a window commits at."""
+        if self.landing.commit_distance_m is None:
+            return self.config.safety.d_l - DRIFT_ALLOWANCE_M
+        return self.landing.commit_distance_m
+
+    def _strayed(self, d_now: float, action: str) -> bool:
+        """Whether a committed UAV is beyond ``go_around_distance_m`` with ``off_centre`` this
+        ``action``."""
+        limit = self.landing.go_around_distance_m
+        return limit is not None and self.landing.off_centre == action and d_now > limit
+
+    def _hold(self, h: float, d_now: float) -> None:
+        """``off_centre: hold``: a committed UAV that strays above ``abort_below_m`` keeps the
+        height it had then until it is back within the commit distance."""
+        if not self.committed or (self._held is not None and d_now <= self._commit_distance()):
+            self._held = None
+        elif (self._held is None and h > self.landing.abort_below_m
+              and self._strayed(d_now, "hold")):
+            self._held = float(h)
 
     def _waiting_floor(self, d_now: float) -> float:
         """The decision height, and once the UAV has waited over the pad, at least h_min of

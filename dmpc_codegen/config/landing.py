@@ -145,6 +145,17 @@ class LandingParams(ConfigModel):
     touchdown_closing_mps: Annotated[float, Range(gt=0, le=5.0)] | None = 0.15
     """``predicted``: the closing speed (m/s) the touchdown row allows at contact (h = 0);
     null: −``uav.vertical.w_min_land``."""
+    commit_distance_m: Annotated[float, Range(gt=0, le=10.0)] | None = None
+    """``predicted``: a window commits only while the UAV's current horizontal distance to the
+    pad is at most this (m); null: ``safety.d_l`` less the drift allowance (0.25 m)."""
+    go_around_distance_m: Annotated[float, Range(gt=0, le=10.0)] | None = None
+    """``predicted``: a committed UAV above ``abort_below_m`` farther than this (m) from the pad
+    acts as ``off_centre`` says (a gust carrying it off the centre in the last decimetres);
+    null: only out of the landing disc (a go-around)."""
+    off_centre: Literal["go_around", "hold"] = "go_around"
+    """Beyond ``go_around_distance_m``: ``go_around`` climbs back to the decision height and
+    waits for a new window; ``hold`` keeps the height it has until the distance is back within
+    ``commit_distance_m``, then descends on."""
 
     @model_validator(mode="after")
     def _late_limits_are_wider(self) -> LandingParams:
@@ -160,6 +171,13 @@ class LandingParams(ConfigModel):
             # a commit and a go-around every other step.
             raise RuleError("go_around_tilt_deg", f"must be at least {{prefix}}late_tilt_deg "
                             f"({self.late_tilt_deg:g}), got {self.go_around_tilt_deg:g}")
+        go_around, commit = self.go_around_distance_m, self.commit_distance_m
+        if go_around is not None and (commit is None or go_around < commit):
+            # Within the commit distance a commit and a go-around would alternate step by step
+            # (null commits up to d_l − 0.25 m).
+            limit = "set" if commit is None else f"at most it ({commit:g})"
+            raise RuleError("go_around_distance_m", f"needs {{prefix}}commit_distance_m {limit}, "
+                            f"got {go_around:g}")
         if self.abort_below_m >= self.decision_height_m:
             raise RuleError("abort_below_m", f"must be below {{prefix}}decision_height_m "
                             f"({self.decision_height_m:g}), got {self.abort_below_m:g}")
