@@ -112,3 +112,30 @@ def test_with_the_distance_keys_null_the_decisions_are_those_of_their_implied_va
         assert timings[0].committed == timings[1].committed
     assert vars(timings[0].counters) == vars(timings[1].counters)
     assert timings[0].counters.commits > 5 and timings[0].counters.go_arounds > 5
+
+
+def test_with_a_distance_lead_the_rules_test_the_distance_its_growth_reaches_that_far_ahead():
+    """Growing at 1 m/s, 0.1 m inside a limit is 0.15 m beyond it 0.25 s ahead: the commit
+    waits and a committed UAV goes around; a steady or shrinking distance counts as itself."""
+    from dmpc_codegen.agents.touchdown_window import RATE_SPAN_S
+    lead, dt = 0.25, CONFIG.sample_time
+    assert 2 * dt == pytest.approx(RATE_SPAN_S)  # the rate: the change over the last 2 steps
+    timing = TouchdownTiming(NEAR.with_overrides({"landing.distance_lead_s": lead}))
+    h_dec, near = L.decision_height_m, COMMIT - 0.1
+    for step, d in enumerate([near - 2 * dt, near - dt]):  # no forecast yet: no window
+        timing.theta(step, h_dec, d, None, 41)
+    timing.theta(2, h_dec, near, forecast(start=2), 41)
+    assert not timing.committed
+    for step in (3, 4):  # steady: the current distance
+        timing.theta(step, h_dec, near, forecast(start=step), 41)
+    assert timing.committed
+    timing.theta(5, LOW, near + dt, forecast(start=5), 41)  # 0.5 m/s: 0.275 m ahead
+    assert timing.committed
+    timing.theta(6, LOW, near + 2 * dt, forecast(start=6), 41)  # 1 m/s: 0.45 m ahead
+    assert not timing.committed and timing.counters.go_arounds == 1
+    assert near + 2 * dt < GO_AROUND - 0.05  # itself well within the go-around distance
+    shrinking = TouchdownTiming(NEAR.with_overrides({"landing.distance_lead_s": lead}))
+    for step, d in enumerate([COMMIT + 0.01 + 2 * dt, COMMIT + 0.01 + dt]):  # at 1 m/s
+        shrinking.theta(step, h_dec, d, None, 41)
+    shrinking.theta(2, h_dec, COMMIT + 0.01, forecast(start=2), 41)  # no credit ahead
+    assert not shrinking.committed

@@ -23,6 +23,7 @@ landing tolerance h_t after t_c = ln((h + c) / (h_t + c)) / k_l with c = −w_mi
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,6 +48,8 @@ ACCEL_SPAN_S = 0.2
 (the regression predictor's lead spacing)."""
 SETTLED_M = 0.25
 """The UAV commits only within this of h_dec (it has reached the decision height)."""
+RATE_SPAN_S = 0.1
+"""``landing.distance_lead_s``: the distance's rate is its change over this span."""
 
 
 def contact_time(h: float, config: Config) -> float:
@@ -95,6 +98,9 @@ class TouchdownTiming:
         """The step of the last :meth:`update` if the forecast was usable then."""
         self._held: float | None = None
         """The height a committed UAV holds off the centre (``off_centre: hold``), or None."""
+        self._recent: deque[float] = deque(
+            maxlen=max(int(round(RATE_SPAN_S / config.sample_time)), 1) + 1)
+        """The current distances of the last steps (``distance_lead_s``)."""
 
     def theta(self, step: int, h: float, d_now: float, forecast, length: int) -> dict:
         """The deck θ fields over ``length`` entries from ``step``; ``forecast`` may be None."""
@@ -107,17 +113,30 @@ class TouchdownTiming:
         over_pad = d_now < self.config.safety.d_l
         self.counters.wait_steps += int(over_pad and not self.committed)
         window = usable and over_pad and self._window(step, h, forecast)
+        d_ahead = self._distance_ahead(d_now)
         if self.committed and h > self.landing.abort_below_m and (
-                not window or self._strayed(d_now, "go_around")):
+                not window or self._strayed(d_ahead, "go_around")):
             self.committed, self.committed_at = False, None
             self.counters.go_arounds += 1
         elif (not self.committed and window and h <= self.landing.decision_height_m + SETTLED_M
-              and d_now <= self._commit_distance()):
+              and d_ahead <= self._commit_distance()):
             self.committed, self.committed_at = True, step
             self.counters.commits += 1
-        self._hold(h, d_now)
+        self._hold(h, d_ahead)
         self._usable_at = step if usable else None
         self._floor = (self._held or 0.0) if self.committed else self._waiting_floor(d_now)
+
+    def _distance_ahead(self, d_now: float) -> float:
+        """The distance the distance rules test: the current one; with ``distance_lead_s``
+        the one its rate over ``RATE_SPAN_S`` reaches that far ahead, never less than the
+        current one (a UAV swept across the centre by a gust passes it at speed)."""
+        self._recent.append(d_now)
+        lead = self.landing.distance_lead_s
+        if lead is None or len(self._recent) < 2:
+            return d_now
+        rate = (self._recent[-1] - self._recent[0]) / ((len(self._recent) - 1)
+                                                       * self.config.sample_time)
+        return d_now + lead * max(rate, 0.0)
 
     def _commit_distance(self) -> float:
         """The farthest current distance (m) a window commits at."""

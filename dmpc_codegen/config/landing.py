@@ -156,6 +156,9 @@ class LandingParams(ConfigModel):
     """Beyond ``go_around_distance_m``: ``go_around`` climbs back to the decision height and
     waits for a new window; ``hold`` keeps the height it has until the distance is back within
     ``commit_distance_m``, then descends on."""
+    distance_lead_s: Annotated[float, Range(gt=0, le=5.0)] | None = None
+    """The distance ``commit_distance_m`` and ``go_around_distance_m`` test: the current one
+    plus this (s) times its rate of growth over the last 0.1 s; null: the current one."""
 
     @model_validator(mode="after")
     def _late_limits_are_wider(self) -> LandingParams:
