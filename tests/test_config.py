@@ -429,7 +429,8 @@ def test_the_qp_config_hash_leaves_out_keys_added_later_only_while_at_their_defa
                          "max_pad_accel_mps2": 0.3, "floor_band_s": 0.5,
                          "go_around_tilt_deg": 8.0, "observe_own_vertical": True,
                          "commit_distance_m": 0.2, "go_around_distance_m": 0.3,
-                         "off_centre": "hold", "distance_lead_s": 0.3}}
+                         "off_centre": "hold", "distance_lead_s": 0.3,
+                         "centre_wait_s": 10.0}}
     data = {key: paper.to_dict()[key] for key in PROBLEM_SECTIONS}
     data["solver"] = {k: v for k, v in data["solver"].items() if v is not None and k != "problems"}
     for section, keys in later.items():

@@ -139,3 +139,23 @@ def test_with_a_distance_lead_the_rules_test_the_distance_its_growth_reaches_tha
         shrinking.theta(step, h_dec, d, None, 41)
     shrinking.theta(2, h_dec, COMMIT + 0.01, forecast(start=2), 41)  # no credit ahead
     assert not shrinking.committed
+
+
+def test_after_centre_wait_the_commit_distance_is_the_default_again_and_a_hold_ends():
+    """Waiting is bounded: counted over the pad waiting and holding, beyond ``centre_wait_s``
+    the UAV commits inside the disc by the drift allowance and descends on off the centre."""
+    bounded = HOLD.with_overrides({"landing.centre_wait_s": 1.0})
+    steps = int(round(1.0 / CONFIG.sample_time))
+    off = (COMMIT + CONFIG.safety.d_l - DRIFT_ALLOWANCE_M) / 2  # beyond commit_distance_m only
+    timing = TouchdownTiming(bounded)
+    for step in range(steps):
+        timing.theta(step, L.decision_height_m, off, forecast(start=step), 41)
+        assert not timing.committed
+    timing.theta(steps, L.decision_height_m, off, forecast(start=steps), 41)
+    assert timing.committed
+    held = committed(bounded)
+    for step in range(1, steps + 1):  # 1 step of waiting, then holding
+        theta = held.theta(step, LOW, GO_AROUND + 0.01, forecast(start=step), 41)
+        assert np.all(theta["floor"] == LOW)
+    theta = held.theta(steps + 1, LOW, GO_AROUND + 0.01, forecast(start=steps + 1), 41)
+    assert held.committed and np.all(theta["floor"] == 0.0)

@@ -101,6 +101,8 @@ class TouchdownTiming:
         self._recent: deque[float] = deque(
             maxlen=max(int(round(RATE_SPAN_S / config.sample_time)), 1) + 1)
         """The current distances of the last steps (``distance_lead_s``)."""
+        self._centre_steps = 0
+        """Steps over the pad waiting or holding (``centre_wait_s``)."""
 
     def theta(self, step: int, h: float, d_now: float, forecast, length: int) -> dict:
         """The deck θ fields over ``length`` entries from ``step``; ``forecast`` may be None."""
@@ -112,6 +114,7 @@ class TouchdownTiming:
         usable = self._usable(step, forecast)
         over_pad = d_now < self.config.safety.d_l
         self.counters.wait_steps += int(over_pad and not self.committed)
+        self._centre_steps += int(over_pad and (not self.committed or self._held is not None))
         window = usable and over_pad and self._window(step, h, forecast)
         d_ahead = self._distance_ahead(d_now)
         if self.committed and h > self.landing.abort_below_m and (
@@ -140,7 +143,7 @@ class TouchdownTiming:
 
     def _commit_distance(self) -> float:
         """The farthest current distance (m) a window commits at."""
-        if self.landing.commit_distance_m is None:
+        if self.landing.commit_distance_m is None or not self._centring():
             return self.config.safety.d_l - DRIFT_ALLOWANCE_M
         return self.landing.commit_distance_m
 
@@ -148,7 +151,15 @@ class TouchdownTiming:
         """Whether a committed UAV is beyond ``go_around_distance_m`` with ``off_centre`` this
         ``action``."""
         limit = self.landing.go_around_distance_m
-        return limit is not None and self.landing.off_centre == action and d_now > limit
+        return (limit is not None and self.landing.off_centre == action and d_now > limit
+                and self._centring())
+
+    def _centring(self) -> bool:
+        """Whether the distance rules still apply: within ``centre_wait_s`` of waiting and
+        holding over the pad (the longer a UAV waits in a gusty wind, the likelier the gust
+        it cannot hold its position in)."""
+        limit = self.landing.centre_wait_s
+        return limit is None or self._centre_steps * self.config.sample_time <= limit
 
     def _hold(self, h: float, d_now: float) -> None:
         """``off_centre: hold``: a committed UAV that strays above ``abort_below_m`` keeps the

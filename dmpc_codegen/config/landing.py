@@ -159,6 +159,10 @@ class LandingParams(ConfigModel):
     distance_lead_s: Annotated[float, Range(gt=0, le=5.0)] | None = None
     """The distance ``commit_distance_m`` and ``go_around_distance_m`` test: the current one
     plus this (s) times its rate of growth over the last 0.1 s; null: the current one."""
+    centre_wait_s: Annotated[float, Range(gt=0, le=600.0)] | None = None
+    """The distance rules apply for this long (s) of waiting and holding over the pad; after
+    it the commit distance is d_l − 0.25 m again and a hold ends (waiting is bounded); null:
+    no bound."""
 
     @model_validator(mode="after")
     def _late_limits_are_wider(self) -> LandingParams:

@@ -192,7 +192,8 @@ UNHASHED_AT_DEFAULT = {
     "safety": ("max_wind_hold_s",),
     "landing": ("contact_span_s", "max_pad_rise_mps", "max_pad_accel_mps2", "floor_band_s",
                 "go_around_tilt_deg", "observe_own_vertical", "commit_distance_m",
-                "go_around_distance_m", "off_centre", "distance_lead_s"),
+                "go_around_distance_m", "off_centre", "distance_lead_s",
+                "centre_wait_s"),
 }
 """Keys of ``PROBLEM_SECTIONS`` added after solvers were generated that the QPs do not depend
 on: left out of :func:`config_hash` while at their default, so that a config that does not
