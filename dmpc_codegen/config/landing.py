@@ -152,6 +152,24 @@ class LandingParams(ConfigModel):
     (:meth:`~dmpc_codegen.agents.touchdown_window.TouchdownTiming.fields`); 0: at the pad.
     The touchdown row's closing-speed cap is that of the pad (the pad it plans against also
     rises k_l times this faster), so the aim goes no deeper than closing / k_l (0.15 m)."""
+    commit_distance_m: Annotated[float, Range(gt=0, le=10.0)] | None = None
+    """``predicted``: a window commits only while the UAV's current horizontal distance to the
+    pad is at most this (m); null: ``safety.d_l`` less the drift allowance (0.25 m)."""
+    go_around_distance_m: Annotated[float, Range(gt=0, le=10.0)] | None = None
+    """``predicted``: a committed UAV above ``abort_below_m`` farther than this (m) from the pad
+    acts as ``off_centre`` says (a gust carrying it off the centre in the last decimetres);
+    null: only out of the landing disc (a go-around)."""
+    off_centre: Literal["go_around", "hold"] = "go_around"
+    """Beyond ``go_around_distance_m``: ``go_around`` climbs back to the decision height and
+    waits for a new window; ``hold`` keeps the height it has until the distance is back within
+    ``commit_distance_m``, then descends on."""
+    distance_lead_s: Annotated[float, Range(gt=0, le=5.0)] | None = None
+    """The distance ``commit_distance_m`` and ``go_around_distance_m`` test: the current one
+    plus this (s) times its rate of growth over the last 0.1 s; null: the current one."""
+    centre_wait_s: Annotated[float, Range(gt=0, le=600.0)] | None = None
+    """The distance rules apply for this long (s) of waiting and holding over the pad; after
+    it the commit distance is d_l − 0.25 m again and a hold ends (waiting is bounded); null:
+    no bound."""
 
     @model_validator(mode="after")
     def _late_limits_are_wider(self) -> LandingParams:
@@ -171,6 +189,13 @@ class LandingParams(ConfigModel):
             # It moves the predicted pad of a committed UAV; a fixed deck has neither.
             raise RuleError("touchdown_push_m", f"needs {{prefix}}deck: predicted, got "
                             f"{{prefix}}deck: {self.deck}")
+        go_around, commit = self.go_around_distance_m, self.commit_distance_m
+        if go_around is not None and (commit is None or go_around < commit):
+            # Within the commit distance a commit and a go-around would alternate step by step
+            # (null commits up to d_l − 0.25 m).
+            limit = "set" if commit is None else f"at most it ({commit:g})"
+            raise RuleError("go_around_distance_m", f"needs {{prefix}}commit_distance_m {limit}, "
+                            f"got {go_around:g}")
         if self.abort_below_m >= self.decision_height_m:
             raise RuleError("abort_below_m", f"must be below {{prefix}}decision_height_m "
                             f"({self.decision_height_m:g}), got {self.abort_below_m:g}")

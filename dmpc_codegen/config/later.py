@@ -113,6 +113,11 @@ LATER_KEYS: tuple[Later, ...] = (
     Later("landing.go_around_tilt_deg", QP_HASH, "aeaf282"),
     Later("landing.observe_own_vertical", QP_HASH, "f20530f"),
     Later("landing.touchdown_push_m", QP_HASH, "1ad7edf"),
+    Later("landing.commit_distance_m", QP_HASH, "748da73"),
+    Later("landing.go_around_distance_m", QP_HASH, "748da73"),
+    Later("landing.off_centre", QP_HASH, "748da73"),
+    Later("landing.distance_lead_s", QP_HASH, "bf6d453"),
+    Later("landing.centre_wait_s", QP_HASH, "fa2f8b3"),
 )
 """Every key added since b23b0c1, in the order they arrived: append new keys at the end."""
 
