@@ -168,3 +168,31 @@ def test_the_pushed_plan_goes_below_the_pad_within_the_touchdown_row_of_the_true
     assert h.min() < -push / 2  # aims below the pad: it descends until contact
     above = h >= 0
     assert np.all(-closing[above] <= L.touchdown_k_l * h[above] + L.touchdown_closing_mps + 5e-3)
+
+
+def test_a_held_uav_keeps_its_height_to_the_pad_though_it_was_pushing():
+    """Committed, pushing (its estimate read the pad), then carried off the centre above
+    ``abort_below_m`` with ``off_centre: hold``: one solve of (2) keeps the height it strayed
+    at to the pad itself (a push latched across the hold lowered it by the push: h ≥ H − p),
+    and after the hold the descent is the plain one until its estimate reads the pad again."""
+    push, held = 0.05, L.abort_below_m + 0.05
+    config = DECK.with_overrides({"landing.touchdown_push_m": push, "landing.off_centre": "hold",
+                                  "landing.commit_distance_m": 0.2,
+                                  "landing.go_around_distance_m": 0.3})
+    timing = TouchdownTiming(config)
+    timing.update(0, L.decision_height_m, 0.1, calm())
+    timing.update(1, DECK.landing_tolerance_m - 0.01, 0.1, calm(1))
+    assert timing.committed and timing.pushing
+    theta = timing.theta(2, held, 0.31, calm(2), N + 1)
+    assert timing.committed and timing.counters.go_arounds == 0
+    qp = build_problem("vertical", config, horizon=N)
+    result = make_solver("python", qp, config.solver).solve(qp.pack_theta(
+        x0=np.array([held, 0.0]), d=np.zeros(N + 1), b=np.ones(N + 1), **theta))
+    assert result.ok
+    h = (qp.unpack(result.z)["x"] + theta["pad"])[:, 0]  # the pad at rest: π' − π is θ's pad
+    assert h.min() >= held - 1e-3
+    back = timing.theta(3, held, 0.1, calm(3), N + 1)  # back within the commit distance
+    assert timing.committed and not timing.pushing
+    np.testing.assert_array_equal(back["pad"], np.zeros((N + 1, 2)))
+    timing.update(4, DECK.landing_tolerance_m, 0.1, calm(4))
+    assert timing.pushing

@@ -103,7 +103,7 @@ class TouchdownTiming:
         """The step of the last :meth:`update` (:meth:`_pushed`)."""
         self.pushing = False
         """Committed and its measured height has been within the landing tolerance since the
-        commit: the push acts (:meth:`_pushed`)."""
+        commit or the end of a hold: the push acts (:meth:`_pushed`)."""
         self._held: float | None = None
         """The height a committed UAV holds off the centre (``off_centre: hold``), or None."""
         self._recent: deque[float] = deque(
@@ -135,7 +135,10 @@ class TouchdownTiming:
             self.counters.commits += 1
         self._hold(h, d_ahead)
         self._usable_at, self._step = (step if usable else None), step
-        self.pushing = self.committed and (self.pushing or h <= self.config.landing_tolerance_m)
+        # A hold keeps the height to the pad itself (a push would lower it by p) and, above
+        # abort_below_m, the UAV is not on the pad: it ends the push as a go-around does.
+        self.pushing = self.committed and self._held is None and (
+            self.pushing or h <= self.config.landing_tolerance_m)
         self._floor = (self._held or 0.0) if self.committed else self._waiting_floor(d_now)
 
     def _distance_ahead(self, d_now: float) -> float:
