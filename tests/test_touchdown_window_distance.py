@@ -159,3 +159,18 @@ def test_after_centre_wait_the_commit_distance_is_the_default_again_and_a_hold_e
         assert np.all(theta["floor"] == LOW)
     theta = held.theta(steps + 1, LOW, GO_AROUND + 0.01, forecast(start=steps + 1), 41)
     assert held.committed and np.all(theta["floor"] == 0.0)
+
+
+def test_after_centre_wait_a_hold_ends_also_beyond_the_default_commit_distance():
+    """Held between d_l − 0.25 m and d_l (in the disc, beyond the default commit distance)
+    when ``centre_wait_s`` runs out: the hold ends there too (it held on for good)."""
+    bounded = HOLD.with_overrides({"landing.centre_wait_s": 1.0})
+    steps = int(round(1.0 / CONFIG.sample_time))
+    wide = (2 * CONFIG.safety.d_l - DRIFT_ALLOWANCE_M) / 2
+    held = committed(bounded)
+    for step in range(1, steps + 1):
+        theta = held.theta(step, LOW, wide, forecast(start=step), 41)
+        assert held.committed and np.all(theta["floor"] == LOW)
+    for step in range(steps + 1, steps + 4):
+        theta = held.theta(step, LOW, wide, forecast(start=step), 41)
+        assert held.committed and np.all(theta["floor"] == 0.0)

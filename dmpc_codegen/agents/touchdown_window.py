@@ -175,8 +175,10 @@ class TouchdownTiming:
 
     def _hold(self, h: float, d_now: float) -> None:
         """``off_centre: hold``: a committed UAV that strays above ``abort_below_m`` keeps the
-        height it had then until it is back within the commit distance."""
-        if not self.committed or (self._held is not None and d_now <= self._commit_distance()):
+        height it had then until it is back within the commit distance, or ``centre_wait_s``
+        is over (then the commit distance is d_l − 0.25 m: a UAV held beyond it would hold on)."""
+        if not self.committed or not self._centring() or (
+                self._held is not None and d_now <= self._commit_distance()):
             self._held = None
         elif (self._held is None and h > self.landing.abort_below_m
               and self._strayed(d_now, "hold")):
