@@ -146,9 +146,10 @@ class LandingParams(ConfigModel):
     """``predicted``: the closing speed (m/s) the touchdown row allows at contact (h = 0);
     null: −``uav.vertical.w_min_land``."""
     touchdown_push_m: Annotated[float, Range(ge=0, le=0.5)] = 0.0
-    """``predicted``: once committed, the vertical problems aim this far (m) below the
-    predicted pad, so that a UAV whose height estimate reads the pad a few centimetres early
-    keeps descending until contact instead of hovering over the deck
+    """``predicted``: once committed and its own height estimate within
+    ``landing_tolerance_m`` (until a go-around or a hold), the vertical problems aim this far
+    (m) below the predicted pad, so that a UAV whose height estimate reads the pad a few
+    centimetres early keeps descending until contact instead of hovering over the deck
     (:meth:`~dmpc_codegen.agents.touchdown_window.TouchdownTiming.fields`); 0: at the pad.
     The touchdown row's closing-speed cap is that of the pad (the pad it plans against also
     rises k_l times this faster), so the aim goes no deeper than closing / k_l (0.15 m)."""
@@ -164,8 +165,9 @@ class LandingParams(ConfigModel):
     waits for a new window; ``hold`` keeps the height it has until the distance is back within
     ``commit_distance_m``, then descends on."""
     distance_lead_s: Annotated[float, Range(gt=0, le=5.0)] | None = None
-    """The distance ``commit_distance_m`` and ``go_around_distance_m`` test: the current one
-    plus this (s) times its rate of growth over the last 0.1 s; null: the current one."""
+    """The distance the commit (``commit_distance_m``, or its null default) and
+    ``go_around_distance_m`` test: the current one plus this (s) times its rate of growth over
+    the last 0.1 s; null: the current one."""
     centre_wait_s: Annotated[float, Range(gt=0, le=600.0)] | None = None
     """The distance rules apply for this long (s) of waiting and holding over the pad; after
     it the commit distance is d_l − 0.25 m again and a hold ends (waiting is bounded); null:
