@@ -26,7 +26,10 @@ ENTRIES = Config.from_data({"solver": {"problems": {p: {"eps_abs": 1e-3} for p i
 """The defaults with each problem entry set, so that the entries' keys are there."""
 BASE = ENTRIES.with_overrides({"estimation.disturbance": "on", "landing.deck": "predicted"})
 """Every section present, and what the later keys' own rules need."""
-NEEDS: dict[str, dict] = {"landing.go_around_distance_m": {"landing.commit_distance_m": 0.2}}
+NEEDS: dict[str, dict] = {
+    "landing.go_around_distance_m": {"landing.commit_distance_m": 0.2},
+    "landing.off_centre": {"landing.commit_distance_m": 0.2, "landing.go_around_distance_m": 0.3},
+    "landing.centre_wait_s": {"landing.commit_distance_m": 0.2}}
 """A later key whose rule needs another key set to be set off its default: key ──► overrides
 set with it (``"landing.b_m": {"landing.a_m": 0.2}``)."""
 

@@ -174,3 +174,15 @@ def test_after_centre_wait_a_hold_ends_also_beyond_the_default_commit_distance()
     for step in range(steps + 1, steps + 4):
         theta = held.theta(step, LOW, wide, forecast(start=step), 41)
         assert held.committed and np.all(theta["floor"] == 0.0)
+
+
+@pytest.mark.parametrize("keys, message", [
+    ({"landing.off_centre": "hold"},
+     r"^landing\.off_centre: needs landing\.go_around_distance_m set, got hold$"),
+    ({"landing.centre_wait_s": 10.0},
+     r"^landing\.centre_wait_s: needs landing\.commit_distance_m set, got 10$")])
+def test_a_distance_rule_left_without_effect_by_the_others_is_refused_by_name(keys, message):
+    """``off_centre`` acts only beyond a go-around distance, ``centre_wait_s`` bounds only
+    the set rules: alone, each would be accepted and do nothing."""
+    with pytest.raises(ConfigError, match=message):
+        CONFIG.with_overrides(keys)

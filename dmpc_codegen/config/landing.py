@@ -202,3 +202,15 @@ class LandingParams(ConfigModel):
             raise RuleError("abort_below_m", f"must be below {{prefix}}decision_height_m "
                             f"({self.decision_height_m:g}), got {self.abort_below_m:g}")
         return self
+
+    @model_validator(mode="after")
+    def _distance_rules_take_effect(self) -> LandingParams:
+        # A distance rule the others leave without effect is refused, not dropped: off_centre
+        # acts only beyond go_around_distance_m, centre_wait_s bounds only the set rules.
+        if self.off_centre != "go_around" and self.go_around_distance_m is None:
+            raise RuleError("off_centre", f"needs {{prefix}}go_around_distance_m set, got "
+                            f"{self.off_centre}")
+        if self.centre_wait_s is not None and self.commit_distance_m is None:
+            raise RuleError("centre_wait_s", f"needs {{prefix}}commit_distance_m set, got "
+                            f"{self.centre_wait_s:g}")
+        return self
