@@ -159,3 +159,30 @@ def test_after_centre_wait_the_commit_distance_is_the_default_again_and_a_hold_e
         assert np.all(theta["floor"] == LOW)
     theta = held.theta(steps + 1, LOW, GO_AROUND + 0.01, forecast(start=steps + 1), 41)
     assert held.committed and np.all(theta["floor"] == 0.0)
+
+
+def test_after_centre_wait_a_hold_ends_also_beyond_the_default_commit_distance():
+    """Held between d_l − 0.25 m and d_l (in the disc, beyond the default commit distance)
+    when ``centre_wait_s`` runs out: the hold ends there too (it held on for good)."""
+    bounded = HOLD.with_overrides({"landing.centre_wait_s": 1.0})
+    steps = int(round(1.0 / CONFIG.sample_time))
+    wide = (2 * CONFIG.safety.d_l - DRIFT_ALLOWANCE_M) / 2
+    held = committed(bounded)
+    for step in range(1, steps + 1):
+        theta = held.theta(step, LOW, wide, forecast(start=step), 41)
+        assert held.committed and np.all(theta["floor"] == LOW)
+    for step in range(steps + 1, steps + 4):
+        theta = held.theta(step, LOW, wide, forecast(start=step), 41)
+        assert held.committed and np.all(theta["floor"] == 0.0)
+
+
+@pytest.mark.parametrize("keys, message", [
+    ({"landing.off_centre": "hold"},
+     r"^landing\.off_centre: needs landing\.go_around_distance_m set, got hold$"),
+    ({"landing.centre_wait_s": 10.0},
+     r"^landing\.centre_wait_s: needs landing\.commit_distance_m set, got 10$")])
+def test_a_distance_rule_left_without_effect_by_the_others_is_refused_by_name(keys, message):
+    """``off_centre`` acts only beyond a go-around distance, ``centre_wait_s`` bounds only
+    the set rules: alone, each would be accepted and do nothing."""
+    with pytest.raises(ConfigError, match=message):
+        CONFIG.with_overrides(keys)
