@@ -10,8 +10,14 @@ error, and a descent the UAV can follow within its own speed bounds — while it
 h_dec well inside the landing disc; then it commits (floor 0). Each step it re-checks the mean
 tilt at the contact predicted from its current height; beyond ``go_around_tilt_deg`` (by
 default the late limit), or out of the disc, and still above ``abort_below_m``, it climbs
-back to h_dec: a go-around. Waiting is bounded: after ``max_wait_s`` over the pad the wider
-``late_*`` limits apply. Without a fresh, converged forecast it never goes below h_dec.
+back to h_dec: a go-around. Opt-in, the commit needs the UAV within ``commit_distance_m``
+of the pad, and a committed UAV carried beyond ``go_around_distance_m`` above
+``abort_below_m`` goes around or holds its height (``off_centre``). Waiting is bounded:
+after ``max_wait_s`` over the pad the wider ``late_*`` limits apply. Without a fresh, converged
+forecast it never goes below h_dec.
+Committed, ``touchdown_push_m`` has the problems aim that far below the predicted pad, so a
+height estimate a few centimetres off does not hold the UAV hovering over the deck
+(:meth:`TouchdownTiming._pushed`).
 
 Contact time: the descent the touchdown row allows, ḣ = −(k_l h − w_min_land), reaches the
 landing tolerance h_t after t_c = ln((h + c) / (h_t + c)) / k_l with c = −w_min_land / k_l
@@ -20,6 +26,7 @@ landing tolerance h_t after t_c = ln((h + c) / (h_t + c)) / k_l with c = −w_mi
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -44,6 +51,8 @@ ACCEL_SPAN_S = 0.2
 (the regression predictor's lead spacing)."""
 SETTLED_M = 0.25
 """The UAV commits only within this of h_dec (it has reached the decision height)."""
+RATE_SPAN_S = 0.1
+"""``landing.distance_lead_s``: the distance's rate is its change over this span."""
 
 
 def contact_time(h: float, config: Config) -> float:
@@ -90,6 +99,18 @@ class TouchdownTiming:
         self._usable_at: int | None = None
         self._floor = self.landing.decision_height_m
         """The step of the last :meth:`update` if the forecast was usable then."""
+        self._step: int | None = None
+        """The step of the last :meth:`update` (:meth:`_pushed`)."""
+        self.pushing = False
+        """Committed and its measured height has been within the landing tolerance since the
+        commit or the end of a hold: the push acts (:meth:`_pushed`)."""
+        self._held: float | None = None
+        """The height a committed UAV holds off the centre (``off_centre: hold``), or None."""
+        self._recent: deque[float] = deque(
+            maxlen=max(int(round(RATE_SPAN_S / config.sample_time)), 1) + 1)
+        """The current distances of the last steps (``distance_lead_s``)."""
+        self._centre_steps = 0
+        """Steps over the pad waiting or holding (``centre_wait_s``)."""
 
     def theta(self, step: int, h: float, d_now: float, forecast, length: int) -> dict:
         """The deck θ fields over ``length`` entries from ``step``; ``forecast`` may be None."""
@@ -101,16 +122,67 @@ class TouchdownTiming:
         usable = self._usable(step, forecast)
         over_pad = d_now < self.config.safety.d_l
         self.counters.wait_steps += int(over_pad and not self.committed)
+        self._centre_steps += int(over_pad and (not self.committed or self._held is not None))
         window = usable and over_pad and self._window(step, h, forecast)
-        if self.committed and not window and h > self.landing.abort_below_m:
+        d_ahead = self._distance_ahead(d_now)
+        if self.committed and h > self.landing.abort_below_m and (
+                not window or self._strayed(d_ahead, "go_around")):
             self.committed, self.committed_at = False, None
             self.counters.go_arounds += 1
         elif (not self.committed and window and h <= self.landing.decision_height_m + SETTLED_M
-              and d_now <= self.config.safety.d_l - DRIFT_ALLOWANCE_M):
+              and d_ahead <= self._commit_distance()):
             self.committed, self.committed_at = True, step
             self.counters.commits += 1
-        self._usable_at = step if usable else None
-        self._floor = 0.0 if self.committed else self._waiting_floor(d_now)
+        self._hold(h, d_ahead)
+        self._usable_at, self._step = (step if usable else None), step
+        # A hold keeps the height to the pad itself (a push would lower it by p) and, above
+        # abort_below_m, the UAV is not on the pad: it ends the push as a go-around does.
+        self.pushing = self.committed and self._held is None and (
+            self.pushing or h <= self.config.landing_tolerance_m)
+        self._floor = (self._held or 0.0) if self.committed else self._waiting_floor(d_now)
+
+    def _distance_ahead(self, d_now: float) -> float:
+        """The distance the distance rules test: the current one; with ``distance_lead_s``
+        the one its rate over ``RATE_SPAN_S`` reaches that far ahead, never less than the
+        current one (a UAV swept across the centre by a gust passes it at speed)."""
+        self._recent.append(d_now)
+        lead = self.landing.distance_lead_s
+        if lead is None or len(self._recent) < 2:
+            return d_now
+        rate = (self._recent[-1] - self._recent[0]) / ((len(self._recent) - 1)
+                                                       * self.config.sample_time)
+        return d_now + lead * max(rate, 0.0)
+
+    def _commit_distance(self) -> float:
+        """The farthest current distance (m) a window commits at."""
+        if self.landing.commit_distance_m is None or not self._centring():
+            return self.config.safety.d_l - DRIFT_ALLOWANCE_M
+        return self.landing.commit_distance_m
+
+    def _strayed(self, d_now: float, action: str) -> bool:
+        """Whether a committed UAV is beyond ``go_around_distance_m`` with ``off_centre`` this
+        ``action``."""
+        limit = self.landing.go_around_distance_m
+        return (limit is not None and self.landing.off_centre == action and d_now > limit
+                and self._centring())
+
+    def _centring(self) -> bool:
+        """Whether the distance rules still apply: within ``centre_wait_s`` of waiting and
+        holding over the pad (the longer a UAV waits in a gusty wind, the likelier the gust
+        it cannot hold its position in)."""
+        limit = self.landing.centre_wait_s
+        return limit is None or self._centre_steps * self.config.sample_time <= limit
+
+    def _hold(self, h: float, d_now: float) -> None:
+        """``off_centre: hold``: a committed UAV that strays above ``abort_below_m`` keeps the
+        height it had then until it is back within the commit distance, or ``centre_wait_s``
+        is over (then the commit distance is d_l − 0.25 m: a UAV held beyond it would hold on)."""
+        if not self.committed or not self._centring() or (
+                self._held is not None and d_now <= self._commit_distance()):
+            self._held = None
+        elif (self._held is None and h > self.landing.abort_below_m
+              and self._strayed(d_now, "hold")):
+            self._held = float(h)
 
     def _waiting_floor(self, d_now: float) -> float:
         """The decision height, and once the UAV has waited over the pad, at least h_min of
@@ -134,7 +206,43 @@ class TouchdownTiming:
                 floor += (self.landing.floor_band_s * self.landing.band_sigmas
                           * np.asarray(forecast.sigma_vertical_speed)[self._entries(
                               start, forecast, length)])
-        return {"pad": pad, "pad_margin": self.landing.band_sigmas * sigma, "floor": floor}
+        margin = self.landing.band_sigmas * sigma
+        if self.pushing and self.landing.touchdown_push_m > 0:
+            pad, margin = self._pushed(start, pad, margin)
+        return {"pad": pad, "pad_margin": margin, "floor": floor}
+
+    def _pushed(self, start: int, pad: np.ndarray, margin: np.ndarray):
+        """``landing.touchdown_push_m`` p: at the entries after the step of the last
+        :meth:`update`, the pad p lower and rising k_l·p faster, and the margin p wider.
+
+        Only once the committed UAV's measured height has come within the landing tolerance
+        and no touchdown ended the run (it believes itself on the pad and is not): where its
+        estimate is right, it has touched down by then and nothing changes. From the commit
+        on it sped every descent up to the row's cap at contact for nothing (measured, the
+        first 37 dev pairs at 5 cm: closing p50 0.14 → 0.16, p95 0.25 → 0.34 m/s, landing
+        time p50 15.6 → 15.5 s).
+
+        A common offset of the pad height changes nothing: x0 is the measured height above
+        the pad and the drift A π[k] − π[k+1] is blind to it (A's first column is [1, 0]).
+        Any pad π' keeps the UAV's own motion s = r + π' the paper's model (the drift is
+        A π'[k] − π'[k+1]); π' only says what the rows and the cost call height and closing
+        speed. Shifted from entry 1 on, the drift of entry 0 gains [p, −k_l·p], so the
+        problem's h = h_t + p and ḣ = ḣ_t − k_l·p for k ≥ 1, with h_t the height to the
+        predicted pad: the cost pulls h_t to −p (the UAV descends until contact, whatever
+        centimetres its estimate is off) and the committed floor h ≥ 0 becomes h_t ≥ −p. The
+        touchdown row −ḣ ≤ k_l·h + closing becomes −ḣ_t ≤ k_l·h_t + closing: the push does not
+        raise its closing-speed cap (a pad lower only would raise it at the contact by k_l·p;
+        measured, sea state 3, 42 held-out pairs with p = 5 cm: closing p95 0.28 → 0.39 m/s).
+        The UAV's own speed w = ḣ + ż̂_pad, bounded by the soft speed row, is unchanged. The
+        safety row h ≥ h_min(d) + margin holds for h_t unchanged outside the landing disc (the
+        margin, counted only there, gains p); inside it h_min = 0: h_t ≥ −p, the deck. An x0
+        taken from a plan at a later step (the cascade's next outer problem starts from its
+        inner plan c steps ahead, already shifted) gets every entry shifted: "after the
+        current step", not "after entry 0"."""
+        push = self.landing.touchdown_push_m
+        ahead = start + np.arange(len(margin)) > self._step
+        pad = pad + np.outer(ahead, [-push, touchdown_row(self.config)[0] * push])
+        return pad, margin + push * ahead
 
     def _rise_ahead(self, pad_height: np.ndarray) -> np.ndarray:
         """How far the predicted pad rises above each entry faster than the UAV can climb

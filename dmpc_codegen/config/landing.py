@@ -145,6 +145,33 @@ class LandingParams(ConfigModel):
     touchdown_closing_mps: Annotated[float, Range(gt=0, le=5.0)] | None = 0.15
     """``predicted``: the closing speed (m/s) the touchdown row allows at contact (h = 0);
     null: −``uav.vertical.w_min_land``."""
+    touchdown_push_m: Annotated[float, Range(ge=0, le=0.5)] = 0.0
+    """``predicted``: once committed and its own height estimate within
+    ``landing_tolerance_m`` (until a go-around or a hold), the vertical problems aim this far
+    (m) below the predicted pad, so that a UAV whose height estimate reads the pad a few
+    centimetres early keeps descending until contact instead of hovering over the deck
+    (:meth:`~dmpc_codegen.agents.touchdown_window.TouchdownTiming.fields`); 0: at the pad.
+    The touchdown row's closing-speed cap is that of the pad (the pad it plans against also
+    rises k_l times this faster), so the aim goes no deeper than closing / k_l (0.15 m)."""
+    commit_distance_m: Annotated[float, Range(gt=0, le=10.0)] | None = None
+    """``predicted``: a window commits only while the UAV's current horizontal distance to the
+    pad is at most this (m); null: ``safety.d_l`` less the drift allowance (0.25 m)."""
+    go_around_distance_m: Annotated[float, Range(gt=0, le=10.0)] | None = None
+    """``predicted``: a committed UAV above ``abort_below_m`` farther than this (m) from the pad
+    acts as ``off_centre`` says (a gust carrying it off the centre in the last decimetres);
+    null: only out of the landing disc (a go-around)."""
+    off_centre: Literal["go_around", "hold"] = "go_around"
+    """Beyond ``go_around_distance_m``: ``go_around`` climbs back to the decision height and
+    waits for a new window; ``hold`` keeps the height it has until the distance is back within
+    ``commit_distance_m``, then descends on."""
+    distance_lead_s: Annotated[float, Range(gt=0, le=5.0)] | None = None
+    """The distance the commit (``commit_distance_m``, or its null default) and
+    ``go_around_distance_m`` test: the current one plus this (s) times its rate of growth over
+    the last 0.1 s; null: the current one."""
+    centre_wait_s: Annotated[float, Range(gt=0, le=600.0)] | None = None
+    """The distance rules apply for this long (s) of waiting and holding over the pad; after
+    it the commit distance is d_l − 0.25 m again and a hold ends (waiting is bounded); null:
+    no bound."""
     saturated_descent: bool = False
     """A descent over a deck falling faster than the UAV can follow on the touchdown row's
     profile (its own speed below w_min) is a window candidate too: its contact time is that of
@@ -164,7 +191,30 @@ class LandingParams(ConfigModel):
             # a commit and a go-around every other step.
             raise RuleError("go_around_tilt_deg", f"must be at least {{prefix}}late_tilt_deg "
                             f"({self.late_tilt_deg:g}), got {self.go_around_tilt_deg:g}")
+        if self.touchdown_push_m > 0 and self.deck != "predicted":
+            # It moves the predicted pad of a committed UAV; a fixed deck has neither.
+            raise RuleError("touchdown_push_m", f"needs {{prefix}}deck: predicted, got "
+                            f"{{prefix}}deck: {self.deck}")
+        go_around, commit = self.go_around_distance_m, self.commit_distance_m
+        if go_around is not None and (commit is None or go_around < commit):
+            # Within the commit distance a commit and a go-around would alternate step by step
+            # (null commits up to d_l − 0.25 m).
+            limit = "set" if commit is None else f"at most it ({commit:g})"
+            raise RuleError("go_around_distance_m", f"needs {{prefix}}commit_distance_m {limit}, "
+                            f"got {go_around:g}")
         if self.abort_below_m >= self.decision_height_m:
             raise RuleError("abort_below_m", f"must be below {{prefix}}decision_height_m "
                             f"({self.decision_height_m:g}), got {self.abort_below_m:g}")
+        return self
+
+    @model_validator(mode="after")
+    def _distance_rules_take_effect(self) -> LandingParams:
+        # A distance rule the others leave without effect is refused, not dropped: off_centre
+        # acts only beyond go_around_distance_m, centre_wait_s bounds only the set rules.
+        if self.off_centre != "go_around" and self.go_around_distance_m is None:
+            raise RuleError("off_centre", f"needs {{prefix}}go_around_distance_m set, got "
+                            f"{self.off_centre}")
+        if self.centre_wait_s is not None and self.commit_distance_m is None:
+            raise RuleError("centre_wait_s", f"needs {{prefix}}commit_distance_m set, got "
+                            f"{self.centre_wait_s:g}")
         return self

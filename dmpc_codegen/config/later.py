@@ -112,6 +112,12 @@ LATER_KEYS: tuple[Later, ...] = (
     Later("safety.max_wind_hold_s", QP_HASH, "96dca45"),
     Later("landing.go_around_tilt_deg", QP_HASH, "aeaf282"),
     Later("landing.observe_own_vertical", QP_HASH, "f20530f"),
+    Later("landing.touchdown_push_m", QP_HASH, "1ad7edf"),
+    Later("landing.commit_distance_m", QP_HASH, "748da73"),
+    Later("landing.go_around_distance_m", QP_HASH, "748da73"),
+    Later("landing.off_centre", QP_HASH, "748da73"),
+    Later("landing.distance_lead_s", QP_HASH, "bf6d453"),
+    Later("landing.centre_wait_s", QP_HASH, "fa2f8b3"),
     Later("landing.saturated_descent", QP_HASH, "tilt"),
 )
 """Every key added since b23b0c1, in the order they arrived: append new keys at the end."""
