@@ -6,7 +6,9 @@ closing speed at contact — if the forecast is right. What remains is when to g
 the decision height h_dec above the heaving pad (θ ``floor``, raised where the forecast pad
 rises faster than the UAV climbs) until the USV's forecast shows a window at the predicted
 contact — the pad tilt there (plus ``tilt_band_sigmas`` bands), the forecast's closing-speed
-error, and a descent the UAV can follow within its own speed bounds — while it is settled at
+error, and a descent the UAV can follow within its own speed bounds (opt-in
+``saturated_descent``: over a deck falling too fast for that, the slower descent it can fly,
+tested at its later contact) — while it is settled at
 h_dec well inside the landing disc; then it commits (floor 0). Each step it re-checks the mean
 tilt at the contact predicted from its current height; beyond ``go_around_tilt_deg`` (by
 default the late limit), or out of the disc, and still above ``abort_below_m``, it climbs
