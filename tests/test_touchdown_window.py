@@ -369,3 +369,40 @@ def test_a_go_around_tilt_below_the_late_window_tilt_is_refused_by_name():
     with pytest.raises(ConfigError, match=r"^landing\.go_around_tilt_deg: must be at least "
                                           r"landing\.late_tilt_deg \(7\), got 5\.5$"):
         CONFIG.with_overrides({"landing.go_around_tilt_deg": L.late_tilt_deg - 1.5})
+
+
+def _saturated_contact_s(pad_speed: float) -> float:
+    """Contact time (s) from the decision height over a deck moving at ``pad_speed``, the
+    UAV's own speed held at no less than 0.8·w_min, integrated independently."""
+    w_min = CONFIG.uav.vertical.speed_bounds[0]
+    hit = solve_ivp(lambda t, h: [max(-(L.touchdown_k_l * h[0] + L.touchdown_closing_mps),
+                                      0.8 * w_min - pad_speed)], [0, 30], [L.decision_height_m],
+                    events=lambda t, h: h[0] - CONFIG.landing_tolerance_m, max_step=1e-3)
+    return float(hit.t_events[0][0])
+
+
+def test_a_deck_falling_faster_than_the_profile_allows_opens_a_window_at_the_slower_contact():
+    """At 0.5 m/s down, the profile's first −0.65 m/s asks the UAV for −1.15 m/s (beyond its
+    −1): no window by default. With saturated_descent the descent at 0.8·w_min is a window,
+    tested at its own, later contact: a steep deck just after it keeps the UAV waiting, while
+    the same steep entries on a still deck lie past the profile's span and do not."""
+    config = CONFIG.with_overrides({"landing.saturated_descent": True})
+    dt, t_sat = CONFIG.sample_time, _saturated_contact_s(-0.5)
+    assert t_sat > contact_time(L.decision_height_m, CONFIG) + 0.3
+    falling = forecast()
+    falling.vertical_speed[:] = -0.5
+    plain = TouchdownTiming(CONFIG)
+    plain.theta(0, L.decision_height_m, 0.2, falling, 41)
+    assert not plain.committed
+    timing = TouchdownTiming(config)
+    timing.theta(0, L.decision_height_m, 0.2, falling, 41)
+    assert timing.committed
+    spike = int(np.ceil((t_sat + 0.5 * L.contact_span_s) / dt))
+    for speed, commits in ((-0.5, False), (0.0, True)):
+        steep = forecast()
+        steep.vertical_speed[:] = speed
+        steep.tilt_deg[spike:spike + 2] = L.late_tilt_deg + 1.0
+        timing = TouchdownTiming(config)
+        timing.theta(0, L.decision_height_m, 0.2, steep, 41)
+        assert timing.committed == commits
+

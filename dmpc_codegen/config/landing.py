@@ -172,6 +172,10 @@ class LandingParams(ConfigModel):
     """The distance rules apply for this long (s) of waiting and holding over the pad; after
     it the commit distance is d_l − 0.25 m again and a hold ends (waiting is bounded); null:
     no bound."""
+    saturated_descent: bool = False
+    """A descent over a deck falling faster than the UAV can follow on the touchdown row's
+    profile (its own speed below w_min) is a window candidate too: its contact time is that of
+    the slower descent at 0.8·w_min (later), where the window is tested; false: no window."""
 
     @model_validator(mode="after")
     def _late_limits_are_wider(self) -> LandingParams:

@@ -118,6 +118,7 @@ LATER_KEYS: tuple[Later, ...] = (
     Later("landing.off_centre", QP_HASH, "748da73"),
     Later("landing.distance_lead_s", QP_HASH, "bf6d453"),
     Later("landing.centre_wait_s", QP_HASH, "fa2f8b3"),
+    Later("landing.saturated_descent", QP_HASH, "tilt"),
 )
 """Every key added since b23b0c1, in the order they arrived: append new keys at the end."""
 
