@@ -90,17 +90,20 @@ class TouchdownTiming:
 
     def __init__(self, config: Config, lag_steps: int = 0, period_steps: int = 1):
         self.config, self.landing = config, config.landing
-        self.lag_steps, self.period_steps = lag_steps, period_steps
-        """``period_steps``: steps between the forecasts the UAV receives (the cascade's USV
-        sends every c steps)."""
+        self.lag_steps = lag_steps
         """Steps from a commit until the UAV's descent can begin (the cascade: its outer
         reference, planned with the old floor, is replaced only 2c steps later)."""
+        self.period_steps = period_steps
+        """Steps between the forecasts the UAV receives (the cascade's USV sends every c
+        steps)."""
         self.committed_at: int | None = None
         self.committed = False
         self.counters = TimingCounters()
         self._usable_at: int | None = None
-        self._floor = self.landing.decision_height_m
         """The step of the last :meth:`update` if the forecast was usable then."""
+        self._floor = self.landing.decision_height_m
+        """The floor of the last decision: h_dec (and its drift) waiting, 0 or the held height
+        committed."""
         self._step: int | None = None
         """The step of the last :meth:`update` (:meth:`_pushed`)."""
         self.pushing = False
