@@ -22,13 +22,11 @@ from dmpc_codegen.campaign.stats import mcnemar_exact, wilson
 
 
 def paired(a_dir: Path, b_dir: Path) -> list[str]:
-    a_runs, b_runs = finished_records(a_dir), finished_records(b_dir)
+    all_pairs = _pairs(a_dir, b_dir)
     lines = ["| algorithm | outcome | runs | A | B | only A | only B | p-value |",
              "|---|---|---:|---|---|---:|---:|---:|"]
-    for algorithm in sorted({r.algorithm for r in a_runs}):
-        b_by_draw = {r.draw: r for r in b_runs if r.algorithm == algorithm}
-        pairs = [(r, b_by_draw[r.draw]) for r in a_runs if r.algorithm == algorithm
-                 and r.draw in b_by_draw]
+    for algorithm in sorted({r.algorithm for r in finished_records(a_dir)}):
+        pairs = [(a, b) for a, b in all_pairs if a.algorithm == algorithm]
         for name, label in OUTCOMES.items():
             a = [outcome(x.metrics, name) for x, _ in pairs]
             b = [outcome(y.metrics, name) for _, y in pairs]
