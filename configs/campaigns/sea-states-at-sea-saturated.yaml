@@ -2,7 +2,7 @@
 # flown with at_sea_saturated.yaml (at_sea.yaml + landing.saturated_descent). --limit 240
 # flies its first 240 runs: draws 0-119, sea states 3 and 4.
 # Run: dmpc-codegen campaign run configs/campaigns/sea-states-at-sea-saturated.yaml --out runs/sea-states-at-sea-saturated --workers 2 --limit 240
-# Table: python scripts/deck_campaign_table.py runs/sea-states-at-sea-saturated runs/sea-states-calm --paired runs/push-heldout-ss34
+# Table: python scripts/deck_campaign_table.py runs/sea-states-at-sea-saturated runs/sea-states-calm --paired runs/push-heldout-ss34-p05
 base: ../scenarios/at_sea_saturated.yaml
 algorithms: [distributed, cascade]
 runs: 60
