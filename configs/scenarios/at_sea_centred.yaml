@@ -4,7 +4,8 @@
 # abort_below_m, beyond 0.3 m hold the height until back within 0.2 m. Not what to fly: on
 # wind-10-at-sea's draws it lands within 0.3 m as the issue asks, but waits into gusts the
 # vehicle cannot hold its position in (configs/campaigns/wind-10-at-sea-centred.yaml).
-# Measured before at_sea.yaml had touchdown_push_m 0.05 (it now has it through extends).
+# It extends at_sea.yaml, touchdown push included; flown both before and with the push: the same
+# picture within a run or two (README).
 extends: at_sea.yaml
 landing:
   commit_distance_m: 0.2
