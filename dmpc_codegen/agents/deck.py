@@ -98,11 +98,10 @@ class ReceivedDeck:
         (measured: a sea-state-3 UAV hovered 5–10 cm over the deck for 1.5 s until it had
         tilted to 10.4°; with this, or without the estimate, it landed)."""
         x_v = np.asarray(x_v, dtype=float)
-        if (not self.on or not self.config.landing.observe_own_vertical
-                or not self.timing._usable(step, self.forecast)):
+        if not self.on or not self.config.landing.observe_own_vertical:
             return x_v
-        k = self.timing._entries(step, self.forecast, 1)[0]
-        return x_v + np.array([self.forecast.height[k], self.forecast.vertical_speed[k]])
+        pad = self.timing.pad_now(step, self.forecast)
+        return x_v if pad is None else x_v + pad
 
     def theta(self, start: int, length: int) -> dict:
         """The deck θ fields over ``length`` entries from step ``start`` ({} when off)."""

@@ -259,6 +259,13 @@ class TouchdownTiming:
         q = pad_height - climb * self.config.sample_time * np.arange(len(pad_height))
         return np.maximum.accumulate(q[::-1])[::-1] - q
 
+    def pad_now(self, step: int, forecast) -> np.ndarray | None:
+        """[ẑ_pad, ż̂_pad] the forecast predicts for ``step``, None if it is not usable."""
+        if not self._usable(step, forecast):
+            return None
+        k = self._entries(step, forecast, 1)[0]
+        return np.array([forecast.height[k], forecast.vertical_speed[k]], dtype=float)
+
     def _usable(self, step: int, forecast) -> bool:
         if forecast is None or not forecast.converged:
             return False
